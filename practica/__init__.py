@@ -1,0 +1,36 @@
+"""practica: the MVSim-and-ROS lab, runnable anywhere.
+
+Student code is written once against an rclpy-shaped API (``practica.create_node``,
+``node.create_subscription``...) and ROS-shaped messages (``practica.msgs``), and runs on the
+built-in simulator (default), on ROS 2 (rclpy) or on ROS 1 (rospy)::
+
+    import practica
+    from practica.msgs import Twist
+    ctx = practica.connect("sim", world="mvsim_slam")   # or "ros2" / "ros1"
+    node = ctx.create_node("driver")
+    pub = node.create_publisher(Twist, "cmd_vel", 10)
+"""
+
+from practica.node import (
+    BackendUnavailableError,
+    CallbackError,
+    Context,
+    QoSProfile,
+    connect,
+    create_node,
+    init,
+    ok,
+    qos_profile_sensor_data,
+    shutdown,
+    spin,
+    spin_once,
+    spin_until,
+)
+
+__version__ = "0.1.0"
+
+__all__ = [
+    "BackendUnavailableError", "CallbackError", "Context", "QoSProfile", "__version__", "connect",
+    "create_node", "init", "ok", "qos_profile_sensor_data", "shutdown", "spin", "spin_once",
+    "spin_until",
+]

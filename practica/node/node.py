@@ -1,0 +1,255 @@
+"""``Node``, ``Publisher``, ``Subscription`` and ``Timer`` with rclpy's method names.
+
+A student who has written::
+
+    node = create_node("potential_fields_nav")
+    pub = node.create_publisher(Twist, "cmd_vel", 10)
+    node.create_subscription(LaserScan, "laser1", on_scan, 10)
+    node.create_timer(0.1, on_timer)
+
+has written rclpy code; it runs unchanged on the simulator, ROS 2 and ROS 1 backends.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from typing import TYPE_CHECKING, Any
+
+from practica.msgs import Message
+
+from .backend import PublisherImpl, SubscriptionImpl, TimerImpl
+from .clock import Clock
+from .graph import TopicEndpointInfo
+from .logging import NodeLogger
+from .names import fully_qualified, normalize_namespace, resolve_topic_name, validate_node_name
+from .qos import QoSProfile, as_qos
+
+if TYPE_CHECKING:
+    from .context import Context
+
+
+def _check_msg_type(msg_type: Any) -> type:
+    if not (isinstance(msg_type, type) and issubclass(msg_type, Message)):
+        raise TypeError(
+            f"expected a practica message class such as practica.msgs.Twist, got {msg_type!r}. "
+            "Import messages from practica.msgs (the backends convert to and from real ROS types)."
+        )
+    return msg_type
+
+
+class Publisher:
+    def __init__(self, node: Node, msg_type: type, topic: str, qos: QoSProfile, impl: PublisherImpl):
+        self.node = node
+        self.msg_type = msg_type
+        self.topic_name = topic
+        self.qos_profile = qos
+        self._impl = impl
+        self._destroyed = False
+
+    @property
+    def topic(self) -> str:
+        return self.topic_name
+
+    def publish(self, msg: Any) -> None:
+        if type(msg) is not self.msg_type:
+            raise TypeError(
+                f"publisher on {self.topic_name} publishes {self.msg_type.__name__}, "
+                f"got {type(msg).__name__}"
+            )
+        if self._destroyed:
+            raise RuntimeError(f"publisher on {self.topic_name} has been destroyed")
+        self._impl.publish(msg)
+
+    def get_subscription_count(self) -> int:
+        return self._impl.get_subscription_count()
+
+    def destroy(self) -> None:
+        if not self._destroyed:
+            self._destroyed = True
+            self._impl.destroy()
+
+
+class Subscription:
+    def __init__(self, node: Node, msg_type: type, topic: str, callback: Callable, qos: QoSProfile,
+                 impl: SubscriptionImpl):
+        self.node = node
+        self.msg_type = msg_type
+        self.topic_name = topic
+        self.callback = callback
+        self.qos_profile = qos
+        self._impl = impl
+        self._destroyed = False
+
+    @property
+    def topic(self) -> str:
+        return self.topic_name
+
+    def destroy(self) -> None:
+        if not self._destroyed:
+            self._destroyed = True
+            self._impl.destroy()
+
+
+class Timer:
+    def __init__(self, node: Node, period_ns: int, callback: Callable, impl: TimerImpl):
+        self.node = node
+        self.timer_period_ns = period_ns
+        self.callback = callback
+        self._impl = impl
+
+    def cancel(self) -> None:
+        self._impl.cancel()
+
+    def reset(self) -> None:
+        self._impl.reset()
+
+    def is_canceled(self) -> bool:
+        return self._impl.is_canceled()
+
+    def destroy(self) -> None:
+        self._impl.destroy()
+
+
+class Node:
+    """A participant in the graph. Create it with ``create_node`` or ``context.create_node``."""
+
+    def __init__(self, node_name: str, *, namespace: str | None = None, context: Context | None = None):
+        from .context import default_context
+
+        self._name = validate_node_name(node_name)
+        self._namespace = normalize_namespace(namespace)
+        self.context = context if context is not None else default_context()
+        self._backend = self.context.backend
+        self._clock = Clock(self._backend.now_ns)
+        self._logger = NodeLogger(self.get_fully_qualified_name(), lambda: self._backend.now_ns() * 1e-9)
+        self.publishers: list[Publisher] = []
+        self.subscriptions: list[Subscription] = []
+        self.timers: list[Timer] = []
+        self._destroyed = False
+        self._backend.add_node(self)
+        self.context._track(self)
+
+    # --- identity ------------------------------------------------------------------------
+    def get_name(self) -> str:
+        return self._name
+
+    def get_namespace(self) -> str:
+        return self._namespace
+
+    def get_fully_qualified_name(self) -> str:
+        return fully_qualified(self._name, self._namespace)
+
+    def resolve_topic_name(self, topic: str) -> str:
+        return resolve_topic_name(topic, self._namespace, self._name)
+
+    def get_logger(self) -> NodeLogger:
+        return self._logger
+
+    def get_clock(self) -> Clock:
+        return self._clock
+
+    # --- entities --------------------------------------------------------------------------
+    def _alive(self) -> None:
+        if self._destroyed:
+            raise RuntimeError(f"node {self.get_fully_qualified_name()} has been destroyed")
+
+    def create_publisher(self, msg_type: type, topic: str, qos_profile: QoSProfile | int = 10) -> Publisher:
+        self._alive()
+        msg_type = _check_msg_type(msg_type)
+        name = self.resolve_topic_name(topic)
+        qos = as_qos(qos_profile)
+        pub = Publisher(self, msg_type, name, qos, self._backend.create_publisher(self, msg_type, name, qos))
+        self.publishers.append(pub)
+        return pub
+
+    def create_subscription(self, msg_type: type, topic: str, callback: Callable[[Any], None],
+                            qos_profile: QoSProfile | int = 10) -> Subscription:
+        self._alive()
+        msg_type = _check_msg_type(msg_type)
+        if not callable(callback):
+            raise TypeError(f"subscription callback for {topic!r} must be callable, got {callback!r}")
+        name = self.resolve_topic_name(topic)
+        qos = as_qos(qos_profile)
+        impl = self._backend.create_subscription(self, msg_type, name, callback, qos)
+        sub = Subscription(self, msg_type, name, callback, qos, impl)
+        self.subscriptions.append(sub)
+        return sub
+
+    def create_timer(self, timer_period_sec: float, callback: Callable[[], None]) -> Timer:
+        self._alive()
+        if not callable(callback):
+            raise TypeError(f"timer callback must be callable, got {callback!r}")
+        period = float(timer_period_sec)
+        if not period > 0 or period != period or period == float("inf"):
+            raise ValueError(f"timer period must be a positive number of seconds, got {timer_period_sec!r}")
+        period_ns = int(round(period * 1e9))
+        timer = Timer(self, period_ns, callback, self._backend.create_timer(self, period_ns, callback))
+        self.timers.append(timer)
+        return timer
+
+    def destroy_publisher(self, pub: Publisher) -> None:
+        pub.destroy()
+        if pub in self.publishers:
+            self.publishers.remove(pub)
+
+    def destroy_subscription(self, sub: Subscription) -> None:
+        sub.destroy()
+        if sub in self.subscriptions:
+            self.subscriptions.remove(sub)
+
+    def destroy_timer(self, timer: Timer) -> None:
+        timer.destroy()
+        if timer in self.timers:
+            self.timers.remove(timer)
+
+    def destroy_node(self) -> None:
+        if self._destroyed:
+            return
+        for t in list(self.timers):
+            self.destroy_timer(t)
+        for s in list(self.subscriptions):
+            self.destroy_subscription(s)
+        for p in list(self.publishers):
+            self.destroy_publisher(p)
+        self._destroyed = True
+        self._backend.remove_node(self)
+        self.context._untrack(self)
+
+    # --- graph -----------------------------------------------------------------------------
+    def get_node_names(self) -> list[str]:
+        return [n for n, _ in self._backend.get_node_names_and_namespaces()]
+
+    def get_node_names_and_namespaces(self) -> list[tuple[str, str]]:
+        return self._backend.get_node_names_and_namespaces()
+
+    def get_topic_names_and_types(self) -> list[tuple[str, list[str]]]:
+        return self._backend.get_topic_names_and_types()
+
+    def get_publishers_info_by_topic(self, topic_name: str) -> list[TopicEndpointInfo]:
+        return self._backend.get_endpoints_info_by_topic(self.resolve_topic_name(topic_name), "PUBLISHER")
+
+    def get_subscriptions_info_by_topic(self, topic_name: str) -> list[TopicEndpointInfo]:
+        return self._backend.get_endpoints_info_by_topic(self.resolve_topic_name(topic_name), "SUBSCRIPTION")
+
+    def count_publishers(self, topic_name: str) -> int:
+        return len(self.get_publishers_info_by_topic(topic_name))
+
+    def count_subscribers(self, topic_name: str) -> int:
+        return len(self.get_subscriptions_info_by_topic(topic_name))
+
+    def _names_and_types_by_node(self, node_name: str, node_namespace: str, side: str):
+        fqn = fully_qualified(node_name, node_namespace)
+        info = self._backend.graph().nodes.get(fqn)
+        if info is None:
+            raise KeyError(f"node {fqn!r} is not in the graph")
+        table = info.publishers if side == "pub" else info.subscribers
+        return sorted((t, list(ts)) for t, ts in table.items())
+
+    def get_publisher_names_and_types_by_node(self, node_name: str, node_namespace: str = "/"):
+        return self._names_and_types_by_node(node_name, node_namespace, "pub")
+
+    def get_subscriber_names_and_types_by_node(self, node_name: str, node_namespace: str = "/"):
+        return self._names_and_types_by_node(node_name, node_namespace, "sub")
+
+    def __repr__(self) -> str:
+        return f"<Node {self.get_fully_qualified_name()} on {self._backend.name}>"

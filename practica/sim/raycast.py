@@ -1,0 +1,500 @@
+"""Exact 2D ray casting against occupancy grids and line segments, compiled with numba.
+
+Why this module exists: the simulated laser is called every sensor period (20 Hz for MVSim's
+``lidar2d``), and at 100x real time a scan has well under half a millisecond. Sampling rays at
+half-cell steps with numpy costs about 1.3 ms and is only approximate; the kernels below are exact
+and an order of magnitude or two faster.
+
+Geometry (all in the world frame, SI units: metres and radians):
+
+* **Grids** are traversed cell by cell (Amanatides & Woo, 1987). An occupied cell is a solid square,
+  so a hit is the distance to the first boundary of the first occupied cell the ray enters: for a
+  wall made of cells, the distance to the wall's face, without any sampling error.
+  Cell states follow MVSim/MRPT: ``p_free < 0.5`` occupied, ``p_free == 0.5`` unknown, else free.
+  An unknown cell stops the ray *as a no-hit* (MRPT's ``laserScanSimulator`` does the same); a ray
+  that leaves the map is a no-hit; a ray that starts inside an occupied cell reads 0.0 (the laser
+  model then clips it up to ``range_min``, as a real scanner against a touching surface would).
+  A ray starting exactly on a cell boundary belongs to the cell it moves into.
+* **Segments** are two-sided, zero-thickness edges ``x0, y0, x1, y1``; polygons and thick walls
+  are given by their edges (:func:`polygon_edges`, :func:`thick_segment_polygon`). A ray that starts
+  on a segment reads 0.0; a ray collinear with a segment hits its nearest point ahead. Segments are
+  culled in groups (one group per polygon) with a bounding circle, so rays only pay for the few
+  obstacles near them. A sensor *inside* a polygon sees that polygon's edges from inside (Box2D,
+  which MVSim uses, would ignore that polygon instead): keep the robot's own footprint out of the
+  segments.
+* **Several grids** (a world may hold several ``occupancy_grid`` elements) and the segments are
+  combined by taking the nearest hit, as MVSim merges its per-map scans.
+
+No hit anywhere reads exactly ``max_range`` (MVSim never publishes inf).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+
+import numpy as np
+from numba import njit
+
+from .spec import GridMap, WorldSpec
+
+__all__ = [
+    "CELL_FREE",
+    "CELL_OCCUPIED",
+    "CELL_UNKNOWN",
+    "SegmentSet",
+    "StaticScene",
+    "cast_grid",
+    "cast_segments",
+    "grid_cell_states",
+    "polygon_edges",
+    "thick_segment_polygon",
+    "transform_points",
+]
+
+CELL_FREE = 0
+CELL_OCCUPIED = 1
+CELL_UNKNOWN = 2
+
+# Relative slack used when deciding whether a ray passes through a segment's end point, so that a
+# ray aimed exactly at a polygon vertex cannot slip between the two edges that share it.
+_U_EPS = 1e-12
+
+
+# --------------------------------------------------------------------------------------------
+# Plain-numpy helpers (called once per world or once per step, not per ray)
+# --------------------------------------------------------------------------------------------
+def grid_cell_states(grid: GridMap) -> np.ndarray:
+    """Compact uint8 cell states of ``grid`` (0 free, 1 occupied, 2 unknown), row 0 at y_min."""
+    p = np.asarray(grid.p_free)
+    states = np.zeros(p.shape, dtype=np.uint8)
+    states[p < 0.5] = CELL_OCCUPIED
+    states[p == 0.5] = CELL_UNKNOWN
+    return states
+
+
+def polygon_edges(points: np.ndarray | Sequence[Sequence[float]]) -> np.ndarray:
+    """Edges of the closed polygon ``points`` (k, 2) as a (k, 4) float64 array x0, y0, x1, y1.
+
+    The last point joins the first; a polygon given with its first point repeated at the end keeps
+    a zero-length closing edge, which never hits anything.
+    """
+    pts = np.asarray(points, dtype=np.float64).reshape(-1, 2)
+    if len(pts) < 2:
+        raise ValueError(f"a polygon needs at least 2 points, got {len(pts)}")
+    nxt = np.roll(pts, -1, axis=0)
+    return np.ascontiguousarray(np.hstack([pts, nxt]))
+
+
+def thick_segment_polygon(
+    x0: float, y0: float, x1: float, y1: float, thickness: float
+) -> np.ndarray:
+    """The rectangle (4, 2), counter-clockwise, of a wall of ``thickness`` metres centred on a segment.
+
+    This is how MVSim builds ``<walls>`` and ``vertical_plane`` bodies: the rectangle spans the
+    segment's length exactly (no end caps) and ``thickness/2`` to each side. A zero-length segment
+    becomes a ``thickness``-wide square around its point.
+    """
+    dx, dy = x1 - x0, y1 - y0
+    length = math.hypot(dx, dy)
+    h = 0.5 * thickness
+    if length == 0.0:
+        return np.array(
+            [[x0 - h, y0 - h], [x0 + h, y0 - h], [x0 + h, y0 + h], [x0 - h, y0 + h]],
+            dtype=np.float64,
+        )
+    nx, ny = -dy / length * h, dx / length * h  # left normal, scaled to half the thickness
+    return np.array(
+        [[x0 - nx, y0 - ny], [x1 - nx, y1 - ny], [x1 + nx, y1 + ny], [x0 + nx, y0 + ny]],
+        dtype=np.float64,
+    )
+
+
+def transform_points(points: np.ndarray | Sequence[Sequence[float]], x: float, y: float,
+                     yaw: float) -> np.ndarray:
+    """Points (k, 2) given in a body frame, expressed in the world frame for body pose (x, y, yaw)."""
+    pts = np.asarray(points, dtype=np.float64).reshape(-1, 2)
+    c, s = math.cos(yaw), math.sin(yaw)
+    out = np.empty_like(pts)
+    out[:, 0] = x + c * pts[:, 0] - s * pts[:, 1]
+    out[:, 1] = y + s * pts[:, 0] + c * pts[:, 1]
+    return out
+
+
+class SegmentSet:
+    """Segments grouped for culling: usually one group per polygon (obstacle, wall, vehicle).
+
+    ``segments`` is (N, 4) float64 ``x0, y0, x1, y1`` in metres; group ``g`` owns rows
+    ``starts[g]:starts[g+1]``; ``circles[g]`` is its bounding circle ``cx, cy, r``. When the
+    segments move (a pushed block, another vehicle), write the new coordinates into ``segments``
+    in place and call :meth:`refresh`: nothing is reallocated.
+    """
+
+    __slots__ = ("segments", "starts", "circles")
+
+    def __init__(self, segments: np.ndarray, starts: np.ndarray):
+        self.segments = np.ascontiguousarray(segments, dtype=np.float64).reshape(-1, 4)
+        self.starts = np.ascontiguousarray(starts, dtype=np.int64)
+        if self.starts.ndim != 1 or len(self.starts) < 1 or self.starts[0] != 0 \
+                or self.starts[-1] != len(self.segments) or np.any(np.diff(self.starts) < 0):
+            raise ValueError("starts must rise from 0 to len(segments)")
+        self.circles = np.empty((len(self.starts) - 1, 3), dtype=np.float64)
+        self.refresh()
+
+    @classmethod
+    def from_groups(cls, groups: Sequence[np.ndarray]) -> SegmentSet:
+        """One group per (k, 4) array of segments."""
+        arrays = [np.asarray(g, dtype=np.float64).reshape(-1, 4) for g in groups]
+        starts = np.zeros(len(arrays) + 1, dtype=np.int64)
+        starts[1:] = np.cumsum([len(a) for a in arrays])
+        segs = np.concatenate(arrays) if arrays else np.zeros((0, 4))
+        return cls(segs, starts)
+
+    @classmethod
+    def from_polygons(cls, polygons: Sequence[np.ndarray | Sequence[Sequence[float]]]) -> SegmentSet:
+        """One group per closed polygon ((k, 2) world-frame vertices)."""
+        return cls.from_groups([polygon_edges(p) for p in polygons])
+
+    @classmethod
+    def from_segments(cls, segments: np.ndarray) -> SegmentSet:
+        """Each segment of an (N, 4) array is its own group."""
+        segs = np.asarray(segments, dtype=np.float64).reshape(-1, 4)
+        return cls(segs, np.arange(len(segs) + 1, dtype=np.int64))
+
+    @classmethod
+    def empty(cls) -> SegmentSet:
+        return cls(np.zeros((0, 4)), np.zeros(1, dtype=np.int64))
+
+    def refresh(self) -> None:
+        """Recompute the bounding circles after ``segments`` changed in place."""
+        _group_circles(self.segments, self.starts, self.circles)
+
+    def __len__(self) -> int:
+        return len(self.segments)
+
+
+# --------------------------------------------------------------------------------------------
+# Compiled kernels
+# --------------------------------------------------------------------------------------------
+@njit(cache=True, fastmath=False)
+def _group_circles(segs, starts, circles):
+    """Bounding circle (centre of the AABB, radius to its farthest end point) of each group."""
+    for g in range(len(starts) - 1):
+        a, b = starts[g], starts[g + 1]
+        if b <= a:
+            circles[g, 0] = 0.0
+            circles[g, 1] = 0.0
+            circles[g, 2] = -1.0  # empty group: culled by every ray
+            continue
+        xmin = min(segs[a, 0], segs[a, 2])
+        xmax = max(segs[a, 0], segs[a, 2])
+        ymin = min(segs[a, 1], segs[a, 3])
+        ymax = max(segs[a, 1], segs[a, 3])
+        for k in range(a + 1, b):
+            xmin = min(xmin, segs[k, 0], segs[k, 2])
+            xmax = max(xmax, segs[k, 0], segs[k, 2])
+            ymin = min(ymin, segs[k, 1], segs[k, 3])
+            ymax = max(ymax, segs[k, 1], segs[k, 3])
+        cx = 0.5 * (xmin + xmax)
+        cy = 0.5 * (ymin + ymax)
+        r2 = 0.0
+        for k in range(a, b):
+            r2 = max(r2, (segs[k, 0] - cx) ** 2 + (segs[k, 1] - cy) ** 2,
+                     (segs[k, 2] - cx) ** 2 + (segs[k, 3] - cy) ** 2)
+        # Slightly inflated so a ray grazing the outermost vertex is never culled by rounding.
+        circles[g, 0] = cx
+        circles[g, 1] = cy
+        circles[g, 2] = math.sqrt(r2) * (1.0 + 1e-9) + 1e-12
+
+
+@njit(cache=True, fastmath=False)
+def _ray_segment(ox, oy, c, s, x0, y0, x1, y1):
+    """Distance along the unit ray (ox, oy) + t (c, s), t >= 0, to segment (x0,y0)-(x1,y1); inf if none."""
+    ex = x1 - x0
+    ey = y1 - y0
+    wx = x0 - ox
+    wy = y0 - oy
+    denom = c * ey - s * ex  # cross(d, e)
+    elen = abs(ex) + abs(ey)
+    if abs(denom) > 1e-13 * elen:
+        t = (wx * ey - wy * ex) / denom  # cross(w, e) / cross(d, e)
+        u = (wx * s - wy * c) / denom  # cross(w, d) / cross(d, e)
+        if u >= -_U_EPS and u <= 1.0 + _U_EPS and t >= -1e-12:
+            return max(t, 0.0)
+        return np.inf
+    # Parallel (or a zero-length segment): only a collinear segment ahead can be hit, at its
+    # nearest point.
+    if abs(wx * s - wy * c) > 1e-12 * (1.0 + abs(wx) + abs(wy)):
+        return np.inf
+    t0 = wx * c + wy * s
+    t1 = (x1 - ox) * c + (y1 - oy) * s
+    lo = min(t0, t1)
+    hi = max(t0, t1)
+    if hi < -1e-12:
+        return np.inf
+    return max(lo, 0.0)
+
+
+@njit(cache=True, fastmath=False)
+def _segments_ray(ox, oy, c, s, segs, starts, circles, best):
+    """Nearest hit (< best) of one ray among grouped segments; returns the new best."""
+    for g in range(len(starts) - 1):
+        r = circles[g, 2]
+        vx = circles[g, 0] - ox
+        vy = circles[g, 1] - oy
+        proj = vx * c + vy * s
+        if proj < -r or proj - r > best:
+            continue  # behind the sensor, or beyond the nearest hit so far
+        perp = vx * s - vy * c
+        if perp * perp > r * r:
+            continue  # the ray's line misses the circle
+        for k in range(starts[g], starts[g + 1]):
+            t = _ray_segment(ox, oy, c, s, segs[k, 0], segs[k, 1], segs[k, 2], segs[k, 3])
+            if t < best:
+                best = t
+    return best
+
+
+@njit(cache=True, fastmath=False)
+def _grid_ray(cells, off, w, h, x_min, y_min, res, ox, oy, c, s, t_limit):
+    """Exact DDA of one unit ray through one grid; distance to the first occupied cell or inf.
+
+    ``cells[off + row*w + col]`` holds the states; ``t_limit`` is the farthest distance of interest
+    (max_range, or a nearer hit already found elsewhere).
+    """
+    x_max = x_min + w * res
+    y_max = y_min + h * res
+    # Clip the ray to the map rectangle (slab method); a ray that never enters it is a no-hit.
+    t_in = 0.0
+    t_out = np.inf
+    if c != 0.0:
+        ta = (x_min - ox) / c
+        tb = (x_max - ox) / c
+        t_in = max(t_in, min(ta, tb))
+        t_out = min(t_out, max(ta, tb))
+    elif ox < x_min or ox >= x_max:
+        return np.inf
+    if s != 0.0:
+        ta = (y_min - oy) / s
+        tb = (y_max - oy) / s
+        t_in = max(t_in, min(ta, tb))
+        t_out = min(t_out, max(ta, tb))
+    elif oy < y_min or oy >= y_max:
+        return np.inf
+    if t_in >= t_out or t_in > t_limit:
+        return np.inf
+
+    # Entry cell. On a boundary the ray belongs to the cell it moves into.
+    gx = (ox + t_in * c - x_min) / res
+    gy = (oy + t_in * s - y_min) / res
+    ix = int(math.floor(gx))
+    iy = int(math.floor(gy))
+    if c < 0.0 and ix == gx:
+        ix -= 1
+    if s < 0.0 and iy == gy:
+        iy -= 1
+    ix = min(max(ix, 0), w - 1)
+    iy = min(max(iy, 0), h - 1)
+
+    state = cells[off + iy * w + ix]
+    if state == 1:
+        return t_in
+    if state == 2:
+        return np.inf
+
+    # Distances to the next vertical / horizontal cell boundary, always measured from the ray's
+    # origin (no accumulated rounding: the returned distance is exact to a few ulps).
+    if c > 0.0:
+        sx = 1
+        tx = (x_min + (ix + 1) * res - ox) / c
+    elif c < 0.0:
+        sx = -1
+        tx = (x_min + ix * res - ox) / c
+    else:
+        sx = 0
+        tx = np.inf
+    if s > 0.0:
+        sy = 1
+        ty = (y_min + (iy + 1) * res - oy) / s
+    elif s < 0.0:
+        sy = -1
+        ty = (y_min + iy * res - oy) / s
+    else:
+        sy = 0
+        ty = np.inf
+
+    while True:
+        if tx < ty:
+            t = tx
+            ix += sx
+            if ix < 0 or ix >= w:
+                return np.inf
+            if sx > 0:
+                tx = (x_min + (ix + 1) * res - ox) / c
+            else:
+                tx = (x_min + ix * res - ox) / c
+        else:
+            t = ty
+            iy += sy
+            if iy < 0 or iy >= h:
+                return np.inf
+            if sy > 0:
+                ty = (y_min + (iy + 1) * res - oy) / s
+            else:
+                ty = (y_min + iy * res - oy) / s
+        if t > t_limit:
+            return np.inf
+        state = cells[off + iy * w + ix]
+        if state == 1:
+            return t
+        if state == 2:
+            return np.inf
+
+
+@njit(cache=True, fastmath=False)
+def _cast_scene(ox, oy, angles, max_range, cells, gfloat, gint, sseg, sstarts, scirc,
+                dseg, dstarts, out):
+    """All rays of one scan against every grid, the static and the dynamic segments.
+
+    ``gfloat[g] = x_min, y_min, resolution``; ``gint[g] = width, height, offset into cells``.
+    Dynamic segments get their bounding circles computed here (they move between calls).
+    """
+    ndg = len(dstarts) - 1
+    dcirc = np.empty((max(ndg, 0), 3))
+    if ndg > 0:
+        _group_circles(dseg, dstarts, dcirc)
+    ngrids = gfloat.shape[0]
+    for i in range(len(angles)):
+        a = angles[i]
+        c = math.cos(a)
+        s = math.sin(a)
+        best = np.inf
+        for g in range(ngrids):
+            t = _grid_ray(cells, gint[g, 2], gint[g, 0], gint[g, 1], gfloat[g, 0], gfloat[g, 1],
+                          gfloat[g, 2], ox, oy, c, s, min(best, max_range))
+            if t < best:
+                best = t
+        if len(sseg) > 0:
+            best = _segments_ray(ox, oy, c, s, sseg, sstarts, scirc, min(best, max_range))
+        if ndg > 0:
+            best = _segments_ray(ox, oy, c, s, dseg, dstarts, dcirc, min(best, max_range))
+        out[i] = best if best < max_range else max_range
+
+
+# --------------------------------------------------------------------------------------------
+# Thin public wrappers
+# --------------------------------------------------------------------------------------------
+_EMPTY_CELLS = np.zeros(0, dtype=np.uint8)
+_EMPTY_GF = np.zeros((0, 3), dtype=np.float64)
+_EMPTY_GI = np.zeros((0, 3), dtype=np.int64)
+
+
+def _as_segment_set(segments: SegmentSet | np.ndarray | Sequence[np.ndarray] | None) -> SegmentSet:
+    if segments is None:
+        return SegmentSet.empty()
+    if isinstance(segments, SegmentSet):
+        return segments
+    if isinstance(segments, np.ndarray):
+        return SegmentSet.from_segments(segments)
+    return SegmentSet.from_groups(list(segments))
+
+
+def cast_grid(grid: GridMap, x: float, y: float, angles: np.ndarray, max_range: float) -> np.ndarray:
+    """Ranges (m) from (x, y) along world-frame ``angles`` (rad) through one grid; no hit = max_range.
+
+    A convenience for tests and notebooks; the simulator uses :class:`StaticScene`.
+    """
+    return StaticScene([grid]).cast(x, y, angles, max_range)
+
+
+def cast_segments(segments: SegmentSet | np.ndarray, x: float, y: float, angles: np.ndarray,
+                  max_range: float) -> np.ndarray:
+    """Ranges (m) from (x, y) along world-frame ``angles`` (rad) against segments; no hit = max_range."""
+    return StaticScene(segments=segments).cast(x, y, angles, max_range)
+
+
+class StaticScene:
+    """The parts of a world that do not move, prepared once for fast ray casting.
+
+    Holds every occupancy grid as a flat uint8 state array (0 free, 1 occupied, 2 unknown) and the
+    static segments (walls, static blocks) grouped for culling. :meth:`cast` adds the moving
+    segments of the moment (other vehicles, movable blocks).
+
+    Args:
+        grids: occupancy grids; where several overlap the nearest hit wins.
+        segments: static segments: a :class:`SegmentSet`, an (N, 4) array (each segment its own
+            culling group) or a sequence of (k, 4) arrays (one group each, e.g. one per polygon).
+    """
+
+    def __init__(self, grids: Sequence[GridMap] = (),
+                 segments: SegmentSet | np.ndarray | Sequence[np.ndarray] | None = None):
+        self.grids = list(grids)
+        states = [grid_cell_states(g).reshape(-1) for g in self.grids]
+        self._cells = np.ascontiguousarray(np.concatenate(states)) if states else _EMPTY_CELLS
+        gf = np.zeros((len(self.grids), 3), dtype=np.float64)
+        gi = np.zeros((len(self.grids), 3), dtype=np.int64)
+        off = 0
+        for k, g in enumerate(self.grids):
+            if g.resolution <= 0:
+                raise ValueError(f"grid {g.source or k}: resolution must be > 0, got {g.resolution}")
+            gf[k] = (g.x_min, g.y_min, g.resolution)
+            gi[k] = (g.width, g.height, off)
+            off += g.width * g.height
+        self._gf = gf if len(self.grids) else _EMPTY_GF
+        self._gi = gi if len(self.grids) else _EMPTY_GI
+        self.segments = _as_segment_set(segments)
+        self._no_dyn = SegmentSet.empty()
+        self._arange = np.arange(1, dtype=np.int64)
+
+    @classmethod
+    def from_world(cls, world: WorldSpec, *, include_static_blocks: bool = True) -> StaticScene:
+        """Grids, thick walls and (optionally) the blocks marked ``static`` of a parsed world.
+
+        Movable blocks and vehicles are not included: pass their footprints to :meth:`cast` as
+        ``dynamic_segments`` each scan.
+        """
+        groups = [polygon_edges(thick_segment_polygon(w.x0, w.y0, w.x1, w.y1, w.thickness))
+                  for w in world.walls]
+        if include_static_blocks:
+            for b in world.blocks:
+                if b.static and len(b.footprint) >= 2:
+                    pts = transform_points(b.footprint, b.pose.x, b.pose.y, b.pose.yaw)
+                    groups.append(polygon_edges(pts))
+        return cls(world.grids, SegmentSet.from_groups(groups))
+
+    def _dynamic(self, dyn: SegmentSet | np.ndarray | None) -> tuple[np.ndarray, np.ndarray]:
+        if dyn is None:
+            return self._no_dyn.segments, self._no_dyn.starts
+        if isinstance(dyn, SegmentSet):
+            return dyn.segments, dyn.starts
+        segs = dyn if (dyn.dtype == np.float64 and dyn.ndim == 2 and dyn.flags.c_contiguous) \
+            else np.ascontiguousarray(dyn, dtype=np.float64).reshape(-1, 4)
+        n = len(segs)
+        if len(self._arange) < n + 1:
+            self._arange = np.arange(max(n + 1, 2 * len(self._arange)), dtype=np.int64)
+        return segs, self._arange[: n + 1]
+
+    def cast(self, x: float, y: float, angles: np.ndarray, max_range: float,
+             dynamic_segments: SegmentSet | np.ndarray | None = None,
+             out: np.ndarray | None = None) -> np.ndarray:
+        """Ranges (float64, m) from the point (x, y) along world-frame ``angles`` (rad).
+
+        Args:
+            x, y: ray origin in the world frame (m).
+            angles: absolute ray directions (rad, counter-clockwise from +x), float64.
+            max_range: farthest distance that can be hit (m); rays that hit nothing read exactly
+                this value.
+            dynamic_segments: moving obstacles for this call only: a :class:`SegmentSet` (one
+                culling group per polygon; call its ``refresh()`` after moving it) or an (N, 4)
+                array of segments.
+            out: optional float64 array of ``len(angles)`` to write into (avoids the allocation).
+        """
+        if not (isinstance(angles, np.ndarray) and angles.dtype == np.float64):
+            angles = np.asarray(angles, dtype=np.float64)
+        if out is None:
+            out = np.empty(len(angles), dtype=np.float64)
+        dseg, dstarts = self._dynamic(dynamic_segments)
+        ss = self.segments
+        _cast_scene(float(x), float(y), angles, float(max_range), self._cells, self._gf,
+                    self._gi, ss.segments, ss.starts, ss.circles, dseg, dstarts, out)
+        return out

@@ -1,0 +1,256 @@
+"""The parsed world: plain data that the MVSim world-file loader produces and the physics consumes.
+
+Keeping this separate from both sides means the loader can be tested without pymunk and the
+physics can be fed hand-built worlds (tests, scenarios, benchmarks) without writing XML.
+
+Conventions: SI units, right-handed frames, x forward / y left on vehicles, angles in radians
+(the loader converts MVSim's degrees). Poses of vehicles and blocks are in the world frame; wheel,
+chassis and sensor poses are in the vehicle frame.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+Point2 = tuple[float, float]
+
+
+class WorldFileError(Exception):
+    """A world file (or a file it includes or references) that cannot be used.
+
+    Always names the file, the line and the element, so a user can go straight to the problem.
+    """
+
+    def __init__(self, file: str | Path, line: int | None, element: str | None, message: str):
+        self.file = str(file)
+        self.line = line
+        self.element = element
+        self.message = message
+        where = self.file if line is None else f"{self.file}:{line}"
+        what = f" <{element}>" if element else ""
+        super().__init__(f"{where}:{what} {message}")
+
+
+class WorldWarning(UserWarning):
+    """Something in a world file that practica ignores or approximates (unsupported element, ...)."""
+
+
+@dataclass(frozen=True, slots=True)
+class Pose2D:
+    """x, y in metres, yaw in radians (counter-clockwise from +x)."""
+
+    x: float = 0.0
+    y: float = 0.0
+    yaw: float = 0.0
+
+
+@dataclass(slots=True)
+class GridMap:
+    """An occupancy grid with MVSim/MRPT semantics.
+
+    ``p_free[row, col]`` is the probability that the cell is free; row 0 is the *lowest* y
+    (y_min), column 0 the lowest x. A cell is occupied when ``p_free < 0.5``, unknown when it is
+    exactly 0.5 (it stops laser rays, which then read as no-hit, but does not collide), free above.
+    """
+
+    p_free: np.ndarray  # float32, shape (height, width)
+    x_min: float
+    y_min: float
+    resolution: float
+    source: str = ""
+
+    @property
+    def height(self) -> int:
+        return int(self.p_free.shape[0])
+
+    @property
+    def width(self) -> int:
+        return int(self.p_free.shape[1])
+
+    @property
+    def x_max(self) -> float:
+        return self.x_min + self.width * self.resolution
+
+    @property
+    def y_max(self) -> float:
+        return self.y_min + self.height * self.resolution
+
+    def occupied(self) -> np.ndarray:
+        """Boolean mask of cells that collide and reflect laser beams."""
+        return self.p_free < 0.5
+
+    def unknown(self) -> np.ndarray:
+        """Boolean mask of unknown cells (no collision; laser beams stop as no-hit)."""
+        return self.p_free == 0.5
+
+    def to_ros_data(self) -> np.ndarray:
+        """Flattened int8 cells as nav_msgs/OccupancyGrid wants them: 0..100 occupancy, -1 unknown."""
+        data = np.rint(100.0 * (1.0 - self.p_free)).astype(np.int8)
+        data[self.unknown()] = -1
+        return data.reshape(-1)
+
+
+@dataclass(slots=True)
+class WallSegment:
+    """A static wall between two points, ``thickness`` metres wide (centred on the segment)."""
+
+    x0: float
+    y0: float
+    x1: float
+    y1: float
+    thickness: float = 0.10
+    zmin: float = 0.0
+    zmax: float = 1.0
+
+
+@dataclass(slots=True)
+class FrictionSpec:
+    """MVSim's ``<friction class="default">`` parameters."""
+
+    mu: float = 0.8
+    C_damping: float = 1.0
+    C_rr: float = 0.0
+
+
+@dataclass(slots=True)
+class BlockSpec:
+    """A block (obstacle). ``footprint`` is a convex-or-not polygon in the block's own frame."""
+
+    name: str
+    pose: Pose2D
+    footprint: list[Point2]
+    static: bool = False
+    mass: float = 30.0
+    zmin: float = 0.0
+    zmax: float = 1.0
+    ground_friction: float = 0.5
+    lateral_friction: float = 0.5
+    restitution: float = 0.01
+    class_name: str = ""
+    source_line: int | None = None
+
+
+@dataclass(slots=True)
+class WheelSpec:
+    """A wheel in the vehicle frame. ``yaw`` is its fixed mounting angle (steering is dynamic)."""
+
+    x: float
+    y: float
+    yaw: float = 0.0
+    diameter: float = 0.4
+    width: float = 0.2
+    mass: float = 2.0
+
+
+@dataclass(slots=True)
+class ChassisSpec:
+    mass: float = 15.0
+    zmin: float = 0.05
+    zmax: float = 0.6
+    footprint: list[Point2] = field(default_factory=list)  # vehicle frame, CCW
+
+
+@dataclass(slots=True)
+class ControllerSpec:
+    """``kind`` is MVSim's controller class name; ``params`` its numeric children (KP, KI, ...)."""
+
+    kind: str = "twist_pid"
+    params: dict[str, float] = field(default_factory=dict)
+
+
+@dataclass(slots=True)
+class DynamicsSpec:
+    """``kind``: differential, differential_3_wheels, differential_4_wheels, ackermann,
+    ackermann_drivetrain. For Ackermann, ``wheels`` is [rear-left, rear-right, front-left,
+    front-right] and ``max_steer_angle`` is in radians."""
+
+    kind: str
+    wheels: list[WheelSpec]
+    chassis: ChassisSpec
+    controller: ControllerSpec
+    max_steer_angle: float | None = None
+    params: dict[str, float] = field(default_factory=dict)
+
+
+@dataclass(slots=True)
+class OdometryNoiseSpec:
+    """MVSim's ``<odometry>``: multipliers applied to the true SE(2) increments."""
+
+    x_multiplier: float = 1.0
+    y_multiplier: float = 1.0
+    yaw_multiplier: float = 1.0
+
+
+@dataclass(slots=True)
+class LaserSpec:
+    """A 2D laser scanner as MVSim models it (``<sensor class="laser">``)."""
+
+    name: str = "laser1"
+    pose: Pose2D = field(default_factory=Pose2D)  # on the vehicle
+    z: float = 0.0
+    fov: float = math.pi  # radians
+    nrays: int = 181
+    max_range: float = 80.0
+    range_min: float = 0.02
+    period: float = 0.1
+    range_std_noise: float = 0.01
+    angle_std_noise: float = math.radians(0.01)
+    raytrace_3d: bool = False
+
+    @property
+    def angle_min(self) -> float:
+        return -0.5 * self.fov
+
+    @property
+    def angle_increment(self) -> float:
+        return self.fov / (self.nrays - 1) if self.nrays > 1 else 0.0
+
+
+@dataclass(slots=True)
+class VehicleSpec:
+    name: str
+    init_pose: Pose2D
+    dynamics: DynamicsSpec
+    init_vel: tuple[float, float, float] = (0.0, 0.0, 0.0)  # vx, vy (vehicle frame, m/s), omega rad/s
+    friction: FrictionSpec = field(default_factory=FrictionSpec)
+    odometry: OdometryNoiseSpec = field(default_factory=OdometryNoiseSpec)
+    lasers: list[LaserSpec] = field(default_factory=list)
+    class_name: str = ""
+    source_line: int | None = None
+
+
+@dataclass(slots=True)
+class WorldSpec:
+    """Everything the simulator needs from a world file."""
+
+    path: Path | None
+    simul_timestep: float = 0.0  # 0 means "auto" (see physics_timestep)
+    gravity: float = 9.81
+    grids: list[GridMap] = field(default_factory=list)
+    walls: list[WallSegment] = field(default_factory=list)
+    blocks: list[BlockSpec] = field(default_factory=list)
+    vehicles: list[VehicleSpec] = field(default_factory=list)
+    warnings: list[str] = field(default_factory=list)
+    seed: int = 0
+
+    def physics_timestep(self) -> float:
+        """MVSim's rule: the given step, or min(5 ms, the shortest sensor period) when 0."""
+        if self.simul_timestep > 0:
+            return self.simul_timestep
+        periods = [s.period for v in self.vehicles for s in v.lasers if s.period > 0]
+        return min([0.005, *periods])
+
+    def map_bounds(self) -> tuple[float, float, float, float] | None:
+        """(x_min, x_max, y_min, y_max) of the union of occupancy grids, or None without grids."""
+        if not self.grids:
+            return None
+        return (
+            min(g.x_min for g in self.grids),
+            max(g.x_max for g in self.grids),
+            min(g.y_min for g in self.grids),
+            max(g.y_max for g in self.grids),
+        )
