@@ -183,6 +183,10 @@ class OdometryNoiseSpec:
     x_multiplier: float = 1.0
     y_multiplier: float = 1.0
     yaw_multiplier: float = 1.0
+    # Std of a Gaussian added to each multiplier, drawn once per vehicle from the simulator's
+    # seeded generator. MVSim draws N(1, 0.02) when a vehicle has no <odometry>: the loader sets
+    # 0.02 then and 0.0 when multipliers are given.
+    random_std: float = 0.0
 
 
 @dataclass(slots=True)

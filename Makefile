@@ -1,0 +1,36 @@
+# practica: two commands. `make lab` (the notebooks) and `make test` (everything).
+# Each target sets up what it needs first; nothing is installed by hand.
+PYTHON ?= python3
+VENV   ?= .venv
+PORT   ?= 8888
+export PYTHON
+
+.PHONY: lab demo test test-fast test-ros1 bench setup setup-test setup-ros1 clean
+
+setup:            ## the venv with the notebooks' dependencies
+	@scripts/bootstrap_venv.sh $(VENV) lab
+
+setup-test:
+	@scripts/bootstrap_venv.sh $(VENV) test,ros2,lab
+
+setup-ros1:       ## Debian's rospy + a venv that sees it (.venv-ros1)
+	@scripts/setup_ros1.sh
+
+lab: setup        ## JupyterLab on notebooks/ with the built-in simulator
+	$(VENV)/bin/jupyter lab --notebook-dir=. --port=$(PORT) notebooks/00_getting_started.ipynb
+
+demo: setup       ## headless: a robot drives itself through a world; writes practica-demo/demo.png
+	$(VENV)/bin/practica demo --gif
+
+test: setup-test setup-ros1   ## every test: unit, simulator, ROS 2, ROS 1, notebooks
+	$(VENV)/bin/python -m pytest -q
+	.venv-ros1/bin/python -m pytest -q -p no:cacheprovider tests/ros1
+
+test-fast: setup-test
+	$(VENV)/bin/python -m pytest -q -m "not ros2 and not ros1 and not slow"
+
+bench: setup-test
+	$(VENV)/bin/python bench/sim_speed.py
+
+clean:
+	rm -rf $(VENV) .venv-ros1 practica-demo .pytest_cache

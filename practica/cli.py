@@ -1,0 +1,195 @@
+"""The ``practica`` command: list worlds, run a headless demo, run a world headless or as a ROS node.
+
+Errors a user can fix (a bad world file, an unknown world name, a missing ROS install) print one
+clear line and exit with status 2, never a traceback.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+import time
+import warnings
+from pathlib import Path
+
+from practica.sim.spec import WorldFileError
+
+
+def _cmd_worlds(args: argparse.Namespace) -> int:
+    from practica.worlds import list_worlds
+
+    for name in list_worlds():
+        print(name)
+    return 0
+
+
+def _load(world: str, seed: int | None, allow_shell: bool = False):
+    from practica.sim.loader import load_world
+    from practica.worlds import resolve_world
+
+    return load_world(resolve_world(world), seed=0 if seed is None else seed, allow_shell=allow_shell)
+
+
+def run_headless(world: str, *, duration: float, cmd_vel: tuple[float, float] = (0.0, 0.0),
+                 seed: int | None = None, allow_shell: bool = False) -> dict:
+    """Run ``world`` for ``duration`` simulated seconds with a constant command on every vehicle.
+
+    Returns the JSON-ready summary ``practica sim --json`` prints.
+    """
+    from practica.sim.simulator import Simulator
+
+    spec = _load(world, seed, allow_shell)
+    sim = Simulator(spec, seed=seed)
+    for vehicle in sim.vehicles.values():
+        vehicle.set_twist(*cmd_vel)
+    first_scans: dict[tuple[str, str], object] = {}
+    collided = dict.fromkeys(sim.vehicles, False)
+    steps = int(round(duration / sim.dt))
+    t0 = time.perf_counter()
+    for _ in range(steps):
+        for event in sim.step():
+            first_scans.setdefault((event.vehicle, event.sensor), event)
+        for name, vehicle in sim.vehicles.items():
+            if vehicle.collided:
+                collided[name] = True
+    wall = time.perf_counter() - t0
+    grid = spec.grids[0] if spec.grids else None
+    bounds = spec.map_bounds()
+    vehicles = {}
+    for name, vehicle in sim.vehicles.items():
+        p = vehicle.pose
+        scans = {}
+        for sensor, scanner in vehicle.lasers.items():
+            ev = first_scans.get((name, sensor))
+            scans[sensor] = {
+                "angle_min": scanner.angle_min,
+                "angle_increment": scanner.angle_increment,
+                "range_max": scanner.range_max,
+                "ranges": [float(r) for r in ev.ranges] if ev is not None else [],
+            }
+        vehicles[name] = {"pose": [p.x, p.y, p.yaw], "collided": collided[name], "scans": scans}
+    return {
+        "world": str(spec.path) if spec.path else None,
+        "sim_time": sim.time,
+        "wall_time": wall,
+        "realtime_factor": (sim.time / wall) if wall > 0 else math.inf,
+        "map": None if bounds is None else {
+            "x_min": bounds[0], "x_max": bounds[1], "y_min": bounds[2], "y_max": bounds[3],
+            "resolution": grid.resolution,
+        },
+        "vehicles": vehicles,
+    }
+
+
+def _cmd_sim(args: argparse.Namespace) -> int:
+    if args.ros2 or args.ros1:
+        return _run_as_ros_node(args)
+    if args.duration is None:
+        print("error: give --duration SECONDS (or --ros2 / --ros1 to run as a ROS node)", file=sys.stderr)
+        return 2
+    summary = run_headless(args.world, duration=args.duration, cmd_vel=tuple(args.cmd_vel), seed=args.seed,
+                           allow_shell=args.allow_shell)
+    if args.json:
+        print(json.dumps(summary))
+    else:
+        print(f"{summary['world']}: {summary['sim_time']:.2f} s simulated in {summary['wall_time']:.2f} s "
+              f"({summary['realtime_factor']:.1f}x real time)")
+        for name, v in summary["vehicles"].items():
+            x, y, yaw = v["pose"]
+            print(f"  {name}: x={x:.3f} y={y:.3f} yaw={math.degrees(yaw):.1f} deg"
+                  f"{'  COLLIDED' if v['collided'] else ''}")
+    return 0
+
+
+def _run_as_ros_node(args: argparse.Namespace) -> int:
+    """``practica sim WORLD --ros2|--ros1``: the simulator as a stand-in for mvsim_node."""
+    import practica
+    from practica.sim.node import SimNode
+
+    backend = "ros2" if args.ros2 else "ros1"
+    options = {}
+    if backend == "ros1" and getattr(args, "start_master", False):
+        options["start_master"] = True
+    spec = _load(args.world, args.seed, args.allow_shell)
+    ctx = practica.connect(backend, **options)
+    try:
+        sim = SimNode(spec, context=ctx, seed=args.seed, node_name="mvsim",
+                      realtime_factor=args.realtime_factor)
+        print(f"practica: simulating {args.world} as node /mvsim on {backend} "
+              f"({len(sim.simulator.vehicles)} vehicles). Ctrl-C to stop.", flush=True)
+        if args.duration is not None:
+            ctx.spin_for(args.duration)
+        else:
+            ctx.spin()
+    finally:
+        ctx.shutdown()
+    return 0
+
+
+def _cmd_demo(args: argparse.Namespace) -> int:
+    from practica.demo import run_demo
+
+    out = run_demo(world=args.world, duration=args.duration, output=Path(args.output), gif=args.gif,
+                   seed=args.seed)
+    for path in out:
+        print(f"wrote {path}")
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="practica", description=__doc__.splitlines()[0])
+    sub = p.add_subparsers(dest="command", required=True)
+
+    w = sub.add_parser("worlds", help="list the bundled MVSim worlds")
+    w.set_defaults(func=_cmd_worlds)
+
+    s = sub.add_parser("sim", help="run a world headless, or as a ROS node standing in for mvsim_node")
+    s.add_argument("world", help="a .world.xml path or a bundled world's name (see `practica worlds`)")
+    s.add_argument("--headless", action="store_true", help="no GUI (always the case; kept for MVSim parity)")
+    s.add_argument("--duration", type=float, default=None, help="simulated seconds to run")
+    s.add_argument("--cmd-vel", type=float, nargs=2, default=[0.0, 0.0], metavar=("V", "W"),
+                   help="constant command for every vehicle: linear m/s, angular rad/s")
+    s.add_argument("--seed", type=int, default=None, help="random seed (world expressions and noise)")
+    s.add_argument("--json", action="store_true", help="print one JSON object")
+    s.add_argument("--allow-shell", action="store_true",
+                   help="let the world file run $(shell ...) substitutions (off: worlds are untrusted)")
+    s.add_argument("--ros2", action="store_true", help="publish on ROS 2 as node /mvsim (paced to wall time)")
+    s.add_argument("--ros1", action="store_true", help="publish on ROS 1 as node /mvsim (paced to wall time)")
+    s.add_argument("--start-master", action="store_true", help="with --ros1: start a rosmaster if none answers")
+    s.add_argument("--realtime-factor", type=float, default=1.0, help="with --ros2/--ros1: sim speed vs wall")
+    s.set_defaults(func=_cmd_sim)
+
+    d = sub.add_parser("demo", help="headless demo: a robot drives itself through a world; writes pictures")
+    d.add_argument("--world", default="mvsim_slam")
+    d.add_argument("--duration", type=float, default=60.0, help="simulated seconds")
+    d.add_argument("--output", default="practica-demo", help="output folder")
+    d.add_argument("--gif", action="store_true", help="also write an animated GIF")
+    d.add_argument("--seed", type=int, default=0)
+    d.set_defaults(func=_cmd_demo)
+    return p
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("default")
+            return int(args.func(args) or 0)
+    except WorldFileError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        return 130
+    except Exception as exc:  # a missing ROS install and the like: one line, no traceback
+        from practica.node.errors import BackendUnavailableError
+
+        if isinstance(exc, BackendUnavailableError):
+            print(f"error: {exc}", file=sys.stderr)
+            return 2
+        raise
+
+
+if __name__ == "__main__":
+    sys.exit(main())

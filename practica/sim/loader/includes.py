@@ -1,0 +1,114 @@
+"""``<include>``, ``<if>`` and class-definition resolution (``xml_utils.cpp`` in MVSim).
+
+An included file is read as text, its ``${var}`` / ``${var|default}`` replaced with the including
+scope's variables plus the include's attributes (plus ``MVSIM_CURRENT_FILE_DIRECTORY``), and then
+parsed; it may hold several top-level elements. Paths are relative to the including file.
+Cycles and runaway nesting are errors.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import os
+import re
+from collections.abc import Collection, Iterator
+from pathlib import Path
+
+from .context import MAX_INCLUDE_DEPTH, LoadContext
+from .substitution import SubstitutionError, expand_variables
+from .xml_tree import Node, parse_xml_text, read_text
+
+RETAIN_FOR_VEHICLES = frozenset({"NAME", "PARENT_NAME"})
+
+_TRUE_WORDS = {"y", "Y", "yes", "Yes", "YES", "true", "True", "TRUE", "on", "ON", "On"}
+_STRTOLL = re.compile(r"\s*([+-]?)(0[xX][0-9a-fA-F]+|0[0-7]*|[1-9][0-9]*)")
+
+
+def condition_is_true(text: str) -> bool:
+    """MVSim's ``<if condition>`` truth: yes/true/on words, or a non-zero leading integer."""
+    if text in _TRUE_WORDS:
+        return True
+    m = _STRTOLL.match(text)
+    if not m:
+        return False
+    digits = m.group(2)
+    if digits[:2] in ("0x", "0X"):
+        return int(digits, 16) != 0
+    return int(digits, 8 if digits.startswith("0") else 10) != 0
+
+
+def evaluate_if(node: Node, ctx: LoadContext) -> bool:
+    if "condition" not in node.attrib:
+        raise node.error("XML tag <if> must have a 'condition=\"xxx\"' attribute")
+    return condition_is_true(ctx.parse(node, node.attrib["condition"], what="condition"))
+
+
+def include_path(node: Node, ctx: LoadContext) -> Path:
+    if "file" not in node.attrib:
+        raise node.error("XML tag <include> must have a 'file=\"xxx\"' attribute")
+    path = ctx.resolve_path(node, node.attrib["file"])
+    if not path.is_file():
+        raise node.error(f"included file '{path}' not found")
+    return path
+
+
+@contextlib.contextmanager
+def including(node: Node, ctx: LoadContext, path: Path) -> Iterator[None]:
+    """Mark ``path`` as being included while its content is processed (cycle detection)."""
+    key = Path(os.path.realpath(path))
+    if key in ctx.include_stack:
+        chain = " -> ".join(p.name for p in [*ctx.include_stack, key])
+        raise node.error(f"include cycle: {chain}")
+    if len(ctx.include_stack) >= MAX_INCLUDE_DEPTH:
+        raise node.error(f"includes nested deeper than {MAX_INCLUDE_DEPTH} levels")
+    ctx.include_stack.append(key)
+    try:
+        yield
+    finally:
+        ctx.include_stack.pop()
+
+
+def read_include(node: Node, ctx: LoadContext, path: Path, retain: Collection[str] = ()) -> Node:
+    """Substitute and parse the file of ``<include>`` ``node``; a synthetic root holds its elements."""
+    variables = dict(ctx.variables)
+    for k, v in node.attrib.items():
+        if k != "file":
+            variables[k] = v
+    variables["MVSIM_CURRENT_FILE_DIRECTORY"] = str(path.parent.absolute())
+    text = read_text(path)
+    try:
+        text = expand_variables(text, variables, retain=retain, env_fallback=True)
+    except SubstitutionError as exc:
+        raise node.error(f"while including '{path}': {exc}") from None
+    return parse_xml_text(text, path, multiple_roots=True)
+
+
+def resolve_class(node: Node, ctx: LoadContext, retain: Collection[str] = ()) -> Node:
+    """A copy of a ``vehicle:class`` / ``block:class`` with its includes and ifs solved now.
+
+    MVSim re-serialises the class with includes expanded at definition time; values inside are
+    still substituted later, when an instance is built.
+    """
+    out = Node(node.tag, dict(node.attrib), node.file, node.line, node.text)
+    for child in node.children:
+        out.children.extend(_solve(child, ctx, retain))
+    return out
+
+
+def _solve(node: Node, ctx: LoadContext, retain: Collection[str]) -> list[Node]:
+    if node.tag == "include":
+        path = include_path(node, ctx)
+        with including(node, ctx, path):
+            root = read_include(node, ctx, path, retain)
+            solved: list[Node] = []
+            for c in root.children:
+                solved.extend(_solve(c, ctx, retain))
+        return solved
+    if node.tag == "if":
+        if not evaluate_if(node, ctx):
+            return []
+        solved = []
+        for c in node.children:
+            solved.extend(_solve(c, ctx, retain))
+        return solved
+    return [node.copy()]

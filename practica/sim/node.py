@@ -1,0 +1,344 @@
+"""``SimNode``: the built-in simulator as a node named ``mvsim``, publishing what MVSim's
+``mvsim_node`` publishes (topic names, types, frame ids, QoS and rates from its source).
+
+It is an ordinary practica node, so the same class serves every backend:
+
+- on ``sim`` its tick is a timer of one physics step: the simulation runs as fast as the CPU
+  allows, or paced by the bus's ``realtime_factor``, and is deterministic;
+- on ``ros2`` / ``ros1`` it ticks at MVSim's ``simul_rate`` (100 Hz) and steps the physics to
+  catch up with the wall clock, exactly as ``mvsim_node`` does, which is how ``practica sim
+  WORLD --ros2`` stands in for the real thing.
+
+Per vehicle (prefixed ``<name>/`` when the world has several): ``cmd_vel`` (sub), ``odom``,
+``base_pose_ground_truth``, ``collision``, ``chassis_markers``, ``chassis_polygon``, ``tf``,
+``tf_static``, one LaserScan per laser (topic and frame id = sensor name), and with fake
+localisation ``amcl_pose`` and ``particlecloud``. World-wide: ``simul_map``,
+``simul_map_metadata`` (never prefixed), and ``/tf`` / ``/tf_static``.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import TYPE_CHECKING
+
+from practica.msgs import (
+    Bool,
+    ColorRGBA,
+    Header,
+    LaserScan,
+    MapMetaData,
+    Marker,
+    MarkerArray,
+    OccupancyGrid,
+    Odometry,
+    Point,
+    Point32,
+    Polygon,
+    Pose,
+    PoseArray,
+    PoseWithCovarianceStamped,
+    TFMessage,
+    TransformStamped,
+    Twist,
+    quaternion_from_yaw,
+)
+from practica.node.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+
+from .spec import Pose2D, WorldSpec
+
+if TYPE_CHECKING:
+    from practica.node.context import Context
+    from practica.node.node import Node, Publisher
+
+    from .simulator import ScanEvent, Simulator, Vehicle
+
+log = logging.getLogger("practica.sim.node")
+
+#: mvsim_node's publisher_history_len default
+HISTORY = 50
+#: mvsim_node's period_ms_publish_tf default (odometry, ground truth, TF, markers, collision)
+STATE_PERIOD = 0.020
+#: mvsim_node's simul_rate default: the tick used on wall-clock (ROS) backends
+SIMUL_RATE_HZ = 100.0
+#: MAX_CMD_VEL_AGE_SECONDS in mvsim_node: commands older than this are replaced by zero
+CMD_VEL_TIMEOUT = 1.0
+
+QOS_HISTORY = QoSProfile(depth=HISTORY)
+QOS_LATCHED_1 = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL,
+                           reliability=ReliabilityPolicy.RELIABLE)
+QOS_LATCHED_5 = QoSProfile(depth=5, durability=DurabilityPolicy.TRANSIENT_LOCAL)
+QOS_TF = QoSProfile(depth=100)  # tf2_ros::DynamicBroadcasterQoS
+QOS_TF_STATIC = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL)
+
+
+@dataclass
+class _VehicleIO:
+    """The publishers and command state of one simulated vehicle."""
+
+    vehicle: Vehicle
+    prefix: str
+    odom: Publisher
+    ground_truth: Publisher
+    collision: Publisher
+    markers: Publisher
+    polygon: Publisher
+    tf: Publisher | None
+    tf_static: Publisher | None
+    lasers: dict[str, Publisher]
+    amcl_pose: Publisher | None = None
+    particlecloud: Publisher | None = None
+    last_cmd_time: float = -math.inf
+    cmd_active: bool = False
+    marker_msg: MarkerArray = field(default_factory=MarkerArray)
+
+
+def load_world_spec(world: str | Path | WorldSpec, *, seed: int | None = None,
+                    variables: dict[str, str] | None = None) -> WorldSpec:
+    """A WorldSpec from a spec, a path or a bundled world's name."""
+    if isinstance(world, WorldSpec):
+        return world
+    from practica.sim.loader import load_world
+    from practica.worlds import resolve_world
+
+    return load_world(resolve_world(world), seed=0 if seed is None else seed, variables=variables)
+
+
+class SimNode:
+    """The simulator on the node API. ``sim_node.simulator`` is the physics underneath."""
+
+    def __init__(self, world: str | Path | WorldSpec, *, context: Context, seed: int | None = None,
+                 node_name: str = "mvsim", variables: dict[str, str] | None = None,
+                 do_fake_localization: bool = True, publish_tf: bool = True,
+                 force_vehicle_namespace: bool = False, realtime_factor: float = 1.0,
+                 headless: bool = True):
+        from .simulator import Simulator
+
+        self.world = load_world_spec(world, seed=seed, variables=variables)
+        self.simulator: Simulator = Simulator(self.world, seed=seed)
+        self.context = context
+        self.node: Node = context.create_node(node_name)
+        self.do_fake_localization = do_fake_localization
+        self.publish_tf = publish_tf
+        self.realtime_factor = realtime_factor
+        self._on_sim_bus = context.backend_name == "sim"
+        dt = self.simulator.dt
+        self._state_every = max(1, int(round(STATE_PERIOD / dt)))
+        self._t0_ns = self.node.get_clock().now().nanoseconds
+        self._wall0: float | None = None
+
+        many = len(self.simulator.vehicles) > 1 or force_vehicle_namespace
+        self.io: dict[str, _VehicleIO] = {}
+        for name, vehicle in self.simulator.vehicles.items():
+            self.io[name] = self._make_io(vehicle, f"{name}/" if many else "")
+        self._map_pub = self.node.create_publisher(OccupancyGrid, "simul_map", QOS_LATCHED_1)
+        self._map_meta_pub = self.node.create_publisher(MapMetaData, "simul_map_metadata", QOS_LATCHED_1)
+        self._publish_static()
+        tick = dt if self._on_sim_bus else 1.0 / SIMUL_RATE_HZ
+        self._timer = self.node.create_timer(tick, self._tick)
+
+    # --- set-up ------------------------------------------------------------------------------
+    def _make_io(self, vehicle: Vehicle, prefix: str) -> _VehicleIO:
+        n = self.node
+        io = _VehicleIO(
+            vehicle=vehicle,
+            prefix=prefix,
+            odom=n.create_publisher(Odometry, prefix + "odom", QOS_HISTORY),
+            ground_truth=n.create_publisher(Odometry, prefix + "base_pose_ground_truth", QOS_HISTORY),
+            collision=n.create_publisher(Bool, prefix + "collision", QOS_HISTORY),
+            markers=n.create_publisher(MarkerArray, prefix + "chassis_markers", QOS_LATCHED_5),
+            polygon=n.create_publisher(Polygon, prefix + "chassis_polygon", QOS_LATCHED_1),
+            tf=n.create_publisher(TFMessage, prefix + "tf", QOS_TF) if self.publish_tf else None,
+            tf_static=(n.create_publisher(TFMessage, prefix + "tf_static", QOS_TF_STATIC)
+                       if self.publish_tf else None),
+            lasers={s: n.create_publisher(LaserScan, prefix + s, QOS_HISTORY) for s in vehicle.lasers},
+        )
+        if self.do_fake_localization:
+            io.amcl_pose = n.create_publisher(PoseWithCovarianceStamped, prefix + "amcl_pose", QOS_LATCHED_1)
+            io.particlecloud = n.create_publisher(PoseArray, prefix + "particlecloud", 1)
+        n.create_subscription(Twist, prefix + "cmd_vel", lambda msg, io=io: self._on_cmd_vel(io, msg), 10)
+        io.marker_msg = self._chassis_markers(vehicle)
+        return io
+
+    def _chassis_markers(self, vehicle: Vehicle) -> MarkerArray:
+        """Chassis outline (LINE_STRIP in base_link) plus one box per wheel, as mvsim_node builds."""
+        index = list(self.simulator.vehicles).index(vehicle.name)
+        poly = list(vehicle.spec.dynamics.chassis.footprint)
+        chassis = Marker(
+            header=Header(frame_id="base_link"), ns="mvsim.chassis_shape", id=index,
+            type=Marker.LINE_STRIP, action=0, frame_locked=True,
+            points=[Point(x=float(x), y=float(y)) for x, y in poly + poly[:1]],
+            color=ColorRGBA(r=0.9, g=0.9, b=0.9, a=0.9),
+        )
+        chassis.scale.x, chassis.scale.y, chassis.scale.z = 0.05, 0.05, 0.02
+        markers = [chassis]
+        for i, wheel in enumerate(vehicle.spec.dynamics.wheels):
+            m = Marker(header=Header(frame_id="base_link"), ns=f"mvsim.chassis_shape.wheel{i}",
+                       id=index, type=Marker.CUBE, action=0, frame_locked=True,
+                       color=ColorRGBA(r=0.2, g=0.2, b=0.2, a=1.0))
+            m.pose.position.x, m.pose.position.y = wheel.x, wheel.y
+            m.pose.orientation = quaternion_from_yaw(wheel.yaw)
+            m.scale.x, m.scale.y, m.scale.z = wheel.diameter, wheel.width, wheel.diameter
+            markers.append(m)
+        return MarkerArray(markers=markers)
+
+    def _header(self, frame_id: str) -> Header:
+        return Header(stamp=self.node.get_clock().now().to_msg(), frame_id=frame_id)
+
+    def _publish_static(self) -> None:
+        for io in self.io.values():
+            footprint = io.vehicle.spec.dynamics.chassis.footprint
+            io.polygon.publish(Polygon(points=[Point32(x=float(x), y=float(y)) for x, y in footprint]))
+            io.markers.publish(io.marker_msg)
+            if io.tf_static is not None:
+                tx = TransformStamped(header=self._header("base_link"), child_frame_id="base_footprint")
+                io.tf_static.publish(TFMessage(transforms=[tx]))
+        if self.world.grids:
+            grid = self.world.grids[0]
+            if len(self.world.grids) > 1:
+                log.warning("world has %d occupancy grids; simul_map carries the first (%s)",
+                            len(self.world.grids), grid.source)
+            info = MapMetaData(resolution=float(grid.resolution), width=grid.width, height=grid.height,
+                               map_load_time=self.node.get_clock().now().to_msg())
+            info.origin.position.x, info.origin.position.y = float(grid.x_min), float(grid.y_min)
+            self._map_pub.publish(OccupancyGrid(header=self._header("map"), info=info,
+                                                data=grid.to_ros_data()))
+            self._map_meta_pub.publish(info)
+
+    # --- commands ------------------------------------------------------------------------------
+    def _on_cmd_vel(self, io: _VehicleIO, msg: Twist) -> None:
+        io.last_cmd_time = self.simulator.time
+        io.cmd_active = True
+        io.vehicle.set_twist(msg.linear.x, msg.angular.z)
+
+    # --- stepping ------------------------------------------------------------------------------
+    def _target_time(self) -> float:
+        """Simulated time the physics should have reached at this tick."""
+        if self._on_sim_bus:
+            return (self.node.get_clock().now().nanoseconds - self._t0_ns) * 1e-9
+        now = time.perf_counter()
+        if self._wall0 is None:
+            self._wall0 = now - self.simulator.time / self.realtime_factor
+        target = (now - self._wall0) * self.realtime_factor
+        max_lag = 0.25  # after a stall (debugger, suspended laptop) resume, don't sprint
+        if target - self.simulator.time > max_lag:
+            self._wall0 = now - self.simulator.time / self.realtime_factor
+            target = self.simulator.time + self.simulator.dt
+        return target
+
+    def _tick(self) -> None:
+        sim = self.simulator
+        target = self._target_time()
+        half_dt = 0.5 * sim.dt
+        while sim.time + half_dt <= target:
+            self._watchdog()
+            for event in sim.step():
+                self._publish_scan(event)
+            if sim.step_count % self._state_every == 0:
+                self._publish_state()
+
+    def _watchdog(self) -> None:
+        now = self.simulator.time
+        for io in self.io.values():
+            if io.cmd_active and now - io.last_cmd_time > CMD_VEL_TIMEOUT:
+                io.cmd_active = False
+                io.vehicle.set_twist(0.0, 0.0)
+
+    def _publish_scan(self, event: ScanEvent) -> None:
+        io = self.io[event.vehicle]
+        pub = io.lasers[event.sensor]
+        scanner = io.vehicle.lasers[event.sensor]
+        if io.tf is not None and io.tf.get_subscription_count():
+            sp = scanner.spec.pose
+            tx = TransformStamped(header=self._header("base_link"), child_frame_id=event.sensor)
+            tx.transform.translation.x, tx.transform.translation.y = sp.x, sp.y
+            tx.transform.translation.z = scanner.spec.z
+            tx.transform.rotation = quaternion_from_yaw(sp.yaw)
+            io.tf.publish(TFMessage(transforms=[tx]))
+        if not pub.get_subscription_count():
+            return
+        pub.publish(LaserScan(
+            header=self._header(event.sensor),
+            angle_min=scanner.angle_min, angle_max=scanner.angle_max,
+            angle_increment=scanner.angle_increment, time_increment=0.0,
+            scan_time=scanner.spec.period, range_min=scanner.range_min, range_max=scanner.range_max,
+            ranges=event.ranges,
+        ))
+
+    def _publish_state(self) -> None:
+        for io in self.io.values():
+            v = io.vehicle
+            if io.ground_truth.get_subscription_count() or (io.amcl_pose and io.amcl_pose.get_subscription_count()):
+                gt = ground_truth_message(v.pose, v.twist, self._header("odom"))
+                io.ground_truth.publish(gt)
+                if io.amcl_pose is not None:
+                    amcl = PoseWithCovarianceStamped(header=gt.header)
+                    amcl.pose.pose = gt.pose.pose
+                    io.amcl_pose.publish(amcl)
+            if io.particlecloud is not None and io.particlecloud.get_subscription_count():
+                io.particlecloud.publish(PoseArray(header=self._header("map"), poses=[pose_message(v.pose)]))
+            if io.odom.get_subscription_count():
+                odom = Odometry(header=self._header("odom"), child_frame_id="base_link")
+                odom.pose.pose = pose_message(v.odom_pose)
+                io.odom.publish(odom)
+            if io.tf is not None and io.tf.get_subscription_count():
+                transforms = [transform_message(v.odom_pose, self._header("odom"), "base_link")]
+                if self.do_fake_localization:
+                    transforms.insert(0, TransformStamped(header=self._header("map"), child_frame_id="odom"))
+                io.tf.publish(TFMessage(transforms=transforms))
+            if io.markers.get_subscription_count():
+                io.markers.publish(io.marker_msg)
+            collided = v.collided
+            v.clear_collision()
+            if io.collision.get_subscription_count():
+                io.collision.publish(Bool(data=bool(collided)))
+
+    # --- conveniences for notebooks, tests and the grader ----------------------------------------
+    def vehicle(self, name: str | None = None) -> Vehicle:
+        """A vehicle by name (the only one when the world has one)."""
+        if name is None:
+            if len(self.simulator.vehicles) != 1:
+                raise ValueError(f"world has vehicles {list(self.simulator.vehicles)}: name one")
+            return next(iter(self.simulator.vehicles.values()))
+        return self.simulator.vehicles[name]
+
+    def topic(self, vehicle: str | None, base: str) -> str:
+        """Fully qualified topic of ``base`` (e.g. "cmd_vel") for a vehicle."""
+        io = self.io[vehicle or self.vehicle().name]
+        return "/" + io.prefix + base
+
+    def set_pose(self, pose: Pose2D, vehicle: str | None = None) -> None:
+        self.vehicle(vehicle).set_pose(pose)
+
+    def destroy(self) -> None:
+        self.node.destroy_node()
+
+
+def pose_message(p: Pose2D) -> Pose:
+    pose = Pose()
+    pose.position.x, pose.position.y = float(p.x), float(p.y)
+    pose.orientation = quaternion_from_yaw(float(p.yaw))
+    return pose
+
+
+def ground_truth_message(pose: Pose2D, twist: tuple[float, float, float], header: Header) -> Odometry:
+    """``base_pose_ground_truth``: true pose in "odom", twist in the vehicle frame (base_link)."""
+    msg = Odometry(header=header, child_frame_id="base_link")
+    msg.pose.pose = pose_message(pose)
+    lin, ang = msg.twist.twist.linear, msg.twist.twist.angular
+    lin.x, lin.y, ang.z = float(twist[0]), float(twist[1]), float(twist[2])
+    return msg
+
+
+def transform_message(pose: Pose2D, header: Header, child: str) -> TransformStamped:
+    tx = TransformStamped(header=header, child_frame_id=child)
+    tx.transform.translation.x, tx.transform.translation.y = float(pose.x), float(pose.y)
+    tx.transform.rotation = quaternion_from_yaw(float(pose.yaw))
+    return tx
+
+
+__all__ = ["CMD_VEL_TIMEOUT", "STATE_PERIOD", "SimNode", "ground_truth_message", "load_world_spec",
+           "pose_message"]

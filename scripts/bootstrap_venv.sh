@@ -1,0 +1,41 @@
+#!/usr/bin/env bash
+# Create .venv (or $VENV) with a Python that the ROS 2 wheels support, installing Debian's
+# python3-venv first when the system Python lacks it (fresh Ubuntu images do).
+# Usage: scripts/bootstrap_venv.sh VENV_DIR EXTRAS   e.g. scripts/bootstrap_venv.sh .venv test,ros2
+set -euo pipefail
+venv=${1:-.venv}
+extras=${2:-}
+py=${PYTHON:-python3}
+cd "$(dirname "$0")/.."
+
+if ! command -v "$py" >/dev/null 2>&1; then
+  echo "error: $py not found. Install Python 3.10-3.12 (apt-get install python3 python3-venv)." >&2
+  exit 2
+fi
+ver=$("$py" -c 'import sys; print("%d.%d" % sys.version_info[:2])')
+case "$ver" in
+  3.10|3.11|3.12) ;;
+  *) echo "warning: Python $ver: practica needs >= 3.10; the ROS 2 wheels exist for 3.10-3.12 only." >&2 ;;
+esac
+
+as_root() { if [ "$(id -u)" = 0 ]; then "$@"; elif command -v sudo >/dev/null; then sudo "$@"; else return 1; fi; }
+
+if [ ! -x "$venv/bin/python" ]; then
+  if ! "$py" -m venv "$venv" 2>/dev/null; then
+    rm -rf "$venv"
+    echo "practica: $py has no venv module; installing python3-venv with apt-get" >&2
+    as_root env DEBIAN_FRONTEND=noninteractive apt-get update -qq || true
+    as_root env DEBIAN_FRONTEND=noninteractive apt-get install -y -qq "python${ver}-venv" python3-venv \
+      || { echo "error: could not install python3-venv; run: sudo apt-get install python3-venv" >&2; exit 2; }
+    "$py" -m venv "$venv"
+  fi
+fi
+
+stamp="$venv/.practica-installed-${extras:-base}"
+if [ ! -f "$stamp" ] || [ pyproject.toml -nt "$stamp" ]; then
+  "$venv/bin/python" -m pip install -q --upgrade pip
+  spec="."
+  [ -n "$extras" ] && spec=".[${extras}]"
+  "$venv/bin/python" -m pip install -q -e "$spec"
+  touch "$stamp"
+fi
