@@ -172,7 +172,7 @@ class InProcessBackend(Backend):
             sub = _Subscription(self, node, msg_type, self._topic(topic), callback, qos)
             sub.topic.subscriptions.append(sub)
             for pub in sub.topic.publishers:  # transient-local: late joiners get the last messages
-                if pub.latched and pub.msg_type is msg_type and compatible(pub.qos, qos):
+                if pub.latched and qos.transient_local and pub.msg_type is msg_type and compatible(pub.qos, qos):
                     for msg in pub.latched:
                         sub.queue.append(msg)
                         self._ready.append(sub)
@@ -251,21 +251,26 @@ class InProcessBackend(Backend):
         except Exception as exc:  # noqa: BLE001
             self._fail(f"timer callback of {timer.node.get_fully_qualified_name()}", exc, id(timer))
 
-    def _step(self, deadline_ns: int | None) -> bool:
-        """One executor step: a ready message, else the next timer up to the deadline."""
+    def _step(self, deadline_ns: int | None) -> bool | None:
+        """One executor step: a ready message, else the next timer due by the deadline.
+
+        True: something ran. False: nothing is due up to the deadline (the clock is now there).
+        None: the pacing wait was interrupted (a message arrived from another thread).
+        """
         with self._cond:
             if self._run_one_message():
                 return True
             timer = self._next_timer()
             if timer is not None and (deadline_ns is None or timer.due_ns <= deadline_ns):
                 if not self._pace(timer.due_ns):
-                    return False
+                    return None
                 if self._next_timer() is timer:  # still the first after waiting
                     self._fire(timer)
                 return True
             if deadline_ns is not None and deadline_ns > self._now_ns:
-                if self._pace(deadline_ns):
-                    self._now_ns = deadline_ns
+                if not self._pace(deadline_ns):
+                    return None
+                self._now_ns = deadline_ns
             return False
 
     def spin_once(self, timeout_sec: float | None = None) -> bool:
@@ -275,7 +280,7 @@ class InProcessBackend(Backend):
         deadline = None if timeout_sec is None else self._now_ns + int(round(timeout_sec * 1e9))
         if deadline is None and not self._ready and self._next_timer() is None:
             return False  # nothing can ever happen: don't block forever in simulated time
-        return self._step(deadline)
+        return bool(self._step(deadline))
 
     def spin_until(self, predicate: Callable[[], bool], timeout_sec: float | None) -> bool:
         deadline = None if timeout_sec is None else self._now_ns + int(round(timeout_sec * 1e9))
@@ -289,9 +294,7 @@ class InProcessBackend(Backend):
         while True:
             if predicate():
                 return True
-            if deadline is not None and self._now_ns >= deadline and not self._ready:
-                return False
-            if not step(deadline) and deadline is None and self._next_timer() is None and not self._ready:
+            if step(deadline) is False:
                 return bool(predicate())
 
     def start_background(self, realtime_factor: float | None = 1.0, **_: Any) -> None:
@@ -310,7 +313,7 @@ class InProcessBackend(Backend):
 
     def _background_loop(self) -> None:
         while not self._stop_flag:
-            if not self._step(self._now_ns + 50_000_000):
+            if self._step(self._now_ns + 50_000_000) is False:
                 if not self.realtime_factor and self._next_timer() is None and not self._ready:
                     time.sleep(0.01)
 

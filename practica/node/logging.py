@@ -21,9 +21,21 @@ class _RosFormatter(_logging.Formatter):
         return f"[{level}] [{stamp:.3f}] [{name}]: {record.getMessage()}"
 
 
+class _CurrentStderrHandler(_logging.StreamHandler):
+    """Writes to whatever ``sys.stderr`` is *now* (Jupyter and pytest replace it after import)."""
+
+    @property
+    def stream(self):  # type: ignore[override]
+        return sys.stderr
+
+    @stream.setter
+    def stream(self, _value) -> None:
+        pass
+
+
 def _ensure_handler() -> None:
     if not _ROOT.handlers:
-        handler = _logging.StreamHandler(sys.stderr)
+        handler = _CurrentStderrHandler()
         handler.setFormatter(_RosFormatter())
         _ROOT.addHandler(handler)
         _ROOT.setLevel(_logging.INFO)

@@ -1,0 +1,39 @@
+"""practica's built-in MVSim-compatible simulator."""
+
+from .loader import load_world
+from .spec import (
+    BlockSpec,
+    ChassisSpec,
+    ControllerSpec,
+    DynamicsSpec,
+    FrictionSpec,
+    GridMap,
+    LaserSpec,
+    OdometryNoiseSpec,
+    Pose2D,
+    VehicleSpec,
+    WallSegment,
+    WheelSpec,
+    WorldFileError,
+    WorldSpec,
+    WorldWarning,
+)
+
+__all__ = [
+    "BlockSpec",
+    "ChassisSpec",
+    "ControllerSpec",
+    "DynamicsSpec",
+    "FrictionSpec",
+    "GridMap",
+    "LaserSpec",
+    "OdometryNoiseSpec",
+    "Pose2D",
+    "VehicleSpec",
+    "WallSegment",
+    "WheelSpec",
+    "WorldFileError",
+    "WorldSpec",
+    "WorldWarning",
+    "load_world",
+]

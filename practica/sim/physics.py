@@ -134,7 +134,7 @@ def wall_box(wall: WallSegment) -> list[tuple[float, float]]:
     length = math.hypot(dx, dy)
     h = 0.5 * max(wall.thickness, 1e-3)
     if length < 1e-12:
-        nx, ny, ux, uy = 0.0, h, h, 0.0
+        ny, ux = h, h
         return [(wall.x0 - ux, wall.y0 - ny), (wall.x0 + ux, wall.y0 - ny),
                 (wall.x0 + ux, wall.y0 + ny), (wall.x0 - ux, wall.y0 + ny)]
     nx, ny = -dy / length * h, dx / length * h

@@ -259,7 +259,9 @@ def _segments_ray(ox, oy, c, s, segs, starts, circles, best):
 def _grid_ray(cells, off, w, h, x_min, y_min, res, ox, oy, c, s, t_limit):
     """Exact DDA of one unit ray through one grid; distance to the first occupied cell or inf.
 
-    ``cells[off + row*w + col]`` holds the states; ``t_limit`` is the farthest distance of interest
+    ``cells[off + (row + 1) * (w + 2) + col + 1]`` holds the states: each grid is stored with a
+    one-cell border of *unknown* cells, so a ray leaving the map stops there as a no-hit and the
+    inner loop needs no bounds checks. ``t_limit`` is the farthest distance of interest
     (max_range, or a nearer hit already found elsewhere).
     """
     x_max = x_min + w * res
@@ -295,60 +297,73 @@ def _grid_ray(cells, off, w, h, x_min, y_min, res, ox, oy, c, s, t_limit):
         iy -= 1
     ix = min(max(ix, 0), w - 1)
     iy = min(max(iy, 0), h - 1)
+    pw = w + 2
+    idx = off + (iy + 1) * pw + ix + 1
 
-    state = cells[off + iy * w + ix]
+    state = cells[idx]
     if state == 1:
         return t_in
     if state == 2:
         return np.inf
 
-    # Distances to the next vertical / horizontal cell boundary, always measured from the ray's
-    # origin (no accumulated rounding: the returned distance is exact to a few ulps).
+    # Distance to the next vertical (tx) / horizontal (ty) cell boundary and between boundaries.
     if c > 0.0:
         sx = 1
         tx = (x_min + (ix + 1) * res - ox) / c
+        dtx = res / c
     elif c < 0.0:
         sx = -1
         tx = (x_min + ix * res - ox) / c
+        dtx = -res / c
     else:
         sx = 0
         tx = np.inf
+        dtx = 0.0
     if s > 0.0:
-        sy = 1
+        sy = pw
         ty = (y_min + (iy + 1) * res - oy) / s
+        dty = res / s
     elif s < 0.0:
-        sy = -1
+        sy = -pw
         ty = (y_min + iy * res - oy) / s
+        dty = -res / s
     else:
         sy = 0
         ty = np.inf
+        dty = 0.0
 
+    # Boundaries crossed so far along x and y: the exact distance is recomputed from them at the
+    # hit, so the incremental sums in the loop only decide the order of crossings.
+    nx = 0
+    ny = 0
+    last_x = True
     while True:
         if tx < ty:
             t = tx
-            ix += sx
-            if ix < 0 or ix >= w:
-                return np.inf
-            if sx > 0:
-                tx = (x_min + (ix + 1) * res - ox) / c
-            else:
-                tx = (x_min + ix * res - ox) / c
+            tx += dtx
+            idx += sx
+            nx += 1
+            last_x = True
         else:
             t = ty
-            iy += sy
-            if iy < 0 or iy >= h:
-                return np.inf
-            if sy > 0:
-                ty = (y_min + (iy + 1) * res - oy) / s
-            else:
-                ty = (y_min + iy * res - oy) / s
+            ty += dty
+            idx += sy
+            ny += 1
+            last_x = False
         if t > t_limit:
             return np.inf
-        state = cells[off + iy * w + ix]
-        if state == 1:
-            return t
-        if state == 2:
-            return np.inf
+        state = cells[idx]
+        if state != 0:
+            break
+    if state != 1:
+        return np.inf
+    if last_x:
+        bx = ix + nx if sx > 0 else ix - nx + 1  # index of the vertical boundary just crossed
+        t = (x_min + bx * res - ox) / c
+    else:
+        by = iy + ny if sy > 0 else iy - ny + 1
+        t = (y_min + by * res - oy) / s
+    return t if t <= t_limit else np.inf
 
 
 @njit(cache=True, fastmath=False)
@@ -356,7 +371,8 @@ def _cast_scene(ox, oy, angles, max_range, cells, gfloat, gint, sseg, sstarts, s
                 dseg, dstarts, out):
     """All rays of one scan against every grid, the static and the dynamic segments.
 
-    ``gfloat[g] = x_min, y_min, resolution``; ``gint[g] = width, height, offset into cells``.
+    ``gfloat[g] = x_min, y_min, resolution``; ``gint[g] = width, height, offset into cells``
+    (of the grid stored with its one-cell unknown border).
     Dynamic segments get their bounding circles computed here (they move between calls).
     """
     ndg = len(dstarts) - 1
@@ -429,7 +445,9 @@ class StaticScene:
     def __init__(self, grids: Sequence[GridMap] = (),
                  segments: SegmentSet | np.ndarray | Sequence[np.ndarray] | None = None):
         self.grids = list(grids)
-        states = [grid_cell_states(g).reshape(-1) for g in self.grids]
+        # Each grid gets a border of unknown cells: rays leaving the map stop there (no-hit).
+        states = [np.pad(grid_cell_states(g), 1, constant_values=CELL_UNKNOWN).reshape(-1)
+                  for g in self.grids]
         self._cells = np.ascontiguousarray(np.concatenate(states)) if states else _EMPTY_CELLS
         gf = np.zeros((len(self.grids), 3), dtype=np.float64)
         gi = np.zeros((len(self.grids), 3), dtype=np.int64)
@@ -439,7 +457,7 @@ class StaticScene:
                 raise ValueError(f"grid {g.source or k}: resolution must be > 0, got {g.resolution}")
             gf[k] = (g.x_min, g.y_min, g.resolution)
             gi[k] = (g.width, g.height, off)
-            off += g.width * g.height
+            off += (g.width + 2) * (g.height + 2)
         self._gf = gf if len(self.grids) else _EMPTY_GF
         self._gi = gi if len(self.grids) else _EMPTY_GI
         self.segments = _as_segment_set(segments)

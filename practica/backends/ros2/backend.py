@@ -1,0 +1,1 @@
+class Ros2Backend: pass

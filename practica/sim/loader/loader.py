@@ -1,0 +1,235 @@
+"""``load_world``: an MVSim ``.world.xml`` file -> :class:`~practica.sim.spec.WorldSpec`.
+
+Walks the document as ``World_load_xml.cpp`` does: each top-level element goes to its tag's
+handler; ``include``, ``variable``, ``for`` and ``if`` steer the walk; world parameters
+(``simul_timestep``, ``gravity``...) are read; GUI/visual-only elements are ignored silently;
+things practica does not simulate (other sensors, friction zones, actors, joints, elevation
+maps...) are warned about once by name and skipped. Every problem becomes a WorldFileError naming
+the file (the included one, for included content), the line and the element.
+"""
+
+from __future__ import annotations
+
+import re
+from collections.abc import Mapping
+from pathlib import Path
+
+import numpy as np
+
+from ..spec import WorldFileError, WorldSpec
+from .bodies import build_block, build_vertical_plane, build_walls
+from .context import LoadContext
+from .grids import GridMapError, grid_kind, load_grid
+from .includes import (
+    RETAIN_FOR_VEHICLES,
+    evaluate_if,
+    include_path,
+    including,
+    read_include,
+    resolve_class,
+)
+from .vehicles import build_vehicle
+from .xml_tree import Node, read_xml_file
+
+MAX_FOR_ITERATIONS = 10_000
+
+# World parameters MVSim knows (World.h, otherWorldParams_); the two we use are handled apart.
+OTHER_WORLD_PARAMS = frozenset({
+    "server_address", "b2d_vel_iters", "b2d_pos_iters", "collision_threshold",
+    "joystick_enabled", "save_to_rawlog", "rawlog_odometry_rate", "save_ground_truth_trajectory",
+    "ground_truth_rate", "max_slope_to_collide", "min_slope_to_collide",
+})
+SILENT_TAGS = frozenset({"gui", "lights", "georeference", "marker"})
+SILENT_ELEMENTS = frozenset({"ground_grid", "horizontal_plane", "skybox", "pointcloud"})
+UNSUPPORTED_ELEMENTS = {
+    "elevation_map": "elevation maps (terrain height) are not simulated; the ground is flat",
+    "property_region": "property regions (friction zones) are not simulated; skipped",
+}
+UNSUPPORTED_TAGS = {
+    "joint": "joints between bodies are not simulated; skipped",
+    "actor": "actors (animated people) are not simulated; skipped",
+    "actor:class": "actor classes are not simulated; skipped",
+    "sensor": "sensors not attached to a vehicle are not simulated; skipped",
+}
+_VERSION = re.compile(r"^\s*[+-]?\d+\.[+-]?\d+")
+_LEADING_INT = re.compile(r"^\s*[+-]?\d+")
+
+
+class _WorldLoader:
+    def __init__(self, ctx: LoadContext):
+        self.ctx = ctx
+
+    # -------------------------------------------------------------- walk
+    def walk(self, node: Node) -> None:
+        ctx = self.ctx
+        saved = ctx.variables.get("MVSIM_CURRENT_FILE_DIRECTORY")
+        ctx.variables["MVSIM_CURRENT_FILE_DIRECTORY"] = str(node.file.parent.absolute())
+        try:
+            self._dispatch(node)
+        finally:
+            if saved is not None:
+                ctx.variables["MVSIM_CURRENT_FILE_DIRECTORY"] = saved
+
+    def _dispatch(self, node: Node) -> None:
+        ctx, tag = self.ctx, node.tag
+        if tag == "vehicle":
+            ctx.spec.vehicles.append(build_vehicle(node, ctx))
+        elif tag == "vehicle:class":
+            self._register_class(node, ctx.vehicle_classes, RETAIN_FOR_VEHICLES)
+        elif tag == "block":
+            ctx.spec.blocks.append(build_block(node, ctx))
+        elif tag == "block:class":
+            self._register_class(node, ctx.block_classes, ())
+        elif tag == "element":
+            self._element(node)
+        elif tag == "walls":
+            ctx.spec.walls.extend(build_walls(node, ctx))
+        elif tag == "include":
+            self._include(node)
+        elif tag == "variable":
+            self._variable(node)
+        elif tag == "for":
+            self._for(node)
+        elif tag == "if":
+            if evaluate_if(node, ctx):
+                for child in node.children:
+                    self.walk(child)
+        elif tag == "simul_timestep":
+            ctx.spec.simul_timestep = ctx.number(node, node.text, tag)
+            if ctx.spec.simul_timestep < 0:
+                raise node.error("simul_timestep must be >= 0 (0 = automatic)")
+        elif tag == "gravity":
+            ctx.spec.gravity = ctx.number(node, node.text, tag)
+        elif tag in SILENT_TAGS or tag in OTHER_WORLD_PARAMS:
+            pass
+        elif tag in UNSUPPORTED_TAGS:
+            ctx.warn(tag, f"{node.file}:{node.line}: <{tag}>: {UNSUPPORTED_TAGS[tag]}")
+        else:
+            ctx.warn(tag, f"{node.file}:{node.line}: ignoring unknown XML element <{tag}>")
+
+    # -------------------------------------------------------------- handlers
+    def _register_class(self, node: Node, registry: dict[str, Node], retain: tuple | frozenset) -> None:
+        name = node.attrib.get("name", "").strip()
+        if not name:
+            raise node.error(f"missing mandatory attribute 'name' in <{node.tag}>")
+        registry[name] = resolve_class(node, self.ctx, retain)
+
+    def _include(self, node: Node) -> None:
+        path = include_path(node, self.ctx)
+        with including(node, self.ctx, path):
+            root = read_include(node, self.ctx, path)
+            for child in root.children:
+                self.walk(child)
+
+    def _variable(self, node: Node) -> None:
+        if "name" not in node.attrib:
+            raise node.error("XML tag <variable> must have a 'name=\"xxx\"' attribute")
+        if "value" not in node.attrib:
+            raise node.error("XML tag <variable> must have a 'value=\"xxx\"' attribute")
+        value = self.ctx.parse(node, node.attrib["value"], what="value")
+        self.ctx.variables[node.attrib["name"]] = value
+
+    def _for(self, node: Node) -> None:
+        ctx = self.ctx
+        for key in ("var", "from", "to"):
+            if key not in node.attrib:
+                raise node.error(f"XML tag <for> must have a '{key}=\"xxx\"' attribute")
+        bounds = []
+        for key in ("from", "to"):
+            text = ctx.parse(node, node.attrib[key], what=key)
+            m = _LEADING_INT.match(text)
+            if not m:
+                raise node.error(f"{key}: expected an integer, got '{text.strip()}'")
+            bounds.append(int(m.group(0)))
+        start, stop = bounds
+        if stop - start + 1 > MAX_FOR_ITERATIONS:
+            raise node.error(f"<for> loop of {stop - start + 1} iterations is too long")
+        if not node.children:
+            ctx.warn("for:empty", f"{node.file}:{node.line}: <for> loop has no contents")
+        var = node.attrib["var"]
+        # MVSim runs all iterations for each child in turn (child-major order).
+        for child in node.children:
+            for i in range(start, stop + 1):
+                ctx.variables[var] = str(i)
+                self.walk(child)
+
+    def _element(self, node: Node) -> None:
+        ctx = self.ctx
+        kind = ctx.parse(node, node.attrib.get("class", ""), what="class").strip()
+        if not kind:
+            raise node.error("missing mandatory attribute 'class' in <element>")
+        if kind == "occupancy_grid":
+            self._occupancy_grid(node)
+        elif kind == "vertical_plane":
+            ctx.spec.walls.extend(build_vertical_plane(node, ctx))
+        elif kind in SILENT_ELEMENTS:
+            pass
+        elif kind in UNSUPPORTED_ELEMENTS:
+            ctx.warn(
+                f"element:{kind}",
+                f"{node.file}:{node.line}: <element class=\"{kind}\">: {UNSUPPORTED_ELEMENTS[kind]}",
+            )
+        else:
+            raise node.error(f"unknown world element type '{kind}'")
+
+    def _occupancy_grid(self, node: Node) -> None:
+        ctx = self.ctx
+        file_node = node.find("file")
+        if file_node is None or not file_node.text.strip():
+            raise node.error("<file></file> entry not found inside the occupancy_grid element")
+        text = file_node.text.strip()
+        if re.match(r"^[a-zA-Z][a-zA-Z0-9+.-]*://", text):
+            raise file_node.error(f"remote map files are never downloaded: '{text}'")
+        path = ctx.resolve_path(file_node, text)
+        resolution = ctx.child_number(node, "resolution", 0.10)
+        cx = ctx.child_number(node, "centerpixel_x", -1.0)
+        cy = ctx.child_number(node, "centerpixel_y", -1.0)
+        if grid_kind(path) == "image" and not resolution > 0:
+            raise node.error(f"resolution must be positive, got {resolution}")
+        try:
+            grid = load_grid(path, resolution=resolution, centerpixel_x=cx, centerpixel_y=cy)
+        except GridMapError as exc:
+            raise file_node.error(f"map file '{exc.file}': {exc.message}") from None
+        ctx.spec.grids.append(grid)
+
+
+def load_world(
+    path: str | Path,
+    *,
+    seed: int = 0,
+    variables: Mapping[str, str] | None = None,
+    allow_shell: bool = False,
+) -> WorldSpec:
+    """Load an MVSim world file (or the name of a bundled world) into a WorldSpec.
+
+    ``seed`` drives every ``rand()``/``randn()``/``unifrnd()`` in the file, so the same seed gives
+    the same world. ``variables`` pre-defines ``${...}`` variables (like MVSim's user variables).
+    ``allow_shell`` permits ``$(command)`` substitutions, which run programs: leave it off unless
+    you trust the file. Raises WorldFileError (file, line, element, message) on any problem;
+    approximations and skipped features are reported as WorldWarning and in ``.warnings``.
+    """
+    from ...worlds import resolve_world
+
+    world_path = resolve_world(path)
+    spec = WorldSpec(path=world_path, seed=seed)
+    ctx = LoadContext(
+        root_file=world_path,
+        rng=np.random.default_rng(seed),
+        allow_shell=allow_shell,
+        spec=spec,
+        variables={str(k): str(v) for k, v in (variables or {}).items()},
+    )
+    root = read_xml_file(world_path)
+    if root.tag != "mvsim_world":
+        raise root.error(f"XML root element is '{root.tag}' ('mvsim_world' expected)")
+    version = root.attrib.get("version")
+    if version is not None and not _VERSION.match(version):
+        raise root.error(f"error parsing version attribute '{version}' ('%i.%i' expected)")
+    loader = _WorldLoader(ctx)
+    ctx.include_stack.append(world_path.resolve())
+    try:
+        for child in root.children:
+            loader.walk(child)
+    except RecursionError:
+        raise WorldFileError(world_path, None, None, "world file nested too deeply") from None
+    return spec

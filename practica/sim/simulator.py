@@ -1,0 +1,204 @@
+"""The simulator: a world, its vehicles and lasers, stepped by a deterministic clock.
+
+``Simulator(world, seed=...)`` builds the pymunk space (:mod:`practica.sim.physics`), one
+:class:`~practica.sim.vehicles.Vehicle` per ``VehicleSpec`` and one
+:class:`~practica.sim.laser.LaserScanner` per laser. :meth:`Simulator.step` advances one physics
+step of ``dt = world.physics_timestep()`` seconds:
+
+1. every vehicle runs its controller and applies its wheel forces (or imposed twist);
+2. ``space.step(dt)`` once (contacts, joints, integration);
+3. every vehicle reads its new state, integrates odometry and latches its collision flag;
+4. grid colliders follow the moving objects (rebuilt only after a margin of travel);
+5. the lasers that are due scan, and the scans are returned as :class:`ScanEvent`.
+
+Time is ``step_count * dt`` exactly (an integer counter, no accumulated rounding). A laser with
+period ``T`` scans at the end of the first step (``t = dt``) and then at the end of the first step
+with ``t >= dt + k T`` for k = 1, 2, ...; its stamp is that step's time.
+
+Determinism: a ``numpy.random.SeedSequence(seed)`` is spawned into one child per vehicle (odometry
+multiplier draws) and one per laser, in world order, each feeding its own
+``Generator(PCG64(child))``. Same world, seed and commands give bit-identical poses and scans;
+:meth:`Simulator.reset` rebuilds everything from the same seed.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import NamedTuple
+
+import numpy as np
+
+from .laser import LaserScanner
+from .physics import PhysicsWorld
+from .raycast import SegmentSet, StaticScene
+from .spec import WorldSpec
+from .vehicles import Vehicle
+
+_FAR = 1.0e12  # where a vehicle's own footprint is parked while it scans (never hit)
+
+
+class ScanEvent(NamedTuple):
+    """One laser scan: vehicle and sensor names, stamp (s, sim time), float32 ranges (m)."""
+
+    vehicle: str
+    sensor: str
+    stamp: float
+    ranges: np.ndarray
+
+
+class _LaserSlot:
+    __slots__ = ("vehicle", "vi", "name", "scanner", "period_steps", "next_step", "period", "k")
+
+    def __init__(self, vehicle: Vehicle, vi: int, scanner: LaserScanner, dt: float) -> None:
+        self.vehicle = vehicle
+        self.vi = vi
+        self.name = scanner.spec.name
+        self.scanner = scanner
+        self.period = float(scanner.spec.period)
+        self.k = 0
+        self.next_step = 1
+
+
+class Simulator:
+    """A world in motion. See the module docstring for the step order and timing rules.
+
+    Attributes:
+        world: the spec this simulator was built from.
+        dt: physics step (s).
+        time: simulated time (s) = ``step_count * dt``.
+        vehicles: by name, in world order.
+        scene: static geometry for the lasers (grids, walls, static blocks).
+    """
+
+    def __init__(self, world: WorldSpec, *, seed: int | None = None) -> None:
+        self.world = world
+        self.seed = int(world.seed if seed is None else seed)
+        self.dt = float(world.physics_timestep())
+        if not (self.dt > 0.0 and math.isfinite(self.dt)):
+            raise ValueError(f"physics timestep must be a positive number of seconds, got {self.dt}")
+        self.scene: StaticScene | None = None
+        self._masks = [g.occupied() for g in world.grids]
+        names = [v.name for v in world.vehicles]
+        dup = {n for n in names if names.count(n) > 1}
+        if dup:
+            raise ValueError(f"vehicle names must be unique, repeated: {sorted(dup)}")
+        self.vehicles: dict[str, Vehicle] = {}
+        for i, vs in enumerate(world.vehicles):
+            self.vehicles[vs.name] = Vehicle(vs, index=i, dt=self.dt, gravity=world.gravity)
+        self._build()
+
+    # ------------------------------------------------------------------ building
+    def _build(self) -> None:
+        world = self.world
+        self.step_count = 0
+        self.time = 0.0
+        self.physics = PhysicsWorld(world, self.dt, self._masks)
+        if self.scene is None:  # static geometry never changes: prepare it once
+            groups = self.physics.static_segments
+            self.scene = StaticScene(world.grids,
+                                     SegmentSet.from_groups(groups) if groups else None)
+        vlist = list(self.vehicles.values())
+        ss = np.random.SeedSequence(self.seed)
+        children = ss.spawn(len(vlist) + sum(len(v.spec.lasers) for v in vlist))
+        ci = 0
+        for v in vlist:
+            odo_rng = np.random.Generator(np.random.PCG64(children[ci]))
+            ci += 1
+            v._attach(self.physics.space, self.physics.on_proximity, odo_rng)
+            v._grid_index = self.physics.grids.track(v.radius, v.max_speed * self.dt)
+            self.physics.grids.update(v._grid_index, v._x, v._y)
+        self._slots: list[_LaserSlot] = []
+        for vi, v in enumerate(vlist):
+            v.lasers.clear()
+            v.last_scans.clear()
+            for ls in v.spec.lasers:
+                rng = np.random.Generator(np.random.PCG64(children[ci]))
+                ci += 1
+                scanner = LaserScanner(ls, rng)
+                v.lasers[ls.name] = scanner
+                self._slots.append(_LaserSlot(v, vi, scanner, self.dt))
+        self.physics.update_blocks_grid()
+        # Moving obstacles the lasers see: one culling group per vehicle chassis, then one per
+        # dynamic block; rewritten in place before the scans of a step.
+        groups_dyn = [np.zeros((len(v._edges_local), 4)) for v in vlist]
+        groups_dyn += [np.zeros((len(b.footprint), 4)) for b in self.physics.blocks]
+        self._dyn = SegmentSet.from_groups(groups_dyn) if groups_dyn else SegmentSet.empty()
+        st = self._dyn.starts
+        self._dyn_rows = [(int(st[i]), int(st[i + 1])) for i in range(len(groups_dyn))]
+        self._vlist = vlist
+        self._inv_dt = 1.0 / self.dt
+
+    def reset(self) -> None:
+        """Back to the initial state with the same seed: the same commands replay identically.
+        Vehicle objects are kept (their lasers are new scanners with re-seeded generators)."""
+        self._build()
+        for v in self._vlist:
+            v._warned.clear()
+
+    # ------------------------------------------------------------------ stepping
+    def step(self) -> list[ScanEvent]:
+        """Advance one physics step; returns the scans that became due in it."""
+        dt = self.dt
+        inv_dt = self._inv_dt
+        vlist = self._vlist
+        for v in vlist:
+            v._touching = False
+            v._pre_step(dt, inv_dt)
+        self.physics.space.step(dt)
+        self.step_count += 1
+        n = self.step_count
+        self.time = n * dt
+        grids = self.physics.grids
+        for v in vlist:
+            v._post_step()
+            grids.update(v._grid_index, v._x, v._y)
+        if self.physics.blocks:
+            self.physics.update_blocks_grid()
+        events: list[ScanEvent] = []
+        due = [s for s in self._slots if n >= s.next_step] if self._slots else ()
+        if due:
+            self._refresh_dynamic()
+            t = self.time
+            for slot in due:
+                events.append(self._scan(slot, t))
+                slot.k += 1
+                # first scan at step 1, then the first step at or after dt + k*period
+                slot.next_step = max(n + 1, 1 + math.ceil(slot.k * slot.period / dt - 1e-9))
+        return events
+
+    def run(self, duration: float) -> list[ScanEvent]:
+        """Step for ``duration`` seconds of sim time (rounded to whole steps); all scans."""
+        steps = int(round(float(duration) / self.dt))
+        events: list[ScanEvent] = []
+        step = self.step
+        for _ in range(steps):
+            ev = step()
+            if ev:
+                events.extend(ev)
+        return events
+
+    # ------------------------------------------------------------------ lasers
+    def _refresh_dynamic(self) -> None:
+        segs = self._dyn.segments
+        for v, (a, b) in zip(self._vlist, self._dyn_rows, strict=False):
+            v.edges_world(segs[a:b])
+        nv = len(self._vlist)
+        for blk, (a, b) in zip(self.physics.blocks, self._dyn_rows[nv:], strict=True):
+            pts = blk.footprint_world()
+            segs[a:b, 0:2] = pts
+            segs[a:b, 2:4] = np.roll(pts, -1, axis=0)
+        self._dyn.refresh()
+
+    def _scan(self, slot: _LaserSlot, stamp: float) -> ScanEvent:
+        v = slot.vehicle
+        a, b = self._dyn_rows[slot.vi]
+        segs = self._dyn.segments
+        own = segs[a:b].copy()
+        segs[a:b] = _FAR  # own body is invisible: park its edges far away for this scan
+        self._dyn.refresh()
+        ranges = slot.scanner.scan(self.scene, v._x, v._y, v._th, self._dyn)
+        segs[a:b] = own
+        self._dyn.refresh()
+        ev = ScanEvent(v.name, slot.name, stamp, ranges)
+        v.last_scans[slot.name] = ev
+        return ev

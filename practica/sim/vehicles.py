@@ -1,0 +1,500 @@
+"""Wheeled vehicles as pymunk bodies driven by MVSim's wheel-force model.
+
+One rigid body per vehicle (chassis + wheels, mass and inertia of both, as MVSim's Box2D body),
+pushed every step by one force per wheel computed like MVSim's ``DefaultFriction``:
+
+* each wheel carries ``chassis_mass / n_wheels + wheel_mass`` (its *partial mass*) and can exert
+  at most ``mu * partial_mass * g`` along each of its own axes (friction box, not circle);
+* **lateral**: the force that cancels the wheel's side-slip velocity within one step,
+  ``-v_lat * partial_mass / dt``, capped. (Scaled down when the wheel layout would make the sum of
+  these one-step corrections overshoot in yaw; see :func:`lateral_gain_scale`.)
+* **longitudinal**: the wheel's spin ``omega_w`` is a state. With motor torque ``tau``, shaft
+  damping ``C_damping * omega_w`` and rolling resistance ``C_rr * N * R * tanh(100 omega_w)``,
+  the ground force is the one that makes the wheel roll without slipping this step,
+  ``F = (tau_eff - I_w (v_lon / R - omega_w) / dt) / R``, capped at ``mu N``; the wheel spin then
+  integrates ``I_w d omega_w / dt = tau_eff - R F``. Past the cap the wheel spins (or locks).
+* ``twist_ideal`` controllers instead set the body twist every step and apply no wheel forces
+  (MVSim does the same); contacts still stop the body at obstacles.
+
+Set-points are sanitised before the physics sees them (:meth:`Vehicle.set_twist`): non-finite
+components stop the vehicle, magnitudes beyond :attr:`Vehicle.max_speed` /
+:attr:`Vehicle.max_omega` are clamped, each with a ``RuntimeWarning`` once per vehicle.
+
+The per-step code uses plain Python floats and, where pymunk exposes it, Chipmunk's C accessors
+(about 0.4 us a call instead of 1.7 us through pymunk's Vec2d properties).
+"""
+
+from __future__ import annotations
+
+import math
+import warnings
+
+import numpy as np
+import pymunk
+
+from .controllers import (
+    ACKERMANN_KINDS,
+    DIFFERENTIAL_KINDS,
+    Controller,
+    DriveGeometry,
+    front_wheel_angles,
+    make_controller,
+)
+from .odometry import Odometry, wrap_angle
+from .physics import (
+    CONTACT_CLEARANCE,
+    CT_PROXIMITY_BASE,
+    CT_VEHICLE,
+    convex_parts,
+    polygon_mass_properties,
+    vehicle_filters,
+)
+from .spec import Pose2D, VehicleSpec
+
+try:  # Chipmunk's C API through pymunk's cffi module: same values, 4x cheaper calls.
+    from pymunk._chipmunk_cffi import lib as _cp
+
+    _FAST = all(hasattr(_cp, n) for n in (
+        "cpBodyGetPosition", "cpBodyGetAngle", "cpBodyGetVelocity", "cpBodyGetAngularVelocity",
+        "cpBodySetForce", "cpBodySetTorque", "cpBodySetVelocity", "cpBodySetAngularVelocity"))
+except Exception:  # pragma: no cover - other pymunk builds
+    _cp = None
+    _FAST = False
+
+DEFAULT_DIFF_FOOTPRINT = [(-0.4, -0.5), (0.4, -0.5), (0.6, -0.3), (0.6, 0.3), (0.4, 0.5),
+                          (-0.4, 0.5)]
+"""MVSim's default chassis polygon for differential vehicles (m, CCW)."""
+
+MAX_RAW_TORQUE = 1.0e4
+"""Largest motor torque (N m) a ``raw`` controller accepts; beyond it commands are clamped."""
+
+SPEED_PER_STEP_FRACTION = 0.25
+"""The speed limit lets the chassis travel at most this fraction of its narrowest extent per
+physics step: beyond that a contact can be resolved on the wrong side of a thin wall."""
+
+
+def lateral_gain_scale(mass: float, inertia: float,
+                       wheels: list[tuple[float, float, float, float]]) -> float:
+    """Largest factor <= 1 on the lateral "cancel side-slip in one step" gains that keeps the
+    combined correction from overshooting.
+
+    ``wheels``: (x, y relative to the centre of gravity, mounting yaw, partial mass). The
+    one-step map of the body velocity (vx, vy, w) under the lateral forces is
+    ``q <- (1 - M^-1 sum_i k_i J_i J_i^T) q``; with ``k_i`` = partial mass its largest eigenvalue
+    is 1 for wheels on one axle (deadbeat) but can exceed 1 (oscillation, or divergence above 2)
+    when wheels far from the centre of gravity meet a small yaw inertia.
+    """
+    a = np.zeros((3, 3))
+    for x, y, yaw, k in wheels:
+        # lateral direction of the wheel in the body frame and its lever arm
+        ny_x, ny_y = -math.sin(yaw), math.cos(yaw)
+        j = np.array([ny_x, ny_y, x * ny_y - y * ny_x])
+        a += k * np.outer(j, j)
+    m_inv_sqrt = np.diag([mass ** -0.5, mass ** -0.5, inertia ** -0.5])
+    lam = float(np.linalg.eigvalsh(m_inv_sqrt @ a @ m_inv_sqrt).max())
+    return 1.0 if lam <= 1.0 else 1.0 / lam
+
+
+class Vehicle:
+    """One simulated vehicle: body, wheels, controller, odometry, lasers.
+
+    Poses are in the world frame (m, rad); ``twist`` is (vx, vy) in the vehicle frame (m/s) and
+    omega (rad/s) of the vehicle's reference point, as ``base_pose_ground_truth`` carries it.
+    """
+
+    def __init__(self, spec: VehicleSpec, *, index: int, dt: float, gravity: float) -> None:
+        self.name = spec.name
+        self.spec = spec
+        self.index = index
+        self.dt = float(dt)
+        self.gravity = float(gravity)
+        self.lasers: dict = {}
+        self.last_scans: dict = {}
+        self.collided = False
+        self._touching = False
+        self._warned: set[str] = set()
+        dyn = spec.dynamics
+        self.kind = dyn.kind
+        self.is_ackermann = dyn.kind in ACKERMANN_KINDS
+        if not self.is_ackermann and dyn.kind not in DIFFERENTIAL_KINDS:
+            raise ValueError(f"vehicle {spec.name!r}: unknown dynamics class {dyn.kind!r}; use one "
+                             f"of {sorted(DIFFERENTIAL_KINDS + ACKERMANN_KINDS)}")
+        if not dyn.wheels:
+            raise ValueError(f"vehicle {spec.name!r}: dynamics {dyn.kind!r} has no wheels")
+        self._setup_geometry()
+        self.controller: Controller = make_controller(
+            dyn.kind, dyn.controller.kind, self.geometry, dyn.controller.params)
+        self.odometry: Odometry | None = None
+        self.body: pymunk.Body | None = None
+
+    # ------------------------------------------------------------------ geometry and mass
+    def _setup_geometry(self) -> None:
+        dyn = self.spec.dynamics
+        wheels = dyn.wheels
+        fp = [(float(x), float(y)) for x, y in dyn.chassis.footprint]
+        if len(fp) < 3:
+            if self.is_ackermann:
+                xs = [w.x for w in wheels]
+                ys = [w.y for w in wheels]
+                r = max(w.diameter for w in wheels) * 0.5
+                fp = [(min(xs) - r, min(ys)), (max(xs) + r, min(ys)), (max(xs) + r, max(ys)),
+                      (min(xs) - r, max(ys))]
+            else:
+                fp = list(DEFAULT_DIFF_FOOTPRINT)
+        self.footprint = fp
+        self._fp_local = np.asarray(fp, dtype=np.float64)
+        p = self._fp_local
+        self._edges_local = np.hstack([p, np.roll(p, -1, axis=0)])
+
+        # Mass properties: chassis polygon + wheel boxes (MVSim's fixtures all have mass).
+        m_ch = max(float(dyn.chassis.mass), 1e-3)
+        (ccx, ccy), i_ch = polygon_mass_properties(fp, m_ch)
+        parts = [(m_ch, ccx, ccy, i_ch)]
+        for w in wheels:
+            mw = max(float(w.mass), 1e-4)
+            parts.append((mw, w.x, w.y, mw * (w.diameter ** 2 + w.width ** 2) / 12.0))
+        mass = sum(q[0] for q in parts)
+        cgx = sum(q[0] * q[1] for q in parts) / mass
+        cgy = sum(q[0] * q[2] for q in parts) / mass
+        inertia = sum(q[3] + q[0] * ((q[1] - cgx) ** 2 + (q[2] - cgy) ** 2) for q in parts)
+        self.mass, self.inertia = mass, inertia
+        self.cog = (cgx, cgy)
+
+        # Wheel boxes (vehicle frame) for collision shapes and the bounding radius.
+        self._wheel_boxes = []
+        for w in wheels:
+            c, s = math.cos(w.yaw), math.sin(w.yaw)
+            hx, hy = 0.5 * w.diameter, 0.5 * w.width
+            self._wheel_boxes.append([(w.x + c * ax - s * ay, w.y + s * ax + c * ay)
+                                      for ax, ay in ((-hx, -hy), (hx, -hy), (hx, hy), (-hx, hy))])
+        allpts = fp + [q for box in self._wheel_boxes for q in box]
+        self.radius = max(math.hypot(x, y) for x, y in allpts)
+        xs, ys = [q[0] for q in fp], [q[1] for q in fp]
+        narrow = max(min(max(xs) - min(xs), max(ys) - min(ys)), 0.05)
+        self.max_speed = SPEED_PER_STEP_FRACTION * narrow / self.dt
+        self.max_omega = self.max_speed / max(self.radius, 1e-3)
+
+        # Per-wheel constants for the friction model.
+        fr = self.spec.friction
+        g = self.gravity
+        n_w = len(wheels)
+        self._mu = float(fr.mu)
+        self._c_damp = float(fr.C_damping)
+        partial = [m_ch / n_w + max(float(w.mass), 1e-4) for w in wheels]
+        scale = lateral_gain_scale(
+            mass, inertia, [(w.x - cgx, w.y - cgy, w.yaw, k) for w, k in zip(wheels, partial,
+                                                                          strict=True)])
+        self.lateral_scale = scale
+        self._wc = []  # (px, py, R, 1/R, I, 1/I, max_force, k_lat, rolling_torque)
+        for w, k in zip(wheels, partial, strict=True):
+            r = max(0.5 * float(w.diameter), 1e-3)
+            iyy = max(float(w.mass), 1e-4) * r * r * 0.5
+            normal = k * g
+            self._wc.append((w.x - cgx, w.y - cgy, r, 1.0 / r, iyy, 1.0 / iyy,
+                             self._mu * normal, k * scale, float(fr.C_rr) * normal * r))
+        self._wcos = [math.cos(w.yaw) for w in wheels]
+        self._wsin = [math.sin(w.yaw) for w in wheels]
+        self._mount_yaw = [float(w.yaw) for w in wheels]
+        self._spin = [0.0] * n_w
+
+        if self.is_ackermann:
+            if n_w != 4:
+                raise ValueError(f"vehicle {self.name!r}: Ackermann dynamics needs 4 wheels "
+                                 f"[rear-left, rear-right, front-left, front-right], got {n_w}")
+            rl, rr, fl, fr_ = wheels
+            wb = fl.x - rl.x
+            if wb <= 0:
+                raise ValueError(f"vehicle {self.name!r}: front wheels must be ahead of the rear "
+                                 f"ones (f_wheels_x > 0)")
+            ms = dyn.max_steer_angle if dyn.max_steer_angle is not None else math.radians(30.0)
+            self.geometry = DriveGeometry(n_wheels=4, wheelbase=wb, front=(2, 3),
+                                          front_xy=((fl.x, fl.y), (fr_.x, fr_.y)),
+                                          max_steer=float(ms))
+            self._odo_wheels = (0, 1)
+            self._odo_track = rl.y - rr.y
+            self._odo_y0 = rl.y
+        else:
+            left = [i for i, w in enumerate(wheels) if w.y > 1e-6]
+            right = [i for i, w in enumerate(wheels) if w.y < -1e-6]
+            if not left or not right:
+                raise ValueError(f"vehicle {self.name!r}: a differential vehicle needs wheels on "
+                                 f"both sides (y > 0 and y < 0)")
+            yl = sum(wheels[i].y for i in left) / len(left)
+            yr = sum(wheels[i].y for i in right) / len(right)
+            self.geometry = DriveGeometry(n_wheels=n_w, left=left, right=right, track=yl - yr)
+            self._left, self._right = left, right
+        self._steer = 0.0
+
+    # ------------------------------------------------------------------ building and resetting
+    def _attach(self, space: pymunk.Space, on_touch_register, odometry_rng) -> None:
+        """Create the body and shapes in ``space`` and reset every state to the initial one."""
+        body = pymunk.Body(self.mass, self.inertia)
+        body.center_of_gravity = self.cog
+        solid_f, prox_f = vehicle_filters(self.index + 1)
+        shapes: list[pymunk.Shape] = []
+        outlines = list(convex_parts(self.footprint))
+        hull = pymunk.Poly(None, self.footprint)
+        for box in self._wheel_boxes:  # wheels that stick out of the chassis collide too
+            if any(hull.point_query(q).distance > 1e-6 for q in box):
+                outlines.append(box)
+        ct_prox = CT_PROXIMITY_BASE + self.index
+        for part in outlines:
+            solid = pymunk.Poly(body, part)
+            solid.friction = 0.3
+            solid.elasticity = 0.0
+            solid.collision_type = CT_VEHICLE
+            solid.filter = solid_f
+            prox = pymunk.Poly(body, part, radius=CONTACT_CLEARANCE)
+            prox.sensor = True
+            prox.collision_type = ct_prox
+            prox.filter = prox_f
+            shapes += [solid, prox]
+        space.add(body, *shapes)
+        self.body = body
+        self.shapes = shapes
+        self._cpb = body._body if _FAST else None
+        on_touch_register(ct_prox, self._on_touch)
+
+        p = self.spec.init_pose
+        body.position = (p.x, p.y)
+        body.angle = p.yaw
+        vx, vy, om = (float(v) for v in self.spec.init_vel)
+        cgx, cgy = self.cog
+        c, s = math.cos(p.yaw), math.sin(p.yaw)
+        lx, ly = vx - om * cgy, vy + om * cgx  # COG velocity, vehicle frame
+        body.velocity = (c * lx - s * ly, s * lx + c * ly)
+        body.angular_velocity = om
+        self.controller.reset()
+        self._steer = 0.0
+        self._wcos = [math.cos(a) for a in self._mount_yaw]
+        self._wsin = [math.sin(a) for a in self._mount_yaw]
+        self._spin = [((vx - om * (wc[1] + cgy)) * self._wcos[i]
+                       + (vy + om * (wc[0] + cgx)) * self._wsin[i]) * wc[3]
+                      for i, wc in enumerate(self._wc)]
+        self.collided = False
+        self._touching = False
+        self.odometry = Odometry(self.spec.odometry, p, odometry_rng)
+        self._read_state()
+
+    def _on_touch(self) -> None:
+        self._touching = True
+
+    def _read_state(self) -> None:
+        if self._cpb is not None:
+            b = self._cpb
+            pos = _cp.cpBodyGetPosition(b)
+            vel = _cp.cpBodyGetVelocity(b)
+            self._x, self._y = pos.x, pos.y
+            self._th = _cp.cpBodyGetAngle(b)
+            self._vx, self._vy = vel.x, vel.y
+            self._w = _cp.cpBodyGetAngularVelocity(b)
+        else:
+            body = self.body
+            self._x, self._y = body.position
+            self._th = body.angle
+            self._vx, self._vy = body.velocity
+            self._w = body.angular_velocity
+
+    # ------------------------------------------------------------------ commands
+    def _warn_once(self, key: str, message: str) -> None:
+        if key not in self._warned:
+            self._warned.add(key)
+            warnings.warn(f"vehicle {self.name!r}: {message}", RuntimeWarning, stacklevel=3)
+
+    def set_twist(self, vx: float, omega: float) -> None:
+        """Velocity set-point: ``vx`` m/s forwards, ``omega`` rad/s counter-clockwise.
+
+        Sanitised, because a student's controller will sooner or later divide by zero:
+        a NaN or infinite component makes the command a **stop** (0, 0), the fail-safe choice (a
+        robot that keeps its last command drives on into the wall); ``|vx| > max_speed`` and
+        ``|omega| > max_omega`` are clamped. Each case warns (``RuntimeWarning``) once per vehicle.
+        """
+        vx, omega = float(vx), float(omega)
+        if not (math.isfinite(vx) and math.isfinite(omega)):
+            self._warn_once("nonfinite", f"non-finite cmd_vel ({vx}, {omega}) replaced by a stop "
+                                         "(0, 0)")
+            vx = omega = 0.0
+        if abs(vx) > self.max_speed or abs(omega) > self.max_omega:
+            self._warn_once("clamp", f"cmd_vel ({vx:g} m/s, {omega:g} rad/s) clamped to the "
+                                     f"simulator's limits |v| <= {self.max_speed:.3g} m/s, "
+                                     f"|omega| <= {self.max_omega:.3g} rad/s")
+            vx = max(-self.max_speed, min(self.max_speed, vx))
+            omega = max(-self.max_omega, min(self.max_omega, omega))
+        if not self.controller.accepts_twist:
+            self._warn_once("raw", f"controller {self.controller.kind!r} takes wheel torques, not "
+                                   "twists: use set_raw(); command ignored")
+            return
+        self.controller.set_twist(vx, omega)
+
+    def set_raw(self, left: float, right: float, steer: float = 0.0) -> None:
+        """Motor torques (N m; left/right side, or front-left/front-right for Ackermann) and
+        steering angle (rad) for a ``raw`` controller. Non-finite values become 0; torques are
+        clamped to +-MAX_RAW_TORQUE."""
+        vals = [float(left), float(right), float(steer)]
+        if not all(math.isfinite(v) for v in vals):
+            self._warn_once("nonfinite_raw", "non-finite raw command replaced by zeros")
+            vals = [v if math.isfinite(v) else 0.0 for v in vals]
+        vals[0] = max(-MAX_RAW_TORQUE, min(MAX_RAW_TORQUE, vals[0]))
+        vals[1] = max(-MAX_RAW_TORQUE, min(MAX_RAW_TORQUE, vals[1]))
+        setter = getattr(self.controller, "set_raw", None)
+        if setter is None:
+            self._warn_once("not_raw", f"set_raw() needs a 'raw' controller, this vehicle has "
+                                       f"{self.controller.kind!r}; command ignored")
+            return
+        setter(*vals)
+
+    # ------------------------------------------------------------------ state
+    @property
+    def pose(self) -> Pose2D:
+        """Ground-truth pose in the world frame (m, m, rad in [-pi, pi])."""
+        return Pose2D(self._x, self._y, wrap_angle(self._th))
+
+    @property
+    def twist(self) -> tuple[float, float, float]:
+        """(vx, vy) of the vehicle origin in the vehicle frame (m/s) and omega (rad/s)."""
+        c, s = math.cos(self._th), math.sin(self._th)
+        w = self._w
+        lx = c * self._vx + s * self._vy
+        ly = c * self._vy - s * self._vx
+        cgx, cgy = self.cog
+        return (lx + w * cgy, ly - w * cgx, w)
+
+    @property
+    def odom_pose(self) -> Pose2D:
+        """Noisy odometry pose (world frame, starts at the initial pose)."""
+        return self.odometry.pose()
+
+    @property
+    def in_contact(self) -> bool:
+        """Touching something, or closer than 3 cm, during the last physics step."""
+        return self._touching
+
+    def clear_collision(self) -> None:
+        """Reset the latched :attr:`collided` flag (the node does it after each publish)."""
+        self.collided = self._touching
+
+    @property
+    def steer_angle(self) -> float:
+        """Equivalent steering angle (rad) of an Ackermann vehicle; 0 for differential ones."""
+        return self._steer
+
+    @property
+    def wheel_spins(self) -> list[float]:
+        """Angular speed of each wheel (rad/s, positive rolling forwards)."""
+        return list(self._spin)
+
+    def footprint_world(self) -> np.ndarray:
+        """(K, 2) chassis polygon in the world frame at the current pose (m)."""
+        c, s = math.cos(self._th), math.sin(self._th)
+        p = self._fp_local
+        out = np.empty_like(p)
+        out[:, 0] = self._x + c * p[:, 0] - s * p[:, 1]
+        out[:, 1] = self._y + s * p[:, 0] + c * p[:, 1]
+        return out
+
+    def edges_world(self, out: np.ndarray) -> None:
+        """Write the chassis edges (K, 4: x0, y0, x1, y1, m) in the world frame into ``out``."""
+        c, s = math.cos(self._th), math.sin(self._th)
+        e = self._edges_local
+        x, y = self._x, self._y
+        out[:, 0] = x + c * e[:, 0] - s * e[:, 1]
+        out[:, 1] = y + s * e[:, 0] + c * e[:, 1]
+        out[:, 2] = x + c * e[:, 2] - s * e[:, 3]
+        out[:, 3] = y + s * e[:, 2] + c * e[:, 3]
+
+    # ------------------------------------------------------------------ per-step physics
+    def _odo_velocity(self) -> tuple[float, float]:
+        """(vx, omega) implied by the wheel spins, MVSim's ``getVelocityLocalOdoEstimate``."""
+        spin = self._spin
+        wc = self._wc
+        if self.is_ackermann:
+            i0, i1 = self._odo_wheels
+            v0 = spin[i0] * wc[i0][2]
+            v1 = spin[i1] * wc[i1][2]
+            w = (v1 - v0) / self._odo_track
+            return v0 + w * self._odo_y0, w
+        left, right = self._left, self._right
+        vl = sum(spin[i] * wc[i][2] for i in left) / len(left)
+        vr = sum(spin[i] * wc[i][2] for i in right) / len(right)
+        return 0.5 * (vl + vr), (vr - vl) / self.geometry.track
+
+    def _pre_step(self, dt: float, inv_dt: float) -> None:
+        """Controller, then wheel forces on the body (or the imposed twist), before space.step."""
+        ctrl = self.controller
+        odo_v, odo_w = self._odo_velocity()
+        ctrl.compute(odo_v, odo_w, dt)
+        th = self._th
+        c, s = math.cos(th), math.sin(th)
+        w = self._w
+        wc = self._wc
+        if self.is_ackermann and ctrl.steer != self._steer:
+            self._steer = ctrl.steer
+            al, ar = front_wheel_angles(ctrl.steer, self.geometry)
+            self._wcos[2], self._wsin[2] = math.cos(al), math.sin(al)
+            self._wcos[3], self._wsin[3] = math.cos(ar), math.sin(ar)
+        if ctrl.ideal:
+            v_sp, w_sp = ctrl.v, ctrl.w
+            cgx, cgy = self.cog
+            lx, ly = v_sp - w_sp * cgy, w_sp * cgx
+            vxw, vyw = c * lx - s * ly, s * lx + c * ly
+            if self._cpb is not None:
+                _cp.cpBodySetVelocity(self._cpb, (vxw, vyw))
+                _cp.cpBodySetAngularVelocity(self._cpb, w_sp)
+            else:
+                self.body.velocity = (vxw, vyw)
+                self.body.angular_velocity = w_sp
+            spin = self._spin
+            wcos, wsin = self._wcos, self._wsin
+            for i in range(len(wc)):
+                k = wc[i]
+                spin[i] = (wcos[i] * (lx - w_sp * k[1]) + wsin[i] * (ly + w_sp * k[0])) * k[3]
+            return
+        vcx = c * self._vx + s * self._vy
+        vcy = c * self._vy - s * self._vx
+        torques = ctrl.torques
+        spin = self._spin
+        wcos, wsin = self._wcos, self._wsin
+        c_damp = self._c_damp
+        fx_t = fy_t = tq = 0.0
+        for i in range(len(wc)):
+            px, py, r, inv_r, iyy, inv_i, fmax, k_lat, t_rr = wc[i]
+            cy, sy = wcos[i], wsin[i]
+            ux = vcx - w * py
+            uy = vcy + w * px
+            v_lon = cy * ux + sy * uy
+            v_lat = cy * uy - sy * ux
+            f_lat = -v_lat * k_lat * inv_dt
+            if f_lat > fmax:
+                f_lat = fmax
+            elif f_lat < -fmax:
+                f_lat = -fmax
+            om = spin[i]
+            t_eff = torques[i] - c_damp * om
+            if t_rr > 0.0 and abs(om) > 1e-4:
+                t_eff -= t_rr * math.tanh(om * 100.0)
+            f_lon = (t_eff - iyy * (v_lon * inv_r - om) * inv_dt) * inv_r
+            if f_lon > fmax:
+                f_lon = fmax
+            elif f_lon < -fmax:
+                f_lon = -fmax
+            spin[i] = om + (t_eff - r * f_lon) * inv_i * dt
+            fx = cy * f_lon - sy * f_lat
+            fy = sy * f_lon + cy * f_lat
+            fx_t += fx
+            fy_t += fy
+            tq += px * fy - py * fx
+        fwx = c * fx_t - s * fy_t
+        fwy = s * fx_t + c * fy_t
+        if self._cpb is not None:
+            _cp.cpBodySetForce(self._cpb, (fwx, fwy))
+            _cp.cpBodySetTorque(self._cpb, tq)
+        else:
+            self.body.force = (fwx, fwy)
+            self.body.torque = tq
+
+    def _post_step(self) -> None:
+        """Read the new state once, update the odometry and the latched collision flag."""
+        self._read_state()
+        self.odometry.update(self._x, self._y, self._th)
+        if self._touching:
+            self.collided = True
