@@ -25,11 +25,13 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import os
 import statistics
 import subprocess
 import sys
 import time
 from collections.abc import Callable
+from functools import partial
 from pathlib import Path
 
 import numpy as np
@@ -152,7 +154,8 @@ def main() -> int:
 
     print("practica laser ray casting: wall time per scan, median; numba compilation excluded")
     print(f"(every kernel is warmed up before timing). python {sys.version.split()[0]}, "
-          f"numpy {np.__version__}, numba {__import__('numba').__version__}\n")
+          f"numpy {np.__version__}, numba {__import__('numba').__version__}, "
+          f"{os.cpu_count()} CPUs, load average {os.getloadavg()[0]:.2f} at start\n")
 
     walls = room_walls()
     rng = np.random.default_rng(0)
@@ -168,11 +171,11 @@ def main() -> int:
         for beams in (90, 360, 1440):
             angles = np.linspace(-math.pi, math.pi, beams)
             out = np.empty(beams)
-            t_cast = median_ms(lambda: static_scene.cast(x, y, angles, args.max_range, out=out),
+            t_cast = median_ms(partial(static_scene.cast, x, y, angles, args.max_range, out=out),
                                budget)
             laser = LaserScanner(LaserSpec(fov=2 * math.pi, nrays=beams,
                                            max_range=args.max_range), rng)
-            t_scan = median_ms(lambda: laser.scan(walls_only, x, y, 0.0, moving), budget)
+            t_scan = median_ms(partial(laser.scan, walls_only, x, y, 0.0, moving), budget)
             results[(beams, n_obst)] = t_cast
             rows.append((beams, n_obst, t_cast, t_scan))
 

@@ -303,11 +303,15 @@ def test_culling_never_changes_the_answer():
         rad = rng.uniform(0.1, 0.8, k)
         polys.append(np.c_[cx + rad * np.cos(ang), cy + rad * np.sin(ang)])
     ss = SegmentSet.from_polygons(polys)
-    angles = rng.uniform(-math.pi, math.pi, 2000)
-    for (x, y) in [(0.0, 0.0), (-11.0, 3.0), (4.2, -7.7)]:
-        got = StaticScene(segments=ss).cast(x, y, angles, 25.0)
-        want = brute_segments(x, y, angles, ss.segments, 25.0)
-        np.testing.assert_allclose(got, want, rtol=0, atol=1e-9)
+    angles = rng.uniform(-3 * math.pi, 3 * math.pi, 2000)  # any real angle, not only [-pi, pi)
+    centre = ss.bounds[0, :2]  # inside the first polygon's bounding circle
+    for (x, y) in [(0.0, 0.0), (-11.0, 3.0), (4.2, -7.7), tuple(centre)]:
+        for max_range in (25.0, 3.0):
+            got = StaticScene(segments=ss).cast(x, y, angles, max_range)
+            want = brute_segments(x, y, angles, ss.segments, max_range)
+            np.testing.assert_allclose(got, want, rtol=0, atol=1e-9)
+            dyn = StaticScene().cast(x, y, angles, max_range, dynamic_segments=ss)
+            np.testing.assert_array_equal(dyn, got)
 
 
 def test_grid_and_segments_agree_on_the_same_geometry():

@@ -36,37 +36,44 @@ class _Topic:
         self.publishers: list[_Publisher] = []
         self.subscriptions: list[_Subscription] = []
 
+    def rewire(self) -> None:
+        """Recompute who each publisher delivers to (same type, compatible QoS): done when an
+        endpoint comes or goes, so that publishing is just a loop over a ready list."""
+        for pub in self.publishers:
+            pub.connected = [s for s in self.subscriptions
+                             if s.msg_type is pub.msg_type and compatible(pub.qos, s.qos)]
+
 
 class _Publisher(PublisherImpl):
-    __slots__ = ("bus", "node", "msg_type", "topic", "qos", "latched", "destroyed")
+    __slots__ = ("bus", "node", "msg_type", "topic", "qos", "latched", "destroyed", "connected")
 
     def __init__(self, bus: InProcessBackend, node: Any, msg_type: type, topic: _Topic, qos: QoSProfile):
         self.bus, self.node, self.msg_type, self.topic, self.qos = bus, node, msg_type, topic, qos
         self.latched: deque | None = deque(maxlen=max(qos.depth, 1)) if qos.transient_local else None
         self.destroyed = False
+        self.connected: list[_Subscription] = []
 
     def publish(self, msg: Any) -> None:
         bus = self.bus
         with bus._cond:
             if self.latched is not None:
                 self.latched.append(msg)
-            delivered = False
-            for sub in self.topic.subscriptions:
-                if sub.msg_type is self.msg_type and compatible(self.qos, sub.qos):
-                    sub.queue.append(msg)
-                    bus._ready.append(sub)
-                    delivered = True
-            if delivered and bus._background is not None:
+            ready = bus._ready
+            for sub in self.connected:
+                sub.queue.append(msg)
+                ready.append(sub)
+            if self.connected and bus._background is not None:
                 bus._cond.notify_all()
 
     def get_subscription_count(self) -> int:
-        return sum(1 for s in self.topic.subscriptions if s.msg_type is self.msg_type)
+        return len(self.connected)
 
     def destroy(self) -> None:
         if not self.destroyed:
             self.destroyed = True
             with self.bus._cond:
                 self.topic.publishers.remove(self)
+                self.topic.rewire()
 
 
 class _Subscription(SubscriptionImpl):
@@ -84,6 +91,7 @@ class _Subscription(SubscriptionImpl):
             self.destroyed = True
             with self.bus._cond:
                 self.topic.subscriptions.remove(self)
+                self.topic.rewire()
                 self.queue.clear()
 
 
@@ -165,12 +173,14 @@ class InProcessBackend(Backend):
         with self._cond:
             pub = _Publisher(self, node, msg_type, self._topic(topic), qos)
             pub.topic.publishers.append(pub)
+            pub.topic.rewire()
             return pub
 
     def create_subscription(self, node, msg_type, topic, callback, qos) -> _Subscription:
         with self._cond:
             sub = _Subscription(self, node, msg_type, self._topic(topic), callback, qos)
             sub.topic.subscriptions.append(sub)
+            sub.topic.rewire()
             for pub in sub.topic.publishers:  # transient-local: late joiners get the last messages
                 if pub.latched and qos.transient_local and pub.msg_type is msg_type and compatible(pub.qos, qos):
                     for msg in pub.latched:

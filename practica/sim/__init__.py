@@ -37,3 +37,4 @@ __all__ = [
     "WorldWarning",
     "load_world",
 ]
+from .simulator import ScanEvent, Simulator  # noqa: E402, F401  (appended by the physics core)

@@ -130,6 +130,7 @@ class SimNode:
         self._t0_ns = self.node.get_clock().now().nanoseconds
         self._wall0: float | None = None
 
+        self._commanded = 0  # vehicles whose cmd_vel watchdog is armed
         many = len(self.simulator.vehicles) > 1 or force_vehicle_namespace
         self.io: dict[str, _VehicleIO] = {}
         for name, vehicle in self.simulator.vehicles.items():
@@ -211,7 +212,9 @@ class SimNode:
     # --- commands ------------------------------------------------------------------------------
     def _on_cmd_vel(self, io: _VehicleIO, msg: Twist) -> None:
         io.last_cmd_time = self.simulator.time
-        io.cmd_active = True
+        if not io.cmd_active:
+            io.cmd_active = True
+            self._commanded += 1
         io.vehicle.set_twist(msg.linear.x, msg.angular.z)
 
     # --- stepping ------------------------------------------------------------------------------
@@ -230,21 +233,33 @@ class SimNode:
         return target
 
     def _tick(self) -> None:
+        if self._on_sim_bus:  # the tick *is* one physics step: no catching up to do
+            self._advance()
+            return
         sim = self.simulator
         target = self._target_time()
         half_dt = 0.5 * sim.dt
         while sim.time + half_dt <= target:
+            self._advance()
+
+    def _advance(self) -> None:
+        """One physics step, then what became due: scans, and the 20 ms state messages."""
+        sim = self.simulator
+        if self._commanded:
             self._watchdog()
-            for event in sim.step():
+        events = sim.step()
+        if events:
+            for event in events:
                 self._publish_scan(event)
-            if sim.step_count % self._state_every == 0:
-                self._publish_state()
+        if sim.step_count % self._state_every == 0:
+            self._publish_state()
 
     def _watchdog(self) -> None:
         now = self.simulator.time
         for io in self.io.values():
             if io.cmd_active and now - io.last_cmd_time > CMD_VEL_TIMEOUT:
                 io.cmd_active = False
+                self._commanded -= 1
                 io.vehicle.set_twist(0.0, 0.0)
 
     def _publish_scan(self, event: ScanEvent) -> None:
@@ -269,25 +284,36 @@ class SimNode:
         ))
 
     def _publish_state(self) -> None:
+        """Odometry, ground truth, fake localisation, TF, markers and collision (every 20 ms).
+
+        Messages are only built for topics somebody listens to: at 100x real time, building
+        unheard messages would cost more than the physics.
+        """
+        stamp = self.node.get_clock().now().to_msg()
         for io in self.io.values():
             v = io.vehicle
-            if io.ground_truth.get_subscription_count() or (io.amcl_pose and io.amcl_pose.get_subscription_count()):
-                gt = ground_truth_message(v.pose, v.twist, self._header("odom"))
-                io.ground_truth.publish(gt)
-                if io.amcl_pose is not None:
+            gt_subs = io.ground_truth.get_subscription_count()
+            amcl_subs = io.amcl_pose is not None and io.amcl_pose.get_subscription_count()
+            if gt_subs or amcl_subs:
+                gt = ground_truth_message(v.pose, v.twist, Header(stamp=stamp, frame_id="odom"))
+                if gt_subs:
+                    io.ground_truth.publish(gt)
+                if amcl_subs:
                     amcl = PoseWithCovarianceStamped(header=gt.header)
                     amcl.pose.pose = gt.pose.pose
                     io.amcl_pose.publish(amcl)
             if io.particlecloud is not None and io.particlecloud.get_subscription_count():
-                io.particlecloud.publish(PoseArray(header=self._header("map"), poses=[pose_message(v.pose)]))
+                io.particlecloud.publish(PoseArray(header=Header(stamp=stamp, frame_id="map"),
+                                                   poses=[pose_message(v.pose)]))
             if io.odom.get_subscription_count():
-                odom = Odometry(header=self._header("odom"), child_frame_id="base_link")
+                odom = Odometry(header=Header(stamp=stamp, frame_id="odom"), child_frame_id="base_link")
                 odom.pose.pose = pose_message(v.odom_pose)
                 io.odom.publish(odom)
             if io.tf is not None and io.tf.get_subscription_count():
-                transforms = [transform_message(v.odom_pose, self._header("odom"), "base_link")]
+                transforms = [transform_message(v.odom_pose, Header(stamp=stamp, frame_id="odom"), "base_link")]
                 if self.do_fake_localization:
-                    transforms.insert(0, TransformStamped(header=self._header("map"), child_frame_id="odom"))
+                    transforms.insert(0, TransformStamped(header=Header(stamp=stamp, frame_id="map"),
+                                                          child_frame_id="odom"))
                 io.tf.publish(TFMessage(transforms=transforms))
             if io.markers.get_subscription_count():
                 io.markers.publish(io.marker_msg)

@@ -370,8 +370,8 @@ class PhysicsWorld:
         (cx, cy), moment = polygon_mass_properties(fp, mass)
         body = pymunk.Body(mass, max(moment, 1e-6))
         body.center_of_gravity = (cx, cy)
+        body.angle = block.pose.yaw  # angle first: Chipmunk rotates about the centre of gravity
         body.position = (block.pose.x, block.pose.y)
-        body.angle = block.pose.yaw
         shapes = _block_shapes(body, fp, block, CT_BLOCK)
         radius = max(math.hypot(x, y) for x, y in fp)
         # Ground friction (Coulomb, no stiction spring): velocity-only joints, capped forces.

@@ -18,8 +18,10 @@ Geometry (all in the world frame, SI units: metres and radians):
 * **Segments** are two-sided, zero-thickness edges ``x0, y0, x1, y1``; polygons and thick walls
   are given by their edges (:func:`polygon_edges`, :func:`thick_segment_polygon`). A ray that starts
   on a segment reads 0.0; a ray collinear with a segment hits its nearest point ahead. Segments are
-  culled in groups (one group per polygon) with a bounding circle, so rays only pay for the few
-  obstacles near them. A sensor *inside* a polygon sees that polygon's edges from inside (Box2D,
+  culled in groups (one group per polygon): once per scan every group's bounding circle is binned by
+  the directions from the sensor in which it can be seen (and dropped beyond max_range), and each
+  ray tests only its direction bin's groups, box first, so rays only pay for the few obstacles
+  around them. A sensor *inside* a polygon sees that polygon's edges from inside (Box2D,
   which MVSim uses, would ignore that polygon instead): keep the robot's own footprint out of the
   segments.
 * **Several grids** (a world may hold several ``occupancy_grid`` elements) and the segments are
@@ -125,12 +127,14 @@ class SegmentSet:
     """Segments grouped for culling: usually one group per polygon (obstacle, wall, vehicle).
 
     ``segments`` is (N, 4) float64 ``x0, y0, x1, y1`` in metres; group ``g`` owns rows
-    ``starts[g]:starts[g+1]``; ``circles[g]`` is its bounding circle ``cx, cy, r``. When the
+    ``starts[g]:starts[g+1]``; ``bounds[g]`` is ``cx, cy, r, xmin, ymin, xmax, ymax``: its
+    bounding circle (used to bin groups by direction once per scan) and its axis-aligned bounding
+    box (tested per ray before the group's segments). When the
     segments move (a pushed block, another vehicle), write the new coordinates into ``segments``
     in place and call :meth:`refresh`: nothing is reallocated.
     """
 
-    __slots__ = ("segments", "starts", "circles")
+    __slots__ = ("segments", "starts", "bounds")
 
     def __init__(self, segments: np.ndarray, starts: np.ndarray):
         self.segments = np.ascontiguousarray(segments, dtype=np.float64).reshape(-1, 4)
@@ -138,7 +142,7 @@ class SegmentSet:
         if self.starts.ndim != 1 or len(self.starts) < 1 or self.starts[0] != 0 \
                 or self.starts[-1] != len(self.segments) or np.any(np.diff(self.starts) < 0):
             raise ValueError("starts must rise from 0 to len(segments)")
-        self.circles = np.empty((len(self.starts) - 1, 3), dtype=np.float64)
+        self.bounds = np.empty((len(self.starts) - 1, 7), dtype=np.float64)
         self.refresh()
 
     @classmethod
@@ -166,8 +170,8 @@ class SegmentSet:
         return cls(np.zeros((0, 4)), np.zeros(1, dtype=np.int64))
 
     def refresh(self) -> None:
-        """Recompute the bounding circles after ``segments`` changed in place."""
-        _group_circles(self.segments, self.starts, self.circles)
+        """Recompute the bounds after ``segments`` changed in place."""
+        _group_bounds(self.segments, self.starts, self.bounds)
 
     def __len__(self) -> int:
         return len(self.segments)
@@ -177,14 +181,18 @@ class SegmentSet:
 # Compiled kernels
 # --------------------------------------------------------------------------------------------
 @njit(cache=True, fastmath=False)
-def _group_circles(segs, starts, circles):
-    """Bounding circle (centre of the AABB, radius to its farthest end point) of each group."""
+def _group_bounds(segs, starts, bounds):
+    """Bounding circle (centred on the AABB) and AABB of each group, slightly inflated.
+
+    The inflation (relative 1e-9) keeps a ray that grazes a group's extreme vertex from being
+    culled by rounding.
+    """
     for g in range(len(starts) - 1):
         a, b = starts[g], starts[g + 1]
         if b <= a:
-            circles[g, 0] = 0.0
-            circles[g, 1] = 0.0
-            circles[g, 2] = -1.0  # empty group: culled by every ray
+            bounds[g, :] = 0.0
+            bounds[g, 2] = -1.0  # empty group: culled by every ray
+            bounds[g, 3] = 1.0  # and an empty box (xmin > xmax)
             continue
         xmin = min(segs[a, 0], segs[a, 2])
         xmax = max(segs[a, 0], segs[a, 2])
@@ -201,15 +209,79 @@ def _group_circles(segs, starts, circles):
         for k in range(a, b):
             r2 = max(r2, (segs[k, 0] - cx) ** 2 + (segs[k, 1] - cy) ** 2,
                      (segs[k, 2] - cx) ** 2 + (segs[k, 3] - cy) ** 2)
-        # Slightly inflated so a ray grazing the outermost vertex is never culled by rounding.
-        circles[g, 0] = cx
-        circles[g, 1] = cy
-        circles[g, 2] = math.sqrt(r2) * (1.0 + 1e-9) + 1e-12
+        pad = 1e-9 * (abs(cx) + abs(cy) + math.sqrt(r2)) + 1e-12
+        bounds[g, 0] = cx
+        bounds[g, 1] = cy
+        bounds[g, 2] = math.sqrt(r2) + pad
+        bounds[g, 3] = xmin - pad
+        bounds[g, 4] = ymin - pad
+        bounds[g, 5] = xmax + pad
+        bounds[g, 6] = ymax + pad
+
+
+_NBINS = 256  # angular bins of the per-scan direction index (1.4 degrees each)
+_BIN_SCALE = _NBINS / (2.0 * math.pi)
 
 
 @njit(cache=True, fastmath=False)
-def _ray_segment(ox, oy, c, s, x0, y0, x1, y1):
-    """Distance along the unit ray (ox, oy) + t (c, s), t >= 0, to segment (x0,y0)-(x1,y1); inf if none."""
+def _bin_groups(ox, oy, bounds, max_range, bin_start, bin_items):
+    """Index the groups by the directions from (ox, oy) in which they can be hit.
+
+    Group g can only be hit by rays whose direction lies within asin(r / d) of the direction to
+    its circle's centre (all directions when the origin is inside the circle); groups farther than
+    ``max_range`` are left out. Fills ``bin_start`` (_NBINS + 1) and returns ``bin_items``
+    (grown if needed), CSR style: bin b lists ``bin_items[bin_start[b]:bin_start[b + 1]]``.
+    """
+    ng = bounds.shape[0]
+    lo = np.empty(ng, dtype=np.int64)
+    hi = np.empty(ng, dtype=np.int64)
+    for b in range(_NBINS + 1):
+        bin_start[b] = 0
+    for g in range(ng):
+        r = bounds[g, 2]
+        vx = bounds[g, 0] - ox
+        vy = bounds[g, 1] - oy
+        d = math.sqrt(vx * vx + vy * vy)
+        if r < 0.0 or d - r > max_range:
+            lo[g] = 1
+            hi[g] = 0  # never hit
+            continue
+        if d <= r:
+            lo[g] = 0
+            hi[g] = _NBINS - 1
+        else:
+            phi = math.atan2(vy, vx)
+            alpha = math.asin(r / d) + 1e-9
+            blo = int(math.floor((phi - alpha) * _BIN_SCALE)) - 1  # one bin of margin each side
+            bhi = int(math.floor((phi + alpha) * _BIN_SCALE)) + 1
+            if bhi - blo + 1 >= _NBINS:
+                blo = 0
+                bhi = _NBINS - 1
+            lo[g] = blo
+            hi[g] = bhi
+        for b in range(lo[g], hi[g] + 1):
+            bin_start[b % _NBINS + 1] += 1
+    for b in range(_NBINS):
+        bin_start[b + 1] += bin_start[b]
+    total = bin_start[_NBINS]
+    if len(bin_items) < total:
+        bin_items = np.empty(2 * total, dtype=np.int64)
+    fill = bin_start[:_NBINS].copy()
+    for g in range(ng):
+        for b in range(lo[g], hi[g] + 1):
+            k = b % _NBINS
+            bin_items[fill[k]] = g
+            fill[k] += 1
+    return bin_items
+
+
+@njit(cache=True, fastmath=False)
+def _ray_segment(ox, oy, c, s, x0, y0, x1, y1, best):
+    """Distance t in [0, best) along the unit ray (ox, oy) + t (c, s) to segment (x0,y0)-(x1,y1).
+
+    Returns inf when the segment is missed or is not nearer than ``best``. The tests are done on
+    the numerators first, so the two divisions are only paid for segments that are actually hit.
+    """
     ex = x1 - x0
     ey = y1 - y0
     wx = x0 - ox
@@ -217,11 +289,16 @@ def _ray_segment(ox, oy, c, s, x0, y0, x1, y1):
     denom = c * ey - s * ex  # cross(d, e)
     elen = abs(ex) + abs(ey)
     if abs(denom) > 1e-13 * elen:
-        t = (wx * ey - wy * ex) / denom  # cross(w, e) / cross(d, e)
-        u = (wx * s - wy * c) / denom  # cross(w, d) / cross(d, e)
-        if u >= -_U_EPS and u <= 1.0 + _U_EPS and t >= -1e-12:
-            return max(t, 0.0)
-        return np.inf
+        nt = wx * ey - wy * ex  # t = cross(w, e) / cross(d, e)
+        nu = wx * s - wy * c  # u = cross(w, d) / cross(d, e)
+        if denom < 0.0:
+            denom = -denom
+            nt = -nt
+            nu = -nu
+        if nu < -_U_EPS * denom or nu > (1.0 + _U_EPS) * denom or nt < -1e-12 * denom \
+                or nt >= best * denom:
+            return np.inf
+        return max(nt / denom, 0.0)
     # Parallel (or a zero-length segment): only a collinear segment ahead can be hit, at its
     # nearest point.
     if abs(wx * s - wy * c) > 1e-12 * (1.0 + abs(wx) + abs(wy)):
@@ -236,20 +313,27 @@ def _ray_segment(ox, oy, c, s, x0, y0, x1, y1):
 
 
 @njit(cache=True, fastmath=False)
-def _segments_ray(ox, oy, c, s, segs, starts, circles, best):
-    """Nearest hit (< best) of one ray among grouped segments; returns the new best."""
-    for g in range(len(starts) - 1):
-        r = circles[g, 2]
-        vx = circles[g, 0] - ox
-        vy = circles[g, 1] - oy
-        proj = vx * c + vy * s
-        if proj < -r or proj - r > best:
-            continue  # behind the sensor, or beyond the nearest hit so far
-        perp = vx * s - vy * c
-        if perp * perp > r * r:
-            continue  # the ray's line misses the circle
+def _segments_ray(ox, oy, c, s, ic, is_, segs, starts, bounds, items, i0, i1, best):
+    """Nearest hit (< best) of one ray among the groups ``items[i0:i1]``; returns the new best.
+
+    ``ic``, ``is_`` are 1/c and 1/s (huge but finite when c or s is 0).
+    """
+    for j in range(i0, i1):
+        g = items[j]
+        # ray vs the group's box (slab test)
+        ta = (bounds[g, 3] - ox) * ic
+        tb = (bounds[g, 5] - ox) * ic
+        t_near = min(ta, tb)
+        t_far = max(ta, tb)
+        ta = (bounds[g, 4] - oy) * is_
+        tb = (bounds[g, 6] - oy) * is_
+        t_near = max(t_near, min(ta, tb))
+        t_far = min(t_far, max(ta, tb))
+        if t_far < 0.0 or t_near > t_far or t_near > best:
+            continue
         for k in range(starts[g], starts[g + 1]):
-            t = _ray_segment(ox, oy, c, s, segs[k, 0], segs[k, 1], segs[k, 2], segs[k, 3])
+            t = _ray_segment(ox, oy, c, s, segs[k, 0], segs[k, 1], segs[k, 2], segs[k, 3],
+                               best)
             if t < best:
                 best = t
     return best
@@ -367,18 +451,29 @@ def _grid_ray(cells, off, w, h, x_min, y_min, res, ox, oy, c, s, t_limit):
 
 
 @njit(cache=True, fastmath=False)
-def _cast_scene(ox, oy, angles, max_range, cells, gfloat, gint, sseg, sstarts, scirc,
+def _cast_scene(ox, oy, angles, max_range, cells, gfloat, gint, sseg, sstarts, sbounds,
                 dseg, dstarts, out):
     """All rays of one scan against every grid, the static and the dynamic segments.
 
     ``gfloat[g] = x_min, y_min, resolution``; ``gint[g] = width, height, offset into cells``
-    (of the grid stored with its one-cell unknown border).
-    Dynamic segments get their bounding circles computed here (they move between calls).
+    (of the grid stored with its one-cell unknown border). Dynamic segments get their bounds
+    computed here (they move between calls). Both segment sets are binned by direction once per
+    call, so each ray only meets the groups that lie around its direction.
     """
     ndg = len(dstarts) - 1
-    dcirc = np.empty((max(ndg, 0), 3))
+    dbounds = np.empty((max(ndg, 0), 7))
     if ndg > 0:
-        _group_circles(dseg, dstarts, dcirc)
+        _group_bounds(dseg, dstarts, dbounds)
+    nsg = len(sstarts) - 1
+    s_bin = np.empty(_NBINS + 1, dtype=np.int64)
+    d_bin = np.empty(_NBINS + 1, dtype=np.int64)
+    s_items = np.empty(0, dtype=np.int64)
+    d_items = np.empty(0, dtype=np.int64)
+    if nsg > 0:
+        s_items = _bin_groups(ox, oy, sbounds, max_range, s_bin, np.empty(4 * nsg, np.int64))
+    if ndg > 0:
+        d_items = _bin_groups(ox, oy, dbounds, max_range, d_bin, np.empty(4 * ndg, np.int64))
+    two_pi = 2.0 * math.pi
     ngrids = gfloat.shape[0]
     for i in range(len(angles)):
         a = angles[i]
@@ -390,10 +485,17 @@ def _cast_scene(ox, oy, angles, max_range, cells, gfloat, gint, sseg, sstarts, s
                           gfloat[g, 2], ox, oy, c, s, min(best, max_range))
             if t < best:
                 best = t
-        if len(sseg) > 0:
-            best = _segments_ray(ox, oy, c, s, sseg, sstarts, scirc, min(best, max_range))
-        if ndg > 0:
-            best = _segments_ray(ox, oy, c, s, dseg, dstarts, dcirc, min(best, max_range))
+        if nsg > 0 or ndg > 0:
+            b = int(math.floor((a - two_pi * math.floor(a / two_pi)) * _BIN_SCALE))
+            b = min(max(b, 0), _NBINS - 1)
+            ic = 1.0 / c if c != 0.0 else 1e300
+            is_ = 1.0 / s if s != 0.0 else 1e300
+            if nsg > 0:
+                best = _segments_ray(ox, oy, c, s, ic, is_, sseg, sstarts, sbounds, s_items,
+                                     s_bin[b], s_bin[b + 1], min(best, max_range))
+            if ndg > 0:
+                best = _segments_ray(ox, oy, c, s, ic, is_, dseg, dstarts, dbounds, d_items,
+                                     d_bin[b], d_bin[b + 1], min(best, max_range))
         out[i] = best if best < max_range else max_range
 
 
@@ -514,5 +616,5 @@ class StaticScene:
         dseg, dstarts = self._dynamic(dynamic_segments)
         ss = self.segments
         _cast_scene(float(x), float(y), angles, float(max_range), self._cells, self._gf,
-                    self._gi, ss.segments, ss.starts, ss.circles, dseg, dstarts, out)
+                    self._gi, ss.segments, ss.starts, ss.bounds, dseg, dstarts, out)
         return out

@@ -13,8 +13,9 @@ pushed every step by one force per wheel computed like MVSim's ``DefaultFriction
   the ground force is the one that makes the wheel roll without slipping this step,
   ``F = (tau_eff - I_w (v_lon / R - omega_w) / dt) / R``, capped at ``mu N``; the wheel spin then
   integrates ``I_w d omega_w / dt = tau_eff - R F``. Past the cap the wheel spins (or locks).
-* ``twist_ideal`` controllers instead set the body twist every step and apply no wheel forces
-  (MVSim does the same); contacts still stop the body at obstacles.
+* ``twist_ideal`` controllers instead impose the body twist every step and apply no wheel forces
+  (MVSim does the same). The twist is imposed as the force that reaches it within the step, not by
+  writing the velocity, so that contacts still stop the body at obstacles.
 
 Set-points are sanitised before the physics sees them (:meth:`Vehicle.set_twist`): non-finite
 components stop the vehicle, magnitudes beyond :attr:`Vehicle.max_speed` /
@@ -256,8 +257,8 @@ class Vehicle:
         on_touch_register(ct_prox, self._on_touch)
 
         p = self.spec.init_pose
+        body.angle = p.yaw  # angle first: Chipmunk rotates about the centre of gravity
         body.position = (p.x, p.y)
-        body.angle = p.yaw
         vx, vy, om = (float(v) for v in self.spec.init_vel)
         cgx, cgy = self.cog
         c, s = math.cos(p.yaw), math.sin(p.yaw)
@@ -437,12 +438,18 @@ class Vehicle:
             cgx, cgy = self.cog
             lx, ly = v_sp - w_sp * cgy, w_sp * cgx
             vxw, vyw = c * lx - s * ly, s * lx + c * ly
+            # Reach the set-point twist through the force that gets there in exactly one step:
+            # Chipmunk integrates positions with the *solved* velocity of the previous step, so
+            # writing the velocity directly would move the body before contacts could stop it.
+            m_dt = self.mass * inv_dt
+            fwx, fwy = (vxw - self._vx) * m_dt, (vyw - self._vy) * m_dt
+            tq = (w_sp - w) * self.inertia * inv_dt
             if self._cpb is not None:
-                _cp.cpBodySetVelocity(self._cpb, (vxw, vyw))
-                _cp.cpBodySetAngularVelocity(self._cpb, w_sp)
+                _cp.cpBodySetForce(self._cpb, (fwx, fwy))
+                _cp.cpBodySetTorque(self._cpb, tq)
             else:
-                self.body.velocity = (vxw, vyw)
-                self.body.angular_velocity = w_sp
+                self.body.force = (fwx, fwy)
+                self.body.torque = tq
             spin = self._spin
             wcos, wsin = self._wcos, self._wsin
             for i in range(len(wc)):

@@ -99,8 +99,8 @@ def first(nodes: list[Node], tag: str) -> Node | None:
 _BLOCK_PARAMS = ("mass", "zmin", "zmax", "ground_friction", "lateral_friction", "restitution")
 
 
-def build_block(node: Node, ctx: LoadContext) -> BlockSpec:
-    """A BlockSpec from a ``<block>`` (merged with its ``block:class``)."""
+def build_block(node: Node, ctx: LoadContext) -> BlockSpec | None:
+    """A BlockSpec from a ``<block>`` (merged with its ``block:class``); None if intangible."""
     sources = [node]
     class_name = ""
     if "class" in node.attrib:
@@ -118,18 +118,15 @@ def build_block(node: Node, ctx: LoadContext) -> BlockSpec:
         name = f"block{ctx.block_counter:03d}"
 
     values: dict[str, float] = {}
-    static = False
+    static = intangible = False
     for src in sources:  # instance first, then class: the class overrides (as in MVSim)
         for child in src.children:
             if child.tag in _BLOCK_PARAMS:
                 values[child.tag] = ctx.number(child, child.text, child.tag)
             elif child.tag == "static":
                 static = ctx.boolean(child, child.text, "static")
-            elif child.tag == "intangible" and ctx.boolean(child, child.text, "intangible"):
-                ctx.warn(
-                    "block:intangible",
-                    f"{child.file}:{child.line}: intangible blocks are treated as solid",
-                )
+            elif child.tag == "intangible":
+                intangible = ctx.boolean(child, child.text, "intangible")
 
     footprint = list(DEFAULT_BLOCK_SHAPE)
     geom_z: tuple[float, float] | None = None
@@ -172,6 +169,14 @@ def build_block(node: Node, ctx: LoadContext) -> BlockSpec:
     else:
         raise node.error("missing required XML node <init_pose>x y phi</init_pose>")
 
+    if intangible:
+        # MVSim gives intangible blocks no collision body; they only carry poses/sensors.
+        ctx.warn(
+            "block:intangible",
+            f"{node.file}:{node.line}: intangible blocks (no collision, pose publishing only) "
+            "are not simulated; skipped",
+        )
+        return None
     mass = values.get("mass", 30.0)
     if not mass > 0 and not static:
         raise node.error(f"block mass must be positive, got {mass}")
@@ -192,6 +197,7 @@ def build_block(node: Node, ctx: LoadContext) -> BlockSpec:
 
 
 # --------------------------------------------------------------------------- walls
+
 
 def _parse_matlab_matrix(text: str) -> np.ndarray:
     rows = [r for r in text.strip().strip("[]").split(";") if r.strip()]
@@ -234,8 +240,10 @@ def build_walls(node: Node, ctx: LoadContext) -> list[WallSegment]:
     if len(pts) % 2:
         raise shape.error(f"<walls> points come in pairs (one segment each), got {len(pts)}")
     tf = [
-        (float(transform[0, 0] * x + transform[0, 1] * y + transform[0, 3]),
-         float(transform[1, 0] * x + transform[1, 1] * y + transform[1, 3]))
+        (
+            float(transform[0, 0] * x + transform[0, 1] * y + transform[0, 3]),
+            float(transform[1, 0] * x + transform[1, 1] * y + transform[1, 3]),
+        )
         for x, y in pts
     ]
     segments: list[WallSegment] = []
@@ -261,8 +269,15 @@ def build_walls(node: Node, ctx: LoadContext) -> list[WallSegment]:
 
 def build_vertical_plane(node: Node, ctx: LoadContext) -> list[WallSegment]:
     """Wall segments of one ``vertical_plane`` element (split at doors)."""
-    vals = {"x0": -10.0, "x1": -10.0, "y0": -10.0, "y1": 10.0, "z": 0.0, "height": 3.0,
-            "thickness": 0.02}
+    vals = {
+        "x0": -10.0,
+        "x1": -10.0,
+        "y0": -10.0,
+        "y1": 10.0,
+        "z": 0.0,
+        "height": 3.0,
+        "thickness": 0.02,
+    }
     for child in node.children:
         if child.tag in vals:
             vals[child.tag] = ctx.number(child, child.text, child.tag)
@@ -311,7 +326,9 @@ def build_vertical_plane(node: Node, ctx: LoadContext) -> list[WallSegment]:
     if pos < length:
         spans.append((pos, length))
     for a, b in spans:
-        out.append(WallSegment(
-            x0 + ux * a, y0 + uy * a, x0 + ux * b, y0 + uy * b, vals["thickness"], z0, z1
-        ))
+        out.append(
+            WallSegment(
+                x0 + ux * a, y0 + uy * a, x0 + ux * b, y0 + uy * b, vals["thickness"], z0, z1
+            )
+        )
     return out

@@ -8,6 +8,7 @@ the element the value came from.
 from __future__ import annotations
 
 import math
+import os
 import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -63,7 +64,9 @@ class LoadContext:
     def text_of(self, node: Node, extra: dict[str, str] | None = None) -> str:
         return self.parse(node, node.text, extra).strip()
 
-    def number(self, node: Node, text: str, what: str, extra: dict[str, str] | None = None) -> float:
+    def number(
+        self, node: Node, text: str, what: str, extra: dict[str, str] | None = None
+    ) -> float:
         s = self.parse(node, text, extra, what)
         value = numeric_prefix(s)
         if value is None:
@@ -76,7 +79,9 @@ class LoadContext:
             raise node.error(f"{what}: expected an integer, got '{text.strip()}'")
         return int(value)
 
-    def boolean(self, node: Node, text: str, what: str, extra: dict[str, str] | None = None) -> bool:
+    def boolean(
+        self, node: Node, text: str, what: str, extra: dict[str, str] | None = None
+    ) -> bool:
         s = self.parse(node, text, extra, what).strip().lower()
         if s in ("1", "true"):
             return True
@@ -85,7 +90,11 @@ class LoadContext:
         raise node.error(f"{what}: expected true or false, got '{s}'")
 
     def numbers(
-        self, node: Node, text: str, what: str, counts: tuple[int, ...],
+        self,
+        node: Node,
+        text: str,
+        what: str,
+        counts: tuple[int, ...],
         extra: dict[str, str] | None = None,
     ) -> list[float]:
         """Whitespace-separated numbers as ``sscanf("%lf %lf ...")`` reads them.
@@ -116,7 +125,7 @@ class LoadContext:
     def resolve_path(self, node: Node, text: str) -> Path:
         """A file path relative to the directory of the file ``node`` lives in."""
         p = Path(self.parse(node, text, what="file").strip())
-        return p if p.is_absolute() else (node.file.parent / p)
+        return Path(os.path.normpath(p if p.is_absolute() else (node.file.parent / p)))
 
     def error(self, node: Node, message: str) -> WorldFileError:
         return node.error(message)

@@ -89,7 +89,9 @@ CONSTANTS: dict[str, float] = {
     "false": 0.0,
 }
 
-FUNCTION_NAMES = frozenset([*_PURE_FUNCTIONS, "rand", "unifrnd", "randn"]) - {"_if"} | {"if"}
+FUNCTION_NAMES = frozenset([*_PURE_FUNCTIONS, "rand", "unifrnd", "randn", "randomize"]) - {
+    "_if"
+} | {"if"}
 
 
 def _power(a: float, b: float) -> float:
@@ -232,6 +234,14 @@ class _Evaluator:
         if name == "unifrnd":
             need(2)
             return float(self.rng.uniform(args[0], args[1]))
+        if name == "randomize":
+            # MVSim re-seeds its global generator; we re-seed the load's generator in place.
+            need(1)
+            if not math.isfinite(args[0]):
+                raise ExpressionError("randomize() needs a finite seed")
+            fresh = np.random.default_rng(abs(int(args[0])))
+            self.rng.bit_generator.state = fresh.bit_generator.state
+            return 0.0
         entry = _PURE_FUNCTIONS.get(name)
         if entry is None:
             raise ExpressionError(f"unknown function '{shown}'")
@@ -279,7 +289,7 @@ def format_g(value: float) -> str:
     """Format a number the way C's printf("%g") does (MVSim prints $f{} results so)."""
     if math.isnan(value):
         return "nan" if math.copysign(1.0, value) > 0 else "-nan"
-    return "%g" % value
+    return f"{value:g}"  # same as C printf("%g")
 
 
 _NUMBER_PREFIX = re.compile(

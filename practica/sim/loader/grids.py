@@ -38,6 +38,7 @@ class GridMapError(WorldFileError):
 
 # --------------------------------------------------------------------------- log-odds tables
 
+
 def _build_p2l_table() -> np.ndarray:
     """MRPT's probability -> int8 log-odds table (index = int(p * 127))."""
     j = np.arange(_P2L_TABLE_SIZE + 1, dtype=np.float64)
@@ -80,6 +81,7 @@ def quantize_p_free(p_free: np.ndarray) -> np.ndarray:
 
 
 # --------------------------------------------------------------------------- images
+
 
 def _image_grey(path: Path) -> np.ndarray:
     """Grey level in [0, 1] of an image, row 0 = top; colour uses 0.3 R + 0.59 G + 0.11 B."""
@@ -130,6 +132,7 @@ def grid_from_image(
 
 
 # --------------------------------------------------------------------------- MRPT gridmap
+
 
 def _f32(value: float) -> float:
     """A float32 as the decimal number it was written from (0.08, not 0.0799999982)."""
@@ -183,8 +186,9 @@ def grid_from_mrpt_gridmap(path: Path) -> GridMap:
     nbytes = size_x * size_y * dtype.itemsize
     if len(raw) < off + nbytes:
         raise GridMapError(
-            path, f"truncated gridmap: {size_x} x {size_y} cells need {nbytes} bytes, "
-            f"{len(raw) - off} present"
+            path,
+            f"truncated gridmap: {size_x} x {size_y} cells need {nbytes} bytes, "
+            f"{len(raw) - off} present",
         )
     cells = np.frombuffer(raw, dtype=dtype, count=size_x * size_y, offset=off)
     cells = cells.astype(np.int8 if bits == 8 else np.int16).reshape(size_y, size_x)
@@ -198,6 +202,7 @@ def grid_from_mrpt_gridmap(path: Path) -> GridMap:
 
 
 # --------------------------------------------------------------------------- ROS map_server
+
 
 def grid_from_ros_yaml(path: Path) -> GridMap:
     """A ROS ``map_server`` map (YAML + image) with MVSim/MRPT semantics.
@@ -239,7 +244,8 @@ def grid_from_ros_yaml(path: Path) -> GridMap:
     if len(origin) > 2 and origin[2] != 0.0:
         warnings.warn(
             f"{path}: rotated ROS map origin (yaw={origin[2]}) is not supported; ignoring the yaw",
-            WorldWarning, stacklevel=3,
+            WorldWarning,
+            stacklevel=3,
         )
     img_path = Path(image)
     if not img_path.is_absolute():
@@ -287,6 +293,7 @@ def grid_from_ros_yaml(path: Path) -> GridMap:
 
 
 # --------------------------------------------------------------------------- dispatch + cache
+
 
 def grid_kind(path: Path) -> str:
     """'yaml', 'gridmap' or 'image', by extension (ignoring a trailing .gz), as MVSim decides."""
@@ -339,8 +346,12 @@ def load_grid(
     if kind != "image":
         resolution, centerpixel_x, centerpixel_y = 0.0, 0.0, 0.0  # irrelevant: one cache entry
     g = _load_cached(
-        str(p), st.st_mtime_ns, st.st_size, float(resolution),
-        float(centerpixel_x), float(centerpixel_y),
+        str(p),
+        st.st_mtime_ns,
+        st.st_size,
+        float(resolution),
+        float(centerpixel_x),
+        float(centerpixel_y),
     )
     return GridMap(
         p_free=g.p_free, x_min=g.x_min, y_min=g.y_min, resolution=g.resolution, source=g.source

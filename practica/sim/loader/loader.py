@@ -34,11 +34,21 @@ from .xml_tree import Node, read_xml_file
 MAX_FOR_ITERATIONS = 10_000
 
 # World parameters MVSim knows (World.h, otherWorldParams_); the two we use are handled apart.
-OTHER_WORLD_PARAMS = frozenset({
-    "server_address", "b2d_vel_iters", "b2d_pos_iters", "collision_threshold",
-    "joystick_enabled", "save_to_rawlog", "rawlog_odometry_rate", "save_ground_truth_trajectory",
-    "ground_truth_rate", "max_slope_to_collide", "min_slope_to_collide",
-})
+OTHER_WORLD_PARAMS = frozenset(
+    {
+        "server_address",
+        "b2d_vel_iters",
+        "b2d_pos_iters",
+        "collision_threshold",
+        "joystick_enabled",
+        "save_to_rawlog",
+        "rawlog_odometry_rate",
+        "save_ground_truth_trajectory",
+        "ground_truth_rate",
+        "max_slope_to_collide",
+        "min_slope_to_collide",
+    }
+)
 SILENT_TAGS = frozenset({"gui", "lights", "georeference", "marker"})
 SILENT_ELEMENTS = frozenset({"ground_grid", "horizontal_plane", "skybox", "pointcloud"})
 UNSUPPORTED_ELEMENTS = {
@@ -77,7 +87,9 @@ class _WorldLoader:
         elif tag == "vehicle:class":
             self._register_class(node, ctx.vehicle_classes, RETAIN_FOR_VEHICLES)
         elif tag == "block":
-            ctx.spec.blocks.append(build_block(node, ctx))
+            block = build_block(node, ctx)
+            if block is not None:
+                ctx.spec.blocks.append(block)
         elif tag == "block:class":
             self._register_class(node, ctx.block_classes, ())
         elif tag == "element":
@@ -108,7 +120,9 @@ class _WorldLoader:
             ctx.warn(tag, f"{node.file}:{node.line}: ignoring unknown XML element <{tag}>")
 
     # -------------------------------------------------------------- handlers
-    def _register_class(self, node: Node, registry: dict[str, Node], retain: tuple | frozenset) -> None:
+    def _register_class(
+        self, node: Node, registry: dict[str, Node], retain: tuple | frozenset
+    ) -> None:
         name = node.attrib.get("name", "").strip()
         if not name:
             raise node.error(f"missing mandatory attribute 'name' in <{node.tag}>")
@@ -167,7 +181,7 @@ class _WorldLoader:
         elif kind in UNSUPPORTED_ELEMENTS:
             ctx.warn(
                 f"element:{kind}",
-                f"{node.file}:{node.line}: <element class=\"{kind}\">: {UNSUPPORTED_ELEMENTS[kind]}",
+                f'{node.file}:{node.line}: <element class="{kind}">: {UNSUPPORTED_ELEMENTS[kind]}',
             )
         else:
             raise node.error(f"unknown world element type '{kind}'")

@@ -37,21 +37,40 @@ from .xml_tree import Node
 DIFFERENTIAL_WHEELS: dict[str, list[tuple[str, float, float]]] = {
     "differential": [("l_wheel", 0.0, 0.5), ("r_wheel", 0.0, -0.5)],
     "differential_3_wheels": [
-        ("l_wheel", 0.0, 0.5), ("r_wheel", 0.0, -0.5), ("caster_wheel", 0.5, 0.0)
+        ("l_wheel", 0.0, 0.5),
+        ("r_wheel", 0.0, -0.5),
+        ("caster_wheel", 0.5, 0.0),
     ],
     # MVSim's index order: LR, RR, LF, RF
     "differential_4_wheels": [
-        ("lr_wheel", 0.0, 0.5), ("rr_wheel", 0.0, -0.5), ("lf_wheel", 0.5, 0.5), ("rf_wheel", 0.5, -0.5)
+        ("lr_wheel", 0.0, 0.5),
+        ("rr_wheel", 0.0, -0.5),
+        ("lf_wheel", 0.5, 0.5),
+        ("rf_wheel", 0.5, -0.5),
     ],
 }
-ACKERMANN_WHEELS = [("rl_wheel", 0.0, 0.9), ("rr_wheel", 0.0, -0.9), ("fl_wheel", 1.3, 0.9),
-                    ("fr_wheel", 1.3, -0.9)]
+ACKERMANN_WHEELS = [
+    ("rl_wheel", 0.0, 0.9),
+    ("rr_wheel", 0.0, -0.9),
+    ("fl_wheel", 1.3, 0.9),
+    ("fr_wheel", 1.3, -0.9),
+]
 
 DIFFERENTIAL_CHASSIS: list[Point2] = [
-    (-0.4, -0.5), (-0.4, 0.5), (0.4, 0.5), (0.6, 0.3), (0.6, -0.3), (0.4, -0.5)
+    (-0.4, -0.5),
+    (-0.4, 0.5),
+    (0.4, 0.5),
+    (0.6, 0.3),
+    (0.6, -0.3),
+    (0.4, -0.5),
 ]
 ACKERMANN_CHASSIS: list[Point2] = [
-    (-0.8, -1.0), (-0.8, 1.0), (1.5, 0.9), (1.8, 0.8), (1.8, -0.8), (1.5, -0.9)
+    (-0.8, -1.0),
+    (-0.8, 1.0),
+    (1.5, 0.9),
+    (1.8, 0.8),
+    (1.8, -0.8),
+    (1.5, -0.9),
 ]
 
 CONTROLLERS = {
@@ -62,11 +81,21 @@ CONTROLLERS = {
 # Controller parameters MVSim reads in degrees; stored here in radians (SI) under the same name.
 DEGREE_PARAMS = frozenset({"W", "STEER_ANG", "steer_ang_deg"})
 DRIVETRAIN_PARAMS = (
-    "front_rear_split", "front_rear_bias", "front_left_right_split", "front_left_right_bias",
-    "rear_left_right_split", "rear_left_right_bias",
+    "front_rear_split",
+    "front_rear_bias",
+    "front_left_right_split",
+    "front_left_right_bias",
+    "rear_left_right_split",
+    "rear_left_right_bias",
 )
-DRIVETRAIN_TYPES = ("open_front", "open_rear", "open_4wd", "torsen_front", "torsen_rear",
-                    "torsen_4wd")
+DRIVETRAIN_TYPES = (
+    "open_front",
+    "open_rear",
+    "open_4wd",
+    "torsen_front",
+    "torsen_rear",
+    "torsen_4wd",
+)
 
 
 def _wheel(node: Node | None, ctx: LoadContext, default_x: float, default_y: float) -> WheelSpec:
@@ -169,7 +198,9 @@ def _dynamics(
         extra = {"NAME": vehicle_name}
         for key in ("mass", "zmin", "zmax", "linear_damping", "angular_damping"):
             if key in chassis_node.attrib:
-                value = ctx.number(chassis_node, chassis_node.attrib[key], f"attribute {key}", extra)
+                value = ctx.number(
+                    chassis_node, chassis_node.attrib[key], f"attribute {key}", extra
+                )
                 if key == "mass":
                     chassis.mass = value
                 elif key == "zmin":
@@ -272,12 +303,16 @@ def build_vehicle(node: Node, ctx: LoadContext) -> VehicleSpec:
 
     dynamics = _dynamics(dyn, kind, sources, ctx, name)
 
-    odometry = OdometryNoiseSpec()
+    # MVSim draws every multiplier from N(1, 0.02) and <odometry> overrides the ones it gives.
+    # Without <odometry> the simulator does the drawing (random_std); with it, missing
+    # attributes are drawn here from the load's seeded generator.
+    odometry = OdometryNoiseSpec(random_std=0.02)
     odo = first(sources, "odometry")
     if odo is not None:
-        odometry.x_multiplier = ctx.attr_number(odo, "x_multiplier", 1.0)
-        odometry.y_multiplier = ctx.attr_number(odo, "y_multiplier", 1.0)
-        odometry.yaw_multiplier = ctx.attr_number(odo, "yaw_multiplier", 1.0)
+        odometry.random_std = 0.0
+        for key in ("x_multiplier", "y_multiplier", "yaw_multiplier"):
+            default = float(ctx.rng.normal(1.0, 0.02)) if key not in odo.attrib else 1.0
+            setattr(odometry, key, ctx.attr_number(odo, key, default))
 
     pose_node = first(sources, "init_pose")
     pose3 = first(sources, "init_pose3d")

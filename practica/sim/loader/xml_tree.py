@@ -45,7 +45,11 @@ class Node:
 
     def copy(self) -> Node:
         return Node(
-            self.tag, dict(self.attrib), self.file, self.line, self.text,
+            self.tag,
+            dict(self.attrib),
+            self.file,
+            self.line,
+            self.text,
             [c.copy() for c in self.children],
         )
 
@@ -65,6 +69,52 @@ def parse_xml_text(text: str, file: Path, *, multiple_roots: bool = False) -> No
             body = "\n" * m.group(0).count("\n") + body[m.end() :]
         body = f"<{_WRAPPER}>{body}</{_WRAPPER}>"
 
+    try:
+        return _parse(body, file)
+    except WorldFileError as strict_error:
+        # rapidxml (MVSim's parser) tolerates '<' inside attribute values and closing tags whose
+        # name does not match; bundled worlds rely on that. Retry with those two repaired.
+        repaired = _ATTR_VALUE.sub(lambda m: m.group(0).replace("<", "&lt;"), body)
+        for _ in range(MAX_REPAIRS):
+            try:
+                return _parse(repaired, file)
+            except _TagMismatch as mismatch:
+                fixed = _rename_closing_tag(
+                    repaired, mismatch.line, mismatch.column, mismatch.open_tag
+                )
+                if fixed is None:
+                    break
+                repaired = fixed
+            except WorldFileError:
+                break
+        raise strict_error from None
+
+
+MAX_REPAIRS = 50
+_ATTR_VALUE = re.compile(r"""=\s*("[^"]*"|'[^']*')""")
+_CLOSING = re.compile(r"</\s*[^\s>]*\s*>")
+
+
+class _TagMismatch(WorldFileError):
+    def __init__(self, file: Path, line: int, column: int, open_tag: str, message: str):
+        super().__init__(file, line, open_tag, message)
+        self.column = column
+        self.open_tag = open_tag
+
+
+def _rename_closing_tag(text: str, line: int, column: int, open_tag: str) -> str | None:
+    lines = text.split("\n")
+    if not 1 <= line <= len(lines):
+        return None
+    src = lines[line - 1]
+    m = _CLOSING.search(src, max(0, column - 2))
+    if m is None:
+        return None
+    lines[line - 1] = src[: m.start()] + f"</{open_tag}>" + src[m.end() :]
+    return "\n".join(lines)
+
+
+def _parse(body: str, file: Path) -> Node:
     parser = expat.ParserCreate()
     stack: list[Node] = []
     root: list[Node] = []
@@ -93,8 +143,10 @@ def parse_xml_text(text: str, file: Path, *, multiple_roots: bool = False) -> No
         element = stack[-1].tag if stack else None
         if element == _WRAPPER:
             element = None
-        msg = expat.ErrorString(exc.code)
-        raise WorldFileError(file, exc.lineno, element, f"malformed XML: {msg}") from None
+        msg = f"malformed XML: {expat.ErrorString(exc.code)}"
+        if exc.code == expat.errors.codes[expat.errors.XML_ERROR_TAG_MISMATCH] and element:
+            raise _TagMismatch(file, exc.lineno, exc.offset, element, msg) from None
+        raise WorldFileError(file, exc.lineno, element, msg) from None
     if not root:
         raise WorldFileError(file, None, None, "no XML element found (empty file?)")
     return root[0]

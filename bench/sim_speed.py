@@ -1,0 +1,192 @@
+"""Simulator speed: real-time factors on MVSim's worlds and per-step cost against beams/obstacles.
+
+Run on demand (never in the test suite)::
+
+    .venv/bin/python bench/sim_speed.py [--seconds 20] [--irsim-python /tmp/irsim-venv/bin/python]
+
+Printed figures:
+
+- real-time factor (simulated s / wall s) on mvsim_slam (1 robot, 181-ray lidar at 20 Hz),
+  demo_1robot (Ackermann on uma_campus, 2 lidars) and demo_many_robots (25 robots), both for the
+  bare physics (``Simulator.step``) and for the full node (``SimNode`` on the bus with a client
+  subscribed to the laser and the ground truth, as a student's controller would be);
+- per-step cost (physics step + one scan every step) in a 20 m x 20 m room with 10/100 octagonal
+  pillars and a 90/360/1440-beam lidar; with ``--irsim-python`` the same world is run in ir-sim in
+  the same invocation and the ratio is printed (ir-sim lives in a side venv; it is never a
+  dependency of practica).
+
+MVSim's own C++ build, measured on this machine class: mvsim_slam 10.7x, demo_1robot 7.4x,
+demo_many_robots 0.09x. Those are quoted, not re-measured here (MVSim is not installable from
+the registries this project may use); the ir-sim ratio is measured live.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import statistics
+import subprocess
+import sys
+import time
+import warnings
+from pathlib import Path
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+import practica  # noqa: E402
+from practica.msgs import LaserScan, Odometry  # noqa: E402
+from practica.sim.loader import load_world  # noqa: E402
+from practica.sim.simulator import Simulator  # noqa: E402
+from practica.sim.spec import (  # noqa: E402
+    BlockSpec,
+    ChassisSpec,
+    ControllerSpec,
+    DynamicsSpec,
+    LaserSpec,
+    Pose2D,
+    VehicleSpec,
+    WallSegment,
+    WheelSpec,
+    WorldSpec,
+)
+from practica.worlds import resolve_world  # noqa: E402
+
+MVSIM_CPP_RTF = {"mvsim_slam": 10.7, "demo_1robot": 7.4, "demo_many_robots": 0.09}
+
+
+def rtf_core(world: str, seconds: float) -> float:
+    spec = load_world(resolve_world(world), seed=0)
+    sim = Simulator(spec, seed=0)
+    for v in sim.vehicles.values():
+        v.set_twist(0.5, 0.2)
+    sim.run(0.5)  # warm-up: JIT caches, grid fixtures
+    t0 = time.perf_counter()
+    sim.run(seconds)
+    return seconds / (time.perf_counter() - t0)
+
+
+def rtf_node(world: str, seconds: float) -> float:
+    ctx = practica.connect("sim", world=world, seed=0)
+    try:
+        client = ctx.create_node("client")
+        counts = {"scan": 0, "gt": 0}
+        for name, vehicle in ctx.sim.simulator.vehicles.items():
+            for laser in vehicle.lasers:
+                client.create_subscription(LaserScan, ctx.sim.topic(name, laser),
+                                           lambda m: counts.__setitem__("scan", counts["scan"] + 1), 10)
+            client.create_subscription(Odometry, ctx.sim.topic(name, "base_pose_ground_truth"),
+                                       lambda m: counts.__setitem__("gt", counts["gt"] + 1), 10)
+            vehicle.set_twist(0.5, 0.2)
+        ctx.spin_for(0.5)
+        t0 = time.perf_counter()
+        ctx.spin_for(seconds)
+        wall = time.perf_counter() - t0
+        assert counts["scan"] > 0 and counts["gt"] > 0
+        return seconds / wall
+    finally:
+        ctx.shutdown()
+
+
+def octagon(radius: float) -> list[tuple[float, float]]:
+    return [(radius * math.cos(k * math.pi / 4), radius * math.sin(k * math.pi / 4)) for k in range(8)]
+
+
+def obstacle_world(n_obstacles: int, n_beams: int, *, seed: int = 1) -> WorldSpec:
+    """A 20 x 20 m room, ``n_obstacles`` static octagonal pillars (r = 0.3 m), one robot, a 360-deg
+    lidar with ``n_beams`` beams (10 m range) that scans every physics step."""
+    rng = np.random.default_rng(seed)
+    walls = [WallSegment(0, 0, 20, 0), WallSegment(20, 0, 20, 20), WallSegment(20, 20, 0, 20),
+             WallSegment(0, 20, 0, 0)]
+    blocks = []
+    while len(blocks) < n_obstacles:
+        x, y = rng.uniform(1.0, 19.0, size=2)
+        if math.hypot(x - 10, y - 10) < 1.5:
+            continue
+        blocks.append(BlockSpec(name=f"pillar{len(blocks)}", pose=Pose2D(float(x), float(y), 0.0),
+                                footprint=octagon(0.3), static=True))
+    dt = 0.01
+    laser = LaserSpec(name="laser1", fov=2 * math.pi, nrays=n_beams, max_range=10.0, period=dt,
+                      range_std_noise=0.0, angle_std_noise=0.0)
+    robot = VehicleSpec(
+        name="r1", init_pose=Pose2D(10.0, 10.0, 0.0),
+        dynamics=DynamicsSpec(kind="differential",
+                              wheels=[WheelSpec(0.0, 0.25), WheelSpec(0.0, -0.25)],
+                              chassis=ChassisSpec(mass=15.0, footprint=[(-0.3, -0.2), (0.3, -0.2), (0.3, 0.2), (-0.3, 0.2)]),
+                              controller=ControllerSpec("twist_ideal")),
+        lasers=[laser])
+    return WorldSpec(path=None, simul_timestep=dt, walls=walls, blocks=blocks, vehicles=[robot])
+
+
+def step_cost_ms(n_obstacles: int, n_beams: int, steps: int = 2000) -> float:
+    sim = Simulator(obstacle_world(n_obstacles, n_beams), seed=0)
+    sim.vehicles["r1"].set_twist(0.3, 0.4)
+    for _ in range(50):
+        sim.step()
+    samples = []
+    for _ in range(5):
+        t0 = time.perf_counter()
+        for _ in range(steps // 5):
+            sim.step()
+        samples.append((time.perf_counter() - t0) / (steps // 5) * 1e3)
+    return statistics.median(samples)
+
+
+def irsim_step_ms(python: str, n_obstacles: int, n_beams: int) -> float | None:
+    script = Path(__file__).with_name("irsim_obstacles.py")
+    try:
+        out = subprocess.run([python, str(script), "--obstacles", str(n_obstacles), "--beams", str(n_beams),
+                              "--json"], capture_output=True, text=True, timeout=600, check=True)
+    except (OSError, subprocess.SubprocessError) as exc:
+        print(f"  ir-sim run failed: {exc}", file=sys.stderr)
+        return None
+    for line in reversed(out.stdout.strip().splitlines()):
+        try:
+            data = json.loads(line)
+        except ValueError:
+            continue
+        for key in ("step_ms", "per_step_ms", "ms_per_step"):
+            if key in data:
+                return float(data[key])
+    return None
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--seconds", type=float, default=20.0, help="simulated seconds per RTF measurement")
+    ap.add_argument("--irsim-python", default=None, help="interpreter of a side venv with ir-sim installed")
+    args = ap.parse_args()
+    warnings.simplefilter("ignore")
+
+    print("Real-time factor (simulated s / wall s; higher is faster)")
+    print(f"{'world':<20}{'physics':>10}{'full node':>11}{'MVSim C++':>11}{'node/MVSim':>12}")
+    for world, secs in (("mvsim_slam", args.seconds), ("demo_1robot", args.seconds / 2),
+                        ("demo_many_robots", args.seconds / 4)):
+        core = rtf_core(world, secs)
+        node = rtf_node(world, secs)
+        ref = MVSIM_CPP_RTF[world]
+        print(f"{world:<20}{core:>9.1f}x{node:>10.1f}x{ref:>10.2f}x{node / ref:>11.1f}x")
+
+    print("\nPer-step cost, physics + one 360-deg scan per step (ms, median of 5 batches)")
+    header = f"{'obstacles':>9}{'beams':>7}{'practica':>10}"
+    if args.irsim_python:
+        header += f"{'ir-sim':>9}{'ir-sim/practica':>17}"
+    print(header)
+    for n_obs in (10, 100):
+        for beams in (90, 360, 1440):
+            ours = step_cost_ms(n_obs, beams)
+            line = f"{n_obs:>9}{beams:>7}{ours:>10.3f}"
+            if args.irsim_python:
+                theirs = irsim_step_ms(args.irsim_python, n_obs, beams)
+                if theirs is None:
+                    line += f"{'n/a':>9}{'':>17}"
+                else:
+                    line += f"{theirs:>9.3f}{theirs / ours:>16.1f}x"
+            print(line)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
