@@ -118,7 +118,7 @@ class Peer:
         threading.Thread(target=self._read, daemon=True).start()
         first = self.next_line(ready_timeout)
         if first != "READY":
-            self.kill()
+            self.stop()
             raise RuntimeError(f"peer {args} did not start: {first!r}; stderr: {self.proc.stderr.read()[-2000:]}")
 
     def _read(self) -> None:
@@ -141,15 +141,25 @@ class Peer:
         return None
 
     def kill(self) -> None:
+        """SIGKILL: the node dies without unregistering, as a crashed ROS 1 node does."""
         if self.proc.poll() is None:
             os.killpg(self.proc.pid, signal.SIGKILL)
         self.proc.wait(5)
+
+    def stop(self) -> None:
+        """Ctrl-C: rospy unregisters from the master before exiting (SIGKILL after 5 s)."""
+        if self.proc.poll() is None:
+            os.killpg(self.proc.pid, signal.SIGINT)
+            try:
+                self.proc.wait(5)
+            except subprocess.TimeoutExpired:
+                self.kill()
 
     def __enter__(self) -> Peer:
         return self
 
     def __exit__(self, *exc) -> None:
-        self.kill()
+        self.stop()
 
 
 @pytest.fixture
@@ -164,4 +174,4 @@ def peer(ros_master: str):
 
     yield start
     for p in started:
-        p.kill()
+        p.stop()

@@ -33,7 +33,7 @@ def say(*words: object) -> None:
 
 def main(argv: list[str]) -> None:
     mode = argv[0]
-    rospy.init_node("peer", disable_signals=True)
+    rospy.init_node("peer")  # rospy handles Ctrl-C: unregisters, then exits
     if mode == "listen":
         rospy.Subscriber(argv[1], Twist, lambda m: say("twist", m.linear.x, m.angular.z), tcp_nodelay=True)
         say("READY")

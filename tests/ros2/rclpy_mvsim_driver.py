@@ -63,7 +63,7 @@ def main() -> None:
     report("start")
     spin_for(drive_s, send=True)
     report("driven")
-    spin_for(1.5, send=False)  # watchdog fires 1 s after the last command
+    spin_for(3.0, send=False)  # watchdog fires 1 s after the last command, then the robot brakes
     report("stopped")
     spin_for(1.0, send=False)
     report("still")

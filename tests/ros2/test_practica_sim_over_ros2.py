@@ -28,7 +28,9 @@ def test_plain_rclpy_client_drives_practica_sim_and_the_watchdog_stops_it(spawn)
     moved = math.hypot(driven[0] - start[0], driven[1] - start[1])
     assert 0.5 < moved < 1.3, moved  # 0.5 m/s for 2 s, minus the PID's spin-up
     assert driven[4] > 0.3  # ground truth twist: moving forward in base_link
+    # the last command holds for MVSim's 1 s watchdog, then it is zeroed and the robot stops
+    assert math.hypot(stopped[0] - driven[0], stopped[1] - driven[1]) > 0.3
     coast = math.hypot(still[0] - stopped[0], still[1] - stopped[1])
-    assert coast < 0.01, coast  # watchdog zeroed the command: the robot stands still
+    assert coast < 0.01, json.dumps(phases)
     assert abs(still[4]) < 0.02
-    assert phases["still"]["scans"] - phases["start"]["scans"] > 40  # ~20 Hz for ~4.5 s
+    assert phases["still"]["scans"] - phases["start"]["scans"] > 60  # ~20 Hz for ~6 s

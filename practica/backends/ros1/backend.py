@@ -33,11 +33,16 @@ Master
 
 from __future__ import annotations
 
+import atexit
 import logging
 import os
+import shutil
+import socket
+import subprocess
 import sys
 import threading
 import time
+import urllib.parse
 import xmlrpc.client
 from collections import deque
 from collections.abc import Callable
@@ -108,6 +113,41 @@ def wait_for_master(master_uri: str, timeout: float | None) -> None:
 def _port_of(uri: str) -> str:
     tail = uri.rstrip("/").rsplit(":", 1)
     return tail[1] if len(tail) == 2 and tail[1].isdigit() else "11311"
+
+
+def start_private_master(master_uri: str, timeout: float | None) -> subprocess.Popen:
+    """Start ``rosmaster --core`` on ``master_uri``'s port (a local URI only) and wait for it.
+
+    The caller owns the process: ``Ros1Backend`` stops it in ``shutdown()`` (and at exit).
+    """
+    host = urllib.parse.urlparse(master_uri).hostname or ""
+    if host not in ("localhost", "127.0.0.1", "::1", socket.gethostname()) and not host.startswith("127."):
+        raise MasterUnreachableError(
+            f"no ROS master answers at {master_uri}, and start_master only starts one on this "
+            "machine: point ROS_MASTER_URI at localhost, or start the master on that host."
+        )
+    if shutil.which("rosmaster") is None:
+        raise BackendUnavailableError("start_master needs rosmaster: apt-get install python3-rosmaster")
+    proc = subprocess.Popen(["rosmaster", "--core", "-p", _port_of(master_uri)],
+                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
+    atexit.register(_stop_process, proc)
+    try:
+        wait_for_master(master_uri, 10.0 if timeout is None else max(timeout, 10.0))
+    except MasterUnreachableError:
+        _stop_process(proc)
+        raise
+    log.info("started a private rosmaster at %s (pid %d)", master_uri, proc.pid)
+    return proc
+
+
+def _stop_process(proc: subprocess.Popen) -> None:
+    if proc.poll() is None:
+        proc.terminate()
+        try:
+            proc.wait(5)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            proc.wait(5)
 
 
 def _ensure_rospy_node(name: str, namespace: str, *, anonymous: bool = False) -> str:
@@ -237,12 +277,15 @@ class Ros1Backend(Backend):
         node_name: the process's ROS node name (default: the first practica Node's name).
         anonymous: append pid and time to the ROS node name, as ``rospy.init_node`` does.
         show_rosout: include the /rosout logging topics in the graph.
+        start_master: when no master answers at a local URI, start ``rosmaster --core`` on its
+            port and stop it again in ``shutdown()`` (``practica sim --ros1 --start-master``).
     """
 
     name = "ros1"
 
     def __init__(self, *, master_uri: str | None = None, master_timeout: float | None = 5.0,
-                 node_name: str | None = None, anonymous: bool = False, show_rosout: bool = False):
+                 node_name: str | None = None, anonymous: bool = False, show_rosout: bool = False,
+                 start_master: bool = False):
         if rospy.core.is_initialized():
             current = rosgraph.get_master_uri()
             if master_uri is not None and master_uri.rstrip("/") != current.rstrip("/"):
@@ -257,6 +300,9 @@ class Ros1Backend(Backend):
                 os.environ["ROS_MASTER_URI"] = master_uri  # rospy reads the master from here
             master_uri = rosgraph.get_master_uri()
         self.master_uri: str = master_uri
+        self._own_master: subprocess.Popen | None = None
+        if start_master and not master_is_up(master_uri, timeout=0.5):
+            self._own_master = start_private_master(master_uri, master_timeout)
         wait_for_master(master_uri, master_timeout)
         self._anonymous = anonymous
         self._show_rosout = show_rosout
@@ -472,6 +518,9 @@ class Ros1Backend(Backend):
             self._timers.clear()
             self._nodes.clear()
             self._cond.notify_all()
+        if self._own_master is not None:
+            _stop_process(self._own_master)
+            self._own_master = None
 
     # --- graph -----------------------------------------------------------------------------------
     def _master(self) -> rosgraph.Master:

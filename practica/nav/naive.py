@@ -1,0 +1,95 @@
+"""The textbook potential-fields controller (Khatib 1986), done correctly, failures included.
+
+At every tick (a 20 Hz timer, never the laser callback):
+
+1. Attraction, quadratic within ``d*`` of the goal and conic beyond (C1 at the switch)::
+
+       F_att = -k_att (q - q_g)              if d <= d*
+       F_att = -k_att d* (q - q_g) / d       otherwise
+
+2. Repulsion (FIRAS) from each obstacle: the laser beams are clustered into runs of adjacent
+   returns, each cluster contributes its closest point ``c_i``, and with the clearance
+   ``D_i = |q - c_i| - r`` (``r`` the robot's radius)::
+
+       F_rep = sum_i k_rep (1/D_i - 1/Q*) (1/D_i^2) (q - c_i)/|q - c_i|     for D_i <= Q*
+
+3. The total force ``F = F_att + F_rep`` is rotated into the robot frame; the heading error is
+   ``e = atan2(F_side, F_fwd)``; ``omega = sat(k_w e, +-w_max)`` and ``v = sat(k_v F_fwd, 0,
+   v_max)`` (zero while the force points more than 90 degrees away: turn first).
+
+It reaches goals in open space, around an offset pillar and through a centred door. It fails, as
+the textbook method does, in a U-shaped trap (a local minimum where ``F = 0``), between obstacles
+closer than about ``2 (r + Q*)`` and at goals within ``Q*`` of an obstacle (GNRON). See
+:mod:`practica.nav.improved` for the fixes.
+
+Run standalone with ``python -m practica.nav.naive`` (on the backend ``PRACTICA_BACKEND`` names).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from .base import BaseParams, FieldController
+from .fields import attractive_force, force_to_twist, obstacle_points_from_scan, repulsive_force
+
+
+@dataclass(frozen=True)
+class NaiveParams(BaseParams):
+    """Gains: ``k_att`` (1/s-ish: N/m of a unit-mass robot), ``d_star`` (m), ``k_rep`` (N m^2),
+    ``influence`` Q* (m of clearance), ``cluster_gap`` (m between adjacent returns of one obstacle),
+    ``k_v`` (m/s per N), ``k_w`` (rad/s per rad)."""
+
+    k_att: float = 1.0
+    d_star: float = 2.0
+    k_rep: float = 0.5
+    influence: float = 1.2
+    cluster_gap: float = 0.3
+    k_v: float = 0.6
+    k_w: float = 1.5
+
+
+class NaiveController(FieldController):
+    """Attraction + FIRAS per obstacle cluster -> unicycle command. No memory, no escape."""
+
+    Params = NaiveParams
+
+    def compute(self, now: float) -> tuple[float, float]:
+        p = self.p
+        x, y, yaw = self.pose
+        q = np.array([x, y])
+        f_att = attractive_force(q, self.goal, p.k_att, p.d_star)
+        obstacles = obstacle_points_from_scan(self.scan, self.pose, self.sensor_pose, max_gap=p.cluster_gap,
+                                              max_distance=p.influence + self.robot_radius)
+        f_rep = repulsive_force(q, obstacles, p.k_rep, p.influence, self.robot_radius)
+        total = f_att + f_rep
+        self.last_forces = {"attractive": tuple(f_att), "repulsive": tuple(f_rep), "total": tuple(total)}
+        self.mode = "field"
+        return force_to_twist(total, yaw, p.v_max, p.w_max, p.k_w, k_v=p.k_v)
+
+
+def create_controller(node, *, laser_topic: str = "laser1", pose_topic: str = "base_pose_ground_truth",
+                      goal_topic: str = "goal_pose", cmd_topic: str = "cmd_vel",
+                      params: dict[str, Any] | None = None) -> NaiveController:
+    """Wire the textbook controller onto ``node`` (see docs/controller_contract.md)."""
+    return NaiveController(node, laser_topic=laser_topic, pose_topic=pose_topic, goal_topic=goal_topic,
+                           cmd_topic=cmd_topic, params=params)
+
+
+def main() -> None:
+    """Standalone: connect to the default backend and navigate to goals sent on ``goal_pose``."""
+    import practica
+
+    ctx = practica.connect()
+    node = ctx.create_node("potential_fields_nav")
+    create_controller(node)
+    try:
+        ctx.spin()
+    finally:
+        ctx.shutdown()
+
+
+if __name__ == "__main__":
+    main()
