@@ -143,18 +143,19 @@ def main() -> int:
     ap.add_argument("--client-impl", choices=["practica", "rclpy"], default="practica",
                     help="what answers the scans: a practica node (default) or plain rclpy")
     ap.add_argument("--ros1", action="store_true", help="run the ROS 1 benchmark instead")
-    args = ap.parse_args()
+    args, rest = ap.parse_known_args()
+    if rest and not args.ros1:
+        ap.error(f"unrecognized arguments: {' '.join(rest)}")
     _private_domain()
     if args.client:
         run_client()
         return 0
-    if args.ros1:
-        try:
-            from bench.ros1_latency import main as ros1_main  # the ROS 1 engineer's part
-        except ImportError:
-            print("ROS 1 benchmark not available here (bench/ros1_latency.py)", file=sys.stderr)
+    if args.ros1:  # the ROS 1 engineer's sibling script, run as if called directly
+        script = Path(__file__).with_name("ros1_latency.py")
+        if not script.exists():
+            print(f"ROS 1 benchmark not available here ({script})", file=sys.stderr)
             return 2
-        return int(ros1_main() or 0)
+        return subprocess.call([sys.executable, str(script), *rest])
     try:
         import practica.backends.ros2  # noqa: F401
     except Exception as exc:  # noqa: BLE001 - BackendUnavailableError: print the hint

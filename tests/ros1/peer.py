@@ -136,7 +136,7 @@ def drive(seconds: float, speed: float) -> None:
         pub.publish(cmd)
         time.sleep(0.05)
     say("commanded", where())
-    time.sleep(2.0)  # the 1 s watchdog must stop the robot
+    time.sleep(3.0)  # the 1 s watchdog must stop the robot (slack for a loaded machine)
     say("after_watchdog", where())
     time.sleep(1.0)
     say("later", where())

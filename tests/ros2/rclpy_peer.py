@@ -20,6 +20,7 @@ import sys
 import rclpy
 from geometry_msgs.msg import Twist
 from nav_msgs.msg import OccupancyGrid, Odometry
+from rclpy.executors import ExternalShutdownException
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
 from sensor_msgs.msg import LaserScan
 
@@ -123,7 +124,7 @@ def main() -> None:
     print("READY", flush=True)
     try:
         rclpy.spin(node)
-    except (KeyboardInterrupt, SystemExit):
+    except (KeyboardInterrupt, SystemExit, ExternalShutdownException):  # Ctrl-C, --count, SIGTERM
         pass
     finally:
         node.destroy_node()

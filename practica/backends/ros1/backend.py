@@ -88,9 +88,9 @@ class _TimeoutTransport(xmlrpc.client.Transport):
 
 def master_is_up(master_uri: str, timeout: float = 1.0) -> bool:
     """True if a ROS master answers ``getPid`` at ``master_uri`` within ``timeout`` seconds."""
-    proxy = xmlrpc.client.ServerProxy(master_uri, transport=_TimeoutTransport(timeout))
     try:
-        code, _msg, _pid = proxy.getPid("/practica_probe")
+        with xmlrpc.client.ServerProxy(master_uri, transport=_TimeoutTransport(timeout)) as proxy:
+            code, _msg, _pid = proxy.getPid("/practica_probe")
         return code == 1
     except (OSError, xmlrpc.client.Error):
         return False

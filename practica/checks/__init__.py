@@ -1,0 +1,1 @@
+"""Behavioural checks students run from the notebooks: one module per assignment."""

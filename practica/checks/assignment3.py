@@ -1,0 +1,1006 @@
+"""Behavioural checks for Assignment 3 (potential fields): what a student's controller *does*.
+
+Every check feeds the student's module crafted inputs, or runs its node for a few simulated
+seconds, and returns a :class:`CheckResult` whose message says what went wrong and how to fix it.
+Nothing here reads the student's source: a check passes or fails on behaviour only, so any
+correct implementation passes, however it is written.
+
+The ten classic bugs (``/work/shared/NAV_NOTES.md``; the lab's original node had all of them)
+and the check that catches each:
+
+====  ==============================  ============================================================
+bug   check                           how it is caught
+====  ==============================  ============================================================
+1     ``check_beam_angles``           a scan with NaN/inf/too-short/no-hit beams before two real
+                                      returns: their world points must come out at +30 and +60 deg
+2     ``check_projection``            a rotated robot and an offset sensor: points must be rotated
+                                      by ``th + phi_i``, not projected along the heading
+3     ``check_repulsion``             one wall scanned at 1 and 0.25 deg must push alike; the FIRAS
+                                      magnitude along a unit vector; finite at d = 0 and inside
+                                      the robot's radius; zero beyond the influence distance
+4     ``check_heading``               robot rotated 90 / 180 deg with a zero twist, goal ahead: it
+                                      must drive straight, not turn as if it faced +x
+5     ``check_attraction``            finite zero force at the goal, weakening as it nears (quadratic),
+                                      bounded far away (conic), continuous at d*
+6     ``check_force_sum``             forces are numpy (2,) arrays; an obstacle near the path must
+                                      change the command (repulsion not silently dropped)
+7     ``check_saturation``            v <= v_max and \\|w\\| <= w_max for huge forces; no forward speed
+                                      for a force pointing backwards; v never grows as a wall nears
+8     ``check_timer_control``         cmd_vel rate the same with 5 Hz and 20 Hz scans; commands go on
+                                      and fall to zero when scans (or poses) stop
+9     ``check_goal_handling``         no goal: no motion; a goal in ``base_link`` is refused or
+                                      warned about; a goal in ``map`` is followed
+10    ``check_arrival``               still driving 0.7 m from the goal; stopped on arrival and
+                                      latched when nudged away; a new goal restarts it
+====  ==============================  ============================================================
+
+and three drives on the built-in simulator (``check_drive_open``, ``check_drive_pillar``,
+``check_drive_door``) that must reach the goal without touching anything.
+
+Use from a notebook::
+
+    from practica.checks import assignment3 as checks
+    results = checks.run_all(student_module)
+    checks.report(results)          # HTML table in Jupyter, text elsewhere
+
+A piece that still raises ``NotImplementedError`` gives status ``"todo"`` (not implemented yet),
+never an exception.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import html
+import importlib
+import importlib.util
+import logging
+import math
+import sys
+import time
+import warnings
+from collections.abc import Callable, Iterator, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from types import ModuleType
+from typing import Any
+
+import numpy as np
+
+PASS, FAIL, TODO, ERROR = "pass", "fail", "todo", "error"
+PIECES = ("laser_to_world_points", "attractive_force", "repulsive_force", "force_to_twist")
+
+
+# ------------------------------------------------------------------------------------------
+# Results
+# ------------------------------------------------------------------------------------------
+@dataclass
+class CheckResult:
+    """The outcome of one check.
+
+    ``status`` is ``"pass"``, ``"fail"``, ``"todo"`` (a piece raises NotImplementedError) or
+    ``"error"`` (the student's code raised something else); ``message`` says what to do next.
+    """
+
+    key: str
+    title: str
+    bug: int | None
+    status: str
+    message: str
+    details: dict[str, Any] = field(default_factory=dict)
+    seconds: float = 0.0
+
+    @property
+    def passed(self) -> bool:
+        return self.status == PASS
+
+    def __bool__(self) -> bool:
+        return self.passed
+
+    def __str__(self) -> str:
+        tag = {PASS: "PASS", FAIL: "FAIL", TODO: "TODO", ERROR: "ERROR"}[self.status]
+        bug = f" (bug {self.bug})" if self.bug else ""
+        return f"[{tag}] {self.title}{bug}: {self.message}"
+
+    def _repr_html_(self) -> str:
+        return Report([self])._repr_html_()
+
+
+class _Fail(Exception):
+    """Raised inside a check to end it with status "fail" and this message."""
+
+    def __init__(self, message: str, **details: Any):
+        super().__init__(message)
+        self.details = details
+
+
+def _not_implemented(exc: BaseException | None) -> NotImplementedError | None:
+    """The NotImplementedError behind ``exc`` (callback errors wrap the student's exception)."""
+    seen = 0
+    while exc is not None and seen < 10:
+        if isinstance(exc, NotImplementedError):
+            return exc
+        exc = exc.__cause__ or exc.__context__
+        seen += 1
+    return None
+
+
+def _root_cause(exc: BaseException) -> BaseException:
+    seen = 0
+    while exc.__cause__ is not None and seen < 10:
+        exc = exc.__cause__
+        seen += 1
+    return exc
+
+
+def _check(key: str, title: str, bug: int | None):
+    """Register a check body ``body(module) -> (message, details)`` that raises _Fail on failure."""
+
+    def wrap(body: Callable[[ModuleType], tuple[str, dict]]) -> Callable[[Any], CheckResult]:
+        def run(module: Any) -> CheckResult:
+            module = load_module(module)
+            t0 = time.perf_counter()
+            try:
+                with warnings.catch_warnings(), _quiet_nodes():
+                    warnings.simplefilter("ignore", RuntimeWarning)
+                    message, details = body(module)
+                status = PASS
+            except _Fail as exc:
+                status, message, details = FAIL, str(exc), exc.details
+            except Exception as exc:  # noqa: BLE001 - the student's code: report, don't crash
+                nie = _not_implemented(exc)
+                if nie is not None:
+                    status, details = TODO, {}
+                    message = f"not implemented yet ({nie})" if str(nie) else "not implemented yet"
+                else:
+                    root = _root_cause(exc)
+                    status, details = ERROR, {"exception": repr(root)}
+                    message = (f"your code raised {type(root).__name__}: {root}. Run the piece by "
+                               "hand on the same input to see where.")
+            return CheckResult(key, title, bug, status, message, details, time.perf_counter() - t0)
+
+        run.__name__ = f"check_{key}"
+        run.__doc__ = body.__doc__
+        return run
+
+    return wrap
+
+
+def load_module(module: Any) -> ModuleType:
+    """A module object from a module, a dotted name or a path to a ``.py`` file."""
+    if isinstance(module, ModuleType):
+        return module
+    text = str(module)
+    if text.endswith(".py") or "/" in text or "\\" in text:
+        path = Path(text).resolve()
+        name = f"_practica_checked_{path.stem}_{abs(hash(path)) % 10**8}"
+        spec = importlib.util.spec_from_file_location(name, path)
+        if spec is None or spec.loader is None:
+            raise ImportError(f"cannot import {path}")
+        mod = importlib.util.module_from_spec(spec)
+        sys.modules[name] = mod
+        spec.loader.exec_module(mod)
+        return mod
+    return importlib.import_module(text)
+
+
+def _params(module: ModuleType) -> dict[str, Any]:
+    return dict(getattr(module, "PARAMS", {}) or {})
+
+
+def _require_pieces(module: ModuleType) -> None:
+    """Call every pure piece once on a trivial input: NotImplementedError marks the check "todo"."""
+    missing = [p for p in (*PIECES, "create_controller") if not callable(getattr(module, p, None))]
+    if missing:
+        raise _Fail(f"the module does not define {', '.join(missing)} (see docs/controller_contract.md)")
+    scan = _scan_from_ranges(np.full(5, 10.0), fov=math.radians(40), range_max=10.0)
+    module.laser_to_world_points(scan, (0.0, 0.0, 0.0))
+    module.attractive_force(np.zeros(2), np.array([1.0, 0.0]), 1.0, 1.0)
+    module.repulsive_force(np.zeros(2), np.array([[1.0, 0.0]]), 1.0, 2.0)
+    module.force_to_twist(np.array([1.0, 0.0]), 0.0, 1.0, 1.0)
+
+
+def _vec(value: Any, what: str) -> np.ndarray:
+    """``value`` as a float (2,) array, or a _Fail that says what shape came back."""
+    try:
+        arr = np.asarray(value, dtype=np.float64)
+    except (TypeError, ValueError) as exc:
+        raise _Fail(f"{what} returned {value!r}, which is not a 2-vector ({exc})") from None
+    if arr.shape != (2,):
+        raise _Fail(f"{what} returned shape {arr.shape}; expected a numpy array of shape (2,)",
+                    value=repr(value))
+    return arr
+
+
+def _fmt(v: Sequence[float]) -> str:
+    return "(" + ", ".join(f"{float(x):.3g}" for x in v) + ")"
+
+
+# ------------------------------------------------------------------------------------------
+# Crafted inputs
+# ------------------------------------------------------------------------------------------
+def _scan_from_ranges(ranges: Sequence[float], *, fov: float = math.pi, range_min: float = 0.05,
+                      range_max: float = 10.0, frame: str = "laser1"):
+    from practica.msgs import LaserScan
+
+    r = np.asarray(ranges, dtype=np.float32)
+    n = len(r)
+    scan = LaserScan(angle_min=-fov / 2, angle_max=fov / 2,
+                     angle_increment=fov / (n - 1) if n > 1 else 0.0,
+                     range_min=range_min, range_max=range_max, scan_time=0.1, ranges=r)
+    scan.header.frame_id = frame
+    return scan
+
+
+def cast_scan(pose: Sequence[float], segments: np.ndarray, *, nrays: int = 181,
+              fov: float = math.pi, range_max: float = 10.0) -> np.ndarray:
+    """Ranges a laser at ``pose`` (x, y, yaw) would read off segments (M, 4); no hit = range_max."""
+    x, y, th = pose
+    a = th - fov / 2 + fov / (nrays - 1) * np.arange(nrays)
+    dx, dy = np.cos(a)[:, None], np.sin(a)[:, None]
+    seg = np.asarray(segments, dtype=np.float64).reshape(-1, 4)
+    if len(seg) == 0:
+        return np.full(nrays, range_max)
+    x0, y0, x1, y1 = (seg[:, i][None, :] for i in range(4))
+    ex, ey = x1 - x0, y1 - y0
+    denom = dx * ey - dy * ex
+    with np.errstate(divide="ignore", invalid="ignore"):
+        t = ((x0 - x) * ey - (y0 - y) * ex) / denom
+        u = ((x0 - x) * dy - (y0 - y) * dx) / denom
+    hit = (np.abs(denom) > 1e-12) & (t > 0) & (u >= 0) & (u <= 1)
+    t = np.where(hit, t, np.inf).min(axis=1)
+    return np.where(t < range_max, t, range_max)
+
+
+def box_segments(cx: float, cy: float, half: float) -> np.ndarray:
+    """The four sides of an axis-aligned square as segments (4, 4)."""
+    c = [(cx - half, cy - half), (cx + half, cy - half), (cx + half, cy + half), (cx - half, cy + half)]
+    return np.array([(*c[i], *c[(i + 1) % 4]) for i in range(4)], dtype=np.float64)
+
+
+class Harness:
+    """A bare in-process bus where the check plays the robot and the simulator.
+
+    It publishes ``base_pose_ground_truth`` (50 Hz) and ``laser1`` scans (``scan_hz``) for a pose
+    the check sets, ray-cast off ``segments``; it records every ``cmd_vel`` the controller
+    publishes. Time is simulated, so a few seconds of "driving" cost milliseconds.
+    """
+
+    def __init__(self, module: ModuleType, *, pose: Sequence[float] = (0.0, 0.0, 0.0),
+                 segments: np.ndarray | None = None, scan_hz: float | None = 10.0,
+                 pose_hz: float | None = 50.0, params: dict[str, Any] | None = None):
+        import practica
+        from practica.msgs import LaserScan, Odometry, PoseStamped, Twist
+
+        self.ctx = practica.Context("sim")
+        self.rig = self.ctx.create_node("check_rig")
+        self.node = self.ctx.create_node("potential_fields_nav")
+        self.pose = tuple(float(v) for v in pose)
+        self.segments = np.zeros((0, 4)) if segments is None else np.asarray(segments, float)
+        self.cmds: list[tuple[float, float, float]] = []
+        self._pose_pub = self.rig.create_publisher(Odometry, "base_pose_ground_truth", 10)
+        self._scan_pub = self.rig.create_publisher(LaserScan, "laser1", 10)
+        self._goal_pub = self.rig.create_publisher(PoseStamped, "goal_pose", 10)
+        self.rig.create_subscription(Twist, "cmd_vel", self._on_cmd, 100)
+        self._scan_timer = None
+        self._pose_timer = None
+        self.ctrl = module.create_controller(self.node, params=params)
+        self.set_rates(scan_hz=scan_hz, pose_hz=pose_hz)
+
+    def _on_cmd(self, msg) -> None:
+        self.cmds.append((self.ctx.now(), float(msg.linear.x), float(msg.angular.z)))
+
+    def set_rates(self, *, scan_hz: float | None, pose_hz: float | None) -> None:
+        """(Re)start the scan and pose publishers; None stops one (data goes stale)."""
+        for timer in (self._scan_timer, self._pose_timer):
+            if timer is not None:
+                self.rig.destroy_timer(timer)
+        self._scan_timer = self.rig.create_timer(1.0 / scan_hz, self._publish_scan) if scan_hz else None
+        self._pose_timer = self.rig.create_timer(1.0 / pose_hz, self._publish_pose) if pose_hz else None
+
+    def _publish_pose(self) -> None:
+        from practica.msgs import Odometry, quaternion_from_yaw
+
+        msg = Odometry(child_frame_id="base_link")
+        msg.header.frame_id = "odom"
+        msg.header.stamp = self.rig.get_clock().now().to_msg()
+        msg.pose.pose.position.x, msg.pose.pose.position.y = self.pose[0], self.pose[1]
+        msg.pose.pose.orientation = quaternion_from_yaw(self.pose[2])
+        self._pose_pub.publish(msg)  # twist left at zero: the heading must come from the quaternion
+
+    def scan(self):
+        return _scan_from_ranges(cast_scan(self.pose, self.segments), range_max=10.0, range_min=0.02)
+
+    def _publish_scan(self) -> None:
+        msg = self.scan()
+        msg.header.stamp = self.rig.get_clock().now().to_msg()
+        self._scan_pub.publish(msg)
+
+    def send_goal(self, x: float, y: float, frame: str = "map") -> None:
+        from practica.msgs import PoseStamped
+
+        msg = PoseStamped()
+        msg.header.frame_id = frame
+        msg.header.stamp = self.rig.get_clock().now().to_msg()
+        msg.pose.position.x, msg.pose.position.y = float(x), float(y)
+        self._goal_pub.publish(msg)
+
+    def run(self, seconds: float) -> list[tuple[float, float, float]]:
+        """Spin ``seconds`` of simulated time; the commands published meanwhile (t, v, w)."""
+        n = len(self.cmds)
+        self.ctx.spin_for(seconds)
+        return self.cmds[n:]
+
+    def close(self) -> None:
+        self.ctx.shutdown()
+
+
+@contextlib.contextmanager
+def _harness(module: ModuleType, **kw: Any) -> Iterator[Harness]:
+    h = Harness(module, **kw)
+    try:
+        yield h
+    finally:
+        h.close()
+
+
+@contextlib.contextmanager
+def _quiet_nodes() -> Iterator[None]:
+    """Mute the nodes' console output while a check runs (its messages are the report)."""
+    root = logging.getLogger("practica.node")
+    saved = [(h, h.level) for h in root.handlers]
+    for h, _ in saved:
+        h.setLevel(logging.CRITICAL + 1)
+    try:
+        yield
+    finally:
+        for h, level in saved:
+            h.setLevel(level)
+
+
+@contextlib.contextmanager
+def _captured_warnings() -> Iterator[list[logging.LogRecord]]:
+    """Records of WARNING and above logged through any node's get_logger()."""
+    records: list[logging.LogRecord] = []
+
+    class _Keep(logging.Handler):
+        def emit(self, record: logging.LogRecord) -> None:
+            records.append(record)
+
+    handler = _Keep(level=logging.WARNING)
+    root = logging.getLogger("practica.node")
+    root.addHandler(handler)
+    try:
+        yield records
+    finally:
+        root.removeHandler(handler)
+
+
+def _mean(cmds: Sequence[tuple[float, float, float]], idx: int) -> float:
+    return float(np.mean([c[idx] for c in cmds])) if cmds else float("nan")
+
+
+def _moving(cmds: Sequence[tuple[float, float, float]], eps: float = 1e-3) -> bool:
+    return any(abs(v) > eps or abs(w) > eps for _, v, w in cmds)
+
+
+# ------------------------------------------------------------------------------------------
+# The pure pieces
+# ------------------------------------------------------------------------------------------
+@_check("beam_angles", "Laser beams to points: angles from the original index", 1)
+def check_beam_angles(m: ModuleType) -> tuple[str, dict]:
+    """Invalid beams (NaN, inf, below range_min, no-hit = range_max) come before two real returns
+    at +30 and +60 deg; their points must come out at those bearings, and only they."""
+    ranges = np.full(181, 10.0)  # range_max: "no hit" in MVSim
+    ranges[0:30] = np.nan
+    ranges[30:60] = np.inf
+    ranges[60:90] = 0.01  # below range_min
+    ranges[120], ranges[150] = 2.0, 3.0
+    scan = _scan_from_ranges(ranges, range_min=0.05, range_max=10.0)
+    pts = np.asarray(m.laser_to_world_points(scan, (0.0, 0.0, 0.0)), dtype=float)
+    if pts.ndim != 2 or pts.shape[1:] != (2,):
+        raise _Fail(f"laser_to_world_points returned shape {pts.shape}; expected (N, 2)")
+    if len(pts) != 2:
+        raise _Fail(f"got {len(pts)} points from a scan with 2 valid beams: keep only beams whose range is "
+                    "finite and in [range_min, range_max) (range_max itself means 'no hit')",
+                    n_points=len(pts))
+    expected = np.array([[2 * math.cos(math.radians(30)), 2 * math.sin(math.radians(30))],
+                         [3 * math.cos(math.radians(60)), 3 * math.sin(math.radians(60))]])
+    got_deg = np.degrees(np.arctan2(pts[:, 1], pts[:, 0]))
+    if not np.allclose(pts, expected, atol=1e-3):
+        raise _Fail(f"the returns at +30 and +60 deg came out at {got_deg[0]:.1f} and {got_deg[1]:.1f} deg: "
+                    "compute each beam's angle as angle_min + i*angle_increment with i its index in the "
+                    "ORIGINAL ranges, before dropping invalid beams", bearings_deg=got_deg.tolist())
+    return "invalid beams dropped, bearings kept (+30 and +60 deg)", {"bearings_deg": got_deg.tolist()}
+
+
+@_check("projection", "Laser points in the world frame: rotate by heading + beam angle", 2)
+def check_projection(m: ModuleType) -> tuple[str, dict]:
+    """A rotated robot, then a sensor mounted ahead of the robot's centre."""
+    ranges = np.full(181, 10.0)
+    ranges[135] = 2.0  # +45 deg
+    scan = _scan_from_ranges(ranges)
+    cases = [
+        ("robot at the origin facing +x", (0.0, 0.0, 0.0), (0.0, 0.0, 0.0), (math.sqrt(2), math.sqrt(2))),
+        ("robot at (1, 2) facing +y (yaw 90 deg)", (1.0, 2.0, math.pi / 2), (0.0, 0.0, 0.0),
+         (1.0 - math.sqrt(2), 2.0 + math.sqrt(2))),
+        ("robot at (1, 2) facing +y with the laser 0.5 m ahead of its centre", (1.0, 2.0, math.pi / 2),
+         (0.5, 0.0, 0.0), (1.0 - math.sqrt(2), 2.5 + math.sqrt(2))),
+    ]
+    for label, pose, sensor, want in cases:
+        pts = np.asarray(m.laser_to_world_points(scan, pose, sensor), dtype=float).reshape(-1, 2)
+        if len(pts) != 1:
+            raise _Fail(f"{label}: got {len(pts)} points from a scan with one valid beam")
+        if not np.allclose(pts[0], want, atol=1e-3):
+            hint = ("rotate the sensor-frame point by the robot's yaw: the world angle is th + phi_i, not th "
+                    "(x + r cos(th + phi), y + r sin(th + phi))")
+            if sensor != (0.0, 0.0, 0.0):
+                hint = ("add the sensor's mounting pose (sensor_pose) in the robot frame before rotating by "
+                        "the robot's yaw")
+            raise _Fail(f"{label}: a return at +45 deg, 2 m should be at {_fmt(want)}, got {_fmt(pts[0])}: {hint}",
+                        got=pts[0].tolist(), expected=list(want))
+    return "points rotated by th + phi_i and offset by the sensor pose", {}
+
+
+def _wall_points(nrays: int) -> np.ndarray:
+    seg = np.array([[1.0, -20.0, 1.0, 20.0]])
+    ranges = cast_scan((0.0, 0.0, 0.0), seg, nrays=nrays, range_max=10.0)
+    a = -math.pi / 2 + math.pi / (nrays - 1) * np.arange(nrays)
+    keep = ranges < 10.0
+    return np.column_stack((ranges * np.cos(a), ranges * np.sin(a)))[keep]
+
+
+@_check("repulsion", "Repulsion: FIRAS per obstacle, unit direction, guarded at d -> 0", 3)
+def check_repulsion(m: ModuleType) -> tuple[str, dict]:
+    """Resolution independence, the FIRAS magnitude and direction, d -> 0, and the influence limit."""
+    q = np.zeros(2)
+    rep = m.repulsive_force
+    # FIRAS magnitude and a unit direction, one point 0.5 m away at 53 deg
+    c = np.array([[0.3, 0.4]])
+    f = _vec(rep(q, c, 1.0, 2.0, 0.0), "repulsive_force")
+    want = (1 / 0.5 - 1 / 2.0) / 0.5**2 * np.array([-0.6, -0.8])
+    if np.dot(f, want) <= 0:
+        raise _Fail(f"an obstacle at {_fmt(c[0])} pushed the robot at the origin along {_fmt(f)}: the "
+                    "force must point from the obstacle to the robot, q - c", force=f.tolist())
+    if not np.allclose(f, want, rtol=0.05, atol=1e-6):
+        raise _Fail(f"one obstacle 0.5 m away (k_rep=1, influence=2): FIRAS gives {_fmt(want)}, got {_fmt(f)}. "
+                    "Use k_rep (1/D - 1/Q*) / D^2 times the UNIT vector (q - c)/|q - c|",
+                    force=f.tolist(), expected=want.tolist())
+    # beyond the influence distance: nothing
+    f_far = _vec(rep(q, np.array([[3.0, 0.0]]), 1.0, 2.0, 0.0), "repulsive_force")
+    if np.hypot(*f_far) > 1e-9:
+        raise _Fail(f"an obstacle 3 m away with influence 2 m pushed with {_fmt(f_far)}; it must be ignored")
+    # the same wall at 1 deg and at 0.25 deg
+    f1 = _vec(rep(q, _wall_points(181), 1.0, 2.0, 0.0), "repulsive_force")
+    f4 = _vec(rep(q, _wall_points(721), 1.0, 2.0, 0.0), "repulsive_force")
+    n1, n4 = float(np.hypot(*f1)), float(np.hypot(*f4))
+    ratio = n4 / n1 if n1 > 0 else math.inf
+    if not (0.67 <= ratio <= 1.5):
+        raise _Fail(f"the same wall 1 m ahead pushed with |F| = {n1:.3g} scanned at 1 deg and {n4:.3g} at "
+                    f"0.25 deg (x{ratio:.2f}): you are summing over every beam, so the gain depends on the "
+                    "laser's resolution and the wall's length. Group adjacent points into obstacles and "
+                    "use each obstacle's closest point", ratio=ratio)
+    # d -> 0 and inside the robot's radius
+    for pts, radius, label in ((np.array([[0.0, 0.0], [1e-7, 0.0]]), 0.0, "a return at d = 0"),
+                               (np.array([[0.3, 0.0]]), 0.5, "a return 0.3 m ahead with robot_radius 0.5")):
+        with np.errstate(all="ignore"):
+            f0 = np.asarray(rep(q, pts, 1.0, 2.0, radius), dtype=float)
+        if f0.shape != (2,) or not np.all(np.isfinite(f0)):
+            raise _Fail(f"{label} gave {f0!r}: guard the clearance (e.g. D = max(d - r, 0.05)) so the force "
+                        "stays finite", force=repr(f0))
+        if radius > 0 and f0[0] >= 0:
+            raise _Fail(f"{label} gave {_fmt(f0)}: with a negative clearance FIRAS flips sign and PULLS the "
+                        "robot in; floor the clearance at a small positive value")
+    return (f"FIRAS along a unit vector; same wall: x{ratio:.2f} at 4x the beams; finite at d = 0",
+            {"ratio": ratio})
+
+
+@_check("attraction", "Attraction: quadratic near the goal, conic far away", 5)
+def check_attraction(m: ModuleType) -> tuple[str, dict]:
+    """Zero at the goal, linear near it, bounded and continuous beyond d*."""
+    att = m.attractive_force
+    g = np.array([2.0, 1.0])
+    with np.errstate(all="ignore"):
+        f0 = np.asarray(att(g.copy(), g, 1.0, 1.0), dtype=float)
+    if f0.shape != (2,) or not np.all(np.isfinite(f0)):
+        raise _Fail(f"at the goal attractive_force gave {f0!r}: a constant-strength pull k e/|e| divides by "
+                    "zero there. Use the quadratic potential near the goal: F = k (q_goal - q)")
+    if np.hypot(*f0) > 1e-9:
+        raise _Fail(f"at the goal the pull is {_fmt(f0)}; it must be zero there")
+    u = np.array([0.6, -0.8])
+    mag = {d: float(np.hypot(*_vec(att(g + d * u, g, 1.0, 1.0), "attractive_force")))
+           for d in (0.1, 0.2, 0.9, 1.1, 20.0, 50.0)}
+    f = _vec(att(g + 0.2 * u, g, 1.0, 1.0), "attractive_force")
+    if np.dot(f, -u) < 0.99 * np.hypot(*f):
+        raise _Fail(f"from {_fmt(g + 0.2 * u)} toward the goal {_fmt(g)} the pull is {_fmt(f)}: it must point "
+                    "at the goal, k (q_goal - q)")
+    if not mag[0.1] < 0.75 * mag[0.2]:
+        raise _Fail(f"the pull is {mag[0.1]:.3g} at 0.1 m and {mag[0.2]:.3g} at 0.2 m: a constant-strength "
+                    "pull makes the robot chatter around the goal. Within d* use F = k (q_goal - q), which "
+                    "fades as the robot arrives", magnitudes=mag)
+    if mag[50.0] > 1.2 * mag[20.0]:
+        raise _Fail(f"the pull grows from {mag[20.0]:.3g} at 20 m to {mag[50.0]:.3g} at 50 m: a pure quadratic "
+                    "is unbounded far away. Beyond d* switch to the conic F = k d* (q_goal - q)/d",
+                    magnitudes=mag)
+    if abs(mag[1.1] - mag[0.9]) > 0.3 * mag[0.9]:
+        raise _Fail(f"the pull jumps from {mag[0.9]:.3g} at 0.9 m to {mag[1.1]:.3g} at 1.1 m (d* = 1): the "
+                    "conic part must be k d* (q_goal - q)/d so the two agree at d = d*", magnitudes=mag)
+    return "zero at the goal, fading near it, bounded beyond d*", {"magnitudes": mag}
+
+
+# ------------------------------------------------------------------------------------------
+# The node (run on the harness bus)
+# ------------------------------------------------------------------------------------------
+@_check("heading", "Heading from the pose's quaternion, not from the twist", 4)
+def check_heading(m: ModuleType) -> tuple[str, dict]:
+    """Robot rotated, twist zero, goal straight ahead: it must drive without turning."""
+    _require_pieces(m)
+    for yaw_deg, goal in ((90.0, (0.0, 5.0)), (180.0, (-5.0, 0.0))):
+        with _harness(m, pose=(0.0, 0.0, math.radians(yaw_deg))) as h:
+            h.run(0.3)
+            h.send_goal(*goal)
+            cmds = h.run(1.0)[3:]
+        if not cmds:
+            raise _Fail("the node published no cmd_vel for a goal straight ahead")
+        v, w = _mean(cmds, 1), _mean(cmds, 2)
+        if abs(w) > 0.3 or v < 0.05:
+            raise _Fail(f"robot facing {yaw_deg:.0f} deg (quaternion; twist zero), goal {_fmt(goal)} straight "
+                        f"ahead: it commanded v = {v:.2f}, omega = {w:.2f}, as if it faced another way. Take the "
+                        "heading from pose.orientation with yaw_from_quaternion; the twist of a differential "
+                        "drive is in the robot frame, so atan2(vy, vx) is always 0", v=v, w=w)
+    return "drives straight at goals ahead for yaw 90 and 180 deg", {}
+
+
+@_check("force_sum", "Forces add as vectors (repulsion is not dropped)", 6)
+def check_force_sum(m: ModuleType) -> tuple[str, dict]:
+    """numpy (2,) forces; an obstacle beside the path must change the command."""
+    _require_pieces(m)
+    q = np.zeros(2)
+    for name, value in (("attractive_force", m.attractive_force(q, np.array([3.0, 0.0]), 1.0, 1.0)),
+                        ("repulsive_force", m.repulsive_force(q, np.array([[0.5, 0.5]]), 1.0, 2.0, 0.0))):
+        if not isinstance(value, np.ndarray):
+            raise _Fail(f"{name} returned a {type(value).__name__}, not a numpy array: with tuples, "
+                        "f_att + f_rep concatenates them into 4 numbers and the repulsion is silently lost")
+        _vec(value, name)
+    radius = float(_params(m).get("robot_radius", 0.65))
+    pillar = box_segments(radius + 0.75, 0.45, 0.25)
+    out = {}
+    for label, segs in (("free", None), ("pillar", pillar)):
+        with _harness(m, segments=segs) as h:
+            h.run(0.3)
+            h.send_goal(5.0, 0.0)
+            cmds = h.run(1.0)[3:]
+            forces = getattr(h.ctrl, "last_forces", None)
+        if not cmds:
+            raise _Fail("the node published no cmd_vel for a free goal ahead")
+        out[label] = (_mean(cmds, 1), _mean(cmds, 2))
+        if label == "pillar" and isinstance(forces, dict) and "total" in forces:
+            tot = np.asarray(forces["total"], dtype=float)
+            if tot.shape != (2,):
+                raise _Fail(f"last_forces['total'] has shape {tot.shape}: adding two tuples concatenates them. "
+                            "Add numpy arrays: np.asarray(f_att) + np.asarray(f_rep)")
+            parts = np.asarray(forces.get("attractive", tot), float) + np.asarray(forces.get("repulsive", 0), float)
+            if parts.shape == (2,) and not np.allclose(tot, parts, rtol=1e-6, atol=1e-9):
+                raise _Fail(f"last_forces['total'] = {_fmt(tot)} is not attractive + repulsive = {_fmt(parts)}")
+    (v0, w0), (v1, w1) = out["free"], out["pillar"]
+    if not (w1 < w0 - 0.05 or v1 < v0 - 0.05):
+        raise _Fail(f"a pillar ahead-left of the robot changed nothing: (v, omega) = ({v0:.2f}, {w0:.2f}) without "
+                    f"it and ({v1:.2f}, {w1:.2f}) with it. The repulsion is not reaching the command (tuples "
+                    "concatenated? repulsion computed but not added?)", free=out["free"], pillar=out["pillar"])
+    return f"pillar ahead-left: omega {w0:.2f} -> {w1:.2f}, v {v0:.2f} -> {v1:.2f}", {"commands": out}
+
+
+@_check("saturation", "Speed from the force's forward part, saturated", 7)
+def check_saturation(m: ModuleType) -> tuple[str, dict]:
+    """Limits for huge forces, no forward speed for a backward force, v non-increasing near a wall."""
+    ftt = m.force_to_twist
+    for force, yaw in (((1e6, 0.0), 0.0), ((0.0, 1e6), 0.0), ((1e6, 1e6), 2.0), ((-1e6, 3.0), 0.0)):
+        v, w = (float(x) for x in ftt(np.array(force), yaw, 0.5, 1.0, 1.5))
+        if not (math.isfinite(v) and math.isfinite(w)):
+            raise _Fail(f"force_to_twist({force}, yaw={yaw}) gave ({v}, {w}): it must always be finite")
+        if v > 0.5 + 1e-9 or abs(w) > 1.0 + 1e-9:
+            raise _Fail(f"force_to_twist({_fmt(force)}, yaw={yaw}, v_max=0.5, w_max=1.0) gave v = {v:.3g}, "
+                        f"omega = {w:.3g}: saturate both (clip v to [0, v_max], omega to [-w_max, w_max]); "
+                        "the force magnitude is not a speed and an angle is not an angular rate",
+                        v=v, w=w)
+    v, w = (float(x) for x in ftt(np.array([-2.0, 0.2]), 0.0, 0.5, 1.0, 1.5))
+    if v > 0.05:
+        raise _Fail(f"a force pointing behind the robot, (-2, 0.2), gave v = {v:.2f} forward: an obstacle ahead "
+                    "would be rammed. Use the force's forward component, v = sat(F_fwd, 0, v_max)", v=v)
+    # on the node: a wall across the path at decreasing distances
+    _require_pieces(m)
+    radius = float(_params(m).get("robot_radius", 0.65))
+    speeds = []
+    for gap in (3.0, 2.0, 1.2, 0.35):
+        wall = np.array([[radius + gap, -5.0, radius + gap, 5.0]])
+        with _harness(m, segments=wall) as h:
+            h.run(0.3)
+            h.send_goal(radius + gap + 3.0, 0.0)
+            cmds = h.run(0.6)[2:]
+        speeds.append(_mean(cmds, 1))
+    if any(b > a + 0.02 for a, b in zip(speeds, speeds[1:], strict=False)):
+        raise _Fail("with a wall across the path at clearances 3, 2, 1.2 and 0.35 m the node commanded v = "
+                    + ", ".join(f"{s:.2f}" for s in speeds) + ": the robot must slow down as the wall nears",
+                    speeds=speeds)
+    if speeds[-1] > 0.3:
+        raise _Fail(f"0.35 m from a wall blocking the way the robot still drives at {speeds[-1]:.2f} m/s toward it",
+                    speeds=speeds)
+    return "limits respected; v = " + ", ".join(f"{s:.2f}" for s in speeds) + " as a wall nears", {"speeds": speeds}
+
+
+def _rate(cmds: Sequence[tuple[float, float, float]], t0: float, t1: float) -> float:
+    return sum(1 for t, _, _ in cmds if t0 < t <= t1) / (t1 - t0)
+
+
+@_check("timer_control", "Control on a timer; stop on stale data", 8)
+def check_timer_control(m: ModuleType) -> tuple[str, dict]:
+    """The cmd_vel rate must not follow the scan rate; commands must go on (zero) when data stops."""
+    _require_pieces(m)
+    with _harness(m, scan_hz=5.0) as h:
+        h.run(0.3)
+        h.send_goal(6.0, 0.0)
+        h.run(0.7)
+        t0 = h.ctx.now()
+        a = h.run(2.0)
+        rate5 = _rate(a, t0, t0 + 2.0)
+        h.set_rates(scan_hz=20.0, pose_hz=50.0)
+        t1 = h.ctx.now()
+        b = h.run(2.0)
+        rate20 = _rate(b, t1, t1 + 2.0)
+        if not _moving(a + b):
+            raise _Fail("the robot never moved toward a free goal 6 m ahead, so the rest cannot be checked")
+        h.set_rates(scan_hz=None, pose_hz=50.0)
+        t2 = h.ctx.now()
+        c = h.run(1.5)
+        h.set_rates(scan_hz=20.0, pose_hz=50.0)
+        h.run(0.5)
+        h.set_rates(scan_hz=20.0, pose_hz=None)
+        t3 = h.ctx.now()
+        d = h.run(1.5)
+    details = {"rate_5hz_scans": rate5, "rate_20hz_scans": rate20}
+    if min(rate5, rate20) < 4.0 or max(rate5, rate20) > 1.3 * min(rate5, rate20):
+        raise _Fail(f"cmd_vel came at {rate5:.1f} Hz with 5 Hz scans and {rate20:.1f} Hz with 20 Hz scans: the "
+                    "control law runs in the laser callback. Store the scan in the callback and compute and "
+                    "publish the command from a timer (node.create_timer(0.1, ...))", **details)
+    late_c = [x for x in c if x[0] > t2 + 0.7]
+    if _rate(c, t2 + 0.5, t2 + 1.5) < 4.0:
+        raise _Fail(f"when the scans stopped, cmd_vel stopped too ({_rate(c, t2 + 0.5, t2 + 1.5):.1f} Hz): MVSim "
+                    "then keeps the last command for 1 s and the robot drives blind. Publish from a timer",
+                    **details)
+    if _moving(late_c):
+        raise _Fail("scans stopped for 1.5 s and the node kept commanding motion: stop (publish zero) when the "
+                    "newest scan is older than ~0.5 s", **details)
+    late_d = [x for x in d if x[0] > t3 + 0.7]
+    if _moving(late_d):
+        raise _Fail("the pose stopped arriving for 1.5 s and the node kept commanding motion: stop when the "
+                    "newest pose is older than ~0.5 s", **details)
+    return f"{rate5:.1f} Hz with 5 Hz scans, {rate20:.1f} Hz with 20 Hz; stops on stale scans and poses", details
+
+
+@_check("goal_handling", "No goal, no motion; goals in a wrong frame refused", 9)
+def check_goal_handling(m: ModuleType) -> tuple[str, dict]:
+    """The robot at (3, 1) with no goal must stay; a base_link goal must be refused or warned about."""
+    _require_pieces(m)
+    with _harness(m, pose=(3.0, 1.0, 0.0)) as h, _captured_warnings() as warned:
+        idle = h.run(1.5)
+        if _moving(idle):
+            v, w = _mean(idle, 1), _mean(idle, 2)
+            raise _Fail(f"with no goal yet the robot at (3, 1) was commanded to move (mean v = {v:.2f}, omega = "
+                        f"{w:.2f}): a default goal (Pose() at the origin?) is not a goal. Publish zero until "
+                        "the first goal arrives")
+        n_warn = len(warned)
+        h.send_goal(2.0, 0.0, frame="base_link")
+        wrong = h.run(1.0)
+        warned_frame = len(warned) > n_warn
+        if _moving(wrong) and not warned_frame:
+            raise _Fail("a goal with frame_id 'base_link' was followed silently as if it were in the map frame: "
+                        "check msg.header.frame_id and refuse (or at least warn about) goals in frames you do not "
+                        "transform")
+        h.send_goal(6.0, 1.0, frame="map")
+        follow = h.run(1.0)[3:]
+    if not _moving(follow) or _mean(follow, 1) < 0.05:
+        raise _Fail("a goal in 'map' 3 m straight ahead was not followed (the robot did not drive)")
+    how = "warned about" if _moving(wrong) else "refused"
+    return f"still without a goal; a base_link goal {how}; a map goal followed", {"warned": warned_frame}
+
+
+@_check("arrival", "Arrival within a tight tolerance, latched stop", 10)
+def check_arrival(m: ModuleType) -> tuple[str, dict]:
+    """Drive at 0.7 m, stop at 0.05 m, stay stopped when nudged to 0.7 m, restart on a new goal."""
+    _require_pieces(m)
+    with _harness(m, pose=(4.3, 0.0, 0.0)) as h:
+        h.run(0.3)
+        h.send_goal(5.0, 0.0)
+        near = h.run(1.0)[3:]
+        if not near or _mean(near, 1) < 0.05:
+            raise _Fail("0.7 m from the goal, facing it, the robot did not drive: the arrival threshold is too "
+                        "coarse (the lab's 1 m). Use ~0.25 m (PARAMS['goal_tolerance'])")
+        h.pose = (4.97, 0.0, 0.0)
+        at = h.run(1.0)
+        if _moving([x for x in at if x[0] > at[0][0] + 0.35] if at else []):
+            raise _Fail("0.03 m from the goal the robot keeps being commanded to move: stop on arrival")
+        h.pose = (4.3, 0.0, 0.0)
+        nudged = h.run(1.0)
+        if _moving(nudged):
+            raise _Fail("after arriving, the robot was pushed 0.7 m back and the node started driving again: "
+                        "latch the stop (reached = True) until a NEW goal arrives")
+        h.send_goal(8.0, 0.0)
+        again = h.run(1.0)[3:]
+    if not _moving(again):
+        raise _Fail("after arriving, a new goal 3.7 m ahead was not followed: clear the latch on a new goal")
+    return "drives at 0.7 m, stops on arrival, stays stopped, restarts on a new goal", {}
+
+
+# ------------------------------------------------------------------------------------------
+# Drives on the built-in simulator
+# ------------------------------------------------------------------------------------------
+def _robot(x: float, y: float, yaw_deg: float = 0.0):
+    from practica.sim.sample_worlds import LaserSpec, small_robot
+    from practica.sim.spec import Pose2D
+
+    laser = LaserSpec(name="laser1", pose=Pose2D(0.5, 0.0, 0.0), fov=math.pi, nrays=181,
+                      max_range=30.0, period=0.05)
+    return small_robot("r1", x, y, math.radians(yaw_deg), lasers=[laser])
+
+
+def _room(x0: float, y0: float, x1: float, y1: float):
+    from practica.sim.spec import WallSegment
+
+    return [WallSegment(x0, y0, x1, y0), WallSegment(x1, y0, x1, y1), WallSegment(x1, y1, x0, y1),
+            WallSegment(x0, y1, x0, y0)]
+
+
+def _pillar(name: str, cx: float, cy: float, half: float):
+    from practica.sim.spec import BlockSpec, Pose2D
+
+    return BlockSpec(name, Pose2D(cx, cy, 0.0), [(-half, -half), (half, -half), (half, half), (-half, half)],
+                     static=True)
+
+
+def open_field_world():
+    """A 20 m x 12 m walled room, the robot at (0, 0) facing +x. Goal: (8, 3)."""
+    from practica.sim.sample_worlds import world
+
+    return world(_robot(0.0, 0.0), walls=_room(-4.0, -6.0, 16.0, 6.0))
+
+
+def pillar_world():
+    """The room with a 1 m pillar at (5, 0.9), just off the straight line (0, 0) -> (10, 0)."""
+    from practica.sim.sample_worlds import world
+
+    return world(_robot(0.0, 0.0), walls=_room(-4.0, -6.0, 16.0, 6.0), blocks=[_pillar("pillar", 5.0, 0.9, 0.5)])
+
+
+def door_world():
+    """The room split by a wall at x = 5 with a 2.6 m door between y = -0.8 and y = 1.8."""
+    from practica.sim.sample_worlds import world
+    from practica.sim.spec import WallSegment
+
+    walls = _room(-4.0, -6.0, 16.0, 6.0) + [WallSegment(5.0, -6.0, 5.0, -0.8), WallSegment(5.0, 1.8, 5.0, 6.0)]
+    return world(_robot(0.0, -1.0), walls=walls)
+
+
+#: name -> (world builder, goal, timeout in simulated seconds)
+DRIVES: dict[str, tuple[Callable[[], Any], tuple[float, float], float]] = {
+    "open": (open_field_world, (8.0, 3.0), 30.0),
+    "pillar": (pillar_world, (10.0, 0.0), 40.0),
+    "door": (door_world, (10.0, 1.0), 45.0),
+}
+
+
+@dataclass
+class DriveResult:
+    """One run of a controller on the simulator (the same fields as the scenario runner's metrics)."""
+
+    outcome: str  # success | collision | timeout | error
+    time: float
+    path_length: float
+    min_clearance: float
+    final_distance: float
+    omega_sign_changes: int
+    trajectory: np.ndarray
+    forces: list[dict[str, tuple[float, float]]]
+    world: Any
+    goal: tuple[float, float]
+    message: str = ""
+
+
+def drive(module: Any, world: Any, goal: Sequence[float], *, timeout: float = 40.0,
+          tolerance: float = 0.3, params: dict[str, Any] | None = None, seed: int = 0,
+          on_step: Callable[[Any, Any, float], None] | None = None, step: float = 0.1) -> DriveResult:
+    """Run ``module``'s controller on ``world`` (a WorldSpec or bundled world name) toward ``goal``.
+
+    Success: within ``tolerance`` of the goal with no collision. Collision ends the run. Every
+    ``step`` simulated seconds the pose and the controller's ``last_forces`` are recorded and
+    ``on_step(ctx, controller, t)`` is called (live views hook in there).
+    """
+    import practica
+    from practica.msgs import Bool, PoseStamped
+
+    module = load_module(module)
+    ctx = practica.Context("sim", world=world, seed=seed)
+    try:
+        sim = ctx.sim
+        vehicle = sim.vehicle()
+        node = ctx.create_node("potential_fields_nav")
+        ctrl = module.create_controller(node, params=params)
+        rig = ctx.create_node("drive_rig")
+        hits: list[bool] = []
+        rig.create_subscription(Bool, "collision", lambda msg: hits.append(bool(msg.data)), 50)
+        goal_pub = rig.create_publisher(PoseStamped, "goal_pose", 1)
+        ctx.spin_for(0.2)
+        msg = PoseStamped()
+        msg.header.frame_id = "map"
+        msg.pose.position.x, msg.pose.position.y = float(goal[0]), float(goal[1])
+        goal_pub.publish(msg)
+        traj, forces, omegas = [], [], []
+        outcome, text = "timeout", f"not within {tolerance} m of the goal after {timeout:.0f} s"
+        clearance = math.inf
+        t0 = ctx.now()
+        while ctx.now() - t0 < timeout:
+            ctx.spin_for(step)
+            p = vehicle.pose
+            traj.append((ctx.now() - t0, p.x, p.y, p.yaw))
+            forces.append(dict(getattr(ctrl, "last_forces", {}) or {}))
+            omegas.append(float(getattr(ctrl, "last_cmd", (0.0, vehicle.twist[2]))[1]))
+            clearance = min(clearance, _clearance(sim.world, vehicle))
+            if on_step is not None:
+                on_step(ctx, ctrl, ctx.now() - t0)
+            if any(hits):
+                outcome, text = "collision", f"touched an obstacle at ({p.x:.2f}, {p.y:.2f})"
+                break
+            if math.hypot(p.x - goal[0], p.y - goal[1]) < tolerance and abs(vehicle.twist[0]) < 0.05:
+                outcome, text = "success", f"reached the goal in {ctx.now() - t0:.1f} s"
+                break
+    except Exception as exc:  # noqa: BLE001 - the student's code
+        if _not_implemented(exc) is not None:
+            raise
+        root = _root_cause(exc)
+        outcome, text = "error", f"{type(root).__name__}: {root}"
+        traj = traj if "traj" in locals() else []
+        forces = forces if "forces" in locals() else []
+        omegas, clearance = [], math.inf
+    finally:
+        ctx.shutdown()
+    arr = np.asarray(traj, dtype=float).reshape(-1, 4)
+    path = float(np.sum(np.hypot(*np.diff(arr[:, 1:3], axis=0).T))) if len(arr) > 1 else 0.0
+    final = float(math.hypot(arr[-1, 1] - goal[0], arr[-1, 2] - goal[1])) if len(arr) else math.inf
+    signs = np.sign([w for w in omegas if abs(w) > 0.05])
+    changes = int(np.sum(signs[1:] != signs[:-1])) if len(signs) > 1 else 0
+    return DriveResult(outcome, float(arr[-1, 0]) if len(arr) else 0.0, path, clearance, final, changes,
+                       arr, forces, world, (float(goal[0]), float(goal[1])), text)
+
+
+def _clearance(world: Any, vehicle: Any) -> float:
+    """Distance from the vehicle's footprint to the nearest wall or block (polygons' vertices)."""
+    fp = vehicle.footprint_world()
+    best = math.inf
+    segs = [(w.x0, w.y0, w.x1, w.y1) for w in world.walls]
+    for b in world.blocks:
+        c, s = math.cos(b.pose.yaw), math.sin(b.pose.yaw)
+        pts = [(b.pose.x + c * x - s * y, b.pose.y + s * x + c * y) for x, y in b.footprint]
+        segs += [(*pts[i], *pts[(i + 1) % len(pts)]) for i in range(len(pts))]
+    for x0, y0, x1, y1 in segs:
+        d = np.array([x1 - x0, y1 - y0])
+        L2 = float(d @ d) or 1e-12
+        t = np.clip(((fp[:, 0] - x0) * d[0] + (fp[:, 1] - y0) * d[1]) / L2, 0, 1)
+        best = min(best, float(np.min(np.hypot(fp[:, 0] - x0 - t * d[0], fp[:, 1] - y0 - t * d[1]))))
+    return best
+
+
+def _drive_check(name: str) -> Callable[[ModuleType], tuple[str, dict]]:
+    def body(m: ModuleType) -> tuple[str, dict]:
+        _require_pieces(m)
+        build, goal, timeout = DRIVES[name]
+        r = drive(m, build(), goal, timeout=timeout)
+        details = {"outcome": r.outcome, "time": r.time, "path_length": r.path_length,
+                   "min_clearance": r.min_clearance, "final_distance": r.final_distance,
+                   "omega_sign_changes": r.omega_sign_changes}
+        if r.outcome != "success":
+            hint = {"collision": "raise k_rep or the influence distance, or check robot_radius",
+                    "timeout": "stuck in a local minimum or oscillating? look at the run's force arrows",
+                    "error": "run the node by hand to see the traceback"}.get(r.outcome, "")
+            raise _Fail(f"{r.outcome}: {r.message} (final distance {r.final_distance:.2f} m); {hint}", **details)
+        return (f"reached in {r.time:.1f} s, path {r.path_length:.1f} m, min clearance {r.min_clearance:.2f} m",
+                details)
+
+    body.__doc__ = f"Drive the robot to the goal in the '{name}' world on the built-in simulator."
+    return body
+
+
+check_drive_open = _check("drive_open", "Drive: open room", None)(_drive_check("open"))
+check_drive_pillar = _check("drive_pillar", "Drive: pillar just off the line", None)(_drive_check("pillar"))
+check_drive_door = _check("drive_door", "Drive: through a door", None)(_drive_check("door"))
+
+#: bug number -> check
+BUG_CHECKS: dict[int, Callable[[Any], CheckResult]] = {
+    1: check_beam_angles, 2: check_projection, 3: check_repulsion, 4: check_heading,
+    5: check_attraction, 6: check_force_sum, 7: check_saturation, 8: check_timer_control,
+    9: check_goal_handling, 10: check_arrival,
+}
+DRIVE_CHECKS = (check_drive_open, check_drive_pillar, check_drive_door)
+#: piece -> the checks that test it (for the notebook's per-piece cells)
+PIECE_CHECKS: dict[str, tuple[Callable[[Any], CheckResult], ...]] = {
+    "laser_to_world_points": (check_beam_angles, check_projection),
+    "attractive_force": (check_attraction,),
+    "repulsive_force": (check_repulsion,),
+    "force_to_twist": (check_saturation,),
+}
+
+
+def run_all(module: Any, *, drives: bool = True) -> list[CheckResult]:
+    """Every bug check (1-10), then the three drives on the simulator unless ``drives=False``."""
+    module = load_module(module)
+    results = [check(module) for check in BUG_CHECKS.values()]
+    if drives:
+        results += [check(module) for check in DRIVE_CHECKS]
+    return results
+
+
+def run_piece(module: Any, piece: str) -> list[CheckResult]:
+    """The checks of one pure piece (``"laser_to_world_points"``, ``"attractive_force"``...)."""
+    if piece not in PIECE_CHECKS:
+        raise KeyError(f"unknown piece {piece!r}; choose one of {sorted(PIECE_CHECKS)}")
+    module = load_module(module)
+    return [check(module) for check in PIECE_CHECKS[piece]]
+
+
+# ------------------------------------------------------------------------------------------
+# Reports
+# ------------------------------------------------------------------------------------------
+_COLOURS = {PASS: "#1a7f37", FAIL: "#cf222e", TODO: "#9a6700", ERROR: "#8250df"}
+_LABELS = {PASS: "pass", FAIL: "FAIL", TODO: "not implemented yet", ERROR: "error"}
+
+
+class Report(list):
+    """A list of CheckResult that shows as an HTML table in Jupyter and as text elsewhere."""
+
+    def counts(self) -> dict[str, int]:
+        return {s: sum(1 for r in self if r.status == s) for s in (PASS, FAIL, TODO, ERROR)}
+
+    def score(self) -> float:
+        """Fraction of checks passed (0..1)."""
+        return self.counts()[PASS] / len(self) if self else 0.0
+
+    def summary_line(self) -> str:
+        c = self.counts()
+        return (f"{c[PASS]}/{len(self)} passed, {c[FAIL]} failed, {c[TODO]} not implemented yet, "
+                f"{c[ERROR]} errors")
+
+    def __str__(self) -> str:
+        return "\n".join([*(str(r) for r in self), self.summary_line()])
+
+    def _repr_html_(self) -> str:
+        rows = []
+        for r in self:
+            colour = _COLOURS[r.status]
+            bug = str(r.bug) if r.bug else ""
+            rows.append(
+                f"<tr><td style='color:{colour};font-weight:bold;white-space:nowrap'>{_LABELS[r.status]}</td>"
+                f"<td>{bug}</td><td>{html.escape(r.title)}</td>"
+                f"<td style='text-align:left'>{html.escape(r.message)}</td></tr>")
+        return ("<table><thead><tr><th>result</th><th>bug</th><th>check</th><th>message</th></tr></thead>"
+                f"<tbody>{''.join(rows)}</tbody></table><p><b>{html.escape(self.summary_line())}</b></p>")
+
+
+def report(results: Sequence[CheckResult]) -> Report:
+    """Wrap results for display (the notebook shows the returned object)."""
+    return Report(results)
+
+
+def summary_text(results: Sequence[CheckResult]) -> str:
+    return str(Report(results))
+
+
+def summary_html(results: Sequence[CheckResult]) -> str:
+    return Report(results)._repr_html_()
+
+
+__all__ = [
+    "BUG_CHECKS", "DRIVES", "DRIVE_CHECKS", "PIECE_CHECKS", "CheckResult", "DriveResult", "Harness",
+    "Report", "box_segments", "cast_scan", "check_arrival", "check_attraction", "check_beam_angles",
+    "check_drive_door", "check_drive_open", "check_drive_pillar", "check_force_sum",
+    "check_goal_handling", "check_heading", "check_projection", "check_repulsion",
+    "check_saturation", "check_timer_control", "door_world", "drive", "load_module",
+    "open_field_world", "pillar_world", "report", "run_all", "run_piece", "summary_html",
+    "summary_text",
+]

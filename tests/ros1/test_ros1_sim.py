@@ -1,0 +1,56 @@
+"""``practica sim mvsim_slam --ros1`` driven by a plain rospy node in another process."""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+
+import pytest
+
+from practica.node.errors import BackendUnavailableError
+
+try:
+    import practica.backends.ros1  # noqa: F401
+except BackendUnavailableError as exc:  # e.g. collected by the main .venv, which has rclpy
+    pytest.skip(str(exc), allow_module_level=True)
+
+pytest.importorskip("practica.sim.node", reason="SimNode has not landed")
+
+pytestmark = [pytest.mark.ros1, pytest.mark.slow]
+
+
+@pytest.fixture
+def sim_process(ros_master):
+    proc = subprocess.Popen([sys.executable, "-m", "practica.cli", "sim", "mvsim_slam", "--ros1"],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            env=dict(os.environ), start_new_session=True)
+    try:
+        line = proc.stdout.readline()
+        assert "simulating mvsim_slam as node /mvsim on ros1" in line, proc.stderr.read()[-3000:]
+        yield proc
+    finally:
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGINT)  # Ctrl-C: the CLI shuts down cleanly
+            try:
+                proc.wait(10)
+            except subprocess.TimeoutExpired:
+                os.killpg(proc.pid, signal.SIGKILL)
+                proc.wait(5)
+
+
+def test_rospy_node_drives_the_simulated_robot_and_the_watchdog_stops_it(sim_process, peer):
+    p = peer("drive", "2.0", "0.3")  # 0.3 m/s forward for 2 s, then silence
+    start = p.wait_for("start", 30)
+    assert start is not None, "no /laser1 or /base_pose_ground_truth from practica sim --ros1"
+    _, x0, y0, nrays = start.split()
+    assert int(nrays) == 181  # mvsim_slam's lidar
+    commanded = p.wait_for("commanded", 15).split()
+    stopped = p.wait_for("after_watchdog", 15).split()
+    later = p.wait_for("later", 15).split()
+    moved = float(commanded[1]) - float(x0)
+    assert moved > 0.2, f"the ground truth moved {moved:.3f} m under 0.3 m/s for 2 s"
+    assert abs(float(commanded[2]) - float(y0)) < 0.05  # straight ahead (the robot faces +x)
+    drift = abs(float(later[1]) - float(stopped[1]))
+    assert drift < 0.02, f"still moving {drift:.3f} m/s after the commands stopped: no watchdog?"
