@@ -168,6 +168,12 @@ def build_parser() -> argparse.ArgumentParser:
     d.add_argument("--gif", action="store_true", help="also write an animated GIF")
     d.add_argument("--seed", type=int, default=0)
     d.set_defaults(func=_cmd_demo)
+
+    from practica.export.cli import register as register_export
+    from practica.grading.cli import register as register_grading
+
+    register_grading(sub)  # grade, submit
+    register_export(sub)  # export ros2-package
     return p
 
 

@@ -193,10 +193,21 @@ def _require_pieces(module: ModuleType) -> None:
     if missing:
         raise _Fail(f"the module does not define {', '.join(missing)} (see docs/controller_contract.md)")
     scan = _scan_from_ranges(np.full(5, 10.0), fov=math.radians(40), range_max=10.0)
-    module.laser_to_world_points(scan, (0.0, 0.0, 0.0))
-    module.attractive_force(np.zeros(2), np.array([1.0, 0.0]), 1.0, 1.0)
-    module.repulsive_force(np.zeros(2), np.array([[1.0, 0.0]]), 1.0, 2.0)
-    module.force_to_twist(np.array([1.0, 0.0]), 0.0, 1.0, 1.0)
+    calls = {
+        "laser_to_world_points": lambda: module.laser_to_world_points(scan, (0.0, 0.0, 0.0)),
+        "attractive_force": lambda: module.attractive_force(np.zeros(2), np.array([1.0, 0.0]), 1.0, 1.0),
+        "repulsive_force": lambda: module.repulsive_force(np.zeros(2), np.array([[1.0, 0.0]]), 1.0, 2.0),
+        "force_to_twist": lambda: module.force_to_twist(np.array([1.0, 0.0]), 0.0, 1.0, 1.0),
+    }
+    todo = []
+    for name, call in calls.items():
+        try:
+            call()
+        except NotImplementedError:
+            todo.append(name)
+    if todo:
+        raise NotImplementedError("this check runs the whole node, which needs "
+                                  + ", ".join(todo))
 
 
 def _vec(value: Any, what: str) -> np.ndarray:
@@ -763,11 +774,12 @@ def open_field_world():
     return world(_robot(0.0, 0.0), walls=_room(-4.0, -6.0, 16.0, 6.0))
 
 
-def pillar_world():
-    """The room with a 1 m pillar at (5, 0.9), just off the straight line (0, 0) -> (10, 0)."""
+def pillar_world(x: float = 5.0, y: float = 0.9, half: float = 0.5):
+    """The room with a square pillar (side ``2 half``) at (x, y); by default just off the straight
+    line (0, 0) -> (10, 0). ``y=0`` puts it exactly on the line: the classic local minimum."""
     from practica.sim.sample_worlds import world
 
-    return world(_robot(0.0, 0.0), walls=_room(-4.0, -6.0, 16.0, 6.0), blocks=[_pillar("pillar", 5.0, 0.9, 0.5)])
+    return world(_robot(0.0, 0.0), walls=_room(-4.0, -6.0, 16.0, 6.0), blocks=[_pillar("pillar", x, y, half)])
 
 
 def door_world():
@@ -852,8 +864,9 @@ def drive(module: Any, world: Any, goal: Sequence[float], *, timeout: float = 40
                 outcome, text = "success", f"reached the goal in {ctx.now() - t0:.1f} s"
                 break
     except Exception as exc:  # noqa: BLE001 - the student's code
-        if _not_implemented(exc) is not None:
-            raise
+        nie = _not_implemented(exc)
+        if nie is not None:
+            raise nie from None
         root = _root_cause(exc)
         outcome, text = "error", f"{type(root).__name__}: {root}"
         traj = traj if "traj" in locals() else []

@@ -148,18 +148,28 @@ def goal_weighted_repulsive_force(position: Sequence[float],
     Beyond ``s`` from the goal ``w = 1`` and ``grad w = 0``: plain FIRAS.
     """
     q = _vec(position)
-    g = _vec(goal)
-    e = q - g
+    w, grad_w = goal_weight(q, goal, n, goal_scale)
+    f = repulsive_force(q, obstacle_points, k_rep, influence, robot_radius)
+    if w == 1.0:
+        return f
+    u = repulsive_potential(q, obstacle_points, k_rep, influence, robot_radius)
+    return w * f - u * grad_w
+
+
+def goal_weight(position: Sequence[float], goal: Sequence[float], n: float = 2.0,
+                goal_scale: float = 2.0) -> tuple[float, np.ndarray]:
+    """Ge & Cui's weight ``w = (min(d, s)/s)^n`` and its gradient.
+
+    ``grad w = n (d/s)^n / d * (q - q_g)/d`` inside ``d < s``, 0 beyond (and at the goal itself).
+    """
+    e = _vec(position) - _vec(goal)
     d = float(math.hypot(e[0], e[1]))
     if d >= goal_scale:
-        return repulsive_force(q, obstacle_points, k_rep, influence, robot_radius)
+        return 1.0, np.zeros(2)
     w = (d / goal_scale) ** n
-    f1 = w * repulsive_force(q, obstacle_points, k_rep, influence, robot_radius)
     if d < 1e-9:
-        return f1
-    u = repulsive_potential(q, obstacle_points, k_rep, influence, robot_radius)
-    grad_w = n * w / d * (e / d)  # d/dq (d/s)^n = n (d/s)^n / d * (q - q_g)/d
-    return f1 - u * grad_w
+        return w, np.zeros(2)
+    return w, n * w / d * (e / d)
 
 
 # --------------------------------------------------------------------------- obstacle clusters
@@ -326,9 +336,83 @@ def heading_error(force: Sequence[float], yaw: float) -> float:
     return math.atan2(-fx * s + fy * c, fx * c + fy * s)
 
 
+
+
+# --------------------------------------------------------------------------- footprint-aware clearance
+def footprint_clearance(points: np.ndarray, footprint: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Clearance of points (N, 2) to a robot polygon (K, 2), both in the robot frame.
+
+    For each point ``c`` the closest point ``p*`` of the polygon's boundary gives
+    ``D = |c - p*|`` (0 on the boundary; a point inside also gets its distance to the boundary) and the unit vector
+    ``u = (p* - c)/|p* - c|`` from the obstacle towards the robot. For a translating robot
+    ``grad_q D = u``, so FIRAS with this ``D`` pushes along ``u``. A circle of the footprint's
+    radius overestimates the robot everywhere but at its farthest corner (for MVSim's small_robot:
+    0.67 m against a 0.5 m half-width), which makes a 2 m corridor look 0.34 m narrower than it is.
+    """
+    pts = np.asarray(points, dtype=np.float64).reshape(-1, 2)
+    poly = np.asarray(footprint, dtype=np.float64).reshape(-1, 2)
+    if not len(pts):
+        return np.zeros(0), np.zeros((0, 2))
+    a = poly
+    ab = np.roll(poly, -1, axis=0) - a
+    ap = pts[:, None, :] - a[None, :, :]
+    t = np.clip(np.sum(ap * ab[None], axis=2) / np.maximum(np.sum(ab * ab, axis=1), 1e-18)[None], 0.0, 1.0)
+    diff = ap - t[..., None] * ab[None]  # from the closest boundary point to the obstacle point
+    dist = np.hypot(diff[..., 0], diff[..., 1])
+    k = np.argmin(dist, axis=1)
+    rows = np.arange(len(pts))
+    D = dist[rows, k]
+    away = -diff[rows, k] / np.maximum(D, 1e-9)[:, None]
+    return D, away
+
+
+def repulsive_force_from_clearances(clearances: np.ndarray, away: np.ndarray, k_rep: float,
+                                    influence: float) -> np.ndarray:
+    """FIRAS from precomputed clearances ``D_i`` and unit push directions ``u_i``:
+    ``sum_i k (1/D_i - 1/Q*) (1/D_i^2) u_i`` over ``D_i <= Q*`` (``D`` clamped at
+    :data:`MIN_CLEARANCE`)."""
+    D = np.maximum(np.asarray(clearances, dtype=np.float64).reshape(-1), MIN_CLEARANCE)
+    u = np.asarray(away, dtype=np.float64).reshape(-1, 2)
+    use = D <= influence
+    if not np.any(use):
+        return np.zeros(2)
+    mag = k_rep * (1.0 / D[use] - 1.0 / influence) / (D[use] ** 2)
+    return np.sum(mag[:, None] * u[use], axis=0)
+
+
+def firas_potential_values(clearances: np.ndarray, k_rep: float, influence: float) -> float:
+    """``sum_i 1/2 k (1/D_i - 1/Q*)^2`` over ``D_i <= Q*`` (the potential matching
+    :func:`repulsive_force_from_clearances`)."""
+    D = np.maximum(np.asarray(clearances, dtype=np.float64).reshape(-1), MIN_CLEARANCE)
+    D = D[D <= influence]
+    return float(0.5 * k_rep * np.sum((1.0 / D - 1.0 / influence) ** 2))
+
+
+def cluster_argmin(values: np.ndarray, labels: np.ndarray) -> np.ndarray:
+    """Indices (into ``values``) of the smallest value of each cluster label >= 0, by label."""
+    v = np.asarray(values, dtype=np.float64).reshape(-1)
+    lab = np.asarray(labels).reshape(-1)
+    idx = np.flatnonzero(lab >= 0)
+    if not len(idx):
+        return idx
+    order = idx[np.lexsort((v[idx], lab[idx]))]
+    first = np.ones(len(order), dtype=bool)
+    first[1:] = lab[order][1:] != lab[order][:-1]
+    return order[first]
+
+
+def rotate(vectors: np.ndarray, angle: float) -> np.ndarray:
+    """Rotate (N, 2) or (2,) vectors by ``angle`` rad (counter-clockwise)."""
+    c, s = math.cos(angle), math.sin(angle)
+    v = np.asarray(vectors, dtype=np.float64)
+    return np.stack((c * v[..., 0] - s * v[..., 1], s * v[..., 0] + c * v[..., 1]), axis=-1)
+
+
 __all__ = [
-    "MIN_CLEARANCE", "attractive_force", "attractive_potential", "cluster_beams", "cluster_closest_points",
-    "compose_pose", "footprint_radius", "force_to_twist", "goal_weighted_repulsive_force",
-    "goal_weighted_repulsive_potential", "heading_error", "laser_to_world_points",
-    "obstacle_points_from_scan", "repulsive_force", "repulsive_potential", "saturate", "scan_points_world",
+    "MIN_CLEARANCE", "attractive_force", "attractive_potential", "cluster_argmin", "cluster_beams",
+    "cluster_closest_points", "compose_pose", "firas_potential_values", "footprint_clearance",
+    "footprint_radius", "force_to_twist", "goal_weighted_repulsive_force",
+    "goal_weighted_repulsive_potential", "goal_weight", "heading_error", "laser_to_world_points",
+    "obstacle_points_from_scan", "repulsive_force", "repulsive_force_from_clearances", "repulsive_potential",
+    "rotate", "saturate", "scan_points_world",
 ]

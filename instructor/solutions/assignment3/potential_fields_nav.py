@@ -55,8 +55,8 @@ from practica.msgs import (
 PARAMS: dict[str, Any] = {
     "k_att": 1.0,          # attractive gain k [1/s]: |F_att| = k d near the goal
     "d_star": 1.0,         # quadratic -> conic switch distance d* [m]
-    "k_rep": 0.1,          # repulsive gain h [m^3/s]
-    "influence": 1.5,      # influence distance Q* [m] (clearance beyond which an obstacle is ignored)
+    "k_rep": 0.5,          # repulsive gain h [m^3/s]
+    "influence": 2.0,      # influence distance Q* [m] (clearance beyond which an obstacle is ignored)
     "robot_radius": 0.65,  # radius of the circle enclosing the robot [m] (MVSim small_robot: 0.67)
     "v_max": 0.8,          # linear speed limit [m/s]
     "w_max": 1.5,          # angular speed limit [rad/s]

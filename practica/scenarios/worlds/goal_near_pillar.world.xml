@@ -1,5 +1,5 @@
 <?xml version="1.0"?>
-<!-- A pillar (r = 0.4 m) 1.25 m beyond the goal: at the goal the robot's nose is 0.25 m from it. -->
+<!-- A pillar (r = 0.4 m) 1.15 m beyond the goal: at the goal the robot's nose is 0.15 m from it. -->
 <mvsim_world version="1.0">
 	<simul_timestep>0</simul_timestep>
 	<include file="pillars.xml" />
@@ -12,6 +12,6 @@
 		<pt>-4 7</pt> <pt>-4 -7</pt>
 		</shape>
 	</walls>
-	<block class="pillar_r04"><init_pose>9.25 0 0</init_pose></block>
+	<block class="pillar_r04"><init_pose>9.15 0 0</init_pose></block>
 	<include file="lab_robot.xml" />
 </mvsim_world>

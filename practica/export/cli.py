@@ -1,0 +1,43 @@
+"""The ``practica export`` subcommand (registered by ``practica.cli``)."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+
+def _cmd_export_ros2(args: argparse.Namespace) -> int:
+    from .ros2_package import ExportError, export_ros2_package
+
+    try:
+        path = export_ros2_package(args.source, args.output, name=args.name, node=args.node, force=args.force,
+                                   maintainer=args.maintainer, maintainer_email=args.maintainer_email,
+                                   description=args.description, license=args.license)
+    except ExportError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    print(f"wrote the ament_python package {path}\n"
+          f"  put it in your workspace's src/, then: colcon build --packages-select {args.name}\n"
+          f"  source install/setup.bash && ros2 run {args.name} {args.node}\n"
+          "  (it needs practica importable next to ROS 2: pip install practica)")
+    return 0
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    """Add ``export ros2-package`` to the ``practica`` parser."""
+    e = sub.add_parser("export", help="export your code for a real ROS install")
+    esub = e.add_subparsers(dest="export_what", required=True)
+    r = esub.add_parser("ros2-package", help="an ament_python package wrapping your controller as an rclpy node",
+                        description="Write the package `ros2 pkg create --build-type ament_python` would, with "
+                                    "your controller as its node.")
+    r.add_argument("--from", dest="source", default="assignments/assignment3/potential_fields_nav.py",
+                   metavar="FILE", help="your controller module (default: %(default)s)")
+    r.add_argument("--name", default="reactive_nav", help="package name (default: %(default)s)")
+    r.add_argument("--node", default="potential_fields_nav", help="node / executable name (default: %(default)s)")
+    r.add_argument("--output", default=".", metavar="DIR", help="where to create the package folder")
+    r.add_argument("--force", action="store_true", help="replace an existing package folder")
+    r.add_argument("--maintainer", default="user")
+    r.add_argument("--maintainer-email", default="")
+    r.add_argument("--description", default="TODO: Package description")
+    r.add_argument("--license", default="TODO: License declaration")
+    r.set_defaults(func=_cmd_export_ros2)

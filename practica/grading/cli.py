@@ -1,0 +1,86 @@
+"""The ``practica grade`` and ``practica submit`` subcommands (registered by ``practica.cli``).
+
+Exit status: 0 graded / submitted; 2 the input or the rubric cannot be used (one clear line,
+no traceback); 1 never means "the student failed", a failing grade is still a successful run.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+
+def _cmd_grade(args: argparse.Namespace) -> int:
+    from .grader import GradeError, grade
+    from .rubric import RubricError
+
+    def progress(msg: str) -> None:
+        if not args.quiet:
+            print(f"grading: {msg}", file=sys.stderr, flush=True)
+
+    try:
+        report = grade(args.path, rubric=args.rubric, scenarios=args.scenarios, timeout=args.timeout,
+                       progress=progress, verify=not args.no_verify)
+    except (GradeError, RubricError) as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    if args.json:
+        print(json.dumps(report.to_json(), indent=2))
+    else:
+        print(report.to_table())
+    return 0
+
+
+def _cmd_submit(args: argparse.Namespace) -> int:
+    from .submission import SubmissionError, make_submission
+
+    grade_json = None
+    if args.grade:
+        from .grader import GradeError, grade
+
+        print("submit: grading first (practica grade --json)...", file=sys.stderr, flush=True)
+        try:
+            grade_json = grade(args.assignments, timeout=args.timeout).to_json()
+        except GradeError as exc:
+            print(f"error: {exc}", file=sys.stderr)
+            return 2
+    try:
+        path, manifest, warnings = make_submission(args.output, assignments=args.assignments,
+                                                   notebooks=args.notebooks, max_file_mb=args.max_file_mb,
+                                                   grade_json=grade_json)
+    except SubmissionError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    for w in warnings:
+        print(f"warning: {w}", file=sys.stderr)
+    size = Path(path).stat().st_size
+    print(f"wrote {path}: {len(manifest['files'])} files, {size / 1024:.0f} kB, MANIFEST.json with SHA-256 of each"
+          + (f"; grade {grade_json['total']}/{grade_json['max_total']}" if grade_json else ""))
+    return 0
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    """Add ``grade`` and ``submit`` to the ``practica`` parser."""
+    g = sub.add_parser("grade", help="grade an assignments/ folder or a submission zip: points and feedback",
+                       description="Grade Assignments 1-3: a table (or --json) of items with points and feedback.")
+    g.add_argument("path", help="an assignments/ folder, a repository containing one, or a zip from `practica submit`")
+    g.add_argument("--json", action="store_true", help="print JSON: items with points, max_points, feedback; total")
+    g.add_argument("--scenarios", metavar="DIR", help="also run the node on the hidden scenarios (*.yaml) in DIR")
+    g.add_argument("--rubric", metavar="FILE", help="a YAML merged over practica/grading/rubric.yaml")
+    g.add_argument("--timeout", type=float, default=None, metavar="S",
+                   help="wall seconds allowed per sandboxed item (default: the rubric's, 60)")
+    g.add_argument("--no-verify", action="store_true", help="grade a zip even if its MANIFEST.json does not match")
+    g.add_argument("-q", "--quiet", action="store_true", help="no progress lines on stderr")
+    g.set_defaults(func=_cmd_grade)
+
+    s = sub.add_parser("submit", help="bundle notebooks and assignments/ into a zip with a MANIFEST.json",
+                       description="Bundle your notebooks (with outputs) and assignments/ into one zip to hand in.")
+    s.add_argument("--assignments", default="assignments", metavar="DIR", help="default: ./assignments")
+    s.add_argument("--notebooks", default="notebooks", metavar="DIR", help="default: ./notebooks (*.ipynb)")
+    s.add_argument("--output", default="submission.zip", metavar="ZIP", help="default: ./submission.zip")
+    s.add_argument("--max-file-mb", type=float, default=20.0, metavar="N", help="refuse files larger than this")
+    s.add_argument("--grade", action="store_true", help="run `practica grade` first and include results/grade.json")
+    s.add_argument("--timeout", type=float, default=None, metavar="S", help="with --grade: per-item wall seconds")
+    s.set_defaults(func=_cmd_submit)

@@ -1,0 +1,448 @@
+"""``practica grade``: points and actionable feedback for a student's ``assignments/`` folder.
+
+What is graded, and how (the numbers are in ``rubric.yaml``):
+
+- **Assignment 1** (topics of ``demo_1robot``): the student's ``answers.yaml`` table against the
+  graph the simulator backend builds for that world (``practica.checks.assignment1``); points in
+  proportion to the topics whose row is entirely right, less a little per invented topic.
+- **Assignment 2** (manual control): each question answered, and the screenshots the prompt asks
+  for attached (``practica.grading.assignment2``): small points, the content is for a human.
+- **Assignment 3** (potential fields): every behavioural check (``practica.checks.assignment3``:
+  the ten classic bugs and three drives), then the student's node on the bundled scenario suite
+  (``practica.nav.runner``) and on any hidden scenarios in ``--scenarios DIR``. Scenarios the
+  textbook method cannot solve (U-trap, narrow passages) are bonus points beyond the maximum.
+
+All student code runs in :mod:`practica.grading.sandbox` child processes: the checks in one child
+(and, only if that child dies or hangs, again one check per child to find the culprit), each
+scenario in its own child. So an infinite loop, a crash or ``sys.exit`` costs that item's points
+and says why, and never the grade.
+"""
+
+from __future__ import annotations
+
+import math
+import shutil
+import tempfile
+import textwrap
+from collections.abc import Callable
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import Any
+
+from .rubric import DEFAULT_RUBRIC, load_rubric
+from .sandbox import SandboxResult, run_in_sandbox
+
+TASKS = "practica.grading.tasks"
+ASSIGNMENTS = ("assignment1", "assignment2", "assignment3")
+#: wall seconds per check when the checks are re-run one by one to isolate a hang or a crash
+ISOLATED_CHECK_TIMEOUT = 20.0
+
+
+class GradeError(ValueError):
+    """The input cannot be graded at all (not an assignments folder, a bad zip, a bad rubric...)."""
+
+
+@dataclass
+class Item:
+    """One graded item. ``status``: pass, partial, fail, todo, error, missing; ``bonus`` items add
+    points beyond the maximum (their ``max_points`` is 0, ``bonus_points`` what they can earn)."""
+
+    id: str
+    assignment: str
+    title: str
+    points: float
+    max_points: float
+    status: str
+    feedback: str
+    bonus_points: float = 0.0
+    details: dict[str, Any] = field(default_factory=dict)
+
+
+@dataclass
+class GradeReport:
+    source: str
+    items: list[Item]
+    rubric: str
+    practica_version: str
+    manifest: dict[str, Any] | None = None
+    warnings: list[str] = field(default_factory=list)
+
+    @property
+    def total(self) -> float:
+        return round(sum(i.points for i in self.items), 2)
+
+    @property
+    def max_total(self) -> float:
+        return round(sum(i.max_points for i in self.items), 2)
+
+    def subtotals(self) -> dict[str, dict[str, float]]:
+        out: dict[str, dict[str, float]] = {}
+        for i in self.items:
+            s = out.setdefault(i.assignment, {"points": 0.0, "max_points": 0.0})
+            s["points"] = round(s["points"] + i.points, 2)
+            s["max_points"] = round(s["max_points"] + i.max_points, 2)
+        return out
+
+    def items_of(self, assignment: str) -> list[Item]:
+        return [i for i in self.items if i.assignment == assignment]
+
+    def to_json(self) -> dict[str, Any]:
+        return _finite({"source": self.source, "practica_version": self.practica_version, "rubric": self.rubric,
+                        "total": self.total, "max_total": self.max_total, "assignments": self.subtotals(),
+                        "items": [asdict(i) for i in self.items], "manifest": self.manifest,
+                        "warnings": self.warnings})
+
+    def to_table(self, width: int = 100) -> str:
+        """A plain-text table: one row per item, the feedback wrapped under it."""
+        lines = [f"practica grade: {self.source}"]
+        lines += [f"warning: {w}" for w in self.warnings]
+        for assignment in ASSIGNMENTS:
+            items = self.items_of(assignment)
+            if not items:
+                continue
+            sub = self.subtotals()[assignment]
+            lines += ["", f"{assignment.replace('assignment', 'Assignment ')}: "
+                          f"{_num(sub['points'])} / {_num(sub['max_points'])}", "-" * width]
+            for i in items:
+                pts = f"{_num(i.points)}/{_num(i.max_points)}" if not i.bonus_points else \
+                    f"+{_num(i.points)} bonus (of {_num(i.bonus_points)})"
+                head = f"  {i.status.upper():8s} {pts:>10s}  {i.title}"
+                lines.append(head)
+                for para in i.feedback.splitlines() or [""]:
+                    lines += textwrap.wrap(para, width=width, initial_indent=" " * 22, subsequent_indent=" " * 24)
+        lines += ["", f"TOTAL {_num(self.total)} / {_num(self.max_total)}"]
+        return "\n".join(lines)
+
+
+def _num(x: float) -> str:
+    return f"{x:.2f}".rstrip("0").rstrip(".")
+
+
+def _finite(value: Any) -> Any:
+    if isinstance(value, float):
+        return value if math.isfinite(value) else None
+    if isinstance(value, dict):
+        return {k: _finite(v) for k, v in value.items()}
+    if isinstance(value, list):
+        return [_finite(v) for v in value]
+    return value
+
+
+# --------------------------------------------------------------------------------- inputs
+def find_assignments_root(path: Path) -> Path:
+    """``path`` itself when it holds ``assignment1..3``, else ``path/assignments``."""
+    if (path / "assignments").is_dir():
+        path = path / "assignments"
+    if not any((path / a).exists() for a in ASSIGNMENTS):
+        raise GradeError(f"{path} is not an assignments folder: expected assignment1/, assignment2/ or "
+                         "assignment3/ in it (or a repository with assignments/, or a zip from `practica submit`)")
+    return path
+
+
+class _Sandbox:
+    """The sandbox with the rubric's limits (the grader's only way to run student code)."""
+
+    def __init__(self, timeout: float, memory_mb: int | None, cwd: Path):
+        self.timeout, self.memory_mb, self.cwd = timeout, memory_mb, cwd
+
+    def __call__(self, task: str, *args: Any, timeout: float | None = None) -> SandboxResult:
+        return run_in_sandbox(f"{TASKS}:{task}", *args, timeout=timeout or self.timeout,
+                              memory_mb=self.memory_mb, cwd=self.cwd)
+
+
+# --------------------------------------------------------------------------------- Assignment 1
+def grade_assignment1(root: Path, rubric: dict[str, Any], sandbox: _Sandbox) -> list[Item]:
+    r = rubric["assignment1"]
+    pts = float(r["points"])
+    answers = root / r["answers"]
+    title = f"Topics of {r['world']}: publishers, subscribers and types"
+    if not answers.is_file():
+        return [Item("a1.topics", "assignment1", title, 0.0, pts, "missing",
+                     f"{r['answers']} not found: fill in the topic table in notebooks/01 (or the YAML file) "
+                     "and save it there")]
+    res = sandbox("a1_check", str(answers), r["world"], list(r.get("ignore_nodes") or []))
+    if not res.ok:
+        return [Item("a1.topics", "assignment1", title, 0.0, pts, "error",
+                     f"could not check {r['answers']}: {res.error}")]
+    v = res.value
+    extra = sum(1 for p in v["problems"] if p["kind"] == "extra_topic")
+    earned = max(0.0, pts * float(v["score"]) - float(r["extra_topic_penalty"]) * extra)
+    earned = round(earned, 2)
+    n = int(r["max_feedback_lines"])
+    msgs = [p["message"] for p in v["problems"]]
+    head = f"{len(v['correct'])}/{len(v['checked'])} topics entirely right"
+    if not msgs:
+        feedback = f"all good: {head}"
+    else:
+        feedback = "\n".join([f"{head}; to fix:", *[f"- {m}" for m in msgs[:n]],
+                              *([f"- ... and {len(msgs) - n} more"] if len(msgs) > n else [])])
+    status = "pass" if earned >= pts else ("fail" if earned == 0 else "partial")
+    return [Item("a1.topics", "assignment1", title, earned, pts, status, feedback,
+                 details={"score": v["score"], "problems": v["problems"]})]
+
+
+# --------------------------------------------------------------------------------- Assignment 2
+def grade_assignment2(root: Path, rubric: dict[str, Any]) -> list[Item]:
+    from .assignment2 import DEFAULT_TEMPLATE, image_exists, parse_answers
+
+    r = rubric["assignment2"]
+    per, shot_pts, min_words = float(r["points_per_answer"]), float(r["screenshot_points"]), int(r["min_words"])
+    answers = root / r["answers"]
+    if not answers.is_file():
+        return [Item("a2.answers", "assignment2", "Answers", 0.0, per, "missing",
+                     f"{r['answers']} not found: write your answers (and link your screenshots) there")]
+    template_path = Path(r["template"]) if r.get("template") else DEFAULT_TEMPLATE
+    if not template_path.is_absolute() and r.get("template"):
+        template_path = root / template_path
+    template = template_path.read_text(encoding="utf-8") if template_path.is_file() else None
+    questions = parse_answers(answers.read_text(encoding="utf-8", errors="replace"), template)
+    if not questions:
+        return [Item("a2.answers", "assignment2", "Answers", 0.0, per, "fail",
+                     f"{r['answers']} has no '## ...' question headings: keep the template's headings and "
+                     "write each answer under its question")]
+    items = []
+    exts = tuple(e.lower() for e in r["image_extensions"])
+    for n, q in enumerate(questions, start=1):
+        words = q.words
+        ok = words >= min_words
+        items.append(Item(
+            f"a2.q{n}", "assignment2", f"Q{n} {q.heading}"[:70], per if ok else 0.0, per,
+            "pass" if ok else ("todo" if words == 0 else "fail"),
+            f"answered ({words} words)" if ok else
+            (f"not answered yet (line {q.line} of {r['answers']}): write your answer under the heading"
+             if words == 0 else
+             f"only {words} words: explain what you did and what you saw in at least {min_words} words")))
+        if q.asks_image and shot_pts > 0:
+            local = [i for i in q.images if image_exists(i, answers.parent)]
+            bad_ext = [i for i in local if not i.lower().endswith(exts)]
+            missing = [i for i in q.images if i not in local]
+            good = [i for i in local if i not in bad_ext]
+            if good:
+                fb, st = f"{len(good)} image(s) attached: {', '.join(good)}", "pass"
+            elif missing:
+                fb, st = (f"image link(s) {', '.join(missing)} point to no file next to {r['answers']}: "
+                          "put the files in assignments/assignment2/ and link them with a relative path"), "fail"
+            elif bad_ext:
+                fb, st = f"{', '.join(bad_ext)}: not an image ({', '.join(exts)})", "fail"
+            else:
+                fb, st = ("this question asks for screenshots: link them under your answer, e.g. "
+                          "![the crash](../../outputs/02_crash.png), or copy them next to answers.md"), "todo"
+            items.append(Item(f"a2.q{n}.screenshot", "assignment2", f"Q{n} screenshot(s)", shot_pts if good else 0.0,
+                              shot_pts, st, fb))
+    return items
+
+
+# --------------------------------------------------------------------------------- Assignment 3
+def _check_item(c: dict[str, Any], pts: float) -> Item:
+    status = {"pass": "pass", "fail": "fail", "todo": "todo", "error": "error"}.get(c["status"], "error")
+    bug = f" (bug {c['bug']})" if c.get("bug") else ""
+    return Item(f"a3.check.{c['key']}", "assignment3", f"{c['title']}{bug}", pts if status == "pass" else 0.0, pts,
+                status, c["message"], details=c.get("details") or {})
+
+
+def grade_checks(module: Path, rubric: dict[str, Any], sandbox: _Sandbox,
+                 progress: Callable[[str], None]) -> list[Item]:
+    from . import tasks
+
+    r = rubric["assignment3"]["checks"]
+    keys = tasks.a3_check_keys()
+    pts = {k: float((r.get("points") or {}).get(k, r["points_each"])) for k in keys}
+    titles = _check_titles()
+    progress(f"assignment 3: {len(keys)} checks")
+    res = sandbox("a3_checks", str(module))
+    if res.ok:
+        return [_check_item(c, pts[c["key"]]) for c in res.value]
+    if res.kind == "exception" and _import_failed(res):
+        msg = f"your module could not be imported: {res.error}"
+        return [Item(f"a3.check.{k}", "assignment3", titles.get(k, k), 0.0, pts[k], "error", msg) for k in keys]
+    # something killed the batch: run each check on its own to find which one(s)
+    items = []
+    for k in keys:
+        progress(f"assignment 3: check {k} (isolated)")
+        one = sandbox("a3_checks", str(module), [k], timeout=min(sandbox.timeout, ISOLATED_CHECK_TIMEOUT))
+        if one.ok:
+            items.append(_check_item(one.value[0], pts[k]))
+        else:
+            items.append(Item(f"a3.check.{k}", "assignment3", titles.get(k, k), 0.0, pts[k],
+                              "error", f"this check could not finish: {one.error}"))
+    return items
+
+
+def _import_failed(res: SandboxResult) -> bool:
+    """The batch failed while importing the student's module (every check would fail alike)."""
+    return "load_module" in res.traceback or "exec_module" in res.traceback
+
+
+def _check_titles() -> dict[str, str]:
+    """Titles for checks that never ran (their own titles come with their results)."""
+    from practica.checks import assignment3 as a3
+
+    out = {fn.__name__.removeprefix("check_"): f"Check {fn.__name__.removeprefix('check_')} (bug {bug})"
+           for bug, fn in a3.BUG_CHECKS.items()}
+    for fn in a3.DRIVE_CHECKS:
+        key = fn.__name__.removeprefix("check_")
+        out[key] = f"Check {key}"
+    return out
+
+
+def _scenario_feedback(v: dict[str, Any], points: float, r: dict[str, Any]) -> tuple[float, str, str]:
+    """(points earned, status, feedback) for one run's metrics."""
+    outcome = v["outcome"]
+    t = v.get("time") or 0.0
+    osc = int(v.get("omega_sign_changes") or 0)
+    limit = int(r["oscillation_limit"])
+    clear = v.get("min_clearance")
+    clear_txt = "n/a (nothing in range)" if clear is None else f"{clear:.2f} m"
+    if outcome == "success":
+        ratio = v.get("path_ratio")
+        summary = (f"path {ratio:.2f}x the straight line, " if ratio else "") + f"min clearance {clear_txt}"
+        if osc > limit:
+            earned = points * (1.0 - float(r["oscillation_penalty"]))
+            return earned, "partial", (
+                f"reached the goal in {t:.1f} s but oscillated: {osc} omega sign changes (more than {limit}); "
+                f"damp the heading (lower k_w, a dead-band on omega, or smooth the repulsion); {summary}")
+        return points, "pass", f"reached the goal in {t:.1f} s; {osc} omega sign changes; {summary}"
+    if outcome == "collision":
+        hit = v.get("hit") or {}
+        what = hit.get("label", "an obstacle")
+        where = f" at ({hit['point'][0]:.1f}, {hit['point'][1]:.1f})" if hit.get("point") else ""
+        return 0.0, "fail", (
+            f"collided with {what}{where} at t={t:.1f} s: raise k_rep or the influence distance, check "
+            "robot_radius, and slow down when an obstacle is ahead")
+    if outcome == "timeout":
+        straight = v.get("straight_line") or 0.0
+        final = v.get("final_distance") or 0.0
+        progress = max(0.0, 1.0 - final / straight) if straight > 0 else 0.0
+        earned = points * float(r["timeout_progress_credit"]) * progress
+        why = (f"it oscillated ({osc} omega sign changes): damping or stall detection would help" if osc > limit
+               else "it stalled: a local minimum (attraction and repulsion cancel); detect the stall and escape")
+        return earned, "fail", (
+            f"did not reach the goal within {t:.0f} s: ended {final:.1f} m short, after covering "
+            f"{100 * progress:.0f}% of the distance; {why}")
+    return 0.0, "error", f"your controller failed: {v.get('message') or 'an error (no message)'}"
+
+
+def grade_scenarios(module: Path, rubric: dict[str, Any], sandbox: _Sandbox, hidden_dir: Path | None,
+                    progress: Callable[[str], None], warnings: list[str], skip: bool = False) -> list[Item]:
+    """One item per scenario; ``skip`` (nothing implemented yet) scores them without running."""
+    from practica.nav.scenario import ScenarioError, bundled_scenarios, load_scenario
+
+    r = rubric["assignment3"]["scenarios"]
+    pts, bonus_pts = float(r["points"]), float(r["bonus_points"])
+    graded, bonus = list(r.get("graded") or []), list(r.get("bonus") or [])
+    suite = {p.stem: p for p in bundled_scenarios()}
+    for name in graded + bonus:
+        if name not in suite:
+            warnings.append(f"rubric names scenario {name!r}, which is not in the bundled suite ({', '.join(suite)})")
+    runs: list[tuple[str, Path, bool, str]] = []  # id, path, is_bonus, label
+    for name, path in suite.items():
+        runs.append((f"a3.scenario.{name}", path, name not in graded, name))
+    if hidden_dir is not None:
+        files = sorted(hidden_dir.glob("*.yaml")) + sorted(hidden_dir.glob("*.yml"))
+        if not files:
+            raise GradeError(f"--scenarios {hidden_dir}: no *.yaml scenario files there")
+        for path in files:
+            try:
+                sc = load_scenario(path)
+            except ScenarioError as exc:
+                raise GradeError(f"hidden scenario: {exc}") from None
+            runs.append((f"a3.hidden.{sc.name}", path, False, f"hidden: {sc.name}"))
+    items = []
+    for item_id, path, is_bonus, label in runs:
+        full = bonus_pts if is_bonus else pts
+        title = f"Scenario {label}" + (" (bonus)" if is_bonus else "")
+        if skip:
+            items.append(Item(item_id, "assignment3", title, 0.0, 0.0 if is_bonus else full, "todo",
+                              "not run: nothing is implemented yet (fill in the TODOs; the checks above say which)",
+                              bonus_points=full if is_bonus else 0.0))
+            continue
+        progress(f"assignment 3: scenario {label}")
+        res = sandbox("a3_scenario", str(module), str(path))
+        if not res.ok:
+            earned, status, fb = 0.0, "error", f"the run could not finish: {res.error}"
+            details: dict[str, Any] = {"sandbox": res.kind}
+        else:
+            earned, status, fb = _scenario_feedback(res.value, full, r)
+            details = {k: res.value.get(k) for k in ("outcome", "time", "path_length", "path_ratio", "min_clearance",
+                                                     "final_distance", "omega_sign_changes", "hit")}
+        earned = round(earned, 2)
+        items.append(Item(item_id, "assignment3", title, earned, 0.0 if is_bonus else full, status, fb,
+                          bonus_points=full if is_bonus else 0.0, details=details))
+    return items
+
+
+def grade_assignment3(root: Path, rubric: dict[str, Any], sandbox: _Sandbox, hidden_dir: Path | None,
+                      progress: Callable[[str], None], warnings: list[str]) -> list[Item]:
+    module = root / rubric["assignment3"]["module"]
+    if not module.is_file():
+        return [Item("a3.module", "assignment3", "Potential fields node", 0.0, _a3_max(rubric, hidden_dir), "missing",
+                     f"{rubric['assignment3']['module']} not found: keep your node at that path")]
+    checks = grade_checks(module, rubric, sandbox, progress)
+    scenarios = grade_scenarios(module, rubric, sandbox, hidden_dir, progress, warnings,
+                                skip=all(c.status == "todo" for c in checks))
+    return checks + scenarios
+
+
+def _a3_max(rubric: dict[str, Any], hidden_dir: Path | None) -> float:
+    from practica.nav.scenario import bundled_scenarios
+
+    from . import tasks
+
+    c = rubric["assignment3"]["checks"]
+    s = rubric["assignment3"]["scenarios"]
+    checks = sum(float((c.get("points") or {}).get(k, c["points_each"])) for k in tasks.a3_check_keys())
+    suite = {p.stem for p in bundled_scenarios()}
+    graded = len([n for n in s.get("graded") or [] if n in suite])
+    hidden = len(list(hidden_dir.glob("*.y*ml"))) if hidden_dir else 0
+    return checks + float(s["points"]) * (graded + hidden)
+
+
+# --------------------------------------------------------------------------------- entry point
+def grade(path: str | Path, *, rubric: str | Path | None = None, scenarios: str | Path | None = None,
+          timeout: float | None = None, progress: Callable[[str], None] | None = None,
+          verify: bool = True) -> GradeReport:
+    """Grade an ``assignments/`` folder (or a repository containing one, or a submission zip)."""
+    import practica
+
+    from .submission import SubmissionError, extract_submission
+
+    path = Path(path)
+    progress = progress or (lambda _msg: None)
+    rub = load_rubric(rubric)
+    sb = rub["sandbox"]
+    hidden_dir = Path(scenarios) if scenarios else None
+    if hidden_dir is not None and not hidden_dir.is_dir():
+        raise GradeError(f"--scenarios {hidden_dir}: not a folder")
+    tmp: Path | None = None
+    manifest = None
+    warnings: list[str] = []
+    try:
+        if path.is_file() and path.suffix.lower() == ".zip":
+            tmp = Path(tempfile.mkdtemp(prefix="practica-grade-"))
+            try:
+                manifest = extract_submission(path, tmp, verify=verify)
+            except SubmissionError as exc:
+                raise GradeError(str(exc)) from None
+            if not manifest["ok"]:
+                warnings.append("MANIFEST CHECK FAILED (graded anyway with --no-verify): "
+                                + "; ".join(manifest["problems"]))
+            root = find_assignments_root(tmp)
+        elif path.is_dir():
+            root = find_assignments_root(path.resolve())
+        else:
+            raise GradeError(f"{path}: not a folder nor a .zip made by `practica submit`")
+        sandbox = _Sandbox(float(timeout or sb["timeout"]), sb.get("memory_mb"), root)
+        items: list[Item] = []
+        progress("assignment 1")
+        items += grade_assignment1(root, rub, sandbox)
+        progress("assignment 2")
+        items += grade_assignment2(root, rub)
+        items += grade_assignment3(root, rub, sandbox, hidden_dir, progress, warnings)
+        return GradeReport(source=str(path), items=items, rubric=str(rubric or DEFAULT_RUBRIC),
+                           practica_version=practica.__version__, manifest=manifest, warnings=warnings)
+    finally:
+        if tmp is not None:
+            shutil.rmtree(tmp, ignore_errors=True)
+
+
+__all__ = ["GradeError", "GradeReport", "Item", "find_assignments_root", "grade"]

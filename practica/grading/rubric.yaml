@@ -1,0 +1,49 @@
+# The default rubric of `practica grade`. An instructor's `--rubric FILE` is merged over it key by
+# key, so a file with only the keys to change is enough, e.g.
+#
+#   assignment3:
+#     scenarios:
+#       points: 4
+#       graded: [open_field, pillar_offset]
+#
+# Points are per item; every item's feedback says what to fix. Paths are relative to the graded
+# `assignments/` folder.
+version: 1
+
+assignment1:
+  answers: assignment1/answers.yaml
+  world: demo_1robot          # the lab's world; its graph on the built-in simulator is the truth
+  ignore_nodes: [/my_listener, /my_commander]  # the notebook's helper nodes (never part of the answer)
+  points: 10                  # x the fraction of the graph's topics whose row is entirely right
+  extra_topic_penalty: 0.5    # per topic listed that the graph does not have
+  max_feedback_lines: 8
+
+assignment2:
+  answers: assignment2/answers.md
+  template: null              # the blank answers.md (its text is the prompt, not an answer); null: the bundled copy
+  points_per_answer: 2        # per question (a "## ..." or "### ..." heading) answered
+  min_words: 15               # fewer words than this (after removing the prompt) is "not answered"
+  screenshot_points: 1        # per question whose prompt asks for a screenshot: an image that exists
+  image_extensions: [.png, .jpg, .jpeg, .gif, .svg, .webp]
+
+assignment3:
+  module: assignment3/potential_fields_nav.py
+  checks:                     # practica.checks.assignment3.run_all: bugs 1-10, then three drives
+    points_each: 2
+    points: {}                # per-check overrides, e.g. {drive_door: 3}
+  scenarios:                  # practica/scenarios/*.yaml, each run in the sandbox
+    points: 4                 # per graded scenario (and per hidden one from --scenarios DIR)
+    # The textbook field must solve these ...
+    graded: [open_field, door_centred, pillar_offset, corridor_pillar]
+    # ... and is known to fail these (GNRON, oscillation in a narrow passage, local minima): they
+    # are bonus points beyond the maximum, for the improvements of notebook 04. A bundled scenario
+    # in neither list is a bonus too.
+    bonus: [goal_near_pillar, goal_near_wall, funnel_corridor, pillar_gap, u_trap]
+    bonus_points: 1
+    oscillation_limit: 40     # omega sign changes in one run above which a success is "oscillating"
+    oscillation_penalty: 0.34 # fraction of the scenario's points an oscillating success loses
+    timeout_progress_credit: 0.0  # fraction of the points x the distance covered, for a timeout
+
+sandbox:
+  timeout: 60                 # wall seconds per sandboxed item (practica grade --timeout)
+  memory_mb: 2048             # address-space limit of each sandboxed item

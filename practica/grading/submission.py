@@ -1,0 +1,224 @@
+"""``practica submit``: one zip with the notebooks, ``assignments/`` and a ``MANIFEST.json``.
+
+The manifest lists every file with its size and SHA-256, the practica version and a UTC
+timestamp. ``practica grade`` verifies it before grading, so a zip changed after submission
+(a file edited, added or removed) is reported instead of graded silently. That is integrity,
+not authentication: whoever edits a file can rewrite the manifest too. The grader checks it
+against the submission system's own copy (a hash of the whole zip) when that matters.
+
+Extraction is defensive because a zip is untrusted input: no absolute paths or ``..`` members
+(zip slip), no symlinks, and a cap on the total uncompressed size (zip bombs).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import io
+import json
+import stat
+import sys
+import time
+import zipfile
+from collections.abc import Iterable
+from dataclasses import dataclass
+from pathlib import Path, PurePosixPath
+from typing import Any
+
+MANIFEST = "MANIFEST.json"
+FORMAT = 1
+DEFAULT_MAX_FILE_MB = 20.0
+#: a submission zip is refused when it would expand to more than this
+MAX_TOTAL_MB = 500.0
+SKIP_DIRS = {"__pycache__", ".ipynb_checkpoints", ".git", ".venv", "node_modules", ".pytest_cache", ".ruff_cache"}
+SKIP_SUFFIXES = {".pyc", ".pyo"}
+
+
+class SubmissionError(ValueError):
+    """The submission cannot be made or read; the message says what to do."""
+
+
+@dataclass
+class Entry:
+    arcname: str
+    path: Path
+    size: int
+
+
+def sha256_bytes(data: bytes) -> str:
+    return hashlib.sha256(data).hexdigest()
+
+
+def sha256_file(path: Path) -> str:
+    h = hashlib.sha256()
+    with open(path, "rb") as f:
+        for chunk in iter(lambda: f.read(1 << 20), b""):
+            h.update(chunk)
+    return h.hexdigest()
+
+
+def _walk(folder: Path, prefix: str) -> Iterable[Entry]:
+    for path in sorted(folder.rglob("*")):
+        rel = path.relative_to(folder)
+        if any(part in SKIP_DIRS or part.startswith(".") for part in rel.parts):
+            continue
+        if path.is_symlink() or not path.is_file() or path.suffix in SKIP_SUFFIXES:
+            continue
+        yield Entry(f"{prefix}/{rel.as_posix()}", path, path.stat().st_size)
+
+
+def notebook_warnings(entries: Iterable[Entry]) -> list[str]:
+    """Notebooks saved without outputs: the instructor would see code but none of its results."""
+    out = []
+    for e in entries:
+        if not e.arcname.endswith(".ipynb"):
+            continue
+        try:
+            nb = json.loads(e.path.read_text(encoding="utf-8"))
+            cells = [c for c in nb.get("cells", []) if c.get("cell_type") == "code"]
+            if cells and not any(c.get("outputs") for c in cells):
+                out.append(f"{e.arcname} has no outputs: run it (Run > Run All Cells) and save before submitting")
+        except (OSError, ValueError, AttributeError):
+            out.append(f"{e.arcname} is not a readable notebook (JSON)")
+    return out
+
+
+def collect(assignments: Path, notebooks: Path | None) -> list[Entry]:
+    if not assignments.is_dir():
+        raise SubmissionError(f"{assignments}: no assignments folder there (use --assignments DIR)")
+    entries = list(_walk(assignments, "assignments"))
+    if notebooks is not None:
+        if not notebooks.is_dir():
+            raise SubmissionError(f"{notebooks}: no notebooks folder there (use --notebooks DIR)")
+        entries += [Entry(f"notebooks/{p.name}", p, p.stat().st_size)
+                    for p in sorted(notebooks.glob("*.ipynb")) if not p.is_symlink()]
+    return entries
+
+
+def make_submission(output: str | Path, *, assignments: str | Path = "assignments",
+                    notebooks: str | Path | None = "notebooks", max_file_mb: float = DEFAULT_MAX_FILE_MB,
+                    grade_json: dict[str, Any] | None = None) -> tuple[Path, dict[str, Any], list[str]]:
+    """Write the zip; returns (path, manifest, warnings). Refuses (SubmissionError) files over the limit."""
+    import practica
+
+    assignments = Path(assignments)
+    nb_dir = Path(notebooks) if notebooks is not None else None
+    if nb_dir is not None and not nb_dir.exists() and str(notebooks) == "notebooks":
+        nb_dir = None  # the default folder is optional; an explicit one must exist
+    entries = collect(assignments, nb_dir)
+    if not entries:
+        raise SubmissionError(f"nothing to submit: {assignments} has no files")
+    limit = int(max_file_mb * 1024 * 1024)
+    too_big = [e for e in entries if e.size > limit]
+    if too_big:
+        lines = "\n".join(f"  {e.arcname}: {e.size / 2**20:.1f} MB" for e in too_big)
+        raise SubmissionError(
+            f"refusing to submit {len(too_big)} file(s) over the {max_file_mb:g} MB limit:\n{lines}\n"
+            "Clear large notebook outputs (big images, long logs), shorten videos or convert them to a GIF, "
+            "or raise the limit with --max-file-mb if your instructor allows it.")
+    output = Path(output)
+    extra: dict[str, bytes] = {}
+    if grade_json is not None:
+        extra["results/grade.json"] = json.dumps(grade_json, indent=2).encode()
+    files = []
+    for e in entries:
+        files.append({"path": e.arcname, "size": e.size, "sha256": sha256_file(e.path)})
+    for arc, data in extra.items():
+        files.append({"path": arc, "size": len(data), "sha256": sha256_bytes(data)})
+    manifest = {
+        "format": FORMAT,
+        "practica_version": practica.__version__,
+        "created": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
+        "python": sys.version.split()[0],
+        "files": files,
+    }
+    if grade_json is not None:
+        manifest["grade"] = {"total": grade_json.get("total"), "max_total": grade_json.get("max_total")}
+    output.parent.mkdir(parents=True, exist_ok=True)
+    tmp = output.with_name(output.name + ".part")
+    with zipfile.ZipFile(tmp, "w", compression=zipfile.ZIP_DEFLATED) as zf:
+        zf.writestr(MANIFEST, json.dumps(manifest, indent=2))
+        for e in entries:
+            zf.write(e.path, e.arcname)
+        for arc, data in extra.items():
+            zf.writestr(arc, data)
+    tmp.replace(output)
+    return output, manifest, notebook_warnings(entries)
+
+
+def _safe_name(name: str) -> bool:
+    p = PurePosixPath(name)
+    return bool(name) and not p.is_absolute() and ".." not in p.parts and "\\" not in name and ":" not in p.parts[0]
+
+
+def verify_zip(zf: zipfile.ZipFile) -> dict[str, Any]:
+    """Check every member against the manifest: ``{"ok", "problems", "manifest"}``."""
+    problems: list[str] = []
+    try:
+        manifest = json.loads(zf.read(MANIFEST))
+        listed = {f["path"]: f for f in manifest["files"]}
+    except KeyError:
+        return {"ok": False, "problems": [f"no {MANIFEST} in the zip: make it with `practica submit`"],
+                "manifest": None}
+    except (ValueError, TypeError):
+        return {"ok": False, "problems": [f"{MANIFEST} is not valid"], "manifest": None}
+    members = {i.filename: i for i in zf.infolist() if not i.is_dir() and i.filename != MANIFEST}
+    for name, entry in sorted(listed.items()):
+        info = members.get(name)
+        if info is None:
+            problems.append(f"{name}: listed in the manifest but missing from the zip")
+            continue
+        data = zf.read(info)
+        if len(data) != entry.get("size") or sha256_bytes(data) != entry.get("sha256"):
+            problems.append(f"{name}: content differs from the manifest (changed after `practica submit`)")
+    for name in sorted(set(members) - set(listed)):
+        problems.append(f"{name}: in the zip but not in the manifest (added after `practica submit`)")
+    return {"ok": not problems, "problems": problems, "manifest": manifest}
+
+
+def extract_submission(zip_path: str | Path, dest: str | Path, *, verify: bool = True) -> dict[str, Any]:
+    """Extract a submission into ``dest`` after the safety checks; returns the manifest report.
+
+    With ``verify`` a manifest problem raises :class:`SubmissionError`; without, it is returned
+    (``ok`` False) and the caller decides.
+    """
+    zip_path, dest = Path(zip_path), Path(dest)
+    try:
+        zf = zipfile.ZipFile(zip_path)
+    except (zipfile.BadZipFile, OSError) as exc:
+        raise SubmissionError(f"{zip_path}: not a readable zip ({exc})") from None
+    with zf:
+        infos = zf.infolist()
+        total = sum(i.file_size for i in infos)
+        if total > MAX_TOTAL_MB * 2**20:
+            raise SubmissionError(f"{zip_path}: expands to {total / 2**20:.0f} MB, over {MAX_TOTAL_MB:g} MB: refused")
+        for info in infos:
+            if not _safe_name(info.filename):
+                raise SubmissionError(f"{zip_path}: unsafe member name {info.filename!r}: refused")
+            if stat.S_ISLNK(info.external_attr >> 16):
+                raise SubmissionError(f"{zip_path}: member {info.filename!r} is a symlink: refused")
+        report = verify_zip(zf)
+        if verify and not report["ok"]:
+            raise SubmissionError(f"{zip_path}: the manifest check failed (the zip was changed after "
+                                  "`practica submit`):\n  " + "\n  ".join(report["problems"]) +
+                                  "\nRe-create it with `practica submit`, or grade anyway with --no-verify.")
+        for info in infos:
+            target = dest / info.filename
+            if info.is_dir():
+                target.mkdir(parents=True, exist_ok=True)
+                continue
+            target.parent.mkdir(parents=True, exist_ok=True)
+            with zf.open(info) as src, open(target, "wb") as out:
+                out.write(src.read())
+    return {"ok": report["ok"], "problems": report["problems"],
+            "created": (report["manifest"] or {}).get("created"),
+            "practica_version": (report["manifest"] or {}).get("practica_version"),
+            "files": len((report["manifest"] or {}).get("files", []))}
+
+
+def read_manifest(zip_path: str | Path) -> dict[str, Any]:
+    with zipfile.ZipFile(zip_path) as zf:
+        return json.loads(io.TextIOWrapper(zf.open(MANIFEST), encoding="utf-8").read())
+
+
+__all__ = ["DEFAULT_MAX_FILE_MB", "MANIFEST", "SubmissionError", "extract_submission", "make_submission",
+           "read_manifest", "verify_zip"]

@@ -1,0 +1,240 @@
+"""Force arrows on the robot, live run views and GIF export for potential-field controllers.
+
+A controller that follows ``docs/controller_contract.md`` exposes ``last_forces`` =
+``dict(attractive=(fx, fy), repulsive=(fx, fy), total=(fx, fy))`` in the world frame. This module
+draws those three vectors as arrows at the robot, over the world as :mod:`practica.viz.mapview`
+draws it, and turns a run into frames and a GIF.
+
+Repulsive forces grow like ``1/D^3`` near an obstacle, so drawn lengths are ``scale * |F|``
+capped at ``max_length`` metres; the direction is always exact. Figures are plain
+``matplotlib.figure.Figure`` objects on an Agg canvas, so this works headless (CI, nbval) and
+never opens a window.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from matplotlib.axes import Axes
+from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.figure import Figure
+
+from practica.sim.spec import Pose2D, WorldSpec
+
+from .mapview import draw_world, footprint_patch
+
+#: colour of each force's arrow (the legend names them)
+FORCE_COLOURS: dict[str, str] = {"attractive": "tab:green", "repulsive": "tab:red", "total": "tab:blue"}
+FORCE_ORDER = ("attractive", "repulsive", "total")
+
+
+def arrow_vectors(forces: Mapping[str, Sequence[float]] | None, *, scale: float = 1.0,
+                  max_length: float = 2.5) -> dict[str, np.ndarray]:
+    """Drawn arrow vectors (m) per force: ``scale * F``, capped at ``max_length``, zero if absent.
+
+    Missing, malformed or non-finite forces draw as zero-length arrows instead of raising, so a
+    half-written controller still gets a picture.
+    """
+    out: dict[str, np.ndarray] = {}
+    for name in FORCE_ORDER:
+        try:
+            vec = np.asarray((forces or {}).get(name, (0.0, 0.0)), dtype=float).reshape(-1)[:2]
+        except (TypeError, ValueError):
+            vec = np.zeros(2)
+        if vec.shape != (2,) or not np.all(np.isfinite(vec)):
+            vec = np.zeros(2)
+        vec = vec * scale
+        n = float(np.hypot(*vec))
+        if n > max_length:
+            vec = vec * (max_length / n)
+        out[name] = vec
+    return out
+
+
+def draw_forces(ax: Axes, position: Sequence[float], forces: Mapping[str, Sequence[float]] | None, *,
+                scale: float = 1.0, max_length: float = 2.5, width: float = 0.006,
+                legend: bool = True):
+    """Three arrows (attractive, repulsive, total) from ``position`` on ``ax``; returns the quiver."""
+    vecs = arrow_vectors(forces, scale=scale, max_length=max_length)
+    xy = np.tile(np.asarray(position, dtype=float)[:2], (len(FORCE_ORDER), 1))
+    uv = np.array([vecs[k] for k in FORCE_ORDER])
+    quiver = ax.quiver(xy[:, 0], xy[:, 1], uv[:, 0], uv[:, 1], angles="xy", scale_units="xy", scale=1.0,
+                       color=[FORCE_COLOURS[k] for k in FORCE_ORDER], width=width, zorder=8)
+    if legend:
+        for name in FORCE_ORDER:
+            ax.plot([], [], color=FORCE_COLOURS[name], linewidth=3, label=f"F {name}")
+        ax.legend(loc="upper right", fontsize="small")
+    return quiver
+
+
+class ForceView:
+    """A top view of a run, updated frame by frame: world, trail, robot, laser points, forces.
+
+    ``update(pose, forces)`` moves the artists; ``image()`` renders a PIL image (show it, or let
+    :meth:`frame` keep it for :meth:`save_gif`). Use it as ``drive(..., on_step=view.on_step)``
+    to watch a run while it happens.
+    """
+
+    def __init__(self, world: WorldSpec, *, goal: Sequence[float] | None = None,
+                 footprint: Sequence[tuple[float, float]] | None = None, scale: float = 1.0,
+                 max_length: float = 2.5, figsize: tuple[float, float] = (7.0, 4.5), dpi: int = 80,
+                 bounds: tuple[float, float, float, float] | None = None, title: str = ""):
+        self.world = world
+        self.scale, self.max_length = scale, max_length
+        self.fig = Figure(figsize=figsize, dpi=dpi)
+        FigureCanvasAgg(self.fig)
+        self.ax = self.fig.add_subplot(1, 1, 1)
+        draw_world(self.ax, world, vehicles=False)
+        if bounds is not None:
+            self.ax.set_xlim(bounds[0], bounds[1])
+            self.ax.set_ylim(bounds[2], bounds[3])
+        if footprint is None:
+            footprint = (world.vehicles[0].dynamics.chassis.footprint if world.vehicles
+                         and world.vehicles[0].dynamics.chassis.footprint else
+                         [(-0.4, -0.5), (0.4, -0.5), (0.6, -0.3), (0.6, 0.3), (0.4, 0.5), (-0.4, 0.5)])
+        self.footprint = list(footprint)
+        start = world.vehicles[0].init_pose if world.vehicles else Pose2D()
+        self.robot = footprint_patch(self.footprint, start, alpha=0.6)
+        self.ax.add_patch(self.robot)
+        (self.trail,) = self.ax.plot([], [], "-", color="tab:purple", linewidth=1.5, zorder=4)
+        (self.points,) = self.ax.plot([], [], ".", color="tab:red", markersize=2, zorder=6)
+        (self.goal_marker,) = self.ax.plot([], [], "*", color="gold", markersize=16, markeredgecolor="k",
+                                           zorder=7)
+        self.quiver = draw_forces(self.ax, (start.x, start.y), None, scale=scale, max_length=max_length)
+        self.title = title
+        self._text = self.ax.set_title(title)
+        self._trail: list[tuple[float, float]] = []
+        self.frames: list[Any] = []
+        self._animated = [self.trail, self.points, self.robot, self.quiver, self.goal_marker, self._text]
+        for artist in self._animated:
+            artist.set_animated(True)
+        self._background = None
+        if goal is not None:
+            self.set_goal(goal)
+
+    def set_goal(self, goal: Sequence[float] | None) -> None:
+        if goal is None:
+            self.goal_marker.set_data([], [])
+        else:
+            self.goal_marker.set_data([float(goal[0])], [float(goal[1])])
+
+    def update(self, pose: Pose2D | Sequence[float], forces: Mapping[str, Sequence[float]] | None = None, *,
+               scan_points: np.ndarray | None = None, t: float | None = None) -> None:
+        """Move the robot to ``pose`` (Pose2D or x, y, yaw), extend the trail, redraw the arrows."""
+        p = pose if isinstance(pose, Pose2D) else Pose2D(float(pose[0]), float(pose[1]), float(pose[2]))
+        self._trail.append((p.x, p.y))
+        trail = np.asarray(self._trail)
+        self.trail.set_data(trail[:, 0], trail[:, 1])
+        c, s = math.cos(p.yaw), math.sin(p.yaw)
+        fp = np.asarray(self.footprint, dtype=float)
+        self.robot.set_xy(np.column_stack((p.x + c * fp[:, 0] - s * fp[:, 1], p.y + s * fp[:, 0] + c * fp[:, 1])))
+        vecs = arrow_vectors(forces, scale=self.scale, max_length=self.max_length)
+        self.quiver.set_offsets(np.tile([p.x, p.y], (len(FORCE_ORDER), 1)))
+        uv = np.array([vecs[k] for k in FORCE_ORDER])
+        self.quiver.set_UVC(uv[:, 0], uv[:, 1])
+        if scan_points is not None and len(scan_points):
+            pts = np.asarray(scan_points, dtype=float).reshape(-1, 2)
+            self.points.set_data(pts[:, 0], pts[:, 1])
+        if t is not None:
+            self._text.set_text(f"{self.title}  t = {t:5.1f} s" if self.title else f"t = {t:5.1f} s")
+
+    def image(self):
+        """The current picture as a PIL image (Jupyter displays it inline)."""
+        from PIL import Image
+
+        canvas = self.fig.canvas
+        if self._background is None:  # draw the static world once, then blit the moving artists
+            canvas.draw()
+            self._background = canvas.copy_from_bbox(self.fig.bbox)
+        canvas.restore_region(self._background)
+        for artist in self._animated:
+            self.ax.draw_artist(artist)
+        w, h = canvas.get_width_height()
+        return Image.frombuffer("RGBA", (w, h), bytes(canvas.buffer_rgba()), "raw", "RGBA", 0, 1).convert("RGB")
+
+    def frame(self):
+        """Render, keep the frame for :meth:`save_gif`, and return it."""
+        img = self.image()
+        self.frames.append(img)
+        return img
+
+    def on_step(self, ctx: Any, controller: Any, t: float, *, every: float = 0.5,
+                handle: Any = None) -> None:
+        """A ``drive(on_step=...)`` hook: update from the simulator every ``every`` seconds.
+
+        With an IPython ``display`` handle the picture is refreshed in place (a live view).
+        """
+        if self._trail and t - getattr(self, "_last_t", -math.inf) < every - 1e-9:
+            return
+        self._last_t = t
+        vehicle = ctx.sim.vehicle()
+        scan = vehicle.last_scans.get("laser1") if hasattr(vehicle, "last_scans") else None
+        pts = None
+        if scan is not None:
+            pts = _scan_world_points(vehicle, scan.ranges)
+        self.set_goal(getattr(controller, "goal", None))
+        self.update(vehicle.pose, getattr(controller, "last_forces", None), scan_points=pts, t=t)
+        img = self.frame()
+        if handle is not None:
+            handle.update(img)
+
+    def save_gif(self, path: str | Path, *, fps: float = 6.0) -> Path:
+        """Write the kept frames as an animated GIF (looping) and return its path."""
+        from PIL import Image
+
+        if not self.frames:
+            self.frame()
+        path = Path(path)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        # one shared adaptive palette (from the last frame, which has the whole trail) is fast and
+        # keeps colours steady from frame to frame
+        palette = self.frames[-1].quantize(colors=64, method=Image.Quantize.MEDIANCUT)
+        first, *rest = [f.quantize(palette=palette, dither=Image.Dither.NONE) for f in self.frames]
+        first.save(path, save_all=True, append_images=rest, duration=int(1000 / fps), loop=0, optimize=False)
+        return path
+
+
+def _scan_world_points(vehicle: Any, ranges: np.ndarray) -> np.ndarray:
+    """World points of a simulated vehicle's last scan (for display only)."""
+    laser = next(iter(vehicle.lasers.values()), None)
+    if laser is None:
+        return np.zeros((0, 2))
+    spec = laser.spec
+    r = np.asarray(ranges, dtype=float)
+    a = spec.angle_min + spec.angle_increment * np.arange(r.size)
+    ok = np.isfinite(r) & (r < spec.max_range)
+    p = vehicle.pose
+    sx, sy, syaw = spec.pose.x, spec.pose.y, spec.pose.yaw
+    px, py = sx + r[ok] * np.cos(a[ok] + syaw), sy + r[ok] * np.sin(a[ok] + syaw)
+    c, s = math.cos(p.yaw), math.sin(p.yaw)
+    return np.column_stack((p.x + c * px - s * py, p.y + s * px + c * py))
+
+
+def render_run(world: WorldSpec, trajectory: np.ndarray, forces: Sequence[Mapping[str, Any]] | None = None, *,
+               goal: Sequence[float] | None = None, every: int = 5, path: str | Path | None = None,
+               fps: float = 6.0, **view_kw: Any) -> ForceView:
+    """Frames of a recorded run (trajectory rows ``t, x, y, yaw``), one every ``every`` rows.
+
+    With ``path`` the frames are also written as a GIF. Returns the view (``view.frames``).
+    """
+    view = ForceView(world, goal=goal, **view_kw)
+    traj = np.asarray(trajectory, dtype=float).reshape(-1, 4)
+    idx = list(range(0, len(traj), max(1, every)))
+    if len(traj) and idx[-1] != len(traj) - 1:
+        idx.append(len(traj) - 1)
+    for i in idx:
+        t, x, y, yaw = traj[i]
+        f = forces[i] if forces is not None and i < len(forces) else None
+        view._trail = [(float(a), float(b)) for a, b in traj[:i, 1:3]]  # update() appends row i
+        view.update(Pose2D(x, y, yaw), f, t=t)
+        view.frame()
+    if path is not None:
+        view.save_gif(path, fps=fps)
+    return view
+
+
+__all__ = ["FORCE_COLOURS", "ForceView", "arrow_vectors", "draw_forces", "render_run"]

@@ -1,0 +1,520 @@
+"""A live top-down view of a robot (map, footprint, laser points, trail, collisions) that keeps
+updating while the simulation runs in the background.
+
+Two pieces, so the teleop widget and the view share one set of subscriptions:
+
+- :class:`RobotTracker` subscribes to what MVSim publishes for one vehicle (ground-truth pose,
+  lasers, ``collision``, ``chassis_polygon``) through the practica API, so the same view works on
+  the built-in simulator and on live ROS 2 / ROS 1 topics;
+- :class:`LiveView` renders the tracker's state to PNG with matplotlib's Agg canvas (no pyplot,
+  so nothing leaks into inline output) and pushes it into an ``ipywidgets.Image`` a few times a
+  second from a bounded daemon thread. The map is drawn once per view window and blitted, so a
+  frame costs milliseconds even on the 150 m x 220 m ``uma_campus`` grid.
+
+Without ipywidgets (a plain script, a terminal) or with ``PRACTICA_LIVE=0``, :meth:`LiveView.show`
+displays one rendered still image instead. Every loop is bounded by ``max_seconds`` and stops when
+the context shuts down, so no cell ever blocks or leaks a thread forever.
+"""
+
+from __future__ import annotations
+
+import io
+import logging
+import math
+import os
+import threading
+import time
+from dataclasses import dataclass, field
+from itertools import count
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.figure import Figure
+
+from practica.msgs import Bool, LaserScan, OccupancyGrid, Odometry, Polygon, scan_to_points, yaw_from_quaternion
+from practica.node.qos import QoSProfile, ReliabilityPolicy, qos_profile_latched
+
+from .mapview import FREE, OCCUPIED, UNKNOWN, draw_world, footprint_patch, world_bounds
+
+log = logging.getLogger("practica.viz.live")
+_ids = count()
+
+#: How long (simulated or ROS seconds) the footprint stays red after a contact.
+COLLISION_HOLD = 0.3
+DEFAULT_FOOTPRINT = ((-0.25, -0.2), (-0.25, 0.2), (0.3, 0.0))
+
+
+def widgets_available() -> bool:
+    """True inside an IPython kernel with ipywidgets importable and live views not disabled."""
+    if os.environ.get("PRACTICA_LIVE", "1").strip() in ("0", "false", "no"):
+        return False
+    try:
+        import ipywidgets  # noqa: F401
+        from IPython import get_ipython
+    except ImportError:
+        return False
+    shell = get_ipython()
+    return shell is not None and getattr(shell, "kernel", None) is not None
+
+
+@dataclass(slots=True)
+class CollisionEvent:
+    t: float  # seconds (context clock)
+    x: float
+    y: float
+
+
+@dataclass(slots=True)
+class TrackerState:
+    """A consistent copy of what the tracker knows, for one rendered frame."""
+
+    t: float = math.nan
+    pose: tuple[float, float, float] | None = None
+    trail: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)))
+    scan_points: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)))
+    in_collision: bool = False
+    collisions: list[CollisionEvent] = field(default_factory=list)
+    version: int = 0
+
+
+class RobotTracker:
+    """Follows one vehicle through its topics: pose, trail, laser points, collisions.
+
+    Topics are MVSim's (``base_pose_ground_truth``, the lasers, ``collision``,
+    ``chassis_polygon``), prefixed with ``<vehicle>/`` in multi-robot worlds. On ``sim`` the
+    sensor mounting poses come from the world file; on ROS a laser is assumed at ``base_link``
+    unless ``sensor_mounts`` says otherwise (``{"laser1": (x, y, yaw)}``).
+    """
+
+    def __init__(self, ctx, vehicle: str | None = None, *, pose_topic: str = "base_pose_ground_truth",
+                 scan_topics: list[str] | None = None, collision_topic: str = "collision",
+                 trail_step: float = 0.05, max_trail: int = 50_000,
+                 sensor_mounts: dict[str, tuple[float, float, float]] | None = None):
+        self.ctx = ctx
+        self._lock = threading.Lock()
+        self.vehicle = vehicle
+        self.prefix = self._prefix(ctx, vehicle)
+        self.footprint: list[tuple[float, float]] = list(DEFAULT_FOOTPRINT)
+        self.sensor_mounts: dict[str, tuple[float, float, float]] = dict(sensor_mounts or {})
+        sim = getattr(ctx, "sim", None)
+        if sim is not None:
+            v = sim.vehicle(vehicle)
+            self.vehicle = v.name
+            self.footprint = [tuple(p) for p in v.spec.dynamics.chassis.footprint]
+            for name, scanner in v.lasers.items():
+                sp = scanner.spec.pose
+                self.sensor_mounts.setdefault(name, (sp.x, sp.y, sp.yaw))
+            if scan_topics is None:
+                scan_topics = list(v.lasers)
+        if scan_topics is None:
+            scan_topics = self._discover_scans(ctx)
+        self.trail_step = trail_step
+        self.max_trail = max_trail
+        self._pose: tuple[float, float, float] | None = None
+        self._t = math.nan
+        self._trail: list[tuple[float, float]] = []
+        self._scans: dict[str, np.ndarray] = {}
+        self._last_hit = -math.inf
+        self._collisions: list[CollisionEvent] = []
+        self._version = 0
+        self.node = ctx.create_node(f"_practica_view_{next(_ids)}")
+        self.topics = {
+            "pose": self._topic(pose_topic),
+            "collision": self._topic(collision_topic),
+            "scans": [self._topic(s) for s in scan_topics],
+        }
+        self.node.create_subscription(Odometry, self.topics["pose"], self._on_pose, 10)
+        self.node.create_subscription(Bool, self.topics["collision"], self._on_collision, 10)
+        sensor_qos = QoSProfile(depth=2, reliability=ReliabilityPolicy.BEST_EFFORT)
+        for name, topic in zip(scan_topics, self.topics["scans"], strict=True):
+            self.node.create_subscription(LaserScan, topic, lambda m, n=name: self._on_scan(n, m), sensor_qos)
+        if sim is None:
+            self.node.create_subscription(Polygon, self._topic("chassis_polygon"), self._on_polygon,
+                                          qos_profile_latched)
+
+    @staticmethod
+    def _prefix(ctx, vehicle: str | None) -> str:
+        sim = getattr(ctx, "sim", None)
+        if sim is not None:
+            return sim.io[sim.vehicle(vehicle).name].prefix
+        return f"{vehicle}/" if vehicle else ""
+
+    def _topic(self, base: str) -> str:
+        return base if base.startswith("/") else "/" + self.prefix + base
+
+    def _discover_scans(self, ctx) -> list[str]:
+        out = []
+        for name, info in ctx.graph().topics.items():
+            if "sensor_msgs/msg/LaserScan" in info.types:
+                rel = name.lstrip("/")
+                if self.prefix and not rel.startswith(self.prefix):
+                    continue
+                out.append(rel[len(self.prefix):])
+        return sorted(out)
+
+    # --- callbacks (spinner thread) ------------------------------------------------------------
+    def _on_pose(self, msg: Odometry) -> None:
+        p = msg.pose.pose
+        pose = (float(p.position.x), float(p.position.y), float(yaw_from_quaternion(p.orientation)))
+        t = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
+        with self._lock:
+            self._pose, self._t = pose, t
+            trail = self._trail
+            if not trail or math.hypot(pose[0] - trail[-1][0], pose[1] - trail[-1][1]) >= self.trail_step:
+                trail.append((pose[0], pose[1]))
+                if len(trail) > self.max_trail:
+                    del trail[: len(trail) - self.max_trail]
+            self._version += 1
+
+    def _on_scan(self, name: str, msg: LaserScan) -> None:
+        with self._lock:
+            pose = self._pose
+        if pose is None:
+            return
+        mx, my, myaw = self.sensor_mounts.get(name, (0.0, 0.0, 0.0))
+        c, s = math.cos(pose[2]), math.sin(pose[2])
+        sensor = (pose[0] + c * mx - s * my, pose[1] + s * mx + c * my, pose[2] + myaw)
+        pts = scan_to_points(msg, sensor_pose=sensor)
+        with self._lock:
+            self._scans[name] = pts
+            self._version += 1
+
+    def _on_collision(self, msg: Bool) -> None:
+        if not msg.data:
+            return
+        with self._lock:
+            t = self.ctx.now()
+            if self._pose is not None:
+                if not self._collisions or t - self._collisions[-1].t > 0.5:
+                    self._collisions.append(CollisionEvent(t, self._pose[0], self._pose[1]))
+                else:
+                    self._collisions[-1] = CollisionEvent(self._collisions[-1].t, *self._pose[:2])
+            self._last_hit = t
+            self._version += 1
+
+    def _on_polygon(self, msg: Polygon) -> None:
+        pts = [(float(p.x), float(p.y)) for p in msg.points]
+        if len(pts) >= 3:
+            with self._lock:
+                self.footprint = pts
+                self._version += 1
+
+    # --- reading --------------------------------------------------------------------------------
+    def state(self) -> TrackerState:
+        """A copy of the current state (safe to use while the simulation keeps running)."""
+        now = self.ctx.now()
+        with self._lock:
+            scans = [p for p in self._scans.values() if len(p)]
+            return TrackerState(
+                t=self._t, pose=self._pose,
+                trail=np.asarray(self._trail, dtype=float).reshape(-1, 2),
+                scan_points=np.concatenate(scans) if scans else np.zeros((0, 2)),
+                in_collision=now - self._last_hit <= COLLISION_HOLD,
+                collisions=list(self._collisions), version=self._version,
+            )
+
+    @property
+    def pose(self) -> tuple[float, float, float] | None:
+        with self._lock:
+            return self._pose
+
+    @property
+    def collisions(self) -> list[CollisionEvent]:
+        with self._lock:
+            return list(self._collisions)
+
+    def clear_trail(self) -> None:
+        with self._lock:
+            self._trail.clear()
+            self._collisions.clear()
+            self._version += 1
+
+    def close(self) -> None:
+        try:
+            self.node.destroy_node()
+        except Exception:  # noqa: BLE001 - the context may already be shut down
+            pass
+
+
+def draw_occupancy_grid(ax, grid: OccupancyGrid, *, max_cells: int = 1_500_000) -> None:
+    """A ROS ``OccupancyGrid`` (e.g. ``/simul_map`` from real MVSim) in world coordinates."""
+    info = grid.info
+    data = np.asarray(grid.data, dtype=np.int16).reshape(info.height, info.width)
+    img = np.full(data.shape, FREE, dtype=np.float32)
+    img[data < 0] = UNKNOWN
+    img[data >= 50] = OCCUPIED
+    step = max(1, int(math.ceil(math.sqrt(img.size / max_cells))))
+    x0, y0, res = info.origin.position.x, info.origin.position.y, info.resolution
+    ax.imshow(img[::step, ::step], cmap="gray", vmin=0, vmax=1, origin="lower", interpolation="nearest",
+              extent=(x0, x0 + info.width * res, y0, y0 + info.height * res), zorder=0)
+    ax.set_aspect("equal")
+
+
+class LiveView:
+    """A top-down picture of one robot that re-renders while the simulation runs.
+
+    ``view_size`` (m) is the side of the window kept around the robot (re-centred when the robot
+    nears its edge); ``None`` shows the whole world. ``hz`` is the refresh rate of the widget.
+    """
+
+    def __init__(self, ctx, *, vehicle: str | None = None, tracker: RobotTracker | None = None,
+                 view_size: float | None = 30.0, hz: float = 4.0, figsize: tuple[float, float] = (6.0, 6.0),
+                 dpi: int = 80, max_seconds: float = 900.0, title: str | None = None):
+        self.ctx = ctx
+        self.tracker = tracker if tracker is not None else RobotTracker(ctx, vehicle)
+        self._own_tracker = tracker is None
+        self.view_size = view_size
+        self.hz = float(hz)
+        self.max_seconds = float(max_seconds)
+        self.title = title
+        self._fig = Figure(figsize=figsize, dpi=dpi)
+        self._canvas = FigureCanvasAgg(self._fig)
+        self._ax = self._fig.add_axes((0.1, 0.08, 0.86, 0.84))
+        self._map_drawn = False
+        self._map_msg: OccupancyGrid | None = None
+        self._limits: tuple[float, float, float, float] | None = None
+        self._background = None
+        self._render_lock = threading.Lock()
+        self._thread: threading.Thread | None = None
+        self._stop = threading.Event()
+        self._image = None
+        self._last_version = -1
+        self.frames = 0
+        sim = getattr(ctx, "sim", None)
+        self._world = sim.world if sim is not None else None
+        if self._world is None:
+            self._map_node = ctx.create_node(f"_practica_map_{next(_ids)}")
+            self._map_node.create_subscription(OccupancyGrid, "/simul_map", self._on_map, qos_profile_latched)
+        else:
+            self._map_node = None
+        self._make_artists()
+
+    # --- drawing -------------------------------------------------------------------------------
+    def _on_map(self, msg: OccupancyGrid) -> None:
+        self._map_msg = msg
+        self._map_drawn = False  # redraw the background with it
+        self._limits = None
+
+    def _make_artists(self) -> None:
+        ax = self._ax
+        (self._trail_line,) = ax.plot([], [], "-", color="tab:blue", lw=1.5, zorder=4, animated=True)
+        self._scan_dots = ax.scatter([], [], s=3, color="tab:red", zorder=6, animated=True)
+        self._hits = ax.scatter([], [], s=60, marker="x", color="crimson", zorder=7, animated=True)
+        self._robot = footprint_patch(self.tracker.footprint, _pose2d((0.0, 0.0, 0.0)), animated=True)
+        ax.add_patch(self._robot)
+        self._label = ax.text(0.02, 0.98, "", transform=ax.transAxes, ha="left", va="top", fontsize=9,
+                              zorder=8, animated=True,
+                              bbox={"boxstyle": "round", "facecolor": "white", "alpha": 0.8})
+
+    def _draw_background(self, limits: tuple[float, float, float, float]) -> None:
+        ax = self._ax
+        for im in list(ax.images):
+            im.remove()
+        for coll in [c for c in ax.collections if c not in (self._scan_dots, self._hits)]:
+            coll.remove()
+        for p in [p for p in ax.patches if p is not self._robot]:
+            p.remove()
+        for ln in [ln for ln in ax.lines if ln is not self._trail_line]:
+            ln.remove()
+        if self._world is not None:
+            draw_world(ax, self._world, vehicles=False)
+        elif self._map_msg is not None:
+            draw_occupancy_grid(ax, self._map_msg)
+        ax.set_xlim(limits[0], limits[1])
+        ax.set_ylim(limits[2], limits[3])
+        ax.set_aspect("equal", adjustable="box")
+        if self.title:
+            ax.set_title(self.title, fontsize=10)
+        self._canvas.draw()
+        self._background = self._canvas.copy_from_bbox(self._fig.bbox)
+        self._limits = limits
+        self._map_drawn = True
+
+    def _wanted_limits(self, pose: tuple[float, float, float] | None) -> tuple[float, float, float, float]:
+        if self.view_size is None or pose is None:
+            if self._limits is not None:
+                return self._limits
+            b = world_bounds(self._world) if self._world is not None else None
+            if b is None and self._map_msg is not None:
+                i = self._map_msg.info
+                b = (i.origin.position.x, i.origin.position.x + i.width * i.resolution,
+                     i.origin.position.y, i.origin.position.y + i.height * i.resolution)
+            return b if b is not None else (-10.0, 10.0, -10.0, 10.0)
+        lim = self._limits
+        if lim is not None and lim[1] - lim[0] == self.view_size:
+            # keep the window (and its cached background) while the robot stays in its middle 60 %
+            cx, cy = (lim[0] + lim[1]) / 2, (lim[2] + lim[3]) / 2
+            if abs(pose[0] - cx) < 0.3 * self.view_size and abs(pose[1] - cy) < 0.3 * self.view_size:
+                return lim
+        half = self.view_size / 2.0
+        return (pose[0] - half, pose[0] + half, pose[1] - half, pose[1] + half)
+
+    def render(self) -> bytes:
+        """One frame as PNG bytes (thread-safe)."""
+        with self._render_lock:
+            st = self.tracker.state()
+            limits = self._wanted_limits(st.pose)
+            if not self._map_drawn or limits != self._limits:
+                self._draw_background(limits)
+            self._canvas.restore_region(self._background)
+            self._update_artists(st)
+            for a in (self._trail_line, self._robot, self._scan_dots, self._hits, self._label):
+                self._ax.draw_artist(a)
+            from PIL import Image
+
+            buf = np.asarray(self._canvas.buffer_rgba())
+            out = io.BytesIO()
+            Image.fromarray(buf[..., :3]).save(out, format="PNG", compress_level=1)
+            self.frames += 1
+            self._last_version = st.version
+            return out.getvalue()
+
+    def _update_artists(self, st: TrackerState) -> None:
+        self._trail_line.set_data(st.trail[:, 0], st.trail[:, 1])
+        self._scan_dots.set_offsets(st.scan_points if len(st.scan_points) else np.zeros((0, 2)))
+        hits = np.array([(c.x, c.y) for c in st.collisions]).reshape(-1, 2)
+        self._hits.set_offsets(hits)
+        if st.pose is not None:
+            from .mapview import _transform
+
+            self._robot.set_xy(_transform(self.tracker.footprint, _pose2d(st.pose)))
+            self._robot.set_visible(True)
+        else:
+            self._robot.set_visible(False)
+        self._robot.set_facecolor("tab:red" if st.in_collision else "tab:blue")
+        if st.pose is None:
+            text = "waiting for the robot's pose..."
+        else:
+            x, y, yaw = st.pose
+            text = f"t = {st.t:6.1f} s   x = {x:6.2f} m   y = {y:6.2f} m   yaw = {math.degrees(yaw):6.1f} deg"
+            if st.in_collision:
+                text += "\nCOLLISION"
+            elif st.collisions:
+                text += f"\n{len(st.collisions)} collision(s) so far"
+        self._label.set_text(text)
+
+    def save(self, path: str | Path) -> Path:
+        """Write the current frame as a PNG file (folders are created)."""
+        path = Path(path)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        path.write_bytes(self.render())
+        return path
+
+    def still(self):
+        """The current frame as an ``IPython.display.Image`` (for static outputs and reports)."""
+        from IPython.display import Image
+
+        return Image(data=self.render(), format="png")
+
+    # --- live widget -----------------------------------------------------------------------------
+    @property
+    def widget(self):
+        """The ``ipywidgets.Image`` the frames go to (created on first use)."""
+        if self._image is None:
+            import ipywidgets as w
+
+            self._image = w.Image(value=self.render(), format="png",
+                                  layout=w.Layout(width=f"{int(self._fig.get_figwidth() * self._fig.dpi)}px"))
+            self._image.add_class("practica-live-view")
+        return self._image
+
+    def start(self) -> None:
+        """Refresh the widget at ``hz`` from a daemon thread, for at most ``max_seconds``."""
+        if self._thread is not None and self._thread.is_alive():
+            return
+        self._stop.clear()
+        self._thread = threading.Thread(target=self._loop, name="practica-live-view", daemon=True)
+        self._thread.start()
+
+    def _loop(self) -> None:
+        deadline = time.monotonic() + self.max_seconds
+        period = 1.0 / max(self.hz, 0.1)
+        image = self.widget
+        while not self._stop.is_set() and time.monotonic() < deadline and self.ctx.ok():
+            t0 = time.monotonic()
+            try:
+                if self.tracker.state().version != self._last_version or not self._map_drawn:
+                    image.value = self.render()
+            except Exception as exc:  # noqa: BLE001 - a view must never take the kernel down
+                log.warning("live view stopped: %s", exc)
+                break
+            self._stop.wait(max(0.0, period - (time.monotonic() - t0)))
+
+    def stop(self) -> None:
+        self._stop.set()
+        t = self._thread
+        if t is not None and t is not threading.current_thread():
+            t.join(timeout=2.0)
+
+    @property
+    def running(self) -> bool:
+        return self._thread is not None and self._thread.is_alive()
+
+    def show(self, *, live: bool | None = None) -> None:
+        """Display the view: a live widget in a notebook, else one still image (returns None, so
+        a cell ending in ``view.show()`` shows it once)."""
+        from IPython.display import display
+
+        live = widgets_available() if live is None else live
+        if live:
+            display(self.widget)
+            self.start()
+        else:
+            display(self.still())
+
+    def close(self) -> None:
+        self.stop()
+        if self._own_tracker:
+            self.tracker.close()
+        if self._map_node is not None:
+            try:
+                self._map_node.destroy_node()
+            except Exception:  # noqa: BLE001
+                pass
+
+    def _repr_png_(self) -> bytes:
+        return self.render()
+
+
+def _pose2d(p: tuple[float, float, float]):
+    from practica.sim.spec import Pose2D
+
+    return Pose2D(*p)
+
+
+def plot_trajectory(ax, tracker_or_state: RobotTracker | TrackerState, *, world: Any = None,
+                    title: str | None = None, margin: float = 4.0) -> None:
+    """The path driven so far, collisions marked, on the world (if given), zoomed to the path."""
+    st = tracker_or_state.state() if isinstance(tracker_or_state, RobotTracker) else tracker_or_state
+    if world is not None:
+        draw_world(ax, world, vehicles=False)
+    trail = st.trail
+    if len(trail):
+        ax.plot(trail[:, 0], trail[:, 1], "-", color="tab:blue", lw=2, zorder=4, label="path")
+        ax.plot(trail[0, 0], trail[0, 1], "o", color="tab:green", zorder=6, label="start")
+    if st.pose is not None:
+        footprint = (tracker_or_state.footprint if isinstance(tracker_or_state, RobotTracker)
+                     else DEFAULT_FOOTPRINT)
+        ax.add_patch(footprint_patch(footprint, _pose2d(st.pose),
+                                     facecolor="tab:red" if st.collisions else "tab:blue"))
+    if st.collisions:
+        hits = np.array([(c.x, c.y) for c in st.collisions])
+        ax.plot(hits[:, 0], hits[:, 1], "x", color="crimson", markersize=10, mew=2, zorder=7,
+                label="collision")
+    pts = trail if len(trail) else (np.array([st.pose[:2]]) if st.pose else np.zeros((0, 2)))
+    if len(pts):
+        ax.set_xlim(pts[:, 0].min() - margin, pts[:, 0].max() + margin)
+        ax.set_ylim(pts[:, 1].min() - margin, pts[:, 1].max() + margin)
+    ax.set_aspect("equal")
+    ax.set_xlabel("x [m]")
+    ax.set_ylabel("y [m]")
+    if len(trail):
+        ax.legend(loc="best", fontsize=8)
+    if title:
+        ax.set_title(title)
+
+
+__all__ = ["COLLISION_HOLD", "CollisionEvent", "LiveView", "RobotTracker", "TrackerState",
+           "draw_occupancy_grid", "plot_trajectory", "widgets_available"]
