@@ -265,3 +265,27 @@ def test_drive_metrics_for_the_reference_in_the_pillar_world():
     assert r.path_length >= 9.5
     assert r.trajectory.shape[1] == 4
     assert r.forces and "total" in r.forces[-1]
+
+
+@pytest.mark.parametrize("scenario", checks.SCENARIOS)
+def test_reference_solves_the_runners_simple_scenarios(scenario):
+    pytest.importorskip("practica.nav.runner")
+    r = checks.check_scenario(str(SOLUTION), scenario)
+    assert r.passed, str(r)
+
+
+def test_scenario_check_reports_the_template_as_not_implemented():
+    assert checks.check_scenario(str(TEMPLATE), "open_field").status == checks.TODO
+
+
+def test_a_controller_that_cannot_be_created_is_an_error_result():
+    mod = _load_copy(SOLUTION)
+
+    def bad(node, **kw):
+        raise TypeError("create_controller() got an unexpected keyword argument 'params'")
+
+    mod.create_controller = bad
+    for check in (checks.check_heading, checks.check_drive_open):
+        r = check(mod)
+        assert r.status in (checks.ERROR, checks.FAIL), str(r)
+        assert "TypeError" in r.message or "unexpected keyword" in r.message

@@ -203,8 +203,12 @@ def test_demo_2robots_two_vehicles_and_skipped_extras() -> None:
 
 
 def test_demo_friction_zones_warns_about_friction_zones() -> None:
-    with pytest.warns(WorldWarning, match="friction zones"):
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
         spec = load_world("demo_friction_zones")
+    assert any(
+        issubclass(w.category, WorldWarning) and "friction zones" in str(w.message) for w in caught
+    )
     assert sum("friction zones" in w for w in spec.warnings) == 1  # once per element name
     assert spec.vehicles
 

@@ -294,7 +294,11 @@ class Harness:
         self.rig.create_subscription(Twist, "cmd_vel", self._on_cmd, 100)
         self._scan_timer = None
         self._pose_timer = None
-        self.ctrl = module.create_controller(self.node, params=params)
+        try:
+            self.ctrl = module.create_controller(self.node, params=params)
+        except BaseException:
+            self.ctx.shutdown()
+            raise
         self.set_rates(scan_hz=scan_hz, pose_hz=pose_hz)
 
     def _on_cmd(self, msg) -> None:
@@ -618,7 +622,11 @@ def check_saturation(m: ModuleType) -> tuple[str, dict]:
         raise _Fail(f"a force pointing behind the robot, (-2, 0.2), gave v = {v:.2f} forward: an obstacle ahead "
                     "would be rammed. Use the force's forward component, v = sat(F_fwd, 0, v_max)", v=v)
     # on the node: a wall across the path at decreasing distances
-    _require_pieces(m)
+    try:
+        _require_pieces(m)
+    except NotImplementedError as exc:
+        raise NotImplementedError(f"force_to_twist itself is fine; the rest of this check drives the "
+                                  f"node, which needs {str(exc).rsplit('needs ', 1)[-1]}") from None
     radius = float(_params(m).get("robot_radius", 0.65))
     speeds = []
     for gap in (3.0, 2.0, 1.2, 0.35):
@@ -940,6 +948,35 @@ PIECE_CHECKS: dict[str, tuple[Callable[[Any], CheckResult], ...]] = {
 }
 
 
+#: the nav runner's bundled scenarios that a textbook potential field must solve
+SCENARIOS = ("open_field", "pillar_offset", "door_centred")
+
+
+def check_scenario(module: Any, scenario: str) -> CheckResult:
+    """Run the controller on a bundled scenario with ``practica.nav.runner`` (the grader's runner).
+
+    Note that the runner replaces the default context (``practica.connect``), unlike :func:`drive`.
+    """
+    title = f"Scenario: {scenario}"
+    t0 = time.perf_counter()
+    try:
+        _require_pieces(load_module(module))
+    except NotImplementedError as exc:
+        return CheckResult(f"scenario_{scenario}", title, None, TODO, f"not implemented yet ({exc})")
+    from practica.nav.runner import run_scenario
+    from practica.nav.scenario import resolve_scenario
+
+    path = module.__file__ if isinstance(module, ModuleType) else str(module)
+    with _quiet_nodes():
+        r = run_scenario(path, resolve_scenario(scenario))
+    details = {k: getattr(r, k, None) for k in ("outcome", "time", "path_length", "min_clearance",
+                                                 "final_distance", "omega_sign_changes")}
+    status = PASS if r.outcome == "success" else FAIL
+    msg = (f"{r.outcome} in {r.time:.1f} s, min clearance {r.min_clearance:.2f} m, final distance "
+           f"{r.final_distance:.2f} m")
+    return CheckResult(f"scenario_{scenario}", title, None, status, msg, details, time.perf_counter() - t0)
+
+
 def run_all(module: Any, *, drives: bool = True) -> list[CheckResult]:
     """Every bug check (1-10), then the three drives on the simulator unless ``drives=False``."""
     module = load_module(module)
@@ -1009,9 +1046,9 @@ def summary_html(results: Sequence[CheckResult]) -> str:
 
 
 __all__ = [
-    "BUG_CHECKS", "DRIVES", "DRIVE_CHECKS", "PIECE_CHECKS", "CheckResult", "DriveResult", "Harness",
+    "BUG_CHECKS", "DRIVES", "DRIVE_CHECKS", "PIECE_CHECKS", "SCENARIOS", "CheckResult", "DriveResult", "Harness",
     "Report", "box_segments", "cast_scan", "check_arrival", "check_attraction", "check_beam_angles",
-    "check_drive_door", "check_drive_open", "check_drive_pillar", "check_force_sum",
+    "check_drive_door", "check_drive_open", "check_drive_pillar", "check_force_sum", "check_scenario",
     "check_goal_handling", "check_heading", "check_projection", "check_repulsion",
     "check_saturation", "check_timer_control", "door_world", "drive", "load_module",
     "open_field_world", "pillar_world", "report", "run_all", "run_piece", "summary_html",

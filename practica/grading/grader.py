@@ -169,7 +169,11 @@ def grade_assignment1(root: Path, rubric: dict[str, Any], sandbox: _Sandbox) -> 
     earned = max(0.0, pts * float(v["score"]) - float(r["extra_topic_penalty"]) * extra)
     earned = round(earned, 2)
     n = int(r["max_feedback_lines"])
-    msgs = [p["message"] for p in v["problems"]]
+    missing = [p["topic"] for p in v["problems"] if p["kind"] == "missing_topic"]
+    msgs = [p["message"] for p in v["problems"] if p["kind"] != "missing_topic"]
+    if missing:  # one line for all the missing topics, after the rows that are wrong
+        msgs.append(f"{len(missing)} topic(s) of the running system are missing from your table: "
+                    + ", ".join(missing))
     head = f"{len(v['correct'])}/{len(v['checked'])} topics entirely right"
     if not msgs:
         feedback = f"all good: {head}"
@@ -377,10 +381,37 @@ def grade_assignment3(root: Path, rubric: dict[str, Any], sandbox: _Sandbox, hid
     if not module.is_file():
         return [Item("a3.module", "assignment3", "Potential fields node", 0.0, _a3_max(rubric, hidden_dir), "missing",
                      f"{rubric['assignment3']['module']} not found: keep your node at that path")]
+    progress("assignment 3: importing your module")
+    probe = sandbox("a3_import", str(module))
+    if not probe.ok:  # every item would fail the same way: say it once per item, run nothing else
+        return _all_failed(rubric, hidden_dir, f"your module could not be imported: {probe.error}")
     checks = grade_checks(module, rubric, sandbox, progress)
     scenarios = grade_scenarios(module, rubric, sandbox, hidden_dir, progress, warnings,
                                 skip=all(c.status == "todo" for c in checks))
     return checks + scenarios
+
+
+def _all_failed(rubric: dict[str, Any], hidden_dir: Path | None, feedback: str) -> list[Item]:
+    """Every A3 item at 0 points with the same feedback (the module cannot even be imported)."""
+    from practica.nav.scenario import bundled_scenarios
+
+    from . import tasks
+
+    c, s = rubric["assignment3"]["checks"], rubric["assignment3"]["scenarios"]
+    titles = _check_titles()
+    items = [Item(f"a3.check.{k}", "assignment3", titles.get(k, k), 0.0,
+                  float((c.get("points") or {}).get(k, c["points_each"])), "error", feedback)
+             for k in tasks.a3_check_keys()]
+    graded = set(s.get("graded") or [])
+    for p in bundled_scenarios():
+        bonus = p.stem not in graded
+        full = float(s["bonus_points"] if bonus else s["points"])
+        items.append(Item(f"a3.scenario.{p.stem}", "assignment3", f"Scenario {p.stem}" + (" (bonus)" if bonus else ""),
+                          0.0, 0.0 if bonus else full, "error", feedback, bonus_points=full if bonus else 0.0))
+    for p in sorted(hidden_dir.glob("*.y*ml")) if hidden_dir else []:
+        items.append(Item(f"a3.hidden.{p.stem}", "assignment3", f"Scenario hidden: {p.stem}", 0.0,
+                          float(s["points"]), "error", feedback))
+    return items
 
 
 def _a3_max(rubric: dict[str, Any], hidden_dir: Path | None) -> float:

@@ -45,6 +45,15 @@ def _finite(value: Any) -> Any:
 
 
 # --- Assignment 3: the behavioural checks -------------------------------------------------------
+def a3_import(module_path: str) -> list[str]:
+    """Import the student's module once; its public names (a failure here fails every A3 item)."""
+    from practica.checks import assignment3 as a3
+
+    with _quiet():
+        module = a3.load_module(module_path)
+    return sorted(n for n in vars(module) if not n.startswith("_"))
+
+
 def a3_check_keys() -> list[str]:
     """Keys of every check ``run_all`` runs, in its order (bug checks 1-10, then the drives)."""
     from practica.checks import assignment3 as a3
@@ -145,4 +154,4 @@ def a1_check(answers_path: str, world: str = "demo_1robot", ignore_nodes: list[s
             "problems": [{"kind": p.kind, "topic": p.topic, "message": p.message} for p in report.problems]}
 
 
-__all__ = ["a1_check", "a3_check_keys", "a3_checks", "a3_scenario"]
+__all__ = ["a1_check", "a3_check_keys", "a3_checks", "a3_import", "a3_scenario"]

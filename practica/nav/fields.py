@@ -338,34 +338,7 @@ def heading_error(force: Sequence[float], yaw: float) -> float:
 
 
 
-# --------------------------------------------------------------------------- footprint-aware clearance
-def footprint_clearance(points: np.ndarray, footprint: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Clearance of points (N, 2) to a robot polygon (K, 2), both in the robot frame.
-
-    For each point ``c`` the closest point ``p*`` of the polygon's boundary gives
-    ``D = |c - p*|`` (0 on the boundary; a point inside also gets its distance to the boundary) and the unit vector
-    ``u = (p* - c)/|p* - c|`` from the obstacle towards the robot. For a translating robot
-    ``grad_q D = u``, so FIRAS with this ``D`` pushes along ``u``. A circle of the footprint's
-    radius overestimates the robot everywhere but at its farthest corner (for MVSim's small_robot:
-    0.67 m against a 0.5 m half-width), which makes a 2 m corridor look 0.34 m narrower than it is.
-    """
-    pts = np.asarray(points, dtype=np.float64).reshape(-1, 2)
-    poly = np.asarray(footprint, dtype=np.float64).reshape(-1, 2)
-    if not len(pts):
-        return np.zeros(0), np.zeros((0, 2))
-    a = poly
-    ab = np.roll(poly, -1, axis=0) - a
-    ap = pts[:, None, :] - a[None, :, :]
-    t = np.clip(np.sum(ap * ab[None], axis=2) / np.maximum(np.sum(ab * ab, axis=1), 1e-18)[None], 0.0, 1.0)
-    diff = ap - t[..., None] * ab[None]  # from the closest boundary point to the obstacle point
-    dist = np.hypot(diff[..., 0], diff[..., 1])
-    k = np.argmin(dist, axis=1)
-    rows = np.arange(len(pts))
-    D = dist[rows, k]
-    away = -diff[rows, k] / np.maximum(D, 1e-9)[:, None]
-    return D, away
-
-
+# --------------------------------------------------------------------------- helpers for precomputed clearances
 def repulsive_force_from_clearances(clearances: np.ndarray, away: np.ndarray, k_rep: float,
                                     influence: float) -> np.ndarray:
     """FIRAS from precomputed clearances ``D_i`` and unit push directions ``u_i``:
@@ -408,11 +381,87 @@ def rotate(vectors: np.ndarray, angle: float) -> np.ndarray:
     return np.stack((c * v[..., 0] - s * v[..., 1], s * v[..., 0] + c * v[..., 1]), axis=-1)
 
 
+# --------------------------------------------------------------------------- local 360-degree profile
+def range_profile(points: np.ndarray, n_bins: int = 360) -> np.ndarray:
+    """(n_bins, 2): the nearest of ``points`` (robot frame) in each angular bin about the origin.
+
+    Bin ``b`` covers bearings ``[-pi + b 2pi/B, -pi + (b+1) 2pi/B)``; empty bins are NaN. It turns
+    the current scan *plus remembered points* (e.g. those now beside or behind a front-mounted
+    laser) into one 360-degree scan about the robot's centre, so they can be clustered like beams
+    (:func:`cluster_beams` with ``wrap=True``): each obstacle then counts once however it was seen.
+    """
+    pts = np.asarray(points, dtype=np.float64).reshape(-1, 2)
+    out = np.full((n_bins, 2), np.nan)
+    if not len(pts):
+        return out
+    r = np.hypot(pts[:, 0], pts[:, 1])
+    b = np.floor((np.arctan2(pts[:, 1], pts[:, 0]) + math.pi) * (n_bins / (2.0 * math.pi))).astype(np.int64)
+    b = np.clip(b, 0, n_bins - 1)
+    first = cluster_argmin(r, b)
+    out[b[first]] = pts[first]
+    return out
+
+
+def bridge_gaps(points: np.ndarray, labels: np.ndarray, min_width: float, *,
+                spacing: float = 0.1) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Close the gaps a robot must not take: merged labels, virtual points across the gaps and
+    the (merged) label of each virtual point.
+
+    Two obstacles (label >= 0) whose nearest points ``a``, ``b`` are closer than ``min_width`` (the
+    robot's width plus margins) become one, and points every ``spacing`` metres are put on the
+    segment ``ab``. This is the *virtual obstacle* fix for gaps narrower than the robot's comfort:
+    the field then sees a wall there instead of a passage it would squeeze into, stall in and
+    turn in. Nearest points, not neighbouring beams: seen through a gap, a far wall lies *between*
+    the two pillars in bearing order.
+    """
+    pts = np.asarray(points, dtype=np.float64).reshape(-1, 2)
+    lab = np.asarray(labels).reshape(-1).copy()
+    hit = np.flatnonzero(lab >= 0)
+    empty = (lab, np.zeros((0, 2)), np.zeros(0, dtype=np.int64))
+    ids = np.unique(lab[hit])
+    if len(ids) < 2:
+        return empty
+    P, L = pts[hit], lab[hit]
+    dist = np.hypot(P[:, None, 0] - P[None, :, 0], P[:, None, 1] - P[None, :, 1])
+    dist[L[:, None] == L[None, :]] = np.inf
+    bridges = []
+    for ia, la in enumerate(ids):
+        rows = np.flatnonzero(L == la)
+        sub = dist[rows]
+        for lb in ids[ia + 1:]:
+            cols = np.flatnonzero(L == lb)
+            block = sub[:, cols]
+            k = int(np.argmin(block))
+            if block.flat[k] < min_width:
+                r, c = divmod(k, len(cols))
+                bridges.append((hit[rows[r]], hit[cols[c]]))
+    if not bridges:
+        return empty
+    parent = {int(v): int(v) for v in ids}
+
+    def find(v: int) -> int:
+        while parent[v] != v:
+            v = parent[v]
+        return v
+
+    for a, b in bridges:
+        ra, rb = find(int(lab[a])), find(int(lab[b]))
+        if ra != rb:
+            parent[max(ra, rb)] = min(ra, rb)
+    lab[hit] = [find(int(v)) for v in lab[hit]]
+    virtual, owner = [], []
+    for a, b in bridges:
+        gap = float(np.hypot(*(pts[b] - pts[a])))
+        t = np.linspace(0.0, 1.0, max(2, int(gap / spacing) + 1))[1:-1, None]
+        virtual.append(pts[a] + t * (pts[b] - pts[a]))
+        owner.append(np.full(len(t), lab[a], dtype=np.int64))
+    return lab, np.vstack(virtual), np.concatenate(owner)
+
 __all__ = [
-    "MIN_CLEARANCE", "attractive_force", "attractive_potential", "cluster_argmin", "cluster_beams",
-    "cluster_closest_points", "compose_pose", "firas_potential_values", "footprint_clearance",
+    "MIN_CLEARANCE", "attractive_force", "attractive_potential", "bridge_gaps", "cluster_argmin", "cluster_beams",
+    "cluster_closest_points", "compose_pose", "firas_potential_values",
     "footprint_radius", "force_to_twist", "goal_weighted_repulsive_force",
     "goal_weighted_repulsive_potential", "goal_weight", "heading_error", "laser_to_world_points",
     "obstacle_points_from_scan", "repulsive_force", "repulsive_force_from_clearances", "repulsive_potential",
-    "rotate", "saturate", "scan_points_world",
+    "range_profile", "rotate", "saturate", "scan_points_world",
 ]

@@ -53,7 +53,7 @@ from __future__ import annotations
 import math
 from collections import deque
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 
@@ -62,12 +62,13 @@ from practica.msgs import LaserScan
 from .base import BaseParams, FieldController
 from .fields import (
     attractive_force,
+    bridge_gaps,
     cluster_argmin,
     cluster_beams,
     firas_potential_values,
-    footprint_clearance,
     goal_weight,
     heading_error,
+    range_profile,
     repulsive_force_from_clearances,
     rotate,
     saturate,
@@ -77,6 +78,7 @@ from .fields import (
 FIELD, FOLLOW = "field", "follow"
 #: MVSim small_robot's chassis, used until ``chassis_polygon`` arrives
 DEFAULT_FOOTPRINT = ((-0.4, -0.5), (-0.4, 0.5), (0.4, 0.5), (0.6, 0.3), (0.6, -0.3), (0.4, -0.5))
+PROFILE_BINS = 360
 
 
 @dataclass(frozen=True)
@@ -84,7 +86,7 @@ class ImprovedParams(BaseParams):
     """See the module docstring for the role of each group. Units: m, s, rad."""
 
     v_max: float = 1.0
-    w_max: float = 1.2
+    w_max: float = 1.5
     # attraction and repulsion
     k_att: float = 1.0
     d_star: float = 2.0
@@ -93,18 +95,18 @@ class ImprovedParams(BaseParams):
     cluster_gap: float = 0.3
     goal_n: float = 2.0
     goal_scale: float = 1.5
-    brake_share: float = 1.0
+    brake_share: float = 0.3
+    gap_margin: float = 0.3
     # command
     k_v: float = 0.6
     k_w: float = 1.5
     dead_band: float = 0.04
-    tau_w: float = 0.25
+    tau_w: float = 0.15
     t_brake: float = 1.6
     stop_margin: float = 0.15
     side_margin: float = 0.1
     # memory of out-of-view points
     memory_time: float = 2.0
-    clearance_model: str = "circle"
     # stall and boundary following
     stall_time: float = 3.0
     stall_radius: float = 0.35
@@ -112,10 +114,26 @@ class ImprovedParams(BaseParams):
     no_progress_time: float = 12.0
     follow_clearance: float = 0.45
     k_follow: float = 1.0
-    gap_margin: float = 0.3
     v_follow: float = 0.6
     leave_margin: float = 0.3
     min_follow_time: float = 1.5
+
+
+class Surroundings(NamedTuple):
+    """What the robot knows about its surroundings at one tick, all in the robot frame.
+
+    ``points``: every obstacle point (scan, remembered, virtual); ``profile``/``labels``: the
+    360-degree nearest-point profile and its (gap-merged) obstacle labels; ``obstacles``: one
+    closest point per obstacle, with ``clearance`` (distance minus the half-width) and ``away``
+    (unit vector from the obstacle to the robot).
+    """
+
+    points: np.ndarray
+    profile: np.ndarray
+    labels: np.ndarray
+    obstacles: np.ndarray
+    clearance: np.ndarray
+    away: np.ndarray
 
 
 class ImprovedController(FieldController):
@@ -125,12 +143,19 @@ class ImprovedController(FieldController):
 
     def __init__(self, node, **kwargs: Any):
         super().__init__(node, **kwargs)
-        self.footprint = np.asarray(DEFAULT_FOOTPRINT, dtype=float) if self.footprint is None else self.footprint
         self._memory: deque[tuple[float, np.ndarray]] = deque()
         self._w_filtered = 0.0
         self._turn_sign = 0.0
         self.stalls = 0
         self.on_goal(None)
+
+    @property
+    def _shape(self) -> np.ndarray:
+        return np.asarray(DEFAULT_FOOTPRINT if self.footprint is None else self.footprint, dtype=float)
+
+    @property
+    def half_width(self) -> float:
+        return float(np.abs(self._shape[:, 1]).max())
 
     # --- state per goal ----------------------------------------------------------------------
     def on_goal(self, goal) -> None:
@@ -143,6 +168,7 @@ class ImprovedController(FieldController):
         self._side = 0.0
 
     def on_scan(self, msg: LaserScan) -> None:
+        """Remember the scan's points (world frame) every 0.1 s for ``memory_time`` seconds."""
         if self.pose is None:
             return
         pts, valid = scan_points_world(msg, self.pose, self.sensor_pose)
@@ -153,61 +179,50 @@ class ImprovedController(FieldController):
             self._memory.popleft()
 
     # --- perception ----------------------------------------------------------------------------
-    def _obstacles(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        """Obstacle points in the robot frame: one per scan cluster plus one per sector of the
-        out-of-view memory; their clearances and push directions; and all raw points (robot frame)."""
+    def _surroundings(self) -> Surroundings:
+        """Scan + remembered out-of-view points -> 360-degree profile -> obstacles (item 2), with
+        gaps narrower than the robot bridged by virtual points."""
         x, y, yaw = self.pose
         scan = self.scan
+        origin = np.array([x, y])
         pts_w, valid = scan_points_world(scan, self.pose, self.sensor_pose)
-        labels = cluster_beams(pts_w, valid, self.p.cluster_gap)
-        to_robot = lambda p: rotate(p - np.array([x, y]), -yaw)  # noqa: E731
-        scan_r = to_robot(np.nan_to_num(pts_w))
-        D_all, u_all = self._clearance(scan_r)
-        pick = cluster_argmin(D_all, labels)
-        obst, D, u = [scan_r[pick]], [D_all[pick]], [u_all[pick]]
-        raw = [scan_r[valid]]
+        parts = [rotate(pts_w[valid] - origin, -yaw)]
         if self._memory:
-            mem = to_robot(np.vstack([m for _, m in self._memory]))
+            mem = rotate(np.vstack([m for _, m in self._memory]) - origin, -yaw)
             sx, sy, sth = self.sensor_pose
-            bearing = np.arctan2(mem[:, 1] - sy, mem[:, 0] - sx) - sth
-            bearing = (bearing + math.pi) % (2 * math.pi) - math.pi
-            unseen = (bearing < scan.angle_min) | (bearing > scan.angle_min + scan.angle_increment * (len(scan.ranges) - 1))
-            mem = mem[unseen]
-            if len(mem):
-                Dm, um = self._clearance(mem)
-                sector = np.floor((np.arctan2(mem[:, 1], mem[:, 0]) + math.pi) / (math.pi / 4)).astype(int) % 8
-                pick = cluster_argmin(Dm, sector)
-                obst.append(mem[pick])
-                D.append(Dm[pick])
-                u.append(um[pick])
-                raw.append(mem)
-        return np.vstack(obst), np.concatenate(D), np.vstack(u), np.vstack(raw)
+            bearing = (np.arctan2(mem[:, 1] - sy, mem[:, 0] - sx) - sth + math.pi) % (2 * math.pi) - math.pi
+            last = scan.angle_min + scan.angle_increment * (len(scan.ranges) - 1)
+            parts.append(mem[(bearing < scan.angle_min) | (bearing > last)])  # out of the laser's view now
+        points = np.vstack(parts)
+        profile = range_profile(points, PROFILE_BINS)
+        labels = cluster_beams(profile, ~np.isnan(profile[:, 0]), self.p.cluster_gap, wrap=True)
+        width = 2.0 * (self.half_width + self.p.gap_margin)
+        labels, virtual, owner = bridge_gaps(profile, labels, width)
+        cand = np.vstack((np.nan_to_num(profile), virtual))
+        cand_labels = np.concatenate((labels, owner))
+        dist = np.hypot(cand[:, 0], cand[:, 1])
+        pick = cluster_argmin(dist, cand_labels)
+        obstacles = cand[pick]
+        d = np.maximum(dist[pick], 1e-9)
+        return Surroundings(points=np.vstack((points, virtual)), profile=profile, labels=labels,
+                            obstacles=obstacles, clearance=d - self.half_width, away=-obstacles / d[:, None])
 
-    def _clearance(self, pts: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Clearances and push directions (robot frame) of points, by the chosen robot model."""
-        if self.p.clearance_model == "footprint":
-            return footprint_clearance(pts, self.footprint)
-        r = float(np.abs(self.footprint[:, 1]).max())  # the half-width
-        dist = np.hypot(pts[:, 0], pts[:, 1])
-        return dist - r, -pts / np.maximum(dist, 1e-9)[:, None]
-
-    def _free_ahead(self, raw: np.ndarray) -> float:
+    def _free_ahead(self, points: np.ndarray) -> float:
         """Free distance (m) in the strip the chassis sweeps when driving straight on."""
-        fp = self.footprint
-        front, half = float(fp[:, 0].max()), float(np.abs(fp[:, 1]).max()) + self.p.side_margin
-        ahead = raw[(raw[:, 0] > 0.0) & (np.abs(raw[:, 1]) < half)]
+        front = float(self._shape[:, 0].max())
+        half = self.half_width + self.p.side_margin
+        ahead = points[(points[:, 0] > 0.0) & (np.abs(points[:, 1]) < half)]
         return float(ahead[:, 0].min() - front) if len(ahead) else math.inf
 
-    def _path_clear(self, raw: np.ndarray, goal_r: np.ndarray, look: float = 2.5) -> bool:
+    def _path_clear(self, points: np.ndarray, goal_r: np.ndarray, look: float = 2.5) -> bool:
         """No obstacle point in the strip from the robot towards the goal (robot frame)."""
         d = float(np.hypot(*goal_r))
         if d < 1e-6:
             return True
         g = goal_r / d
-        along = raw @ g
-        across = np.abs(raw[:, 0] * g[1] - raw[:, 1] * g[0])
-        half = float(np.abs(self.footprint[:, 1]).max()) + 0.2
-        return not np.any((along > 0.0) & (along < min(d, look)) & (across < half))
+        along = points @ g
+        across = np.abs(points[:, 0] * g[1] - points[:, 1] * g[0])
+        return not np.any((along > 0.0) & (along < min(d, look)) & (across < self.half_width + 0.2))
 
     # --- the law -------------------------------------------------------------------------------
     def compute(self, now: float) -> tuple[float, float]:
@@ -217,14 +232,14 @@ class ImprovedController(FieldController):
         goal = np.asarray(self.goal, dtype=float)
         dist = float(np.hypot(*(goal - q)))
         goal_r = rotate(goal - q, -yaw)
-        obst, D, u, raw = self._obstacles()
-        u_world = rotate(u, yaw)
+        env = self._surroundings()
 
+        # goal-weighted FIRAS (item 1) on the obstacles of the 360-degree profile (item 2)
         f_att = attractive_force(q, goal, p.k_att, p.d_star)
         w, grad_w = goal_weight(q, goal, p.goal_n, p.goal_scale)
-        f_firas = repulsive_force_from_clearances(D, u_world, p.k_rep, p.influence)
-        f_rep = w * f_firas - firas_potential_values(D, p.k_rep, p.influence) * grad_w
-        # repulsion steers; the clearance speed limit brakes (item 3)
+        f_firas = repulsive_force_from_clearances(env.clearance, rotate(env.away, yaw), p.k_rep, p.influence)
+        f_rep = w * f_firas - firas_potential_values(env.clearance, p.k_rep, p.influence) * grad_w
+        # repulsion steers, the speed limit brakes (item 3)
         a_norm = float(np.hypot(*f_att))
         if a_norm > 1e-9:
             a_hat = f_att / a_norm
@@ -239,26 +254,27 @@ class ImprovedController(FieldController):
             self._anchor = (x, y, now)
         confined = now - self._anchor[2] > p.stall_time
         if self.state == FIELD and (confined or now - self._best_t > p.no_progress_time):
-            self._start_follow(now, dist, goal_r)
-        if self.state == FOLLOW and now - self._follow_t0 > p.min_follow_time \
-                and dist < self._stall_d - p.leave_margin and self._path_clear(raw, goal_r):
+            self._start_follow(now, dist, goal_r, env)
+        elif self.state == FOLLOW and now - self._follow_t0 > p.min_follow_time \
+                and dist < self._stall_d - p.leave_margin and self._path_clear(env.points, goal_r):
             self._leave_follow(x, y, dist, now)
 
         if self.state == FOLLOW:
-            force = rotate(self._follow_force(obst, D, u), yaw)
+            force = rotate(self._follow_force(env), yaw)
         else:
             force = f_att + f_rep
         self.last_forces = {"attractive": tuple(f_att), "repulsive": tuple(f_rep), "total": tuple(force)}
         self.mode = self.state
-        return self._command(force, yaw, raw, now)
+        return self._command(force, yaw, a_norm, env)
 
+    # --- boundary following (item 4) -------------------------------------------------------------
     def _leave_follow(self, x: float, y: float, dist: float, now: float) -> None:
         self.state = FIELD
         self._best, self._best_t = dist, now
         self._anchor = (x, y, now)
         self.log.info(f"left the boundary {dist:.2f} m from the goal")
 
-    def _start_follow(self, now: float, dist: float, goal_r: np.ndarray) -> None:
+    def _start_follow(self, now: float, dist: float, goal_r: np.ndarray, env: Surroundings) -> None:
         """Enter boundary following; choose the side by the shorter detour round the blocker."""
         self.stalls += 1
         self.state = FOLLOW
@@ -266,85 +282,71 @@ class ImprovedController(FieldController):
         self._anchor = (*self.pose[:2], now)
         self._stall_d = min(dist, self._stall_d)
         if self._side == 0.0:  # keep the first choice for this goal: no dithering between sides
-            self._side = self._choose_side(goal_r)
+            self._side = self._choose_side(goal_r, env)
         self.log.info(f"stall at {dist:.2f} m from the goal: following the boundary with the obstacle "
                       f"on the {'left' if self._side > 0 else 'right'}")
 
-    def _scan_obstacles_robot(self) -> tuple[np.ndarray, np.ndarray]:
-        """Scan points (robot frame, beam order, NaN if invalid) and their cluster labels, with
-        clusters separated by gaps narrower than the robot (plus margins) merged: the robot cannot
-        take such a gap, so for choosing a way round they are one obstacle."""
-        pts, valid = scan_points_world(self.scan, (0.0, 0.0, 0.0), self.sensor_pose)
-        labels = cluster_beams(pts, valid, self.p.cluster_gap)
-        width = 2.0 * float(np.abs(self.footprint[:, 1]).max()) + 2.0 * self.p.gap_margin
-        hit = np.flatnonzero(labels >= 0)
-        for a, b in zip(hit[:-1], hit[1:], strict=True):
-            if labels[b] != labels[a] and np.hypot(*(pts[b] - pts[a])) < width:
-                labels[labels == labels[b]] = labels[a]
-        return pts, labels
-
-    def _choose_side(self, goal_r: np.ndarray) -> float:
+    def _choose_side(self, goal_r: np.ndarray, env: Surroundings) -> float:
         """+1: keep the obstacle on the left; -1: on the right (TangentBug's endpoint heuristic).
 
-        The blocking obstacle is the (gap-merged) cluster of the hit beam nearest the goal's
-        bearing; of its two ends ``e`` the one with the smaller ``|q - e| + |e - q_g|`` wins, and
-        going round an end on the left of the goal line keeps the obstacle on the right.
+        The blocking obstacle is the one seen nearest the goal's bearing (closer than the goal),
+        else the nearest one. Its two ends ``e`` are the first and last bins of its run in the
+        profile; the one with the smaller ``|q - e| + |e - q_g|`` wins, and going round an end on
+        the left of the goal line keeps the obstacle on the right.
         """
-        scan = self.scan
-        pts, labels = self._scan_obstacles_robot()
-        angles = scan.angle_min + scan.angle_increment * np.arange(len(scan.ranges)) + self.sensor_pose[2]
-        goal_bearing = math.atan2(goal_r[1], goal_r[0])
+        prof, labels = env.profile, env.labels
         hit = np.flatnonzero(labels >= 0)
         if not len(hit):
             return -1.0
-        off = np.abs((angles[hit] - goal_bearing + math.pi) % (2 * math.pi) - math.pi)
-        members = np.flatnonzero(labels == labels[hit[np.argmin(off)]])
+        goal_bearing = math.atan2(goal_r[1], goal_r[0])
+        bearings = np.arctan2(prof[hit, 1], prof[hit, 0])
+        off = np.abs((bearings - goal_bearing + math.pi) % (2 * math.pi) - math.pi)
+        near = np.hypot(prof[hit, 0], prof[hit, 1]) < np.hypot(*goal_r)
+        pool = hit[near & (off < math.radians(15.0))]
+        if len(pool):
+            k = pool[np.argmin(off[near & (off < math.radians(15.0))])]
+        else:
+            k = hit[np.argmin(np.hypot(prof[hit, 0], prof[hit, 1]))]
+        members = np.flatnonzero(labels == labels[k])
+        if len(members) >= len(labels) - 1:
+            return -1.0  # surrounded: either way
+        gaps = np.diff(np.concatenate((members, [members[0] + len(labels)])))
+        g = int(np.argmax(gaps))  # the run ends where the largest circular gap begins
+        ends = (members[(g + 1) % len(members)], members[g])
         best, side = math.inf, -1.0
-        for j in (members[0], members[-1]):
-            e = pts[j]
+        for j in ends:
+            e = prof[j]
             cost = float(np.hypot(*e) + np.hypot(*(goal_r - e)))
             rel = (math.atan2(e[1], e[0]) - goal_bearing + math.pi) % (2 * math.pi) - math.pi
             if cost < best:
                 best, side = cost, (-1.0 if rel > 0 else 1.0)
         return side
 
-    def _bridges(self) -> np.ndarray:
-        """Virtual obstacle points (robot frame) across the gaps the robot must not take."""
-        pts, labels = self._scan_obstacles_robot()
-        raw_labels = cluster_beams(pts, ~np.isnan(pts[:, 0]), self.p.cluster_gap)
-        hit = np.flatnonzero(labels >= 0)
-        out = []
-        for a, b in zip(hit[:-1], hit[1:], strict=True):
-            if raw_labels[a] != raw_labels[b] and labels[a] == labels[b]:
-                n = max(2, int(np.hypot(*(pts[b] - pts[a])) / 0.1))
-                t = np.linspace(0.0, 1.0, n)[:, None]
-                out.append(pts[a] + t * (pts[b] - pts[a]))
-        return np.vstack(out) if out else np.zeros((0, 2))
-
-    def _follow_force(self, obst: np.ndarray, D: np.ndarray, u: np.ndarray) -> np.ndarray:
+    def _follow_force(self, env: Surroundings) -> np.ndarray:
         """Vortex round the closest obstacle on the followed side (robot frame).
 
-        With ``n`` the unit vector to the closest point on the followed side (or ahead of it) and
-        ``t = R(-s 90 deg) n`` the tangent that keeps it on side ``s``:
+        With ``n`` the unit vector to the closest obstacle on the followed side (or ahead of it)
+        and ``t = R(-s 90 deg) n`` the tangent that keeps it on side ``s``:
         ``F = t + sat(k_f (D - D_f), +-0.5) n``. With nothing there (the wall turned away behind
         the robot), arc towards the followed side to find it again.
         """
         p = self.p
         s = self._side
-        bridges = self._bridges()
-        if len(bridges):
-            Db, ub = self._clearance(bridges)
-            obst, D, u = np.vstack((obst, bridges)), np.concatenate((D, Db)), np.vstack((u, ub))
+        obst, D = env.obstacles, env.clearance
         bearing = np.arctan2(obst[:, 1], obst[:, 0]) if len(obst) else np.zeros(0)
-        ok = (s * bearing > -math.radians(45.0)) & (D < 2.0)  # the followed side, or ahead of it
+        ok = (s * bearing > -math.radians(45.0)) & (D < 2.0)
         if not np.any(ok):
             return np.array([math.cos(s * 0.8), math.sin(s * 0.8)])
         k = np.flatnonzero(ok)[np.argmin(D[ok])]
-        n = -u[k]
+        n = -env.away[k]
         t = rotate(n, -s * math.pi / 2)
         return t + saturate(p.k_follow * (D[k] - p.follow_clearance), -0.5, 0.5) * n
 
-    def _command(self, force: np.ndarray, yaw: float, raw: np.ndarray, now: float) -> tuple[float, float]:
+    # --- command (items 3 and 5) ---------------------------------------------------------------
+    def _command(self, force: np.ndarray, yaw: float, pull: float, env: Surroundings) -> tuple[float, float]:
+        """Heading error with turn hysteresis -> dead band -> saturation -> low-pass on omega;
+        ``v = min(v_max, k_v |F_att|) cos^2 e`` (or ``v_follow cos^2 e``), capped by the free
+        distance ahead: ``v <= (free - stop_margin) / t_brake``."""
         p = self.p
         e = heading_error(force, yaw)
         if abs(e) > math.radians(150.0) and self._turn_sign != 0.0:
@@ -353,13 +355,9 @@ class ImprovedController(FieldController):
         w_cmd = 0.0 if abs(e) < p.dead_band else saturate(p.k_w * e, -p.w_max, p.w_max)
         dt = 1.0 / p.rate_hz
         self._w_filtered += dt / (p.tau_w + dt) * (w_cmd - self._w_filtered)
-        fx, fy = float(force[0]), float(force[1])
-        f_fwd = fx * math.cos(yaw) + fy * math.sin(yaw)
-        if self.state == FOLLOW:
-            v = p.v_follow * max(0.0, math.cos(e))
-        else:
-            v = saturate(p.k_v * f_fwd, 0.0, p.v_max) if abs(e) < math.pi / 2 else 0.0
-        v = min(v, max(0.0, (self._free_ahead(raw) - p.stop_margin) / p.t_brake))
+        top = p.v_follow if self.state == FOLLOW else min(p.v_max, p.k_v * pull)
+        v = top * max(0.0, math.cos(e)) ** 2
+        v = min(v, max(0.0, (self._free_ahead(env.points) - p.stop_margin) / p.t_brake))
         return v, self._w_filtered
 
 
@@ -384,8 +382,8 @@ def main() -> None:
         ctx.shutdown()
 
 
+__all__ = ["ImprovedController", "ImprovedParams", "create_controller", "main"]
+
+
 if __name__ == "__main__":
     main()
-
-
-__all__ = ["ImprovedController", "ImprovedParams", "create_controller", "main"]

@@ -33,7 +33,15 @@ import numpy as np
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
-from practica.msgs import Bool, LaserScan, OccupancyGrid, Odometry, Polygon, scan_to_points, yaw_from_quaternion
+from practica.msgs import (
+    Bool,
+    LaserScan,
+    OccupancyGrid,
+    Odometry,
+    Polygon,
+    scan_to_points,
+    yaw_from_quaternion,
+)
 from practica.node.qos import QoSProfile, ReliabilityPolicy, qos_profile_latched
 
 from .mapview import FREE, OCCUPIED, UNKNOWN, draw_world, footprint_patch, world_bounds

@@ -62,6 +62,9 @@ def lab(tmp_path):
                JUPYTERLAB_SETTINGS_DIR=str(tmp_path / "lab-settings"),
                JUPYTERLAB_WORKSPACES_DIR=str(tmp_path / "lab-workspaces"),
                JUPYTER_RUNTIME_DIR=str(tmp_path / "runtime"), PRACTICA_BACKEND="sim")
+    news = tmp_path / "lab-settings" / "@jupyterlab" / "apputils-extension"
+    news.mkdir(parents=True)
+    (news / "notification.jupyterlab-settings").write_text('{"fetchNews": "false", "checkForUpdates": false}')
     log = open(tmp_path / "jupyterlab.log", "wb")  # noqa: SIM115 - closed below
     proc = subprocess.Popen(
         [sys.executable, "-m", "jupyterlab", "--no-browser", f"--ServerApp.port={port}",
@@ -150,6 +153,7 @@ def test_run_all_then_forward_moves_the_robot(lab, tmp_path):
                     moved = text
                     break
                 time.sleep(0.25)
+            readout.scroll_into_view_if_needed()
             page.screenshot(path=str(ARTIFACTS / "04_after_forward.png"))
             page.locator(".practica-stop").click()
             assert moved is not None, f"the pose readout did not move forward: {before!r} -> {readout.inner_text()!r}"

@@ -1,0 +1,89 @@
+"""The live view and tracker, headless: topics in, PNG frames out, bounded threads."""
+
+import io
+import time
+
+import matplotlib
+
+matplotlib.use("Agg")
+import pytest  # noqa: E402
+from PIL import Image  # noqa: E402
+
+import practica  # noqa: E402
+from practica.msgs import Twist  # noqa: E402
+from practica.viz.live import LiveView, RobotTracker, plot_trajectory, widgets_available  # noqa: E402
+
+
+@pytest.fixture()
+def ctx():
+    c = practica.connect("sim", world="mvsim_slam", seed=0)
+    yield c
+    c.shutdown()
+
+
+def drive(ctx, v, w, seconds):
+    pub = ctx.create_node("drv").create_publisher(Twist, "/cmd_vel", 10)
+    msg = Twist()
+    msg.linear.x, msg.angular.z = v, w
+    for _ in range(int(seconds / 0.1)):
+        pub.publish(msg)
+        ctx.spin_for(0.1)
+
+
+def test_tracker_follows_pose_trail_and_scans(ctx):
+    tr = RobotTracker(ctx)
+    drive(ctx, 1.0, 0.0, 2.0)
+    st = tr.state()
+    assert st.pose[0] > 22.5 and len(st.trail) > 10 and len(st.scan_points) > 50
+    assert tr.footprint and "laser1" in tr.sensor_mounts
+
+
+def test_tracker_records_collisions(ctx):
+    tr = RobotTracker(ctx)
+    drive(ctx, -1.5, 0.0, 20.0)  # backwards into the wall of mvsim_slam (x = 10 m)
+    assert tr.collisions and tr.state().in_collision
+
+
+def test_render_gives_png_and_window_follows_robot(ctx):
+    view = LiveView(ctx, view_size=20.0, figsize=(4, 4), dpi=50)
+    png = view.render()
+    assert Image.open(io.BytesIO(png)).size == (200, 200)
+    lim0 = view._limits
+    drive(ctx, 2.0, 0.0, 6.0)
+    view.render()
+    assert view._limits != lim0 and view.frames == 2
+    whole = LiveView(ctx, view_size=None, figsize=(4, 3), dpi=50)
+    whole.render()
+    assert whole._limits[1] - whole._limits[0] > 70  # the whole 80 m map
+
+
+def test_save_and_trajectory(ctx, tmp_path):
+    view = LiveView(ctx, figsize=(3, 3), dpi=40)
+    drive(ctx, 1.0, 0.3, 2.0)
+    assert view.save(tmp_path / "a" / "shot.png").stat().st_size > 1000
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots()
+    plot_trajectory(ax, view.tracker, world=ctx.sim.world, title="t")
+    plt.close(fig)
+
+
+def test_background_thread_is_bounded_and_stops_with_the_context(ctx):
+    pytest.importorskip("ipywidgets")
+    view = LiveView(ctx, figsize=(3, 3), dpi=40, hz=20, max_seconds=0.5)
+    ctx.start(realtime_factor=1.0)
+    view.start()
+    time.sleep(0.3)
+    assert view.running and view.frames >= 1
+    time.sleep(0.6)
+    assert not view.running  # max_seconds reached
+    view.start()
+    ctx.shutdown()
+    time.sleep(0.3)
+    assert not view.running
+
+
+def test_widgets_are_not_assumed_outside_a_kernel(monkeypatch):
+    assert widgets_available() is False  # pytest is no IPython kernel
+    monkeypatch.setenv("PRACTICA_LIVE", "0")
+    assert widgets_available() is False

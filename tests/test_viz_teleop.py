@@ -1,0 +1,78 @@
+"""The teleop panel without a browser: latched buttons, held keys, fixed-rate publishing, saving."""
+
+import matplotlib
+
+matplotlib.use("Agg")
+import pytest  # noqa: E402
+
+import practica  # noqa: E402
+from practica.msgs import Twist  # noqa: E402
+from practica.viz.teleop import STOP_REPEATS, Teleop  # noqa: E402
+
+
+@pytest.fixture()
+def ctx():
+    c = practica.connect("sim", world="mvsim_slam", seed=0)
+    yield c
+    c.shutdown()
+
+
+def test_buttons_latch_and_steer(ctx):
+    tp = Teleop(ctx, view=False, linear=0.5, angular=0.3)
+    assert tp.command() == (0.0, 0.0)
+    tp.press("forward")
+    assert tp.command() == (0.5, 0.0)
+    tp.press("left")
+    assert tp.command() == (0.5, 0.3)
+    tp.press("right")
+    assert tp.command() == (0.5, 0.0)
+    tp.press("back")
+    assert tp.command() == (-0.5, 0.0)
+    tp.press("stop")
+    assert tp.command() == (0.0, 0.0)
+    with pytest.raises(ValueError):
+        tp.press("jump")
+
+
+def test_keys_act_while_held(ctx):
+    tp = Teleop(ctx, view=False, linear=1.0, angular=0.5)
+    tp.hold("up", True)
+    tp.hold("left", True)
+    assert tp.command() == (1.0, 0.5)
+    tp.hold("up", False)
+    tp.hold("left", False)
+    assert tp.command() == (0.0, 0.0)
+
+
+def test_publishes_at_fixed_rate_only_while_active_and_the_robot_moves(ctx):
+    seen = []
+    ctx.create_node("spy").create_subscription(Twist, "/cmd_vel", seen.append, 100)
+    tp = Teleop(ctx, view=False, linear=1.0)
+    ctx.spin_for(1.0)
+    assert seen == []  # idle: silent, so scripted drivers are not overridden
+    ctx.spin_until(lambda: tp.tracker.pose is not None, 1.0)
+    x0 = tp.tracker.pose[0]
+    tp.press("forward")
+    ctx.spin_for(3.0)  # longer than MVSim's 1 s watchdog: it keeps going
+    assert 28 <= len(seen) <= 31 and seen[-1].linear.x == 1.0
+    assert tp.tracker.pose[0] - x0 > 1.5
+    tp.press("stop")
+    n = len(seen)
+    ctx.spin_for(2.0)
+    assert len(seen) - n == STOP_REPEATS and seen[-1].linear.x == 0.0
+    assert "x = " in tp.pose_text()
+
+
+def test_widget_readout_and_saving(ctx, tmp_path):
+    pytest.importorskip("ipywidgets")
+    tp = Teleop(ctx, outputs=tmp_path, linear=1.0)
+    w = tp.widget
+    assert "practica-teleop" in w._dom_classes
+    tp.press("forward")
+    ctx.spin_for(1.0)
+    first = tp._ui["pose"].value
+    ctx.spin_for(1.0)
+    assert tp._ui["pose"].value != first and "x = " in first
+    assert tp.save_screenshot().name == "screenshot_01.png"
+    assert tp.save_trajectory().exists()
+    tp.close()
