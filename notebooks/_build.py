@@ -676,7 +676,10 @@ def build(names: list[str] | None = None) -> list[Path]:
     for name, make in NOTEBOOKS.items():
         if names and name not in names:
             continue
-        nb = new_notebook(cells=make(), metadata={
+        cells = make()
+        for i, cell in enumerate(cells):  # stable ids: regenerating gives byte-identical files
+            cell.id = f"{name[:2]}-{i:02d}"
+        nb = new_notebook(cells=cells, metadata={
             "kernelspec": KERNEL,
             "language_info": {"name": "python", "pygments_lexer": "ipython3"},
         })
