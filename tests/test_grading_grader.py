@@ -59,7 +59,7 @@ def test_the_reference_solution_gets_full_marks_on_assignment3(template_copy):
     lost = [(i.id, i.points, i.max_points, i.feedback) for i in a3 if i.points < i.max_points]
     assert not lost, lost
     sub = report.subtotals()["assignment3"]
-    assert sub["points"] == sub["max_points"] > 0
+    assert sub["points"] >= sub["max_points"] > 0  # bonus scenarios may add more
     by_id = {i.id: i for i in a3}
     assert "reached the goal" in by_id["a3.scenario.open_field"].feedback
 

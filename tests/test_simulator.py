@@ -135,3 +135,21 @@ def test_tutorial_worlds_step_without_nan(name):
         assert v.twist[0] > 0.05 or v.collided or v.controller.kind == "raw"
     for e in scans:
         assert np.all(np.isfinite(e.ranges))
+
+
+def test_set_pose_teleports_at_rest_and_the_robot_drives_on_from_there():
+    from practica.sim.loader import load_world
+    from practica.sim.spec import Pose2D as P
+
+    sim = Simulator(load_world("mvsim_slam", seed=0), seed=0)
+    v = sim.vehicles["r1"]
+    v.set_twist(1.0, 0.0)
+    sim.run(2.0)
+    sim.set_pose("r1", P(40.0, 30.0, math.pi / 2))
+    assert (v.pose.x, v.pose.y) == (40.0, 30.0) and abs(v.twist[0]) < 1e-12
+    assert (v.odom_pose.x, v.odom_pose.y) == (40.0, 30.0)
+    v.set_twist(1.0, 0.0)  # the teleport forgot the command: drive again, now along +y
+    sim.run(2.0)
+    assert v.pose.y > 30.5 and abs(v.pose.x - 40.0) < 0.2
+    with pytest.raises(ValueError):
+        v.set_pose(P(float("nan"), 0.0, 0.0))

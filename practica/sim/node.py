@@ -337,7 +337,10 @@ class SimNode:
         return "/" + io.prefix + base
 
     def set_pose(self, pose: Pose2D, vehicle: str | None = None) -> None:
-        self.vehicle(vehicle).set_pose(pose)
+        """Teleport a vehicle (at rest; its cmd_vel watchdog disarmed and command zeroed)."""
+        v = self.vehicle(vehicle)
+        v.set_twist(0.0, 0.0)
+        self.simulator.set_pose(v.name, pose)
 
     def destroy(self) -> None:
         self.node.destroy_node()

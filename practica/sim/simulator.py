@@ -31,7 +31,7 @@ import numpy as np
 from .laser import LaserScanner
 from .physics import PhysicsWorld
 from .raycast import SegmentSet, StaticScene
-from .spec import WorldSpec
+from .spec import Pose2D, WorldSpec
 from .vehicles import Vehicle
 
 _FAR = 1.0e12  # where a vehicle's own footprint is parked while it scans (never hit)
@@ -134,6 +134,12 @@ class Simulator:
         self._build()
         for v in self._vlist:
             v._warned.clear()
+
+    def set_pose(self, vehicle: str, pose: Pose2D) -> None:
+        """Teleport ``vehicle`` to ``pose`` (at rest), with the grid colliders around it rebuilt."""
+        v = self.vehicles[vehicle]
+        v.set_pose(pose)
+        self.physics.grids.update(v._grid_index, v._x, v._y)
 
     # ------------------------------------------------------------------ stepping
     def step(self) -> list[ScanEvent]:

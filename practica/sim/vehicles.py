@@ -344,6 +344,26 @@ class Vehicle:
             return
         setter(*vals)
 
+    def set_pose(self, pose: Pose2D) -> None:
+        """Teleport the vehicle (notebooks, scenarios, graders): it arrives at rest, its
+        controller forgets its state, and its odometry restarts at the new pose (a teleport
+        is not motion). Use :meth:`Simulator.set_pose`, which also refreshes the grid colliders."""
+        x, y, yaw = float(pose.x), float(pose.y), float(pose.yaw)
+        if not all(math.isfinite(v) for v in (x, y, yaw)):
+            raise ValueError(f"set_pose needs finite numbers, got {pose}")
+        body = self.body
+        body.angle = yaw  # angle first: Chipmunk rotates about the centre of gravity
+        body.position = (x, y)
+        body.velocity = (0.0, 0.0)
+        body.angular_velocity = 0.0
+        if body.space is not None:
+            body.space.reindex_shapes_for_body(body)
+        self.controller.reset()
+        self._steer = 0.0
+        self._spin = [0.0] * len(self._spin)
+        self.odometry.reset(x, y, yaw)
+        self._read_state()
+
     # ------------------------------------------------------------------ state
     @property
     def pose(self) -> Pose2D:
