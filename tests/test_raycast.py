@@ -233,6 +233,31 @@ def test_demo_world1_matches_fine_sampling():
     assert np.all((exact[~hits] == 30.0) | (exact[~hits] > 30.0 - step))
 
 
+def test_demo_world1_from_many_poses_matches_fine_sampling():
+    # also exercises the free-space jumps: open areas, cell-aligned origins, axis-aligned rays
+    grid = load_png_grid(DEMO_WORLD1, 0.25)
+    scene = StaticScene([grid])
+    rng = np.random.default_rng(11)
+    step = 0.25 / 32
+    poses = [(22.0, 22.0), (40.25, 30.0), (10.0, 10.125)]
+    poses += [tuple(p) for p in rng.uniform([0.3, 0.3], [80.2, 50.2], (6, 2))]
+    angles = np.r_[np.linspace(-math.pi, math.pi, 9), rng.uniform(-4.0, 4.0, 40)]
+    for x, y in poses:
+        exact = scene.cast(x, y, angles, 30.0)
+        ref = sampled_grid_ranges(grid, x, y, angles, 30.0, step)
+        hits = (ref < 30.0) & (ref > 0.0)
+        assert np.all(exact[hits] <= ref[hits] + 1e-9)
+        assert np.all(ref[hits] - exact[hits] <= step + 1e-9)
+        assert np.all((exact[ref == 30.0] == 30.0) | (exact[ref == 30.0] > 30.0 - step))
+
+
+def test_non_finite_inputs_give_nan_not_a_hang():
+    scene = StaticScene([room_grid()])
+    r = scene.cast(1.0, 4.0, np.array([0.0, np.nan, np.inf]), 30.0)
+    assert r[0] < 30.0 and np.isnan(r[1]) and np.isnan(r[2])
+    assert np.all(np.isnan(scene.cast(np.nan, 4.0, np.array([0.0, 1.0]), 30.0)))
+
+
 # ---------------------------------------------------------------------------------------------
 # segments
 # ---------------------------------------------------------------------------------------------

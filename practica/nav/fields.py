@@ -421,20 +421,19 @@ def bridge_gaps(points: np.ndarray, labels: np.ndarray, min_width: float, *,
     ids = np.unique(lab[hit])
     if len(ids) < 2:
         return empty
+    order = np.argsort(lab[hit], kind="stable")
+    hit = hit[order]
     P, L = pts[hit], lab[hit]
+    starts = np.flatnonzero(np.r_[True, L[1:] != L[:-1]])
     dist = np.hypot(P[:, None, 0] - P[None, :, 0], P[:, None, 1] - P[None, :, 1])
-    dist[L[:, None] == L[None, :]] = np.inf
+    # (K, K) smallest distance between every two obstacles: reduce rows, then columns, by label
+    pair_min = np.minimum.reduceat(np.minimum.reduceat(dist, starts, axis=0), starts, axis=1)
+    ends = np.r_[starts[1:], len(L)]
     bridges = []
-    for ia, la in enumerate(ids):
-        rows = np.flatnonzero(L == la)
-        sub = dist[rows]
-        for lb in ids[ia + 1:]:
-            cols = np.flatnonzero(L == lb)
-            block = sub[:, cols]
-            k = int(np.argmin(block))
-            if block.flat[k] < min_width:
-                r, c = divmod(k, len(cols))
-                bridges.append((hit[rows[r]], hit[cols[c]]))
+    for i, j in zip(*np.nonzero(np.triu(pair_min < min_width, k=1)), strict=True):
+        block = dist[starts[i]:ends[i], starts[j]:ends[j]]
+        r, c = divmod(int(np.argmin(block)), block.shape[1])
+        bridges.append((hit[starts[i] + r], hit[starts[j] + c]))
     if not bridges:
         return empty
     parent = {int(v): int(v) for v in ids}

@@ -78,7 +78,7 @@ from .fields import (
 FIELD, FOLLOW = "field", "follow"
 #: MVSim small_robot's chassis, used until ``chassis_polygon`` arrives
 DEFAULT_FOOTPRINT = ((-0.4, -0.5), (-0.4, 0.5), (0.4, 0.5), (0.6, 0.3), (0.6, -0.3), (0.4, -0.5))
-PROFILE_BINS = 360
+PROFILE_BINS = 180
 
 
 @dataclass(frozen=True)
@@ -90,8 +90,8 @@ class ImprovedParams(BaseParams):
     # attraction and repulsion
     k_att: float = 1.0
     d_star: float = 2.0
-    k_rep: float = 0.5
-    influence: float = 1.2
+    k_rep: float = 0.15
+    influence: float = 1.0
     cluster_gap: float = 0.3
     goal_n: float = 2.0
     goal_scale: float = 1.5
@@ -106,7 +106,8 @@ class ImprovedParams(BaseParams):
     stop_margin: float = 0.15
     side_margin: float = 0.1
     # memory of out-of-view points
-    memory_time: float = 2.0
+    memory_time: float = 4.0
+    local_range: float = 3.5
     # stall and boundary following
     stall_time: float = 3.0
     stall_radius: float = 0.35
@@ -114,6 +115,7 @@ class ImprovedParams(BaseParams):
     no_progress_time: float = 12.0
     follow_clearance: float = 0.45
     k_follow: float = 1.0
+    follow_jump: float = 0.5
     v_follow: float = 0.6
     leave_margin: float = 0.3
     min_follow_time: float = 1.5
@@ -166,6 +168,7 @@ class ImprovedController(FieldController):
         self._stall_d = math.inf
         self._follow_t0 = 0.0
         self._side = 0.0
+        self._followed: np.ndarray | None = None
 
     def on_scan(self, msg: LaserScan) -> None:
         """Remember the scan's points (world frame) every 0.1 s for ``memory_time`` seconds."""
@@ -185,6 +188,7 @@ class ImprovedController(FieldController):
         x, y, yaw = self.pose
         scan = self.scan
         origin = np.array([x, y])
+        p_local = self.p.local_range
         pts_w, valid = scan_points_world(scan, self.pose, self.sensor_pose)
         parts = [rotate(pts_w[valid] - origin, -yaw)]
         if self._memory:
@@ -194,6 +198,7 @@ class ImprovedController(FieldController):
             last = scan.angle_min + scan.angle_increment * (len(scan.ranges) - 1)
             parts.append(mem[(bearing < scan.angle_min) | (bearing > last)])  # out of the laser's view now
         points = np.vstack(parts)
+        points = points[np.hypot(points[:, 0], points[:, 1]) < p_local]
         profile = range_profile(points, PROFILE_BINS)
         labels = cluster_beams(profile, ~np.isnan(profile[:, 0]), self.p.cluster_gap, wrap=True)
         width = 2.0 * (self.half_width + self.p.gap_margin)
@@ -281,6 +286,7 @@ class ImprovedController(FieldController):
         self._follow_t0 = now
         self._anchor = (*self.pose[:2], now)
         self._stall_d = min(dist, self._stall_d)
+        self._followed = None
         if self._side == 0.0:  # keep the first choice for this goal: no dithering between sides
             self._side = self._choose_side(goal_r, env)
         self.log.info(f"stall at {dist:.2f} m from the goal: following the boundary with the obstacle "
@@ -327,20 +333,37 @@ class ImprovedController(FieldController):
 
         With ``n`` the unit vector to the closest obstacle on the followed side (or ahead of it)
         and ``t = R(-s 90 deg) n`` the tangent that keeps it on side ``s``:
-        ``F = t + sat(k_f (D - D_f), +-0.5) n``. With nothing there (the wall turned away behind
-        the robot), arc towards the followed side to find it again.
+        ``F = t + sat(k_f (D - D_f), +-0.5) n``. It keeps to the obstacle it started on (the one
+        whose closest point is within ``follow_jump`` of the last one), so circling a pillar does
+        not hop to the next pillar; with nothing there, it arcs towards the followed side.
         """
         p = self.p
         s = self._side
         obst, D = env.obstacles, env.clearance
-        bearing = np.arctan2(obst[:, 1], obst[:, 0]) if len(obst) else np.zeros(0)
-        ok = (s * bearing > -math.radians(45.0)) & (D < 2.0)
-        if not np.any(ok):
-            return np.array([math.cos(s * 0.8), math.sin(s * 0.8)])
-        k = np.flatnonzero(ok)[np.argmin(D[ok])]
+        if not len(obst):
+            return self._lost_wall()
+        x, y, yaw = self.pose
+        world = rotate(obst, yaw) + np.array([x, y])
+        k = -1
+        if self._followed is not None:  # stay on the same obstacle: its closest point moves continuously
+            jump = np.hypot(*(world - self._followed).T)
+            if jump.min() < p.follow_jump:
+                k = int(np.argmin(jump))
+        if k < 0:
+            bearing = np.arctan2(obst[:, 1], obst[:, 0])
+            ok = (s * bearing > -math.radians(45.0)) & (D < p.influence + p.follow_clearance)
+            if not np.any(ok):
+                return self._lost_wall()
+            k = int(np.flatnonzero(ok)[np.argmin(D[ok])])
+        self._followed = world[k]
         n = -env.away[k]
         t = rotate(n, -s * math.pi / 2)
         return t + saturate(p.k_follow * (D[k] - p.follow_clearance), -0.5, 0.5) * n
+
+    def _lost_wall(self) -> np.ndarray:
+        """Nothing to follow (the wall turned away behind the robot): arc towards the followed side."""
+        self._followed = None
+        return np.array([math.cos(self._side * 0.8), math.sin(self._side * 0.8)])
 
     # --- command (items 3 and 5) ---------------------------------------------------------------
     def _command(self, force: np.ndarray, yaw: float, pull: float, env: Surroundings) -> tuple[float, float]:

@@ -27,7 +27,8 @@ Geometry (all in the world frame, SI units: metres and radians):
 * **Several grids** (a world may hold several ``occupancy_grid`` elements) and the segments are
   combined by taking the nearest hit, as MVSim merges its per-map scans.
 
-No hit anywhere reads exactly ``max_range`` (MVSim never publishes inf).
+No hit anywhere reads exactly ``max_range`` (MVSim never publishes inf). A non-finite origin or
+angle reads NaN, so an upstream bug shows up instead of being hidden.
 """
 
 from __future__ import annotations
@@ -57,6 +58,12 @@ __all__ = [
 CELL_FREE = 0
 CELL_OCCUPIED = 1
 CELL_UNKNOWN = 2
+
+# Internal cell codes of the ray walker (see _encode_cells).
+_OCC = 1
+_UNK = 2
+_FREE0 = 3
+_SKIP_MIN = 4  # jump through free space when the clearance is at least this many cells
 
 # Relative slack used when deciding whether a ray passes through a segment's end point, so that a
 # ray aimed exactly at a polygon vertex cannot slip between the two edges that share it.
@@ -343,10 +350,13 @@ def _segments_ray(ox, oy, c, s, ic, is_, segs, starts, bounds, items, i0, i1, be
 def _grid_ray(cells, off, w, h, x_min, y_min, res, ox, oy, c, s, t_limit):
     """Exact DDA of one unit ray through one grid; distance to the first occupied cell or inf.
 
-    ``cells[off + (row + 1) * (w + 2) + col + 1]`` holds the states: each grid is stored with a
-    one-cell border of *unknown* cells, so a ray leaving the map stops there as a no-hit and the
-    inner loop needs no bounds checks. ``t_limit`` is the farthest distance of interest
-    (max_range, or a nearer hit already found elsewhere).
+    ``cells[off + (row + 1) * (w + 2) + col + 1]`` holds the codes of :func:`_encode_cells`: each
+    grid is stored with a one-cell border of *unknown* cells, so a ray leaving the map stops there
+    as a no-hit and the inner loop needs no bounds checks; free cells carry their clearance, so in
+    open space the walker jumps ahead instead of visiting every cell (exactness is kept: the jump
+    only crosses cells known to be free, and the hit distance is recomputed from the boundary
+    crossed). ``t_limit`` is the farthest distance of interest (max_range, or a nearer hit
+    already found elsewhere).
     """
     x_max = x_min + w * res
     y_max = y_min + h * res
@@ -384,70 +394,152 @@ def _grid_ray(cells, off, w, h, x_min, y_min, res, ox, oy, c, s, t_limit):
     pw = w + 2
     idx = off + (iy + 1) * pw + ix + 1
 
-    state = cells[idx]
-    if state == 1:
+    v = cells[idx]
+    if v == _OCC:
         return t_in
-    if state == 2:
+    if v == _UNK:
         return np.inf
 
-    # Distance to the next vertical (tx) / horizontal (ty) cell boundary and between boundaries.
     if c > 0.0:
         sx = 1
-        tx = (x_min + (ix + 1) * res - ox) / c
-        dtx = res / c
     elif c < 0.0:
         sx = -1
-        tx = (x_min + ix * res - ox) / c
-        dtx = -res / c
     else:
         sx = 0
-        tx = np.inf
-        dtx = 0.0
     if s > 0.0:
-        sy = pw
-        ty = (y_min + (iy + 1) * res - oy) / s
-        dty = res / s
+        sy = 1
     elif s < 0.0:
-        sy = -pw
-        ty = (y_min + iy * res - oy) / s
-        dty = -res / s
+        sy = -1
     else:
         sy = 0
-        ty = np.inf
-        dty = 0.0
-
-    # Boundaries crossed so far along x and y: the exact distance is recomputed from them at the
-    # hit, so the incremental sums in the loop only decide the order of crossings.
-    nx = 0
-    ny = 0
+    dtx = res / abs(c) if sx != 0 else 0.0
+    dty = res / abs(s) if sy != 0 else 0.0
+    # metres along the ray per cell of Chebyshev distance travelled
+    per_cell = res / max(abs(c), abs(s))
+    t = t_in
     last_x = True
     while True:
-        if tx < ty:
-            t = tx
-            tx += dtx
-            idx += sx
-            nx += 1
-            last_x = True
+        # Distances to the next vertical (tx) / horizontal (ty) boundary, measured from the
+        # origin each time the walk (re)starts, so that no rounding accumulates across skips.
+        if sx > 0:
+            tx = (x_min + (ix + 1) * res - ox) / c
+        elif sx < 0:
+            tx = (x_min + ix * res - ox) / c
         else:
-            t = ty
-            ty += dty
-            idx += sy
-            ny += 1
-            last_x = False
-        if t > t_limit:
-            return np.inf
-        state = cells[idx]
-        if state != 0:
+            tx = np.inf
+        if sy > 0:
+            ty = (y_min + (iy + 1) * res - oy) / s
+        elif sy < 0:
+            ty = (y_min + iy * res - oy) / s
+        else:
+            ty = np.inf
+        skipped = False
+        while True:
+            # t never decreases (a jump can land a rounding error behind a boundary)
+            if tx < ty:
+                t = max(t, tx)
+                tx += dtx
+                ix += sx
+                idx += sx
+                last_x = True
+            else:
+                t = max(t, ty)
+                ty += dty
+                iy += sy
+                idx += sy * pw
+                last_x = False
+            if t > t_limit:
+                return np.inf
+            v = cells[idx]
+            if v < _FREE0:
+                break
+            if v >= _FREE0 + _SKIP_MIN:
+                # Every cell within Chebyshev distance k-1 of this one is free: jump k-2 cells'
+                # worth of ray (one cell of margin for the entry point on this cell's border).
+                t += (v - _FREE0 - 2) * per_cell
+                if t > t_limit:
+                    return np.inf
+                px = (ox + t * c - x_min) / res
+                py = (oy + t * s - y_min) / res
+                nix = int(math.floor(px))
+                niy = int(math.floor(py))
+                if sx < 0 and nix == px:
+                    nix -= 1
+                if sy < 0 and niy == py:
+                    niy -= 1
+                nix = min(max(nix, 0), w - 1)
+                niy = min(max(niy, 0), h - 1)
+                idx += (nix - ix) + (niy - iy) * pw
+                ix = nix
+                iy = niy
+                skipped = True
+                break
+        if not skipped:
             break
-    if state != 1:
+    if v != _OCC:
         return np.inf
+    # Exact distance: the boundary just crossed, from the origin.
     if last_x:
-        bx = ix + nx if sx > 0 else ix - nx + 1  # index of the vertical boundary just crossed
+        bx = ix if sx > 0 else ix + 1
         t = (x_min + bx * res - ox) / c
     else:
-        by = iy + ny if sy > 0 else iy - ny + 1
+        by = iy if sy > 0 else iy + 1
         t = (y_min + by * res - oy) / s
     return t if t <= t_limit else np.inf
+
+
+@njit(cache=True, fastmath=False)
+def _encode_cells(states, out):
+    """Padded cell codes for the DDA: occupied, unknown, or free plus its clearance.
+
+    ``states`` (h+2, w+2) holds 0 free / 1 occupied / 2 unknown (border included). A free cell is
+    coded ``_FREE0 + k`` with k >= 1 its Chebyshev distance, in cells, to the nearest cell that is
+    not free (capped so the code fits a byte): the ray walker may jump through that clearance.
+    Two chamfer passes with unit weights give the exact 8-connected (Chebyshev) distance.
+    """
+    h, w = states.shape
+    big = 255 - _FREE0
+    d = np.empty((h, w), dtype=np.int64)
+    for i in range(h):
+        for j in range(w):
+            d[i, j] = 0 if states[i, j] != 0 else big
+    for i in range(h):
+        for j in range(w):
+            if d[i, j] == 0:
+                continue
+            m = d[i, j]
+            if i > 0:
+                m = min(m, d[i - 1, j] + 1)
+                if j > 0:
+                    m = min(m, d[i - 1, j - 1] + 1)
+                if j < w - 1:
+                    m = min(m, d[i - 1, j + 1] + 1)
+            if j > 0:
+                m = min(m, d[i, j - 1] + 1)
+            d[i, j] = m
+    for i in range(h - 1, -1, -1):
+        for j in range(w - 1, -1, -1):
+            if d[i, j] == 0:
+                continue
+            m = d[i, j]
+            if i < h - 1:
+                m = min(m, d[i + 1, j] + 1)
+                if j > 0:
+                    m = min(m, d[i + 1, j - 1] + 1)
+                if j < w - 1:
+                    m = min(m, d[i + 1, j + 1] + 1)
+            if j < w - 1:
+                m = min(m, d[i, j + 1] + 1)
+            d[i, j] = m
+    for i in range(h):
+        for j in range(w):
+            st = states[i, j]
+            if st == 1:
+                out[i, j] = _OCC
+            elif st == 2:
+                out[i, j] = _UNK
+            else:
+                out[i, j] = _FREE0 + min(d[i, j], big)
 
 
 @njit(cache=True, fastmath=False)
@@ -475,8 +567,12 @@ def _cast_scene(ox, oy, angles, max_range, cells, gfloat, gint, sseg, sstarts, s
         d_items = _bin_groups(ox, oy, dbounds, max_range, d_bin, np.empty(4 * ndg, np.int64))
     two_pi = 2.0 * math.pi
     ngrids = gfloat.shape[0]
+    finite_origin = math.isfinite(ox) and math.isfinite(oy)
     for i in range(len(angles)):
         a = angles[i]
+        if not (finite_origin and math.isfinite(a)):
+            out[i] = np.nan  # garbage in, visible garbage out (and no endless walk)
+            continue
         c = math.cos(a)
         s = math.sin(a)
         best = np.inf
@@ -547,9 +643,14 @@ class StaticScene:
     def __init__(self, grids: Sequence[GridMap] = (),
                  segments: SegmentSet | np.ndarray | Sequence[np.ndarray] | None = None):
         self.grids = list(grids)
-        # Each grid gets a border of unknown cells: rays leaving the map stop there (no-hit).
-        states = [np.pad(grid_cell_states(g), 1, constant_values=CELL_UNKNOWN).reshape(-1)
-                  for g in self.grids]
+        # Each grid gets a border of unknown cells (rays leaving the map stop there, no-hit),
+        # and its free cells carry their clearance so the walker can jump through open space.
+        states = []
+        for g in self.grids:
+            padded = np.pad(grid_cell_states(g), 1, constant_values=CELL_UNKNOWN)
+            codes = np.empty(padded.shape, dtype=np.uint8)
+            _encode_cells(padded, codes)
+            states.append(codes.reshape(-1))
         self._cells = np.ascontiguousarray(np.concatenate(states)) if states else _EMPTY_CELLS
         gf = np.zeros((len(self.grids), 3), dtype=np.float64)
         gi = np.zeros((len(self.grids), 3), dtype=np.int64)
