@@ -135,10 +135,12 @@ def step_cost_ms(n_obstacles: int, n_beams: int, steps: int = 2000) -> float:
 
 
 def irsim_step_ms(python: str, n_obstacles: int, n_beams: int) -> float | None:
+    """ir-sim's median ``env.step()`` in the same room with the same pillar centres (circles)."""
     script = Path(__file__).with_name("irsim_obstacles.py")
+    centres = [[b.pose.x, b.pose.y] for b in obstacle_world(n_obstacles, n_beams).blocks]
     try:
-        out = subprocess.run([python, str(script), "--obstacles", str(n_obstacles), "--beams", str(n_beams),
-                              "--json"], capture_output=True, text=True, timeout=600, check=True)
+        out = subprocess.run([python, str(script), "--obstacles", json.dumps(centres), "--beams", str(n_beams)],
+                             capture_output=True, text=True, timeout=600, check=True)
     except (OSError, subprocess.SubprocessError) as exc:
         print(f"  ir-sim run failed: {exc}", file=sys.stderr)
         return None
@@ -147,7 +149,7 @@ def irsim_step_ms(python: str, n_obstacles: int, n_beams: int) -> float | None:
             data = json.loads(line)
         except ValueError:
             continue
-        for key in ("step_ms", "per_step_ms", "ms_per_step"):
+        for key in ("step_ms_median", "step_ms"):
             if key in data:
                 return float(data[key])
     return None

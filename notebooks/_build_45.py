@@ -30,7 +30,11 @@ from pathlib import Path
 import matplotlib.pyplot as plt
 import numpy as np
 
+import logging
+
 warnings.simplefilter("ignore")          # world-loading notes (3D meshes, cameras) are not the point here
+QUIET = True                             # False: show the controllers' [INFO] lines (new goal, stall, ...)
+logging.disable(logging.INFO if QUIET else logging.NOTSET)
 %matplotlib inline
 
 from practica.nav.runner import load_controller, run_scenario, scenario_world
@@ -119,7 +123,7 @@ def show(ax, scenario: str, results: dict, title: str = ""):
 
 
 NAIVE, IMPROVED = "practica.nav.naive", "practica.nav.improved"
-print("scenarios:", ", ".join(p.stem for p in bundled_scenarios()))
+print("scenarios in the suite:", ", ".join(p.stem for p in bundled_scenarios()))
 '''),
         md(r"""
 ## 1 · Failure: the local minimum (`u_trap`)
@@ -226,6 +230,9 @@ the straight line, minimum clearance (chassis to the nearest obstacle), omega si
 the BARN score (Perille et al. 2020): `success × t_opt / clip(t, 2 t_opt, 8 t_opt)` with
 `t_opt` the straight line at 1 m/s, so 0.5 is the best a run can score. Your controller is in the
 table only once its four pieces are implemented (notebook 03).
+
+The table runs the nine scenarios above (a few seconds each); the suite has more (a forest, a
+run on the `mvsim_slam` map): `practica nav suite` runs them all from a terminal.
 """),
         code(r'''
 controllers = {"naive": NAIVE, "improved": IMPROVED}
@@ -238,18 +245,22 @@ def barn(r) -> float:
     return (t_opt / min(max(r.time, 2 * t_opt), 8 * t_opt)) if r.outcome == "success" else 0.0
 
 
+TABLE = ["open_field", "door_centred", "pillar_offset", "corridor_pillar", "goal_near_pillar", "goal_near_wall",
+         "funnel_corridor", "pillar_gap", "u_trap"]
+TABLE = [name for name in TABLE if any(p.stem == name for p in bundled_scenarios())]
 t0 = time.perf_counter()
 rows = []
-for p in bundled_scenarios():
+for name in TABLE:
     for label, ctrl in controllers.items():
-        r = run(ctrl, p.stem)
-        rows.append((p.stem, label, r.outcome, r.time, r.path_ratio, r.min_clearance, r.omega_sign_changes, barn(r)))
+        r = run(ctrl, name)
+        rows.append((name, label, r.outcome, r.time, r.path_ratio, r.min_clearance, r.omega_sign_changes, barn(r)))
 print(f"{'scenario':18s} {'controller':10s} {'outcome':9s} {'time':>6s} {'path':>5s} {'clear':>6s} {'osc':>4s} {'BARN':>5s}")
 for sc, label, outcome, t, ratio, clear, osc, score in rows:
-    print(f"{sc:18s} {label:10s} {outcome:9s} {t:6.1f} {ratio:5.2f} {clear:6.2f} {osc:4d} {score:5.2f}")
+    clear_txt = f"{clear:6.2f}" if math.isfinite(clear) else "   n/a"
+    print(f"{sc:18s} {label:10s} {outcome:9s} {t:6.1f} {ratio:5.2f} {clear_txt} {osc:4d} {score:5.2f}")
 print(f"\n({time.perf_counter() - t0:.1f} s of wall time for the runs not already done above)")
 success = {label: sum(1 for row in rows if row[1] == label and row[2] == "success") for label in controllers}
-print("successes:", success, "of", len(bundled_scenarios()))
+print("successes:", success, "of", len(TABLE))
 assert success["improved"] > success["naive"]
 '''),
         md(r"""
@@ -384,7 +395,7 @@ def two_robots(goals: dict, controller: str = CONTROLLER, timeout: float = 60.0)
     print("topics:", ", ".join(t for t in sorted(ctx.graph().topics) if t.endswith(("laser1", "cmd_vel"))))
     ctx.spin_until(lambda: all(c.reached for c in ctrls.values()), timeout)
     out = {"trails": {n: np.array(t) for n, t in trails.items()}, "reached": {n: c.reached for n, c in ctrls.items()},
-           "collided": hits, "time": ctx.now(), "world": sim.world if hasattr(sim, "world") else None}
+           "collided": hits, "time": ctx.now()}
     ctx.shutdown()
     return out
 
@@ -428,8 +439,8 @@ plot_two(res_swap, swap, "head-on swap")
 - **The other robot is an obstacle the field does not understand.** Potential fields assume
   static obstacles: each robot sees the other as a wall and is pushed away *now*, not where the
   other will be. On crossing paths that is enough. Head-on, both are pushed symmetrically: they
-  slow down face to face, each swerves by the same rule, and the symmetric case ends in a deadlock
-  or in a touch. Breaking the symmetry needs a convention (both keep right, a priority by name),
+  slow down face to face and each swerves by the same rule; the plot's "touched" says whether
+  they made contact on the way (with the textbook field they usually do, or deadlock). Breaking the symmetry needs a convention (both keep right, a priority by name),
   or a method that uses the others' velocities: velocity obstacles / ORCA (van den Berg et al.
   2011), or DWA with predicted motion.
 - **A real map is harder than the suite.** The grid worlds have bays and bends that act as

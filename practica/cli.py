@@ -174,6 +174,10 @@ def build_parser() -> argparse.ArgumentParser:
 
     register_grading(sub)  # grade, submit
     register_export(sub)  # export ros2-package
+
+    from practica.nav.cli import add_parser as add_nav_parser
+
+    add_nav_parser(sub)  # nav run, nav suite
     return p
 
 

@@ -13,37 +13,51 @@ each aimed at one failure of the suite (``practica nav suite``):
    minimum of the total potential again (``goal_near_wall``, ``goal_near_pillar``). Beyond ``s`` it
    is plain FIRAS.
 
-2. **Footprint clearance and a memory of what left the field of view.** ``D_i`` is the distance
-   from obstacle ``i`` to the chassis *polygon* (``u_i`` points from the obstacle to its closest
-   footprint point) instead of to a circumscribed circle, which makes a 2 m corridor look like
-   1.3 m to the 1.0 m robot. Points seen in the last ``memory_time`` seconds that are now outside
-   the laser's 180 degrees (beside and behind the robot, whose laser sits 0.5 m ahead of its
-   centre) are kept, one per 45-degree sector, so turning near a wall does not swing the rear into
-   it.
+2. **A 360-degree picture, and virtual obstacles across gaps the robot must not take.** The
+   lab's laser sees 180 degrees from 0.5 m ahead of the robot's centre, so walls beside and behind
+   the robot are invisible exactly when it turns near them. Points seen in the last
+   ``memory_time`` seconds that are now out of view are kept and merged with the scan into one
+   nearest-point profile about the robot's centre (:func:`~practica.nav.fields.range_profile`),
+   clustered like beams, so each obstacle still counts once. Two obstacles closer than the
+   robot's width plus ``2 gap_margin`` are joined by virtual points
+   (:func:`~practica.nav.fields.bridge_gaps`): the field then sees a wall, not a passage it would
+   squeeze into and jam (``pillar_gap``). Clearance is to a circle of the robot's *half-width*
+   (0.5 m for the lab robot, not its 0.67 m circumradius, which would make a 2 m corridor look 1.3 m
+   wide); the nose is covered by the speed limit below. Gains are lower than the textbook's
+   (``k_rep`` 0.15, ``Q*`` 1.0 m): in a corridor both walls are inside ``Q*``, and the difference of
+   two steep FIRAS terms makes a stiff lateral spring that a sluggish robot turns into weaving.
 
 3. **Repulsion steers, a clearance speed limit brakes.** The part of the repulsion that opposes
    the attraction is scaled by ``brake_share`` (sideways parts are kept in full): two walls
    converging into a passage narrower than ``2 (half-width + Q*)`` no longer add up to a wall
-   across it. Safety comes instead from ``v <= (free_ahead - stop_margin) / t_brake``, where
-   ``free_ahead`` is the free distance in the swept strip ahead of the chassis (the lab robot
-   needs about 0.55 m to stop from 1 m/s).
+   across it (``funnel_corridor``). Safety comes instead from
+   ``v <= (free_ahead - stop_margin) / t_brake``, where ``free_ahead`` is the free distance in the
+   strip the chassis sweeps ahead (virtual points included). The lab robot's twist PID needs about
+   0.55 m to stop from 1 m/s (time constant about 0.5 s), so ``t_brake`` is 1.6 s: with a lag
+   ``tau`` the braking loop is well damped for ``t_brake >~ 4 tau``.
 
-4. **Stall detection and boundary following (escape from local minima).** If the distance to the
-   goal has not improved by ``progress`` metres in ``stall_time`` seconds, the robot is in a local
-   minimum (U-trap, a gap it must not take). It then follows the obstacle boundary (TangentBug /
-   Bug2 style): a vortex field around the closest obstacle point on the followed side,
+4. **Stall detection and boundary following (escape from local minima).** If the robot has stayed
+   within ``stall_radius`` of one spot for ``stall_time`` seconds, or the distance to the goal has
+   not improved by ``progress`` metres in ``no_progress_time`` seconds, it is in a local minimum
+   (U-trap, a bridged gap, a pillar dead on the line). It then follows the obstacle boundary
+   (TangentBug / Bug2 style): a vortex field around the closest obstacle point on the followed side,
    ``F = t + sat(k_r (D - D_f)) n`` (``n`` towards the obstacle, ``t`` the tangent), which
-   keeps a clearance ``D_f`` while circling the obstacle. The side is the one whose end of the
+   keeps a clearance ``D_f`` while circling the obstacle, staying on the same obstacle (no hopping
+   to the next pillar of a forest). The side is the one whose end of the
    blocking obstacle gives the shorter detour ``|q - e| + |e - q_g|``. It leaves when it is
    ``leave_margin`` closer to the goal than where it stalled and the straight strip to the goal
-   is free. Why boundary following and not a random walk or virtual obstacles: it needs no map,
-   it is deterministic (the suite's outcomes do not depend on luck), and the Bug family's leave
-   rule guarantees that each escape ends nearer the goal, so the robot cannot cycle between the
-   same two minima.
+   is free. Why boundary following for the escape, rather than a random walk (Barraquand &
+   Latombe) or a virtual obstacle dropped at the minimum: it needs no map, it is deterministic
+   (the suite's outcomes do not hang on a lucky draw), it copes with traps of any size (a virtual
+   obstacle must be as large as the trap), and the Bug leave rule (leave only nearer the goal than
+   the best stall point so far) makes every escape end nearer the goal, so the robot cannot cycle
+   between the same two minima.
 
 5. **Oscillation damping.** A first-order low-pass on omega (``tau_w``), a heading dead band,
-   and hysteresis on the turn direction when the force points behind the robot (it keeps turning
-   the way it started instead of flipping at +-180 degrees).
+   hysteresis on the turn direction when the force points behind the robot (it keeps turning the
+   way it started instead of flipping at +-180 degrees), and ``v = v_top cos^2 e``: the speed
+   comes from the heading error and the attraction, never from the size of the total force (a
+   big sideways push must turn the robot, not speed it up).
 
 Run standalone with ``python -m practica.nav.improved``.
 """

@@ -40,8 +40,11 @@ from .fields import attractive_force, force_to_twist, obstacle_points_from_scan,
 class NaiveParams(BaseParams):
     """Gains: ``k_att`` (1/s-ish: N/m of a unit-mass robot), ``d_star`` (m), ``k_rep`` (N m^2),
     ``influence`` Q* (m of clearance), ``cluster_gap`` (m between adjacent returns of one obstacle),
-    ``k_v`` (m/s per N), ``k_w`` (rad/s per rad)."""
+    ``k_v`` (m/s per N), ``k_w`` (rad/s per rad). ``v_max`` is lower than the improved
+    controller's: with nothing but the repulsion to brake, the lab robot (0.55 m to stop from
+    1 m/s) would hit the bottom of a U at 1 m/s instead of stalling in it."""
 
+    v_max: float = 0.6
     k_att: float = 1.0
     d_star: float = 2.0
     k_rep: float = 0.5

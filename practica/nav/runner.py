@@ -76,6 +76,7 @@ class RunResult:
     stalls: int | None = None
     goal: tuple[float, float] = (0.0, 0.0)
     start: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    scenario_file: str = ""
     trajectory: np.ndarray = field(default_factory=lambda: np.zeros((0, 4)), repr=False)
 
     @property
@@ -265,7 +266,7 @@ def run_scenario(controller: str | Path, scenario: Scenario | str | Path, *,
         min_clearance=min_clear[0], final_distance=math.hypot(traj[-1, 1] - gx, traj[-1, 2] - gy),
         omega_sign_changes=sign_changes(omegas, OMEGA_THRESHOLD), message=state["message"],
         wall_time=time.perf_counter() - wall0, stalls=getattr(ctrl, "stalls", None),
-        goal=(gx, gy), start=scenario.start, trajectory=traj,
+        goal=(gx, gy), start=scenario.start, scenario_file=str(scenario.path or ""), trajectory=traj,
     )
 
 
