@@ -237,3 +237,18 @@ def test_logger_prints_ros_style_with_sim_time(ctx, capsys):
     err = capsys.readouterr().err
     assert "[INFO] [1.500] [/chatty]: hello" in err
     assert err.count("once only") == 1
+
+
+def test_a_node_nobody_keeps_a_reference_to_lives_until_shutdown(ctx):
+    import gc
+
+    got = []
+    ctx.create_node("fire_and_forget").create_subscription(String, "t", got.append, 10)
+    gc.collect()
+    pub = ctx.create_node("talker").create_publisher(String, "t", 10)
+    pub.publish(String(data="still there"))
+    ctx.spin_for(0.0)
+    while ctx.spin_once(0.0):
+        pass
+    assert [m.data for m in got] == ["still there"]
+    assert "/fire_and_forget" in ctx.graph().nodes

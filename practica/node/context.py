@@ -9,7 +9,6 @@ from __future__ import annotations
 
 import os
 import threading
-import weakref
 from collections.abc import Callable
 from typing import Any
 
@@ -54,7 +53,9 @@ class Context:
         self.backend_name = name
         sim_options = {k: options.pop(k) for k in ("variables", "headless", "publish_tf") if k in options}
         self.backend: Backend = _make_backend(name, options)
-        self._nodes: weakref.WeakSet = weakref.WeakSet()
+        # Nodes live until destroy_node() or shutdown(), as in rclpy: a node created and not kept
+        # in a variable (``create_controller(ctx.create_node('nav'))``) must keep working.
+        self._nodes: list = []
         self._closed = False
         self.sim = None
         if world is not None:
@@ -75,10 +76,11 @@ class Context:
         return Node(node_name, namespace=namespace, context=self)
 
     def _track(self, node) -> None:
-        self._nodes.add(node)
+        self._nodes.append(node)
 
     def _untrack(self, node) -> None:
-        self._nodes.discard(node)
+        if node in self._nodes:
+            self._nodes.remove(node)
 
     @property
     def nodes(self) -> list:

@@ -98,7 +98,12 @@ def lab(tmp_path):
 
 
 def _kernels_idle(api: str, token: str) -> bool:
-    kernels = _get(f"{api}/kernels?token={token}")
+    """True when a kernel exists and all are idle. A failed request (jupyter_server answers
+    500 for a moment while a kernel is being started on a loaded machine) counts as "not yet"."""
+    try:
+        kernels = _get(f"{api}/kernels?token={token}")
+    except OSError:  # urllib's HTTPError and URLError are OSErrors
+        return False
     return bool(kernels) and all(k.get("execution_state") == "idle" for k in kernels)
 
 
