@@ -20,7 +20,8 @@ setup-browser:    ## Debian's chromium for the JupyterLab browser test
 	@sh scripts/setup_browser.sh
 
 lab: setup        ## JupyterLab on notebooks/ with the built-in simulator
-	$(VENV)/bin/jupyter lab --notebook-dir=. --port=$(PORT) notebooks/00_getting_started.ipynb
+	$(VENV)/bin/jupyter lab --notebook-dir=. --port=$(PORT) $(if $(filter 0,$(shell id -u)),--allow-root) \
+	    notebooks/00_getting_started.ipynb
 
 demo: setup       ## headless: a robot drives itself through a world; writes practica-demo/demo.png
 	$(VENV)/bin/practica demo --gif
