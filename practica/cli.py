@@ -9,6 +9,7 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import os
 import sys
 import time
 import warnings
@@ -115,6 +116,14 @@ def _run_as_ros_node(args: argparse.Namespace) -> int:
     spec = _load(args.world, args.seed, args.allow_shell)
     ctx = practica.connect(backend, **options)
     try:
+        others = running_simulators(ctx, spec)
+        if others:
+            where = ("ROS_DOMAIN_ID=" + os.environ.get("ROS_DOMAIN_ID", "0") if backend == "ros2"
+                     else "ROS_MASTER_URI=" + os.environ.get("ROS_MASTER_URI", "http://localhost:11311"))
+            print(f"error: a simulator is already running on this graph ({where}): {', '.join(others)}. "
+                  "Two would publish the same topics and fight over /cmd_vel; stop the other one, or "
+                  f"use another {where.split('=')[0]}.", file=sys.stderr)
+            return 2
         sim = SimNode(spec, context=ctx, seed=args.seed, node_name="mvsim",
                       realtime_factor=args.realtime_factor)
         print(f"practica: simulating {args.world} as node /mvsim on {backend} "
@@ -126,6 +135,30 @@ def _run_as_ros_node(args: argparse.Namespace) -> int:
     finally:
         ctx.shutdown()
     return 0
+
+
+def running_simulators(ctx, spec, *, discovery_sec: float = 2.0) -> list[str]:
+    """Nodes already publishing what a simulator of ``spec`` would: a node named ``mvsim``, or
+    any publisher of its vehicles' ground truth or of ``/simul_map``.
+
+    On ROS 2, discovery of existing participants takes about a second on loopback, so the graph
+    is watched for up to ``discovery_sec`` before concluding that nobody is there.
+    """
+    many = len(spec.vehicles) > 1
+    topics = {"/simul_map"} | {f"/{v.name}/base_pose_ground_truth" if many else "/base_pose_ground_truth"
+                               for v in spec.vehicles}
+    found: list[str] = []
+
+    def look() -> bool:
+        graph = ctx.graph()
+        names = {n for n in graph.nodes if n.rsplit("/", 1)[-1] == "mvsim"}
+        for t in topics & set(graph.topics):
+            names.update(graph.topics[t].publishers)
+        found[:] = sorted(names)
+        return bool(found)
+
+    ctx.spin_until(look, discovery_sec if ctx.backend_name == "ros2" else 0.0)
+    return found
 
 
 def _cmd_demo(args: argparse.Namespace) -> int:

@@ -54,3 +54,12 @@ def test_rospy_node_drives_the_simulated_robot_and_the_watchdog_stops_it(sim_pro
     assert abs(float(commanded[2]) - float(y0)) < 0.05  # straight ahead (the robot faces +x)
     drift = abs(float(later[1]) - float(stopped[1]))
     assert drift < 0.02, f"still moving {drift:.3f} m/s after the commands stopped: no watchdog?"
+
+
+def test_a_second_simulator_on_the_same_master_is_detected_and_refused(sim_process):
+    second = subprocess.run([sys.executable, "-m", "practica.cli", "sim", "mvsim_slam", "--ros1"],
+                            capture_output=True, text=True, timeout=60, env=dict(os.environ))
+    assert second.returncode == 2, second.stderr[-2000:]
+    assert "already running" in second.stderr and "/mvsim" in second.stderr
+    assert "ROS_MASTER_URI" in second.stderr and "Traceback" not in second.stderr
+    assert sim_process.poll() is None  # ROS 1 would have kicked the first /mvsim off the master

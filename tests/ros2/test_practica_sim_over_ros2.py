@@ -34,3 +34,14 @@ def test_plain_rclpy_client_drives_practica_sim_and_the_watchdog_stops_it(spawn)
     assert coast < 0.01, json.dumps(phases)
     assert abs(still[4]) < 0.02
     assert phases["still"]["scans"] - phases["start"]["scans"] > 60  # ~20 Hz for ~6 s
+
+
+def test_a_second_simulator_on_the_same_domain_is_detected_and_refused(spawn):
+    first = spawn(argv=[sys.executable, "-m", "practica.cli", "sim", "mvsim_slam", "--ros2"])
+    first.wait_for_line(lambda line: "simulating mvsim_slam" in line, timeout=30)
+    second = spawn(argv=[sys.executable, "-m", "practica.cli", "sim", "mvsim_slam", "--ros2"])
+    assert second.proc.wait(timeout=60) == 2
+    err = second.proc.stderr.read()
+    assert "already running" in err and "/mvsim" in err and "ROS_DOMAIN_ID" in err
+    assert "Traceback" not in err
+    assert first.proc.poll() is None  # the first one is untouched
