@@ -55,7 +55,7 @@ class _Publisher(PublisherImpl):
 
     def publish(self, msg: Any) -> None:
         bus = self.bus
-        with bus._cond:
+        with bus._lock:
             if self.latched is not None:
                 self.latched.append(msg)
             ready = bus._ready
@@ -71,7 +71,7 @@ class _Publisher(PublisherImpl):
     def destroy(self) -> None:
         if not self.destroyed:
             self.destroyed = True
-            with self.bus._cond:
+            with self.bus._lock:
                 self.topic.publishers.remove(self)
                 self.topic.rewire()
 
@@ -89,7 +89,7 @@ class _Subscription(SubscriptionImpl):
     def destroy(self) -> None:
         if not self.destroyed:
             self.destroyed = True
-            with self.bus._cond:
+            with self.bus._lock:
                 self.topic.subscriptions.remove(self)
                 self.topic.rewire()
                 self.queue.clear()
@@ -111,12 +111,12 @@ class _Timer(TimerImpl):
         heapq.heappush(self.bus._timers, (due_ns, self.seq, self.generation, self))
 
     def cancel(self) -> None:
-        with self.bus._cond:
+        with self.bus._lock:
             self.canceled = True
             self.generation += 1
 
     def reset(self) -> None:
-        with self.bus._cond:
+        with self.bus._lock:
             self.canceled = False
             self.generation += 1
             self._schedule(self.bus._now_ns + self.period_ns)
@@ -135,7 +135,10 @@ class InProcessBackend(Backend):
     name = "sim"
 
     def __init__(self, *, realtime_factor: float | None = None):
-        self._cond = threading.Condition(threading.RLock())
+        # ``with self._lock`` (a C-level RLock) on hot paths; the condition shares it and is only
+        # used to wait while pacing and to wake a background spinner.
+        self._lock = threading.RLock()
+        self._cond = threading.Condition(self._lock)
         self._topics: dict[str, _Topic] = {}
         self._nodes: list[Any] = []
         self._ready: deque[_Subscription] = deque()
@@ -158,26 +161,26 @@ class InProcessBackend(Backend):
         return t
 
     def add_node(self, node: Any) -> None:
-        with self._cond:
+        with self._lock:
             fqn = node.get_fully_qualified_name()
             if any(n.get_fully_qualified_name() == fqn for n in self._nodes):
                 log.warning("a node named %s already exists; ROS would warn about this too", fqn)
             self._nodes.append(node)
 
     def remove_node(self, node: Any) -> None:
-        with self._cond:
+        with self._lock:
             if node in self._nodes:
                 self._nodes.remove(node)
 
     def create_publisher(self, node, msg_type, topic, qos) -> _Publisher:
-        with self._cond:
+        with self._lock:
             pub = _Publisher(self, node, msg_type, self._topic(topic), qos)
             pub.topic.publishers.append(pub)
             pub.topic.rewire()
             return pub
 
     def create_subscription(self, node, msg_type, topic, callback, qos) -> _Subscription:
-        with self._cond:
+        with self._lock:
             sub = _Subscription(self, node, msg_type, self._topic(topic), callback, qos)
             sub.topic.subscriptions.append(sub)
             sub.topic.rewire()
@@ -189,7 +192,7 @@ class InProcessBackend(Backend):
             return sub
 
     def create_timer(self, node, period_ns, callback) -> _Timer:
-        with self._cond:
+        with self._lock:
             return _Timer(self, node, period_ns, callback)
 
     # --- time --------------------------------------------------------------------------------
@@ -253,9 +256,11 @@ class InProcessBackend(Backend):
         return None
 
     def _fire(self, timer: _Timer) -> None:
-        heapq.heappop(self._timers)
-        self._now_ns = timer.due_ns
-        timer._schedule(timer.due_ns + timer.period_ns)
+        """Run the first timer of the heap and reschedule it one period later (no drift)."""
+        due = timer.due_ns
+        self._now_ns = due
+        timer.due_ns = nxt = due + timer.period_ns
+        heapq.heapreplace(self._timers, (nxt, timer.seq, timer.generation, timer))
         try:
             timer.callback()
         except Exception as exc:  # noqa: BLE001
@@ -267,15 +272,17 @@ class InProcessBackend(Backend):
         True: something ran. False: nothing is due up to the deadline (the clock is now there).
         None: the pacing wait was interrupted (a message arrived from another thread).
         """
-        with self._cond:
-            if self._run_one_message():
+        with self._lock:
+            if self._ready and self._run_one_message():
                 return True
             timer = self._next_timer()
             if timer is not None and (deadline_ns is None or timer.due_ns <= deadline_ns):
-                if not self._pace(timer.due_ns):
-                    return None
-                if self._next_timer() is timer:  # still the first after waiting
-                    self._fire(timer)
+                if self.realtime_factor:
+                    if not self._pace(timer.due_ns):
+                        return None
+                    if self._next_timer() is not timer:  # something was scheduled while waiting
+                        return True
+                self._fire(timer)
                 return True
             if deadline_ns is not None and deadline_ns > self._now_ns:
                 if not self._pace(deadline_ns):
@@ -308,7 +315,7 @@ class InProcessBackend(Backend):
                 return bool(predicate())
 
     def start_background(self, realtime_factor: float | None = 1.0, **_: Any) -> None:
-        with self._cond:
+        with self._lock:
             if self._background is not None and self._background.is_alive():
                 if realtime_factor is not None:
                     self.realtime_factor = realtime_factor
@@ -332,11 +339,11 @@ class InProcessBackend(Backend):
         if thread is None:
             return
         self._stop_flag = True
-        with self._cond:
+        with self._lock:
             self._cond.notify_all()
         if thread is not threading.current_thread():
             thread.join(timeout=5.0)
-        with self._cond:
+        with self._lock:
             self._background = None
             self.realtime_factor = self._saved_rtf
             self._anchor = None
@@ -347,17 +354,17 @@ class InProcessBackend(Backend):
 
     def shutdown(self) -> None:
         self.stop_background()
-        with self._cond:
+        with self._lock:
             self._ready.clear()
             self._timers.clear()
 
     # --- graph -------------------------------------------------------------------------------
     def get_node_names_and_namespaces(self) -> list[tuple[str, str]]:
-        with self._cond:
+        with self._lock:
             return [(n.get_name(), n.get_namespace()) for n in self._nodes]
 
     def get_topic_names_and_types(self) -> list[tuple[str, list[str]]]:
-        with self._cond:
+        with self._lock:
             out = []
             for name in sorted(self._topics):
                 t = self._topics[name]
@@ -367,7 +374,7 @@ class InProcessBackend(Backend):
             return out
 
     def get_endpoints_info_by_topic(self, topic: str, endpoint_type: str) -> list[TopicEndpointInfo]:
-        with self._cond:
+        with self._lock:
             t = self._topics.get(topic)
             if t is None:
                 return []

@@ -40,12 +40,16 @@ from practica.msgs import (
     Polygon,
     Pose,
     PoseArray,
+    PoseWithCovariance,
     PoseWithCovarianceStamped,
     TFMessage,
     TransformStamped,
     Twist,
+    TwistWithCovariance,
+    Vector3,
     quaternion_from_yaw,
 )
+from practica.msgs.builtin_interfaces import Time as TimeMsg
 from practica.node.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 
 from .spec import Pose2D, WorldSpec
@@ -127,7 +131,8 @@ class SimNode:
         self._on_sim_bus = context.backend_name == "sim"
         dt = self.simulator.dt
         self._state_every = max(1, int(round(STATE_PERIOD / dt)))
-        self._t0_ns = self.node.get_clock().now().nanoseconds
+        self._now_ns = context.backend.now_ns  # stamps: the backend's clock (sim time on `sim`)
+        self._t0_ns = self._now_ns()
         self._wall0: float | None = None
 
         self._commanded = 0  # vehicles whose cmd_vel watchdog is armed
@@ -187,7 +192,7 @@ class SimNode:
         return MarkerArray(markers=markers)
 
     def _header(self, frame_id: str) -> Header:
-        return Header(stamp=self.node.get_clock().now().to_msg(), frame_id=frame_id)
+        return Header(stamp=TimeMsg.from_nanoseconds(self._now_ns()), frame_id=frame_id)
 
     def _publish_static(self) -> None:
         for io in self.io.values():
@@ -221,7 +226,7 @@ class SimNode:
     def _target_time(self) -> float:
         """Simulated time the physics should have reached at this tick."""
         if self._on_sim_bus:
-            return (self.node.get_clock().now().nanoseconds - self._t0_ns) * 1e-9
+            return (self._now_ns() - self._t0_ns) * 1e-9
         now = time.perf_counter()
         if self._wall0 is None:
             self._wall0 = now - self.simulator.time / self.realtime_factor
@@ -289,7 +294,7 @@ class SimNode:
         Messages are only built for topics somebody listens to: at 100x real time, building
         unheard messages would cost more than the physics.
         """
-        stamp = self.node.get_clock().now().to_msg()
+        stamp = TimeMsg.from_nanoseconds(self._now_ns())
         for io in self.io.values():
             v = io.vehicle
             gt_subs = io.ground_truth.get_subscription_count()
@@ -347,19 +352,22 @@ class SimNode:
 
 
 def pose_message(p: Pose2D) -> Pose:
-    pose = Pose()
-    pose.position.x, pose.position.y = float(p.x), float(p.y)
-    pose.orientation = quaternion_from_yaw(float(p.yaw))
-    return pose
+    return Pose(position=Point(x=float(p.x), y=float(p.y)), orientation=quaternion_from_yaw(float(p.yaw)))
 
 
 def ground_truth_message(pose: Pose2D, twist: tuple[float, float, float], header: Header) -> Odometry:
-    """``base_pose_ground_truth``: true pose in "odom", twist in the vehicle frame (base_link)."""
-    msg = Odometry(header=header, child_frame_id="base_link")
-    msg.pose.pose = pose_message(pose)
-    lin, ang = msg.twist.twist.linear, msg.twist.twist.angular
-    lin.x, lin.y, ang.z = float(twist[0]), float(twist[1]), float(twist[2])
-    return msg
+    """``base_pose_ground_truth``: true pose in "odom", twist in the vehicle frame (base_link).
+
+    Built from its parts rather than filled in after default construction: this runs 50 times
+    per simulated second per vehicle, and throw-away default sub-messages cost more than the
+    physics step.
+    """
+    return Odometry(
+        header=header, child_frame_id="base_link",
+        pose=PoseWithCovariance(pose=pose_message(pose)),
+        twist=TwistWithCovariance(twist=Twist(linear=Vector3(x=float(twist[0]), y=float(twist[1])),
+                                              angular=Vector3(z=float(twist[2])))),
+    )
 
 
 def transform_message(pose: Pose2D, header: Header, child: str) -> TransformStamped:
