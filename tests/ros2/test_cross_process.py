@@ -28,8 +28,10 @@ def test_subscriber_started_first_connects_when_the_publisher_process_appears(ct
     assert s.angle_increment == 0.125 and s.range_max == 30.0
     assert isinstance(s.ranges, np.ndarray) and s.ranges.dtype == np.float32 and s.ranges.size == 1440
     np.testing.assert_array_equal(s.ranges, (np.arange(1440) % 64 * 0.25).astype(np.float32))
-    assert node.count_publishers("/laser1") == 1
-    assert ("peer_talk", "/") in ctx.backend.get_node_names_and_namespaces()
+    # data can flow a moment before the graph cache has the peer's node name (it travels on
+    # ros_discovery_info separately), so the graph is awaited, not sampled once
+    assert ctx.spin_until(lambda: node.count_publishers("/laser1") == 1
+                          and ("peer_talk", "/") in ctx.backend.get_node_names_and_namespaces(), DISCOVERY)
 
 
 def test_practica_publisher_reaches_a_plain_rclpy_subscriber(ctx, spawn):
