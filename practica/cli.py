@@ -196,7 +196,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     d = sub.add_parser("demo", help="headless demo: a robot drives itself through a world; writes pictures")
     d.add_argument("--world", default="mvsim_slam")
-    d.add_argument("--duration", type=float, default=60.0, help="simulated seconds")
+    d.add_argument("--duration", type=float, default=180.0, help="simulated seconds (at most)")
     d.add_argument("--output", default="practica-demo", help="output folder")
     d.add_argument("--gif", action="store_true", help="also write an animated GIF")
     d.add_argument("--seed", type=int, default=0)

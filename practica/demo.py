@@ -1,8 +1,11 @@
-"""``practica demo``: a robot explores a world by itself, headless, and the run is saved as pictures.
+"""``practica demo``: a robot finds its way through a world by itself, headless, and the run is
+saved as pictures.
 
-The demo is written exactly like student code: a node subscribes to the laser and the ground
-truth and publishes Twist on a timer, through the same API that runs on ROS. It shows the
-whole stack working on a machine with no display and no ROS.
+On ``mvsim_slam`` (the default) it tours waypoints with the improved potential-fields
+controller of ``practica.nav``, goals sent on ``/goal_pose`` exactly as RViz's "2D Goal Pose"
+would; on other worlds a simple wanderer explores. Both are written like student code: a node
+subscribes to the laser and the ground truth and publishes Twist on a timer, through the API
+that also runs on ROS. It shows the whole stack working on a machine with no display and no ROS.
 """
 
 from __future__ import annotations
@@ -57,7 +60,45 @@ class Wanderer:
         self.pub.publish(cmd)
 
 
-def run_demo(*, world: str = "mvsim_slam", duration: float = 60.0, output: Path = Path("practica-demo"),
+#: Waypoints around mvsim_slam's room (world frame, m), visited in order by the tour.
+SLAM_TOUR = [(45.0, 38.0), (63.0, 30.0), (50.0, 13.0), (32.0, 13.0), (16.0, 30.0), (22.0, 22.0)]
+
+
+class Tour:
+    """Send the next waypoint on ``goal_pose`` when the controller reports the last one reached
+    (or after ``patience`` simulated seconds without reaching it)."""
+
+    def __init__(self, node, ctx, waypoints, *, goal_topic: str, patience: float = 45.0):
+        from practica.msgs import PoseStamped
+
+        self.ctx, self.waypoints, self.patience = ctx, list(waypoints), patience
+        self.pub = node.create_publisher(PoseStamped, goal_topic, 10)
+        self.index = -1
+        self.sent_at = 0.0
+        self.reached = 0
+        self._msg = PoseStamped
+
+    def update(self, controller) -> None:
+        now = self.ctx.now()
+        done = self.index >= 0 and bool(getattr(controller, "reached", False))
+        if self.index < 0 or done or now - self.sent_at > self.patience:
+            self.reached += int(done)
+            if self.index + 1 >= len(self.waypoints):
+                return
+            self.index += 1
+            goal = self._msg()
+            goal.header.frame_id = "map"
+            goal.header.stamp.sec = int(now)
+            goal.pose.position.x, goal.pose.position.y = self.waypoints[self.index]
+            self.pub.publish(goal)
+            self.sent_at = now
+
+    @property
+    def finished(self) -> bool:
+        return self.index == len(self.waypoints) - 1 and self.reached == len(self.waypoints)
+
+
+def run_demo(*, world: str = "mvsim_slam", duration: float = 120.0, output: Path = Path("practica-demo"),
              gif: bool = False, seed: int = 0) -> list[Path]:
     import matplotlib
 
@@ -74,13 +115,27 @@ def run_demo(*, world: str = "mvsim_slam", duration: float = 60.0, output: Path 
         if not vehicle.lasers:
             raise SystemExit(f"world {world!r}: its first vehicle has no laser; pick another world")
         laser = next(iter(vehicle.lasers))
+        scan_topic = sim.topic(vehicle.name, laser)
+        gt_topic = sim.topic(vehicle.name, "base_pose_ground_truth")
         node = ctx.create_node("demo_wanderer")
-        bot = Wanderer(node, sim.topic(vehicle.name, laser), sim.topic(vehicle.name, "base_pose_ground_truth"),
-                       sim.topic(vehicle.name, "cmd_vel"))
+        bot = Wanderer(node, scan_topic, gt_topic, sim.topic(vehicle.name, "cmd_vel"))
+        tour = controller = None
+        if Path(str(world)).name.split(".")[0] == "mvsim_slam":
+            from practica.nav import improved
+
+            node.destroy_timer(node.timers[0])  # the wanderer only records; the controller drives
+            nav = ctx.create_node("potential_fields_nav")
+            controller = improved.create_controller(nav, laser_topic=scan_topic, pose_topic=gt_topic,
+                                                    cmd_topic=sim.topic(vehicle.name, "cmd_vel"))
+            tour = Tour(nav, ctx, SLAM_TOUR, goal_topic="/goal_pose")
         frames: list[tuple[np.ndarray, object, np.ndarray]] = []
         collided = False
         steps = int(duration / 0.5)
         for _ in range(steps):
+            if tour is not None:
+                tour.update(controller)
+                if tour.finished:
+                    break
             ctx.spin_for(0.5)
             collided = collided or vehicle.collided
             if gif and bot.scan is not None:
@@ -91,7 +146,13 @@ def run_demo(*, world: str = "mvsim_slam", duration: float = 60.0, output: Path 
         draw_run(ax, sim.world, {vehicle.name: np.array(bot.trail)}, final_poses={vehicle.name: pose},
                  scan_points={vehicle.name: pts}, collided={vehicle.name: collided})
         length = float(np.sum(np.hypot(*np.diff(np.array(bot.trail), axis=0).T))) if len(bot.trail) > 1 else 0.0
-        ax.set_title(f"practica demo: {world}, {duration:.0f} s simulated, path {length:.1f} m"
+        if tour is not None:
+            visited = SLAM_TOUR[: tour.index + 1]
+            ax.plot(*zip(*visited, strict=True), "*", color="gold", markersize=14, markeredgecolor="k", zorder=7)
+            what = f"{tour.reached}/{len(SLAM_TOUR)} waypoints reached by practica.nav.improved"
+        else:
+            what = "wandering"
+        ax.set_title(f"practica demo: {world}, {ctx.now():.0f} s simulated, path {length:.1f} m, {what}"
                      f"{', collided' if collided else ''}")
         png = output / "demo.png"
         fig.savefig(png, bbox_inches="tight")
