@@ -21,7 +21,7 @@ from collections.abc import Callable
 from typing import Any
 
 from practica.node.backend import Backend, PublisherImpl, SubscriptionImpl, TimerImpl
-from practica.node.errors import CallbackError
+from practica.node.errors import CallbackFailures
 from practica.node.graph import TopicEndpointInfo
 from practica.node.qos import QoSProfile, compatible
 
@@ -150,8 +150,8 @@ class InProcessBackend(Backend):
         self._background: threading.Thread | None = None
         self._stop_flag = False
         self._saved_rtf: float | None = None
-        self.errors: list[CallbackError] = []
-        self._reported: set[int] = set()
+        self._failures = CallbackFailures(log, what_goes_on="the simulation goes on")
+        self.errors = self._failures.errors
 
     # --- entities ----------------------------------------------------------------------------
     def _topic(self, name: str) -> _Topic:
@@ -219,16 +219,7 @@ class InProcessBackend(Backend):
 
     # --- execution ---------------------------------------------------------------------------
     def _fail(self, where: str, exc: Exception, key: int) -> None:
-        err = CallbackError(where, exc)
-        err.__cause__ = exc
-        if threading.current_thread() is self._background:
-            if len(self.errors) < 100:
-                self.errors.append(err)
-            if key not in self._reported:
-                self._reported.add(key)
-                log.error("%s (reported once; the simulation goes on)", err, exc_info=exc)
-            return
-        raise err from exc
+        self._failures.handle(where, exc, key, background=threading.current_thread() is self._background)
 
     def _run_one_message(self) -> bool:
         ready = self._ready

@@ -52,7 +52,7 @@ import rosgraph
 import rospy
 
 from practica.node.backend import Backend, PublisherImpl, SubscriptionImpl, TimerImpl
-from practica.node.errors import BackendUnavailableError, CallbackError
+from practica.node.errors import BackendUnavailableError, CallbackFailures
 from practica.node.graph import GraphSnapshot, TopicEndpointInfo
 from practica.node.names import fully_qualified
 from practica.node.qos import HistoryPolicy, QoSProfile
@@ -315,8 +315,8 @@ class Ros1Backend(Backend):
         self._bg_lock = threading.Lock()
         self._background: threading.Thread | None = None
         self._bg_stop: threading.Event | None = None
-        self.errors: list[CallbackError] = []
-        self._reported: set[int] = set()
+        self._failures = CallbackFailures(log)
+        self.errors = self._failures.errors
         self.ros_node_name: str | None = None
         if node_name is not None:
             self.ros_node_name = _ensure_rospy_node(node_name, "/", anonymous=anonymous)
@@ -373,16 +373,7 @@ class Ros1Backend(Backend):
 
     # --- execution -------------------------------------------------------------------------------
     def _fail(self, where: str, exc: Exception, key: int) -> None:
-        err = CallbackError(where, exc)
-        err.__cause__ = exc
-        if threading.current_thread() is self._background:
-            if len(self.errors) < 100:
-                self.errors.append(err)
-            if key not in self._reported:
-                self._reported.add(key)
-                log.error("%s (reported once; spinning goes on)", err, exc_info=exc)
-            return
-        raise err from exc
+        self._failures.handle(where, exc, key, background=threading.current_thread() is self._background)
 
     def _take(self, now: int) -> tuple[str, Any, Any] | None:
         """The next piece of work (under the lock): a due timer first, as rclpy's executor

@@ -45,7 +45,7 @@ from rclpy.parameter import Parameter
 from rclpy.signals import SignalHandlerOptions
 
 from practica.node.backend import Backend, PublisherImpl, SubscriptionImpl, TimerImpl
-from practica.node.errors import CallbackError
+from practica.node.errors import CallbackFailures
 from practica.node.graph import TopicEndpointInfo
 from practica.node.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
@@ -192,8 +192,8 @@ class Ros2Backend(Backend):
         self._ran = 0  # callbacks run: spin_once's "did anything run"
         self._thread: threading.Thread | None = None
         self._stop = threading.Event()
-        self.errors: list[CallbackError] = []
-        self._reported: set[int] = set()
+        self._failures = CallbackFailures(log)
+        self.errors = self._failures.errors
         self._closed = False
 
     # --- entities ------------------------------------------------------------------------
@@ -270,16 +270,7 @@ class Ros2Backend(Backend):
         return _Timer(rnode, rnode.create_timer(period_ns * 1e-9, on_timer))
 
     def _fail(self, where: str, exc: Exception, key: int) -> None:
-        err = CallbackError(where, exc)
-        err.__cause__ = exc
-        if threading.current_thread() is self._thread:
-            if len(self.errors) < 100:
-                self.errors.append(err)
-            if key not in self._reported:
-                self._reported.add(key)
-                log.error("%s (reported once; spinning goes on)", err, exc_info=exc)
-            return
-        raise err from exc
+        self._failures.handle(where, exc, key, background=threading.current_thread() is self._thread)
 
     # --- time and execution ----------------------------------------------------------------
     def now_ns(self) -> int:
@@ -333,8 +324,7 @@ class Ros2Backend(Backend):
                 executor.spin_once(timeout_sec=0.1)
             except Exception as exc:  # noqa: BLE001 - never let the spinner die on one bad event
                 if self._ctx.ok() and not stop.is_set():
-                    if id(type(exc)) not in self._reported:
-                        self._reported.add(id(type(exc)))
+                    if self._failures.first_time(id(type(exc))):
                         log.error("ros2 background spinner: %s (going on)", exc, exc_info=exc)
                     time.sleep(0.01)
 
