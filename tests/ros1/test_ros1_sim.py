@@ -63,3 +63,19 @@ def test_a_second_simulator_on_the_same_master_is_detected_and_refused(sim_proce
     assert "already running" in second.stderr and "/mvsim" in second.stderr
     assert "ROS_MASTER_URI" in second.stderr and "Traceback" not in second.stderr
     assert sim_process.poll() is None  # ROS 1 would have kicked the first /mvsim off the master
+
+
+def test_start_master_brings_its_own_rosmaster_and_stops_it(ros_home):
+    from .conftest import free_port, master_answers
+
+    uri = f"http://127.0.0.1:{free_port()}"
+    assert not master_answers(uri)
+    env = dict(os.environ, ROS_MASTER_URI=uri, ROS_HOME=ros_home)
+    without = subprocess.run([sys.executable, "-m", "practica.cli", "sim", "mvsim_slam", "--ros1", "--duration", "1"],
+                             capture_output=True, text=True, timeout=60, env=env)
+    assert without.returncode == 2 and "rosmaster" in without.stderr and "Traceback" not in without.stderr
+    run = subprocess.run([sys.executable, "-m", "practica.cli", "sim", "mvsim_slam", "--ros1", "--start-master",
+                          "--duration", "2"], capture_output=True, text=True, timeout=90, env=env)
+    assert run.returncode == 0, run.stderr[-2000:]
+    assert "simulating mvsim_slam as node /mvsim on ros1" in run.stdout
+    assert not master_answers(uri)  # the private master went away with the simulator
