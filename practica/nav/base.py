@@ -208,3 +208,17 @@ class FieldController:
 
 
 __all__ = ["BaseParams", "FieldController", "GOAL_FRAMES", "topic_prefix"]
+
+
+def run_standalone(create_controller) -> None:
+    """``main()`` of a controller module: connect to the default backend (PRACTICA_BACKEND, else
+    the simulator), wire the controller onto a node named like the lab's, and spin until Ctrl-C."""
+    import practica
+
+    ctx = practica.connect()
+    node = ctx.create_node("potential_fields_nav")
+    create_controller(node)
+    try:
+        ctx.spin()
+    finally:
+        ctx.shutdown()

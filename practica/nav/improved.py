@@ -73,7 +73,7 @@ import numpy as np
 
 from practica.msgs import LaserScan
 
-from .base import BaseParams, FieldController
+from .base import BaseParams, FieldController, run_standalone
 from .fields import (
     attractive_force,
     bridge_gaps,
@@ -408,15 +408,7 @@ def create_controller(node, *, laser_topic: str = "laser1", pose_topic: str = "b
 
 def main() -> None:
     """Standalone: connect to the default backend and navigate to goals sent on ``goal_pose``."""
-    import practica
-
-    ctx = practica.connect()
-    node = ctx.create_node("potential_fields_nav")
-    create_controller(node)
-    try:
-        ctx.spin()
-    finally:
-        ctx.shutdown()
+    run_standalone(create_controller)
 
 
 __all__ = ["ImprovedController", "ImprovedParams", "create_controller", "main"]

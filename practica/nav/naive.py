@@ -32,7 +32,7 @@ from typing import Any
 
 import numpy as np
 
-from .base import BaseParams, FieldController
+from .base import BaseParams, FieldController, run_standalone
 from .fields import attractive_force, force_to_twist, obstacle_points_from_scan, repulsive_force
 
 
@@ -83,15 +83,7 @@ def create_controller(node, *, laser_topic: str = "laser1", pose_topic: str = "b
 
 def main() -> None:
     """Standalone: connect to the default backend and navigate to goals sent on ``goal_pose``."""
-    import practica
-
-    ctx = practica.connect()
-    node = ctx.create_node("potential_fields_nav")
-    create_controller(node)
-    try:
-        ctx.spin()
-    finally:
-        ctx.shutdown()
+    run_standalone(create_controller)
 
 
 if __name__ == "__main__":

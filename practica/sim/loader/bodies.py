@@ -96,6 +96,19 @@ def first(nodes: list[Node], tag: str) -> Node | None:
     return None
 
 
+def read_init_pose(ctx: LoadContext, node: Node, sources: list[Node]) -> Pose2D:
+    """The mandatory ``<init_pose>x y yaw_deg</init_pose>`` of a block or vehicle, or its
+    ``<init_pose3d>x y z yaw pitch roll</init_pose3d>`` form (degrees; only x, y, yaw are kept)."""
+    pose_node = first(sources, "init_pose")
+    if pose_node is not None:
+        return ctx.pose(pose_node, "init_pose")
+    pose3 = first(sources, "init_pose3d")
+    if pose3 is not None:
+        x, y, _z, yaw, _p, _r = ctx.numbers(pose3, pose3.text, "init_pose3d", (6,))
+        return Pose2D(x, y, math.radians(yaw))
+    raise node.error("missing required XML node <init_pose>x y phi</init_pose>")
+
+
 _BLOCK_PARAMS = ("mass", "zmin", "zmax", "ground_friction", "lateral_friction", "restitution")
 
 
@@ -159,15 +172,7 @@ def build_block(node: Node, ctx: LoadContext) -> BlockSpec | None:
     else:
         zmin, zmax = 0.0, 1.0  # MVSim resets both when either is missing
 
-    pose_node = first(sources, "init_pose")
-    pose3_node = first(sources, "init_pose3d")
-    if pose_node is not None:
-        pose = ctx.pose(pose_node, "init_pose")
-    elif pose3_node is not None:
-        x, y, _z, yaw, _p, _r = ctx.numbers(pose3_node, pose3_node.text, "init_pose3d", (6,))
-        pose = Pose2D(x, y, math.radians(yaw))
-    else:
-        raise node.error("missing required XML node <init_pose>x y phi</init_pose>")
+    pose = read_init_pose(ctx, node, sources)
 
     if intangible:
         # MVSim gives intangible blocks no collision body; they only carry poses/sensors.

@@ -24,11 +24,10 @@ from ..spec import (
     LaserSpec,
     OdometryNoiseSpec,
     Point2,
-    Pose2D,
     VehicleSpec,
     WheelSpec,
 )
-from .bodies import check_polygon, first, parse_shape
+from .bodies import check_polygon, first, parse_shape, read_init_pose
 from .context import LoadContext
 from .includes import RETAIN_FOR_VEHICLES, include_path, including, read_include
 from .sensors import parse_sensor
@@ -314,15 +313,7 @@ def build_vehicle(node: Node, ctx: LoadContext) -> VehicleSpec:
             default = float(ctx.rng.normal(1.0, 0.02)) if key not in odo.attrib else 1.0
             setattr(odometry, key, ctx.attr_number(odo, key, default))
 
-    pose_node = first(sources, "init_pose")
-    pose3 = first(sources, "init_pose3d")
-    if pose_node is not None:
-        init_pose = ctx.pose(pose_node, "init_pose")
-    elif pose3 is not None:
-        x, y, _z, yaw, _p, _r = ctx.numbers(pose3, pose3.text, "init_pose3d", (6,))
-        init_pose = Pose2D(x, y, math.radians(yaw))
-    else:
-        raise node.error("missing required XML node <init_pose>x y phi</init_pose>")
+    init_pose = read_init_pose(ctx, node, sources)
     init_vel = (0.0, 0.0, 0.0)
     vel_node = first(sources, "init_vel")
     if vel_node is not None:
