@@ -1,65 +1,98 @@
-"""The child side of :mod:`practica.grading.sandbox`: ``python -m practica.grading._child REQUEST.json``.
+"""The sandboxed child: ``python -m practica.grading._child FD``. Student code runs only here.
 
-Limits are set first, then the target is imported and called; the outcome is written as JSON to
-the path the request names, and the process ends with ``os._exit`` so that threads the student
-left running (a spinner, a timer) cannot keep it alive. Kept free of practica imports so that a
-broken practica install still reports its error through the same channel.
+It serves requests from the grader over the Unix socket ``FD`` (frames of
+:mod:`practica.backends.channel`) and computes no verdict: it loads the student's module, calls
+one of its functions on inputs the grader chose and sends back the value as plain data, or runs
+the student's node on the channel backend until the grader ends the run. Whatever this process
+does (patch practica, forge answers, exit), the grader only ever sees plain data it validates.
+
+Requests (one JSON object each) and answers:
+
+- ``{"op": "load", "path": FILE}`` -> ``{"ok": true, "callables": [...], "params": {...}}``
+- ``{"op": "call", "name": F, "args": [...], "kwargs": {...}}`` -> ``{"ok": true, "value": V}``
+  or ``{"ok": false, "error": {...}}`` (values encoded by :func:`encode_value`)
+- ``{"op": "call_target", "target": "mod:func", ...}`` -> the same, for :func:`run_in_sandbox`
+- ``{"op": "node", "mode": "controller" | "main", "node_name": N, "kwargs": {...}}`` -> the
+  lockstep steps of :class:`~practica.backends.channel.ChannelBackend` until the grader stops,
+  or ``{"op": "error", ...}`` / ``{"op": "ended", ...}`` when the node fails or ``main`` returns.
 """
 
 from __future__ import annotations
 
 import importlib
 import importlib.util
-import json
+import math
 import os
+import socket
 import sys
 import traceback
 from pathlib import Path
 from typing import Any
 
-
-def _set_limits(memory_mb: int | None) -> None:
-    try:
-        import resource
-    except ImportError:  # pragma: no cover - not POSIX
-        return
-    resource.setrlimit(resource.RLIMIT_CORE, (0, 0))
-    if memory_mb:
-        limit = int(memory_mb) * 1024 * 1024
-        _, hard = resource.getrlimit(resource.RLIMIT_AS)
-        if hard != resource.RLIM_INFINITY:
-            limit = min(limit, hard)
-        resource.setrlimit(resource.RLIMIT_AS, (limit, hard))
+#: how deep and how big an encoded value may be (the grader checks again on its side)
+MAX_DEPTH = 8
+MAX_ITEMS = 1_000_000
 
 
-def load_target(target: str) -> Any:
-    """``"pkg.mod:func"`` or ``"/path/file.py:func"`` -> the function object."""
-    module_name, _, func_name = target.rpartition(":")
-    if not module_name or not func_name:
-        raise ValueError(f"target {target!r} is not 'module:function' or 'file.py:function'")
-    if module_name.endswith(".py"):
-        path = Path(module_name).resolve()
-        sys.path.insert(0, str(path.parent))  # the student's module may import its siblings
-        spec = importlib.util.spec_from_file_location(f"_sandboxed_{path.stem}", path)
-        if spec is None or spec.loader is None:
-            raise ImportError(f"cannot import {path}")
-        module = importlib.util.module_from_spec(spec)
-        sys.modules[spec.name] = module
-        spec.loader.exec_module(module)
-    else:
-        module = importlib.import_module(module_name)
-    obj: Any = module
-    for part in func_name.split("."):
-        obj = getattr(obj, part)
-    return obj
+# ----------------------------------------------------------------------------------- values
+def encode_value(value: Any, depth: int = 0) -> Any:
+    """Plain JSON data for a return value: arrays, tuples, messages and numpy scalars tagged."""
+    import numpy as np
+
+    if depth > MAX_DEPTH:
+        return {"__repr__": "nested too deep"}
+    if value is None or isinstance(value, (bool, str)):
+        return value
+    if isinstance(value, int):
+        return value if abs(value) < 2**63 else float(value)
+    if isinstance(value, float):
+        return value
+    if isinstance(value, np.generic):
+        item = value.item()
+        return item if isinstance(item, (bool, int, float)) else {"__repr__": type(value).__name__}
+    if isinstance(value, np.ndarray):
+        if value.dtype.kind not in "biuf" or value.size > MAX_ITEMS:
+            return {"__repr__": f"ndarray dtype={value.dtype} size={value.size}"}
+        return {"__nd__": [list(value.shape), value.dtype.kind, value.astype(float).ravel().tolist()]}
+    if isinstance(value, tuple):
+        return {"__tuple__": [encode_value(v, depth + 1) for v in value[:MAX_ITEMS]]}
+    if isinstance(value, list):
+        return [encode_value(v, depth + 1) for v in value[:MAX_ITEMS]]
+    if isinstance(value, dict):
+        return {"__dict__": [[str(k)[:200], encode_value(v, depth + 1)] for k, v in list(value.items())[:1000]]}
+    from practica.msgs import Message
+
+    if isinstance(value, Message):
+        return {"__msg__": [value.ros2_type(), value.to_dict()]}
+    return {"__repr__": type(value).__name__[:100]}
 
 
+def decode_args(value: Any) -> Any:
+    """The grader's arguments back into numpy arrays, tuples and messages (trusted input)."""
+    import numpy as np
+
+    if isinstance(value, list):
+        return [decode_args(v) for v in value]
+    if isinstance(value, dict):
+        if "__nd__" in value:
+            shape, kind, flat = value["__nd__"]
+            dtype = {"b": bool, "i": np.int64, "u": np.int64, "f": np.float64}[kind]
+            return np.asarray(flat, dtype=dtype).reshape(shape)
+        if "__tuple__" in value:
+            return tuple(decode_args(v) for v in value["__tuple__"])
+        if "__msg__" in value:
+            from practica.backends.channel import decode_msg
+
+            type_name, fields = value["__msg__"]
+            return decode_msg(type_name, fields, strict=False)
+        if "__dict__" in value:
+            return {k: decode_args(v) for k, v in value["__dict__"]}
+    return value
+
+
+# ----------------------------------------------------------------------------------- errors
 def where(exc: BaseException) -> str:
-    """``file.py:LINE in func`` for the innermost frame outside the standard library and practica.
-
-    That is the student's line when they wrote the bug, rather than the library frame it blew
-    up in; it falls back to the innermost frame.
-    """
+    """``file.py:LINE in func`` for the innermost frame in the student's files (else the last)."""
     frames = traceback.extract_tb(exc.__traceback__)
     if not frames:
         return ""
@@ -74,41 +107,202 @@ def where(exc: BaseException) -> str:
     return f"{Path(chosen.filename).name}:{chosen.lineno} in {chosen.name}"
 
 
+def describe(exc: BaseException) -> dict[str, Any]:
+    """Type, first line, the student's line, and whether a NotImplementedError is behind it."""
+    root, seen = exc, 0
+    while root.__cause__ is not None and seen < 10:
+        root, seen = root.__cause__, seen + 1
+    nie, probe, seen = None, exc, 0
+    while probe is not None and seen < 10:
+        if isinstance(probe, NotImplementedError):
+            nie = probe
+            break
+        probe, seen = probe.__cause__ or probe.__context__, seen + 1
+    text = str(root).strip().splitlines()[0][:300] if str(root).strip() else ""
+    kind = "memory" if isinstance(root, MemoryError) else ("exit" if isinstance(root, SystemExit) else "exception")
+    return {"type": type(root).__name__[:100], "message": text, "where": where(root)[:300], "kind": kind,
+            "not_implemented": None if nie is None else (str(nie)[:300] or ""),
+            "traceback": "".join(traceback.format_exception(type(exc), exc, exc.__traceback__))[-4000:]}
+
+
+# ----------------------------------------------------------------------------------- the module
+class Agent:
+    def __init__(self, sock: socket.socket):
+        self.sock = sock
+        self.module: Any = None
+        self.path = ""
+
+    def send(self, obj: Any) -> None:
+        from practica.backends.channel import send_frame
+
+        send_frame(self.sock, obj)
+
+    def load(self, path: str) -> dict[str, Any]:
+        self.path = str(Path(path).resolve())
+        sys.path.insert(0, str(Path(self.path).parent))  # the student's module may import its siblings
+        name = Path(self.path).stem
+        spec = importlib.util.spec_from_file_location(name, self.path)
+        if spec is None or spec.loader is None:
+            raise ImportError(f"cannot import {Path(self.path).name}")
+        module = importlib.util.module_from_spec(spec)
+        sys.modules[name] = module
+        spec.loader.exec_module(module)
+        self.module = module
+        params = getattr(module, "PARAMS", None)
+        return {"ok": True, "callables": sorted(n for n, v in vars(module).items()
+                                                if callable(v) and not n.startswith("_"))[:500],
+                "params": encode_value(dict(params)) if isinstance(params, dict) else None}
+
+    def call(self, func: Any, args: list[Any], kwargs: dict[str, Any]) -> dict[str, Any]:
+        value = func(*decode_args(args), **decode_args(kwargs))
+        return {"ok": True, "value": encode_value(value)}
+
+    # --- the node -----------------------------------------------------------------------------
+    def run_node(self, mode: str, node_name: str, kwargs: dict[str, Any]) -> None:
+        from practica.backends.channel import ChannelBackend, ChannelClosed
+        from practica.node import context as node_context
+
+        backend = ChannelBackend(self.sock)
+        node_context.force_backend(backend)
+        try:
+            if mode == "controller":
+                ctx = node_context.Context("channel")
+                node = ctx.create_node(node_name)
+                ctrl = self.module.create_controller(node, **decode_args(kwargs))
+                backend.state_of = lambda: controller_state(ctrl)
+                ctx.spin()
+                self.send({"op": "ended", "why": "the node stopped spinning"})
+            else:
+                sys.argv = [self.path]
+                self.module.main()
+                self.send({"op": "ended", "why": "main() returned"})
+        except ChannelClosed:
+            return
+        except BaseException as exc:  # noqa: BLE001 - everything the student can raise is a result
+            self.send({"op": "error", "error": describe(exc)})
+
+    def serve(self) -> None:
+        from practica.backends.channel import ChannelError, recv_frame
+
+        while True:
+            try:
+                req = recv_frame(self.sock)
+            except ChannelError:
+                return
+            op = req.get("op") if isinstance(req, dict) else None
+            if op == "exit":
+                return
+            try:
+                if op == "load":
+                    reply = self.load(req["path"])
+                elif op == "call":
+                    func = getattr(self.module, req["name"], None)
+                    if not callable(func):
+                        reply = {"ok": False, "error": {"type": "AttributeError", "kind": "missing",
+                                                        "message": f"no function {req['name']}", "where": "",
+                                                        "not_implemented": None}}
+                    else:
+                        reply = self.call(func, req.get("args", []), req.get("kwargs", {}))
+                elif op == "call_target":
+                    reply = self.call(load_target(req["target"]), req.get("args", []), req.get("kwargs", {}))
+                    if reply["ok"]:
+                        try:
+                            reply["value"] = _json_only(reply["value"])
+                        except (TypeError, ValueError) as exc:
+                            reply = {"ok": False, "error": {"type": "BadResult", "kind": "bad-result", "where": "",
+                                                            "message": f"returned a value that is not JSON: {exc}",
+                                                            "not_implemented": None}}
+                elif op == "node":
+                    self.run_node(req["mode"], req.get("node_name", "potential_fields_nav"), req.get("kwargs", {}))
+                    return  # one run per child: a node's globals must not leak into the next run
+                else:
+                    reply = {"ok": False, "error": {"type": "ProtocolError", "message": f"unknown op {op!r}",
+                                                    "where": "", "kind": "exception", "not_implemented": None}}
+            except BaseException as exc:  # noqa: BLE001
+                reply = {"ok": False, "error": describe(exc)}
+            try:
+                self.send(reply)
+            except (ChannelError, TypeError, ValueError) as exc:
+                self.send({"ok": False, "error": {"type": "BadResult", "kind": "bad-result", "where": "",
+                                                  "message": f"the value could not be sent back: {exc}",
+                                                  "not_implemented": None}})
+
+
+def controller_state(ctrl: Any) -> dict[str, Any]:
+    """The controller's public attributes the live views and checks read, as plain numbers."""
+    out: dict[str, Any] = {}
+
+    def pair(v: Any) -> list[float] | None:
+        try:
+            a, b = (float(x) for x in list(v)[:2])
+        except Exception:  # noqa: BLE001 - whatever the student stored there
+            return None
+        return [a, b]
+
+    forces = getattr(ctrl, "last_forces", None)
+    if isinstance(forces, dict):
+        fs = {}
+        for k in ("attractive", "repulsive", "total"):
+            if k in forces:
+                v = forces[k]
+                try:
+                    arr = [float(x) for x in list(v)[:8]]
+                except Exception:  # noqa: BLE001
+                    arr = None
+                fs[k] = arr
+        out["last_forces"] = fs
+    for k in ("last_cmd", "goal"):
+        v = getattr(ctrl, k, None)
+        out[k] = None if v is None else pair(v)
+    r = getattr(ctrl, "reached", None)
+    out["reached"] = bool(r) if isinstance(r, (bool, int)) else None
+    return out
+
+
+def _json_only(value: Any) -> Any:
+    """For ``call_target``: a tagged value is not plain JSON (the legacy API returns JSON only)."""
+    if isinstance(value, list):
+        return [_json_only(v) for v in value]
+    if isinstance(value, dict):
+        if set(value) & {"__nd__", "__tuple__", "__msg__", "__repr__"}:
+            raise TypeError("a value that is not JSON (numpy array, tuple, message or object)")
+        if "__dict__" in value:
+            return {k: _json_only(v) for k, v in value["__dict__"]}
+    if isinstance(value, float) and not math.isfinite(value):
+        raise ValueError("NaN or infinity is not JSON")
+    return value
+
+
+def load_target(target: str) -> Any:
+    """``"pkg.mod:func"`` or ``"/path/file.py:func"`` -> the function object."""
+    module_name, _, func_name = target.rpartition(":")
+    if not module_name or not func_name:
+        raise ValueError(f"target {target!r} is not 'module:function' or 'file.py:function'")
+    if module_name.endswith(".py"):
+        path = Path(module_name).resolve()
+        sys.path.insert(0, str(path.parent))
+        spec = importlib.util.spec_from_file_location(path.stem, path)
+        if spec is None or spec.loader is None:
+            raise ImportError(f"cannot import {path.name}")
+        module = importlib.util.module_from_spec(spec)
+        sys.modules[spec.name] = module
+        spec.loader.exec_module(module)
+    else:
+        module = importlib.import_module(module_name)
+    obj: Any = module
+    for part in func_name.split("."):
+        obj = getattr(obj, part)
+    return obj
+
+
 def main(argv: list[str]) -> None:
-    request = json.loads(Path(argv[1]).read_text(encoding="utf-8"))
-    result_path = Path(request["result"])
-    outcome: dict[str, Any]
+    sock = socket.socket(fileno=int(argv[1]))
     try:
-        _set_limits(request.get("memory_mb"))
-        func = load_target(request["target"])
-        value = func(*request.get("args", []), **request.get("kwargs", {}))
-        try:
-            text = json.dumps({"ok": True, "kind": "ok", "value": value})
-        except (TypeError, ValueError) as exc:
-            outcome = {"ok": False, "kind": "bad-result",
-                       "error": f"returned a value that is not JSON ({type(value).__name__}): {exc}"}
-        else:
-            result_path.write_text(text, encoding="utf-8")
-            outcome = {}
-    except SystemExit as exc:
-        outcome = {"ok": False, "kind": "exit", "error": (
-            f"called sys.exit({exc.code!r}) at {where(exc)}; code the grader calls must return, not exit")}
-    except MemoryError as exc:
-        outcome = {"ok": False, "kind": "memory", "traceback": traceback.format_exc(), "error": (
-            f"MemoryError at {where(exc)}: it tried to allocate more than the memory limit "
-            f"({request.get('memory_mb')} MB)")}
-    except BaseException as exc:  # noqa: BLE001 - everything the student can raise is a result
-        msg = str(exc).strip().splitlines()[0] if str(exc).strip() else ""
-        outcome = {"ok": False, "kind": "exception", "traceback": traceback.format_exc(),
-                   "error": f"{type(exc).__name__}{': ' + msg if msg else ''} (at {where(exc)})"}
-    if outcome:
-        try:
-            result_path.write_text(json.dumps(outcome), encoding="utf-8")
-        except MemoryError:  # pragma: no cover - nothing left to report with
-            pass
-    sys.stdout.flush()
-    sys.stderr.flush()
-    os._exit(0)
+        Agent(sock).serve()
+    finally:
+        sys.stdout.flush()
+        sys.stderr.flush()
+        os._exit(0)  # threads the student left running must not keep the process alive
 
 
 if __name__ == "__main__":

@@ -1,51 +1,349 @@
-"""Run one piece of untrusted (student) code in a child process, with a wall-time and a memory limit.
+"""Start the sandboxed child that runs student code, isolated and limited; talk to it over a socket.
 
-Why a child process and not a thread or ``try/except``: student code can loop forever, call
-``sys.exit`` or ``os._exit``, allocate 50 GB, or crash the interpreter in a C extension. None of
-these may take the grader down or hide the other items' results. So every item runs as
-``python -m practica.grading._child REQUEST.json`` (the same interpreter as the grader, so the same
-venv and the same ROS wheels), in its own session (the whole process group is killed on timeout),
-with ``RLIMIT_AS`` (address space) and ``RLIMIT_CORE = 0`` set in the child before any student code
-is imported. Arguments and the result cross the boundary as JSON files, never as pickles: nothing
-the child returns is executed by the parent, and a result that is not JSON is itself a failure.
+The trust boundary: student code runs only in a child process (:mod:`practica.grading._child`),
+and the grader computes every verdict from plain data the child sends back. This module starts
+that child:
 
-A *target* is ``"package.module:function"`` or ``"/path/to/file.py:function"``. Each failure
-mode becomes a :class:`SandboxResult` with ``ok=False``, a ``kind`` and a one-line ``error`` a
-student can act on:
+- **isolation** with bubblewrap (``bwrap``, Debian's ``bubblewrap``), when it is installed: an
+  empty root with the Python environment (``/usr``, the venv, practica's package) read-only,
+  the student's own files read-only at ``/submission``, a private size-limited ``/tmp`` as the
+  only writable place, no network, its own PID, IPC and user namespaces, no capabilities, and
+  ``--die-with-parent``: every process the child starts (a double-forked daemon too) dies with
+  the sandbox. Not visible: ``instructor/``, hidden scenarios, the rubric, the report, the
+  grader's command line. Run as root, the child also drops to ``nobody``.
+- **hard limits** (soft = hard, so the child cannot raise them): address space, CPU seconds,
+  processes, file size, open files, no core dumps; output is captured with a cap.
 
-============  ===================================================================================
-kind          when
-============  ===================================================================================
-exception     the function raised (the message names the exception and the student's line)
-timeout       it ran past the wall-time limit (infinite loop, deadlock, or just too slow)
-memory        ``MemoryError``, or the child died while near the memory limit
-exit          ``sys.exit(...)`` / ``SystemExit``, or the process ended (``os._exit``) with no result
-crash         killed by a signal (segfault, abort) - a bug in a C extension or ``ctypes`` misuse
-bad-result    the function returned something that is not JSON (a numpy array, an object...)
-============  ===================================================================================
+Without bwrap (a student's laptop) the child still runs with the limits, in its own session,
+and :attr:`Child.isolation` says ``"none"``; ``practica grade --require-isolation`` refuses that.
+
+:func:`run_in_sandbox` is the one-shot form (call one ``module:function`` with JSON arguments and
+get its JSON value back), kept for tools and tests.
 """
 
 from __future__ import annotations
 
-import json
+import functools
 import os
+import shutil
 import signal
+import socket
 import subprocess
 import sys
-import tempfile
+import threading
 import time
 from collections.abc import Callable
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
 
+from practica.backends.channel import ChannelError, recv_frame, send_frame
+
 #: default limits; ``practica grade --timeout`` overrides the wall time per item
 DEFAULT_TIMEOUT_S = 60.0
 DEFAULT_MEMORY_MB = 2048
-#: how much of the child's stdout / stderr is kept (the end is kept: tracebacks are at the end)
+#: how much of the child's stdout + stderr is kept (the end: tracebacks are at the end)
 OUTPUT_LIMIT = 20_000
+#: where the student's files appear inside the sandbox
+SUBMISSION_MOUNT = "/submission"
+NOBODY = 65534
 
 
+class IsolationUnavailable(RuntimeError):
+    """``require_isolation`` was asked for and bubblewrap cannot run here."""
+
+
+@dataclass(frozen=True)
+class Limits:
+    """Hard resource limits of one child (soft = hard)."""
+
+    memory_mb: int | None = DEFAULT_MEMORY_MB  #: address space
+    cpu_s: int = 300                            #: CPU seconds (a busy loop dies even if the wall budget is generous)
+    nproc: int = 64                             #: processes/threads beyond what the user already runs
+    fsize_mb: int = 64                          #: largest file it may write
+    nofile: int = 256                           #: open file descriptors
+    scratch_mb: int = 64                        #: size of its private /tmp (bwrap only)
+
+
+@functools.lru_cache(maxsize=1)
+def bwrap_path() -> str | None:
+    """The bwrap binary if it works here (installed and allowed to create namespaces), else None."""
+    exe = shutil.which("bwrap")
+    if exe is None:
+        return None
+    try:
+        probe = subprocess.run([exe, "--ro-bind", "/", "/", "--unshare-all", "--unshare-user", "--die-with-parent",
+                                "--cap-drop", "ALL", "true"], capture_output=True, timeout=20)
+    except (OSError, subprocess.TimeoutExpired):
+        return None
+    return exe if probe.returncode == 0 else None
+
+
+def isolation_available() -> bool:
+    return bwrap_path() is not None
+
+
+def _user_processes(uid: int) -> int:
+    n = 0
+    for entry in os.listdir("/proc"):
+        if entry.isdigit():
+            try:
+                with open(f"/proc/{entry}/status", encoding="ascii", errors="replace") as f:
+                    for line in f:
+                        if line.startswith("Uid:"):
+                            n += int(line.split()[1]) == uid
+                            break
+            except OSError:
+                continue
+    return n
+
+
+def _preexec(limits: Limits, drop_to: int | None) -> Callable[[], None]:
+    """Runs in the forked child before exec: limits first, then (root only) become nobody."""
+    import resource
+
+    uid = drop_to if drop_to is not None else os.getuid()
+    # RLIMIT_NPROC counts every process of the real uid: allow the ones that already exist
+    nproc = limits.nproc + (_user_processes(uid) if os.path.isdir("/proc") else 0)
+
+    def setup() -> None:
+        def hard(which: int, value: int) -> None:
+            resource.setrlimit(which, (value, value))
+
+        hard(resource.RLIMIT_CORE, 0)
+        if limits.memory_mb:
+            hard(resource.RLIMIT_AS, int(limits.memory_mb) * 1024 * 1024)
+        hard(resource.RLIMIT_CPU, int(limits.cpu_s))
+        hard(resource.RLIMIT_FSIZE, int(limits.fsize_mb) * 1024 * 1024)
+        hard(resource.RLIMIT_NOFILE, int(limits.nofile))
+        hard(resource.RLIMIT_NPROC, nproc)
+        if drop_to is not None:
+            os.setgroups([])
+            os.setgid(drop_to)
+            os.setuid(drop_to)
+
+    return setup
+
+
+def _others_can_reach(path: Path) -> bool:
+    """Every directory from / down to ``path`` is searchable by others (and ``path`` readable)."""
+    import stat
+
+    p = Path(path).resolve()
+    try:
+        if not p.stat().st_mode & stat.S_IROTH:
+            return False
+        for parent in p.parents:
+            if not parent.stat().st_mode & stat.S_IXOTH:
+                return False
+    except OSError:
+        return False
+    return True
+
+
+def _nobody_can_run(mounts: tuple[Path, ...]) -> bool:
+    """Whether the sandbox may run as ``nobody``: it must be able to read Python, practica and the
+    student's files (a Python under /root, say, is not readable by anyone else)."""
+    return all(_others_can_reach(p) for p in (*_python_roots(), Path(sys.executable).resolve(), *mounts))
+
+
+def _child_env(extra: dict[str, str] | None = None) -> dict[str, str]:
+    env = {"PATH": "/usr/bin:/bin", "HOME": "/tmp", "LANG": "C.UTF-8", "PYTHONUNBUFFERED": "1",
+           "PYTHONDONTWRITEBYTECODE": "1", "PYTHONNOUSERSITE": "1", "MPLBACKEND": "Agg",
+           "PRACTICA_BACKEND": "sim", "TMPDIR": "/tmp", "NUMBA_CACHE_DIR": "/tmp/numba"}
+    # one thread per BLAS / numba pool: each reserves address space that counts against RLIMIT_AS
+    for var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS", "NUMBA_NUM_THREADS"):
+        env[var] = "1"
+    if extra:
+        env.update(extra)
+    return env
+
+
+def _python_roots() -> list[Path]:
+    """What the child needs to run Python and import practica and its dependencies."""
+    import practica
+
+    roots = {Path(sys.prefix).resolve(), Path(sys.base_prefix).resolve(), Path(practica.__file__).resolve().parent}
+    for entry in sys.path:
+        p = Path(entry or ".").resolve()
+        if p.is_dir() and ("site-packages" in p.parts or "dist-packages" in p.parts):
+            roots.add(p)
+    return sorted(roots)
+
+
+def _bwrap_command(exe: str, mounts: dict[str, Path], limits: Limits, fd: int) -> list[str]:
+    import practica
+
+    cmd = [exe, "--unshare-all", "--unshare-user", "--disable-userns", "--die-with-parent", "--new-session",
+           "--cap-drop", "ALL", "--clearenv", "--proc", "/proc", "--dev", "/dev",
+           "--size", str(limits.scratch_mb * 1024 * 1024), "--perms", "1777", "--tmpfs", "/tmp"]
+    for top in ("usr", "bin", "sbin", "lib", "lib32", "lib64", "libx32"):
+        p = Path("/") / top
+        if p.is_symlink():
+            cmd += ["--symlink", os.readlink(p), str(p)]
+        elif p.is_dir():
+            cmd += ["--ro-bind", str(p), str(p)]
+    for etc in ("/etc/ld.so.cache", "/etc/localtime", "/etc/nsswitch.conf", "/etc/passwd", "/etc/group",
+                "/etc/fonts", "/etc/matplotlibrc"):
+        cmd += ["--ro-bind-try", etc, etc]
+    for root in _python_roots():
+        if not str(root).startswith("/usr/"):
+            cmd += ["--ro-bind", str(root), str(root)]
+    pkg = Path(practica.__file__).resolve().parent
+    # the default rubric is not the child's business either
+    cmd += ["--ro-bind", "/dev/null", str(pkg / "grading" / "rubric.yaml")]
+    for inside, host in mounts.items():
+        cmd += ["--ro-bind", str(host), inside]
+    cmd += ["--chdir", "/tmp"]
+    for k, v in _child_env().items():
+        cmd += ["--setenv", k, v]
+    return cmd + ["--", sys.executable, "-m", "practica.grading._child", str(fd)]
+
+
+class _Tail(threading.Thread):
+    """Reads the child's output and keeps its end (a chatty child cannot fill the grader's memory)."""
+
+    def __init__(self, stream: Any):
+        super().__init__(daemon=True, name="practica-sandbox-output")
+        self.stream, self.buf, self.total = stream, bytearray(), 0
+
+    def run(self) -> None:
+        while True:
+            chunk = self.stream.read1(65536) if hasattr(self.stream, "read1") else self.stream.read(65536)
+            if not chunk:
+                return
+            self.total += len(chunk)
+            self.buf += chunk
+            if len(self.buf) > 2 * OUTPUT_LIMIT:
+                del self.buf[:-OUTPUT_LIMIT]
+
+    def text(self) -> str:
+        data = bytes(self.buf[-OUTPUT_LIMIT:]).decode("utf-8", errors="replace")
+        return ("[... output truncated ...]\n" + data) if self.total > OUTPUT_LIMIT else data
+
+
+class Child:
+    """One sandboxed child process and the socket to it. Never trusts what comes back.
+
+    ``mounts`` maps paths inside the sandbox to host directories shown read-only (with bwrap;
+    without it the child simply sees the host, and ``translate`` maps the paths back).
+    """
+
+    def __init__(self, mounts: dict[str, Path] | None = None, *, limits: Limits | None = None,
+                 isolation: str = "auto"):
+        self.limits = limits or Limits()
+        self.mounts = {k: Path(v).resolve() for k, v in (mounts or {}).items()}
+        exe = bwrap_path() if isolation in ("auto", "bwrap") else None
+        if isolation == "bwrap" and exe is None:
+            raise IsolationUnavailable("bubblewrap (bwrap) is not installed or cannot create namespaces here: "
+                                       "install it (sudo apt-get install bubblewrap) or grade without "
+                                       "--require-isolation")
+        self.isolation = "bwrap" if exe else "none"
+        parent, child = socket.socketpair(socket.AF_UNIX, socket.SOCK_STREAM)
+        self.sock = parent
+        fd = child.fileno()
+        drop = NOBODY if exe and os.geteuid() == 0 and _nobody_can_run(tuple(self.mounts.values())) else None
+        #: how the process limit is enforced (RLIMIT_NPROC ignores root, so root drops to nobody)
+        self.nproc_limited = os.geteuid() != 0 or drop is not None
+        if exe:
+            cmd = _bwrap_command(exe, self.mounts, self.limits, fd)
+            env = None
+        else:
+            cmd = [sys.executable, "-m", "practica.grading._child", str(fd)]
+            env = {**_child_env(), "PATH": os.environ.get("PATH", "/usr/bin:/bin")}
+            env.pop("PRACTICA_BACKEND")
+        self.t0 = time.monotonic()
+        self.proc = subprocess.Popen(cmd, stdin=subprocess.DEVNULL, stdout=subprocess.PIPE,
+                                     stderr=subprocess.STDOUT, pass_fds=(fd,), env=env,
+                                     cwd=None if exe else str(self._scratch()), start_new_session=True,
+                                     preexec_fn=_preexec(self.limits, drop))
+        child.close()
+        self._tail = _Tail(self.proc.stdout)
+        self._tail.start()
+
+    def _scratch(self) -> Path:
+        import tempfile
+
+        self._tmp = tempfile.mkdtemp(prefix="practica-child-")
+        return Path(self._tmp)
+
+    def path(self, inside: str) -> str:
+        """A path as the child sees it (bwrap) or as it is on the host (no isolation)."""
+        if self.isolation == "bwrap":
+            return inside
+        for mount, host in self.mounts.items():
+            if inside == mount or inside.startswith(mount + "/"):
+                return str(host) + inside[len(mount):]
+        return inside
+
+    # --- talking ---------------------------------------------------------------------------------
+    def send(self, obj: Any) -> None:
+        send_frame(self.sock, obj)
+
+    def recv(self, timeout: float | None) -> Any:
+        return recv_frame(self.sock, timeout)
+
+    def request(self, obj: Any, timeout: float) -> Any:
+        """Send ``obj`` and wait up to ``timeout`` wall seconds for the answer (ChannelError if none)."""
+        self.send(obj)
+        return self.recv(timeout)
+
+    @property
+    def output(self) -> str:
+        return self._tail.text()
+
+    def exit_reason(self) -> str:
+        """Why the child is gone (or silent), in a student's words."""
+        rc = self.proc.poll()
+        if rc is None:
+            return ""
+        if rc < 0 or rc > 128:
+            sig = -rc if rc < 0 else rc - 128
+            try:
+                name = signal.Signals(sig).name
+            except ValueError:
+                name = f"signal {sig}"
+            if sig == signal.SIGXCPU:
+                return f"it used up its CPU time ({self.limits.cpu_s} s) and was stopped"
+            if sig == signal.SIGXFSZ:
+                return f"it wrote a file larger than {self.limits.fsize_mb} MB and was stopped"
+            if sig == signal.SIGSEGV:
+                return "the Python process crashed with SIGSEGV (a C extension or ctypes misuse)"
+            if sig == signal.SIGKILL and self.limits.memory_mb:
+                return f"the process was killed (SIGKILL), most likely for using too much memory " \
+                       f"(limit {self.limits.memory_mb} MB)"
+            return f"the Python process crashed with {name}"
+        if "MemoryError" in self.output:
+            return f"it ran out of memory (limit {self.limits.memory_mb} MB)"
+        return (f"the process ended (exit status {rc}) without answering: os._exit() or sys.exit() at import "
+                "time? code the grader calls must return, never exit")
+
+    def close(self) -> None:
+        """Kill the child and everything it started (its namespace or its session)."""
+        try:
+            self.sock.close()
+        except OSError:
+            pass
+        try:
+            os.killpg(self.proc.pid, signal.SIGKILL)
+        except (ProcessLookupError, PermissionError):
+            pass
+        try:
+            self.proc.wait(timeout=10)
+        except subprocess.TimeoutExpired:  # pragma: no cover - a zombie we cannot reap
+            pass
+        self._tail.join(timeout=2)
+        if getattr(self, "_tmp", None):
+            shutil.rmtree(self._tmp, ignore_errors=True)
+
+    def __enter__(self) -> Child:
+        return self
+
+    def __exit__(self, *exc: Any) -> None:
+        self.close()
+
+
+# ----------------------------------------------------------------------------------- one-shot calls
 @dataclass
 class SandboxResult:
     """What one sandboxed call produced. ``value`` is the function's (JSON) return value when ok."""
@@ -59,6 +357,7 @@ class SandboxResult:
     stderr: str = ""
     wall_time: float = 0.0
     returncode: int | None = None
+    isolation: str = "none"
     extra: dict[str, Any] = field(default_factory=dict)
 
     def to_dict(self) -> dict[str, Any]:
@@ -80,110 +379,81 @@ def target_of(func: str | Callable[..., Any]) -> str:
     return f"{module}:{qualname}"
 
 
-def _tail(path: Path) -> str:
-    try:
-        data = path.read_bytes()
-    except OSError:
-        return ""
-    text = data[-OUTPUT_LIMIT:].decode("utf-8", errors="replace")
-    return ("[... output truncated ...]\n" + text) if len(data) > OUTPUT_LIMIT else text
+def error_text(err: dict[str, Any], memory_mb: int | None = None) -> str:
+    """One line from a child's error record (validated: only strings of bounded length)."""
+    def s(k: str) -> str:
+        v = err.get(k) if isinstance(err, dict) else None
+        return v[:300] if isinstance(v, str) else ""
 
-
-def _child_env(extra: dict[str, str] | None) -> dict[str, str]:
-    env = dict(os.environ)
-    # One thread per BLAS / numba pool: 2 shared cores, and each thread reserves address space
-    # that counts against RLIMIT_AS.
-    for var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS", "NUMBA_NUM_THREADS"):
-        env.setdefault(var, "1")
-    env["PYTHONUNBUFFERED"] = "1"
-    env.setdefault("MPLBACKEND", "Agg")
-    env.pop("PYTHONINSPECT", None)
-    if extra:
-        env.update(extra)
-    return env
-
-
-def _kill_group(proc: subprocess.Popen) -> None:
-    """SIGKILL the child's whole session (it may have started threads or processes of its own)."""
-    try:
-        os.killpg(proc.pid, signal.SIGKILL)
-    except (ProcessLookupError, PermissionError):
-        pass
-    try:
-        proc.wait(timeout=5)
-    except subprocess.TimeoutExpired:  # pragma: no cover - a zombie we cannot reap
-        pass
+    kind, typ, msg, at = s("kind"), s("type") or "Error", s("message"), s("where")
+    if kind == "exit":
+        return f"called sys.exit({msg}) at {at}; code the grader calls must return, not exit"
+    if kind == "memory":
+        limit = f" ({memory_mb} MB)" if memory_mb else ""
+        return f"MemoryError at {at}: it tried to allocate more than the memory limit{limit}"
+    if kind == "bad-result":
+        return msg
+    return f"{typ}{': ' + msg if msg else ''}" + (f" (at {at})" if at else "")
 
 
 def run_in_sandbox(func: str | Callable[..., Any], *args: Any, timeout: float = DEFAULT_TIMEOUT_S,
                    memory_mb: int | None = DEFAULT_MEMORY_MB, cwd: str | Path | None = None,
-                   env: dict[str, str] | None = None, **kwargs: Any) -> SandboxResult:
-    """Call ``func(*args, **kwargs)`` in a child process; never raises for anything the child does.
+                   env: dict[str, str] | None = None, isolation: str = "auto", **kwargs: Any) -> SandboxResult:
+    """Call ``func(*args, **kwargs)`` in a sandboxed child; never raises for anything the child does.
 
-    ``args``/``kwargs`` must be JSON (paths as strings). ``timeout`` is wall seconds including the
-    child's start-up (about a second to import numpy and practica); ``memory_mb`` caps the
-    child's address space (None: no cap). Raises only for the caller's own mistakes (a target that
-    is not a string or a module-level function, arguments that are not JSON).
+    ``func`` is ``"module:function"`` or ``"/path/file.py:function"``; a file's folder is shown to
+    the child read-only (``cwd`` too, if given). ``args``/``kwargs`` and the value are JSON.
     """
     target = target_of(func)
-    with tempfile.TemporaryDirectory(prefix="practica-sandbox-") as tmp:
-        tmpdir = Path(tmp)
-        request = {"target": target, "args": list(args), "kwargs": kwargs,
-                   "memory_mb": memory_mb, "result": str(tmpdir / "result.json")}
-        req_path = tmpdir / "request.json"
-        req_path.write_text(json.dumps(request), encoding="utf-8")
-        out_path, err_path = tmpdir / "stdout.txt", tmpdir / "stderr.txt"
-        t0 = time.monotonic()
-        with open(out_path, "wb") as out, open(err_path, "wb") as err:
-            proc = subprocess.Popen([sys.executable, "-m", "practica.grading._child", str(req_path)],
-                                    stdin=subprocess.DEVNULL, stdout=out, stderr=err,
-                                    cwd=str(cwd) if cwd else None, env=_child_env(env),
-                                    start_new_session=True)
-            timed_out = False
-            try:
-                proc.wait(timeout=timeout)
-            except subprocess.TimeoutExpired:
-                timed_out = True
-            finally:
-                # also reaps anything the child left running in its session
-                _kill_group(proc)
+    mounts: dict[str, Path] = {}
+    module_name, _, fname = target.rpartition(":")
+    if module_name.endswith(".py"):
+        host = Path(module_name).resolve()
+        mounts[SUBMISSION_MOUNT] = host.parent
+        target_inside = f"{SUBMISSION_MOUNT}/{host.name}:{fname}"
+    else:
+        target_inside = target
+    t0 = time.monotonic()
+    child = Child(mounts, limits=Limits(memory_mb=memory_mb, cpu_s=max(1, int(timeout * 2) + 5)),
+                  isolation=isolation)
+    try:
+        if child.isolation == "none":
+            target_inside = target_inside.replace(SUBMISSION_MOUNT, str(mounts.get(SUBMISSION_MOUNT, "")), 1) \
+                if mounts else target_inside
+        try:
+            reply = child.request({"op": "call_target", "target": target_inside, "args": list(args),
+                                   "kwargs": kwargs}, timeout)
+        except ChannelError:
+            child.proc.poll()
+            time.sleep(0.05)
+            wall = time.monotonic() - t0
+            if child.proc.poll() is None:
+                child.close()
+                return SandboxResult(False, "timeout", error=(
+                    f"did not finish within {timeout:g} s of wall time (an infinite loop, a blocking wait that "
+                    "never ends, or far too slow); it was stopped"), stdout=child.output, wall_time=wall,
+                    isolation=child.isolation)
+            child.proc.wait()
+            reason = child.exit_reason()
+            rc = child.proc.returncode
+            kind = "memory" if "memory" in reason else ("crash" if "crashed" in reason else "exit")
+            return SandboxResult(False, kind, error=reason, stdout=child.output, wall_time=wall, returncode=rc,
+                                 isolation=child.isolation)
         wall = time.monotonic() - t0
-        stdout, stderr = _tail(out_path), _tail(err_path)
-        rc = proc.returncode
-        base = {"stdout": stdout, "stderr": stderr, "wall_time": wall, "returncode": None if timed_out else rc}
-        if timed_out:
-            return SandboxResult(False, "timeout", error=(
-                f"did not finish within {timeout:g} s of wall time (an infinite loop, a blocking wait that "
-                "never ends, or far too slow); it was stopped"), **base)
-        result_path = Path(request["result"])
-        payload = None
-        if result_path.is_file():
-            try:
-                payload = json.loads(result_path.read_text(encoding="utf-8"))
-            except (OSError, ValueError):
-                payload = None
-        if payload is not None:
-            return SandboxResult(ok=bool(payload.get("ok")), kind=payload.get("kind", "ok"),
-                                 value=payload.get("value"), error=payload.get("error", ""),
-                                 traceback=payload.get("traceback", ""), **base)
-        if rc is not None and rc < 0:
-            try:
-                name = signal.Signals(-rc).name
-            except ValueError:
-                name = f"signal {-rc}"
-            if -rc == signal.SIGKILL and memory_mb:
-                return SandboxResult(False, "memory", error=(
-                    f"the process was killed (SIGKILL), most likely for using too much memory "
-                    f"(limit {memory_mb} MB)"), **base)
-            hint = " (a segmentation fault: usually a C extension or ctypes misuse)" if name == "SIGSEGV" else ""
-            return SandboxResult(False, "crash", error=f"the Python process crashed with {name}{hint}", **base)
-        if "MemoryError" in stderr or "std::bad_alloc" in stderr:
-            return SandboxResult(False, "memory", error=(
-                f"ran out of memory (limit {memory_mb} MB) while starting or finishing"), **base)
-        return SandboxResult(False, "exit", error=(
-            f"the process ended with exit status {rc} before returning a result "
-            "(os._exit() or a library that ends the interpreter?); never exit from code the grader calls"),
-            **base)
+        if not isinstance(reply, dict):
+            return SandboxResult(False, "bad-result", error="the child answered something that is not a result",
+                                 wall_time=wall, isolation=child.isolation)
+        if reply.get("ok"):
+            return SandboxResult(True, "ok", value=reply.get("value"), stdout=child.output, wall_time=wall,
+                                 isolation=child.isolation)
+        err = reply.get("error") if isinstance(reply.get("error"), dict) else {}
+        kind = err.get("kind") if err.get("kind") in ("exit", "memory", "bad-result") else "exception"
+        tb = err.get("traceback")
+        return SandboxResult(False, kind, error=error_text(err, memory_mb), traceback=tb[-4000:] if isinstance(tb, str) else "",
+                             stdout=child.output, wall_time=wall, isolation=child.isolation)
+    finally:
+        child.close()
 
 
-__all__ = ["DEFAULT_MEMORY_MB", "DEFAULT_TIMEOUT_S", "SandboxResult", "run_in_sandbox", "target_of"]
+__all__ = ["DEFAULT_MEMORY_MB", "DEFAULT_TIMEOUT_S", "SUBMISSION_MOUNT", "Child", "IsolationUnavailable", "Limits",
+           "SandboxResult", "bwrap_path", "error_text", "isolation_available", "run_in_sandbox", "target_of"]

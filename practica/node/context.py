@@ -19,6 +19,15 @@ from .graph import GraphSnapshot
 BACKENDS = ("sim", "ros2", "ros1")
 _default: Context | None = None
 _default_lock = threading.RLock()
+#: set only inside a grading sandbox child: every Context then runs on this backend (the node's
+#: world is the grader's simulator, reached over a channel), whatever backend or world it asks for
+_forced_backend: Backend | None = None
+
+
+def force_backend(backend: Backend | None) -> None:
+    """Make every new Context use ``backend`` (the grading child's channel); None undoes it."""
+    global _forced_backend
+    _forced_backend = backend
 
 
 def _make_backend(name: str, options: dict[str, Any]) -> Backend:
@@ -47,12 +56,15 @@ class Context:
     def __init__(self, backend: str | None = None, *, world: Any = None, seed: int | None = None,
                  **options: Any):
         name = (backend or os.environ.get("PRACTICA_BACKEND") or "sim").strip().lower()
-        if name not in BACKENDS:
+        if _forced_backend is not None:  # a grading child: the world is the grader's, not ours
+            name, world = _forced_backend.name, None
+            options = {}
+        elif name not in BACKENDS:
             raise ValueError(f"unknown backend {name!r} (from {'argument' if backend else 'PRACTICA_BACKEND'}):"
                              f" choose one of {', '.join(BACKENDS)}")
         self.backend_name = name
         sim_options = {k: options.pop(k) for k in ("variables", "headless", "publish_tf") if k in options}
-        self.backend: Backend = _make_backend(name, options)
+        self.backend: Backend = _forced_backend if _forced_backend is not None else _make_backend(name, options)
         # Nodes live until destroy_node() or shutdown(), as in rclpy: a node created and not kept
         # in a variable (``create_controller(ctx.create_node('nav'))``) must keep working.
         self._nodes: list = []

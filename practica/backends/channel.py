@@ -1,0 +1,337 @@
+"""The ``channel`` backend: a node whose world lives in another process, reached in lockstep.
+
+Why: the grader must never run a student's node in its own process (the node could patch the
+checks), yet the node has to see exactly what a ROS node sees. So the node runs in a sandboxed
+child on this backend, and the simulator, its clock, collisions and metrics stay in the grader
+(:mod:`practica.grading.bridge`). The two talk over one Unix socket:
+
+- the grader sends ``{"op": "step", "t": NS, "msgs": [[topic, type, fields], ...]}``: the time
+  up to which the child may run and the messages its subscriptions receive at that time;
+- the child runs its callbacks and timers up to ``t`` (simulated time: it never runs ahead of
+  the grader) and answers ``{"op": "done", "t": NS, "msgs": [...], "subs": [...], "pubs": [...],
+  "next_due": NS, "logs": [...], "state": {...}}``: what its publishers sent, the topics it
+  subscribes to and publishes (so the grader forwards only those), when its next timer is due
+  (the grader may skip idle steps), its WARN/ERROR log lines and the controller's public state.
+
+Frames are a 4-byte big-endian length and UTF-8 JSON (never pickle: the grader decodes nothing
+but plain data, and :func:`decode_msg` with ``strict=True`` rebuilds only known message types
+with finite numbers of the right kinds and bounded sizes). Time is simulated and every step is
+driven by the grader, so a run is deterministic.
+
+The child side is :class:`ChannelBackend`, an :class:`~practica.backends.inprocess.InProcessBackend`
+(the same executor, so callbacks and timers behave exactly as on ``sim``) that, whenever its next
+event lies beyond the time the grader granted, reports and waits for the next step.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import logging
+import math
+import socket
+import struct
+from collections.abc import Callable
+from typing import Any
+
+import numpy as np
+
+from practica.backends.inprocess import InProcessBackend, _Publisher
+from practica.msgs import REGISTRY, Message
+
+#: the largest frame either side accepts (bytes); a bigger length prefix is a protocol error
+MAX_FRAME = 8 * 1024 * 1024
+#: the longest array / list / string a decoded message may hold
+MAX_ITEMS = 100_000
+MAX_STR = 4096
+
+# element types of the list fields whose annotation is a bare ``list``
+_LIST_ITEMS = {("tf2_msgs/msg/TFMessage", "transforms"): "geometry_msgs/msg/TransformStamped",
+               ("visualization_msgs/msg/Marker", "points"): "geometry_msgs/msg/Point",
+               ("visualization_msgs/msg/Marker", "colors"): "std_msgs/msg/ColorRGBA"}
+
+
+class ChannelError(RuntimeError):
+    """The other side broke the protocol, went away, or did not answer in time."""
+
+
+class ChannelClosed(BaseException):
+    """Raised in the child when the grader ends the run (a BaseException: a student's
+    ``except Exception`` must not swallow the end of the run)."""
+
+
+# ----------------------------------------------------------------------------------- framing
+def send_frame(sock: socket.socket, obj: Any) -> None:
+    data = json.dumps(obj, separators=(",", ":"), allow_nan=True).encode("utf-8")
+    if len(data) > MAX_FRAME:
+        raise ChannelError(f"frame of {len(data)} bytes exceeds {MAX_FRAME}")
+    sock.sendall(struct.pack(">I", len(data)) + data)
+
+
+def _recv_exact(sock: socket.socket, n: int) -> bytes:
+    buf = bytearray()
+    while len(buf) < n:
+        chunk = sock.recv(n - len(buf))
+        if not chunk:
+            raise ChannelError("the other side closed the channel")
+        buf += chunk
+    return bytes(buf)
+
+
+def recv_frame(sock: socket.socket, timeout: float | None = None) -> Any:
+    """The next frame, waiting at most ``timeout`` wall seconds (None: forever)."""
+    sock.settimeout(timeout)
+    try:
+        (n,) = struct.unpack(">I", _recv_exact(sock, 4))
+        if n > MAX_FRAME:
+            raise ChannelError(f"a frame of {n} bytes announced (limit {MAX_FRAME})")
+        data = _recv_exact(sock, n)
+    except TimeoutError:
+        raise ChannelError(f"no answer within {timeout:g} s") from None
+    except OSError as exc:
+        raise ChannelError(f"channel broken: {exc}") from None
+    try:
+        return json.loads(data.decode("utf-8"))
+    except (UnicodeDecodeError, ValueError) as exc:
+        raise ChannelError(f"a frame that is not JSON: {exc}") from None
+
+
+# ----------------------------------------------------------------------------------- messages
+def encode_msg(msg: Message) -> dict[str, Any]:
+    """Plain fields of ``msg`` (arrays as lists; NaN/inf kept, JSON here allows them)."""
+    return msg.to_dict()
+
+
+def _float(value: Any, where: str, strict: bool) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise ChannelError(f"{where}: expected a number, got {type(value).__name__}")
+    f = float(value)
+    if strict and not math.isfinite(f):
+        raise ChannelError(f"{where}: {f} is not a finite number")
+    return f
+
+
+def _item_type(cls: type, name: str, annotation: Any) -> str | None:
+    key = (cls._type, name)
+    if key in _LIST_ITEMS:
+        return _LIST_ITEMS[key]
+    text = str(annotation)
+    if text.startswith("list[") and text.endswith("]"):
+        inner = text[5:-1]
+        for type_name, c in REGISTRY.items():
+            if c.__name__ == inner:
+                return type_name
+    return None
+
+
+def decode_msg(type_name: str, data: Any, *, strict: bool = True, where: str = "") -> Message:
+    """A message of ``type_name`` rebuilt from plain ``data``; :class:`ChannelError` if malformed.
+
+    ``strict`` (what the grader uses on anything a child sent): numbers must be finite, unknown
+    fields, wrong kinds and oversized arrays are refused.
+    """
+    cls = REGISTRY.get(type_name) if isinstance(type_name, str) else None
+    if cls is None:
+        raise ChannelError(f"{where or 'message'}: unknown message type {type_name!r}")
+    if not isinstance(data, dict):
+        raise ChannelError(f"{where or type_name}: expected a mapping of fields")
+    msg = cls()
+    fields = {f.name: f for f in dataclasses.fields(cls)}
+    for key, value in data.items():
+        at = f"{where or type_name}.{key}"
+        f = fields.get(key)
+        if f is None:
+            if strict:
+                raise ChannelError(f"{at}: no such field")
+            continue
+        default = getattr(msg, key)
+        if isinstance(default, Message):
+            setattr(msg, key, decode_msg(default._type, value, strict=strict, where=at))
+        elif isinstance(default, np.ndarray):
+            if not isinstance(value, list) or len(value) > MAX_ITEMS:
+                raise ChannelError(f"{at}: expected a list of at most {MAX_ITEMS} numbers")
+            if default.dtype.kind == "f":
+                arr = np.array([_float(v, at, False) for v in value], dtype=default.dtype)
+            else:
+                if not all(isinstance(v, int) and not isinstance(v, bool) for v in value):
+                    raise ChannelError(f"{at}: expected integers")
+                arr = np.array(value, dtype=default.dtype)
+            if default.size and arr.shape != default.shape:
+                raise ChannelError(f"{at}: expected {default.size} numbers, got {arr.size}")
+            setattr(msg, key, arr)
+        elif isinstance(default, list):
+            item = _item_type(cls, key, f.type)
+            if item is None or not isinstance(value, list) or len(value) > MAX_ITEMS:
+                raise ChannelError(f"{at}: expected a list of messages")
+            setattr(msg, key, [decode_msg(item, v, strict=strict, where=f"{at}[{i}]") for i, v in enumerate(value)])
+        elif isinstance(default, bool):
+            if not isinstance(value, bool):
+                raise ChannelError(f"{at}: expected true/false")
+            setattr(msg, key, value)
+        elif isinstance(default, int):
+            if isinstance(value, bool) or not isinstance(value, int) or abs(value) > 2**63:
+                raise ChannelError(f"{at}: expected an integer")
+            setattr(msg, key, value)
+        elif isinstance(default, float):
+            setattr(msg, key, _float(value, at, strict))
+        elif isinstance(default, str):
+            if not isinstance(value, str) or len(value) > MAX_STR:
+                raise ChannelError(f"{at}: expected a string of at most {MAX_STR} characters")
+            setattr(msg, key, value)
+        else:  # pragma: no cover - a message field kind this codec does not know
+            raise ChannelError(f"{at}: unsupported field kind {type(default).__name__}")
+    return msg
+
+
+# ----------------------------------------------------------------------------------- child side
+class _LogTap(logging.Handler):
+    """Keeps the node loggers' WARN/ERROR lines to report them to the grader with each step."""
+
+    def __init__(self) -> None:
+        super().__init__(level=logging.WARNING)
+        self.lines: list[list[Any]] = []
+
+    def emit(self, record: logging.LogRecord) -> None:
+        if len(self.lines) < 200:
+            try:
+                text = record.getMessage()[:500]
+            except Exception:  # noqa: BLE001 - a broken format string is still a line
+                text = str(record.msg)[:500]
+            self.lines.append([record.levelno, getattr(record, "ros_node", record.name)[:200], text])
+
+
+class _Peer:
+    """Stands for the grader's side in the child's graph (its messages come from ``/mvsim``)."""
+
+    def get_name(self) -> str:
+        return "mvsim"
+
+    def get_namespace(self) -> str:
+        return "/"
+
+    def get_fully_qualified_name(self) -> str:
+        return "/mvsim"
+
+
+class _TappedPublisher(_Publisher):
+    """A local publisher that also queues each message (as plain data) for the grader."""
+
+    __slots__ = ("outbox",)
+
+    def publish(self, msg: Any) -> None:
+        super().publish(msg)
+        if len(self.outbox) < 1000:
+            self.outbox.append([self.topic.name, self.msg_type.ros2_type(), encode_msg(msg)])
+
+
+class ChannelBackend(InProcessBackend):
+    """The child's executor: :class:`InProcessBackend`, paced by the grader's steps.
+
+    Messages the student's node publishes are delivered locally as on ``sim`` and all of them are
+    reported to the grader, which keeps only the topics it expects (``cmd_vel``). ``state_of`` (set by the child's runner)
+    returns the controller's public state to report with each step.
+    """
+
+    name = "channel"
+
+    def __init__(self, sock: socket.socket):
+        super().__init__()
+        self._sock = sock
+        self._granted_ns = 0
+        self._outbox: list[list[Any]] = []  # shared with every tapped publisher, cleared in place
+        self._inject: dict[tuple[str, str], Any] = {}
+        self._pubs: dict[str, str] = {}
+        self._subs: dict[str, str] = {}
+        self._peer = _Peer()
+        self._closed = False
+        self.state_of: Callable[[], dict[str, Any]] = dict
+        self._log_tap = _LogTap()
+        logging.getLogger("practica.node").addHandler(self._log_tap)
+
+    # --- entities: remember what the node talks on -----------------------------------------
+    def create_publisher(self, node, msg_type, topic, qos):
+        with self._lock:
+            pub = _TappedPublisher(self, node, msg_type, self._topic(topic), qos)
+            pub.outbox = self._outbox
+            pub.topic.publishers.append(pub)
+            pub.topic.rewire()
+            self._pubs[topic] = msg_type.ros2_type()
+            return pub
+
+    def create_subscription(self, node, msg_type, topic, callback, qos):
+        sub = super().create_subscription(node, msg_type, topic, callback, qos)
+        self._subs[topic] = msg_type.ros2_type()
+        return sub
+
+    def _endpoints(self) -> tuple[list[list[str]], list[list[str]]]:
+        with self._lock:
+            subs = sorted([t, ty] for t, ty in self._subs.items()
+                          if any(not s.destroyed for s in self._topics[t].subscriptions))
+            pubs = sorted([t, ty] for t, ty in self._pubs.items())
+        return subs, pubs
+
+    # --- lockstep ------------------------------------------------------------------------------
+    def _deliver(self, msgs: list[Any]) -> None:
+        """Publish the grader's messages on the local bus (a hidden publisher per topic)."""
+        from practica.node.qos import QoSProfile
+
+        for topic, type_name, fields in msgs:
+            cls = REGISTRY[type_name]
+            pub = self._inject.get((topic, type_name))
+            if pub is None:
+                # the most permissive QoS: reaches reliable, best-effort and transient-local readers
+                qos = QoSProfile(depth=10)
+                pub = self._inject[(topic, type_name)] = InProcessBackend.create_publisher(
+                    self, self._peer, cls, topic, qos)
+            pub.publish(decode_msg(type_name, fields, strict=False))
+
+    def _sync(self) -> None:
+        """Report everything up to the granted time and wait for the next step."""
+        if self._closed:
+            raise ChannelClosed()
+        subs, pubs = self._endpoints()
+        nxt = self._next_timer()
+        try:
+            state = self.state_of()
+        except Exception as exc:  # noqa: BLE001 - a controller property that raises
+            state = {"_error": f"{type(exc).__name__}: {exc}"[:300]}
+        report = {"op": "done", "t": self._now_ns, "msgs": list(self._outbox), "subs": subs, "pubs": pubs,
+                  "next_due": nxt.due_ns if nxt is not None else None, "logs": self._log_tap.lines,
+                  "state": state}
+        self._outbox.clear()
+        self._log_tap.lines = []
+        try:
+            send_frame(self._sock, report)
+            step = recv_frame(self._sock)
+        except ChannelError:
+            self._closed = True
+            raise ChannelClosed() from None
+        if not isinstance(step, dict) or step.get("op") != "step":
+            self._closed = True
+            raise ChannelClosed()
+        self._granted_ns = max(self._granted_ns, int(step["t"]))
+        self._deliver(step.get("msgs") or [])
+
+    def _step(self, deadline_ns: int | None) -> bool | None:
+        with self._lock:
+            if self._ready:
+                return super()._step(deadline_ns)
+            timer = self._next_timer()
+            due = timer.due_ns if timer is not None else None
+            want = min(x for x in (due, deadline_ns, 2**62) if x is not None)
+            if want <= self._granted_ns:
+                return super()._step(deadline_ns)
+            self._now_ns = max(self._now_ns, self._granted_ns)
+        self._sync()
+        return True
+
+    def start_background(self, **options: Any) -> None:
+        raise RuntimeError("a node graded over the channel spins in its own thread: use ctx.spin(), "
+                           "not ctx.start()")
+
+    def shutdown(self) -> None:
+        super().shutdown()
+
+
+__all__ = ["MAX_FRAME", "ChannelBackend", "ChannelClosed", "ChannelError", "decode_msg", "encode_msg",
+           "recv_frame", "send_frame"]
