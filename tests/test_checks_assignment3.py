@@ -118,9 +118,19 @@ def _constant_pull(position, goal, k_att, d_star):
 
 
 def _tuples(mod):
-    att, rep = mod.attractive_force, mod.repulsive_force
-    mod.attractive_force = lambda *a, **k: tuple(att(*a, **k))
-    mod.repulsive_force = lambda *a, **k: tuple(rep(*a, **k))
+    """Bug 6 as the lab wrote it: the node adds the forces as tuples (4 numbers; the repulsion is
+    lost). Pieces that merely return tuples are fine: the template's wiring converts them."""
+    def step(self, x, y, yaw):
+        p = self.params
+        points = mod.laser_to_world_points(self.scan, (x, y, yaw), self.sensor_pose)
+        f_att = tuple(mod.attractive_force((x, y), self.goal, p["k_att"], p["d_star"]))
+        f_rep = tuple(mod.repulsive_force((x, y), points, p["k_rep"], p["influence"], p["robot_radius"]))
+        total = f_att + f_rep
+        self.last_forces = {"attractive": f_att, "repulsive": f_rep, "total": total}
+        v, w = mod.force_to_twist(np.asarray(total[:2]), yaw, p["v_max"], p["w_max"], p["k_w"])
+        self._publish(v, w)
+        return v, w
+    _subclass(mod, step=step)
 
 
 def _speed_is_magnitude(force, yaw, v_max, w_max, k_w=1.5):

@@ -154,8 +154,13 @@ def _check(key: str, title: str, bug: int | None):
                 else:
                     root = _root_cause(exc)
                     status, details = ERROR, {"exception": repr(root)}
-                    message = (f"your code raised {type(root).__name__}: {root}. Run the piece by "
-                               "hand on the same input to see where.")
+                    if hasattr(root, "student_type"):  # it ran in the grader's sandbox child
+                        message = (f"your code failed: {root}" if root.student_type in ("Timeout", "Exit", "Ended",
+                                                                                          "BadResult", "ProtocolError")
+                                   else f"your code raised {root}. Run it by hand on the same input to see where.")
+                    else:
+                        message = (f"your code raised {type(root).__name__}: {root}. Run the piece by "
+                                   "hand on the same input to see where.")
             return CheckResult(key, title, bug, status, message, details, time.perf_counter() - t0)
 
         run.__name__ = f"check_{key}"
@@ -167,12 +172,17 @@ def _check(key: str, title: str, bug: int | None):
 
 def load_module(module: Any) -> ModuleType:
     """A module object from a module, a dotted name or a path to a ``.py`` file."""
-    if isinstance(module, ModuleType):
-        return module
+    if isinstance(module, ModuleType) or not isinstance(module, (str, Path)):
+        return module  # a module, or a module-like object (the grader's proxy to a sandboxed child)
     text = str(module)
     if text.endswith(".py") or "/" in text or "\\" in text:
         path = Path(text).resolve()
-        name = f"_practica_checked_{path.stem}_{abs(hash(path)) % 10**8}"
+        # the module's own name (it shows in error messages); a clash with an installed module
+        # of that name gets a suffix
+        name = path.stem
+        existing = sys.modules.get(name)
+        if existing is not None and getattr(existing, "__file__", None) != str(path):
+            name = f"{path.stem}_checked"
         spec = importlib.util.spec_from_file_location(name, path)
         if spec is None or spec.loader is None:
             raise ImportError(f"cannot import {path}")
@@ -187,11 +197,52 @@ def _params(module: ModuleType) -> dict[str, Any]:
     return dict(getattr(module, "PARAMS", {}) or {})
 
 
-def _require_pieces(module: ModuleType) -> None:
-    """Call every pure piece once on a trivial input: NotImplementedError marks the check "todo"."""
-    missing = [p for p in (*PIECES, "create_controller") if not callable(getattr(module, p, None))]
-    if missing:
-        raise _Fail(f"the module does not define {', '.join(missing)} (see docs/controller_contract.md)")
+#: what each pure piece does, in the words of the assignment (for feedback on a missing piece)
+PIECE_WORDS = {
+    "laser_to_world_points": "turning the laser's beams into obstacle points in the world frame",
+    "attractive_force": "the pull toward the goal",
+    "repulsive_force": "the push away from the obstacles",
+    "force_to_twist": "turning the total force into a speed and a turn rate",
+}
+PIECE_SIGNATURES = {
+    "laser_to_world_points": "laser_to_world_points(scan, robot_pose, sensor_pose)",
+    "attractive_force": "attractive_force(position, goal, k_att, d_star)",
+    "repulsive_force": "repulsive_force(position, obstacle_points, k_rep, influence, robot_radius)",
+    "force_to_twist": "force_to_twist(force, yaw, v_max, w_max, k_w)",
+}
+
+
+def _whole_node(module: Any) -> bool:
+    """A node written in the lab's own style (a ``main()``, no ``create_controller``) that the
+    grader can run as it is (only over its sandbox channel: in-process it would take over the
+    notebook's connection)."""
+    return not callable(getattr(module, "create_controller", None)) and bool(getattr(module, "has_main", False))
+
+
+def _require_piece(module: Any, name: str) -> None:
+    """A pure-piece check on a file without that function: a failure that says what it tests."""
+    if not callable(getattr(module, name, None)):
+        node_note = (" Your node itself is still graded by driving it (the node checks, drives and scenarios)."
+                     if _whole_node(module) else "")
+        raise _Fail(f"there is no function {PIECE_SIGNATURES[name]} in your file. This check tests "
+                    f"{PIECE_WORDS[name]} on its own, with inputs chosen to expose one classic bug; write that step "
+                    f"as this separate function (same name and arguments as in the template) to get its points."
+                    + node_note, missing=name)
+
+
+def _require_pieces(module: Any) -> None:
+    """Before a check that runs the node: can it start, and is anything still a TODO?
+
+    A whole-node submission (no pure pieces, a ``main()``) runs as it is. Otherwise each pure
+    piece is called once on a trivial input: NotImplementedError marks the check "todo".
+    """
+    if _whole_node(module):
+        return
+    if not callable(getattr(module, "create_controller", None)):
+        raise _Fail("your file has no create_controller(node, ...) and no main(), so there is no node to run. Keep "
+                    "the template's create_controller, or write a main() that calls practica.connect(), creates "
+                    "the node and spins (see docs/controller_contract.md)")
+    present = [p for p in PIECES if callable(getattr(module, p, None))]
     scan = _scan_from_ranges(np.full(5, 10.0), fov=math.radians(40), range_max=10.0)
     calls = {
         "laser_to_world_points": lambda: module.laser_to_world_points(scan, (0.0, 0.0, 0.0)),
@@ -200,14 +251,39 @@ def _require_pieces(module: ModuleType) -> None:
         "force_to_twist": lambda: module.force_to_twist(np.array([1.0, 0.0]), 0.0, 1.0, 1.0),
     }
     todo = []
-    for name, call in calls.items():
+    for name in present:
         try:
-            call()
+            calls[name]()
         except NotImplementedError:
             todo.append(name)
+        except Exception:  # noqa: BLE001 - a piece that fails is judged by its own check
+            pass
     if todo:
         raise NotImplementedError("this check runs the whole node, which needs "
                                   + ", ".join(todo))
+
+
+def _start_node(module: Any, node: Any, *, params: dict[str, Any] | None = None, **topics: Any) -> Any:
+    """The student's node on ``node``: ``create_controller`` (the contract) or, for a whole-node
+    submission, its own ``main()`` (only over the grader's channel)."""
+    create = getattr(module, "create_controller", None)
+    if callable(create):
+        return create(node, params=params, **topics)
+    if _whole_node(module):
+        return module.start_main(node)
+    raise _Fail("your file has no create_controller(node, ...) and no main(): there is no node to run")
+
+
+def _raise_if_failed(ctrl: Any) -> None:
+    """A node in the grader's sandbox that failed (raised, hung, exited) ends the check with its reason."""
+    check = getattr(ctrl, "raise_if_failed", None)
+    if callable(check) and type(ctrl).__name__ == "RemoteController":
+        check()
+
+
+def _close_node(ctrl: Any) -> None:
+    if type(ctrl).__name__ == "RemoteController":
+        ctrl.close()
 
 
 def _vec(value: Any, what: str) -> np.ndarray:
@@ -268,6 +344,11 @@ def box_segments(cx: float, cy: float, half: float) -> np.ndarray:
     return np.array([(*c[i], *c[(i + 1) % 4]) for i in range(4)], dtype=np.float64)
 
 
+#: where the lab's robot carries its laser (``lab_robot.xml``: 0.5 m ahead of base_link); the harness
+#: casts its scans from there and publishes it on TF, so a node that reads the mount is right
+LASER_MOUNT = (0.5, 0.0, 0.0)
+
+
 class Harness:
     """A bare in-process bus where the check plays the robot and the simulator.
 
@@ -278,9 +359,11 @@ class Harness:
 
     def __init__(self, module: ModuleType, *, pose: Sequence[float] = (0.0, 0.0, 0.0),
                  segments: np.ndarray | None = None, scan_hz: float | None = 10.0,
-                 pose_hz: float | None = 50.0, params: dict[str, Any] | None = None):
+                 pose_hz: float | None = 50.0, params: dict[str, Any] | None = None,
+                 mount: Sequence[float] = LASER_MOUNT):
         import practica
-        from practica.msgs import LaserScan, Odometry, PoseStamped, Twist
+        from practica.msgs import LaserScan, Odometry, PoseStamped, TFMessage, Twist
+        from practica.node.qos import qos_profile_latched
 
         self.ctx = practica.Context("sim")
         self.rig = self.ctx.create_node("check_rig")
@@ -292,14 +375,30 @@ class Harness:
         self._scan_pub = self.rig.create_publisher(LaserScan, "laser1", 10)
         self._goal_pub = self.rig.create_publisher(PoseStamped, "goal_pose", 10)
         self.rig.create_subscription(Twist, "cmd_vel", self._on_cmd, 100)
+        # the laser's mounting pose on TF, as MVSim publishes it (base_link -> laser1)
+        self.mount = tuple(float(v) for v in mount)
+        tf = self._mount_tf()
+        self.rig.create_publisher(TFMessage, "tf_static", qos_profile_latched).publish(tf)
+        tf_pub = self.rig.create_publisher(TFMessage, "tf", 10)
+        self.rig.create_timer(0.1, lambda: tf_pub.publish(self._mount_tf()))
         self._scan_timer = None
         self._pose_timer = None
         try:
-            self.ctrl = module.create_controller(self.node, params=params)
+            self.ctrl = _start_node(module, self.node, params=params)
         except BaseException:
             self.ctx.shutdown()
             raise
         self.set_rates(scan_hz=scan_hz, pose_hz=pose_hz)
+
+    def _mount_tf(self):
+        from practica.msgs import TFMessage, TransformStamped, quaternion_from_yaw
+
+        t = TransformStamped(child_frame_id="laser1")
+        t.header.frame_id = "base_link"
+        t.header.stamp = self.rig.get_clock().now().to_msg()
+        t.transform.translation.x, t.transform.translation.y = self.mount[0], self.mount[1]
+        t.transform.rotation = quaternion_from_yaw(self.mount[2])
+        return TFMessage(transforms=[t])
 
     def _on_cmd(self, msg) -> None:
         self.cmds.append((self.ctx.now(), float(msg.linear.x), float(msg.angular.z)))
@@ -322,8 +421,14 @@ class Harness:
         msg.pose.pose.orientation = quaternion_from_yaw(self.pose[2])
         self._pose_pub.publish(msg)  # twist left at zero: the heading must come from the quaternion
 
+    def sensor_pose_world(self) -> tuple[float, float, float]:
+        """Where the laser is in the world: the robot's pose composed with the mount."""
+        x, y, th = self.pose
+        mx, my, myaw = self.mount
+        return (x + mx * math.cos(th) - my * math.sin(th), y + mx * math.sin(th) + my * math.cos(th), th + myaw)
+
     def scan(self):
-        return _scan_from_ranges(cast_scan(self.pose, self.segments), range_max=10.0, range_min=0.02)
+        return _scan_from_ranges(cast_scan(self.sensor_pose_world(), self.segments), range_max=10.0, range_min=0.02)
 
     def _publish_scan(self) -> None:
         msg = self.scan()
@@ -343,9 +448,11 @@ class Harness:
         """Spin ``seconds`` of simulated time; the commands published meanwhile (t, v, w)."""
         n = len(self.cmds)
         self.ctx.spin_for(seconds)
+        _raise_if_failed(self.ctrl)
         return self.cmds[n:]
 
     def close(self) -> None:
+        _close_node(getattr(self, "ctrl", None))
         self.ctx.shutdown()
 
 
@@ -405,6 +512,7 @@ def _moving(cmds: Sequence[tuple[float, float, float]], eps: float = 1e-3) -> bo
 def check_beam_angles(m: ModuleType) -> tuple[str, dict]:
     """Invalid beams (NaN, inf, below range_min, no-hit = range_max) come before two real returns
     at +30 and +60 deg; their points must come out at those bearings, and only they."""
+    _require_piece(m, "laser_to_world_points")
     ranges = np.full(181, 10.0)  # range_max: "no hit" in MVSim
     ranges[0:30] = np.nan
     ranges[30:60] = np.inf
@@ -431,6 +539,7 @@ def check_beam_angles(m: ModuleType) -> tuple[str, dict]:
 @_check("projection", "Laser points in the world frame: rotate by heading + beam angle", 2)
 def check_projection(m: ModuleType) -> tuple[str, dict]:
     """A rotated robot, then a sensor mounted ahead of the robot's centre."""
+    _require_piece(m, "laser_to_world_points")
     ranges = np.full(181, 10.0)
     ranges[135] = 2.0  # +45 deg
     scan = _scan_from_ranges(ranges)
@@ -467,6 +576,7 @@ def _wall_points(nrays: int) -> np.ndarray:
 @_check("repulsion", "Repulsion: FIRAS per obstacle, unit direction, guarded at d -> 0", 3)
 def check_repulsion(m: ModuleType) -> tuple[str, dict]:
     """Resolution independence, the FIRAS magnitude and direction, d -> 0, and the influence limit."""
+    _require_piece(m, "repulsive_force")
     q = np.zeros(2)
     rep = m.repulsive_force
     # FIRAS magnitude and a unit direction, one point 0.5 m away at 53 deg
@@ -512,6 +622,7 @@ def check_repulsion(m: ModuleType) -> tuple[str, dict]:
 @_check("attraction", "Attraction: quadratic near the goal, conic far away", 5)
 def check_attraction(m: ModuleType) -> tuple[str, dict]:
     """Zero at the goal, linear near it, bounded and continuous beyond d*."""
+    _require_piece(m, "attractive_force")
     att = m.attractive_force
     g = np.array([2.0, 1.0])
     with np.errstate(all="ignore"):
@@ -567,17 +678,21 @@ def check_heading(m: ModuleType) -> tuple[str, dict]:
 
 @_check("force_sum", "Forces add as vectors (repulsion is not dropped)", 6)
 def check_force_sum(m: ModuleType) -> tuple[str, dict]:
-    """numpy (2,) forces; an obstacle beside the path must change the command."""
+    """2-vector forces; an obstacle beside the path, well within any sensible influence distance,
+    must change the node's command (tuples are fine as long as the node adds them as vectors)."""
     _require_pieces(m)
     q = np.zeros(2)
-    for name, value in (("attractive_force", m.attractive_force(q, np.array([3.0, 0.0]), 1.0, 1.0)),
-                        ("repulsive_force", m.repulsive_force(q, np.array([[0.5, 0.5]]), 1.0, 2.0, 0.0))):
-        if not isinstance(value, np.ndarray):
-            raise _Fail(f"{name} returned a {type(value).__name__}, not a numpy array: with tuples, "
-                        "f_att + f_rep concatenates them into 4 numbers and the repulsion is silently lost")
-        _vec(value, name)
-    radius = float(_params(m).get("robot_radius", 0.65))
-    pillar = box_segments(radius + 0.75, 0.45, 0.25)
+    if not _whole_node(m):
+        for name in ("attractive_force", "repulsive_force"):
+            _require_piece(m, name)
+        _vec(m.attractive_force(q, np.array([3.0, 0.0]), 1.0, 1.0), "attractive_force")
+        _vec(m.repulsive_force(q, np.array([[0.5, 0.5]]), 1.0, 2.0, 0.0), "repulsive_force")
+    radius = _robot_radius(m)
+    # a pillar ahead-left whose nearest side is PILLAR_CLEARANCE from the robot's body: inside
+    # the influence distance of any node that avoids obstacles at all (0.5 m is common)
+    half, bearing = 0.25, math.radians(25.0)
+    corner = (radius + PILLAR_CLEARANCE) * np.array([math.cos(bearing), math.sin(bearing)])  # its nearest point
+    pillar = box_segments(float(corner[0]) + half, float(corner[1]) + half, half)
     out = {}
     for label, segs in (("free", None), ("pillar", pillar)):
         with _harness(m, segments=segs) as h:
@@ -598,15 +713,20 @@ def check_force_sum(m: ModuleType) -> tuple[str, dict]:
                 raise _Fail(f"last_forces['total'] = {_fmt(tot)} is not attractive + repulsive = {_fmt(parts)}")
     (v0, w0), (v1, w1) = out["free"], out["pillar"]
     if not (w1 < w0 - 0.05 or v1 < v0 - 0.05):
-        raise _Fail(f"a pillar ahead-left of the robot changed nothing: (v, omega) = ({v0:.2f}, {w0:.2f}) without "
-                    f"it and ({v1:.2f}, {w1:.2f}) with it. The repulsion is not reaching the command (tuples "
-                    "concatenated? repulsion computed but not added?)", free=out["free"], pillar=out["pillar"])
+        raise _Fail(f"a pillar ahead-left of the robot, {PILLAR_CLEARANCE:.1f} m from its side, did not change the "
+                    f"command: (v, omega) = ({v0:.2f}, {w0:.2f}) without it and ({v1:.2f}, {w1:.2f}) with it. The "
+                    "repulsion is not reaching the command: is it added to the attraction as a vector (tuples "
+                    "concatenate), and is the influence distance at least a few tenths of a metre?",
+                    free=out["free"], pillar=out["pillar"])
     return f"pillar ahead-left: omega {w0:.2f} -> {w1:.2f}, v {v0:.2f} -> {v1:.2f}", {"commands": out}
 
 
 @_check("saturation", "Speed from the force's forward part, saturated", 7)
 def check_saturation(m: ModuleType) -> tuple[str, dict]:
     """Limits for huge forces, no forward speed for a backward force, v non-increasing near a wall."""
+    if _whole_node(m) and not callable(getattr(m, "force_to_twist", None)):
+        return _saturation_on_the_node(m)
+    _require_piece(m, "force_to_twist")
     ftt = m.force_to_twist
     for force, yaw in (((1e6, 0.0), 0.0), ((0.0, 1e6), 0.0), ((1e6, 1e6), 2.0), ((-1e6, 3.0), 0.0)):
         v, w = (float(x) for x in ftt(np.array(force), yaw, 0.5, 1.0, 1.5))
@@ -627,7 +747,12 @@ def check_saturation(m: ModuleType) -> tuple[str, dict]:
     except NotImplementedError as exc:
         raise NotImplementedError(f"force_to_twist itself is fine; the rest of this check drives the "
                                   f"node, which needs {str(exc).rsplit('needs ', 1)[-1]}") from None
-    radius = float(_params(m).get("robot_radius", 0.65))
+    return _saturation_on_the_node(m)
+
+
+def _saturation_on_the_node(m: Any) -> tuple[str, dict]:
+    """The node's speed as a wall across its path comes closer: it must never grow, and be low at the end."""
+    radius = _robot_radius(m)
     speeds = []
     for gap in (3.0, 2.0, 1.2, 0.35):
         wall = np.array([[radius + gap, -5.0, radius + gap, 5.0]])
@@ -644,6 +769,19 @@ def check_saturation(m: ModuleType) -> tuple[str, dict]:
         raise _Fail(f"0.35 m from a wall blocking the way the robot still drives at {speeds[-1]:.2f} m/s toward it",
                     speeds=speeds)
     return "limits respected; v = " + ", ".join(f"{s:.2f}" for s in speeds) + " as a wall nears", {"speeds": speeds}
+
+
+#: the clearance of check_force_sum's pillar from the robot's body [m]
+PILLAR_CLEARANCE = 0.3
+
+
+def _robot_radius(m: Any) -> float:
+    """The student's robot radius (it places the checks' obstacles), within what the robot can be."""
+    try:
+        r = float(_params(m).get("robot_radius", 0.65))
+    except (TypeError, ValueError):
+        r = 0.65
+    return min(max(r, 0.3), 0.9) if math.isfinite(r) else 0.65
 
 
 def _rate(cmds: Sequence[tuple[float, float, float]], t0: float, t1: float) -> float:
@@ -697,7 +835,9 @@ def check_timer_control(m: ModuleType) -> tuple[str, dict]:
 
 @_check("goal_handling", "No goal, no motion; goals in a wrong frame refused", 9)
 def check_goal_handling(m: ModuleType) -> tuple[str, dict]:
-    """The robot at (3, 1) with no goal must stay; a base_link goal must be refused or warned about."""
+    """The robot at (3, 1) with no goal must stay. A goal 2 m ahead in ``base_link`` is (5, 1) in
+    the map: transforming it (driving straight ahead), refusing it (staying) or warning about it
+    are all right; following it as the map point (2, 0), behind the robot, is the bug."""
     _require_pieces(m)
     with _harness(m, pose=(3.0, 1.0, 0.0)) as h, _captured_warnings() as warned:
         idle = h.run(1.5)
@@ -710,16 +850,22 @@ def check_goal_handling(m: ModuleType) -> tuple[str, dict]:
         h.send_goal(2.0, 0.0, frame="base_link")
         wrong = h.run(1.0)
         warned_frame = len(warned) > n_warn
-        if _moving(wrong) and not warned_frame:
-            raise _Fail("a goal with frame_id 'base_link' was followed silently as if it were in the map frame: "
-                        "check msg.header.frame_id and refuse (or at least warn about) goals in frames you do not "
-                        "transform")
+        moved = _moving(wrong[3:])
+        v_bl, w_bl = _mean(wrong[3:], 1), _mean(wrong[3:], 2)
+        transformed = moved and v_bl > 0.05 and abs(w_bl) < 0.3
+        if moved and not warned_frame and not transformed:
+            raise _Fail("a goal with frame_id 'base_link' 2 m ahead of the robot (that is (5, 1) in the map) was "
+                        f"followed as if it were the map point (2, 0) behind it (v = {v_bl:.2f}, omega = {w_bl:.2f}): "
+                        "check msg.header.frame_id, and transform the goal into your pose's frame, or refuse "
+                        "(or at least warn about) goals in frames you do not handle", v=v_bl, w=w_bl)
         h.send_goal(6.0, 1.0, frame="map")
         follow = h.run(1.0)[3:]
     if not _moving(follow) or _mean(follow, 1) < 0.05:
         raise _Fail("a goal in 'map' 3 m straight ahead was not followed (the robot did not drive)")
-    how = "warned about" if _moving(wrong) else "refused"
-    return f"still without a goal; a base_link goal {how}; a map goal followed", {"warned": warned_frame}
+    how = ("transformed into the map frame" if transformed and not warned_frame else
+           "warned about" if moved else "refused")
+    return (f"still without a goal; a base_link goal {how}; a map goal followed",
+            {"warned": warned_frame, "transformed": transformed})
 
 
 @_check("arrival", "Arrival within a tight tolerance, latched stop", 10)
@@ -842,7 +988,7 @@ def drive(module: Any, world: Any, goal: Sequence[float], *, timeout: float = 40
         sim = ctx.sim
         vehicle = sim.vehicle()
         node = ctx.create_node("potential_fields_nav")
-        ctrl = module.create_controller(node, params=params)
+        ctrl = _start_node(module, node, params=params)
         rig = ctx.create_node("drive_rig")
         hits: list[bool] = []
         rig.create_subscription(Bool, "collision", lambda msg: hits.append(bool(msg.data)), 50)
@@ -858,6 +1004,7 @@ def drive(module: Any, world: Any, goal: Sequence[float], *, timeout: float = 40
         t0 = ctx.now()
         while ctx.now() - t0 < timeout:
             ctx.spin_for(step)
+            _raise_if_failed(ctrl)
             p = vehicle.pose
             traj.append((ctx.now() - t0, p.x, p.y, p.yaw))
             forces.append(dict(getattr(ctrl, "last_forces", {}) or {}))
@@ -881,6 +1028,7 @@ def drive(module: Any, world: Any, goal: Sequence[float], *, timeout: float = 40
         forces = forces if "forces" in locals() else []
         omegas, clearance = [], math.inf
     finally:
+        _close_node(locals().get("ctrl"))
         ctx.shutdown()
     arr = np.asarray(traj, dtype=float).reshape(-1, 4)
     path = float(np.sum(np.hypot(*np.diff(arr[:, 1:3], axis=0).T))) if len(arr) > 1 else 0.0
@@ -908,6 +1056,49 @@ def _clearance(world: Any, vehicle: Any) -> float:
     return best
 
 
+def _distance_to_obstacles(world: Any, x: float, y: float) -> float:
+    """Distance from the point (x, y) to the nearest wall or block side [m]."""
+    segs = [(w.x0, w.y0, w.x1, w.y1) for w in world.walls]
+    for b in world.blocks:
+        c, s = math.cos(b.pose.yaw), math.sin(b.pose.yaw)
+        pts = [(b.pose.x + c * px - s * py, b.pose.y + s * px + c * py) for px, py in b.footprint]
+        segs += [(*pts[i], *pts[(i + 1) % len(pts)]) for i in range(len(pts))]
+    best = math.inf
+    for x0, y0, x1, y1 in segs:
+        dx, dy = x1 - x0, y1 - y0
+        den = dx * dx + dy * dy or 1e-12
+        t = min(1.0, max(0.0, ((x - x0) * dx + (y - y0) * dy) / den))
+        best = min(best, math.hypot(x - x0 - t * dx, y - y0 - t * dy))
+    return best
+
+
+def _drive_failure(r: DriveResult) -> str:
+    """What went wrong in a drive, from what the robot did (never a guess worded as a fact)."""
+    head = f"{r.outcome}: {r.message} (final distance {r.final_distance:.2f} m)"
+    if r.outcome == "collision":
+        return f"{head}; raise k_rep or the influence distance, or check robot_radius"
+    if r.outcome == "error":
+        return f"{head}; run the node by hand to see the traceback"
+    traj = r.trajectory
+    last = traj[traj[:, 0] >= traj[-1, 0] - 2.0] if len(traj) else traj
+    stopped = len(last) > 1 and float(np.ptp(last[:, 1])) + float(np.ptp(last[:, 2])) < 0.05
+    if r.omega_sign_changes > 40:
+        return (f"{head}; it oscillated ({r.omega_sign_changes} reversals of its turn): a lower k_w or a smoother "
+                "force near obstacles helps")
+    if not stopped:
+        return f"{head}; it was still driving when time ran out: too slow (v_max?) or going round the goal"
+    x, y = (float(traj[-1, 1]), float(traj[-1, 2])) if len(traj) else (0.0, 0.0)
+    free = r.world is None or not hasattr(r.world, "walls") or _distance_to_obstacles(r.world, x, y) > 1.5
+    if r.final_distance <= 1.5 and free:
+        return (f"{head}; it stopped {r.final_distance:.2f} m from the goal with nothing in its way: the run "
+                "asks for 0.3 m, so your arrival threshold (goal_tolerance) is too large")
+    if free:
+        return (f"{head}; it stopped {r.final_distance:.2f} m from the goal with nothing in its way: did the node "
+                "stop publishing commands, or treat the goal as reached?")
+    return (f"{head}; it stopped next to an obstacle, where the pull of the goal and the push of the obstacle "
+            "cancel (a local minimum): look at the run's force arrows")
+
+
 def _drive_check(name: str) -> Callable[[ModuleType], tuple[str, dict]]:
     def body(m: ModuleType) -> tuple[str, dict]:
         _require_pieces(m)
@@ -917,10 +1108,7 @@ def _drive_check(name: str) -> Callable[[ModuleType], tuple[str, dict]]:
                    "min_clearance": r.min_clearance, "final_distance": r.final_distance,
                    "omega_sign_changes": r.omega_sign_changes}
         if r.outcome != "success":
-            hint = {"collision": "raise k_rep or the influence distance, or check robot_radius",
-                    "timeout": "stuck in a local minimum or oscillating? look at the run's force arrows",
-                    "error": "run the node by hand to see the traceback"}.get(r.outcome, "")
-            raise _Fail(f"{r.outcome}: {r.message} (final distance {r.final_distance:.2f} m); {hint}", **details)
+            raise _Fail(_drive_failure(r), **details)
         return (f"reached in {r.time:.1f} s, path {r.path_length:.1f} m, min clearance {r.min_clearance:.2f} m",
                 details)
 

@@ -1,0 +1,504 @@
+"""The student's module as the grader sees it: a proxy to a sandboxed child, never the module itself.
+
+:class:`RemoteModule` looks enough like the student's module for the checks of
+:mod:`practica.checks.assignment3` to run unchanged in the grader's process:
+
+- ``remote.attractive_force(q, goal, k, d)`` sends the function's name and the grader's inputs
+  to the child, which evaluates the student's function and answers plain data; the answer is
+  validated here (kinds, sizes, depth) and rebuilt as numbers, tuples and numpy arrays. The
+  check, in the grader, judges it. A call that does not answer within ``call_timeout`` wall
+  seconds costs that check, and the next call gets a fresh child.
+- ``remote.create_controller(node, ...)`` starts the student's node in a fresh child on the
+  channel backend and connects it to ``node``'s context (the grader's simulator) with a
+  :class:`NodeBridge`; the returned :class:`RemoteController` exposes the controller's public
+  state (``last_forces``, ``last_cmd``, ``goal``, ``reached``) as validated numbers.
+- ``remote.start_main(node)`` does the same for a whole-node submission (the lab's style: a
+  ``main()`` that calls ``practica.connect()`` / ``create_node`` and spins).
+
+Nothing the child sends is executed or trusted beyond plain data.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from practica.backends.channel import ChannelError, decode_msg, encode_msg
+from practica.msgs import REGISTRY, Message
+
+from .sandbox import SUBMISSION_MOUNT, Child, Limits, error_text
+
+#: wall seconds for the child to start (Python, numpy, practica, the student's module)
+STARTUP_BUDGET_S = 30.0
+#: wall seconds one pure-piece call may take
+CALL_BUDGET_S = 10.0
+#: wall seconds the child may take to answer one lockstep step (simulated-time independent)
+STEP_BUDGET_S = 2.0
+#: simulated seconds between lockstep steps
+STEP_S = 0.01
+MAX_ITEMS = 1_000_000
+MAX_DEPTH = 8
+
+
+class StudentCodeError(Exception):
+    """The student's code raised (in the child); ``student_type`` is its exception's name."""
+
+    def __init__(self, text: str, student_type: str = "Exception"):
+        super().__init__(text)
+        self.student_type = student_type
+
+
+class Opaque:
+    """Stands for a value the child could not send as data (an object, a function...)."""
+
+    def __init__(self, what: str):
+        self.what = what
+
+    def __repr__(self) -> str:
+        return f"<{self.what}>"
+
+
+def encode_arg(value: Any) -> Any:
+    """The grader's inputs as plain data for the child (numpy arrays, tuples and messages tagged)."""
+    if isinstance(value, np.ndarray):
+        return {"__nd__": [list(value.shape), value.dtype.kind if value.dtype.kind in "biuf" else "f",
+                           value.astype(float).ravel().tolist()]}
+    if isinstance(value, np.generic):
+        return value.item()
+    if isinstance(value, tuple):
+        return {"__tuple__": [encode_arg(v) for v in value]}
+    if isinstance(value, list):
+        return [encode_arg(v) for v in value]
+    if isinstance(value, dict):
+        return {"__dict__": [[str(k), encode_arg(v)] for k, v in value.items()]}
+    if isinstance(value, Message):
+        return {"__msg__": [value.ros2_type(), value.to_dict()]}
+    return value
+
+
+def decode_value(value: Any, depth: int = 0) -> Any:
+    """A child's answer rebuilt as data, or :class:`ChannelError` when it is not plain data."""
+    if depth > MAX_DEPTH:
+        raise ChannelError("a value nested too deep")
+    if value is None or isinstance(value, (bool, int, float)):
+        return value
+    if isinstance(value, str):
+        if len(value) > 10_000:
+            raise ChannelError("a string too long")
+        return value
+    if isinstance(value, list):
+        if len(value) > MAX_ITEMS:
+            raise ChannelError("a list too long")
+        return [decode_value(v, depth + 1) for v in value]
+    if isinstance(value, dict) and len(value) == 1:
+        (tag, body), = value.items()
+        if tag == "__nd__":
+            if not (isinstance(body, list) and len(body) == 3 and isinstance(body[0], list)
+                    and all(isinstance(n, int) and 0 <= n <= MAX_ITEMS for n in body[0]) and len(body[0]) <= 4
+                    and isinstance(body[2], list) and len(body[2]) <= MAX_ITEMS):
+                raise ChannelError("a malformed array")
+            shape, flat = body[0], body[2]
+            if math.prod(shape) != len(flat) or not all(
+                    isinstance(x, (int, float)) and not isinstance(x, bool) for x in flat):
+                raise ChannelError("an array whose shape and data disagree")
+            return np.asarray(flat, dtype=np.float64).reshape(shape)
+        if tag == "__tuple__" and isinstance(body, list):
+            return tuple(decode_value(v, depth + 1) for v in body[:MAX_ITEMS])
+        if tag == "__dict__" and isinstance(body, list):
+            out = {}
+            for kv in body[:1000]:
+                if not (isinstance(kv, list) and len(kv) == 2 and isinstance(kv[0], str)):
+                    raise ChannelError("a malformed mapping")
+                out[kv[0][:200]] = decode_value(kv[1], depth + 1)
+            return out
+        if tag == "__msg__" and isinstance(body, list) and len(body) == 2:
+            return decode_msg(body[0], body[1], strict=False)
+        if tag == "__repr__" and isinstance(body, str):
+            return Opaque(body[:100])
+    raise ChannelError("an answer that is not plain data")
+
+
+def _raise_student_error(err: Any) -> None:
+    err = err if isinstance(err, dict) else {}
+    nie = err.get("not_implemented")
+    if isinstance(nie, str):
+        raise NotImplementedError(nie[:300])
+    typ = err.get("type") if isinstance(err.get("type"), str) else "Exception"
+    raise StudentCodeError(error_text(err), typ[:100])
+
+
+# ----------------------------------------------------------------------------------- the module
+class RemoteModule:
+    """A student's ``.py`` file, loaded only in sandboxed children (see the module docstring)."""
+
+    def __init__(self, path: str | Path, *, limits: Limits | None = None, isolation: str = "auto",
+                 call_timeout: float = CALL_BUDGET_S, step_timeout: float = STEP_BUDGET_S,
+                 run_timeout: float = 60.0, files: Path | None = None):
+        self.host_path = Path(path).resolve()
+        self.files = Path(files).resolve() if files else self.host_path.parent
+        rel = self.host_path.relative_to(self.files)
+        self.inside_path = f"{SUBMISSION_MOUNT}/{rel.as_posix()}"
+        self.limits = limits or Limits()
+        self.isolation_mode = isolation
+        self.call_timeout, self.step_timeout, self.run_timeout = call_timeout, step_timeout, run_timeout
+        self._child: Child | None = None
+        self.callables: set[str] = set()
+        self.params: dict[str, Any] = {}
+        self.isolation = "none"
+        self.__file__ = str(self.host_path)
+        self.__name__ = self.host_path.stem
+        self._load()
+
+    # --- the pure-piece child -------------------------------------------------------------------
+    def spawn(self) -> tuple[Child, dict[str, Any]]:
+        """A fresh child with the student's module loaded: (child, its load answer)."""
+        child = Child({SUBMISSION_MOUNT: self.files}, limits=self.limits, isolation=self.isolation_mode)
+        self.isolation = child.isolation
+        try:
+            reply = child.request({"op": "load", "path": child.path(self.inside_path)}, STARTUP_BUDGET_S)
+        except ChannelError:
+            time.sleep(0.05)
+            why = child.exit_reason() or f"importing it did not finish within {STARTUP_BUDGET_S:g} s " \
+                                          "(an endless loop or a blocking call at import time?)"
+            child.close()
+            raise ImportError(why) from None
+        if not isinstance(reply, dict) or not reply.get("ok"):
+            child.close()
+            err = reply.get("error") if isinstance(reply, dict) else None
+            raise ImportError(error_text(err if isinstance(err, dict) else {}))
+        return child, reply
+
+    def _load(self) -> None:
+        child, reply = self.spawn()
+        self._child = child
+        names = reply.get("callables")
+        self.callables = {n for n in names if isinstance(n, str)} if isinstance(names, list) else set()
+        try:
+            params = decode_value(reply.get("params"))
+        except ChannelError:
+            params = None
+        self.params = {k: v for k, v in params.items() if isinstance(v, (int, float, str, tuple, list, type(None)))} \
+            if isinstance(params, dict) else {}
+
+    def call(self, name: str, args: tuple[Any, ...], kwargs: dict[str, Any]) -> Any:
+        """``name(*args, **kwargs)`` evaluated by the child; the answer as validated data."""
+        if self._child is None:
+            self._child, _ = self.spawn()
+        child = self._child
+        try:
+            reply = child.request({"op": "call", "name": name, "args": [encode_arg(a) for a in args],
+                                   "kwargs": {k: encode_arg(v) for k, v in kwargs.items()}}, self.call_timeout)
+        except ChannelError:
+            time.sleep(0.05)
+            why = child.exit_reason() or (f"{name}() did not return within {self.call_timeout:g} s (an endless "
+                                          "loop or a blocking call?); it was stopped")
+            child.close()
+            self._child = None
+            raise StudentCodeError(why, "Timeout" if "did not return" in why else "Exit") from None
+        if not isinstance(reply, dict):
+            raise StudentCodeError(f"{name}() answered something that is not a result", "BadResult")
+        if not reply.get("ok"):
+            _raise_student_error(reply.get("error"))
+        try:
+            return decode_value(reply.get("value"))
+        except ChannelError as exc:
+            raise StudentCodeError(f"{name}() returned {exc}", "BadResult") from None
+
+    def __getattr__(self, name: str) -> Any:
+        if name.startswith("__") or name not in self.__dict__.get("callables", ()):
+            if name == "PARAMS" and "params" in self.__dict__:
+                return dict(self.params)
+            raise AttributeError(name)
+        if name == "create_controller":
+            return self.create_controller
+        if name == "main":
+            return self.start_main
+
+        def proxy(*args: Any, **kwargs: Any) -> Any:
+            return self.call(name, args, kwargs)
+
+        proxy.__name__ = name
+        return proxy
+
+    # --- nodes ---------------------------------------------------------------------------------
+    def create_controller(self, node: Any, **kwargs: Any) -> RemoteController:
+        return RemoteController(NodeBridge(self, node, "controller", kwargs))
+
+    def start_main(self, node: Any) -> RemoteController:
+        """Run the student's ``main()`` as the node (whole-node submissions)."""
+        return RemoteController(NodeBridge(self, node, "main", {}))
+
+    @property
+    def has_main(self) -> bool:
+        return "main" in self.callables
+
+    def close(self) -> None:
+        if self._child is not None:
+            self._child.close()
+            self._child = None
+
+    def __enter__(self) -> RemoteModule:
+        return self
+
+    def __exit__(self, *exc: Any) -> None:
+        self.close()
+
+    def __del__(self) -> None:  # pragma: no cover - best effort
+        try:
+            self.close()
+        except Exception:  # noqa: BLE001
+            pass
+
+
+# ----------------------------------------------------------------------------------- the node
+def _is_cmd_topic(topic: str, cmd_topic: str | None) -> bool:
+    base = topic.strip("/")
+    return base == cmd_topic.strip("/") if cmd_topic else base.rsplit("/", 1)[-1] == "cmd_vel"
+
+
+class NodeBridge:
+    """The grader's side of the lockstep channel to a student's node in a sandboxed child.
+
+    Every ``STEP_S`` simulated seconds (a timer in the grader's context) it sends the child the
+    time and the messages the child's subscriptions received, and waits at most ``step_timeout``
+    wall seconds for the child's answer; only ``Twist`` messages on the command topic are
+    published back into the grader's simulator, validated (finite numbers). ``failure`` says,
+    in a student's words, why the node stopped (exception, no answer in time, exit).
+    """
+
+    OUTPUT_TYPE = "geometry_msgs/msg/Twist"
+
+    def __init__(self, module: RemoteModule, node: Any, mode: str, kwargs: dict[str, Any]):
+        from practica.node.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+
+        self._qos = (QoSProfile, DurabilityPolicy, ReliabilityPolicy)
+        self.node, self.mode = node, mode
+        self.cmd_topic = kwargs.get("cmd_topic", "cmd_vel") if mode == "controller" else None
+        self.step_timeout, self.run_timeout = module.step_timeout, module.run_timeout
+        self.failure: str | None = None
+        self.not_implemented: str | None = None
+        self.ended: str | None = None
+        self.state: dict[str, Any] = {}
+        self.rejected: list[str] = []
+        self.wall = 0.0
+        self._inbound: list[list[Any]] = []
+        self._subs: dict[str, Any] = {}
+        self._pubs: dict[str, Any] = {}
+        self._next_due: int | None = None
+        self._granted = 0
+        self._log = logging.getLogger("practica.node")
+        self.child, _ = module.spawn()
+        self.isolation = self.child.isolation
+        self._timer = None
+        try:
+            self.child.send({"op": "node", "mode": mode, "node_name": node.get_name(),
+                             "kwargs": {k: encode_arg(v) for k, v in kwargs.items()}})
+            self._handle(self._receive(STARTUP_BUDGET_S, startup=True))
+        except BaseException:
+            self.close()
+            raise
+        if self.failure is not None and not self.ended:
+            self.close()
+            if self.not_implemented is not None:
+                raise NotImplementedError(self.not_implemented)
+            raise StudentCodeError(self.failure, self._failure_type)
+        self._granted = self.node.context.backend.now_ns()
+        self._timer = node.create_timer(STEP_S, self._tick)
+
+    # --- receiving ------------------------------------------------------------------------------
+    def _receive(self, timeout: float, startup: bool = False) -> Any:
+        t0 = time.monotonic()
+        try:
+            return self.child.recv(timeout)
+        except ChannelError:
+            time.sleep(0.05)
+            why = self.child.exit_reason()
+            t = self.node.context.backend.now_ns() * 1e-9
+            if not why:
+                why = (f"your node did not finish {'starting' if startup else 'its callbacks'} within "
+                       f"{timeout:g} s of wall time (at t = {t:.2f} s of simulated time): an endless loop or a "
+                       "blocking call (time.sleep, input, a busy wait) in a callback? It was stopped")
+            self._fail(why, "Timeout")
+            return None
+        finally:
+            self.wall += time.monotonic() - t0
+
+    def _fail(self, text: str, typ: str = "Exception") -> None:
+        if self.failure is None:
+            self.failure, self._failure_type = text, typ
+        if self._timer is not None:
+            self._timer.cancel()
+        self.child.close()
+
+    def _handle(self, reply: Any) -> None:
+        if reply is None:
+            return
+        if not isinstance(reply, dict):
+            self._fail("your node's process sent something that is not a step answer", "ProtocolError")
+            return
+        op = reply.get("op")
+        if op == "error":
+            err = reply.get("error") if isinstance(reply.get("error"), dict) else {}
+            nie = err.get("not_implemented")
+            if isinstance(nie, str):
+                self.not_implemented = nie[:300] or "not implemented yet"
+            self._fail(error_text(err), str(err.get("type"))[:100])
+            return
+        if op == "ended":
+            why = reply.get("why") if isinstance(reply.get("why"), str) else "it ended"
+            self.ended = why[:200]
+            self._fail(f"your node stopped before the run was over ({self.ended})", "Ended")
+            return
+        if op != "done":
+            self._fail("your node's process broke the step protocol", "ProtocolError")
+            return
+        try:
+            self._take(reply)
+        except (ChannelError, TypeError, ValueError, KeyError) as exc:
+            self._fail(f"your node's process sent malformed data ({exc})", "ProtocolError")
+
+    def _take(self, reply: dict[str, Any]) -> None:
+        nd = reply.get("next_due")
+        self._next_due = int(nd) if isinstance(nd, int) and not isinstance(nd, bool) else None
+        for entry in (reply.get("subs") or [])[:200]:
+            topic, type_name = str(entry[0])[:200], str(entry[1])[:200]
+            if topic not in self._subs and type_name in REGISTRY:
+                self._mirror(topic, type_name)
+        for entry in (reply.get("pubs") or [])[:200]:
+            topic, type_name = str(entry[0])[:200], str(entry[1])[:200]
+            if topic not in self._pubs and type_name == self.OUTPUT_TYPE and _is_cmd_topic(topic, self.cmd_topic):
+                self._pubs[topic] = self.node.create_publisher(REGISTRY[type_name], topic, 10)
+        msgs = reply.get("msgs") or []
+        if not isinstance(msgs, list) or len(msgs) > 1000:
+            raise ChannelError("too many messages in one step")
+        for entry in msgs:
+            topic, type_name, fields = entry
+            pub = self._pubs.get(topic)
+            if pub is None or type_name != self.OUTPUT_TYPE:
+                continue  # the node may publish anything locally; only its commands reach the simulator
+            try:
+                msg = decode_msg(type_name, fields, strict=True, where=topic)
+            except ChannelError as exc:
+                if len(self.rejected) < 20:
+                    self.rejected.append(str(exc))
+                continue
+            pub.publish(msg)
+        for line in (reply.get("logs") or [])[:200]:
+            level, name, text = int(line[0]), str(line[1])[:200], str(line[2])[:500]
+            self._log.getChild("student").log(max(logging.DEBUG, min(level, logging.CRITICAL)), "%s", text,
+                                             extra={"ros_node": name, "ros_time": self.node.context.now()})
+        state = reply.get("state")
+        if isinstance(state, dict):
+            self.state = _validated_state(state)
+
+    def _mirror(self, topic: str, type_name: str) -> None:
+        """Forward what the grader's graph carries on ``topic`` to the child (latched topics too)."""
+        QoSProfile, Durability, Reliability = self._qos
+        backend = self.node.context.backend
+        latched = any(ep.qos is not None and ep.qos.durability == Durability.TRANSIENT_LOCAL
+                      for ep in backend.get_endpoints_info_by_topic(topic, "PUBLISHER"))
+        qos = QoSProfile(depth=50, reliability=Reliability.BEST_EFFORT,
+                         durability=Durability.TRANSIENT_LOCAL if latched else Durability.VOLATILE)
+        inbound = self._inbound
+
+        def forward(msg: Any, _topic: str = topic, _type: str = type_name) -> None:
+            if len(inbound) < 5000:
+                inbound.append([_topic, _type, encode_msg(msg)])
+
+        self._subs[topic] = self.node.create_subscription(REGISTRY[type_name], topic, forward, qos)
+
+    # --- lockstep --------------------------------------------------------------------------------
+    def _tick(self) -> None:
+        if self.failure is not None:
+            return
+        now = self.node.context.backend.now_ns()
+        if not self._inbound and self._next_due is not None and now < self._next_due:
+            return  # nothing for the child to do until its next timer
+        if self.wall > self.run_timeout:
+            self._fail(f"your node used more than {self.run_timeout:g} s of wall time for this run (far too slow "
+                       "per step); it was stopped", "Timeout")
+            return
+        msgs, self._inbound[:] = list(self._inbound), []
+        try:
+            self.child.send({"op": "step", "t": now, "msgs": msgs})
+        except ChannelError:
+            self._fail(self.child.exit_reason() or "your node's process went away", "Exit")
+            return
+        self._handle(self._receive(self.step_timeout))
+
+    def close(self) -> None:
+        if self._timer is not None:
+            self._timer.cancel()
+        self.child.close()
+
+
+def _pair(v: Any) -> tuple[float, float] | None:
+    if isinstance(v, list) and len(v) >= 2 and all(isinstance(x, (int, float)) and not isinstance(x, bool)
+                                                  for x in v[:2]):
+        return (float(v[0]), float(v[1]))
+    return None
+
+
+def _validated_state(state: dict[str, Any]) -> dict[str, Any]:
+    out: dict[str, Any] = {}
+    forces = state.get("last_forces")
+    if isinstance(forces, dict):
+        out["last_forces"] = {}
+        for k in ("attractive", "repulsive", "total"):
+            v = forces.get(k)
+            if isinstance(v, list) and len(v) <= 8 and all(isinstance(x, (int, float)) and not isinstance(x, bool)
+                                                           for x in v):
+                out["last_forces"][k] = tuple(float(x) for x in v)
+    for k in ("last_cmd", "goal"):
+        out[k] = _pair(state.get(k))
+    r = state.get("reached")
+    out["reached"] = r if isinstance(r, bool) else None
+    return out
+
+
+class RemoteController:
+    """What the checks and views read from a student's controller running in a child."""
+
+    def __init__(self, bridge: NodeBridge):
+        self.bridge = bridge
+
+    @property
+    def last_forces(self) -> dict[str, tuple[float, ...]]:
+        return dict(self.bridge.state.get("last_forces") or {})
+
+    @property
+    def last_cmd(self) -> tuple[float, float] | None:
+        return self.bridge.state.get("last_cmd")
+
+    @property
+    def goal(self) -> tuple[float, float] | None:
+        return self.bridge.state.get("goal")
+
+    @property
+    def reached(self) -> bool | None:
+        return self.bridge.state.get("reached")
+
+    @property
+    def failure(self) -> str | None:
+        return self.bridge.failure
+
+    def raise_if_failed(self) -> None:
+        """The node's failure as the exception the checks report (NotImplementedError -> todo)."""
+        b = self.bridge
+        if b.failure is None:
+            return
+        if b.not_implemented is not None:
+            raise NotImplementedError(b.not_implemented)
+        raise StudentCodeError(b.failure, getattr(b, "_failure_type", "Exception"))
+
+    def close(self) -> None:
+        self.bridge.close()
+
+
+__all__ = ["NodeBridge", "Opaque", "RemoteController", "RemoteModule", "StudentCodeError", "decode_value",
+           "encode_arg"]
