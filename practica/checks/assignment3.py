@@ -154,7 +154,12 @@ def _check(key: str, title: str, bug: int | None):
                 else:
                     root = _root_cause(exc)
                     status, details = ERROR, {"exception": repr(root)}
-                    if hasattr(root, "student_type"):  # it ran in the grader's sandbox child
+                    if type(module).__name__ == "RemoteModule" and not hasattr(root, "student_type"):
+                        # the student's code runs in the grader's child: this one is the grader's own
+                        message = (f"the grader could not run this check ({type(root).__name__}: {root}); this "
+                                   "is not your code's fault: tell your instructor")
+                        details["grader_error"] = True
+                    elif hasattr(root, "student_type"):  # it ran in the grader's sandbox child
                         message = (f"your code failed: {root}" if root.student_type in ("Timeout", "Exit", "Ended",
                                                                                           "BadResult", "ProtocolError")
                                    else f"your code raised {root}. Run it by hand on the same input to see where.")
@@ -972,10 +977,12 @@ class DriveResult:
 
 def drive(module: Any, world: Any, goal: Sequence[float], *, timeout: float = 40.0,
           tolerance: float = 0.3, params: dict[str, Any] | None = None, seed: int = 0,
-          on_step: Callable[[Any, Any, float], None] | None = None, step: float = 0.1) -> DriveResult:
+          on_step: Callable[[Any, Any, float], None] | None = None, step: float = 0.1,
+          settle: bool = True) -> DriveResult:
     """Run ``module``'s controller on ``world`` (a WorldSpec or bundled world name) toward ``goal``.
 
-    Success: within ``tolerance`` of the goal with no collision. Collision ends the run. Every
+    Success: within ``tolerance`` of the goal (and, with ``settle``, nearly stopped there) with no
+    collision. Collision ends the run. Every
     ``step`` simulated seconds the pose and the controller's ``last_forces`` are recorded and
     ``on_step(ctx, controller, t)`` is called (live views hook in there).
     """
@@ -1015,7 +1022,7 @@ def drive(module: Any, world: Any, goal: Sequence[float], *, timeout: float = 40
             if any(hits):
                 outcome, text = "collision", f"touched an obstacle at ({p.x:.2f}, {p.y:.2f})"
                 break
-            if math.hypot(p.x - goal[0], p.y - goal[1]) < tolerance and abs(vehicle.twist[0]) < 0.05:
+            if math.hypot(p.x - goal[0], p.y - goal[1]) < tolerance and (not settle or abs(vehicle.twist[0]) < 0.05):
                 outcome, text = "success", f"reached the goal in {ctx.now() - t0:.1f} s"
                 break
     except Exception as exc:  # noqa: BLE001 - the student's code
@@ -1079,24 +1086,31 @@ def _drive_failure(r: DriveResult) -> str:
         return f"{head}; raise k_rep or the influence distance, or check robot_radius"
     if r.outcome == "error":
         return f"{head}; run the node by hand to see the traceback"
+    return f"{head}; {why_not_there(r, tolerance=0.3)}"
+
+
+def why_not_there(r: Any, *, tolerance: float) -> str:
+    """Why a run that timed out did not reach the goal, judged from its trajectory and the world
+    (``r``: a :class:`DriveResult`-like object with trajectory, world, final_distance and
+    omega_sign_changes)."""
     traj = r.trajectory
     last = traj[traj[:, 0] >= traj[-1, 0] - 2.0] if len(traj) else traj
     stopped = len(last) > 1 and float(np.ptp(last[:, 1])) + float(np.ptp(last[:, 2])) < 0.05
     if r.omega_sign_changes > 40:
-        return (f"{head}; it oscillated ({r.omega_sign_changes} reversals of its turn): a lower k_w or a smoother "
+        return (f"it oscillated ({r.omega_sign_changes} reversals of its turn): a lower k_w or a smoother "
                 "force near obstacles helps")
     if not stopped:
-        return f"{head}; it was still driving when time ran out: too slow (v_max?) or going round the goal"
+        return "it was still driving when time ran out: too slow (v_max?) or going round the goal"
     x, y = (float(traj[-1, 1]), float(traj[-1, 2])) if len(traj) else (0.0, 0.0)
     free = r.world is None or not hasattr(r.world, "walls") or _distance_to_obstacles(r.world, x, y) > 1.5
     if r.final_distance <= 1.5 and free:
-        return (f"{head}; it stopped {r.final_distance:.2f} m from the goal with nothing in its way: the run "
-                "asks for 0.3 m, so your arrival threshold (goal_tolerance) is too large")
+        return (f"it stopped {r.final_distance:.2f} m from the goal with nothing in its way: the run asks for "
+                f"{tolerance:g} m, so your arrival threshold (goal_tolerance) is too large")
     if free:
-        return (f"{head}; it stopped {r.final_distance:.2f} m from the goal with nothing in its way: did the node "
-                "stop publishing commands, or treat the goal as reached?")
-    return (f"{head}; it stopped next to an obstacle, where the pull of the goal and the push of the obstacle "
-            "cancel (a local minimum): look at the run's force arrows")
+        return (f"it stopped {r.final_distance:.2f} m from the goal with nothing in its way: did the node stop "
+                "publishing commands, or treat the goal as reached?")
+    return ("it stopped next to an obstacle, where the pull of the goal and the push of the obstacle cancel "
+            "(a local minimum): look at the run's force arrows")
 
 
 def _drive_check(name: str) -> Callable[[ModuleType], tuple[str, dict]]:

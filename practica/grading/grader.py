@@ -12,10 +12,16 @@ What is graded, and how (the numbers are in ``rubric.yaml``):
   (``practica.nav.runner``) and on any hidden scenarios in ``--scenarios DIR``. Scenarios the
   textbook method cannot solve (U-trap, narrow passages) are bonus points beyond the maximum.
 
-All student code runs in :mod:`practica.grading.sandbox` child processes: the checks in one child
-(and, only if that child dies or hangs, again one check per child to find the culprit), each
-scenario in its own child. So an infinite loop, a crash or ``sys.exit`` costs that item's points
-and says why, and never the grade.
+Who computes the verdict: this process, always. Student code runs only in sandboxed children
+(:mod:`.sandbox`: bubblewrap when installed, hard limits always) and is reached through
+:class:`~.remote.RemoteModule`: the checks run here and call the student's pure functions by
+name on inputs chosen here (the child answers plain data, validated here), and the student's node
+runs in a child connected in lockstep to a simulator that runs here (:class:`~.remote.NodeBridge`):
+clock, collisions, metrics, points and feedback never leave the grader. So a submission that
+patches practica, forges results, exits or hangs changes nothing but its own items, and an
+endless loop in a callback costs seconds (a per-step wall budget), not the grade.
+
+Assignments 1 and 2 are data (a YAML table, a Markdown file), read here with safe parsers.
 """
 
 from __future__ import annotations
@@ -30,12 +36,8 @@ from pathlib import Path
 from typing import Any
 
 from .rubric import DEFAULT_RUBRIC, load_rubric
-from .sandbox import SandboxResult, run_in_sandbox
 
-TASKS = "practica.grading.tasks"
 ASSIGNMENTS = ("assignment1", "assignment2", "assignment3")
-#: wall seconds per check when the checks are re-run one by one to isolate a hang or a crash
-ISOLATED_CHECK_TIMEOUT = 20.0
 
 
 class GradeError(ValueError):
@@ -66,6 +68,9 @@ class GradeReport:
     practica_version: str
     manifest: dict[str, Any] | None = None
     warnings: list[str] = field(default_factory=list)
+    #: how student code was isolated: "bwrap" (bubblewrap namespaces + hard limits), "none" (hard
+    #: limits only: no bwrap here), or "n/a" (no student code was run)
+    isolation: str = "n/a"
 
     @property
     def total(self) -> float:
@@ -90,11 +95,11 @@ class GradeReport:
         return _finite({"source": self.source, "practica_version": self.practica_version, "rubric": self.rubric,
                         "total": self.total, "max_total": self.max_total, "assignments": self.subtotals(),
                         "items": [asdict(i) for i in self.items], "manifest": self.manifest,
-                        "warnings": self.warnings})
+                        "warnings": self.warnings, "isolation": self.isolation})
 
     def to_table(self, width: int = 100) -> str:
         """A plain-text table: one row per item, the feedback wrapped under it."""
-        lines = [f"practica grade: {self.source}"]
+        lines = [f"practica grade: {self.source}", f"isolation: {self.isolation}"]
         lines += [f"warning: {w}" for w in self.warnings]
         for assignment in ASSIGNMENTS:
             items = self.items_of(assignment)
@@ -139,19 +144,8 @@ def find_assignments_root(path: Path) -> Path:
     return path
 
 
-class _Sandbox:
-    """The sandbox with the rubric's limits (the grader's only way to run student code)."""
-
-    def __init__(self, timeout: float, memory_mb: int | None, cwd: Path):
-        self.timeout, self.memory_mb, self.cwd = timeout, memory_mb, cwd
-
-    def __call__(self, task: str, *args: Any, timeout: float | None = None) -> SandboxResult:
-        return run_in_sandbox(f"{TASKS}:{task}", *args, timeout=timeout or self.timeout,
-                              memory_mb=self.memory_mb, cwd=self.cwd)
-
-
 # --------------------------------------------------------------------------------- Assignment 1
-def grade_assignment1(root: Path, rubric: dict[str, Any], sandbox: _Sandbox) -> list[Item]:
+def grade_assignment1(root: Path, rubric: dict[str, Any]) -> list[Item]:
     r = rubric["assignment1"]
     pts = float(r["points"])
     answers = root / r["answers"]
@@ -160,11 +154,13 @@ def grade_assignment1(root: Path, rubric: dict[str, Any], sandbox: _Sandbox) -> 
         return [Item("a1.topics", "assignment1", title, 0.0, pts, "missing",
                      f"{r['answers']} not found: fill in the topic table in notebooks/01 (or the YAML file) "
                      "and save it there")]
-    res = sandbox("a1_check", str(answers), r["world"], list(r.get("ignore_nodes") or []))
-    if not res.ok:
+    from .tasks import a1_check
+
+    try:  # the answers are data (safe YAML), checked here against the simulator's own graph
+        v = a1_check(str(answers), r["world"], list(r.get("ignore_nodes") or []))
+    except Exception as exc:  # noqa: BLE001 - a file that cannot be read or parsed
         return [Item("a1.topics", "assignment1", title, 0.0, pts, "error",
-                     f"could not check {r['answers']}: {res.error}")]
-    v = res.value
+                     f"could not check {r['answers']}: {type(exc).__name__}: {exc}")]
     extra = sum(1 for p in v["problems"] if p["kind"] == "extra_topic")
     earned = max(0.0, pts * float(v["score"]) - float(r["extra_topic_penalty"]) * extra)
     earned = round(earned, 2)
@@ -237,44 +233,52 @@ def grade_assignment2(root: Path, rubric: dict[str, Any]) -> list[Item]:
 
 
 # --------------------------------------------------------------------------------- Assignment 3
-def _check_item(c: dict[str, Any], pts: float) -> Item:
-    status = {"pass": "pass", "fail": "fail", "todo": "todo", "error": "error"}.get(c["status"], "error")
-    bug = f" (bug {c['bug']})" if c.get("bug") else ""
-    return Item(f"a3.check.{c['key']}", "assignment3", f"{c['title']}{bug}", pts if status == "pass" else 0.0, pts,
-                status, c["message"], details=c.get("details") or {})
+def _check_keys() -> list[str]:
+    from practica.checks import assignment3 as a3
+
+    return [fn.__name__.removeprefix("check_") for fn in (*a3.BUG_CHECKS.values(), *a3.DRIVE_CHECKS)]
 
 
-def grade_checks(module: Path, rubric: dict[str, Any], sandbox: _Sandbox,
-                 progress: Callable[[str], None]) -> list[Item]:
-    from . import tasks
+def _check_fns() -> dict[str, Callable[[Any], Any]]:
+    from practica.checks import assignment3 as a3
 
+    return {fn.__name__.removeprefix("check_"): fn for fn in (*a3.BUG_CHECKS.values(), *a3.DRIVE_CHECKS)}
+
+
+def _check_points(rubric: dict[str, Any]) -> dict[str, float]:
     r = rubric["assignment3"]["checks"]
-    keys = tasks.a3_check_keys()
-    pts = {k: float((r.get("points") or {}).get(k, r["points_each"])) for k in keys}
-    titles = _check_titles()
-    progress(f"assignment 3: {len(keys)} checks")
-    res = sandbox("a3_checks", str(module))
-    if res.ok:
-        return [_check_item(c, pts[c["key"]]) for c in res.value]
-    if res.kind == "exception" and _import_failed(res):
-        msg = f"your module could not be imported: {res.error}"
-        return [Item(f"a3.check.{k}", "assignment3", titles.get(k, k), 0.0, pts[k], "error", msg) for k in keys]
-    # something killed the batch: run each check on its own to find which one(s)
+    return {k: float((r.get("points") or {}).get(k, r["points_each"])) for k in _check_keys()}
+
+
+def _check_item(c: Any, pts: float) -> Item:
+    status = {"pass": "pass", "fail": "fail", "todo": "todo", "error": "error"}.get(c.status, "error")
+    bug = f" (bug {c.bug})" if c.bug else ""
+    return Item(f"a3.check.{c.key}", "assignment3", f"{c.title}{bug}", pts if status == "pass" else 0.0, pts,
+                status, c.message, details=_finite(_plain(c.details or {})))
+
+
+def _plain(value: Any) -> Any:
+    """JSON-safe copy of check details (numpy scalars and arrays to numbers and lists)."""
+    if isinstance(value, dict):
+        return {str(k): _plain(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_plain(v) for v in value]
+    if hasattr(value, "tolist"):
+        return _plain(value.tolist())
+    if value is None or isinstance(value, (str, int, float, bool)):
+        return value
+    return repr(value)
+
+
+def grade_checks(module: Any, rubric: dict[str, Any], progress: Callable[[str], None]) -> list[Item]:
+    """Every behavioural check, run here on the proxy of the student's module."""
+    pts = _check_points(rubric)
+    fns = _check_fns()
     items = []
-    for k in keys:
-        progress(f"assignment 3: check {k} (isolated)")
-        one = sandbox("a3_checks", str(module), [k], timeout=min(sandbox.timeout, ISOLATED_CHECK_TIMEOUT))
-        if one.ok:
-            items.append(_check_item(one.value[0], pts[k]))
-        else:
-            items.append(Item(f"a3.check.{k}", "assignment3", titles.get(k, k), 0.0, pts[k],
-                              "error", f"this check could not finish: {one.error}"))
+    for k in _check_keys():
+        progress(f"assignment 3: check {k}")
+        items.append(_check_item(fns[k](module), pts[k]))
     return items
-
-
-def _import_failed(res: SandboxResult) -> bool:
-    """The batch failed while importing the student's module (every check would fail alike)."""
-    return "load_module" in res.traceback or "exec_module" in res.traceback
 
 
 def _check_titles() -> dict[str, str]:
@@ -287,6 +291,37 @@ def _check_titles() -> dict[str, str]:
         key = fn.__name__.removeprefix("check_")
         out[key] = f"Check {key}"
     return out
+
+
+def run_scenario_remote(module: Any, path: Path) -> dict[str, Any]:
+    """One scenario with the simulator, clock and metrics here and the student's node in its child."""
+    from practica.checks import assignment3 as a3
+    from practica.nav.runner import scenario_world
+    from practica.nav.scenario import load_scenario
+
+    from .tasks import _obstacle_near
+
+    scenario = load_scenario(path)
+    world = scenario_world(scenario)
+    try:
+        r = a3.drive(module, world, scenario.goal, timeout=scenario.timeout, tolerance=scenario.tolerance,
+                     seed=scenario.seed or 0, settle=False)
+    except NotImplementedError as exc:
+        return {"outcome": "error", "message": f"not implemented yet ({exc})", "time": 0.0}
+    straight = scenario.straight_line
+    out: dict[str, Any] = {"outcome": r.outcome, "time": r.time, "path_length": r.path_length,
+                           "straight_line": straight,
+                           "path_ratio": r.path_length / straight if straight > 0 else None,
+                           "min_clearance": r.min_clearance, "final_distance": r.final_distance,
+                           "omega_sign_changes": r.omega_sign_changes, "message": r.message,
+                           "description": scenario.description}
+    if r.outcome == "timeout":
+        out["why"] = a3.why_not_there(r, tolerance=scenario.tolerance)
+    traj = r.trajectory
+    if r.outcome == "collision" and len(traj):
+        label, px, py = _obstacle_near(world, float(traj[-1, 1]), float(traj[-1, 2]))
+        out["hit"] = {"label": label, "point": [px, py]}
+    return _finite(out)
 
 
 def _scenario_feedback(v: dict[str, Any], points: float, r: dict[str, Any]) -> tuple[float, str, str]:
@@ -318,15 +353,14 @@ def _scenario_feedback(v: dict[str, Any], points: float, r: dict[str, Any]) -> t
         final = v.get("final_distance") or 0.0
         progress = max(0.0, 1.0 - final / straight) if straight > 0 else 0.0
         earned = points * float(r["timeout_progress_credit"]) * progress
-        why = (f"it oscillated ({osc} omega sign changes): damping or stall detection would help" if osc > limit
-               else "it stalled: a local minimum (attraction and repulsion cancel); detect the stall and escape")
+        why = v.get("why") or "it did not get there"
         return earned, "fail", (
             f"did not reach the goal within {t:.0f} s: ended {final:.1f} m short, after covering "
             f"{100 * progress:.0f}% of the distance; {why}")
-    return 0.0, "error", f"your controller failed: {v.get('message') or 'an error (no message)'}"
+    return 0.0, "error", f"your node failed: {v.get('message') or 'an error (no message)'}"
 
 
-def grade_scenarios(module: Path, rubric: dict[str, Any], sandbox: _Sandbox, hidden_dir: Path | None,
+def grade_scenarios(module: Any, rubric: dict[str, Any], hidden_dir: Path | None,
                     progress: Callable[[str], None], warnings: list[str], skip: bool = False) -> list[Item]:
     """One item per scenario; ``skip`` (nothing implemented yet) scores them without running."""
     from practica.nav.scenario import ScenarioError, bundled_scenarios, load_scenario
@@ -361,33 +395,83 @@ def grade_scenarios(module: Path, rubric: dict[str, Any], sandbox: _Sandbox, hid
                               bonus_points=full if is_bonus else 0.0))
             continue
         progress(f"assignment 3: scenario {label}")
-        res = sandbox("a3_scenario", str(module), str(path))
-        if not res.ok:
-            earned, status, fb = 0.0, "error", f"the run could not finish: {res.error}"
-            details: dict[str, Any] = {"sandbox": res.kind}
+        try:
+            value = run_scenario_remote(module, path)
+        except Exception as exc:  # noqa: BLE001 - the grader's own side failed on this scenario
+            earned, status = 0.0, "error"
+            fb = f"the grader could not run this scenario ({type(exc).__name__}: {exc}); tell your instructor"
+            details: dict[str, Any] = {"grader_error": True}
         else:
-            earned, status, fb = _scenario_feedback(res.value, full, r)
-            details = {k: res.value.get(k) for k in ("outcome", "time", "path_length", "path_ratio", "min_clearance",
-                                                     "final_distance", "omega_sign_changes", "hit")}
+            earned, status, fb = _scenario_feedback(value, full, r)
+            details = {k: value.get(k) for k in ("outcome", "time", "path_length", "path_ratio", "min_clearance",
+                                                 "final_distance", "omega_sign_changes", "hit")}
         earned = round(earned, 2)
         items.append(Item(item_id, "assignment3", title, earned, 0.0 if is_bonus else full, status, fb,
                           bonus_points=full if is_bonus else 0.0, details=details))
     return items
 
 
-def grade_assignment3(root: Path, rubric: dict[str, Any], sandbox: _Sandbox, hidden_dir: Path | None,
-                      progress: Callable[[str], None], warnings: list[str]) -> list[Item]:
-    module = root / rubric["assignment3"]["module"]
-    if not module.is_file():
+def _stage(folder: Path, dest: Path, max_bytes: int = 50 * 1024 * 1024) -> Path:
+    """A copy of the student's assignment folder that the sandbox may read (and nothing else)."""
+    import os
+    import stat
+
+    dest.mkdir(parents=True, exist_ok=True)
+    total = 0
+    for src in sorted(folder.rglob("*")):
+        rel = src.relative_to(folder)
+        if "__pycache__" in rel.parts or src.is_symlink():
+            continue  # a symlink could point at the instructor's files
+        target = dest / rel
+        if src.is_dir():
+            target.mkdir(parents=True, exist_ok=True)
+        elif src.is_file():
+            total += src.stat().st_size
+            if total > max_bytes:
+                break
+            target.parent.mkdir(parents=True, exist_ok=True)
+            shutil.copyfile(src, target)
+    for p in [dest, *dest.rglob("*")]:
+        mode = stat.S_IRUSR | stat.S_IWUSR | stat.S_IRGRP | stat.S_IROTH
+        if p.is_dir():
+            mode |= stat.S_IXUSR | stat.S_IXGRP | stat.S_IXOTH
+        os.chmod(p, mode)
+    for p in [dest, *dest.parents]:  # the sandbox user (nobody) must reach it
+        if p == Path(tempfile.gettempdir()) or p == Path("/"):
+            break
+        os.chmod(p, p.stat().st_mode | stat.S_IXOTH)
+    return dest
+
+
+def grade_assignment3(root: Path, rubric: dict[str, Any], hidden_dir: Path | None,
+                      progress: Callable[[str], None], warnings: list[str], *, isolation: str = "auto",
+                      limits: Any = None, timeouts: dict[str, float] | None = None,
+                      used: list[str] | None = None) -> list[Item]:
+    from .remote import RemoteModule
+
+    rel = Path(rubric["assignment3"]["module"])
+    module_path = root / rel
+    if not module_path.is_file():
         return [Item("a3.module", "assignment3", "Potential fields node", 0.0, _a3_max(rubric, hidden_dir), "missing",
                      f"{rubric['assignment3']['module']} not found: keep your node at that path")]
-    progress("assignment 3: importing your module")
-    probe = sandbox("a3_import", str(module))
-    if not probe.ok:  # every item would fail the same way: say it once per item, run nothing else
-        return _all_failed(rubric, hidden_dir, f"your module could not be imported: {probe.error}")
-    checks = grade_checks(module, rubric, sandbox, progress)
-    scenarios = grade_scenarios(module, rubric, sandbox, hidden_dir, progress, warnings,
-                                skip=all(c.status == "todo" for c in checks))
+    progress("assignment 3: importing your module (in the sandbox)")
+    t = timeouts or {}
+    with tempfile.TemporaryDirectory(prefix="practica-stage-") as tmp:
+        stage = _stage(module_path.parent, Path(tmp) / "files")
+        try:
+            module = RemoteModule(stage / rel.name, files=stage, limits=limits, isolation=isolation,
+                                  call_timeout=t.get("call", 10.0), step_timeout=t.get("step", 2.0),
+                                  run_timeout=t.get("run", 60.0))
+        except ImportError as exc:
+            return _all_failed(rubric, hidden_dir, f"your module could not be imported: {exc}")
+        if used is not None:
+            used.append(module.isolation)
+        try:
+            checks = grade_checks(module, rubric, progress)
+            scenarios = grade_scenarios(module, rubric, hidden_dir, progress, warnings,
+                                        skip=all(c.status == "todo" for c in checks))
+        finally:
+            module.close()
     return checks + scenarios
 
 
@@ -395,13 +479,11 @@ def _all_failed(rubric: dict[str, Any], hidden_dir: Path | None, feedback: str) 
     """Every A3 item at 0 points with the same feedback (the module cannot even be imported)."""
     from practica.nav.scenario import bundled_scenarios
 
-    from . import tasks
-
     c, s = rubric["assignment3"]["checks"], rubric["assignment3"]["scenarios"]
     titles = _check_titles()
     items = [Item(f"a3.check.{k}", "assignment3", titles.get(k, k), 0.0,
                   float((c.get("points") or {}).get(k, c["points_each"])), "error", feedback)
-             for k in tasks.a3_check_keys()]
+             for k in _check_keys()]
     graded = set(s.get("graded") or [])
     for p in bundled_scenarios():
         bonus = p.stem not in graded
@@ -417,11 +499,8 @@ def _all_failed(rubric: dict[str, Any], hidden_dir: Path | None, feedback: str) 
 def _a3_max(rubric: dict[str, Any], hidden_dir: Path | None) -> float:
     from practica.nav.scenario import bundled_scenarios
 
-    from . import tasks
-
-    c = rubric["assignment3"]["checks"]
     s = rubric["assignment3"]["scenarios"]
-    checks = sum(float((c.get("points") or {}).get(k, c["points_each"])) for k in tasks.a3_check_keys())
+    checks = sum(_check_points(rubric).values())
     suite = {p.stem for p in bundled_scenarios()}
     graded = len([n for n in s.get("graded") or [] if n in suite])
     hidden = len(list(hidden_dir.glob("*.y*ml"))) if hidden_dir else 0
@@ -431,16 +510,26 @@ def _a3_max(rubric: dict[str, Any], hidden_dir: Path | None) -> float:
 # --------------------------------------------------------------------------------- entry point
 def grade(path: str | Path, *, rubric: str | Path | None = None, scenarios: str | Path | None = None,
           timeout: float | None = None, progress: Callable[[str], None] | None = None,
-          verify: bool = True) -> GradeReport:
-    """Grade an ``assignments/`` folder (or a repository containing one, or a submission zip)."""
+          verify: bool = True, require_isolation: bool = False) -> GradeReport:
+    """Grade an ``assignments/`` folder (or a repository containing one, or a submission zip).
+
+    ``require_isolation``: refuse (:class:`GradeError`) unless student code can run under
+    bubblewrap; otherwise a machine without it grades with hard limits only and the report says
+    ``isolation: none``.
+    """
     import practica
 
+    from .sandbox import Limits, isolation_available
     from .submission import SubmissionError, extract_submission
 
     path = Path(path)
     progress = progress or (lambda _msg: None)
     rub = load_rubric(rubric)
     sb = rub["sandbox"]
+    if require_isolation and not isolation_available():
+        raise GradeError("--require-isolation: bubblewrap (bwrap) is not installed or cannot create namespaces "
+                         "here, so student code cannot be isolated. Install it (sudo apt-get install bubblewrap) "
+                         "or grade without --require-isolation")
     hidden_dir = Path(scenarios) if scenarios else None
     if hidden_dir is not None and not hidden_dir.is_dir():
         raise GradeError(f"--scenarios {hidden_dir}: not a folder")
@@ -462,18 +551,30 @@ def grade(path: str | Path, *, rubric: str | Path | None = None, scenarios: str 
             root = find_assignments_root(path.resolve())
         else:
             raise GradeError(f"{path}: not a folder nor a .zip made by `practica submit`")
-        sandbox = _Sandbox(float(timeout or sb["timeout"]), sb.get("memory_mb"), root)
+        run_s = float(timeout or sb["timeout"])
+        limits = Limits(memory_mb=sb.get("memory_mb"), cpu_s=int(sb.get("cpu_seconds", 300)),
+                        nproc=int(sb.get("processes", 64)), fsize_mb=int(sb.get("file_size_mb", 64)))
+        timeouts = {"run": run_s, "step": float(sb.get("step_timeout", 2.0)),
+                    "call": float(sb.get("call_timeout", 10.0))}
         items: list[Item] = []
         progress("assignment 1")
-        items += grade_assignment1(root, rub, sandbox)
+        items += grade_assignment1(root, rub)
         progress("assignment 2")
         items += grade_assignment2(root, rub)
-        items += grade_assignment3(root, rub, sandbox, hidden_dir, progress, warnings)
+        used: list[str] = []
+        items += grade_assignment3(root, rub, hidden_dir, progress, warnings,
+                                   isolation="bwrap" if require_isolation else "auto", limits=limits,
+                                   timeouts=timeouts, used=used)
+        isolation = used[0] if used else "n/a"
+        if isolation == "none":
+            warnings.append("isolation: none (bubblewrap is not available here): student code ran with hard "
+                            "resource limits but could read and write what this user can")
         return GradeReport(source=str(path), items=items, rubric=str(rubric or DEFAULT_RUBRIC),
-                           practica_version=practica.__version__, manifest=manifest, warnings=warnings)
+                           practica_version=practica.__version__, manifest=manifest, warnings=warnings,
+                           isolation=isolation)
     finally:
         if tmp is not None:
             shutil.rmtree(tmp, ignore_errors=True)
 
 
-__all__ = ["GradeError", "GradeReport", "Item", "find_assignments_root", "grade"]
+__all__ = ["GradeError", "GradeReport", "Item", "find_assignments_root", "grade", "run_scenario_remote"]

@@ -400,7 +400,7 @@ class NodeBridge:
         """Forward what the grader's graph carries on ``topic`` to the child (latched topics too)."""
         QoSProfile, Durability, Reliability = self._qos
         backend = self.node.context.backend
-        latched = any(ep.qos is not None and ep.qos.durability == Durability.TRANSIENT_LOCAL
+        latched = any(ep.qos_profile is not None and ep.qos_profile.durability == Durability.TRANSIENT_LOCAL
                       for ep in backend.get_endpoints_info_by_topic(topic, "PUBLISHER"))
         qos = QoSProfile(depth=50, reliability=Reliability.BEST_EFFORT,
                          durability=Durability.TRANSIENT_LOCAL if latched else Durability.VOLATILE)

@@ -44,6 +44,11 @@ assignment3:
     oscillation_penalty: 0.34 # fraction of the scenario's points an oscillating success loses
     timeout_progress_credit: 0.0  # fraction of the points x the distance covered, for a timeout
 
-sandbox:
-  timeout: 60                 # wall seconds per sandboxed item (practica grade --timeout)
-  memory_mb: 2048             # address-space limit of each sandboxed item
+sandbox:                      # student code runs only in sandboxed children (bubblewrap when installed)
+  timeout: 60                 # wall seconds one node run (a drive, a scenario) may use (practica grade --timeout)
+  step_timeout: 2             # wall seconds the node may take to answer one 10 ms simulated step (a hang costs this)
+  call_timeout: 10            # wall seconds one call of a pure function may take
+  memory_mb: 2048             # hard address-space limit of each child
+  cpu_seconds: 300            # hard CPU-time limit of each child
+  processes: 64               # hard limit on the processes/threads a child may add
+  file_size_mb: 64            # hard limit on the size of a file a child writes (its /tmp is that big too)

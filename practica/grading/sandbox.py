@@ -333,6 +333,8 @@ class Child:
         except subprocess.TimeoutExpired:  # pragma: no cover - a zombie we cannot reap
             pass
         self._tail.join(timeout=2)
+        if self.proc.stdout is not None:
+            self.proc.stdout.close()
         if getattr(self, "_tmp", None):
             shutil.rmtree(self._tmp, ignore_errors=True)
 

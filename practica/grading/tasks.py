@@ -1,8 +1,5 @@
-"""The functions the grader runs *inside* the sandbox child (``practica.grading.tasks:NAME``).
-
-Each takes and returns JSON only. They import the student's module themselves, so a student's
-module that runs forever or crashes at import time fails inside the child, not in the grader.
-"""
+"""Grader-side helpers that involve no student code: Assignment 1's graph check (the student's
+answers are data) and naming what a robot hit in a scenario."""
 
 from __future__ import annotations
 
@@ -11,7 +8,6 @@ import io
 import logging
 import math
 import warnings
-from pathlib import Path
 from typing import Any
 
 
@@ -44,39 +40,7 @@ def _finite(value: Any) -> Any:
     return repr(value)
 
 
-# --- Assignment 3: the behavioural checks -------------------------------------------------------
-def a3_import(module_path: str) -> list[str]:
-    """Import the student's module once; its public names (a failure here fails every A3 item)."""
-    from practica.checks import assignment3 as a3
-
-    with _quiet():
-        module = a3.load_module(module_path)
-    return sorted(n for n in vars(module) if not n.startswith("_"))
-
-
-def a3_check_keys() -> list[str]:
-    """Keys of every check ``run_all`` runs, in its order (bug checks 1-10, then the drives)."""
-    from practica.checks import assignment3 as a3
-
-    return [fn.__name__.removeprefix("check_") for fn in (*a3.BUG_CHECKS.values(), *a3.DRIVE_CHECKS)]
-
-
-def a3_checks(module_path: str, keys: list[str] | None = None) -> list[dict[str, Any]]:
-    """Run the Assignment 3 checks on the student's file; ``keys`` None means all (``run_all``)."""
-    from practica.checks import assignment3 as a3
-
-    with _quiet():
-        module = a3.load_module(module_path)
-        if keys is None:
-            results = a3.run_all(module)
-        else:
-            by_key = {fn.__name__.removeprefix("check_"): fn for fn in (*a3.BUG_CHECKS.values(), *a3.DRIVE_CHECKS)}
-            results = [by_key[k](module) for k in keys]
-    return [_finite({"key": r.key, "title": r.title, "bug": r.bug, "status": r.status, "message": r.message,
-                     "details": r.details, "seconds": r.seconds}) for r in results]
-
-
-# --- Assignment 3: one scenario -------------------------------------------------------------------
+# --- Assignment 3: what a robot hit ----------------------------------------------------------------
 def _obstacle_near(spec: Any, x: float, y: float) -> tuple[str, float, float]:
     """(label, px, py): the static obstacle whose boundary is closest to (x, y), and that point."""
     best = (math.inf, "an obstacle", x, y)
@@ -115,26 +79,6 @@ def _obstacle_near(spec: Any, x: float, y: float) -> tuple[str, float, float]:
     return best[1], best[2], best[3]
 
 
-def a3_scenario(module_path: str, scenario_path: str) -> dict[str, Any]:
-    """Run the student's controller on one scenario; metrics plus, on a collision, what was hit."""
-    from practica.nav.runner import run_scenario, scenario_world
-    from practica.nav.scenario import load_scenario
-
-    scenario = load_scenario(scenario_path)
-    with _quiet():
-        result = run_scenario(Path(module_path), scenario)
-    out = result.to_json(trajectory=False)
-    traj = result.trajectory
-    if len(traj):
-        out["final_pose"] = [float(v) for v in traj[-1, 1:4]]
-    if result.outcome == "collision" and len(traj):
-        x, y = float(traj[-1, 1]), float(traj[-1, 2])
-        label, px, py = _obstacle_near(scenario_world(scenario), x, y)
-        out["hit"] = {"label": label, "point": [px, py]}
-    out["description"] = scenario.description
-    return _finite(out)
-
-
 # --- Assignment 1 ---------------------------------------------------------------------------------
 def a1_check(answers_path: str, world: str = "demo_1robot", ignore_nodes: list[str] | None = None) -> dict[str, Any]:
     """Check the topic table against the graph of ``world`` as the simulator backend builds it."""
@@ -154,4 +98,4 @@ def a1_check(answers_path: str, world: str = "demo_1robot", ignore_nodes: list[s
             "problems": [{"kind": p.kind, "topic": p.topic, "message": p.message} for p in report.problems]}
 
 
-__all__ = ["a1_check", "a3_check_keys", "a3_checks", "a3_import", "a3_scenario"]
+__all__ = ["a1_check"]
