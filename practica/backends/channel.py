@@ -61,8 +61,17 @@ class ChannelClosed(BaseException):
 
 
 # ----------------------------------------------------------------------------------- framing
+def _plain(value: Any) -> Any:
+    """numpy scalars and arrays (a float32 range copied into a Twist) as plain numbers."""
+    if isinstance(value, np.generic):
+        return value.item()
+    if isinstance(value, np.ndarray):
+        return value.tolist()
+    raise TypeError(f"{type(value).__name__} is not plain data")
+
+
 def send_frame(sock: socket.socket, obj: Any) -> None:
-    data = json.dumps(obj, separators=(",", ":"), allow_nan=True).encode("utf-8")
+    data = json.dumps(obj, separators=(",", ":"), allow_nan=True, default=_plain).encode("utf-8")
     if len(data) > MAX_FRAME:
         raise ChannelError(f"frame of {len(data)} bytes exceeds {MAX_FRAME}")
     sock.sendall(struct.pack(">I", len(data)) + data)

@@ -752,7 +752,8 @@ def check_saturation(m: ModuleType) -> tuple[str, dict]:
     except NotImplementedError as exc:
         raise NotImplementedError(f"force_to_twist itself is fine; the rest of this check drives the "
                                   f"node, which needs {str(exc).rsplit('needs ', 1)[-1]}") from None
-    return _saturation_on_the_node(m)
+    message, details = _saturation_on_the_node(m)
+    return "limits respected; " + message, details
 
 
 def _saturation_on_the_node(m: Any) -> tuple[str, dict]:
@@ -773,7 +774,7 @@ def _saturation_on_the_node(m: Any) -> tuple[str, dict]:
     if speeds[-1] > 0.3:
         raise _Fail(f"0.35 m from a wall blocking the way the robot still drives at {speeds[-1]:.2f} m/s toward it",
                     speeds=speeds)
-    return "limits respected; v = " + ", ".join(f"{s:.2f}" for s in speeds) + " as a wall nears", {"speeds": speeds}
+    return "v = " + ", ".join(f"{s:.2f}" for s in speeds) + " as a wall nears", {"speeds": speeds}
 
 
 #: the clearance of check_force_sum's pillar from the robot's body [m]
@@ -1015,7 +1016,8 @@ def drive(module: Any, world: Any, goal: Sequence[float], *, timeout: float = 40
             p = vehicle.pose
             traj.append((ctx.now() - t0, p.x, p.y, p.yaw))
             forces.append(dict(getattr(ctrl, "last_forces", {}) or {}))
-            omegas.append(float(getattr(ctrl, "last_cmd", (0.0, vehicle.twist[2]))[1]))
+            last_cmd = getattr(ctrl, "last_cmd", None)
+            omegas.append(float(last_cmd[1]) if last_cmd else float(vehicle.twist[2]))
             clearance = min(clearance, _clearance(sim.world, vehicle))
             if on_step is not None:
                 on_step(ctx, ctrl, ctx.now() - t0)

@@ -22,7 +22,7 @@ def _cmd_grade(args: argparse.Namespace) -> int:
 
     try:
         report = grade(args.path, rubric=args.rubric, scenarios=args.scenarios, timeout=args.timeout,
-                       progress=progress, verify=not args.no_verify)
+                       progress=progress, verify=not args.no_verify, require_isolation=args.require_isolation)
     except (GradeError, RubricError) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
@@ -72,6 +72,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     g.add_argument("--timeout", type=float, default=None, metavar="S",
                    help="wall seconds allowed per sandboxed item (default: the rubric's, 60)")
     g.add_argument("--no-verify", action="store_true", help="grade a zip even if its MANIFEST.json does not match")
+    g.add_argument("--require-isolation", action="store_true",
+                   help="refuse to grade unless student code can run under bubblewrap (bwrap); without this, a "
+                        "machine without bwrap grades with hard limits only and the report says isolation: none")
     g.add_argument("-q", "--quiet", action="store_true", help="no progress lines on stderr")
     g.set_defaults(func=_cmd_grade)
 

@@ -215,7 +215,7 @@ class RemoteModule:
                 return dict(self.params)
             raise AttributeError(name)
         if name == "create_controller":
-            return self.create_controller
+            return self._create_controller
         if name == "main":
             return self.start_main
 
@@ -226,7 +226,8 @@ class RemoteModule:
         return proxy
 
     # --- nodes ---------------------------------------------------------------------------------
-    def create_controller(self, node: Any, **kwargs: Any) -> RemoteController:
+    def _create_controller(self, node: Any, **kwargs: Any) -> RemoteController:
+        """``create_controller`` as the checks call it (present only if the student's file has one)."""
         return RemoteController(NodeBridge(self, node, "controller", kwargs))
 
     def start_main(self, node: Any) -> RemoteController:
