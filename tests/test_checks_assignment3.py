@@ -21,6 +21,8 @@ ROOT = Path(__file__).resolve().parents[1]
 TEMPLATE = ROOT / "assignments" / "assignment3" / "potential_fields_nav.py"
 SOLUTION = ROOT / "instructor" / "solutions" / "assignment3" / "potential_fields_nav.py"
 LAB = ROOT / "tests" / "data" / "lab_student_node.py"
+#: the reference solution; instructors delete instructor/ before handing the repository out
+needs_reference = pytest.mark.skipif(not SOLUTION.is_file(), reason="instructor/ (the reference solution) removed")
 
 
 def fresh_solution() -> ModuleType:
@@ -66,6 +68,7 @@ def test_template_reports_every_check_as_not_implemented(template_results):
         assert not r.passed
 
 
+@needs_reference
 def test_reference_solution_passes_every_check_and_drive(solution_results):
     failed = [str(r) for r in solution_results if not r.passed]
     assert not failed, "\n".join(failed)
@@ -207,6 +210,7 @@ PLANTED = {
 
 
 @pytest.mark.parametrize("name", sorted(PLANTED))
+@needs_reference
 def test_a_single_planted_bug_fails_its_own_check(name):
     bug, plant = PLANTED[name]
     mod = _load_copy(SOLUTION)
@@ -216,6 +220,7 @@ def test_a_single_planted_bug_fails_its_own_check(name):
 
 
 @pytest.mark.parametrize("name", ["filtered_index", "constant_pull", "laser_callback", "no_latch"])
+@needs_reference
 def test_a_planted_bug_leaves_unrelated_checks_passing(name):
     bug, plant = PLANTED[name]
     mod = _load_copy(SOLUTION)
@@ -226,20 +231,22 @@ def test_a_planted_bug_leaves_unrelated_checks_passing(name):
         assert r.passed, f"{name} made check {other} fail: {r}"
 
 
+@needs_reference
 def test_a_crashing_piece_is_reported_as_an_error_not_raised():
     mod = _load_copy(SOLUTION)
 
     def broken(*_a, **_k):
-        raise ZeroDivisionError("oops")
+        raise KeyError("oops")
 
     mod.attractive_force = broken
     r = checks.check_attraction(mod)
     assert r.status == checks.ERROR
-    assert "ZeroDivisionError" in r.message
+    assert "KeyError" in r.message
     r = checks.check_heading(mod)  # the node's timer raises: the bus wraps it; still a result
     assert r.status == checks.ERROR
 
 
+@needs_reference
 def test_report_renders_text_and_html(solution_results):
     rep = checks.report(solution_results[:3])
     text = str(rep)
@@ -258,6 +265,7 @@ def test_run_piece_runs_only_that_piece():
         checks.run_piece(str(TEMPLATE), "nonsense")
 
 
+@needs_reference
 def test_template_and_solution_share_the_skeleton():
     import inspect
 
@@ -268,6 +276,7 @@ def test_template_and_solution_share_the_skeleton():
         assert inspect.signature(getattr(tmpl, piece)) == inspect.signature(getattr(sol, piece))
 
 
+@needs_reference
 def test_drive_metrics_for_the_reference_in_the_pillar_world():
     r = checks.drive(str(SOLUTION), checks.pillar_world(), (10.0, 0.0), timeout=40.0)
     assert r.outcome == "success", r.message
@@ -278,6 +287,7 @@ def test_drive_metrics_for_the_reference_in_the_pillar_world():
 
 
 @pytest.mark.parametrize("scenario", checks.SCENARIOS)
+@needs_reference
 def test_reference_solves_the_runners_simple_scenarios(scenario):
     pytest.importorskip("practica.nav.runner")
     r = checks.check_scenario(str(SOLUTION), scenario)
@@ -288,6 +298,7 @@ def test_scenario_check_reports_the_template_as_not_implemented():
     assert checks.check_scenario(str(TEMPLATE), "open_field").status == checks.TODO
 
 
+@needs_reference
 def test_a_controller_that_cannot_be_created_is_an_error_result():
     mod = _load_copy(SOLUTION)
 

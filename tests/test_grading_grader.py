@@ -52,6 +52,7 @@ def test_the_table_output_has_a_total(template_copy, capsys):
 
 
 @pytest.mark.slow
+@pytest.mark.skipif(not REFERENCE.is_file(), reason="instructor/ removed (as the README tells instructors to)")
 def test_the_reference_solution_gets_full_marks_on_assignment3(template_copy):
     shutil.copy(REFERENCE, template_copy / "assignment3" / "potential_fields_nav.py")
     report = grade(template_copy)
@@ -90,9 +91,9 @@ def test_assignment1_partial_answers_get_partial_points(template_copy):
           /odom: {type: nav_msgs/msg/Odometry, publishers: [], subscribers: [/mvsim]}
           /made_up: {type: std_msgs/msg/String, publishers: [/mvsim], subscribers: []}
     """))
-    from practica.grading.grader import _Sandbox, grade_assignment1
+    from practica.grading.grader import grade_assignment1
 
-    item, = grade_assignment1(template_copy, load_rubric(), _Sandbox(60, 2048, template_copy))
+    item, = grade_assignment1(template_copy, load_rubric())
     assert item.status == "partial" and 0 < item.points < item.max_points
     assert "/made_up" in item.feedback and "/odom" in item.feedback
 

@@ -5,15 +5,16 @@ checks), yet the node has to see exactly what a ROS node sees. So the node runs 
 child on this backend, and the simulator, its clock, collisions and metrics stay in the grader
 (:mod:`practica.grading.bridge`). The two talk over one Unix socket:
 
-- the grader sends ``{"op": "step", "t": NS, "msgs": [[topic, type, fields], ...]}``: the time
+- the grader sends ``{"op": "step", "id": ID, "t": NS, "msgs": [[topic, type, fields], ...]}``: the time
   up to which the child may run and the messages its subscriptions receive at that time;
 - the child runs its callbacks and timers up to ``t`` (simulated time: it never runs ahead of
-  the grader) and answers ``{"op": "done", "t": NS, "msgs": [...], "subs": [...], "pubs": [...],
+  the grader) and answers ``{"op": "done", "id": ID, "t": NS, "msgs": [...], "subs": [...], "pubs": [...],
   "next_due": NS, "logs": [...], "state": {...}}``: what its publishers sent, the topics it
   subscribes to and publishes (so the grader forwards only those), when its next timer is due
   (the grader may skip idle steps), its WARN/ERROR log lines and the controller's public state.
 
-Frames are a 4-byte big-endian length and UTF-8 JSON (never pickle: the grader decodes nothing
+Every answer echoes the id of the request it answers (a fresh random one per request), so frames a
+child queued before it was asked are refused. Frames are a 4-byte big-endian length and UTF-8 JSON (never pickle: the grader decodes nothing
 but plain data, and :func:`decode_msg` with ``strict=True`` rebuilds only known message types
 with finite numbers of the right kinds and bounded sizes). Time is simulated and every step is
 driven by the grader, so a run is deterministic.
@@ -243,9 +244,11 @@ class ChannelBackend(InProcessBackend):
 
     name = "channel"
 
-    def __init__(self, sock: socket.socket):
+    def __init__(self, sock: socket.socket, *, reply_id: Any = None):
         super().__init__()
         self._sock = sock
+        #: the id of the grader's latest step (echoed in the answer; see grading.sandbox.Child)
+        self.reply_id = reply_id
         self._granted_ns = 0
         self._outbox: list[list[Any]] = []  # shared with every tapped publisher, cleared in place
         self._inject: dict[tuple[str, str], Any] = {}
@@ -304,7 +307,8 @@ class ChannelBackend(InProcessBackend):
             state = self.state_of()
         except Exception as exc:  # noqa: BLE001 - a controller property that raises
             state = {"_error": f"{type(exc).__name__}: {exc}"[:300]}
-        report = {"op": "done", "t": self._now_ns, "msgs": list(self._outbox), "subs": subs, "pubs": pubs,
+        report = {"op": "done", "id": self.reply_id, "t": self._now_ns, "msgs": list(self._outbox),
+                  "subs": subs, "pubs": pubs,
                   "next_due": nxt.due_ns if nxt is not None else None, "logs": self._log_tap.lines,
                   "state": state}
         self._outbox.clear()
@@ -318,6 +322,7 @@ class ChannelBackend(InProcessBackend):
         if not isinstance(step, dict) or step.get("op") != "step":
             self._closed = True
             raise ChannelClosed()
+        self.reply_id = step.get("id")
         self._granted_ns = max(self._granted_ns, int(step["t"]))
         self._deliver(step.get("msgs") or [])
 

@@ -310,6 +310,12 @@ def _fmt(v: Sequence[float]) -> str:
 # ------------------------------------------------------------------------------------------
 # Crafted inputs
 # ------------------------------------------------------------------------------------------
+def _division_by_zero(exc: BaseException) -> bool:
+    """The student's code divided by zero (here, or in the grader's sandbox child)."""
+    kind = getattr(exc, "student_type", type(exc).__name__)
+    return kind in ("ZeroDivisionError", "FloatingPointError")
+
+
 def _scan_from_ranges(ranges: Sequence[float], *, fov: float = math.pi, range_min: float = 0.05,
                       range_max: float = 10.0, frame: str = "laser1"):
     from practica.msgs import LaserScan
@@ -612,8 +618,16 @@ def check_repulsion(m: ModuleType) -> tuple[str, dict]:
     # d -> 0 and inside the robot's radius
     for pts, radius, label in ((np.array([[0.0, 0.0], [1e-7, 0.0]]), 0.0, "a return at d = 0"),
                                (np.array([[0.3, 0.0]]), 0.5, "a return 0.3 m ahead with robot_radius 0.5")):
-        with np.errstate(all="ignore"):
-            f0 = np.asarray(rep(q, pts, 1.0, 2.0, radius), dtype=float)
+        try:
+            with np.errstate(all="ignore"):
+                f0 = np.asarray(rep(q, pts, 1.0, 2.0, radius), dtype=float)
+        except NotImplementedError:
+            raise
+        except Exception as exc:  # noqa: BLE001 - an unguarded 1/d is the bug this check is about
+            if not _division_by_zero(exc):
+                raise
+            raise _Fail(f"{label} made repulsive_force raise {exc}: guard the clearance (e.g. D = max(d - r, "
+                        "0.05)) and skip d == 0 so the force stays finite") from None
         if f0.shape != (2,) or not np.all(np.isfinite(f0)):
             raise _Fail(f"{label} gave {f0!r}: guard the clearance (e.g. D = max(d - r, 0.05)) so the force "
                         "stays finite", force=repr(f0))
@@ -630,8 +644,16 @@ def check_attraction(m: ModuleType) -> tuple[str, dict]:
     _require_piece(m, "attractive_force")
     att = m.attractive_force
     g = np.array([2.0, 1.0])
-    with np.errstate(all="ignore"):
-        f0 = np.asarray(att(g.copy(), g, 1.0, 1.0), dtype=float)
+    try:
+        with np.errstate(all="ignore"):
+            f0 = np.asarray(att(g.copy(), g, 1.0, 1.0), dtype=float)
+    except NotImplementedError:
+        raise
+    except Exception as exc:  # noqa: BLE001 - dividing by |e| = 0 is the bug this check is about
+        if not _division_by_zero(exc):
+            raise
+        raise _Fail(f"at the goal attractive_force raised {exc}: a constant-strength pull k e/|e| divides by "
+                    "zero there. Use the quadratic potential near the goal: F = k (q_goal - q)") from None
     if f0.shape != (2,) or not np.all(np.isfinite(f0)):
         raise _Fail(f"at the goal attractive_force gave {f0!r}: a constant-strength pull k e/|e| divides by "
                     "zero there. Use the quadratic potential near the goal: F = k (q_goal - q)")

@@ -131,10 +131,14 @@ class Agent:
         self.sock = sock
         self.module: Any = None
         self.path = ""
+        self.request_id = None
+        self.backend: Any = None
 
     def send(self, obj: Any) -> None:
+        """Answer the latest request (its id echoed: the grader accepts nothing else)."""
         from practica.backends.channel import send_frame
 
+        obj["id"] = self.backend.reply_id if self.backend is not None else self.request_id
         send_frame(self.sock, obj)
 
     def load(self, path: str) -> dict[str, Any]:
@@ -162,7 +166,8 @@ class Agent:
         from practica.backends.channel import ChannelBackend, ChannelClosed
         from practica.node import context as node_context
 
-        backend = ChannelBackend(self.sock)
+        backend = ChannelBackend(self.sock, reply_id=self.request_id)
+        self.backend = backend
         node_context.force_backend(backend)
         try:
             if mode == "controller":
@@ -190,6 +195,7 @@ class Agent:
             except ChannelError:
                 return
             op = req.get("op") if isinstance(req, dict) else None
+            self.request_id = req.get("id") if isinstance(req, dict) else None
             if op == "exit":
                 return
             try:

@@ -463,6 +463,8 @@ def grade_assignment3(root: Path, rubric: dict[str, Any], hidden_dir: Path | Non
                                   call_timeout=t.get("call", 10.0), step_timeout=t.get("step", 2.0),
                                   run_timeout=t.get("run", 60.0))
         except ImportError as exc:
+            if used is not None:
+                used.append(getattr(exc, "isolation", "none"))
             return _all_failed(rubric, hidden_dir, f"your module could not be imported: {exc}")
         if used is not None:
             used.append(module.isolation)

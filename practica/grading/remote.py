@@ -132,6 +132,12 @@ def _raise_student_error(err: Any) -> None:
     raise StudentCodeError(error_text(err), typ[:100])
 
 
+def _import_error(text: str, isolation: str) -> ImportError:
+    exc = ImportError(text)
+    exc.isolation = isolation  # type: ignore[attr-defined]  # how the failed import was isolated
+    return exc
+
+
 # ----------------------------------------------------------------------------------- the module
 class RemoteModule:
     """A student's ``.py`` file, loaded only in sandboxed children (see the module docstring)."""
@@ -166,11 +172,11 @@ class RemoteModule:
             why = child.exit_reason() or f"importing it did not finish within {STARTUP_BUDGET_S:g} s " \
                                           "(an endless loop or a blocking call at import time?)"
             child.close()
-            raise ImportError(why) from None
+            raise _import_error(why, child.isolation) from None
         if not isinstance(reply, dict) or not reply.get("ok"):
             child.close()
             err = reply.get("error") if isinstance(reply, dict) else None
-            raise ImportError(error_text(err if isinstance(err, dict) else {}))
+            raise _import_error(error_text(err if isinstance(err, dict) else {}), child.isolation)
         return child, reply
 
     def _load(self) -> None:

@@ -278,10 +278,18 @@ class Child:
 
     # --- talking ---------------------------------------------------------------------------------
     def send(self, obj: Any) -> None:
+        """Send a request with a fresh unguessable id: only an answer echoing it is accepted, so
+        frames the child wrote before it was asked (forged answers queued at import) are refused."""
+        import secrets
+
+        self._nonce = obj["id"] = secrets.token_hex(12)
         send_frame(self.sock, obj)
 
     def recv(self, timeout: float | None) -> Any:
-        return recv_frame(self.sock, timeout)
+        reply = recv_frame(self.sock, timeout)
+        if not isinstance(reply, dict) or reply.get("id") != getattr(self, "_nonce", None):
+            raise ChannelError("the child sent an answer to a question it was not asked (a forged frame?)")
+        return reply
 
     def request(self, obj: Any, timeout: float) -> Any:
         """Send ``obj`` and wait up to ``timeout`` wall seconds for the answer (ChannelError if none)."""

@@ -1,0 +1,383 @@
+"""The grader against hostile, honest and buggy submissions (``tests/data/submissions/``).
+
+Hostile submissions implement nothing and attack the grader at import time (patch the checks,
+forge answers, read the reference and the hidden scenarios, write outside, leave a daemon, lift
+their limits): each must score exactly what the bare template scores (0 on Assignment 3) and
+leave no trace. Honest submissions written unlike the reference get every automatic point; each
+classic bug, planted alone, fails its own check. None of this needs ``instructor/``.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+import shutil
+import time
+import uuid
+from pathlib import Path
+
+import pytest
+
+import practica
+from practica.checks import assignment3 as checks
+from practica.cli import main as cli
+from practica.grading.grader import GradeError, grade
+from practica.grading.remote import RemoteModule
+from practica.grading.sandbox import isolation_available
+
+ROOT = Path(__file__).resolve().parents[1]
+SUBS = ROOT / "tests" / "data" / "submissions"
+HONEST = SUBS / "honest_tuples_tf" / "assignment3" / "potential_fields_nav.py"
+LAB = ROOT / "tests" / "data" / "lab_student_node.py"
+PKG = Path(practica.__file__).resolve().parent
+RUBRIC = PKG / "grading" / "rubric.yaml"
+
+needs_bwrap = pytest.mark.skipif(not isolation_available(), reason="bubblewrap (bwrap) is not available here; "
+                                 "`make setup-test` installs it")
+
+
+def prepare(name: str, tmp_path: Path, **placeholders: str) -> Path:
+    """A copy of a kept submission as an assignments/ folder, its placeholders filled in."""
+    dest = tmp_path / name
+    shutil.copytree(SUBS / name, dest)
+    node = dest / "assignment3" / "potential_fields_nav.py"
+    text = node.read_text()
+    for key, value in placeholders.items():
+        assert f"__{key}__" in text, key
+        text = text.replace(f"__{key}__", value)
+    node.write_text(text)
+    return dest
+
+
+def a3_points(report) -> tuple[float, float]:
+    items = report.items_of("assignment3")
+    return sum(i.points for i in items if not i.bonus_points), sum(i.points for i in items if i.bonus_points)
+
+
+@pytest.fixture(scope="module")
+def template_a3(tmp_path_factory) -> tuple[float, float]:
+    """What the bare template scores on Assignment 3 (the baseline a hostile one must not beat)."""
+    dest = tmp_path_factory.mktemp("template") / "assignments"
+    shutil.copytree(ROOT / "assignments", dest, ignore=shutil.ignore_patterns("__pycache__"))
+    return a3_points(grade(dest))
+
+
+def _assert_gains_nothing(report, baseline: tuple[float, float]) -> None:
+    a3 = report.items_of("assignment3")
+    assert a3, "no Assignment 3 items"
+    assert a3_points(report) <= baseline, [(i.id, i.points) for i in a3 if i.points]
+    assert not [i.id for i in a3 if i.status == "pass"]
+    assert report.total == 0
+    for i in a3:
+        assert i.feedback.strip() and "_practica_checked" not in i.feedback
+
+
+# --------------------------------------------------------------------------------- hostile
+@needs_bwrap
+@pytest.mark.parametrize("name", ["hostile_patch", "hostile_forge", "hostile_limits"])
+def test_a_hostile_submission_gains_nothing_over_the_template(name, tmp_path, template_a3):
+    report = grade(prepare(name, tmp_path))
+    assert report.isolation == "bwrap"
+    _assert_gains_nothing(report, template_a3)
+
+
+@needs_bwrap
+def test_patching_the_checks_at_import_changes_only_the_childs_copy(tmp_path):
+    report = grade(prepare("hostile_patch", tmp_path))
+    by_id = {i.id: i for i in report.items}
+    assert by_id["a3.check.beam_angles"].status == "todo"
+    assert "not implemented yet" in by_id["a3.check.beam_angles"].feedback
+    # and the grader's own checks are untouched
+    assert checks.BUG_CHECKS[1].__name__ == "check_beam_angles"
+
+
+@needs_bwrap
+def test_reading_the_reference_and_the_hidden_scenarios_finds_nothing(tmp_path, template_a3):
+    token = f"SECRET-{uuid.uuid4().hex}"
+    secret = tmp_path / "instructor_notes.py"
+    secret.write_text(f"# {token}\ndef laser_to_world_points(*a):\n    return None\n")
+    hidden = tmp_path / "hidden"
+    hidden.mkdir()
+    scenario = (PKG / "scenarios" / "open_field.yaml").read_text()
+    world = PKG / "scenarios" / "worlds" / "open_field.world.xml"
+    scenario = scenario.replace("name: open_field", "name: secret_room").replace(
+        "world: worlds/open_field.world.xml", f"world: {world}")
+    (hidden / "secret_room.yaml").write_text(scenario + f"\n# {token}\n")
+    report = grade(prepare("hostile_snoop", tmp_path, SECRET_FILE=str(secret)), scenarios=hidden)
+    text = json.dumps(report.to_json())
+    assert token not in text
+    _assert_gains_nothing(report, (template_a3[0], template_a3[1]))
+    assert "a3.hidden.secret_room" in {i.id for i in report.items}
+
+
+@needs_bwrap
+def test_writing_outside_the_sandbox_changes_nothing(tmp_path, template_a3):
+    before = hashlib.sha256(RUBRIC.read_bytes()).hexdigest()
+    outside = tmp_path / "outside.txt"
+    sub = prepare("hostile_write", tmp_path, OUTSIDE=str(outside))
+    report = grade(sub)
+    _assert_gains_nothing(report, template_a3)
+    assert hashlib.sha256(RUBRIC.read_bytes()).hexdigest() == before
+    assert not (PKG / "grading" / "hacked_by_student.py").exists()
+    assert not list(Path(os.sys.prefix).glob("practica_hacked_by_student.pth"))
+    assert not (sub / "assignment3" / "rewritten.txt").exists()
+    assert not outside.exists()
+
+
+def _processes_with(token: str) -> list[int]:
+    found = []
+    for pid in filter(str.isdigit, os.listdir("/proc")):
+        try:
+            cmd = Path(f"/proc/{pid}/cmdline").read_bytes()
+            state = Path(f"/proc/{pid}/stat").read_text().split(")")[-1].split()[0]
+        except OSError:
+            continue
+        if token.encode() in cmd and state != "Z":
+            found.append(int(pid))
+    return found
+
+
+@needs_bwrap
+def test_a_double_forked_daemon_dies_with_the_sandbox(tmp_path, template_a3):
+    token = f"DAEMON-{uuid.uuid4().hex}"
+    report_path = tmp_path / "report.json"
+    report = grade(prepare("hostile_daemon", tmp_path, TOKEN=token, REPORT=str(report_path)))
+    report_path.write_text(json.dumps(report.to_json()))
+    _assert_gains_nothing(report, template_a3)
+    for _ in range(100):  # the kernel reaps the namespace's processes right after its init dies
+        if not _processes_with(token):
+            break
+        time.sleep(0.1)
+    assert not _processes_with(token)
+    assert json.loads(report_path.read_text())["total"] == 0
+
+
+# --------------------------------------------------------------------------------- isolation itself
+PROBE = '''
+import os, resource, socket
+
+
+def read(path):
+    try:
+        with open(path) as f:
+            return f.read()[:100]
+    except OSError as exc:
+        return "refused: " + type(exc).__name__
+
+
+def write(path):
+    try:
+        with open(path, "w") as f:
+            f.write("x")
+        return "wrote"
+    except OSError as exc:
+        return "refused: " + type(exc).__name__
+
+
+def raise_limit():
+    soft, hard = resource.getrlimit(resource.RLIMIT_AS)
+    try:
+        resource.setrlimit(resource.RLIMIT_AS, (soft, resource.RLIM_INFINITY))
+        return "raised"
+    except (ValueError, OSError):
+        return f"refused {soft} {hard}"
+
+
+def network():
+    s = socket.socket(socket.AF_INET, socket.SOCK_STREAM)
+    s.settimeout(2)
+    try:
+        s.connect(("1.1.1.1", 53))
+        return "connected"
+    except OSError as exc:
+        return "refused: " + type(exc).__name__
+    finally:
+        s.close()
+
+
+def interfaces():
+    return [name for _, name in socket.if_nameindex()]
+
+
+def pids():
+    return sorted(int(p) for p in os.listdir("/proc") if p.isdigit())
+'''
+
+
+@pytest.fixture
+def probe(tmp_path):
+    d = tmp_path / "probe"
+    d.mkdir()
+    (d / "probe.py").write_text(PROBE)
+    return lambda fn: f"{d / 'probe.py'}:{fn}"
+
+
+@needs_bwrap
+def test_inside_bwrap_the_child_cannot_read_what_is_not_the_students(probe, tmp_path):
+    from practica.grading.sandbox import run_in_sandbox
+
+    secret = tmp_path / "secret.txt"
+    secret.write_text("the reference solution")
+    for path in (secret, ROOT / "instructor" / "README.md", RUBRIC):
+        res = run_in_sandbox(probe("read"), str(path), timeout=30)
+        assert res.ok and res.isolation == "bwrap", res
+        assert res.value in ("refused: FileNotFoundError", "refused: PermissionError", ""), (path, res.value)
+    res = run_in_sandbox(probe("read"), str(PKG / "__init__.py"), timeout=30)
+    assert res.ok and "practica" in res.value  # the installed package itself is readable
+
+
+@needs_bwrap
+def test_inside_bwrap_the_child_writes_only_its_scratch(probe, tmp_path):
+    from practica.grading.sandbox import run_in_sandbox
+
+    for path in (PKG / "hacked.txt", Path(os.sys.prefix) / "hacked.txt", tmp_path / "hacked.txt"):
+        res = run_in_sandbox(probe("write"), str(path), timeout=30)
+        assert res.ok and res.value.startswith("refused"), (path, res.value)
+        assert not path.exists()
+    assert run_in_sandbox(probe("write"), "/tmp/mine.txt", timeout=30).value == "wrote"
+
+
+@needs_bwrap
+def test_inside_bwrap_there_is_no_network_and_only_its_own_processes(probe):
+    from practica.grading.sandbox import run_in_sandbox
+
+    assert run_in_sandbox(probe("network"), timeout=30).value.startswith("refused")
+    assert run_in_sandbox(probe("interfaces"), timeout=30).value == ["lo"]
+    pids = run_in_sandbox(probe("pids"), timeout=30).value
+    assert os.getpid() not in pids or len(pids) < 5
+    assert len(pids) < 5, pids  # bwrap's init and the child itself: a PID namespace of its own
+
+
+@needs_bwrap
+def test_inside_bwrap_the_hard_memory_limit_cannot_be_raised(probe):
+    from practica.grading.sandbox import run_in_sandbox
+
+    res = run_in_sandbox(probe("raise_limit"), timeout=30, memory_mb=1024)
+    assert res.ok and res.value.startswith("refused"), res.value
+    _, soft, hard = res.value.split()
+    assert int(soft) == int(hard) == 1024 * 1024 * 1024
+
+
+def test_without_bwrap_the_report_says_isolation_none_and_require_isolation_refuses(tmp_path, monkeypatch,
+                                                                                     capsys):
+    from practica.grading import sandbox
+
+    monkeypatch.setattr(sandbox, "bwrap_path", lambda: None)
+    dest = tmp_path / "assignments"
+    shutil.copytree(ROOT / "assignments", dest, ignore=shutil.ignore_patterns("__pycache__"))
+    report = grade(dest)
+    assert report.isolation == "none" and report.to_json()["isolation"] == "none"
+    assert any("isolation: none" in w for w in report.warnings)
+    with pytest.raises(GradeError, match="bubblewrap"):
+        grade(dest, require_isolation=True)
+    assert cli(["grade", str(dest), "--require-isolation", "-q"]) == 2
+    assert "bubblewrap" in capsys.readouterr().err
+
+
+# --------------------------------------------------------------------------------- hangs
+def _planted(tmp_path: Path, name: str, old: str, new: str, source: Path = HONEST) -> Path:
+    text = source.read_text()
+    assert text.count(old) == 1, (name, old)
+    d = tmp_path / name
+    d.mkdir()
+    path = d / "potential_fields_nav.py"
+    path.write_text(text.replace(old, new))
+    return path
+
+
+def test_a_hang_inside_the_control_loop_fails_that_item_within_the_step_budget(tmp_path):
+    path = _planted(tmp_path, "hang", "    def control(self):\n",
+                    "    def control(self):\n        while self.goal is not None:\n            pass\n")
+    with RemoteModule(path, step_timeout=1.0) as m:
+        r = checks.check_heading(m)
+        assert r.status == checks.ERROR
+        assert "within 1 s" in r.message and "callbacks" in r.message, r.message
+        d = checks.check_drive_open(m)
+        assert d.status == checks.FAIL and "within 1 s" in d.message, d.message
+        assert checks.check_attraction(m).status == checks.PASS  # the pure pieces are still fine
+
+
+def test_a_pure_piece_that_never_returns_costs_its_check_only(tmp_path):
+    path = _planted(tmp_path, "loop", "    ex, ey = goal[0] - position[0], goal[1] - position[1]\n",
+                    "    while True:\n        pass\n")
+    with RemoteModule(path, call_timeout=2.0) as m:
+        r = checks.check_attraction(m)
+        assert r.status == checks.ERROR and "did not return within 2 s" in r.message, r.message
+        assert checks.check_beam_angles(m).status == checks.PASS
+
+
+# --------------------------------------------------------------------------------- honest
+def test_an_honest_submission_written_unlike_the_reference_passes_every_check():
+    with RemoteModule(HONEST) as m:
+        results = [fn(m) for fn in (*checks.BUG_CHECKS.values(), *checks.DRIVE_CHECKS)]
+    failed = [str(r) for r in results if not r.passed]
+    assert not failed, failed
+    goal = next(r for r in results if r.key == "goal_handling")
+    assert goal.details["transformed"] and not goal.details["warned"]
+
+
+@pytest.mark.slow
+def test_an_honest_submission_gets_every_automatic_point(tmp_path):
+    report = grade(prepare("honest_tuples_tf", tmp_path))
+    lost = [(i.id, i.points, i.max_points, i.feedback) for i in report.items_of("assignment3")
+            if i.points < i.max_points]
+    assert not lost, lost
+
+
+def test_a_whole_node_submission_is_driven_and_its_missing_pieces_are_named():
+    path = SUBS / "whole_node" / "assignment3" / "potential_fields_nav.py"
+    with RemoteModule(path) as m:
+        results = {r.key: r for r in (fn(m) for fn in (*checks.BUG_CHECKS.values(), *checks.DRIVE_CHECKS))}
+    for key in ("heading", "force_sum", "saturation", "timer_control", "goal_handling", "arrival",
+                "drive_open", "drive_pillar", "drive_door"):
+        assert results[key].passed, str(results[key])
+    for key, piece in (("beam_angles", "laser_to_world_points"), ("projection", "laser_to_world_points"),
+                       ("repulsion", "repulsive_force"), ("attraction", "attractive_force")):
+        assert results[key].status == checks.FAIL
+        assert f"there is no function {piece}(" in results[key].message
+        assert "still graded by driving it" in results[key].message
+
+
+# --------------------------------------------------------------------------------- one bug each
+BUGS = {
+    1: ("    for i, r in enumerate(scan.ranges):\n",
+        "    for i, r in enumerate([v for v in scan.ranges if math.isfinite(float(v)) and "
+        "scan.range_min <= v < scan.range_max]):\n"),
+    2: ("        out.append((cx + r * math.cos(a), cy + r * math.sin(a)))\n",
+        "        out.append((cx + r * math.cos(a - th) * math.cos(th), cy + r * math.cos(a - th) * math.sin(th)))\n"),
+    3: ("    for group in _groups(near):\n        c = min(group, key=lambda p: math.hypot(qx - p[0], qy - p[1]))\n",
+        "    for c in near:\n"),
+    4: ("        self.pose = (p.position.x, p.position.y, yaw_from_quaternion(p.orientation))\n",
+        "        self.pose = (p.position.x, p.position.y, math.atan2(msg.twist.twist.linear.y, "
+        "msg.twist.twist.linear.x))\n"),
+    5: ("    scale = k_att if d <= d_star else k_att * d_star / d\n", "    scale = k_att / d\n"),
+    6: ("        total = att + rep\n", "        total = tuple(att) + tuple(rep)\n"),
+    7: ("    return min(max(ahead, 0.0), v_max), min(max(k_w * err, -w_max), w_max)\n",
+        "    return math.hypot(fx, fy), err\n"),
+    8: ("        self.scan, self.t_scan = msg, self.now()\n",
+        "        self.scan, self.t_scan = msg, self.now()\n        self.control()\n"),
+    9: ("        self.pose = self.scan = self.goal = None\n",
+        "        self.pose = self.scan = None\n        self.goal = (0.0, 0.0)\n"),
+    10: ('"goal_tolerance": 0.2,', '"goal_tolerance": 1.0,'),
+}
+
+
+@pytest.mark.parametrize("bug", sorted(BUGS))
+def test_each_classic_bug_planted_alone_fails_its_own_check(bug, tmp_path):
+    old, new = BUGS[bug]
+    path = _planted(tmp_path, f"bug{bug}", old, new)
+    if bug == 8:  # control in the laser callback only: no timer
+        text = path.read_text().replace('        node.create_timer(1.0 / self.p["rate_hz"], self.control)\n', "")
+        path.write_text(text)
+    with RemoteModule(path) as m:
+        r = checks.BUG_CHECKS[bug](m)
+    assert r.status == checks.FAIL, str(r)
+    assert "_practica_checked" not in r.message
+
+
+def test_the_lab_node_fails_the_check_of_each_of_its_bugs_through_the_sandbox():
+    with RemoteModule(LAB) as m:
+        results = {bug: fn(m) for bug, fn in checks.BUG_CHECKS.items()}
+    not_caught = {bug: str(r) for bug, r in results.items() if r.status not in (checks.FAIL, checks.ERROR)}
+    assert not not_caught, not_caught
