@@ -5,7 +5,7 @@ VENV   ?= .venv
 PORT   ?= 8888
 export PYTHON
 
-.PHONY: lab demo test test-fast test-ros1 bench setup setup-test setup-ros1 setup-browser clean
+.PHONY: lab demo test test-fast test-ros1 bench setup setup-test setup-ros1 setup-browser setup-sandbox clean
 
 setup:            ## the venv with the notebooks' dependencies
 	@scripts/bootstrap_venv.sh $(VENV) lab
@@ -19,6 +19,9 @@ setup-ros1:       ## Debian's rospy + a venv that sees it (.venv-ros1)
 setup-browser:    ## Debian's chromium for the JupyterLab browser test
 	@sh scripts/setup_browser.sh
 
+setup-sandbox:    ## Debian's bubblewrap: the grader's sandbox for student code
+	@sh scripts/setup_sandbox.sh
+
 lab: setup        ## JupyterLab on notebooks/ with the built-in simulator
 	$(VENV)/bin/jupyter lab --notebook-dir=. --port=$(PORT) $(if $(filter 0,$(shell id -u)),--allow-root) \
 	    notebooks/00_getting_started.ipynb
@@ -26,7 +29,7 @@ lab: setup        ## JupyterLab on notebooks/ with the built-in simulator
 demo: setup       ## headless: a robot drives itself through a world; writes practica-demo/demo.png
 	$(VENV)/bin/practica demo --gif
 
-test: setup-test setup-ros1 setup-browser   ## every test: unit, simulator, ROS 2, ROS 1, notebooks, browser
+test: setup-test setup-ros1 setup-browser setup-sandbox   ## every test: unit, simulator, ROS 2, ROS 1, notebooks, browser, sandbox
 	$(VENV)/bin/python -m pytest -q tests notebooks --nbval-lax
 	PRACTICA_USE_REFERENCE=1 $(VENV)/bin/python -m pytest -q --nbval-lax notebooks/03_potential_fields.ipynb
 	.venv-ros1/bin/python -m pytest -q -p no:cacheprovider tests/ros1

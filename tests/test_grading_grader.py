@@ -139,3 +139,22 @@ def test_a_rubric_override_is_merged_and_a_typo_is_refused(tmp_path):
 def test_grading_something_that_is_not_an_assignments_folder_is_one_clear_error(tmp_path, capsys):
     assert cli(["grade", str(tmp_path)]) == 2
     assert "not an assignments folder" in capsys.readouterr().err
+
+
+def test_the_assignment3_readme_states_the_rubrics_points():
+    from practica.grading.grader import _a3_max
+
+    def n(x: float) -> str:
+        return f"{x:g}"
+
+    text = (ROOT / "assignments" / "assignment3" / "README.md").read_text()
+    a3 = load_rubric()["assignment3"]
+    each, s = float(a3["checks"]["points_each"]), a3["scenarios"]
+    assert not a3["checks"]["points"], "per-check overrides: update the README table"
+    assert f"10 behavioural checks, {n(each)} points each | {n(10 * each)} |" in text
+    assert f"3 drives, {n(each)} points each | {n(3 * each)} |" in text
+    assert all(f"`{name}`" in text for name in s["graded"])
+    assert f"{n(float(s['points']))} points each | {n(len(s['graded']) * float(s['points']))} |" in text
+    assert f"{n(float(s['bonus_points']))} bonus point each" in text
+    assert f"That is {n(_a3_max(load_rubric(), None))} points." in text
+    assert f"more than {s['oscillation_limit']} reversals" in text
