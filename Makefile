@@ -5,7 +5,7 @@ VENV   ?= .venv
 PORT   ?= 8888
 export PYTHON
 
-.PHONY: lab demo test test-fast test-ros1 bench setup setup-test setup-ros1 setup-browser clean
+.PHONY: lab demo notebooks test test-fast test-ros1 bench setup setup-test setup-ros1 setup-browser clean
 
 setup:            ## the venv with the notebooks' dependencies
 	@scripts/bootstrap_venv.sh $(VENV) lab
@@ -25,6 +25,9 @@ lab: setup        ## JupyterLab on notebooks/ with the built-in simulator
 
 demo: setup       ## headless: a robot drives itself through a world; writes practica-demo/demo.png
 	$(VENV)/bin/practica demo --gif
+
+notebooks: setup-test  ## regenerate notebooks/*.ipynb from their sources notebooks/.src/*.py
+	$(VENV)/bin/python scripts/build_notebooks.py
 
 test: setup-test setup-ros1 setup-browser   ## every test: unit, simulator, ROS 2, ROS 1, notebooks, browser
 	$(VENV)/bin/python -m pytest -q tests notebooks --nbval-lax

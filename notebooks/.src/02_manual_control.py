@@ -1,0 +1,258 @@
+# %% [markdown]
+# # 02 · Assignment 2: manually controlling the robot
+#
+# > *One of the topics MVSim is subscribed to is `/cmd_vel`, so we can send motion commands to the
+# > robot:*
+# >
+# > `ros2 topic pub /cmd_vel geometry_msgs/msg/Twist "{linear: {x: 0.5, y: 0.0, z: 0.0}, angular: {x: 0.0, y: 0.0, z: 0.0}}"`
+# >
+# > *Send some motion commands, and take some screenshots of them and the robot. You can send a
+# > motion command full of zeros to stop it! Take care commanding the robot, it can crash otherwise!*
+#
+# This notebook: publish `Twist` from code; replay the lab's drive (along the corridor, an
+# imprecise left turn, a pillar, the wall) and detect the crash on `/collision`; then drive by hand
+# with the teleop panel. Answer the questions in `assignments/assignment2/answers.md`.
+
+# %%
+import os
+from pathlib import Path
+
+import matplotlib.pyplot as plt
+import numpy as np
+
+import practica
+from practica import tools
+
+# Where the messages go: "sim" (built-in simulator, no ROS needed), "ros2" or "ros1".
+# Leave it alone to use the PRACTICA_BACKEND environment variable (default "sim").
+BACKEND = os.environ.get("PRACTICA_BACKEND", "sim")
+SIM = BACKEND == "sim"
+
+ROOT = next(p for p in [Path.cwd(), *Path.cwd().parents] if (p / "assignments").is_dir())
+OUTPUTS = ROOT / "outputs"          # screenshots and plots for your report (not versioned)
+OUTPUTS.mkdir(exist_ok=True)
+# %matplotlib inline
+print(f"backend: {BACKEND}   project: {ROOT}")
+
+# %%
+if SIM:
+    ctx = practica.connect("sim", world="demo_1robot", seed=0)   # the built-in simulator runs the world
+else:
+    # Real ROS: start MVSim first, in a terminal:  ros2 launch mvsim demo_1robot.launch.py
+    ctx = practica.connect(BACKEND)
+    ctx.start()                      # spin in the background so discovery and messages flow
+    ctx.spin_for(2.0)                # give discovery a moment
+ctx
+
+# %% [markdown]
+# ## Publishing a Twist from code
+#
+# `ros2 topic pub` repeats its message at 1 Hz until you press Ctrl-C. The same from Python: a
+# node, a publisher on `/cmd_vel`, and a timer that publishes every 0.1 s.
+
+# %%
+from practica.msgs import Bool, Odometry, Twist, yaw_from_quaternion
+
+driver = ctx.create_node("my_driver")
+cmd_pub = driver.create_publisher(Twist, "/cmd_vel", 10)
+
+command = Twist()
+command.linear.x = 0.5              # {linear: {x: 0.5}}: half a metre per second forwards
+timer = driver.create_timer(0.1, lambda: cmd_pub.publish(command))
+
+def where() -> tuple[float, float, float]:
+    """The true pose (x, y, yaw) from /base_pose_ground_truth."""
+    p = tools.topic_echo(ctx, "/base_pose_ground_truth")[0].pose.pose
+    return p.position.x, p.position.y, yaw_from_quaternion(p.orientation)
+
+start = where()
+ctx.spin_for(4.0)                   # 4 s pass (simulated seconds on sim; instant here)
+after = where()
+print(f"after 4 s at 0.5 m/s: moved {after[0] - start[0]:.2f} m along x")
+if SIM:
+    assert 1.0 < after[0] - start[0] < 2.2
+
+# %% [markdown]
+# ### Stopping, and MVSim's watchdog
+#
+# A command full of zeros stops the robot. And if commands stop arriving, MVSim zeroes the
+# velocity after **1 s** by itself (so a crashed controller does not drive on): stop the timer and
+# watch the car roll to a halt.
+
+# %%
+timer.cancel()                      # no more commands...
+ctx.spin_for(0.5)
+moving = where()
+ctx.spin_for(3.0)                   # ...the watchdog fires 1 s after the last one
+stopped = where()
+ctx.spin_for(1.0)
+still = where()
+print(f"moved {stopped[0] - moving[0]:.2f} m after the last command, then {still[0] - stopped[0]:.3f} m in 1 s")
+if SIM:
+    assert abs(still[0] - stopped[0]) < 0.02, "the watchdog should have stopped the car"
+cmd_pub.publish(Twist())            # the zero command, for good measure
+
+# %% [markdown]
+# ## The lab's drive, scripted: along the corridor, turn left, ... crash
+#
+# The lab report says: *we start by driving the robot along the corridor. Then it turns left, and
+# as the turn is not exactly 90 deg, when it goes straight again it hits the wall. On its way it
+# also meets a pillar that slightly changes its path.*
+#
+# Here is that drive as a small node: a timer plays a list of `(seconds, v, w)` commands. The turn
+# is 2.6 s at 0.5 rad/s: 1.3 rad, about 75 deg commanded, *not* 90. The `/collision` topic (`std_msgs/Bool`,
+# 50 Hz, true while the chassis touches something) tells us when and where it hit. The live view
+# shows the map, the car (red while in contact), its trail and the laser points; it runs at
+# `SPEED` times real time.
+
+# %%
+from practica.viz.live import LiveView
+
+SPEED = 4.0                                   # realtime factor of the replay (1.0 = real time)
+PLAN = [(7.9, 2.0, 0.0),                      # along the corridor, 2 m/s
+        (2.6, 1.5, 0.5),                      # turn left: 1.3 rad, about 75 deg (not 90!)
+        (12.0, 2.0, 0.0)]                     # straight on again
+
+ctx = practica.connect(BACKEND, world="demo_1robot", seed=0) if SIM else ctx   # a fresh world
+
+class ScriptedDriver:
+    """Publish each (duration, v, w) of a plan on /cmd_vel at 10 Hz, then stop."""
+
+    def __init__(self, node, plan):
+        self.node, self.plan = node, plan
+        self.pub = node.create_publisher(Twist, "/cmd_vel", 10)
+        self.t0 = node.get_clock().now().nanoseconds * 1e-9
+        self.ends = np.cumsum([d for d, _, _ in plan]) + self.t0
+        self.done = False
+        node.create_timer(0.1, self.tick)
+
+    def tick(self):
+        now = self.node.get_clock().now().nanoseconds * 1e-9
+        i = int(np.searchsorted(self.ends, now, side="right"))
+        msg = Twist()
+        if i < len(self.plan):
+            msg.linear.x, msg.angular.z = self.plan[i][1], self.plan[i][2]
+        else:
+            self.done = True                  # plan over: publish zeros (stop)
+        self.pub.publish(msg)
+
+history = []                                  # (t, x, y, yaw) from /base_pose_ground_truth, 50 Hz
+contacts = []                                 # (t, x, y) of every /collision == true
+
+def on_pose(msg):
+    p = msg.pose.pose
+    history.append((ctx.now(), p.position.x, p.position.y, yaw_from_quaternion(p.orientation)))
+
+def on_collision(msg):
+    if msg.data and history:
+        contacts.append(history[-1][:3])
+
+watcher = ctx.create_node("crash_watcher")
+watcher.create_subscription(Odometry, "/base_pose_ground_truth", on_pose, 10)
+watcher.create_subscription(Bool, "/collision", on_collision, 10)
+
+view = LiveView(ctx, view_size=34.0, title="demo_1robot: the lab's drive")
+view.show()
+ctx.start(realtime_factor=SPEED)              # simulate in the background, paced, while the view updates
+bot = ScriptedDriver(ctx.create_node("lab_driver"), PLAN)
+finished = ctx.spin_until(lambda: bot.done, timeout_sec=sum(d for d, _, _ in PLAN) + 2.0)
+ctx.stop()
+print(f"plan finished: {finished}; simulated {ctx.now():.1f} s; {len(contacts)} collision messages")
+
+# %% [markdown]
+# ### What happened
+#
+# Contacts are grouped into episodes (consecutive `true` messages). The last one lasts until the
+# end: the car is stuck against the wall, its wheels still commanded at 2 m/s.
+
+# %%
+episodes = []
+for t, x, y in contacts:
+    if episodes and t - episodes[-1]["end"] <= 0.1:
+        episodes[-1].update(end=t, x=x, y=y)
+    else:
+        episodes.append({"start": t, "end": t, "x": x, "y": y, "x0": x, "y0": y})
+for e in episodes:
+    print(f"contact from t = {e['start']:.2f} s to {e['end']:.2f} s, first at ({e['x0']:.1f}, {e['y0']:.1f}), "
+          f"last at ({e['x']:.1f}, {e['y']:.1f})")
+track = np.array(history)
+turn_end = PLAN[0][0] + PLAN[1][0] + 0.5
+yaw_after_turn = np.degrees(track[track[:, 0] >= turn_end][0, 3])
+final = dict(zip(("t", "x", "y", "yaw"), track[-1], strict=True))
+print(f"heading after the turn: {yaw_after_turn:.1f} deg (90 would follow the side corridor)")
+print(f"final pose: x = {final['x']:.2f} m, y = {final['y']:.2f} m, yaw = {np.degrees(final['yaw']):.1f} deg")
+if episodes:
+    first = episodes[0]
+    scraped = np.hypot(first["x"] - first["x0"], first["y"] - first["y0"])
+    print(f"the car travelled {scraped:.1f} m while touching something, and its heading changed by "
+          f"{np.degrees(final['yaw']) - yaw_after_turn:+.1f} deg after the turn")
+
+shot = view.save(OUTPUTS / "02_crash.png")               # screenshot of the live view
+view.stop()
+from practica.viz.live import plot_trajectory
+
+fig, ax = plt.subplots(figsize=(7, 7))
+plot_trajectory(ax, view.tracker, world=ctx.sim.world if SIM else None,
+                title="the lab's drive: corridor, imprecise left turn, pillar, wall")
+fig.savefig(OUTPUTS / "02_trajectory.png", bbox_inches="tight")
+plt.show()
+print("saved", shot.relative_to(ROOT), "and", (OUTPUTS / "02_trajectory.png").relative_to(ROOT))
+
+if SIM:
+    assert episodes, "the car should have crashed"
+    assert abs(yaw_after_turn - 90.0) > 5.0, "the turn should be imprecise (not 90 deg)"
+    last = episodes[-1]
+    assert last["end"] >= ctx.now() - 0.5, "the car should still be pressed against the wall at the end"
+    assert np.hypot(*(track[-1, 1:3] - track[track[:, 0] >= ctx.now() - 2.0][0, 1:3])) < 0.2, "...and not moving"
+    assert final["y"] > 8.0, "the crash happens after the left turn, in the side corridor"
+
+# %% [markdown]
+# In this run (the simulator is deterministic: the same every time) the car heads about 77 deg
+# instead of 90 after the turn. Its right side then scrapes along a pillar at about (22.3, 12.8),
+# which turns it a little further right, and it ends with its nose in the wall of the side
+# corridor, wheels still spinning.
+# Look at `outputs/02_crash.png` and `outputs/02_trajectory.png`, and answer the questions in
+# `assignments/assignment2/answers.md`:
+#
+# 1. What happened when you drove along the corridor and turned?
+# 2. Why does an imprecise turn end in the wall? (What would the heading have to be? What does
+#    the car *not* do by itself?)
+# 3. What did the pillar do to the path?
+#
+# Try it: change the turn's duration in `PLAN` (longer turns more) and run the two cells again:
+# can you find a turn that does *not* hit the wall? Does the car notice the wall coming?
+
+# %% [markdown]
+# ## Your turn: drive it by hand
+#
+# The teleop panel publishes on `/cmd_vel` at 10 Hz while a command is active (the watchdog would
+# stop the car otherwise). Buttons latch: **forward** drives on until **stop**; **left**/**right**
+# steer (the car only turns while moving). Or click the picture and hold the arrow keys. The
+# readout under the panel is the true pose. **screenshot** and **trajectory** save PNGs in
+# `outputs/` for your report.
+#
+# The simulation runs in the background in real time; a fresh world puts the car back at the
+# start of the corridor.
+
+# %%
+from practica.viz.teleop import Teleop
+
+ctx = practica.connect(BACKEND, world="demo_1robot", seed=0) if SIM else ctx
+teleop = Teleop(ctx, linear=1.0, angular=0.4, outputs=OUTPUTS)
+teleop.show()
+
+# %% [markdown]
+# A quick check that the panel drives (what the **forward** button does), for unattended runs:
+
+# %%
+
+ctx.spin_until(lambda: teleop.tracker.pose is not None, timeout_sec=5.0)
+before = teleop.tracker.pose
+teleop.press("forward")
+ctx.spin_until(lambda: np.hypot(teleop.tracker.pose[0] - before[0], teleop.tracker.pose[1] - before[1]) > 0.3,
+               timeout_sec=5.0)
+teleop.press("stop")
+after = teleop.tracker.pose
+print(teleop.pose_text())
+assert np.hypot(after[0] - before[0], after[1] - before[1]) > 0.3, "forward should move the car"
+teleop.save_screenshot(OUTPUTS / "02_teleop.png")

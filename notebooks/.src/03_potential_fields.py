@@ -1,0 +1,421 @@
+# %% [markdown]
+# # 03 · Reactive navigation with potential fields
+#
+# **Assignment 3 of the lab "Experiencing ROS 2".** The lab asks you to create an `ament_python`
+# package `reactive_nav` with a node `potential_fields_nav` that subscribes to the laser
+# (`/laser1`), the true pose (`/base_pose_ground_truth`) and goals from RViz (`/goal_pose`), and
+# publishes motion commands (`/cmd_vel`), steering the robot with the **potential fields** method.
+#
+# In this notebook you will
+#
+# 1. see the theory: attractive and repulsive potentials, their gradients, and how a force becomes
+#    `(v, ω)` for a differential-drive robot;
+# 2. implement the four pure pieces in `assignments/assignment3/potential_fields_nav.py`, checking
+#    each one here as you go;
+# 3. run your node on the built-in MVSim-compatible simulator, with the forces drawn live, and save
+#    the run as a GIF;
+# 4. meet the classic bugs (the lab's original node had ten of them) and run the behavioural checks
+#    that grade your work.
+#
+# The node wiring (subscriptions, publisher, a 10 Hz timer, stopping on stale data, goal frame
+# check, latched stop on arrival) is already written in the template: read it, it is the rclpy
+# pattern you will reuse in every ROS node. Your job is the maths.
+
+# %%
+import importlib
+import math
+import os
+import sys
+import time
+from pathlib import Path
+
+import matplotlib.pyplot as plt
+import numpy as np
+from IPython.display import display
+
+ROOT = next(p for p in [Path.cwd(), *Path.cwd().parents] if (p / "pyproject.toml").exists())
+OUT = ROOT / "outputs"
+OUT.mkdir(exist_ok=True)
+
+import practica
+from practica.checks import assignment3 as checks
+from practica.viz.forces import ForceView
+from practica.viz.goal_click import GoalPicker
+from practica.viz.mapview import draw_world
+
+# Your file, or the instructor's solution when PRACTICA_USE_REFERENCE=1 (CI runs both)
+USE_REFERENCE = os.environ.get("PRACTICA_USE_REFERENCE") == "1"
+STUDENT_DIR = ROOT / "assignments" / "assignment3"
+REFERENCE_DIR = ROOT / "instructor" / "solutions" / "assignment3"
+if USE_REFERENCE and not REFERENCE_DIR.exists():
+    print("PRACTICA_USE_REFERENCE=1 but there is no instructor/ folder: using your file")
+    USE_REFERENCE = False
+CODE_DIR = REFERENCE_DIR if USE_REFERENCE else STUDENT_DIR
+sys.path.insert(0, str(CODE_DIR))
+import potential_fields_nav as pf
+
+
+def reload_controller():
+    # re-import the file so the edits you just saved take effect
+    global pf
+    pf = importlib.reload(pf)
+    return pf
+
+
+print("controller module:", Path(pf.__file__).relative_to(ROOT))
+
+# %% [markdown]
+# ## 1 · Theory
+#
+# ### The attractive potential
+#
+# The goal $q_g$ pulls the robot at $q$. With $d = \lVert q - q_g \rVert$, the textbook choice
+# (Khatib 1986; Choset et al. 2005, ch. 4) is **quadratic near the goal and conic beyond $d^*$**:
+#
+# $$
+# U_\text{att}(q) = \begin{cases} \tfrac12\, \zeta\, d^2 & d \le d^* \\[2pt]
+# d^* \zeta\, d - \tfrac12\, \zeta\, {d^*}^2 & d > d^* \end{cases}
+# \qquad
+# F_\text{att} = -\nabla U_\text{att} = \begin{cases} \zeta\,(q_g - q) & d \le d^* \\[2pt]
+# \zeta\, d^*\, \dfrac{q_g - q}{d} & d > d^* \end{cases}
+# $$
+#
+# - A **pure quadratic** pulls harder the farther the goal is: unbounded, the robot sprints.
+# - A **pure conic** (constant strength $\zeta\, e/\lVert e\rVert$) is undefined *at* the goal
+#   ($0/0$ = NaN) and makes the robot chatter around it.
+# - The combination is $C^1$ (the two pieces meet with the same slope at $d^*$), bounded by
+#   $\zeta d^*$ and fades smoothly to zero at the goal.
+
+# %%
+d = np.linspace(0, 4, 400)
+zeta, d_star = 1.0, 1.0
+quad = 0.5 * zeta * d**2
+conic = zeta * d
+combo = np.where(d <= d_star, 0.5 * zeta * d**2, d_star * zeta * d - 0.5 * zeta * d_star**2)
+fig, (a, b) = plt.subplots(1, 2, figsize=(10, 3.2))
+a.plot(d, quad, "--", label="quadratic")
+a.plot(d, conic, ":", label="conic")
+a.plot(d, combo, "k", lw=2, label="quadratic, then conic")
+a.axvline(d_star, color="0.6", lw=0.8)
+a.set(xlabel="distance to goal d [m]", ylabel="U_att", title="attractive potential")
+a.legend()
+b.plot(d, zeta * d, "--", label="|F| quadratic")
+b.plot(d[1:], np.full(d.size - 1, zeta), ":", label="|F| conic (NaN at d = 0)")
+b.plot(d, np.minimum(zeta * d, zeta * d_star), "k", lw=2, label="|F| combined")
+b.set(xlabel="d [m]", ylabel="|F_att|", title="attractive force magnitude")
+b.legend()
+plt.tight_layout()
+plt.show()
+
+# %% [markdown]
+# ### The repulsive potential (FIRAS)
+#
+# Each obstacle $i$ pushes with Khatib's FIRAS potential. With $c_i$ its point closest to the robot,
+# the clearance $D_i = \lVert q - c_i\rVert - r_\text{robot}$ and an **influence distance** $Q^*$:
+#
+# $$
+# U_{\text{rep},i}(q) = \begin{cases} \tfrac12\, \eta \left(\dfrac{1}{D_i} - \dfrac{1}{Q^*}\right)^2 & D_i \le Q^* \\[4pt]
+# 0 & D_i > Q^* \end{cases}
+# \qquad
+# F_{\text{rep},i} = \eta \left(\frac{1}{D_i} - \frac{1}{Q^*}\right) \frac{1}{D_i^2}\;
+# \frac{q - c_i}{\lVert q - c_i \rVert}
+# $$
+#
+# and the robot follows $F = F_\text{att} + \sum_i F_{\text{rep},i}$.
+#
+# Three details decide whether it works with a real laser:
+#
+# - **one term per obstacle, not per beam.** A wall returns dozens of beams; summing all of them makes
+#   the push depend on the laser's resolution and on how long the wall is. Group adjacent beam end
+#   points into clusters and use each cluster's closest point.
+# - **a unit direction** $\frac{q - c}{\lVert q - c\rVert}$: without the normalisation the force is
+#   off by a factor $\lVert q - c \rVert$.
+# - **a guard** as $D \to 0$ (floor it at a few centimetres): a return at the robot gives a big but
+#   finite push, never `inf`/`NaN`, and a return *inside* the robot's radius must not flip the sign.
+#
+# Below: the total potential over the assignment's pillar world (computed here from the world's
+# geometry, not from the laser), and the field $-\nabla U$ the robot follows.
+
+# %%
+world = checks.pillar_world()
+GOAL = (10.0, 0.0)
+K_ATT, D_STAR, K_REP, Q_STAR, R_ROBOT, D_MIN = 1.0, 1.0, 0.5, 2.0, 0.65, 0.05
+
+
+def obstacle_segments(world):
+    # each wall is one obstacle; each block (its polygon's edges) is one obstacle
+    obs = [np.array([[w.x0, w.y0, w.x1, w.y1]]) for w in world.walls]
+    for b in world.blocks:
+        c, s = math.cos(b.pose.yaw), math.sin(b.pose.yaw)
+        p = np.array([(b.pose.x + c * x - s * y, b.pose.y + s * x + c * y) for x, y in b.footprint])
+        obs.append(np.hstack([p, np.roll(p, -1, axis=0)]))
+    return obs
+
+
+def distance_to(X, Y, segs):
+    best = np.full(X.shape, np.inf)
+    for x0, y0, x1, y1 in segs:
+        dx, dy = x1 - x0, y1 - y0
+        t = np.clip(((X - x0) * dx + (Y - y0) * dy) / (dx * dx + dy * dy), 0, 1)
+        best = np.minimum(best, np.hypot(X - x0 - t * dx, Y - y0 - t * dy))
+    return best
+
+
+X, Y = np.meshgrid(np.linspace(-3.9, 15.9, 199), np.linspace(-5.9, 5.9, 119))
+dg = np.hypot(X - GOAL[0], Y - GOAL[1])
+U_att = np.where(dg <= D_STAR, 0.5 * K_ATT * dg**2, D_STAR * K_ATT * dg - 0.5 * K_ATT * D_STAR**2)
+U_rep = np.zeros_like(X)
+for segs in obstacle_segments(world):
+    D = np.maximum(distance_to(X, Y, segs) - R_ROBOT, D_MIN)
+    U_rep += np.where(D <= Q_STAR, 0.5 * K_REP * (1 / D - 1 / Q_STAR) ** 2, 0.0)
+U = np.minimum(U_att + U_rep, 15.0)  # clipped for display: U_rep -> inf at the obstacles
+
+gy, gx = np.gradient(U, Y[:, 0], X[0, :])
+fig = plt.figure(figsize=(13, 4.5))
+ax = fig.add_subplot(1, 2, 1)
+cs = ax.contourf(X, Y, U, levels=30, cmap="viridis")
+fig.colorbar(cs, ax=ax, label="U_att + U_rep (clipped)")
+step = 6
+n = np.hypot(gx, gy) + 1e-9
+ax.quiver(X[::step, ::step], Y[::step, ::step], (-gx / n)[::step, ::step], (-gy / n)[::step, ::step],
+          color="w", scale=40, width=0.003)
+draw_world(ax, world, vehicles=True)
+ax.set_xlim(-4, 16)
+ax.set_ylim(-6, 6)
+ax.plot(*GOAL, "*", color="gold", ms=16, mec="k")
+ax.set_title("potential and -grad U (unit arrows)")
+ax3 = fig.add_subplot(1, 2, 2, projection="3d")
+ax3.plot_surface(X, Y, U, cmap="viridis", rstride=3, cstride=3, linewidth=0)
+ax3.set(xlabel="x [m]", ylabel="y [m]", zlabel="U", title="the same potential as a surface")
+ax3.view_init(elev=40, azim=-120)
+plt.tight_layout()
+plt.show()
+
+# %% [markdown]
+# ### From a world-frame force to $(v, \omega)$
+#
+# A differential-drive robot cannot move sideways: it can only drive along its heading $\theta$ and
+# turn. Rotate the force into the robot frame,
+#
+# $$
+# F_\text{fwd} = F_x \cos\theta + F_y \sin\theta, \qquad F_\text{side} = -F_x \sin\theta + F_y \cos\theta,
+# \qquad e = \operatorname{atan2}(F_\text{side}, F_\text{fwd}),
+# $$
+#
+# then turn toward the force and drive with its forward part, **saturated**:
+#
+# $$
+# \omega = \operatorname{sat}_{\pm\omega_\max}(k_\omega\, e), \qquad v = \operatorname{sat}_{[0,\, v_\max]}(F_\text{fwd}).
+# $$
+#
+# - The heading $\theta$ comes from the pose's **quaternion**: $\theta = \operatorname{atan2}(2(wz + xy),
+#   1 - 2(y^2 + z^2))$ (`practica.msgs.yaw_from_quaternion`). The twist in `Odometry` is in the
+#   robot's frame, so `atan2(vy, vx)` is always ≈ 0 for a differential drive.
+# - $v = \lVert F \rVert$ would drive full speed *into* an obstacle that pushes the robot backwards, and
+#   $\omega = e$ (an angle used as a rate) is unbounded: saturate both.
+# - When the force points almost straight behind ($|e| \approx \pi$), commit to one turn direction,
+#   or $\omega$ chatters between $\pm\omega_\max$.
+
+# %% [markdown]
+# ## 2 · Your turn: the four pieces
+#
+# Open `assignments/assignment3/potential_fields_nav.py`, implement one `TODO`, save, and run the
+# piece's cells below (they reload your file). A check says **pass**, **FAIL** with what to fix, or
+# **not implemented yet**.
+#
+# ### 2.1 `laser_to_world_points(scan, robot_pose, sensor_pose)`
+#
+# A real scan from the simulator: the robot at the start of the pillar world, its laser 0.5 m ahead
+# of its centre. Your points (red) should sit on the pillar and the walls.
+
+# %%
+reload_controller()
+from practica.msgs import LaserScan, Odometry, yaw_from_quaternion
+
+with practica.Context("sim", world=checks.pillar_world(), seed=0) as ctx:
+    node = ctx.create_node("peek")
+    got = {}
+    node.create_subscription(LaserScan, "laser1", lambda m: got.__setitem__("scan", m), 10)
+    node.create_subscription(Odometry, "base_pose_ground_truth", lambda m: got.__setitem__("odom", m), 10)
+    ctx.spin_for(0.3)
+scan, odom = got["scan"], got["odom"]
+p = odom.pose.pose
+robot_pose = (p.position.x, p.position.y, yaw_from_quaternion(p.orientation))
+fig, ax = plt.subplots(figsize=(7, 4))
+draw_world(ax, checks.pillar_world())
+try:
+    pts = pf.laser_to_world_points(scan, robot_pose, sensor_pose=(0.5, 0.0, 0.0))
+    ax.plot(pts[:, 0], pts[:, 1], ".", color="tab:red", ms=3, label=f"{len(pts)} points")
+    ax.legend()
+except NotImplementedError as exc:
+    ax.set_title(f"not implemented yet: {exc}")
+plt.show()
+
+# %%
+checks.report(checks.run_piece(pf, "laser_to_world_points"))
+
+# %% [markdown]
+# ### 2.2 `attractive_force(position, goal, k_att, d_star)`
+#
+# Your field around a goal at (0, 0): the arrows should point at the goal, grow up to $d^*$ and then
+# keep a constant length.
+
+# %%
+reload_controller()
+gxs, gys = np.meshgrid(np.linspace(-3, 3, 13), np.linspace(-3, 3, 13))
+fig, ax = plt.subplots(figsize=(4.5, 4.5))
+try:
+    F = np.array([pf.attractive_force(np.array([x, y]), np.zeros(2), 1.0, 1.5)
+                  for x, y in zip(gxs.ravel(), gys.ravel(), strict=True)])
+    ax.quiver(gxs.ravel(), gys.ravel(), F[:, 0], F[:, 1], np.hypot(F[:, 0], F[:, 1]), angles="xy")
+    ax.add_patch(plt.Circle((0, 0), 1.5, fill=False, ls="--", color="0.5"))
+    ax.set_title("F_att, d* = 1.5 m (dashed)")
+except NotImplementedError as exc:
+    ax.set_title(f"not implemented yet:\n{exc}", fontsize="small")
+ax.set_aspect("equal")
+plt.show()
+checks.report(checks.run_piece(pf, "attractive_force"))
+
+# %% [markdown]
+# ### 2.3 `repulsive_force(position, obstacle_points, k_rep, influence, robot_radius)`
+#
+# The check scans the same wall at 1° and at 0.25°: the two pushes must agree. It also compares one
+# obstacle's push with the FIRAS formula and feeds returns at $d = 0$ and inside the robot.
+
+# %%
+reload_controller()
+checks.report(checks.run_piece(pf, "repulsive_force"))
+
+# %% [markdown]
+# ### 2.4 `force_to_twist(force, yaw, v_max, w_max, k_w)`
+#
+# Huge forces must respect the limits; a force pointing behind the robot must not make it drive
+# forward; and (with all four pieces done) your node must slow down as a wall across its path nears.
+
+# %%
+reload_controller()
+checks.report(checks.run_piece(pf, "force_to_twist"))
+
+# %% [markdown]
+# ## 3 · Run your node
+#
+# Choose a goal: **click on the map** (like RViz's *2D Goal Pose*), or type x and y and press
+# *Send goal*. If you do nothing, the next cell sets the goal by code. `checks.drive` then runs your
+# `create_controller` on the simulator, exactly as `ros2 run reactive_nav potential_fields_nav` would
+# run it against MVSim, and the view below updates as the robot moves: green = attraction,
+# red = repulsion, blue = total (the controller's `last_forces`).
+
+# %%
+run_world = checks.pillar_world()
+picker = GoalPicker(run_world, start=(0.0, 0.0))
+picker
+
+# %%
+reload_controller()
+goal = picker.goal or picker.set_goal(10.0, 0.0)  # clicked goal, or this one (headless runs)
+view = ForceView(run_world, goal=goal, title="potential fields", scale=1.5)
+handle = display(view.image(), display_id=True)
+result = None
+t0 = time.perf_counter()
+try:
+    result = checks.drive(pf, run_world, goal, timeout=40.0,
+                          on_step=lambda ctx, ctrl, t: view.on_step(ctx, ctrl, t, every=0.5, handle=handle))
+    gif = view.save_gif(OUT / "03_potential_fields.gif")
+    print(f"{result.outcome}: {result.message}  ({time.perf_counter() - t0:.1f} s wall)")
+    print("GIF saved to", gif.relative_to(ROOT))
+except NotImplementedError as exc:
+    print("not implemented yet:", exc)
+
+# %%
+if result is not None:
+    straight = math.hypot(goal[0], goal[1])
+    rows = [("outcome", result.outcome), ("time [s]", f"{result.time:.1f}"),
+            ("path length / straight line", f"{result.path_length / straight:.2f}"),
+            ("min clearance [m]", f"{result.min_clearance:.2f}"),
+            ("final distance [m]", f"{result.final_distance:.2f}"),
+            ("omega sign changes", result.omega_sign_changes)]
+    for k, v in rows:
+        print(f"{k:>30}: {v}")
+    t = result.trajectory[:, 0]
+    mags = {k: [math.hypot(*f.get(k, (0, 0))[:2]) if f else 0.0 for f in result.forces]
+            for k in ("attractive", "repulsive", "total")}
+    fig, ax = plt.subplots(figsize=(8, 2.8))
+    for k, v in mags.items():
+        ax.plot(t, v, label=f"|F {k}|")
+    ax.set(xlabel="t [s]", ylabel="|F|", yscale="log", title="force magnitudes during the run")
+    ax.legend()
+    plt.show()
+else:
+    print("implement the four pieces, then re-run this section")
+
+# %% [markdown]
+# ### A local minimum
+#
+# Put the pillar **exactly** on the line to the goal. Attraction and repulsion now cancel on the
+# line: the robot stops (or oscillates) in front of the pillar. This is the method's best-known
+# failure (Koren & Borenstein 1991); the optional part of the lab asks you to fix it (random walk
+# escape, virtual obstacles, wall following on a stall, vortex fields...).
+
+# %%
+try:
+    stuck = checks.drive(pf, checks.pillar_world(y=0.0), (10.0, 0.0), timeout=20.0)
+    print(f"{stuck.outcome}: {stuck.message}; omega changed sign {stuck.omega_sign_changes} times")
+    fig, ax = plt.subplots(figsize=(7, 4))
+    from practica.viz.mapview import draw_run
+    draw_run(ax, checks.pillar_world(y=0.0), {"r1": stuck.trajectory[:, 1:3]}, goal=(10.0, 0.0))
+    plt.show()
+except NotImplementedError as exc:
+    print("not implemented yet:", exc)
+
+# %% [markdown]
+# ## 4 · The classic bugs, and how you are graded
+#
+# The lab's original student node "could not reach a goal far away". It had ten bugs that are easy
+# to write and hard to see; each check below provokes one of them **by behaviour** (crafted scans,
+# rotated robots, scans that stop, goals in the wrong frame...), never by reading your code:
+#
+# | # | bug | what the check does |
+# |---|---|---|
+# | 1 | beam angles from the index in a *filtered* list | NaN/inf/no-hit beams before two returns at +30° and +60° |
+# | 2 | points projected along the heading only, `cos(θ)` instead of `cos(θ + φᵢ)` | a rotated robot and an offset laser |
+# | 3 | repulsion summed over every beam, no unit vector, no guard at d → 0 | one wall at two resolutions; d = 0; inside the robot |
+# | 4 | heading from the twist instead of the quaternion | robot rotated, twist zero, goal ahead |
+# | 5 | constant-strength attraction | NaN at the goal; fading near it; bounded far away |
+# | 6 | `FAtt + FRep` on tuples (concatenation: repulsion lost) | numpy (2,) forces; a pillar must change the command |
+# | 7 | speed = force magnitude, angle used as ω, unsaturated | huge forces; a force pointing backwards; a nearing wall |
+# | 8 | control in the laser callback | cmd rate with 5 Hz vs 20 Hz scans; scans stop |
+# | 9 | default goal at the origin, frame not checked | no goal; a goal in `base_link` |
+# | 10 | coarse 1 m arrival threshold, no latched stop | still driving at 0.7 m; nudged after arrival |
+#
+# plus three drives on the simulator (open room, pillar off the line, door). Grading runs the same
+# checks (see `assignments/assignment3/README.md`).
+
+# %%
+reload_controller()
+results = checks.run_all(pf)
+checks.report(results)
+
+# %% [markdown]
+# For comparison, the lab's original node, ported line by line to this API
+# (`tests/data/lab_student_node.py`):
+
+# %%
+lab_node = ROOT / "tests" / "data" / "lab_student_node.py"
+checks.report(checks.run_all(lab_node, drives=False)) if lab_node.exists() else print("not shipped")
+
+# %% [markdown]
+# ## 5 · To ROS 2
+#
+# Your file *is* the node of the lab's `reactive_nav` package: see its module docstring. In short:
+#
+# ```bash
+# ros2 pkg create --build-type ament_python --node-name potential_fields_nav reactive_nav
+# cp assignments/assignment3/potential_fields_nav.py ~/humble_ws/src/reactive_nav/reactive_nav/
+# cd ~/humble_ws && colcon build --packages-select reactive_nav && source install/setup.bash
+# ros2 launch mvsim demo_1robot.launch.py            # or: practica sim mvsim_slam --ros2
+# PRACTICA_BACKEND=ros2 ros2 run reactive_nav potential_fields_nav
+# ```
+#
+# and set goals with RViz's *2D Goal Pose* (frame `map`). **Optional** (as in the lab): improve the
+# technique (the local minimum above is a good place to start) and try other worlds, e.g.
+# `checks.door_world()` or the bundled `mvsim_slam`.

@@ -1,0 +1,215 @@
+# %% [markdown]
+# # 05 · Other worlds, and several robots at once
+#
+# A node that only works in the world it was tuned in is not much of a node. Here the controller
+# runs in **other MVSim demo worlds** (the lab's own `demo_1robot`, the `mvsim_slam` tutorial map)
+# and then on **two robots at once** in `demo_2robots`, where each robot's topics live under its
+# name (`/r1/laser1`, `/r2/cmd_vel`, ...) and each robot is an obstacle for the other.
+#
+# The controller is yours once it is implemented (notebook 03), else the textbook one
+# (`practica.nav.naive`), which yours should behave like.
+
+# %%
+import logging
+import os
+import time
+import warnings
+from pathlib import Path
+
+import matplotlib.pyplot as plt
+import numpy as np
+
+warnings.simplefilter("ignore")          # world-loading notes (3D meshes, cameras) are not the point here
+QUIET = True                             # False: show the controllers' [INFO] lines (new goal, stall, ...)
+logging.disable(logging.INFO if QUIET else logging.NOTSET)
+# %matplotlib inline
+
+from practica.nav.runner import load_controller, run_scenario, scenario_world
+from practica.nav.scenario import Scenario
+from practica.viz.mapview import draw_world
+
+ROOT = next(p for p in [Path.cwd(), *Path.cwd().parents] if (p / "assignments").is_dir())
+# Your file, or the instructor's solution with PRACTICA_USE_REFERENCE=1 (as in notebook 03)
+USE_REFERENCE = os.environ.get("PRACTICA_USE_REFERENCE") == "1" and (ROOT / "instructor").is_dir()
+STUDENT_FILE = ROOT / ("instructor/solutions" if USE_REFERENCE else "assignments") / "assignment3" / "potential_fields_nav.py"
+
+
+def implemented(path: Path) -> bool:
+    """True when the four pure pieces of Assignment 3 run (no NotImplementedError left)."""
+    try:
+        m = load_controller(path)
+        m.attractive_force(np.zeros(2), np.array([1.0, 0.0]), 1.0, 1.0)
+        m.repulsive_force(np.zeros(2), np.array([[1.0, 0.0]]), 1.0, 2.0)
+        m.force_to_twist(np.array([1.0, 0.0]), 0.0, 1.0, 1.0)
+        return True
+    except NotImplementedError:
+        return False
+    except Exception as exc:  # noqa: BLE001 - a bug in the student's file: say so, carry on without it
+        print(f"your controller raised {type(exc).__name__}: {exc}; leaving it out")
+        return False
+
+
+STUDENT = implemented(STUDENT_FILE) if STUDENT_FILE.is_file() else False
+print("your controller:", STUDENT_FILE.relative_to(ROOT) if STUDENT else "not implemented yet (left out)")
+
+import practica
+from practica.msgs import Bool, PoseStamped
+from practica.sim.loader import load_world
+from practica.viz.mapview import draw_run
+from practica.worlds import list_worlds, resolve_world
+
+CONTROLLER = str(STUDENT_FILE) if STUDENT else "practica.nav.naive"
+print("controller:", CONTROLLER)
+print("bundled worlds:", ", ".join(list_worlds()))
+
+
+def world_scenario(world: str, goal, timeout: float = 60.0, tolerance: float = 0.4) -> Scenario:
+    """A scenario on a bundled world, starting where the world puts its (first) robot."""
+    path = Path(resolve_world(world))
+    start = load_world(path).vehicles[0].init_pose
+    return Scenario(name=f"{world} -> {goal}", world=path, start=(start.x, start.y, start.yaw), goal=tuple(goal),
+                    timeout=timeout, tolerance=tolerance)
+
+
+# %% [markdown]
+# ## 1 · The lab's world and the SLAM tutorial map
+#
+# Worlds with an **occupancy grid** instead of a few walls: the laser sees every cell's edge, so
+# "an obstacle" is whatever run of adjacent beams the clustering groups. Three runs:
+#
+# - `demo_1robot`: down the lab's corridor, 20 m;
+# - `mvsim_slam`: towards the curved wall at the bottom left;
+# - `mvsim_slam`: into the bay between two bends at the bottom, a goal surrounded on three sides.
+
+# %%
+runs = {
+    "demo_1robot: corridor": world_scenario("demo_1robot", (20.0, 0.0)),
+    "mvsim_slam: curved wall": world_scenario("mvsim_slam", (14.0, 13.0)),
+    "mvsim_slam: the bay": world_scenario("mvsim_slam", (30.0, 12.0)),
+}
+results = {}
+t0 = time.perf_counter()
+for label, sc in runs.items():
+    results[label] = r = run_scenario(CONTROLLER, sc)
+    print(f"{label:26s} {r.outcome:9s} t = {r.time:5.1f} s  final distance {r.final_distance:5.2f} m  "
+          f"omega sign changes {r.omega_sign_changes:3d}  ({r.wall_time:.1f} s wall)")
+print(f"{time.perf_counter() - t0:.1f} s")
+
+# %%
+fig, axs = plt.subplots(1, 3, figsize=(17, 5))
+views = [(-12, 24, -8, 8), (8, 34, 6, 28), (8, 38, 4, 28)]
+for ax, (label, r), view in zip(axs, results.items(), views, strict=True):
+    sc = runs[label]
+    draw_world(ax, scenario_world(sc), vehicles=False)
+    ax.plot(r.trajectory[:, 1], r.trajectory[:, 2], lw=2, color="tab:blue")
+    ax.plot(*sc.start[:2], "o", color="tab:green", ms=8)
+    ax.plot(*sc.goal, "*", color="gold", ms=16, mec="k")
+    ax.set_xlim(view[:2])
+    ax.set_ylim(view[2:])
+    ax.set_title(f"{label}: {r.outcome}")
+plt.tight_layout()
+assert results["demo_1robot: corridor"].outcome == "success"
+
+
+# %% [markdown]
+# The bay is the U-trap again, drawn by a real map: the goal sits between two bends of the wall,
+# within the influence distance of both, and the textbook field weaves in front of it until the
+# timeout. `practica.nav.improved` (notebook 04) gets in; it is slower to *compute* in grid worlds
+# (it bridges gaps between many small clusters), so it is not run here. Try it:
+# `run_scenario("practica.nav.improved", runs["mvsim_slam: the bay"])`.
+#
+# ## 2 · Two robots at once (`demo_2robots`)
+#
+# In a multi-robot world MVSim puts each vehicle's topics under its name: `/r1/laser1`,
+# `/r1/base_pose_ground_truth`, `/r1/cmd_vel`, and the same for `r2`. The controller does not change:
+# it takes its topic names as arguments (they are *relative* names, exactly as in ROS, where you
+# would start the node in namespace `r1` instead: `ros2 run reactive_nav potential_fields_nav
+# --ros-args -r __ns:=/r1`). One node per robot, one context, one simulator:
+
+# %%
+def two_robots(goals: dict, controller: str = CONTROLLER, timeout: float = 60.0):
+    """Run one controller node per robot of demo_2robots; trails, reached, collided, time."""
+    module = load_controller(controller)
+    ctx = practica.connect("sim", world="demo_2robots", seed=0)
+    sim = ctx.sim
+    monitor = ctx.create_node("monitor")
+    ctrls, trails, hits = {}, {name: [] for name in goals}, dict.fromkeys(goals, False)
+    for name, goal in goals.items():
+        def topic(base, n=name):
+            return sim.topic(n, base).lstrip("/")      # "r1/laser1": relative, like a ROS namespace
+        node = ctx.create_node(f"nav_{name}")
+        ctrls[name] = module.create_controller(node, laser_topic=topic("laser1"),
+                                               pose_topic=topic("base_pose_ground_truth"),
+                                               goal_topic=topic("goal_pose"), cmd_topic=topic("cmd_vel"))
+        monitor.create_subscription(Bool, topic("collision"),
+                                    lambda m, n=name: hits.__setitem__(n, hits[n] or m.data), 10)
+        goal_msg = PoseStamped()
+        goal_msg.header.frame_id = "map"
+        goal_msg.pose.position.x, goal_msg.pose.position.y = goal
+        monitor.create_publisher(PoseStamped, topic("goal_pose"), 1).publish(goal_msg)
+
+    def sample():
+        for n in goals:
+            p = sim.vehicle(n).pose
+            trails[n].append((p.x, p.y))
+
+    monitor.create_timer(0.1, sample)
+    print("topics:", ", ".join(t for t in sorted(ctx.graph().topics) if t.endswith(("laser1", "cmd_vel"))))
+    ctx.spin_until(lambda: all(c.reached for c in ctrls.values()), timeout)
+    out = {"trails": {n: np.array(t) for n, t in trails.items()}, "reached": {n: c.reached for n, c in ctrls.items()},
+           "collided": hits, "time": ctx.now()}
+    ctx.shutdown()
+    return out
+
+
+def plot_two(result, goals, title):
+    world = load_world(resolve_world("demo_2robots"))
+    fig, ax = plt.subplots(figsize=(10, 3.5))
+    draw_run(ax, world, result["trails"])
+    for name, g in goals.items():
+        ax.plot(*g, "*", ms=14, mec="k")
+        ax.annotate(name, g, textcoords="offset points", xytext=(6, 6))
+    ax.set_xlim(-13, 20)
+    ax.set_ylim(-4, 7)
+    ax.legend(fontsize=8, loc="upper left")
+    ax.set_title(f"{title}: reached {result['reached']}, touched {result['collided']}, t = {result['time']:.1f} s")
+
+
+crossing = {"r1": (5.0, -2.0), "r2": (10.0, 2.0)}
+t0 = time.perf_counter()
+res_cross = two_robots(crossing)
+print(f"{time.perf_counter() - t0:.1f} s wall")
+plot_two(res_cross, crossing, "paths that cross")
+
+# %% [markdown]
+# Now a **head-on swap**: each robot's goal is just past the other's start, on the same line.
+
+# %%
+swap = {"r1": (0.0, 0.0), "r2": (12.0, 0.0)}
+t0 = time.perf_counter()
+res_swap = two_robots(swap)
+print(f"{time.perf_counter() - t0:.1f} s wall")
+plot_two(res_swap, swap, "head-on swap")
+
+# %% [markdown]
+# ## 3 · Discussion
+#
+# - **Namespaces are what make multi-robot work cheap.** Nothing in the controller names a
+#   robot; it only uses relative topic names. In ROS 2 the same node is started twice in two
+#   namespaces (`-r __ns:=/r1`, or a launch file with `PushRosNamespace`), and `/tf` frames get a
+#   prefix (`r1/base_link`) the same way. Hard-coding `/cmd_vel` with a leading slash is the bug
+#   that breaks this: both nodes would drive the same robot.
+# - **The other robot is an obstacle the field does not understand.** Potential fields assume
+#   static obstacles: each robot sees the other as a wall and is pushed away *now*, not where the
+#   other will be. On crossing paths that is enough. Head-on, both are pushed symmetrically: they
+#   slow down face to face and each swerves by the same rule; the plot's "touched" says whether
+#   they made contact on the way (with the textbook field they usually do, or deadlock). Breaking the symmetry needs a convention (both keep right, a priority by name),
+#   or a method that uses the others' velocities: velocity obstacles / ORCA (van den Berg et al.
+#   2011), or DWA with predicted motion.
+# - **A real map is harder than the suite.** The grid worlds have bays and bends that act as
+#   U-traps and funnels (section 1): the same failures as notebook 04, without anyone designing
+#   them. That is why the grader runs hidden scenarios too: a controller tuned to the suite is not
+#   yet a controller.
+# - **Questions.** What is the smallest change to the controller that makes the head-on swap
+#   succeed (hint: a bias in the turn direction when an obstacle is dead ahead)? Would it still
+#   pass `door_centred`? How would the head-on swap change if one robot had a 2x higher `v_max`?
