@@ -41,6 +41,8 @@ CALL_BUDGET_S = 10.0
 STEP_BUDGET_S = 2.0
 #: simulated seconds between lockstep steps
 STEP_S = 0.01
+#: a child with timers is stepped at its next timer, or at least this often [ns of simulated time]
+MAX_BATCH_NS = 100_000_000
 MAX_ITEMS = 1_000_000
 MAX_DEPTH = 8
 
@@ -424,13 +426,17 @@ class NodeBridge:
         if self.failure is not None:
             return
         now = self.node.context.backend.now_ns()
-        if not self._inbound and self._next_due is not None and now < self._next_due:
-            return  # nothing for the child to do until its next timer
+        due = self._next_due
+        if due is not None and now < due and now - self._granted < MAX_BATCH_NS and len(self._inbound) < 500:
+            # nothing the child could act on before its next timer: its messages wait for that step
+            # (delivered in order, just before the timer fires), which saves most round trips
+            return
         if self.wall > self.run_timeout:
             self._fail(f"your node used more than {self.run_timeout:g} s of wall time for this run (far too slow "
                        "per step); it was stopped", "Timeout")
             return
         msgs, self._inbound[:] = list(self._inbound), []
+        self._granted = now
         try:
             self.child.send({"op": "step", "t": now, "msgs": msgs})
         except ChannelError:
