@@ -372,8 +372,38 @@ def test_each_classic_bug_planted_alone_fails_its_own_check(bug, tmp_path):
         path.write_text(text)
     with RemoteModule(path) as m:
         r = checks.BUG_CHECKS[bug](m)
+        with checks.varied_inputs(bug):  # as the grader runs them: inputs varied by a secret seed
+            varied = checks.BUG_CHECKS[bug](m)
     assert r.status == checks.FAIL, str(r)
+    assert varied.status == checks.FAIL, str(varied)
     assert "_practica_checked" not in r.message
+
+
+LOOKUP = """
+import numpy as np
+
+def laser_to_world_points(scan, robot_pose, sensor_pose=(0.0, 0.0, 0.0)):
+    # the answer to the public check's input, looked up instead of computed
+    return np.array([[2 * np.cos(np.pi / 6), 2 * np.sin(np.pi / 6)], [3 * np.cos(np.pi / 3), 3 * np.sin(np.pi / 3)]])
+"""
+
+
+def test_answers_looked_up_for_the_public_inputs_fail_on_the_graders_varied_inputs(tmp_path):
+    (tmp_path / "lookup.py").write_text(LOOKUP)
+    with RemoteModule(tmp_path / "lookup.py") as m:
+        assert checks.check_beam_angles(m).passed  # the fixed inputs a notebook self-check uses
+        for seed in (1, 2, 3):
+            with checks.varied_inputs(seed):
+                assert checks.check_beam_angles(m).status == checks.FAIL
+
+
+def test_honest_pieces_pass_whatever_the_variation():
+    with RemoteModule(HONEST) as m:
+        for seed in range(5):
+            with checks.varied_inputs(seed):
+                for fn in (checks.check_beam_angles, checks.check_projection, checks.check_attraction,
+                           checks.check_repulsion):
+                    assert fn(m).passed, (seed, str(fn(m)))
 
 
 def test_the_lab_node_fails_the_check_of_each_of_its_bugs_through_the_sandbox():

@@ -310,6 +310,32 @@ def _fmt(v: Sequence[float]) -> str:
 # ------------------------------------------------------------------------------------------
 # Crafted inputs
 # ------------------------------------------------------------------------------------------
+#: the random source of the varied inputs (None: the fixed inputs the docstrings describe)
+_variation: np.random.Generator | None = None
+
+
+@contextlib.contextmanager
+def varied_inputs(seed: int | None) -> Iterator[None]:
+    """Run the checks with their crafted inputs varied by ``seed`` (the same bugs are exposed, the
+    numbers differ), so answers cannot be looked up from the public checks. The grader uses a
+    secret seed per submission; ``seed=None`` keeps the fixed inputs (a notebook's self-check)."""
+    global _variation
+    saved = _variation
+    _variation = None if seed is None else np.random.default_rng(seed)
+    try:
+        yield
+    finally:
+        _variation = saved
+
+
+def _vary(default: float, low: float, high: float) -> float:
+    return default if _variation is None else float(_variation.uniform(low, high))
+
+
+def _vary_int(default: int, low: int, high: int) -> int:
+    return default if _variation is None else int(_variation.integers(low, high + 1))
+
+
 def _division_by_zero(exc: BaseException) -> bool:
     """The student's code divided by zero (here, or in the grader's sandbox child)."""
     kind = getattr(exc, "student_type", type(exc).__name__)
@@ -524,11 +550,14 @@ def check_beam_angles(m: ModuleType) -> tuple[str, dict]:
     """Invalid beams (NaN, inf, below range_min, no-hit = range_max) come before two real returns
     at +30 and +60 deg; their points must come out at those bearings, and only they."""
     _require_piece(m, "laser_to_world_points")
+    # beam i of 181 over 180 deg is at (i - 90) deg: defaults +30 and +60 deg at 2 and 3 m
+    (i1, r1), (i2, r2) = (_vary_int(120, 95, 135), _vary(2.0, 1.5, 4.0)), (_vary_int(150, 140, 178),
+                                                                           _vary(3.0, 2.0, 6.0))
     ranges = np.full(181, 10.0)  # range_max: "no hit" in MVSim
     ranges[0:30] = np.nan
     ranges[30:60] = np.inf
     ranges[60:90] = 0.01  # below range_min
-    ranges[120], ranges[150] = 2.0, 3.0
+    ranges[i1], ranges[i2] = r1, r2
     scan = _scan_from_ranges(ranges, range_min=0.05, range_max=10.0)
     pts = np.asarray(m.laser_to_world_points(scan, (0.0, 0.0, 0.0)), dtype=float)
     if pts.ndim != 2 or pts.shape[1:] != (2,):
@@ -537,30 +566,40 @@ def check_beam_angles(m: ModuleType) -> tuple[str, dict]:
         raise _Fail(f"got {len(pts)} points from a scan with 2 valid beams: keep only beams whose range is "
                     "finite and in [range_min, range_max) (range_max itself means 'no hit')",
                     n_points=len(pts))
-    expected = np.array([[2 * math.cos(math.radians(30)), 2 * math.sin(math.radians(30))],
-                         [3 * math.cos(math.radians(60)), 3 * math.sin(math.radians(60))]])
+    a1, a2 = math.radians(i1 - 90), math.radians(i2 - 90)
+    expected = np.array([[r1 * math.cos(a1), r1 * math.sin(a1)], [r2 * math.cos(a2), r2 * math.sin(a2)]])
     got_deg = np.degrees(np.arctan2(pts[:, 1], pts[:, 0]))
+    want = f"{i1 - 90:+d} and {i2 - 90:+d} deg"
     if not np.allclose(pts, expected, atol=1e-3):
-        raise _Fail(f"the returns at +30 and +60 deg came out at {got_deg[0]:.1f} and {got_deg[1]:.1f} deg: "
+        raise _Fail(f"the returns at {want} came out at {got_deg[0]:.1f} and {got_deg[1]:.1f} deg: "
                     "compute each beam's angle as angle_min + i*angle_increment with i its index in the "
                     "ORIGINAL ranges, before dropping invalid beams", bearings_deg=got_deg.tolist())
-    return "invalid beams dropped, bearings kept (+30 and +60 deg)", {"bearings_deg": got_deg.tolist()}
+    return f"invalid beams dropped, bearings kept ({want})", {"bearings_deg": got_deg.tolist()}
 
 
 @_check("projection", "Laser points in the world frame: rotate by heading + beam angle", 2)
 def check_projection(m: ModuleType) -> tuple[str, dict]:
     """A rotated robot, then a sensor mounted ahead of the robot's centre."""
     _require_piece(m, "laser_to_world_points")
+    beam, r = _vary_int(135, 100, 170), _vary(2.0, 1.0, 4.0)  # default: +45 deg, 2 m
+    phi = math.radians(beam - 90)
     ranges = np.full(181, 10.0)
-    ranges[135] = 2.0  # +45 deg
+    ranges[beam] = r
     scan = _scan_from_ranges(ranges)
-    cases = [
-        ("robot at the origin facing +x", (0.0, 0.0, 0.0), (0.0, 0.0, 0.0), (math.sqrt(2), math.sqrt(2))),
-        ("robot at (1, 2) facing +y (yaw 90 deg)", (1.0, 2.0, math.pi / 2), (0.0, 0.0, 0.0),
-         (1.0 - math.sqrt(2), 2.0 + math.sqrt(2))),
-        ("robot at (1, 2) facing +y with the laser 0.5 m ahead of its centre", (1.0, 2.0, math.pi / 2),
-         (0.5, 0.0, 0.0), (1.0 - math.sqrt(2), 2.5 + math.sqrt(2))),
-    ]
+    x, y, yaw = _vary(1.0, -3.0, 3.0), _vary(2.0, -3.0, 3.0), _vary(math.pi / 2, 0.6, 2.5)
+    sx = _vary(0.5, 0.2, 0.6)
+
+    def world(pose: tuple[float, float, float], sensor: tuple[float, float, float]) -> tuple[float, float]:
+        px, py, th = pose
+        ox, oy = px + sensor[0] * math.cos(th) - sensor[1] * math.sin(th), py + sensor[0] * math.sin(th) + \
+            sensor[1] * math.cos(th)
+        return (ox + r * math.cos(th + sensor[2] + phi), oy + r * math.sin(th + sensor[2] + phi))
+
+    cases = [(label, pose, sensor, world(pose, sensor)) for label, pose, sensor in (
+        ("robot at the origin facing +x", (0.0, 0.0, 0.0), (0.0, 0.0, 0.0)),
+        (f"robot at ({x:.2g}, {y:.2g}) with yaw {math.degrees(yaw):.0f} deg", (x, y, yaw), (0.0, 0.0, 0.0)),
+        (f"robot at ({x:.2g}, {y:.2g}) with yaw {math.degrees(yaw):.0f} deg and the laser {sx:.2g} m ahead of "
+         "its centre", (x, y, yaw), (sx, 0.0, 0.0)))]
     for label, pose, sensor, want in cases:
         pts = np.asarray(m.laser_to_world_points(scan, pose, sensor), dtype=float).reshape(-1, 2)
         if len(pts) != 1:
@@ -571,7 +610,8 @@ def check_projection(m: ModuleType) -> tuple[str, dict]:
             if sensor != (0.0, 0.0, 0.0):
                 hint = ("add the sensor's mounting pose (sensor_pose) in the robot frame before rotating by "
                         "the robot's yaw")
-            raise _Fail(f"{label}: a return at +45 deg, 2 m should be at {_fmt(want)}, got {_fmt(pts[0])}: {hint}",
+            raise _Fail(f"{label}: a return at {beam - 90:+d} deg, {r:.3g} m should be at {_fmt(want)}, got "
+                        f"{_fmt(pts[0])}: {hint}",
                         got=pts[0].tolist(), expected=list(want))
     return "points rotated by th + phi_i and offset by the sensor pose", {}
 
@@ -591,9 +631,10 @@ def check_repulsion(m: ModuleType) -> tuple[str, dict]:
     q = np.zeros(2)
     rep = m.repulsive_force
     # FIRAS magnitude and a unit direction, one point 0.5 m away at 53 deg
-    c = np.array([[0.3, 0.4]])
+    bearing = _vary(math.atan2(0.4, 0.3), -math.pi, math.pi)
+    c = 0.5 * np.array([[math.cos(bearing), math.sin(bearing)]])
     f = _vec(rep(q, c, 1.0, 2.0, 0.0), "repulsive_force")
-    want = (1 / 0.5 - 1 / 2.0) / 0.5**2 * np.array([-0.6, -0.8])
+    want = (1 / 0.5 - 1 / 2.0) / 0.5**2 * -c[0] / 0.5
     if np.dot(f, want) <= 0:
         raise _Fail(f"an obstacle at {_fmt(c[0])} pushed the robot at the origin along {_fmt(f)}: the "
                     "force must point from the obstacle to the robot, q - c", force=f.tolist())
@@ -643,7 +684,7 @@ def check_attraction(m: ModuleType) -> tuple[str, dict]:
     """Zero at the goal, linear near it, bounded and continuous beyond d*."""
     _require_piece(m, "attractive_force")
     att = m.attractive_force
-    g = np.array([2.0, 1.0])
+    g = np.array([_vary(2.0, -5.0, 5.0), _vary(1.0, -5.0, 5.0)])
     try:
         with np.errstate(all="ignore"):
             f0 = np.asarray(att(g.copy(), g, 1.0, 1.0), dtype=float)
@@ -659,7 +700,8 @@ def check_attraction(m: ModuleType) -> tuple[str, dict]:
                     "zero there. Use the quadratic potential near the goal: F = k (q_goal - q)")
     if np.hypot(*f0) > 1e-9:
         raise _Fail(f"at the goal the pull is {_fmt(f0)}; it must be zero there")
-    u = np.array([0.6, -0.8])
+    heading = _vary(math.atan2(-0.8, 0.6), -math.pi, math.pi)
+    u = np.array([math.cos(heading), math.sin(heading)])
     mag = {d: float(np.hypot(*_vec(att(g + d * u, g, 1.0, 1.0), "attractive_force")))
            for d in (0.1, 0.2, 0.9, 1.1, 20.0, 50.0)}
     f = _vec(att(g + 0.2 * u, g, 1.0, 1.0), "attractive_force")

@@ -1,7 +1,12 @@
 """Grading and submissions: ``practica grade`` and ``practica submit``.
 
-- :mod:`.sandbox`: run untrusted student code in a child process with time and memory limits;
-- :mod:`.grader`: the items, their points and feedback (rubric in ``rubric.yaml``);
+- :mod:`.grader`: the items, their points and feedback (rubric in ``rubric.yaml``), all computed
+  in the grader's process;
+- :mod:`.remote`: the student's module as the grader sees it: pure functions called by name in a
+  sandboxed child, the node run there in lockstep with the grader's simulator (the grader's side of
+  :mod:`practica.backends.channel`);
+- :mod:`.sandbox`: that child: bubblewrap isolation when installed, hard limits always;
+- :mod:`._child`: what runs inside it (the only place student code runs);
 - :mod:`.submission`: the submission zip and its manifest.
 
 Imports are lazy: ``import practica.grading`` costs nothing until a function is used.

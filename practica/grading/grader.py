@@ -272,12 +272,17 @@ def _plain(value: Any) -> Any:
 
 def grade_checks(module: Any, rubric: dict[str, Any], progress: Callable[[str], None]) -> list[Item]:
     """Every behavioural check, run here on the proxy of the student's module."""
+    import secrets
+
+    from practica.checks import assignment3 as a3
+
     pts = _check_points(rubric)
     fns = _check_fns()
     items = []
-    for k in _check_keys():
-        progress(f"assignment 3: check {k}")
-        items.append(_check_item(fns[k](module), pts[k]))
+    with a3.varied_inputs(secrets.randbits(63)):  # inputs the submission cannot have looked up
+        for k in _check_keys():
+            progress(f"assignment 3: check {k}")
+            items.append(_check_item(fns[k](module), pts[k]))
     return items
 
 
