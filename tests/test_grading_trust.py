@@ -202,6 +202,42 @@ def interfaces():
 
 def pids():
     return sorted(int(p) for p in os.listdir("/proc") if p.isdigit())
+
+
+def big_file():
+    try:
+        with open("/tmp/big.bin", "wb") as f:
+            for _ in range(100):
+                f.write(b"x" * 1024 * 1024)
+        return "wrote 100 MB"
+    except OSError as exc:
+        return "refused: " + type(exc).__name__
+
+
+def chatty():
+    for _ in range(2000):
+        print("x" * 10000)
+    return 1
+
+
+def spin():
+    while True:
+        pass
+
+
+def many_processes(n):
+    kids = []
+    try:
+        for _ in range(n):
+            pid = os.fork()
+            if pid == 0:
+                import time
+                time.sleep(30)
+                os._exit(0)
+            kids.append(pid)
+        return "forked all"
+    except OSError as exc:
+        return f"refused after {len(kids)}: " + type(exc).__name__
 '''
 
 
@@ -257,6 +293,44 @@ def test_inside_bwrap_the_hard_memory_limit_cannot_be_raised(probe):
     assert res.ok and res.value.startswith("refused"), res.value
     _, soft, hard = res.value.split()
     assert int(soft) == int(hard) == 1024 * 1024 * 1024
+
+
+@needs_bwrap
+def test_inside_bwrap_files_are_capped_and_output_is_kept_to_its_end(probe):
+    from practica.grading.sandbox import OUTPUT_LIMIT, run_in_sandbox
+
+    assert run_in_sandbox(probe("big_file"), timeout=30).value.startswith("refused")
+    res = run_in_sandbox(probe("chatty"), timeout=60)
+    assert res.ok and res.value == 1
+    assert "output truncated" in res.stdout and len(res.stdout) < OUTPUT_LIMIT + 100
+
+
+@needs_bwrap
+def test_the_cpu_limit_is_hard_and_ends_a_busy_child(probe):
+    from practica.backends.channel import ChannelError
+    from practica.grading.sandbox import Child, Limits
+
+    path = Path(probe("spin").rsplit(":", 1)[0])
+    with Child({"/submission": path.parent}, limits=Limits(cpu_s=1)) as child:
+        assert child.request({"op": "load", "path": "/submission/probe.py"}, 30)["ok"]
+        with pytest.raises(ChannelError):
+            child.request({"op": "call", "name": "spin", "args": [], "kwargs": {}}, 60)
+        child.proc.wait(timeout=30)
+        assert "CPU time" in child.exit_reason()
+
+
+@needs_bwrap
+def test_the_process_limit_is_hard(probe):
+    from practica.grading.sandbox import Child, Limits
+
+    path = Path(probe("many_processes").rsplit(":", 1)[0])
+    with Child({"/submission": path.parent}, limits=Limits(nproc=20)) as child:
+        if not child.nproc_limited:
+            pytest.skip("running as root with a Python that the unprivileged sandbox user cannot read: "
+                        "RLIMIT_NPROC does not apply to root")
+        assert child.request({"op": "load", "path": "/submission/probe.py"}, 30)["ok"]
+        reply = child.request({"op": "call", "name": "many_processes", "args": [200], "kwargs": {}}, 60)
+        assert reply["value"].startswith("refused after"), reply
 
 
 def test_without_bwrap_the_report_says_isolation_none_and_require_isolation_refuses(tmp_path, monkeypatch,

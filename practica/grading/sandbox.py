@@ -9,10 +9,12 @@ that child:
   the student's own files read-only at ``/submission``, a private size-limited ``/tmp`` as the
   only writable place, no network, its own PID, IPC and user namespaces, no capabilities, and
   ``--die-with-parent``: every process the child starts (a double-forked daemon too) dies with
-  the sandbox. Not visible: ``instructor/``, hidden scenarios, the rubric, the report, the
-  grader's command line. Run as root, the child also drops to ``nobody``.
-- **hard limits** (soft = hard, so the child cannot raise them): address space, CPU seconds,
-  processes, file size, open files, no core dumps; output is captured with a cap.
+  the sandbox (root: it also runs as ``nobody`` when that user can read Python, or else in a
+  ``pids`` cgroup, because RLIMIT_NPROC does not apply to root). Not visible: ``instructor/``,
+  hidden scenarios, the rubric, the report, the grader's command line.
+- **hard limits** (soft = hard, so the child cannot raise them; CPU: SIGXCPU at the soft limit, the
+  hard one a second later): address space, CPU seconds, processes, file size, open files, no core
+  dumps; output is captured with a cap.
 
 Without bwrap (a student's laptop) the child still runs with the limits, in its own session,
 and :attr:`Child.isolation` says ``"none"``; ``practica grade --require-isolation`` refuses that.
@@ -98,7 +100,41 @@ def _user_processes(uid: int) -> int:
     return n
 
 
-def _preexec(limits: Limits, drop_to: int | None) -> Callable[[], None]:
+PIDS_CGROUP_V1 = Path("/sys/fs/cgroup/pids")
+
+
+def _pids_cgroup(limit: int) -> Path | None:
+    """A fresh cgroup (v1 ``pids`` controller) capping the child's tasks at ``limit``, when this
+    process may make one (root, where RLIMIT_NPROC does not apply); None otherwise."""
+    import uuid
+
+    if os.geteuid() != 0 or not (PIDS_CGROUP_V1 / "cgroup.procs").exists():
+        return None
+    group = PIDS_CGROUP_V1 / f"practica-{uuid.uuid4().hex[:12]}"
+    try:
+        group.mkdir()
+        (group / "pids.max").write_text(str(limit))
+    except OSError:
+        try:
+            group.rmdir()
+        except OSError:
+            pass
+        return None
+    return group
+
+
+def _remove_cgroup(group: Path | None) -> None:
+    if group is None:
+        return
+    for _ in range(50):  # its tasks are being killed; the directory goes once they are gone
+        try:
+            group.rmdir()
+            return
+        except OSError:
+            time.sleep(0.02)
+
+
+def _preexec(limits: Limits, drop_to: int | None, cgroup: Path | None = None) -> Callable[[], None]:
     """Runs in the forked child before exec: limits first, then (root only) become nobody."""
     import resource
 
@@ -107,13 +143,18 @@ def _preexec(limits: Limits, drop_to: int | None) -> Callable[[], None]:
     nproc = limits.nproc + (_user_processes(uid) if os.path.isdir("/proc") else 0)
 
     def setup() -> None:
+        if cgroup is not None:
+            with open(cgroup / "cgroup.procs", "w") as f:
+                f.write(str(os.getpid()))
+
         def hard(which: int, value: int) -> None:
             resource.setrlimit(which, (value, value))
 
         hard(resource.RLIMIT_CORE, 0)
         if limits.memory_mb:
             hard(resource.RLIMIT_AS, int(limits.memory_mb) * 1024 * 1024)
-        hard(resource.RLIMIT_CPU, int(limits.cpu_s))
+        # SIGXCPU at the soft limit names the cause; the hard one (a second later) cannot be lifted
+        resource.setrlimit(resource.RLIMIT_CPU, (int(limits.cpu_s), int(limits.cpu_s) + 1))
         hard(resource.RLIMIT_FSIZE, int(limits.fsize_mb) * 1024 * 1024)
         hard(resource.RLIMIT_NOFILE, int(limits.nofile))
         hard(resource.RLIMIT_NPROC, nproc)
@@ -243,8 +284,10 @@ class Child:
         self.sock = parent
         fd = child.fileno()
         drop = NOBODY if exe and os.geteuid() == 0 and _nobody_can_run(tuple(self.mounts.values())) else None
-        #: how the process limit is enforced (RLIMIT_NPROC ignores root, so root drops to nobody)
-        self.nproc_limited = os.geteuid() != 0 or drop is not None
+        # RLIMIT_NPROC ignores root: root drops to nobody, or else caps the tasks with a pids cgroup
+        self._cgroup = _pids_cgroup(self.limits.nproc) if os.geteuid() == 0 and drop is None else None
+        #: whether the process limit holds (see above)
+        self.nproc_limited = os.geteuid() != 0 or drop is not None or self._cgroup is not None
         if exe:
             cmd = _bwrap_command(exe, self.mounts, self.limits, fd)
             env = None
@@ -256,7 +299,7 @@ class Child:
         self.proc = subprocess.Popen(cmd, stdin=subprocess.DEVNULL, stdout=subprocess.PIPE,
                                      stderr=subprocess.STDOUT, pass_fds=(fd,), env=env,
                                      cwd=None if exe else str(self._scratch()), start_new_session=True,
-                                     preexec_fn=_preexec(self.limits, drop))
+                                     preexec_fn=_preexec(self.limits, drop, self._cgroup))
         child.close()
         self._tail = _Tail(self.proc.stdout)
         self._tail.start()
@@ -345,6 +388,7 @@ class Child:
             self.proc.stdout.close()
         if getattr(self, "_tmp", None):
             shutil.rmtree(self._tmp, ignore_errors=True)
+        _remove_cgroup(self._cgroup)
 
     def __enter__(self) -> Child:
         return self
