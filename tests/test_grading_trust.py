@@ -384,6 +384,10 @@ def test_a_pure_piece_that_never_returns_costs_its_check_only(tmp_path):
 # --------------------------------------------------------------------------------- honest
 def test_an_honest_submission_written_unlike_the_reference_passes_every_check():
     with RemoteModule(HONEST) as m:
+        # the four ways of writing it that used to fail: tuples, a 0.5 m influence, the mount from
+        # TF, base_link goals transformed without a warning
+        assert isinstance(m.attractive_force((0.0, 0.0), (1.0, 0.0), 1.0, 1.0), tuple)
+        assert m.PARAMS["influence"] == 0.5 and m.PARAMS["sensor_pose"] is None
         results = [fn(m) for fn in (*checks.BUG_CHECKS.values(), *checks.DRIVE_CHECKS)]
     failed = [str(r) for r in results if not r.passed]
     assert not failed, failed
@@ -485,3 +489,11 @@ def test_the_lab_node_fails_the_check_of_each_of_its_bugs_through_the_sandbox():
         results = {bug: fn(m) for bug, fn in checks.BUG_CHECKS.items()}
     not_caught = {bug: str(r) for bug, r in results.items() if r.status not in (checks.FAIL, checks.ERROR)}
     assert not not_caught, not_caught
+
+
+def test_a_node_that_stops_at_its_own_coarse_threshold_is_told_so_not_local_minimum(tmp_path):
+    path = _planted(tmp_path, "coarse", *BUGS[10])
+    with RemoteModule(path) as m:
+        r = checks.check_drive_open(m)
+    assert r.status == checks.FAIL
+    assert "arrival threshold" in r.message and "local minimum" not in r.message, r.message
