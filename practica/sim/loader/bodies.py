@@ -22,6 +22,7 @@ import numpy as np
 
 from ..spec import BlockSpec, Point2, Pose2D, WallSegment
 from .context import LoadContext
+from .limits import BLOCKS, ELEMENTS
 from .xml_tree import Node
 
 MAX_POLYGON_VERTICES = 8  # Box2D's b2_maxPolygonVertices, asserted by MVSim
@@ -114,6 +115,7 @@ _BLOCK_PARAMS = ("mass", "zmin", "zmax", "ground_friction", "lateral_friction", 
 
 def build_block(node: Node, ctx: LoadContext) -> BlockSpec | None:
     """A BlockSpec from a ``<block>`` (merged with its ``block:class``); None if intangible."""
+    ctx.charge(node, BLOCKS)
     sources = [node]
     class_name = ""
     if "class" in node.attrib:
@@ -123,6 +125,7 @@ def build_block(node: Node, ctx: LoadContext) -> BlockSpec | None:
             known = ", ".join(sorted(ctx.block_classes)) or "none"
             raise node.error(f"block class '{class_name}' is undefined (defined: {known})")
         sources.append(class_node)
+        ctx.charge(node, ELEMENTS, class_node.count())  # the instance was counted by the walk
 
     if "name" in node.attrib and node.attrib["name"].strip():
         name = ctx.parse(node, node.attrib["name"], what="name").strip()
@@ -252,24 +255,52 @@ def build_walls(node: Node, ctx: LoadContext) -> list[WallSegment]:
         for x, y in pts
     ]
     segments: list[WallSegment] = []
-    seen: list[Point2] = []
+    seen = _PointsNear(1.01 * thickness)
     half = 0.5 * thickness
-    limit = (1.01 * thickness) ** 2
     for i in range(0, len(tf), 2):
         (x0, y0), (x1, y1) = tf[i], tf[i + 1]
         length = math.hypot(x1 - x0, y1 - y0)
         if length == 0:
             raise shape.error(f"wall segment {i // 2 + 1} has zero length")
+        if not math.isfinite(length):
+            raise shape.error(f"wall segment {i // 2 + 1} has a non-finite end point")
         ux, uy = (x1 - x0) / length, (y1 - y0) / length
-
-        def near(px: float, py: float) -> bool:
-            return any((px - qx) ** 2 + (py - qy) ** 2 < limit for qx, qy in seen)
-
-        e0 = (x0 - ux * half, y0 - uy * half) if near(x0, y0) else (x0, y0)
-        e1 = (x1 + ux * half, y1 + uy * half) if near(x1, y1) else (x1, y1)
-        seen.extend([(x0, y0), (x1, y1)])
+        e0 = (x0 - ux * half, y0 - uy * half) if seen.near(x0, y0) else (x0, y0)
+        e1 = (x1 + ux * half, y1 + uy * half) if seen.near(x1, y1) else (x1, y1)
+        seen.add(x0, y0)
+        seen.add(x1, y1)
         segments.append(WallSegment(e0[0], e0[1], e1[0], e1[1], thickness, 0.0, height))
     return segments
+
+
+class _PointsNear:
+    """Points binned in square cells of side ``radius``: "is any point closer than radius?" looks
+    at the 3 x 3 cells around, so a wall of n points costs O(n), not O(n^2)."""
+
+    def __init__(self, radius: float):
+        self.radius = radius
+        self.cells: dict[tuple[int, int], list[Point2]] = {}
+
+    def _cell(self, x: float, y: float) -> tuple[int, int]:
+        # Clamped so that absurd coordinates or radii never overflow; clamping keeps neighbours
+        # in neighbouring (or the same) cells, so the answer stays exact.
+        def index(v: float) -> int:
+            return math.floor(min(1e18, max(-1e18, v / self.radius)))
+
+        return index(x), index(y)
+
+    def add(self, x: float, y: float) -> None:
+        self.cells.setdefault(self._cell(x, y), []).append((x, y))
+
+    def near(self, x: float, y: float) -> bool:
+        cx, cy = self._cell(x, y)
+        r2 = self.radius * self.radius
+        for i in (cx - 1, cx, cx + 1):
+            for j in (cy - 1, cy, cy + 1):
+                for qx, qy in self.cells.get((i, j), ()):
+                    if (x - qx) ** 2 + (y - qy) ** 2 < r2:
+                        return True
+        return False
 
 
 def build_vertical_plane(node: Node, ctx: LoadContext) -> list[WallSegment]:

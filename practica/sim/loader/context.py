@@ -10,6 +10,7 @@ from __future__ import annotations
 import math
 import os
 import warnings
+from collections import ChainMap
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -17,15 +18,15 @@ import numpy as np
 
 from ..spec import Pose2D, WorldFileError, WorldSpec, WorldWarning
 from .expressions import numeric_prefix
+from .limits import MAX_WARNINGS, Budget, LimitExceeded
 from .substitution import SubstitutionError, parse_value
 from .xml_tree import Node
-
-MAX_INCLUDE_DEPTH = 32
 
 
 @dataclass
 class LoadContext:
-    """Everything a load needs to carry around: variables, classes, RNG, output, warnings."""
+    """Everything a load needs to carry around: variables, classes, RNG, output, warnings, and
+    the budget every per-load limit is counted in (see :mod:`.limits`)."""
 
     root_file: Path
     rng: np.random.Generator
@@ -38,6 +39,16 @@ class LoadContext:
     warned: set[str] = field(default_factory=set)
     vehicle_counter: int = 0
     block_counter: int = 0
+    budget: Budget = field(default_factory=Budget)
+
+    # ------------------------------------------------------------------ limits
+    def charge(self, node: Node, kind: str, amount: int = 1) -> None:
+        """Count ``amount`` of ``kind`` against the load's budget; over the limit is an error
+        located at ``node`` (the element that asked for it)."""
+        try:
+            self.budget.charge(kind, amount)
+        except LimitExceeded as exc:
+            raise node.error(str(exc)) from None
 
     # ------------------------------------------------------------------ warnings
     def warn(self, key: str, message: str) -> None:
@@ -45,6 +56,11 @@ class LoadContext:
         if key in self.warned:
             return
         self.warned.add(key)
+        if len(self.warned) > MAX_WARNINGS:
+            if len(self.warned) == MAX_WARNINGS + 1:
+                message = f"more than {MAX_WARNINGS} distinct warnings; the rest are not shown"
+            else:
+                return
         self.spec.warnings.append(message)
         warnings.warn(message, WorldWarning, stacklevel=4)
 
@@ -53,10 +69,12 @@ class LoadContext:
         self, node: Node, text: str, extra: dict[str, str] | None = None, what: str | None = None
     ) -> str:
         """``mvsim::parse`` of ``text`` (a value belonging to ``node``) with the world variables."""
-        variables = self.variables if not extra else {**self.variables, **extra}
+        variables = self.variables if not extra else ChainMap(extra, self.variables)
         try:
-            return parse_value(text, variables, rng=self.rng, allow_shell=self.allow_shell)
-        except SubstitutionError as exc:
+            return parse_value(
+                text, variables, rng=self.rng, allow_shell=self.allow_shell, budget=self.budget
+            )
+        except (SubstitutionError, LimitExceeded) as exc:
             label = f"{what}: " if what else ""
             raise node.error(f"{label}{exc}") from None
 

@@ -5,7 +5,9 @@ handler; ``include``, ``variable``, ``for`` and ``if`` steer the walk; world par
 (``simul_timestep``, ``gravity``...) are read; GUI/visual-only elements are ignored silently;
 things practica does not simulate (other sensors, friction zones, actors, joints, elevation
 maps...) are warned about once by name and skipped. Every problem becomes a WorldFileError naming
-the file (the included one, for included content), the line and the element.
+the file (the included one, for included content, with the chain of includes that led to it), the
+line and the element. Every element walked is counted against the load's budget (see
+:mod:`.limits`), so includes, loops and classes cannot multiply a small file into endless work.
 """
 
 from __future__ import annotations
@@ -28,10 +30,19 @@ from .includes import (
     read_include,
     resolve_class,
 )
+from .limits import (
+    ELEMENTS,
+    GRID_CELLS,
+    LOOP_ITERATIONS,
+    MAX_FOR_ITERATIONS,
+    MAX_INT_DIGITS,
+    LimitExceeded,
+)
 from .vehicles import build_vehicle
 from .xml_tree import Node, read_xml_file
 
-MAX_FOR_ITERATIONS = 10_000
+# Elements that only steer the walk: their children are walked (and counted) one by one.
+CONTROL_TAGS = frozenset({"include", "for", "if", "variable"})
 
 # World parameters MVSim knows (World.h, otherWorldParams_); the two we use are handled apart.
 OTHER_WORLD_PARAMS = frozenset(
@@ -62,7 +73,7 @@ UNSUPPORTED_TAGS = {
     "sensor": "sensors not attached to a vehicle are not simulated; skipped",
 }
 _VERSION = re.compile(r"^\s*[+-]?\d+\.[+-]?\d+")
-_LEADING_INT = re.compile(r"^\s*[+-]?\d+")
+_LEADING_INT = re.compile(r"^\s*([+-]?)0*(\d+)")
 
 
 class _WorldLoader:
@@ -72,6 +83,7 @@ class _WorldLoader:
     # -------------------------------------------------------------- walk
     def walk(self, node: Node) -> None:
         ctx = self.ctx
+        ctx.charge(node, ELEMENTS, 1 if node.tag in CONTROL_TAGS else node.count())
         saved = ctx.variables.get("MVSIM_CURRENT_FILE_DIRECTORY")
         ctx.variables["MVSIM_CURRENT_FILE_DIRECTORY"] = str(node.file.parent.absolute())
         try:
@@ -154,12 +166,19 @@ class _WorldLoader:
             m = _LEADING_INT.match(text)
             if not m:
                 raise node.error(f"{key}: expected an integer, got '{text.strip()}'")
-            bounds.append(int(m.group(0)))
+            if len(m.group(2)) > MAX_INT_DIGITS:
+                raise node.error(f"{key}={m.group(0).strip()} is not a 64-bit integer")
+            bounds.append(int(m.group(1) + m.group(2)))
         start, stop = bounds
-        if stop - start + 1 > MAX_FOR_ITERATIONS:
-            raise node.error(f"<for> loop of {stop - start + 1} iterations is too long")
+        iterations = stop - start + 1
+        if iterations > MAX_FOR_ITERATIONS:
+            raise node.error(
+                f"<for> loop of {iterations} iterations exceeds the limit of {MAX_FOR_ITERATIONS}"
+            )
         if not node.children:
             ctx.warn("for:empty", f"{node.file}:{node.line}: <for> loop has no contents")
+        # Charged before running, so nested loops are refused after LOOP_ITERATIONS steps in all.
+        ctx.charge(node, LOOP_ITERATIONS, max(0, iterations) * len(node.children))
         var = node.attrib["var"]
         # MVSim runs all iterations for each child in turn (child-major order).
         for child in node.children:
@@ -204,6 +223,7 @@ class _WorldLoader:
             grid = load_grid(path, resolution=resolution, centerpixel_x=cx, centerpixel_y=cy)
         except GridMapError as exc:
             raise file_node.error(f"map file '{exc.file}': {exc.message}") from None
+        ctx.charge(file_node, GRID_CELLS, int(grid.p_free.size))
         ctx.spec.grids.append(grid)
 
 
@@ -219,7 +239,9 @@ def load_world(
     ``seed`` drives every ``rand()``/``randn()``/``unifrnd()`` in the file, so the same seed gives
     the same world. ``variables`` pre-defines ``${...}`` variables (like MVSim's user variables).
     ``allow_shell`` permits ``$(command)`` substitutions, which run programs: leave it off unless
-    you trust the file. Raises WorldFileError (file, line, element, message) on any problem;
+    you trust the file. Raises WorldFileError (file, line, element, message, and the include
+    chain for included files) on any problem, including sizes over the limits of
+    :mod:`practica.sim.loader.limits` (hostile files end quickly, with no traceback);
     approximations and skipped features are reported as WorldWarning and in ``.warnings``.
     """
     from ...worlds import resolve_world
@@ -233,7 +255,7 @@ def load_world(
         spec=spec,
         variables={str(k): str(v) for k, v in (variables or {}).items()},
     )
-    root = read_xml_file(world_path)
+    root = read_xml_file(world_path, budget=ctx.budget)
     if root.tag != "mvsim_world":
         raise root.error(f"XML root element is '{root.tag}' ('mvsim_world' expected)")
     version = root.attrib.get("version")
@@ -244,6 +266,10 @@ def load_world(
     try:
         for child in root.children:
             loader.walk(child)
-    except RecursionError:
+    except RecursionError:  # the limits should make these unreachable; never a traceback
         raise WorldFileError(world_path, None, None, "world file nested too deeply") from None
+    except MemoryError:
+        raise WorldFileError(world_path, None, None, "out of memory loading the world") from None
+    except LimitExceeded as exc:  # a limit reached outside any element (should not happen)
+        raise WorldFileError(world_path, None, None, str(exc)) from None
     return spec

@@ -11,6 +11,7 @@ import math
 
 from ..spec import LaserSpec, Pose2D
 from .context import LoadContext
+from .limits import LASER_RAYS, MAX_LASER_RAYS
 from .xml_tree import Node
 
 KNOWN_UNSUPPORTED = ("camera", "rgbd_camera", "lidar3d", "imu", "gnss")
@@ -48,6 +49,12 @@ def parse_sensor(
             fov_deg = ctx.number(child, t, tag, extra)
         elif tag == "nrays":
             laser.nrays = ctx.integer(child, t, tag, extra)
+            if laser.nrays > MAX_LASER_RAYS:
+                raise child.error(
+                    f"nrays={laser.nrays} exceeds the limit of {MAX_LASER_RAYS} rays per laser"
+                )
+            if laser.nrays >= 1:
+                ctx.charge(child, LASER_RAYS, laser.nrays)
         elif tag == "pose":
             x, y, yaw_deg = ctx.numbers(child, t, tag, (3,), extra)
             yaw = math.radians(yaw_deg)

@@ -11,11 +11,17 @@ MVSim substitutes at two moments, and so do we:
 
 ``$(cmd)`` runs a program: a world file found on the internet must not be able to do that, so it
 is refused unless the caller passes ``allow_shell=True``.
+
+Substitution can multiply text (a variable used twice in its own next definition doubles at each
+step), so every replacement's cost, the text it produces, is charged to the load's
+:class:`~.limits.Budget`; a text longer than MAX_TEXT_LENGTH or more than MAX_REPLACEMENTS
+replacements in one text are errors too. The work done before a refusal is thus bounded.
 """
 
 from __future__ import annotations
 
 import os
+import re
 import shlex
 import subprocess
 from collections.abc import Collection, Mapping
@@ -23,36 +29,70 @@ from collections.abc import Collection, Mapping
 import numpy as np
 
 from .expressions import ExpressionError, evaluate, format_g, numeric_prefix
+from .limits import (
+    EXPRESSION_CHARS,
+    MAX_REFERENCE_LENGTH,
+    MAX_REPLACEMENTS,
+    MAX_TEXT_LENGTH,
+    SUBSTITUTION_WORK,
+    Budget,
+    fresh_budget,
+)
 
 MAX_PASSES = 10
-MAX_REPLACEMENTS = 10_000
-MAX_TEXT_LENGTH = 5_000_000
 SHELL_TIMEOUT_S = 10.0
+# Cost, in the characters of SUBSTITUTION_WORK, of one Python-level step (a brace visited while
+# matching nested ``${...}``, a variable inspected for $f{}): about what copying that many
+# characters costs.
+PYTHON_STEP_COST = 200
 
 
 class SubstitutionError(ValueError):
     """A substitution that cannot be done (unknown variable, unbalanced braces, refused shell...)."""
 
 
-def _find_closing(text: str, pos: int, close: str = "}", open_: str = "{") -> int:
-    """Index of the brace closing the one just before ``pos``, honouring nesting; -1 if none."""
-    depth = 1
-    for i in range(pos, len(text)):
-        ch = text[i]
-        if ch == open_:
+_BRACE = re.compile(r"[{}]")
+
+
+def _find_closing(text: str, pos: int, budget: Budget) -> int:
+    """Index of the brace closing the one just before ``pos``, honouring nesting; -1 if none.
+
+    Looks at most MAX_REFERENCE_LENGTH characters ahead, so a hostile text full of braces costs
+    a bounded amount per reference.
+    """
+    stop = min(len(text), pos + MAX_REFERENCE_LENGTH)
+    first_close = text.find("}", pos, stop)
+    if first_close >= 0 and text.find("{", pos, first_close) < 0:
+        return first_close  # the common case: no nested braces, found at C speed
+    depth, visited = 1, 0
+    for m in _BRACE.finditer(text, pos, stop):
+        visited += 1
+        if m.group() == "{":
             depth += 1
-        elif ch == close:
+        else:
             depth -= 1
             if depth == 0:
-                return i
+                budget.charge(SUBSTITUTION_WORK, PYTHON_STEP_COST * visited)
+                return m.start()
+    budget.charge(SUBSTITUTION_WORK, PYTHON_STEP_COST * visited)
+    if stop < len(text):
+        raise SubstitutionError(
+            f"no '}}' closes the '${{' at column {pos - 2} within {MAX_REFERENCE_LENGTH} characters"
+        )
     return -1
 
 
-def _check_growth(text: str, count: int) -> None:
+def _check_growth(text: str, count: int, budget: Budget) -> None:
     if count > MAX_REPLACEMENTS:
-        raise SubstitutionError("too many substitutions (a variable that refers to itself?)")
+        raise SubstitutionError(
+            f"more than {MAX_REPLACEMENTS} substitutions in one text (a variable that refers to "
+            "itself?)"
+        )
     if len(text) > MAX_TEXT_LENGTH:
-        raise SubstitutionError("text grew too large during substitution")
+        raise SubstitutionError(
+            f"text grew beyond the limit of {MAX_TEXT_LENGTH} characters during substitution"
+        )
+    budget.charge(SUBSTITUTION_WORK, len(text))
 
 
 def expand_variables(
@@ -61,21 +101,24 @@ def expand_variables(
     *,
     retain: Collection[str] = (),
     env_fallback: bool = True,
+    budget: Budget | None = None,
 ) -> str:
     """Replace every ``${name}`` / ``${name|default}`` in ``text``.
 
     Lookup order: ``variables``, then (with ``env_fallback``) the process environment, then the
     default. A name in ``retain`` is left untouched. Replacement text is scanned again, so
     defaults and values may themselves contain ``${...}``. An unknown name without default
-    raises :class:`SubstitutionError` naming it, as MVSim does.
+    raises :class:`SubstitutionError` naming it, as MVSim does. Costs are charged to ``budget``
+    (the load's; a fresh one if None).
     """
+    budget = fresh_budget(budget)
     count = 0
     search_from = 0
     while True:
         start = text.find("${", search_from)
         if start < 0:
             return text
-        end = _find_closing(text, start + 2)
+        end = _find_closing(text, start + 2, budget)
         if end < 0:
             raise SubstitutionError(f"cannot find the '}}' closing '${{' at column {start}")
         inner = text[start + 2 : end]
@@ -93,12 +136,14 @@ def expand_variables(
             known = ", ".join(sorted(variables))
             raise SubstitutionError(f"undefined variable ${{{name}}} (known variables: {known})")
         text = text[:start] + value + text[end + 1 :]
-        search_from = 0
+        # Everything before ``start`` is settled (only retained names are left there); only a '$'
+        # just before the value can pair with a '{' the value starts with.
+        search_from = max(0, start - 1)
         count += 1
-        _check_growth(text, count)
+        _check_growth(text, count, budget)
 
 
-def _expand_env(text: str) -> str:
+def _expand_env(text: str, budget: Budget) -> str:
     count = 0
     while True:
         start = text.find("$env{")
@@ -112,7 +157,7 @@ def _expand_env(text: str) -> str:
             raise SubstitutionError(f"undefined environment variable $env{{{name}}}")
         text = text[:start] + os.environ[name] + text[end + 1 :]
         count += 1
-        _check_growth(text, count)
+        _check_growth(text, count, budget)
 
 
 def _run_command(cmd: str) -> str:
@@ -133,7 +178,7 @@ def _run_command(cmd: str) -> str:
     return done.stdout.strip().replace("\r", "").replace("\n", "")
 
 
-def _expand_commands(text: str, allow_shell: bool) -> str:
+def _expand_commands(text: str, allow_shell: bool, budget: Budget) -> str:
     count = 0
     while True:
         start = text.find("$(")
@@ -150,7 +195,7 @@ def _expand_commands(text: str, allow_shell: bool) -> str:
             )
         text = text[:start] + _run_command(cmd) + text[end + 1 :]
         count += 1
-        _check_growth(text, count)
+        _check_growth(text, count, budget)
 
 
 def numeric_variables(variables: Mapping[str, str]) -> dict[str, float]:
@@ -163,7 +208,9 @@ def numeric_variables(variables: Mapping[str, str]) -> dict[str, float]:
     return out
 
 
-def _expand_math(text: str, variables: Mapping[str, str], rng: np.random.Generator) -> str:
+def _expand_math(
+    text: str, variables: Mapping[str, str], rng: np.random.Generator, budget: Budget
+) -> str:
     count = 0
     numeric: dict[str, float] | None = None
     while True:
@@ -174,14 +221,17 @@ def _expand_math(text: str, variables: Mapping[str, str], rng: np.random.Generat
         if end < 0:
             raise SubstitutionError(f"cannot find the '}}' closing '$f{{' at column {start}")
         if numeric is None:
+            budget.charge(SUBSTITUTION_WORK, PYTHON_STEP_COST * len(variables))
             numeric = numeric_variables(variables)
+        expr = text[start + 3 : end]
+        budget.charge(EXPRESSION_CHARS, len(expr))
         try:
-            value = evaluate(text[start + 3 : end], numeric, rng)
+            value = evaluate(expr, numeric, rng)
         except ExpressionError as exc:
             raise SubstitutionError(str(exc)) from exc
         text = text[:start] + format_g(value) + text[end + 1 :]
         count += 1
-        _check_growth(text, count)
+        _check_growth(text, count, budget)
 
 
 def parse_value(
@@ -190,6 +240,7 @@ def parse_value(
     *,
     rng: np.random.Generator | None = None,
     allow_shell: bool = False,
+    budget: Budget | None = None,
 ) -> str:
     """Fully substitute one value the way ``mvsim::parse`` does (up to 10 passes).
 
@@ -198,14 +249,16 @@ def parse_value(
     """
     if "$" not in text:
         return text
+    budget = fresh_budget(budget)
     generator = rng if rng is not None else np.random.default_rng(0)
     prev = text
     s = text
     for _ in range(MAX_PASSES):
-        s = expand_variables(s, variables, env_fallback=False)
-        s = _expand_env(s)
-        s = _expand_commands(s, allow_shell)
-        s = _expand_math(s, variables, generator)
+        budget.charge(SUBSTITUTION_WORK, 4 * len(s))  # each stage below scans the whole text
+        s = expand_variables(s, variables, env_fallback=False, budget=budget)
+        s = _expand_env(s, budget)
+        s = _expand_commands(s, allow_shell, budget)
+        s = _expand_math(s, variables, generator, budget)
         if s == prev:
             break
         prev = s

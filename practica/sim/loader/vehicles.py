@@ -30,6 +30,7 @@ from ..spec import (
 from .bodies import check_polygon, first, parse_shape, read_init_pose
 from .context import LoadContext
 from .includes import RETAIN_FOR_VEHICLES, include_path, including, read_include
+from .limits import ELEMENTS, VEHICLES
 from .sensors import parse_sensor
 from .xml_tree import Node
 
@@ -268,6 +269,7 @@ def _friction(node: Node | None, ctx: LoadContext) -> FrictionSpec:
 
 def build_vehicle(node: Node, ctx: LoadContext) -> VehicleSpec:
     """A VehicleSpec from ``<vehicle>`` merged with its files and class, as MVSim does."""
+    ctx.charge(node, VEHICLES)
     sources: list[Node] = []
     for child in node.findall("include"):
         path = include_path(child, ctx)
@@ -282,6 +284,8 @@ def build_vehicle(node: Node, ctx: LoadContext) -> VehicleSpec:
             known = ", ".join(sorted(ctx.vehicle_classes)) or "none"
             raise node.error(f"vehicle class '{class_name}' is undefined (defined: {known})")
         sources.append(class_node)
+    # The instance itself was counted by the walk; its included files and class are read now.
+    ctx.charge(node, ELEMENTS, sum(s.count() for s in sources if s is not node))
 
     dyn = first(sources, "dynamics")
     if dyn is None:

@@ -1,26 +1,96 @@
-"""Parse XML into a light tree that remembers, for every element, its file and source line.
+"""Parse XML into a light tree that remembers, for every element, its file, source line and the
+chain of ``<include>`` elements that brought that file in.
 
-Error messages must point at ``file:line <element>``; xml.etree does not keep lines, so we drive
-expat ourselves. The tree is plain data (:class:`Node`) that the loader can copy and re-root,
-which MVSim's class mechanism (``vehicle:class`` merged into instances) needs.
+Error messages must point at ``file:line <element>``, and for included files also at who included
+them ("..., included from demo.world.xml:12"); xml.etree does not keep lines, so we drive expat
+ourselves. The tree is plain data (:class:`Node`) that the loader can copy and re-root, which
+MVSim's class mechanism (``vehicle:class`` merged into instances) needs.
+
+Untrusted files: a DOCTYPE that declares anything (entities, an external DTD) is refused before
+expat expands or fetches anything, so entity bombs ("billion laughs", quadratic blowup) and
+external entities (``file:///etc/passwd``) cannot work. MVSim's parser (rapidxml) ignores DTDs,
+so no MVSim world can depend on one. File size, nesting depth and element counts are bounded
+(see :mod:`.limits`).
 """
 
 from __future__ import annotations
 
+import os
 import re
+import stat
 from dataclasses import dataclass, field
 from pathlib import Path
 from xml.parsers import expat
 
 from ..spec import WorldFileError
+from .limits import (
+    MAX_MESSAGE_CHARS,
+    MAX_XML_DEPTH,
+    MAX_XML_FILE_BYTES,
+    PARSED_ELEMENTS,
+    XML_CHARS,
+    Budget,
+    LimitExceeded,
+    fresh_budget,
+)
 
 _WRAPPER = "practica-include-root"
 _XML_DECL = re.compile(r"^\s*<\?xml[^>]*\?>", re.DOTALL)
+# A DOCTYPE before the first element of an included file (after comments/processing instructions).
+_LEADING_DOCTYPE = re.compile(r"\A(?:\s+|<!--.*?-->|<\?.*?\?>)*<!DOCTYPE", re.DOTALL)
+DOCTYPE_REFUSED = (
+    "DOCTYPE declarations (entities, external DTDs) are not allowed in world files: MVSim "
+    "ignores them, and they can exhaust memory or read other files"
+)
+
+
+@dataclass(frozen=True, slots=True)
+class IncludeSite:
+    """Where an ``<include>`` element is: the file that holds it and its line."""
+
+    file: Path
+    line: int
+
+
+def located_error(
+    file: str | Path,
+    line: int | None,
+    element: str | None,
+    message: str,
+    included_from: tuple[IncludeSite, ...] = (),
+) -> WorldFileError:
+    """The one way loader errors are built: one line, located, with the include chain.
+
+    ``included_from`` lists the include sites innermost first; each is appended as
+    ", included from <file>:<line>" (paths relative to the top-level world's folder when inside
+    it). The message is flattened to one line and long quoted values are shortened.
+    """
+    text = " ".join(message.split())
+    if len(text) > MAX_MESSAGE_CHARS:
+        half = MAX_MESSAGE_CHARS // 2
+        text = f"{text[:half]} ... {text[-half:]}"
+    if included_from:
+        base = included_from[-1].file.parent
+        text += "".join(
+            f", included from {_shown(site.file, base)}:{site.line}" for site in included_from
+        )
+    return WorldFileError(file, line, element, text)
+
+
+def _shown(path: Path, base: Path) -> str:
+    try:
+        return str(path.relative_to(base))
+    except ValueError:
+        return str(path)
 
 
 @dataclass(slots=True)
 class Node:
-    """One XML element. ``text`` is its own character data (children's text excluded)."""
+    """One XML element. ``text`` is its own character data (children's text excluded).
+
+    ``included_from`` is the chain of include sites (innermost first) that brought this element's
+    file into the world; empty for elements of the top-level world file.
+    """
 
     tag: str
     attrib: dict[str, str]
@@ -28,6 +98,7 @@ class Node:
     line: int
     text: str = ""
     children: list[Node] = field(default_factory=list)
+    included_from: tuple[IncludeSite, ...] = ()
 
     def find(self, tag: str) -> Node | None:
         """First direct child called ``tag`` (rapidxml's ``first_node(name)``)."""
@@ -40,8 +111,21 @@ class Node:
         return [c for c in self.children if c.tag == tag]
 
     def error(self, message: str) -> WorldFileError:
-        """A WorldFileError located at this element."""
-        return WorldFileError(self.file, self.line, self.tag, message)
+        """A WorldFileError located at this element, naming the includes that led here."""
+        return located_error(self.file, self.line, self.tag, message, self.included_from)
+
+    def site(self) -> IncludeSite:
+        """This element as an include site (for the files it includes)."""
+        return IncludeSite(self.file, self.line)
+
+    def count(self) -> int:
+        """Number of elements in this subtree, itself included."""
+        total, pending = 0, [self]
+        while pending:
+            node = pending.pop()
+            total += 1
+            pending.extend(node.children)
+        return total
 
     def copy(self) -> Node:
         return Node(
@@ -51,33 +135,50 @@ class Node:
             self.line,
             self.text,
             [c.copy() for c in self.children],
+            self.included_from,
         )
 
 
-def parse_xml_text(text: str, file: Path, *, multiple_roots: bool = False) -> Node:
+def parse_xml_text(
+    text: str,
+    file: Path,
+    *,
+    multiple_roots: bool = False,
+    included_from: tuple[IncludeSite, ...] = (),
+    budget: Budget | None = None,
+) -> Node:
     """Parse ``text`` (the content of ``file``) into a :class:`Node` tree.
 
     With ``multiple_roots`` the text may hold several top-level elements (MVSim allows that in
     included files); they become the children of a synthetic root node. Malformed XML raises
-    :class:`WorldFileError` with the line expat reports and the element being parsed.
+    :class:`WorldFileError` with the line expat reports and the element being parsed; so do a
+    DOCTYPE with declarations, nesting deeper than MAX_XML_DEPTH and ``budget`` overruns (the
+    characters and elements parsed count against the load's budget, retries included).
+    ``included_from`` is stored in every node (and named by every error).
     """
+    budget = fresh_budget(budget)
     body = text
     if multiple_roots:
         # Drop the XML declaration (it must stay first) but keep its newlines so lines still match.
         m = _XML_DECL.match(body)
         if m:
             body = "\n" * m.group(0).count("\n") + body[m.end() :]
+        doctype = _LEADING_DOCTYPE.match(body)
+        if doctype:
+            line = body.count("\n", 0, doctype.end()) + 1
+            raise located_error(file, line, None, DOCTYPE_REFUSED, included_from)
         body = f"<{_WRAPPER}>{body}</{_WRAPPER}>"
 
+    parse = _Parser(file, included_from, budget)
     try:
-        return _parse(body, file)
-    except WorldFileError as strict_error:
+        return parse(body)
+    except _Malformed as strict_error:
         # rapidxml (MVSim's parser) tolerates '<' inside attribute values and closing tags whose
         # name does not match; bundled worlds rely on that. Retry with those two repaired.
         repaired = _ATTR_VALUE.sub(lambda m: m.group(0).replace("<", "&lt;"), body)
         for _ in range(MAX_REPAIRS):
             try:
-                return _parse(repaired, file)
+                return parse(repaired)
             except _TagMismatch as mismatch:
                 fixed = _rename_closing_tag(
                     repaired, mismatch.line, mismatch.column, mismatch.open_tag
@@ -85,9 +186,9 @@ def parse_xml_text(text: str, file: Path, *, multiple_roots: bool = False) -> No
                 if fixed is None:
                     break
                 repaired = fixed
-            except WorldFileError:
+            except _Malformed:
                 break
-        raise strict_error from None
+        raise strict_error.located() from None
 
 
 MAX_REPAIRS = 50
@@ -95,11 +196,36 @@ _ATTR_VALUE = re.compile(r"""=\s*("[^"]*"|'[^']*')""")
 _CLOSING = re.compile(r"</\s*[^\s>]*\s*>")
 
 
-class _TagMismatch(WorldFileError):
-    def __init__(self, file: Path, line: int, column: int, open_tag: str, message: str):
-        super().__init__(file, line, open_tag, message)
+class _Malformed(Exception):
+    """Expat's verdict on one attempt (the repair loop may still fix it)."""
+
+    def __init__(
+        self,
+        file: Path,
+        line: int,
+        element: str | None,
+        message: str,
+        included_from: tuple[IncludeSite, ...],
+    ):
+        super().__init__(message)
+        self.file, self.line, self.element, self.message = file, line, element, message
+        self.included_from = included_from
+
+    def located(self) -> WorldFileError:
+        return located_error(self.file, self.line, self.element, self.message, self.included_from)
+
+
+class _TagMismatch(_Malformed):
+    def __init__(self, malformed: _Malformed, column: int):
+        super().__init__(
+            malformed.file,
+            malformed.line,
+            malformed.element,
+            malformed.message,
+            malformed.included_from,
+        )
         self.column = column
-        self.open_tag = open_tag
+        self.open_tag = malformed.element or ""
 
 
 def _rename_closing_tag(text: str, line: int, column: int, open_tag: str) -> str | None:
@@ -114,56 +240,126 @@ def _rename_closing_tag(text: str, line: int, column: int, open_tag: str) -> str
     return "\n".join(lines)
 
 
-def _parse(body: str, file: Path) -> Node:
-    parser = expat.ParserCreate()
-    stack: list[Node] = []
-    root: list[Node] = []
-
-    def start(tag: str, attrs: dict[str, str]) -> None:
-        node = Node(tag, dict(attrs), file, parser.CurrentLineNumber)
-        if stack:
-            stack[-1].children.append(node)
-        else:
-            root.append(node)
-        stack.append(node)
-
-    def end(tag: str) -> None:
-        stack.pop()
-
-    def chars(data: str) -> None:
-        if stack:
-            stack[-1].text += data
-
-    parser.StartElementHandler = start
-    parser.EndElementHandler = end
-    parser.CharacterDataHandler = chars
-    try:
-        parser.Parse(body, True)
-    except expat.ExpatError as exc:
-        element = stack[-1].tag if stack else None
-        if element == _WRAPPER:
-            element = None
-        msg = f"malformed XML: {expat.ErrorString(exc.code)}"
-        if exc.code == expat.errors.codes[expat.errors.XML_ERROR_TAG_MISMATCH] and element:
-            raise _TagMismatch(file, exc.lineno, exc.offset, element, msg) from None
-        raise WorldFileError(file, exc.lineno, element, msg) from None
-    if not root:
-        raise WorldFileError(file, None, None, "no XML element found (empty file?)")
-    return root[0]
+class _Refused(Exception):
+    """Raised from inside an expat handler to stop parsing at once (DOCTYPE, depth, budget)."""
 
 
-def read_xml_file(path: Path, text: str | None = None, *, multiple_roots: bool = False) -> Node:
+class _Parser:
+    """One file's expat parse into Nodes, with the untrusted-input guards installed."""
+
+    def __init__(self, file: Path, included_from: tuple[IncludeSite, ...], budget: Budget):
+        self.file = file
+        self.included_from = included_from
+        self.budget = budget
+
+    def __call__(self, body: str) -> Node:
+        file, included_from, budget = self.file, self.included_from, self.budget
+        try:
+            budget.charge(XML_CHARS, len(body))
+        except LimitExceeded as exc:
+            raise located_error(file, None, None, str(exc), included_from) from None
+        parser = expat.ParserCreate()
+        parser.buffer_text = True
+        parser.SetParamEntityParsing(expat.XML_PARAM_ENTITY_PARSING_NEVER)
+        stack: list[Node] = []
+        texts: list[list[str]] = []
+        root: list[Node] = []
+
+        def start(tag: str, attrs: dict[str, str]) -> None:
+            if len(stack) >= MAX_XML_DEPTH:
+                raise _Refused(f"elements nested deeper than the limit of {MAX_XML_DEPTH} levels")
+            try:
+                budget.charge(PARSED_ELEMENTS)
+            except LimitExceeded as exc:
+                raise _Refused(str(exc)) from None
+            node = Node(tag, dict(attrs), file, parser.CurrentLineNumber, "", [], included_from)
+            if stack:
+                stack[-1].children.append(node)
+            else:
+                root.append(node)
+            stack.append(node)
+            texts.append([])
+
+        def end(tag: str) -> None:
+            stack.pop().text = "".join(texts.pop())
+
+        def chars(data: str) -> None:
+            if texts:
+                texts[-1].append(data)
+
+        def doctype(name: str, system_id: str | None, public_id: str | None, internal: int):
+            # A bare <!DOCTYPE name> declares nothing; anything else is refused before expat
+            # reads a single declaration (so no entity is ever defined, expanded or fetched).
+            if system_id or public_id or internal:
+                raise _Refused(DOCTYPE_REFUSED)
+
+        def entity(*_args: object) -> None:
+            raise _Refused(DOCTYPE_REFUSED)
+
+        parser.StartElementHandler = start
+        parser.EndElementHandler = end
+        parser.CharacterDataHandler = chars
+        parser.StartDoctypeDeclHandler = doctype
+        parser.EntityDeclHandler = entity
+        parser.UnparsedEntityDeclHandler = entity
+        parser.ExternalEntityRefHandler = entity
+        try:
+            parser.Parse(body, True)
+        except _Refused as exc:
+            element = stack[-1].tag if stack and stack[-1].tag != _WRAPPER else None
+            raise located_error(
+                file, parser.CurrentLineNumber, element, str(exc), included_from
+            ) from None
+        except expat.ExpatError as exc:
+            element = stack[-1].tag if stack else None
+            if element == _WRAPPER:
+                element = None
+            msg = f"malformed XML: {expat.ErrorString(exc.code)}"
+            malformed = _Malformed(file, exc.lineno, element, msg, included_from)
+            if exc.code == expat.errors.codes[expat.errors.XML_ERROR_TAG_MISMATCH] and element:
+                raise _TagMismatch(malformed, exc.offset) from None
+            raise malformed from None
+        if not root:
+            raise located_error(
+                file, None, None, "no XML element found (empty file?)", included_from
+            )
+        return root[0]
+
+
+def read_xml_file(
+    path: Path,
+    text: str | None = None,
+    *,
+    multiple_roots: bool = False,
+    budget: Budget | None = None,
+) -> Node:
     """Read and parse ``path`` (or the already substituted ``text`` of it)."""
     if text is None:
         text = read_text(path)
-    return parse_xml_text(text, path, multiple_roots=multiple_roots)
+    return parse_xml_text(text, path, multiple_roots=multiple_roots, budget=budget)
 
 
-def read_text(path: Path) -> str:
-    """File content as text; a missing or unreadable file is a WorldFileError naming it."""
+def read_text(
+    path: Path,
+    included_from: tuple[IncludeSite, ...] = (),
+    max_bytes: int = MAX_XML_FILE_BYTES,
+) -> str:
+    """File content as text; a missing, unreadable, special or too large file is a
+    WorldFileError naming it (at most ``max_bytes`` are ever read; FIFOs and devices are never
+    opened, so reading cannot block)."""
+
+    def fail(message: str) -> WorldFileError:
+        return located_error(path, None, None, message, included_from)
+
     try:
-        return path.read_text(encoding="utf-8", errors="replace")
+        if not stat.S_ISREG(os.stat(path).st_mode):
+            raise fail("not a regular file")
+        with open(path, "rb") as f:
+            data = f.read(max_bytes + 1)
     except FileNotFoundError:
-        raise WorldFileError(path, None, None, "file not found") from None
+        raise fail("file not found") from None
     except OSError as exc:
-        raise WorldFileError(path, None, None, f"cannot read file: {exc}") from None
+        raise fail(f"cannot read file: {exc}") from None
+    if len(data) > max_bytes:
+        raise fail(f"file is larger than the limit of {max_bytes} bytes")
+    return data.decode("utf-8", errors="replace")
