@@ -8,21 +8,29 @@ as exactly 0.5, like in MVSim, and so do cells with ``l = 0`` in gridmap files.
 
 Decoded grids are cached (bounded, keyed by path, mtime, size and parameters); the returned
 ``p_free`` arrays are read-only views shared between loads: copy before modifying.
+
+Map files are untrusted like the worlds naming them: an image's pixel count is checked from its
+header before any pixel is decoded, a ``.gridmap.gz`` is decompressed at most up to the bytes a
+grid within the limits can need (no gzip bomb), files are read with a size cap and only if they
+are regular files (see :mod:`.limits`).
 """
 
 from __future__ import annotations
 
 import functools
-import gzip
 import math
+import os
+import stat
 import struct
 import warnings
+import zlib
 from pathlib import Path
 
 import numpy as np
 import yaml
 
 from ..spec import GridMap, WorldFileError, WorldWarning
+from .limits import MAX_GRID_CELLS, MAX_MAP_FILE_BYTES, MAX_YAML_FILE_BYTES
 
 LOGODD_K = 16.0
 _P2L_TABLE_SIZE = 127  # MRPT's int8 log-odds traits: P2LTABLE_SIZE = CELLTYPE_MAX
@@ -83,12 +91,62 @@ def quantize_p_free(p_free: np.ndarray) -> np.ndarray:
 # --------------------------------------------------------------------------- images
 
 
+def _open_image(path: Path, what: str = "image"):
+    """PIL image of ``path``, header read only, refused if it has more than MAX_GRID_CELLS pixels.
+
+    PIL's own decompression-bomb guard (a warning, then an error, at 89 M / 179 M pixels) is
+    replaced by this lower limit, reported as a GridMapError like any other bad map.
+    """
+    from PIL import Image
+
+    _check_regular_file(path, what)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", Image.DecompressionBombWarning)
+        try:
+            im = Image.open(path)
+        except Image.DecompressionBombError as exc:
+            raise GridMapError(path, f"{what} too large: {exc}") from None
+    width, height = im.size
+    if width * height > MAX_GRID_CELLS:
+        im.close()
+        raise GridMapError(
+            path,
+            f"{what} of {width} x {height} = {width * height} pixels exceeds the limit of "
+            f"{MAX_GRID_CELLS} cells",
+        )
+    return im
+
+
+def _check_regular_file(path: Path, what: str) -> None:
+    """Only regular files are opened (a FIFO or device could block or never end)."""
+    try:
+        mode = os.stat(path).st_mode
+    except FileNotFoundError:
+        raise GridMapError(path, f"{what} file not found") from None
+    except OSError as exc:
+        raise GridMapError(path, f"cannot access {what} file: {exc}") from None
+    if not stat.S_ISREG(mode):
+        raise GridMapError(path, f"{what} file is not a regular file")
+
+
+def _read_capped(path: Path, what: str, max_bytes: int) -> bytes:
+    _check_regular_file(path, what)
+    try:
+        with open(path, "rb") as f:
+            raw = f.read(max_bytes + 1)
+    except OSError as exc:
+        raise GridMapError(path, f"cannot read {what}: {exc}") from None
+    if len(raw) > max_bytes:
+        raise GridMapError(path, f"{what} file is larger than the limit of {max_bytes} bytes")
+    return raw
+
+
 def _image_grey(path: Path) -> np.ndarray:
     """Grey level in [0, 1] of an image, row 0 = top; colour uses 0.3 R + 0.59 G + 0.11 B."""
-    from PIL import Image, UnidentifiedImageError
+    from PIL import UnidentifiedImageError
 
     try:
-        with Image.open(path) as im:
+        with _open_image(path) as im:
             im.load()
             mode = im.mode
             if mode in ("I;16", "I;16B", "I;16L", "I"):
@@ -146,16 +204,14 @@ def grid_from_mrpt_gridmap(path: Path) -> GridMap:
     float32 x_min, x_max, y_min, y_max, resolution, then size_x*size_y log-odds cells row-major
     with row 0 at y_min (little-endian); optional trailing blocks we do not need.
     """
-    try:
-        raw = path.read_bytes()
-    except FileNotFoundError:
-        raise GridMapError(path, "gridmap file not found") from None
-    except OSError as exc:
-        raise GridMapError(path, f"cannot read gridmap: {exc}") from None
+    raw = _read_capped(path, "gridmap", MAX_MAP_FILE_BYTES)
     if raw[:2] == b"\x1f\x8b":
+        # Only as many bytes as a grid within the limits can need: a gzip bomb stops here.
         try:
-            raw = gzip.decompress(raw)
-        except (OSError, EOFError, ValueError) as exc:
+            raw = zlib.decompressobj(wbits=16 + zlib.MAX_WBITS).decompress(
+                raw, MAX_MAP_FILE_BYTES
+            )
+        except zlib.error as exc:
             raise GridMapError(path, f"corrupt gzip data: {exc}") from None
     if len(raw) < 2 or not raw[0] & 0x80:
         raise GridMapError(path, "not an MRPT serialised object")
@@ -178,8 +234,14 @@ def grid_from_mrpt_gridmap(path: Path) -> GridMap:
     off += 8
     x_min, x_max, y_min, y_max, res = struct.unpack_from("<5f", raw, off)
     off += 20
-    if size_x == 0 or size_y == 0 or size_x * size_y > 400_000_000:
+    if size_x == 0 or size_y == 0:
         raise GridMapError(path, f"implausible grid size {size_x} x {size_y}")
+    if size_x * size_y > MAX_GRID_CELLS:
+        raise GridMapError(
+            path,
+            f"grid of {size_x} x {size_y} = {size_x * size_y} cells exceeds the limit of "
+            f"{MAX_GRID_CELLS} cells",
+        )
     if not (res > 0 and all(math.isfinite(v) for v in (x_min, x_max, y_min, y_max, res))):
         raise GridMapError(path, "invalid grid limits or resolution")
     dtype = np.dtype("<i1") if bits == 8 else np.dtype("<i2")
@@ -213,20 +275,27 @@ def grid_from_ros_yaml(path: Path) -> GridMap:
     unknown). ``origin`` is the pose of the lower-left pixel; a non-zero yaw is not supported
     (warned and ignored).
     """
-    from PIL import Image, UnidentifiedImageError
+    from PIL import UnidentifiedImageError
 
+    raw = _read_capped(path, "map yaml", MAX_YAML_FILE_BYTES)
     try:
-        meta = yaml.safe_load(path.read_text(encoding="utf-8"))
-    except FileNotFoundError:
-        raise GridMapError(path, "map yaml not found") from None
-    except (OSError, yaml.YAMLError) as exc:
+        meta = yaml.safe_load(raw.decode("utf-8", errors="replace"))
+    except (yaml.YAMLError, RecursionError) as exc:
         raise GridMapError(path, f"cannot read map yaml: {exc}") from None
     if not isinstance(meta, dict):
         raise GridMapError(path, "map yaml must be a mapping")
+    # Only plain scalars where scalars are expected: str() of a YAML alias bomb (nested lists
+    # referring to each other) would take forever, float() of one fails at once.
+    for key in ("image", "mode"):
+        if key in meta and not isinstance(meta[key], str):
+            raise GridMapError(path, f"'{key}' must be a string in the map yaml")
+    origin_value = meta.get("origin", [0.0, 0.0, 0.0])
+    if not isinstance(origin_value, list) or len(origin_value) > 3:
+        raise GridMapError(path, "origin must be [x, y, yaw]")
     try:
         image = meta["image"]
         resolution = float(meta["resolution"])
-        origin = [float(v) for v in meta.get("origin", [0.0, 0.0, 0.0])]
+        origin = [float(v) for v in origin_value]
         negate = int(meta.get("negate", 0))
         occ_th = float(meta.get("occupied_thresh", 0.65))
         free_th = float(meta.get("free_thresh", 0.196))
@@ -251,7 +320,7 @@ def grid_from_ros_yaml(path: Path) -> GridMap:
     if not img_path.is_absolute():
         img_path = path.parent / img_path
     try:
-        with Image.open(img_path) as im:
+        with _open_image(img_path, "map image") as im:
             im.load()
             has_alpha = im.mode in ("RGBA", "LA") or (im.mode == "P" and "transparency" in im.info)
             alpha = np.asarray(im.convert("RGBA"))[..., 3] if has_alpha else None
@@ -342,6 +411,8 @@ def load_grid(
         raise GridMapError(p, "map file not found") from None
     except OSError as exc:
         raise GridMapError(p, f"cannot access map file: {exc}") from None
+    if not stat.S_ISREG(st.st_mode):
+        raise GridMapError(p, "map file is not a regular file")
     kind = grid_kind(p)
     if kind != "image":
         resolution, centerpixel_x, centerpixel_y = 0.0, 0.0, 0.0  # irrelevant: one cache entry
