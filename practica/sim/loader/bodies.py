@@ -279,25 +279,27 @@ class _PointsNear:
 
     def __init__(self, radius: float):
         self.radius = radius
+        self.r2 = radius * radius
         self.cells: dict[tuple[int, int], list[Point2]] = {}
 
     def _cell(self, x: float, y: float) -> tuple[int, int]:
         # Clamped so that absurd coordinates or radii never overflow; clamping keeps neighbours
         # in neighbouring (or the same) cells, so the answer stays exact.
-        def index(v: float) -> int:
-            return math.floor(min(1e18, max(-1e18, v / self.radius)))
-
-        return index(x), index(y)
+        r = self.radius
+        return (
+            math.floor(min(1e18, max(-1e18, x / r))),
+            math.floor(min(1e18, max(-1e18, y / r))),
+        )
 
     def add(self, x: float, y: float) -> None:
         self.cells.setdefault(self._cell(x, y), []).append((x, y))
 
     def near(self, x: float, y: float) -> bool:
         cx, cy = self._cell(x, y)
-        r2 = self.radius * self.radius
+        cells, r2 = self.cells, self.r2
         for i in (cx - 1, cx, cx + 1):
             for j in (cy - 1, cy, cy + 1):
-                for qx, qy in self.cells.get((i, j), ()):
+                for qx, qy in cells.get((i, j), ()):
                     if (x - qx) ** 2 + (y - qy) ** 2 < r2:
                         return True
         return False

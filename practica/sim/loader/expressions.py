@@ -160,10 +160,14 @@ class _Evaluator:
     def __init__(self, variables: Mapping[str, float], rng: np.random.Generator):
         self.variables = variables
         self.rng = rng
+        self.visited = 0
 
     def visit(self, node: ast.AST, depth: int = 0) -> float:
         if depth > MAX_DEPTH:
             raise ExpressionError("expression is nested too deeply")
+        self.visited += 1  # counted here, not by a separate ast.walk: half the cost
+        if self.visited > MAX_NODES:
+            raise ExpressionError(f"expression has more than {MAX_NODES} terms")
         d = depth + 1
         if isinstance(node, ast.Expression):
             return self.visit(node.body, d)
@@ -274,8 +278,6 @@ def evaluate(
         tree = ast.parse(text, mode="eval")
     except (SyntaxError, ValueError, RecursionError, MemoryError) as exc:
         raise ExpressionError(f"syntax error in expression '{expr}'") from exc
-    if sum(1 for _ in ast.walk(tree)) > MAX_NODES:
-        raise ExpressionError(f"expression has more than {MAX_NODES} terms")
     evaluator = _Evaluator(variables or {}, rng if rng is not None else np.random.default_rng(0))
     try:
         return evaluator.visit(tree)

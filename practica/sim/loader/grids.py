@@ -105,7 +105,9 @@ def _open_image(path: Path, what: str = "image"):
         try:
             im = Image.open(path)
         except Image.DecompressionBombError as exc:
-            raise GridMapError(path, f"{what} too large: {exc}") from None
+            raise GridMapError(
+                path, f"{what} exceeds the limit of {MAX_GRID_CELLS} cells ({exc})"
+            ) from None
     width, height = im.size
     if width * height > MAX_GRID_CELLS:
         im.close()

@@ -15,8 +15,10 @@ Two kinds of limits:
   the whole load shares. Substitution, parsing and the element walk charge it as they go, so the
   work done before a refusal is bounded by the limit, whatever the shape of the file.
 
-The limits are generous: the largest bundled MVSim world stays 50x or more below every one of
-them (tests/test_world_bundled.py loads them all), so only absurd or hostile files hit them.
+The limits are generous for real worlds and tight enough for hostile ones: every bundled MVSim
+world stays 10x or more below each limit (most 50x; tests/test_world_bundled.py loads them all,
+bench/hostile_worlds.py prints the margins), and a file that hits one is refused in well under a
+second (the per-load totals are sized so that reaching them takes about 0.1 to 0.4 s here).
 """
 
 from __future__ import annotations
@@ -68,8 +70,8 @@ GRID_CELLS = "grid cells"
 
 LOAD_LIMITS: dict[str, tuple[int, str]] = {
     # kind: (limit, what is counted; the error says "more than <limit> <this>")
-    ELEMENTS: (200_000, "XML elements after expanding includes, loops and classes"),
-    PARSED_ELEMENTS: (200_000, "XML elements parsed (all files, all includes)"),
+    ELEMENTS: (50_000, "XML elements after expanding includes, loops and classes"),
+    PARSED_ELEMENTS: (50_000, "XML elements parsed (all files, all includes)"),
     XML_CHARS: (16_000_000, "characters of XML parsed (all files, all includes)"),
     INCLUDES: (2_000, "files included"),
     LOOP_ITERATIONS: (100_000, "<for> loop iterations in total (nested loops multiply)"),
@@ -78,14 +80,15 @@ LOAD_LIMITS: dict[str, tuple[int, str]] = {
         "characters of text produced by ${...}/$f{...} substitution (a value that grows each "
         "time it is used?)",
     ),
-    EXPRESSION_CHARS: (500_000, "characters of $f{} expressions evaluated"),
+    EXPRESSION_CHARS: (200_000, "characters of $f{} expressions evaluated"),
     LASER_RAYS: (200_000, "laser rays over all vehicles"),
     VEHICLES: (2_000, "vehicles"),
-    BLOCKS: (20_000, "blocks"),
+    BLOCKS: (10_000, "blocks"),
     GRID_CELLS: (2 * MAX_GRID_CELLS, "occupancy-grid cells over all maps"),
 }
-"""Per-load limits. Bundled worlds use at most: 421 elements, 85 k XML characters, 27 includes,
-262 loop iterations, 25 vehicles, 262 blocks, 2 500 laser rays, 5.2 M grid cells."""
+"""Per-load limits. Bundled worlds use at most: 2 925 elements after expansion, 852 parsed,
+85 k XML characters, 26 includes, 302 loop iterations, 1.2 M characters of substitution work,
+16 k characters of expressions, 2 500 laser rays, 25 vehicles, 262 blocks, 5.2 M grid cells."""
 
 
 class LimitExceeded(ValueError):

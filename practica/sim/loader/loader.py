@@ -79,13 +79,17 @@ _LEADING_INT = re.compile(r"^\s*([+-]?)0*(\d+)")
 class _WorldLoader:
     def __init__(self, ctx: LoadContext):
         self.ctx = ctx
+        self.folders: dict[Path, str] = {}  # file -> its folder, as MVSIM_CURRENT_FILE_DIRECTORY
 
     # -------------------------------------------------------------- walk
     def walk(self, node: Node) -> None:
         ctx = self.ctx
         ctx.charge(node, ELEMENTS, 1 if node.tag in CONTROL_TAGS else node.count())
         saved = ctx.variables.get("MVSIM_CURRENT_FILE_DIRECTORY")
-        ctx.variables["MVSIM_CURRENT_FILE_DIRECTORY"] = str(node.file.parent.absolute())
+        folder = self.folders.get(node.file)
+        if folder is None:
+            folder = self.folders[node.file] = str(node.file.parent.absolute())
+        ctx.variables["MVSIM_CURRENT_FILE_DIRECTORY"] = folder
         try:
             self._dispatch(node)
         finally:

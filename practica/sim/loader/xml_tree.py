@@ -38,6 +38,8 @@ _WRAPPER = "practica-include-root"
 _XML_DECL = re.compile(r"^\s*<\?xml[^>]*\?>", re.DOTALL)
 # A DOCTYPE before the first element of an included file (after comments/processing instructions).
 _LEADING_DOCTYPE = re.compile(r"\A(?:\s+|<!--.*?-->|<\?.*?\?>)*<!DOCTYPE", re.DOTALL)
+ELEMENT_BATCH = 1000  # parsed elements charged to the budget at a time
+CHAIN_ENDS = 3  # include sites shown at each end of a long include chain
 DOCTYPE_REFUSED = (
     "DOCTYPE declarations (entities, external DTDs) are not allowed in world files: MVSim "
     "ignores them, and they can exhaust memory or read other files"
@@ -71,9 +73,11 @@ def located_error(
         text = f"{text[:half]} ... {text[-half:]}"
     if included_from:
         base = included_from[-1].file.parent
-        text += "".join(
-            f", included from {_shown(site.file, base)}:{site.line}" for site in included_from
-        )
+        shown = [f", included from {_shown(site.file, base)}:{site.line}" for site in included_from]
+        if len(shown) > 2 * CHAIN_ENDS + 1:  # a runaway chain: its two ends tell the story
+            hidden = len(shown) - 2 * CHAIN_ENDS
+            shown = [*shown[:CHAIN_ENDS], f", ... ({hidden} more)", *shown[-CHAIN_ENDS:]]
+        text += "".join(shown)
     return WorldFileError(file, line, element, text)
 
 
@@ -264,21 +268,28 @@ class _Parser:
         stack: list[Node] = []
         texts: list[list[str]] = []
         root: list[Node] = []
+        uncharged = [0]  # elements not yet charged to the budget (charged in batches: speed)
 
         def start(tag: str, attrs: dict[str, str]) -> None:
             if len(stack) >= MAX_XML_DEPTH:
                 raise _Refused(f"elements nested deeper than the limit of {MAX_XML_DEPTH} levels")
-            try:
-                budget.charge(PARSED_ELEMENTS)
-            except LimitExceeded as exc:
-                raise _Refused(str(exc)) from None
-            node = Node(tag, dict(attrs), file, parser.CurrentLineNumber, "", [], included_from)
+            uncharged[0] += 1
+            if uncharged[0] >= ELEMENT_BATCH:
+                charge_elements()
+            node = Node(tag, attrs, file, parser.CurrentLineNumber, "", [], included_from)
             if stack:
                 stack[-1].children.append(node)
             else:
                 root.append(node)
             stack.append(node)
             texts.append([])
+
+        def charge_elements() -> None:
+            n, uncharged[0] = uncharged[0], 0
+            try:
+                budget.charge(PARSED_ELEMENTS, n)
+            except LimitExceeded as exc:
+                raise _Refused(str(exc)) from None
 
         def end(tag: str) -> None:
             stack.pop().text = "".join(texts.pop())
@@ -305,6 +316,7 @@ class _Parser:
         parser.ExternalEntityRefHandler = entity
         try:
             parser.Parse(body, True)
+            charge_elements()
         except _Refused as exc:
             element = stack[-1].tag if stack and stack[-1].tag != _WRAPPER else None
             raise located_error(
