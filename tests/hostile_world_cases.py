@@ -60,7 +60,7 @@ def _world(folder: Path, body: str, prolog: str = "") -> Path:
 # ---------------------------------------------------------------- XML entities and DTDs
 
 _LAUGHS = "".join(
-    f'  <!ENTITY lol{i} "{("&lol%d;" % (i - 1)) * 10}">\n' for i in range(1, 10)
+    f'  <!ENTITY lol{i} "{f"&lol{i - 1};" * 10}">\n' for i in range(1, 10)
 )
 BILLION_LAUGHS_DTD = f'<!DOCTYPE lolz [\n  <!ENTITY lol0 "lol">\n{_LAUGHS}]>\n'
 
@@ -122,6 +122,12 @@ def _png_header_only(path: Path, width: int, height: int) -> None:
 def huge_image(folder: Path) -> Path:
     _png_header_only(folder / "huge.png", 100_000, 100_000)
     return _world(folder, '<element class="occupancy_grid">\n<file>huge.png</file></element>')
+
+
+def large_image(folder: Path) -> Path:
+    """Over practica's limit but under PIL's own decompression-bomb threshold."""
+    _png_header_only(folder / "large.png", 5000, 5000)
+    return _world(folder, '<element class="occupancy_grid">\n<file>large.png</file></element>')
 
 
 def huge_ros_map_image(folder: Path) -> Path:
@@ -323,14 +329,21 @@ CASES: list[HostileCase] = [
         r"included from w\.world\.xml:8$",
     ),
     HostileCase(
-        "huge_image", huge_image, "w.world.xml", 3, r"100000 x 100000 .* exceeds the limit"
+        "huge_image", huge_image, "w.world.xml", 3, r"huge\.png.* exceeds the limit of \d+ cells"
+    ),
+    HostileCase(
+        "large_image",
+        large_image,
+        "w.world.xml",
+        3,
+        r"large\.png.* 5000 x 5000 = 25000000 pixels exceeds the limit of \d+ cells",
     ),
     HostileCase(
         "huge_ros_map_image",
         huge_ros_map_image,
         "w.world.xml",
         3,
-        r"map\.yaml.*60000 x 60000 .* exceeds the limit",
+        r"huge\.png.*map image exceeds the limit of \d+ cells",
     ),
     HostileCase(
         "huge_gridmap", huge_gridmap, "w.world.xml", 3, r"100000 x 100000 .* exceeds the limit"
@@ -383,7 +396,7 @@ CASES: list[HostileCase] = [
         self_growing_include_attribute,
         "w.world.xml",
         2,
-        r"while including .*grow\.xml.*(grew beyond the limit|more than \d+ substitutions)",
+        r"while including .*grow\.xml.*characters of text produced by .*substitution",
     ),
     HostileCase(
         "big_value_used_many_times",
@@ -395,7 +408,9 @@ CASES: list[HostileCase] = [
     HostileCase("power_tower", power_tower, "w.world.xml", 2, "too large"),
     HostileCase("exprtk_power_tower", exprtk_power_tower, "w.world.xml", 2, "too large"),
     HostileCase("long_expression", long_expression, "w.world.xml", 2, "longer than 2000"),
-    HostileCase("many_expressions", many_expressions, "w.world.xml", 3, "expression characters"),
+    HostileCase(
+        "many_expressions", many_expressions, "w.world.xml", 3, r"characters of \$f\{\} expressions"
+    ),
     HostileCase("huge_integer_literal", huge_integer_literal, "w.world.xml", 2, "cannot evaluate"),
     HostileCase(
         "huge_condition_integer", huge_condition_integer, "w.world.xml", 3, "expected a number"

@@ -74,7 +74,7 @@ LOAD_LIMITS: dict[str, tuple[int, str]] = {
     PARSED_ELEMENTS: (50_000, "XML elements parsed (all files, all includes)"),
     XML_CHARS: (16_000_000, "characters of XML parsed (all files, all includes)"),
     INCLUDES: (2_000, "files included"),
-    LOOP_ITERATIONS: (100_000, "<for> loop iterations in total (nested loops multiply)"),
+    LOOP_ITERATIONS: (50_000, "<for> loop iterations in total (nested loops multiply)"),
     SUBSTITUTION_WORK: (
         200_000_000,
         "characters of text produced by ${...}/$f{...} substitution (a value that grows each "

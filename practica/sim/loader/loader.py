@@ -181,8 +181,8 @@ class _WorldLoader:
             )
         if not node.children:
             ctx.warn("for:empty", f"{node.file}:{node.line}: <for> loop has no contents")
-        # Charged before running, so nested loops are refused after LOOP_ITERATIONS steps in all.
-        ctx.charge(node, LOOP_ITERATIONS, max(0, iterations) * len(node.children))
+        # Charged before running, so nested loops are refused after LOOP_ITERATIONS in all.
+        ctx.charge(node, LOOP_ITERATIONS, max(0, iterations))
         var = node.attrib["var"]
         # MVSim runs all iterations for each child in turn (child-major order).
         for child in node.children:
