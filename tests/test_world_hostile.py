@@ -97,6 +97,17 @@ def test_included_file_with_comments_before_its_elements_is_not_taken_for_a_doct
     assert spec.gravity == 3.0
 
 
+@pytest.mark.timeout(60)
+def test_many_comments_and_blanks_before_an_included_element_cost_linear_time(
+    tmp_path: Path,
+) -> None:
+    # A backtracking DOCTYPE check once took seconds on 200 comments; this is 20 000 of them.
+    (tmp_path / "inc.xml").write_text(
+        " " * 500_000 + "<!-- a - b -->\n" * 20_000 + "<?pi x?>" + "<gravity>3</gravity>"
+    )
+    assert load_quiet(write_world(tmp_path, '<include file="inc.xml"/>')).gravity == 3.0
+
+
 def test_warnings_are_capped(tmp_path: Path) -> None:
     spec = load_quiet(write_world(tmp_path, "".join(f"<tag{i}/>" for i in range(1000))))
     assert len(spec.warnings) == MAX_WARNINGS + 1

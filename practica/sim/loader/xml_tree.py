@@ -35,9 +35,8 @@ from .limits import (
 )
 
 _WRAPPER = "practica-include-root"
+_BLANKS = re.compile(r"\s*")
 _XML_DECL = re.compile(r"^\s*<\?xml[^>]*\?>", re.DOTALL)
-# A DOCTYPE before the first element of an included file (after comments/processing instructions).
-_LEADING_DOCTYPE = re.compile(r"\A(?:\s+|<!--.*?-->|<\?.*?\?>)*<!DOCTYPE", re.DOTALL)
 ELEMENT_BATCH = 1000  # parsed elements charged to the budget at a time
 CHAIN_ENDS = 3  # include sites shown at each end of a long include chain
 DOCTYPE_REFUSED = (
@@ -167,9 +166,9 @@ def parse_xml_text(
         m = _XML_DECL.match(body)
         if m:
             body = "\n" * m.group(0).count("\n") + body[m.end() :]
-        doctype = _LEADING_DOCTYPE.match(body)
-        if doctype:
-            line = body.count("\n", 0, doctype.end()) + 1
+        doctype = _leading_doctype(body)
+        if doctype >= 0:
+            line = body.count("\n", 0, doctype) + 1
             raise located_error(file, line, None, DOCTYPE_REFUSED, included_from)
         body = f"<{_WRAPPER}>{body}</{_WRAPPER}>"
 
@@ -193,6 +192,28 @@ def parse_xml_text(
             except _Malformed:
                 break
         raise strict_error.located() from None
+
+
+def _leading_doctype(text: str) -> int:
+    """Index of a ``<!DOCTYPE`` that comes before any element (only blanks, comments and
+    processing instructions before it), else -1. A plain scan, linear in the text: a regular
+    expression with nested repetition here would backtrack exponentially on many comments."""
+    i, n = 0, len(text)
+    while i < n:
+        i = _BLANKS.match(text, i).end()
+        if text.startswith("<!--", i):
+            end = text.find("-->", i + 4)
+            if end < 0:
+                return -1
+            i = end + 3
+        elif text.startswith("<?", i):
+            end = text.find("?>", i + 2)
+            if end < 0:
+                return -1
+            i = end + 2
+        else:
+            return i if text.startswith("<!DOCTYPE", i) else -1
+    return -1
 
 
 MAX_REPAIRS = 50
