@@ -28,7 +28,7 @@ from practica.sim.loader.limits import LOAD_LIMITS, MAX_LASER_RAYS, MAX_WARNINGS
 from practica.sim.loader.substitution import expand_variables
 from practica.worlds import list_worlds
 
-PEAK_MEMORY_BYTES = 300 * 1024 * 1024  # the gzip-bomb case decompresses at most 64 MB
+PEAK_MEMORY_BYTES = 64 * 1024 * 1024  # hostile cases peak at about 15 MB (bench/hostile_worlds.py)
 
 
 def write_world(folder: Path, body: str, prolog: str = "") -> Path:

@@ -30,7 +30,7 @@ import numpy as np
 import yaml
 
 from ..spec import GridMap, WorldFileError, WorldWarning
-from .limits import MAX_GRID_CELLS, MAX_MAP_FILE_BYTES, MAX_YAML_FILE_BYTES
+from .limits import MAX_GRID_CELLS, MAX_MAP_FILE_BYTES, MAX_YAML_FILE_BYTES, read_at_most
 
 LOGODD_K = 16.0
 _P2L_TABLE_SIZE = 127  # MRPT's int8 log-odds traits: P2LTABLE_SIZE = CELLTYPE_MAX
@@ -135,7 +135,7 @@ def _read_capped(path: Path, what: str, max_bytes: int) -> bytes:
     _check_regular_file(path, what)
     try:
         with open(path, "rb") as f:
-            raw = f.read(max_bytes + 1)
+            raw = read_at_most(f, max_bytes)
     except OSError as exc:
         raise GridMapError(path, f"cannot read {what}: {exc}") from None
     if len(raw) > max_bytes:
@@ -207,14 +207,12 @@ def grid_from_mrpt_gridmap(path: Path) -> GridMap:
     with row 0 at y_min (little-endian); optional trailing blocks we do not need.
     """
     raw = _read_capped(path, "gridmap", MAX_MAP_FILE_BYTES)
+    inflater: _Inflater | None = None
     if raw[:2] == b"\x1f\x8b":
-        # Only as many bytes as a grid within the limits can need: a gzip bomb stops here.
-        try:
-            raw = zlib.decompressobj(wbits=16 + zlib.MAX_WBITS).decompress(
-                raw, MAX_MAP_FILE_BYTES
-            )
-        except zlib.error as exc:
-            raise GridMapError(path, f"corrupt gzip data: {exc}") from None
+        # The header first, then exactly the cells it announces (once checked against the
+        # limits): a gzip bomb is never decompressed beyond what a valid grid needs.
+        inflater = _Inflater(path, raw)
+        raw = inflater.read(_MAX_HEADER_BYTES)
     if len(raw) < 2 or not raw[0] & 0x80:
         raise GridMapError(path, "not an MRPT serialised object")
     n = raw[0] & 0x7F
@@ -248,6 +246,8 @@ def grid_from_mrpt_gridmap(path: Path) -> GridMap:
         raise GridMapError(path, "invalid grid limits or resolution")
     dtype = np.dtype("<i1") if bits == 8 else np.dtype("<i2")
     nbytes = size_x * size_y * dtype.itemsize
+    if inflater is not None:
+        raw += inflater.read(off + nbytes - len(raw))
     if len(raw) < off + nbytes:
         raise GridMapError(
             path,
@@ -263,6 +263,28 @@ def grid_from_mrpt_gridmap(path: Path) -> GridMap:
         resolution=_f32(res),
         source=str(path),
     )
+
+
+_MAX_HEADER_BYTES = 1 + 127 + 2 + 8 + 20  # name length byte, name, version, bits, sizes, limits
+
+
+class _Inflater:
+    """Incremental gunzip of a byte string: ``read(n)`` gives at most the next n bytes."""
+
+    def __init__(self, path: Path, compressed: bytes):
+        self.path = path
+        self.pending = compressed
+        self.unpack = zlib.decompressobj(wbits=16 + zlib.MAX_WBITS)
+
+    def read(self, n: int) -> bytes:
+        if n <= 0:
+            return b""
+        try:
+            out = self.unpack.decompress(self.pending, n)
+        except zlib.error as exc:
+            raise GridMapError(self.path, f"corrupt gzip data: {exc}") from None
+        self.pending = self.unpack.unconsumed_tail
+        return out
 
 
 # --------------------------------------------------------------------------- ROS map_server

@@ -24,6 +24,7 @@ second (the per-load totals are sized so that reaching them takes about 0.1 to 0
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import BinaryIO
 
 # ---------------------------------------------------------------- per item
 MAX_XML_FILE_BYTES = 2 * 1024 * 1024
@@ -113,3 +114,20 @@ class Budget:
 def fresh_budget(budget: Budget | None) -> Budget:
     """``budget``, or a new one for a call made outside a load (tests, direct library use)."""
     return budget if budget is not None else Budget()
+
+
+READ_CHUNK_BYTES = 1 << 20
+
+
+def read_at_most(stream: BinaryIO, max_bytes: int) -> bytes:
+    """Up to ``max_bytes + 1`` bytes of ``stream`` (one more than allowed tells "too large"),
+    read in chunks so that memory follows the file's real size, not the limit."""
+    chunks: list[bytes] = []
+    total = 0
+    while total <= max_bytes:
+        chunk = stream.read(min(READ_CHUNK_BYTES, max_bytes + 1 - total))
+        if not chunk:
+            break
+        chunks.append(chunk)
+        total += len(chunk)
+    return b"".join(chunks)

@@ -32,6 +32,7 @@ from .limits import (
     Budget,
     LimitExceeded,
     fresh_budget,
+    read_at_most,
 )
 
 _WRAPPER = "practica-include-root"
@@ -388,7 +389,7 @@ def read_text(
         if not stat.S_ISREG(os.stat(path).st_mode):
             raise fail("not a regular file")
         with open(path, "rb") as f:
-            data = f.read(max_bytes + 1)
+            data = read_at_most(f, max_bytes)
     except FileNotFoundError:
         raise fail("file not found") from None
     except OSError as exc:
