@@ -143,8 +143,37 @@ def _read_capped(path: Path, what: str, max_bytes: int) -> bytes:
     return raw
 
 
-def _image_grey(path: Path) -> np.ndarray:
-    """Grey level in [0, 1] of an image, row 0 = top; colour uses 0.3 R + 0.59 G + 0.11 B."""
+IMAGE_ROWS_PER_CHUNK = 256  # rows converted at a time: float64 temporaries stay small
+
+
+def _grey_to_p_free(grey: np.ndarray) -> np.ndarray:
+    """Grey level in [0, 1] -> stored p_free (clamped to [0.01, 0.99], then quantised)."""
+    return quantize_p_free(np.clip(grey, 0.01, 0.99))
+
+
+def _by_rows(shape: tuple[int, ...], band_p_free) -> np.ndarray:
+    """p_free of an image (row 0 = top) computed a band of rows at a time by
+    ``band_p_free(first_row, end_row)``, written bottom row first (memory: the output plus one
+    band; a 4096 x 4096 colour map would otherwise hold several full-size float64 copies)."""
+    height = shape[0]
+    out = np.empty(shape[:2], dtype=np.float32)
+    for r in range(0, height, IMAGE_ROWS_PER_CHUNK):
+        band = band_p_free(r, min(height, r + IMAGE_ROWS_PER_CHUNK))
+        out[height - r - len(band) : height - r] = band[::-1]
+    return out
+
+
+def _grey_by_rows(pixels: np.ndarray, to_grey) -> np.ndarray:
+    return _by_rows(pixels.shape, lambda a, b: _grey_to_p_free(to_grey(pixels[a:b])))
+
+
+_GREY8_P_FREE = _grey_to_p_free(np.arange(256, dtype=np.float64) / 255.0)  # 8-bit grey lookup
+
+
+def _image_p_free(path: Path) -> np.ndarray:
+    """p_free of every pixel of an image, row 0 = bottom (y_min): the grey level is the
+    probability of being free; colour uses 0.3 R + 0.59 G + 0.11 B; 16-bit images are scaled by
+    65535."""
     from PIL import UnidentifiedImageError
 
     try:
@@ -152,18 +181,27 @@ def _image_grey(path: Path) -> np.ndarray:
             im.load()
             mode = im.mode
             if mode in ("I;16", "I;16B", "I;16L", "I"):
-                arr = np.asarray(im, dtype=np.float64)
-                return arr / (65535.0 if mode.startswith("I;16") or arr.max() > 255 else 255.0)
+                arr = np.asarray(im)
+                scale = 65535.0 if mode.startswith("I;16") or arr.max() > 255 else 255.0
+                return _grey_by_rows(arr, lambda band: band.astype(np.float64) / scale)
             if mode == "F":
-                return np.clip(np.asarray(im, dtype=np.float64), 0.0, 1.0)
+                arr = np.asarray(im)
+                return _grey_by_rows(
+                    arr, lambda band: np.clip(band.astype(np.float64), 0.0, 1.0)
+                )
             if mode in ("1", "L", "LA"):
-                return np.asarray(im.convert("L"), dtype=np.float64) / 255.0
-            rgb = np.asarray(im.convert("RGB"), dtype=np.float64)
+                return _GREY8_P_FREE[np.asarray(im.convert("L"))[::-1]]
+            rgb = np.asarray(im.convert("RGB"))
     except FileNotFoundError:
         raise GridMapError(path, "image file not found") from None
     except (UnidentifiedImageError, OSError, ValueError) as exc:
         raise GridMapError(path, f"cannot read image: {exc}") from None
-    return (0.3 * rgb[..., 0] + 0.59 * rgb[..., 1] + 0.11 * rgb[..., 2]) / 255.0
+
+    def weighted(band: np.ndarray) -> np.ndarray:
+        c = band.astype(np.float64)
+        return (0.3 * c[..., 0] + 0.59 * c[..., 1] + 0.11 * c[..., 2]) / 255.0
+
+    return _grey_by_rows(rgb, weighted)
 
 
 def grid_from_image(
@@ -177,13 +215,11 @@ def grid_from_image(
     """
     if not resolution > 0 or not math.isfinite(resolution):
         raise GridMapError(path, f"resolution must be a positive number, got {resolution}")
-    grey = _image_grey(path)
-    if grey.ndim != 2 or grey.size == 0:
+    p_free = _image_p_free(path)
+    if p_free.ndim != 2 or p_free.size == 0:
         raise GridMapError(path, "image has no pixels")
-    p = np.clip(grey, 0.01, 0.99)[::-1, :]  # row 0 = bottom = y_min
-    p_free = quantize_p_free(p)
     return GridMap(
-        p_free=np.ascontiguousarray(p_free),
+        p_free=p_free,
         x_min=-centerpixel_x * resolution,
         y_min=-centerpixel_y * resolution,
         resolution=float(resolution),
@@ -350,34 +386,39 @@ def grid_from_ros_yaml(path: Path) -> GridMap:
             alpha = np.asarray(im.convert("RGBA"))[..., 3] if has_alpha else None
             if im.mode in ("1", "L", "LA", "P", "RGB", "RGBA"):
                 conv = im.convert("RGB") if im.mode in ("P", "RGB", "RGBA") else im.convert("L")
-                arr = np.asarray(conv, dtype=np.float64)
+                arr = np.asarray(conv)
             else:
-                arr = np.asarray(im, dtype=np.float64)
+                arr = np.asarray(im)
     except FileNotFoundError:
         raise GridMapError(path, f"map image '{img_path}' not found") from None
     except (UnidentifiedImageError, OSError, ValueError) as exc:
         raise GridMapError(path, f"cannot read map image '{img_path}': {exc}") from None
-    value = arr.mean(axis=2) if arr.ndim == 3 else arr  # map_server averages the channels
-    if mode == "raw":
-        occ_pct = value
-        p_free = np.where(occ_pct > 100, 0.5, 1.0 - np.clip(occ_pct, 0, 100) / 100.0)
-        unknown = occ_pct > 100
-    else:
-        occ = value / 255.0 if negate else (255.0 - value) / 255.0
-        occupied = occ > occ_th
-        free = occ < free_th
-        if mode == "trinary":
-            p_free = np.where(occupied, 0.0, np.where(free, 1.0, 0.5))
-            unknown = ~(occupied | free)
+
+    def band_p_free(a: int, b: int) -> np.ndarray:
+        band = arr[a:b].astype(np.float64)
+        value = band.mean(axis=2) if band.ndim == 3 else band  # map_server averages channels
+        if mode == "raw":
+            occ_pct = value
+            p_free = np.where(occ_pct > 100, 0.5, 1.0 - np.clip(occ_pct, 0, 100) / 100.0)
+            unknown = occ_pct > 100
         else:
-            p_free = np.where(occupied, 0.0, np.where(free, 1.0, 1.0 - occ))
-            unknown = np.zeros_like(occupied)
-        if alpha is not None:
-            unknown = unknown | (alpha == 0)
-    q = quantize_p_free(p_free)
-    q[unknown] = 0.5
+            occ = value / 255.0 if negate else (255.0 - value) / 255.0
+            occupied = occ > occ_th
+            free = occ < free_th
+            if mode == "trinary":
+                p_free = np.where(occupied, 0.0, np.where(free, 1.0, 0.5))
+                unknown = ~(occupied | free)
+            else:
+                p_free = np.where(occupied, 0.0, np.where(free, 1.0, 1.0 - occ))
+                unknown = np.zeros_like(occupied)
+            if alpha is not None:
+                unknown = unknown | (alpha[a:b] == 0)
+        q = quantize_p_free(p_free)
+        q[unknown] = 0.5
+        return q
+
     return GridMap(
-        p_free=np.ascontiguousarray(q[::-1, :]),
+        p_free=_by_rows(arr.shape, band_p_free),
         x_min=origin[0],
         y_min=origin[1],
         resolution=resolution,
