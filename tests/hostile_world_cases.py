@@ -428,6 +428,7 @@ CASES: list[HostileCase] = [
         "laser.sensor.xml",
         2,
         r"<fov_degrees> fov_degrees: expected a number, got 'wide', "
-        r"included from defs/bot\.vehicle\.xml:3, included from w\.world\.xml:2$",
+        r"included from defs/bot\.vehicle\.xml:3, included from w\.world\.xml:2, "
+        r"building vehicle 'r1' \(w\.world\.xml:3\)$",
     ),
 ]

@@ -108,6 +108,25 @@ def test_many_comments_and_blanks_before_an_included_element_cost_linear_time(
     assert load_quiet(write_world(tmp_path, '<include file="inc.xml"/>')).gravity == 3.0
 
 
+def test_error_in_a_class_names_the_instance_being_built(tmp_path: Path) -> None:
+    path = write_world(
+        tmp_path,
+        '<vehicle:class name="bot"><dynamics class="differential"/>\n'
+        '  <friction class="default"><mu>${MU}</mu></friction>\n'
+        "</vehicle:class>\n"
+        '<variable name="MU" value="0.5"/>\n'
+        '<for var="i" from="1" to="2"><if condition="true">\n'
+        '  <if condition="$f{i == 2}"><variable name="MU" value="slippery"/></if>\n'
+        '  <vehicle name="r${i}" class="bot"><init_pose>${i} 0 0</init_pose></vehicle>\n'
+        "</if></for>",
+    )
+    with pytest.raises(WorldFileError) as err:
+        load_quiet(path)
+    assert (err.value.line, err.value.element) == (3, "mu")  # where the bad value is written
+    assert "got 'slippery'" in str(err.value)
+    assert str(err.value).endswith("building vehicle 'r2' (w.world.xml:8)")  # and for whom
+
+
 def test_warnings_are_capped(tmp_path: Path) -> None:
     spec = load_quiet(write_world(tmp_path, "".join(f"<tag{i}/>" for i in range(1000))))
     assert len(spec.warnings) == MAX_WARNINGS + 1

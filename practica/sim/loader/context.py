@@ -7,10 +7,12 @@ the element the value came from.
 
 from __future__ import annotations
 
+import contextlib
 import math
 import os
 import warnings
 from collections import ChainMap
+from collections.abc import Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -20,7 +22,7 @@ from ..spec import Pose2D, WorldFileError, WorldSpec, WorldWarning
 from .expressions import numeric_prefix
 from .limits import MAX_WARNINGS, Budget, LimitExceeded
 from .substitution import SubstitutionError, parse_value
-from .xml_tree import Node
+from .xml_tree import LocatedError, Node, one_line
 
 
 @dataclass
@@ -61,8 +63,28 @@ class LoadContext:
                 message = f"more than {MAX_WARNINGS} distinct warnings; the rest are not shown"
             else:
                 return
+        message = one_line(message)
         self.spec.warnings.append(message)
         warnings.warn(message, WorldWarning, stacklevel=4)
+
+    @contextlib.contextmanager
+    def building(self, node: Node, what: str) -> Iterator[None]:
+        """Name the instance being built in errors raised outside its own element.
+
+        A class (or a file the instance includes) is read once per instance, with the instance's
+        variables: an error inside it says where it is *and* which instance it was building,
+        "..., building vehicle 'r2' (w.world.xml:14)".
+        """
+        try:
+            yield
+        except WorldFileError as exc:
+            sites = getattr(exc, "included_from", ())
+            if node.spans(exc.file, exc.line) or any(node.spans(s.file, s.line) for s in sites):
+                raise  # the error, or an include it names, already points into the instance
+            where = f"{node.file.name}:{node.line}"
+            raise LocatedError(
+                exc.file, exc.line, exc.element, f"{exc.message}, building {what} ({where})", sites
+            ) from None
 
     # ------------------------------------------------------------------ substitution
     def parse(

@@ -99,11 +99,13 @@ class _WorldLoader:
     def _dispatch(self, node: Node) -> None:
         ctx, tag = self.ctx, node.tag
         if tag == "vehicle":
-            ctx.spec.vehicles.append(build_vehicle(node, ctx))
+            with ctx.building(node, self._instance("vehicle", node)):
+                ctx.spec.vehicles.append(build_vehicle(node, ctx))
         elif tag == "vehicle:class":
             self._register_class(node, ctx.vehicle_classes, RETAIN_FOR_VEHICLES)
         elif tag == "block":
-            block = build_block(node, ctx)
+            with ctx.building(node, self._instance("block", node)):
+                block = build_block(node, ctx)
             if block is not None:
                 ctx.spec.blocks.append(block)
         elif tag == "block:class":
@@ -134,6 +136,17 @@ class _WorldLoader:
             ctx.warn(tag, f"{node.file}:{node.line}: <{tag}>: {UNSUPPORTED_TAGS[tag]}")
         else:
             ctx.warn(tag, f"{node.file}:{node.line}: ignoring unknown XML element <{tag}>")
+
+    def _instance(self, kind: str, node: Node) -> str:
+        """How errors name a vehicle or block instance: its (substituted) name, if it has one."""
+        name = node.attrib.get("name", "").strip()
+        if not name:
+            return f"an unnamed {kind}"
+        try:
+            name = self.ctx.parse(node, name).strip()
+        except WorldFileError:
+            pass  # the name itself is broken: the raw text still identifies the instance
+        return f"{kind} '{name}'"
 
     # -------------------------------------------------------------- handlers
     def _register_class(

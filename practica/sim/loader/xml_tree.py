@@ -38,6 +38,7 @@ from .limits import (
 _WRAPPER = "practica-include-root"
 _BLANKS = re.compile(r"\s*")
 _XML_DECL = re.compile(r"^\s*<\?xml[^>]*\?>", re.DOTALL)
+MAX_ELEMENT_CHARS = 100  # an element name longer than this is shortened in messages
 ELEMENT_BATCH = 1000  # parsed elements charged to the budget at a time
 CHAIN_ENDS = 3  # include sites shown at each end of a long include chain
 DOCTYPE_REFUSED = (
@@ -54,23 +55,37 @@ class IncludeSite:
     line: int
 
 
+class LocatedError(WorldFileError):
+    """A WorldFileError that also keeps, as data, the include chain its message names."""
+
+    def __init__(
+        self,
+        file: str | Path,
+        line: int | None,
+        element: str | None,
+        message: str,
+        included_from: tuple[IncludeSite, ...],
+    ):
+        super().__init__(file, line, element, message)
+        self.included_from = included_from
+
+
 def located_error(
     file: str | Path,
     line: int | None,
     element: str | None,
     message: str,
     included_from: tuple[IncludeSite, ...] = (),
-) -> WorldFileError:
+) -> LocatedError:
     """The one way loader errors are built: one line, located, with the include chain.
 
     ``included_from`` lists the include sites innermost first; each is appended as
     ", included from <file>:<line>" (paths relative to the top-level world's folder when inside
     it). The message is flattened to one line and long quoted values are shortened.
     """
-    text = " ".join(message.split())
-    if len(text) > MAX_MESSAGE_CHARS:
-        half = MAX_MESSAGE_CHARS // 2
-        text = f"{text[:half]} ... {text[-half:]}"
+    text = one_line(message)
+    if element is not None and len(element) > MAX_ELEMENT_CHARS:
+        element = element[:MAX_ELEMENT_CHARS] + "..."
     if included_from:
         base = included_from[-1].file.parent
         shown = [f", included from {_shown(site.file, base)}:{site.line}" for site in included_from]
@@ -78,7 +93,17 @@ def located_error(
             hidden = len(shown) - 2 * CHAIN_ENDS
             shown = [*shown[:CHAIN_ENDS], f", ... ({hidden} more)", *shown[-CHAIN_ENDS:]]
         text += "".join(shown)
-    return WorldFileError(file, line, element, text)
+    return LocatedError(file, line, element, text, included_from)
+
+
+def one_line(message: str, limit: int = MAX_MESSAGE_CHARS) -> str:
+    """``message`` on one line (blanks collapsed), its middle cut out if longer than ``limit``:
+    a quoted value of a megabyte, or with newlines, must not flood a terminal."""
+    text = " ".join(message.split())
+    if len(text) > limit:
+        half = limit // 2
+        text = f"{text[:half]} ... {text[-half:]}"
+    return text
 
 
 def _shown(path: Path, base: Path) -> str:
@@ -114,13 +139,26 @@ class Node:
     def findall(self, tag: str) -> list[Node]:
         return [c for c in self.children if c.tag == tag]
 
-    def error(self, message: str) -> WorldFileError:
+    def error(self, message: str) -> LocatedError:
         """A WorldFileError located at this element, naming the includes that led here."""
         return located_error(self.file, self.line, self.tag, message, self.included_from)
 
     def site(self) -> IncludeSite:
         """This element as an include site (for the files it includes)."""
         return IncludeSite(self.file, self.line)
+
+    def last_line(self) -> int:
+        """The line of the last element of this subtree (its own line if it has no children)."""
+        node = self
+        while node.children:
+            node = node.children[-1]
+        return node.line
+
+    def spans(self, file: str | Path, line: int | None) -> bool:
+        """Whether ``file:line`` lies within this element (its subtree's lines, same file)."""
+        return (
+            line is not None and Path(file) == self.file and self.line <= line <= self.last_line()
+        )
 
     def count(self) -> int:
         """Number of elements in this subtree, itself included."""
