@@ -274,6 +274,27 @@ def huge_condition_integer(folder: Path) -> Path:
     return _world(folder, f'<if condition="{"7" * 100_000}">\n<gravity>abc</gravity></if>')
 
 
+def tiny_timestep(folder: Path) -> Path:
+    return _world(folder, "<simul_timestep>1e-12</simul_timestep>")
+
+
+def tiny_sensor_period(folder: Path) -> Path:
+    return _world(
+        folder,
+        BOT_CLASS
+        + '<vehicle name="r1" class="bot"><init_pose>0 0 0</init_pose>\n'
+        f'<include file="{LIDAR}" sensor_period_sec="1e-12"/>\n</vehicle>',
+    )
+
+
+def not_a_number_pose(folder: Path) -> Path:
+    return _world(folder, "<block>\n<init_pose>$f{0/0} 0 0</init_pose></block>")
+
+
+def infinite_gravity(folder: Path) -> Path:
+    return _world(folder, "<gravity>$f{1/0}</gravity>")
+
+
 # ---------------------------------------------------------------- bad values in included files
 
 
@@ -415,6 +436,20 @@ CASES: list[HostileCase] = [
     HostileCase(
         "huge_condition_integer", huge_condition_integer, "w.world.xml", 3, "expected a number"
     ),
+    HostileCase(
+        "tiny_timestep", tiny_timestep, "w.world.xml", 2, r"simul_timestep=1e-12 s is below"
+    ),
+    HostileCase(
+        "tiny_sensor_period",
+        tiny_sensor_period,
+        "lidar2d.sensor.xml",
+        1,
+        r"sensor_period=1e-12 s is below the limit.*, included from w\.world\.xml:8$",
+    ),
+    HostileCase(
+        "not_a_number_pose", not_a_number_pose, "w.world.xml", 3, "expected finite numbers"
+    ),
+    HostileCase("infinite_gravity", infinite_gravity, "w.world.xml", 2, "expected a finite number"),
     HostileCase(
         "bad_value_in_included_sensor",
         bad_value_in_included_sensor,

@@ -111,6 +111,8 @@ class LoadContext:
         value = numeric_prefix(s)
         if value is None:
             raise node.error(f"{what}: expected a number, got '{s.strip()}'")
+        if not math.isfinite(value):  # inf/nan (also from $f{1/0}) would poison the physics
+            raise node.error(f"{what}: expected a finite number, got '{s.strip()}'")
         return value
 
     def integer(self, node: Node, text: str, what: str, extra: dict[str, str] | None = None) -> int:
@@ -146,6 +148,8 @@ class LoadContext:
         if len(values) not in counts:
             expected = " or ".join(str(c) for c in counts)
             raise node.error(f"{what}: expected {expected} numbers, got '{s.strip()}'")
+        if not all(math.isfinite(v) for v in values):
+            raise node.error(f"{what}: expected finite numbers, got '{s.strip()}'")
         return values
 
     def pose(self, node: Node, what: str = "pose") -> Pose2D:

@@ -19,9 +19,9 @@ from collections.abc import Callable, Mapping
 
 import numpy as np
 
-MAX_EXPRESSION_LENGTH = 2000
-MAX_NODES = 500
-MAX_DEPTH = 60
+from .limits import MAX_EXPRESSION_DEPTH as MAX_DEPTH
+from .limits import MAX_EXPRESSION_LENGTH
+from .limits import MAX_EXPRESSION_TERMS as MAX_NODES
 
 
 class ExpressionError(ValueError):

@@ -37,6 +37,10 @@ MAX_FOR_ITERATIONS = 10_000
 """Iterations of one ``<for>`` loop (bundled largest: about 100)."""
 MAX_LASER_RAYS = 10_000
 """Rays of one 2D laser (bundled largest: 800; real 2D lidars have at most a few thousand)."""
+MIN_TIMESTEP_S = 1e-4
+"""Smallest ``simul_timestep`` and laser ``sensor_period`` (s) other than 0 (= automatic / every
+step): the physics step is the smaller of the two, and 1e-12 would make one simulated second
+take forever (bundled smallest: 2e-3 s)."""
 MAX_GRID_CELLS = 4096 * 4096
 """Cells (pixels) of one occupancy grid (bundled largest: 2738 x 1888 = 5.2 M)."""
 MAX_MAP_FILE_BYTES = 64 * 1024 * 1024
@@ -49,6 +53,12 @@ MAX_REPLACEMENTS = 10_000
 """``${...}`` / ``$env{}`` / ``$()`` / ``$f{}`` replacements in one text (bundled: < 100)."""
 MAX_REFERENCE_LENGTH = 10_000
 """Characters between ``${`` and its closing ``}`` (a variable name with its default)."""
+MAX_EXPRESSION_LENGTH = 2000
+"""Characters of one ``$f{}`` expression (bundled longest: about 60)."""
+MAX_EXPRESSION_TERMS = 500
+"""Syntax-tree nodes of one expression."""
+MAX_EXPRESSION_DEPTH = 60
+"""Nesting of one expression (each operator, call or parenthesised group is a level)."""
 MAX_WARNINGS = 200
 """Distinct warnings kept per load; more would bury the useful ones."""
 MAX_MESSAGE_CHARS = 600

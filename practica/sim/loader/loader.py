@@ -36,6 +36,7 @@ from .limits import (
     LOOP_ITERATIONS,
     MAX_FOR_ITERATIONS,
     MAX_INT_DIGITS,
+    MIN_TIMESTEP_S,
     LimitExceeded,
 )
 from .vehicles import build_vehicle
@@ -125,9 +126,15 @@ class _WorldLoader:
                 for child in node.children:
                     self.walk(child)
         elif tag == "simul_timestep":
-            ctx.spec.simul_timestep = ctx.number(node, node.text, tag)
-            if ctx.spec.simul_timestep < 0:
+            step = ctx.number(node, node.text, tag)
+            if step < 0:
                 raise node.error("simul_timestep must be >= 0 (0 = automatic)")
+            if 0 < step < MIN_TIMESTEP_S:
+                raise node.error(
+                    f"simul_timestep={step:g} s is below the limit of {MIN_TIMESTEP_S:g} s "
+                    "(0 = automatic)"
+                )
+            ctx.spec.simul_timestep = step
         elif tag == "gravity":
             ctx.spec.gravity = ctx.number(node, node.text, tag)
         elif tag in SILENT_TAGS or tag in OTHER_WORLD_PARAMS:

@@ -11,7 +11,7 @@ import math
 
 from ..spec import LaserSpec, Pose2D
 from .context import LoadContext
-from .limits import LASER_RAYS, MAX_LASER_RAYS
+from .limits import LASER_RAYS, MAX_LASER_RAYS, MIN_TIMESTEP_S
 from .xml_tree import Node
 
 KNOWN_UNSUPPORTED = ("camera", "rgbd_camera", "lidar3d", "imu", "gnss")
@@ -81,6 +81,11 @@ def parse_sensor(
         raise node.error(f"max_range must be positive, got {laser.max_range}")
     if laser.period < 0:
         raise node.error(f"sensor_period must not be negative, got {laser.period}")
+    if 0 < laser.period < MIN_TIMESTEP_S:
+        raise node.error(
+            f"sensor_period={laser.period:g} s is below the limit of {MIN_TIMESTEP_S:g} s "
+            "(it sets the physics step)"
+        )
     laser.fov = math.radians(fov_deg)
     laser.pose = Pose2D(x, y, yaw)
     return laser
