@@ -39,6 +39,7 @@ class LoadContext:
     block_classes: dict[str, Node] = field(default_factory=dict)
     include_stack: list[Path] = field(default_factory=list)
     warned: set[str] = field(default_factory=set)
+    vehicle_names: set[str] = field(default_factory=set)
     vehicle_counter: int = 0
     block_counter: int = 0
     budget: Budget = field(default_factory=Budget)

@@ -301,8 +301,9 @@ def build_vehicle(node: Node, ctx: LoadContext) -> VehicleSpec:
     else:
         ctx.vehicle_counter += 1
         name = f"veh{ctx.vehicle_counter}"
-    if any(v.name == name for v in ctx.spec.vehicles):
+    if name in ctx.vehicle_names:
         raise node.error(f"duplicated vehicle name '{name}'")
+    ctx.vehicle_names.add(name)
 
     dynamics = _dynamics(dyn, kind, sources, ctx, name)
 
@@ -327,6 +328,7 @@ def build_vehicle(node: Node, ctx: LoadContext) -> VehicleSpec:
     friction = _friction(first(sources, "friction"), ctx)
 
     lasers: list[LaserSpec] = []
+    laser_names: set[str] = set()  # a set: thousands of sensors must not cost n^2 comparisons
     n_sensors = 0
     for src in sources:
         for child in src.children:
@@ -335,8 +337,9 @@ def build_vehicle(node: Node, ctx: LoadContext) -> VehicleSpec:
             laser = parse_sensor(child, ctx, name, n_sensors)
             n_sensors += 1
             if laser is not None:
-                if any(existing.name == laser.name for existing in lasers):
+                if laser.name in laser_names:
                     raise child.error(f"duplicated sensor name '{laser.name}' in vehicle {name}")
+                laser_names.add(laser.name)
                 lasers.append(laser)
 
     return VehicleSpec(
