@@ -12,7 +12,7 @@ import math
 import os
 import warnings
 from collections import ChainMap
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -69,12 +69,12 @@ class LoadContext:
         warnings.warn(message, WorldWarning, stacklevel=4)
 
     @contextlib.contextmanager
-    def building(self, node: Node, what: str) -> Iterator[None]:
+    def building(self, node: Node, what: Callable[[], str]) -> Iterator[None]:
         """Name the instance being built in errors raised outside its own element.
 
         A class (or a file the instance includes) is read once per instance, with the instance's
         variables: an error inside it says where it is *and* which instance it was building,
-        "..., building vehicle 'r2' (w.world.xml:14)".
+        "..., building vehicle 'r2' (w.world.xml:14)". ``what()`` names the instance.
         """
         try:
             yield
@@ -84,7 +84,7 @@ class LoadContext:
                 raise  # the error, or an include it names, already points into the instance
             where = f"{node.file.name}:{node.line}"
             raise LocatedError(
-                exc.file, exc.line, exc.element, f"{exc.message}, building {what} ({where})", sites
+                exc.file, exc.line, exc.element, f"{exc.message}, building {what()} ({where})", sites
             ) from None
 
     # ------------------------------------------------------------------ substitution

@@ -100,12 +100,12 @@ class _WorldLoader:
     def _dispatch(self, node: Node) -> None:
         ctx, tag = self.ctx, node.tag
         if tag == "vehicle":
-            with ctx.building(node, self._instance("vehicle", node)):
+            with ctx.building(node, lambda: self._instance("vehicle", node)):
                 ctx.spec.vehicles.append(build_vehicle(node, ctx))
         elif tag == "vehicle:class":
             self._register_class(node, ctx.vehicle_classes, RETAIN_FOR_VEHICLES)
         elif tag == "block":
-            with ctx.building(node, self._instance("block", node)):
+            with ctx.building(node, lambda: self._instance("block", node)):
                 block = build_block(node, ctx)
             if block is not None:
                 ctx.spec.blocks.append(block)
@@ -145,7 +145,10 @@ class _WorldLoader:
             ctx.warn(tag, f"{node.file}:{node.line}: ignoring unknown XML element <{tag}>")
 
     def _instance(self, kind: str, node: Node) -> str:
-        """How errors name a vehicle or block instance: its (substituted) name, if it has one."""
+        """How errors name a vehicle or block instance: its (substituted) name, if it has one.
+
+        Only called once building it failed (substituting may draw from the seeded generator).
+        """
         name = node.attrib.get("name", "").strip()
         if not name:
             return f"an unnamed {kind}"
