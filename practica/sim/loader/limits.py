@@ -17,7 +17,8 @@ Two kinds of limits:
 
 The limits are generous for real worlds and tight enough for hostile ones: every bundled MVSim
 world stays 10x or more below each limit (most 50x; tests/test_world_bundled.py loads them all,
-bench/hostile_worlds.py prints the margins), and a file that hits one is refused in well under a
+bench/hostile_worlds.py prints the margins) except map size (the largest bundled map, 5.2 M
+cells, is a third of MAX_GRID_CELLS), and a file that hits one is refused in well under a
 second (the per-load totals are sized so that reaching them takes about 0.1 to 0.4 s here).
 """
 
