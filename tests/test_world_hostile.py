@@ -182,3 +182,12 @@ def test_cli_prints_the_error_in_one_line_and_exits_2(name: str, tmp_path: Path)
     lines = out.stderr.strip().splitlines()
     assert len(lines) == 1 and lines[0].startswith("error: "), out.stderr
     assert re.search(case.message, lines[0]) and "Traceback" not in out.stderr
+
+
+def test_cli_demo_on_a_hostile_world_prints_one_line_and_exits_2(tmp_path: Path) -> None:
+    (case,) = [c for c in CASES if c.name == "bad_value_two_includes_deep"]
+    world = case.build(tmp_path)
+    out = practica("demo", "--world", str(world), "--output", str(tmp_path / "out"))
+    assert out.returncode == 2, out.stderr
+    lines = out.stderr.strip().splitlines()
+    assert len(lines) == 1 and re.search(case.message, lines[0]), out.stderr
