@@ -177,6 +177,21 @@ def deep_nesting(folder: Path) -> Path:
 # ---------------------------------------------------------------- includes
 
 
+def deep_nesting_across_includes(folder: Path) -> Path:
+    """Each file nests 90 <if> deep and includes the next one innermost: 2700 levels in all."""
+    for i in range(30):
+        inner = f'<include file="n{i + 1}.xml"/>' if i < 29 else "<gui/>"
+        _write(folder, f"nest/n{i}.xml", '<if condition="1">' * 90 + inner + "</if>" * 90)
+    return _world(folder, '<include file="nest/n0.xml"/>')
+
+
+def deep_nesting_across_includes_in_a_class(folder: Path) -> Path:
+    for i in range(30):
+        inner = f'<include file="c{i + 1}.xml"/>' if i < 29 else "<gui/>"
+        _write(folder, f"nest/c{i}.xml", '<if condition="1">' * 90 + inner + "</if>" * 90)
+    return _world(folder, '<block:class name="b">\n<include file="nest/c0.xml"/></block:class>')
+
+
 def deep_includes(folder: Path) -> Path:
     for i in range(40):
         _write(folder, f"inc/f{i}.xml", f'<include file="f{i + 1}.xml"/>\n')
@@ -377,6 +392,20 @@ CASES: list[HostileCase] = [
         "too_many_elements", too_many_elements, "w.world.xml", 2, "XML elements parsed"
     ),
     HostileCase("deep_nesting", deep_nesting, "w.world.xml", 2, "nested deeper than the limit"),
+    HostileCase(
+        "deep_nesting_across_includes",
+        deep_nesting_across_includes,
+        "n2.xml",
+        1,
+        r"nested deeper than the limit of 200 levels, counting includers, included from",
+    ),
+    HostileCase(
+        "deep_nesting_across_includes_in_a_class",
+        deep_nesting_across_includes_in_a_class,
+        "c2.xml",
+        1,
+        r"nested deeper than the limit of 200 levels, counting includers, included from",
+    ),
     HostileCase(
         "deep_includes",
         deep_includes,

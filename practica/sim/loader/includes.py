@@ -17,7 +17,7 @@ from collections.abc import Collection, Iterator
 from pathlib import Path
 
 from .context import LoadContext
-from .limits import INCLUDES, MAX_INCLUDE_DEPTH, LimitExceeded
+from .limits import INCLUDES, MAX_INCLUDE_DEPTH, MAX_NESTING, LimitExceeded
 from .substitution import SubstitutionError, expand_variables
 from .xml_tree import Node, parse_xml_text, read_text
 
@@ -103,24 +103,30 @@ def resolve_class(node: Node, ctx: LoadContext, retain: Collection[str] = ()) ->
         node.tag, dict(node.attrib), node.file, node.line, node.text, [], node.included_from
     )
     for child in node.children:
-        out.children.extend(_solve(child, ctx, retain))
+        out.children.extend(_solve(child, ctx, retain, 1))
     return out
 
 
-def _solve(node: Node, ctx: LoadContext, retain: Collection[str]) -> list[Node]:
+def nesting_error() -> str:
+    return f"elements nested deeper than the limit of {MAX_NESTING} levels, counting includers"
+
+
+def _solve(node: Node, ctx: LoadContext, retain: Collection[str], depth: int) -> list[Node]:
+    if depth >= MAX_NESTING:
+        raise node.error(nesting_error())
     if node.tag == "include":
         path = include_path(node, ctx)
         with including(node, ctx, path):
             root = read_include(node, ctx, path, retain)
             solved: list[Node] = []
             for c in root.children:
-                solved.extend(_solve(c, ctx, retain))
+                solved.extend(_solve(c, ctx, retain, depth + 1))
         return solved
     if node.tag == "if":
         if not evaluate_if(node, ctx):
             return []
         solved = []
         for c in node.children:
-            solved.extend(_solve(c, ctx, retain))
+            solved.extend(_solve(c, ctx, retain, depth + 1))
         return solved
     return [node.copy()]

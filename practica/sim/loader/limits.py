@@ -32,6 +32,9 @@ MAX_XML_FILE_BYTES = 2 * 1024 * 1024
 """Size of one world or included XML file (bundled largest: 20 kB)."""
 MAX_XML_DEPTH = 100
 """Nesting depth of elements in one file (bundled deepest: about 8)."""
+MAX_NESTING = 200
+"""Nesting depth of elements once includes are expanded (a file's depth plus its includers');
+keeps the loader's recursion far from Python's limit."""
 MAX_INCLUDE_DEPTH = 32
 """Length of one include chain (a file including a file including ...; bundled: 3)."""
 MAX_FOR_ITERATIONS = 10_000

@@ -27,6 +27,7 @@ from .includes import (
     evaluate_if,
     include_path,
     including,
+    nesting_error,
     read_include,
     resolve_class,
 )
@@ -36,6 +37,7 @@ from .limits import (
     LOOP_ITERATIONS,
     MAX_FOR_ITERATIONS,
     MAX_INT_DIGITS,
+    MAX_NESTING,
     MIN_TIMESTEP_S,
     LimitExceeded,
 )
@@ -81,19 +83,24 @@ class _WorldLoader:
     def __init__(self, ctx: LoadContext):
         self.ctx = ctx
         self.folders: dict[Path, str] = {}  # file -> its folder, as MVSIM_CURRENT_FILE_DIRECTORY
+        self.depth = 0  # nesting of the element being walked, across includes (bounded recursion)
 
     # -------------------------------------------------------------- walk
     def walk(self, node: Node) -> None:
         ctx = self.ctx
         ctx.charge(node, ELEMENTS, 1 if node.tag in CONTROL_TAGS else node.count())
+        if self.depth >= MAX_NESTING:
+            raise node.error(nesting_error())
         saved = ctx.variables.get("MVSIM_CURRENT_FILE_DIRECTORY")
         folder = self.folders.get(node.file)
         if folder is None:
             folder = self.folders[node.file] = str(node.file.parent.absolute())
         ctx.variables["MVSIM_CURRENT_FILE_DIRECTORY"] = folder
+        self.depth += 1
         try:
             self._dispatch(node)
         finally:
+            self.depth -= 1
             if saved is not None:
                 ctx.variables["MVSIM_CURRENT_FILE_DIRECTORY"] = saved
 
