@@ -33,6 +33,20 @@ def test_retained_variables_are_left_for_later() -> None:
     )
 
 
+def test_a_dollar_before_a_value_starting_with_a_brace_still_forms_a_reference() -> None:
+    # The scan resumes just before the replaced value, not at the text's start: same result.
+    assert expand_variables("$${X}", {"X": "{Y}", "Y": "ok"}) == "ok"
+    text = "${NAME} " * 1000 + "${x}"
+    assert expand_variables(text, {"x": "${y}", "y": "2"}, retain={"NAME"}).endswith(" 2")
+
+
+def test_unclosed_reference_is_refused_within_a_bounded_look_ahead() -> None:
+    with pytest.raises(SubstitutionError, match="within 10000 characters"):
+        expand_variables("${" + "{" * 20_000, {})
+    with pytest.raises(SubstitutionError, match="cannot find"):
+        expand_variables("${A" + "{}" * 100, {})
+
+
 def test_self_referencing_variable_does_not_hang() -> None:
     with pytest.raises(SubstitutionError):
         expand_variables("${A}", {"A": "${A}"})
