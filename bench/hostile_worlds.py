@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import argparse
 import collections
+import os
 import re
 import sys
 import tempfile
@@ -79,7 +80,11 @@ def _verdict(case: HostileCase, error: WorldFileError | None) -> str:
 def bench_cases(names: list[str], repeat: int) -> int:
     _load(BASELINE_WORLD)  # warm imports and caches
     baseline, _ = _best_time(BASELINE_WORLD, repeat)
-    print(f"baseline: {BASELINE_WORLD} loads in {baseline * 1e3:.1f} ms (best of {repeat})\n")
+    load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
+    print(
+        f"baseline: {BASELINE_WORLD} loads in {baseline * 1e3:.1f} ms (best of {repeat}); "
+        f"machine load average {load:.1f} on {os.cpu_count()} cores\n"
+    )
     print(f"{'case':32s} {'refused in':>11s} {'x baseline':>10s} {'peak MB':>8s}  verdict")
     worst, failures = 0.0, 0
     for case in CASES:

@@ -91,7 +91,7 @@ LOAD_LIMITS: dict[str, tuple[int, str]] = {
     INCLUDES: (2_000, "files included"),
     LOOP_ITERATIONS: (50_000, "<for> loop iterations in total (nested loops multiply)"),
     SUBSTITUTION_WORK: (
-        200_000_000,
+        100_000_000,
         "characters of text produced by ${...}/$f{...} substitution (a value that grows each "
         "time it is used?)",
     ),
@@ -102,7 +102,7 @@ LOAD_LIMITS: dict[str, tuple[int, str]] = {
     GRID_CELLS: (2 * MAX_GRID_CELLS, "occupancy-grid cells over all maps"),
 }
 """Per-load limits. Bundled worlds use at most: 2 925 elements after expansion, 852 parsed,
-85 k XML characters, 26 includes, 302 loop iterations, 1.2 M characters of substitution work,
+85 k XML characters, 26 includes, 211 loop iterations, 1.2 M characters of substitution work,
 16 k characters of expressions, 2 500 laser rays, 25 vehicles, 262 blocks, 5.2 M grid cells."""
 
 
