@@ -101,7 +101,7 @@ LOAD_LIMITS: dict[str, tuple[int, str]] = {
     BLOCKS: (10_000, "blocks"),
     GRID_CELLS: (2 * MAX_GRID_CELLS, "occupancy-grid cells over all maps"),
 }
-"""Per-load limits. Bundled worlds use at most: 2 925 elements after expansion, 852 parsed,
+"""Per-load limits. Bundled worlds use at most: 2 925 elements after expansion, 539 parsed,
 85 k XML characters, 26 includes, 211 loop iterations, 1.2 M characters of substitution work,
 16 k characters of expressions, 2 500 laser rays, 25 vehicles, 262 blocks, 5.2 M grid cells."""
 
