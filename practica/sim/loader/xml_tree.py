@@ -9,8 +9,11 @@ MVSim's class mechanism (``vehicle:class`` merged into instances) needs.
 Untrusted files: a DOCTYPE that declares anything (entities, an external DTD) is refused before
 expat expands or fetches anything, so entity bombs ("billion laughs", quadratic blowup) and
 external entities (``file:///etc/passwd``) cannot work. MVSim's parser (rapidxml) ignores DTDs,
-so no MVSim world can depend on one. File size, nesting depth and element counts are bounded
-(see :mod:`.limits`).
+so no MVSim world can depend on one; a bare ``<!DOCTYPE name>`` declares nothing and is allowed.
+This is what defusedxml does, with the same expat handlers, for the ElementTree/SAX/minidom APIs;
+we drive expat directly (for line numbers and rapidxml's tolerated quirks), so the handlers are
+installed here rather than adding that dependency. File size, nesting depth and element counts
+are bounded too (see :mod:`.limits`).
 """
 
 from __future__ import annotations
