@@ -31,14 +31,14 @@ from typing import BinaryIO
 MAX_XML_FILE_BYTES = 2 * 1024 * 1024
 """Size of one world or included XML file (bundled largest: 20 kB)."""
 MAX_XML_DEPTH = 100
-"""Nesting depth of elements in one file (bundled deepest: about 8)."""
+"""Nesting depth of elements in one file (bundled deepest: 6, with an included file's wrapper)."""
 MAX_NESTING = 200
 """Nesting depth of elements once includes are expanded (a file's depth plus its includers');
 keeps the loader's recursion far from Python's limit."""
 MAX_INCLUDE_DEPTH = 32
-"""Length of one include chain (a file including a file including ...; bundled: 3)."""
+"""Length of one include chain (a file including a file including ...; bundled: 1)."""
 MAX_FOR_ITERATIONS = 10_000
-"""Iterations of one ``<for>`` loop (bundled largest: about 100)."""
+"""Iterations of one ``<for>`` loop (bundled largest: 25)."""
 MAX_LASER_RAYS = 10_000
 """Rays of one 2D laser (bundled largest: 800; real 2D lidars have at most a few thousand)."""
 MIN_TIMESTEP_S = 1e-4
@@ -48,7 +48,7 @@ take forever (bundled smallest: 2e-3 s)."""
 MAX_GRID_CELLS = 4096 * 4096
 """Cells (pixels) of one occupancy grid (bundled largest: 2738 x 1888 = 5.2 M)."""
 MAX_MAP_FILE_BYTES = 64 * 1024 * 1024
-"""Size of one map file on disk, and of a decompressed ``.gridmap.gz`` (bundled: 1.6 MB)."""
+"""Size of one map file on disk (bundled largest: uma_campus.gridmap.gz, 0.8 MB)."""
 MAX_YAML_FILE_BYTES = 1024 * 1024
 """Size of a ROS map YAML (a few hundred bytes in practice)."""
 MAX_TEXT_LENGTH = 4_000_000
