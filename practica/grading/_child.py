@@ -301,7 +301,87 @@ def load_target(target: str) -> Any:
     return obj
 
 
+def zygote(fd: int) -> None:
+    """Fork fresh agents on request, from an interpreter that has already imported numpy and
+    practica (a node run then starts in milliseconds instead of half a second). Requests arrive on
+    a SOCK_SEQPACKET socket: ``fork`` (with the new agent's socket attached), ``kill`` and
+    ``status`` of a pid it forked. Student code never runs in this process."""
+    import json
+    import signal
+
+    import numpy  # noqa: F401 - warm imports, shared copy-on-write by every fork
+
+    import practica.backends.channel  # noqa: F401
+    import practica.msgs  # noqa: F401
+    import practica.node.context  # noqa: F401
+
+    ctrl = socket.socket(fileno=fd)
+    statuses: dict[int, int] = {}
+
+    def status_of(pid: int, block: bool) -> int | None:
+        if pid in statuses:
+            return statuses[pid]
+        try:
+            got, st = os.waitpid(pid, 0 if block else os.WNOHANG)
+        except ChildProcessError:
+            return statuses.get(pid)
+        if got == 0:
+            return None
+        code = -os.WTERMSIG(st) if os.WIFSIGNALED(st) else os.WEXITSTATUS(st)
+        statuses[pid] = code
+        return code
+
+    while True:
+        try:
+            msg, fds, _flags, _addr = socket.recv_fds(ctrl, 65536, 4)
+        except OSError:
+            os._exit(0)
+        if not msg:
+            os._exit(0)
+        try:
+            req = json.loads(msg)
+            op = req.get("op")
+        except (ValueError, AttributeError):
+            op, req = None, {}
+        if op == "fork" and fds:
+            pid = os.fork()
+            if pid == 0:
+                ctrl.close()
+                os.setsid()  # its own group: the zygote kills it and what it started together
+                signal.signal(signal.SIGCHLD, signal.SIG_DFL)
+                try:
+                    Agent(socket.socket(fileno=fds[0])).serve()
+                finally:
+                    sys.stdout.flush()
+                    sys.stderr.flush()
+                    os._exit(0)
+            for f in fds:
+                os.close(f)
+            reply: dict[str, Any] = {"pid": pid}
+        elif op == "kill" and isinstance(req.get("pid"), int):
+            pid = req["pid"]
+            for kill in (os.killpg, os.kill):
+                try:
+                    kill(pid, signal.SIGKILL)
+                except (ProcessLookupError, PermissionError):
+                    pass
+            reply = {"status": status_of(pid, block=True)}
+        elif op == "status" and isinstance(req.get("pid"), int):
+            reply = {"status": status_of(req["pid"], block=False)}
+        else:
+            for f in fds:
+                os.close(f)
+            reply = {"error": "unknown request"}
+        try:
+            ctrl.send(json.dumps(reply).encode())
+        except OSError:
+            os._exit(0)
+
+
 def main(argv: list[str]) -> None:
+    if argv[1] == "--zygote":
+        zygote(int(argv[2]))
+        return
     sock = socket.socket(fileno=int(argv[1]))
     try:
         Agent(sock).serve()

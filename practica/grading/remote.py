@@ -155,6 +155,7 @@ class RemoteModule:
         self.isolation_mode = isolation
         self.call_timeout, self.step_timeout, self.run_timeout = call_timeout, step_timeout, run_timeout
         self._child: Child | None = None
+        self._zygote: Child | None = None
         self.callables: set[str] = set()
         self.params: dict[str, Any] = {}
         self.isolation = "none"
@@ -163,10 +164,26 @@ class RemoteModule:
         self._load()
 
     # --- the pure-piece child -------------------------------------------------------------------
+    def _fresh_child(self) -> Child:
+        """A fresh process for the student's code: forked from this module's zygote (one sandbox
+        per submission, warm imports), which is (re)started when needed."""
+        for _ in range(2):
+            if self._zygote is None or self._zygote.proc.poll() is not None:
+                if self._zygote is not None:
+                    self._zygote.close()
+                self._zygote = Child({SUBMISSION_MOUNT: self.files}, limits=self.limits,
+                                     isolation=self.isolation_mode, zygote=True)
+                self.isolation = self._zygote.isolation
+            try:
+                return self._zygote.fork()
+            except ChannelError:
+                self._zygote.close()
+                self._zygote = None
+        raise ImportError("the sandbox could not start a process for your code")
+
     def spawn(self) -> tuple[Child, dict[str, Any]]:
         """A fresh child with the student's module loaded: (child, its load answer)."""
-        child = Child({SUBMISSION_MOUNT: self.files}, limits=self.limits, isolation=self.isolation_mode)
-        self.isolation = child.isolation
+        child = self._fresh_child()
         try:
             reply = child.request({"op": "load", "path": child.path(self.inside_path)}, STARTUP_BUDGET_S)
         except ChannelError:
@@ -250,6 +267,9 @@ class RemoteModule:
         if self._child is not None:
             self._child.close()
             self._child = None
+        if self._zygote is not None:
+            self._zygote.close()
+            self._zygote = None
 
     def __enter__(self) -> RemoteModule:
         return self

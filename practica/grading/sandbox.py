@@ -212,7 +212,7 @@ def _python_roots() -> list[Path]:
     return sorted(roots)
 
 
-def _bwrap_command(exe: str, mounts: dict[str, Path], limits: Limits, fd: int) -> list[str]:
+def _bwrap_command(exe: str, mounts: dict[str, Path], limits: Limits, child_args: list[str]) -> list[str]:
     import practica
 
     cmd = [exe, "--unshare-all", "--unshare-user", "--disable-userns", "--die-with-parent", "--new-session",
@@ -238,7 +238,7 @@ def _bwrap_command(exe: str, mounts: dict[str, Path], limits: Limits, fd: int) -
     cmd += ["--chdir", "/tmp"]
     for k, v in _child_env().items():
         cmd += ["--setenv", k, v]
-    return cmd + ["--", sys.executable, "-m", "practica.grading._child", str(fd)]
+    return cmd + ["--", sys.executable, "-m", "practica.grading._child", *child_args]
 
 
 class _Tail(threading.Thread):
@@ -271,8 +271,9 @@ class Child:
     """
 
     def __init__(self, mounts: dict[str, Path] | None = None, *, limits: Limits | None = None,
-                 isolation: str = "auto"):
+                 isolation: str = "auto", zygote: bool = False):
         self.limits = limits or Limits()
+        self.zygote = zygote
         self.mounts = {k: Path(v).resolve() for k, v in (mounts or {}).items()}
         exe = bwrap_path() if isolation in ("auto", "bwrap") else None
         if isolation == "bwrap" and exe is None:
@@ -280,19 +281,21 @@ class Child:
                                        "install it (sudo apt-get install bubblewrap) or grade without "
                                        "--require-isolation")
         self.isolation = "bwrap" if exe else "none"
-        parent, child = socket.socketpair(socket.AF_UNIX, socket.SOCK_STREAM)
+        # a zygote's control socket keeps message boundaries (each request may carry a socket)
+        parent, child = socket.socketpair(socket.AF_UNIX, socket.SOCK_SEQPACKET if zygote else socket.SOCK_STREAM)
         self.sock = parent
         fd = child.fileno()
+        child_args = ["--zygote", str(fd)] if zygote else [str(fd)]
         drop = NOBODY if exe and os.geteuid() == 0 and _nobody_can_run(tuple(self.mounts.values())) else None
         # RLIMIT_NPROC ignores root: root drops to nobody, or else caps the tasks with a pids cgroup
         self._cgroup = _pids_cgroup(self.limits.nproc) if os.geteuid() == 0 and drop is None else None
         #: whether the process limit holds (see above)
         self.nproc_limited = os.geteuid() != 0 or drop is not None or self._cgroup is not None
         if exe:
-            cmd = _bwrap_command(exe, self.mounts, self.limits, fd)
+            cmd = _bwrap_command(exe, self.mounts, self.limits, child_args)
             env = None
         else:
-            cmd = [sys.executable, "-m", "practica.grading._child", str(fd)]
+            cmd = [sys.executable, "-m", "practica.grading._child", *child_args]
             env = {**_child_env(), "PATH": os.environ.get("PATH", "/usr/bin:/bin")}
             env.pop("PRACTICA_BACKEND")
         self.t0 = time.monotonic()
@@ -343,11 +346,50 @@ class Child:
     def output(self) -> str:
         return self._tail.text()
 
+    # --- a zygote: children forked from a warm interpreter inside the same sandbox ----------------
+    def _control(self, obj: dict[str, Any], fds: list[int] | None = None, timeout: float = 20.0) -> dict[str, Any]:
+        import json
+
+        data = json.dumps(obj).encode()
+        try:
+            if fds:
+                socket.send_fds(self.sock, [data], fds)
+            else:
+                self.sock.send(data)
+            self.sock.settimeout(timeout)
+            reply = self.sock.recv(65536)
+        except OSError as exc:
+            raise ChannelError(f"the sandbox's zygote is gone: {exc}") from None
+        try:
+            out = json.loads(reply)
+        except ValueError:
+            raise ChannelError("the sandbox's zygote answered garbage") from None
+        if not isinstance(out, dict):
+            raise ChannelError("the sandbox's zygote answered garbage")
+        return out
+
+    def fork(self) -> ForkedChild:
+        """A fresh child forked from this zygote (warm imports: no interpreter start-up), in the same
+        sandbox and limits, talking over its own socket."""
+        parent, child = socket.socketpair(socket.AF_UNIX, socket.SOCK_STREAM)
+        try:
+            reply = self._control({"op": "fork"}, [child.fileno()])
+        finally:
+            child.close()
+        pid = reply.get("pid")
+        if not isinstance(pid, int) or isinstance(pid, bool) or pid <= 1:
+            parent.close()
+            raise ChannelError("the sandbox's zygote could not fork")
+        return ForkedChild(self, parent, pid)
+
     def exit_reason(self) -> str:
         """Why the child is gone (or silent), in a student's words."""
         rc = self.proc.poll()
         if rc is None:
             return ""
+        return self._reason(rc)
+
+    def _reason(self, rc: int) -> str:
         if rc < 0 or rc > 128:
             sig = -rc if rc < 0 else rc - 128
             try:
@@ -395,6 +437,42 @@ class Child:
 
     def __exit__(self, *exc: Any) -> None:
         self.close()
+
+
+class ForkedChild(Child):
+    """A child forked by a zygote :class:`Child`: same sandbox, same limits, its own socket."""
+
+    def __init__(self, zygote: Child, sock: socket.socket, pid: int):  # noqa: D107 - no Child.__init__
+        self.zygote_of, self.sock, self.pid = zygote, sock, pid
+        self.limits, self.mounts, self.isolation = zygote.limits, zygote.mounts, zygote.isolation
+        self.nproc_limited = zygote.nproc_limited
+        self._status: int | None = None
+
+    @property
+    def output(self) -> str:
+        return self.zygote_of.output
+
+    def exit_reason(self) -> str:
+        if self._status is None:
+            try:
+                reply = self.zygote_of._control({"op": "status", "pid": self.pid})
+            except ChannelError:
+                return self.zygote_of.exit_reason() or "the sandbox ended"
+            st = reply.get("status")
+            if not isinstance(st, int) or isinstance(st, bool):
+                return ""
+            self._status = st
+        return self._reason(self._status)
+
+    def close(self) -> None:
+        try:
+            self.sock.close()
+        except OSError:
+            pass
+        try:
+            self.zygote_of._control({"op": "kill", "pid": self.pid})
+        except ChannelError:
+            pass
 
 
 # ----------------------------------------------------------------------------------- one-shot calls
@@ -509,5 +587,6 @@ def run_in_sandbox(func: str | Callable[..., Any], *args: Any, timeout: float = 
         child.close()
 
 
-__all__ = ["DEFAULT_MEMORY_MB", "DEFAULT_TIMEOUT_S", "SUBMISSION_MOUNT", "Child", "IsolationUnavailable", "Limits",
+__all__ = ["DEFAULT_MEMORY_MB", "DEFAULT_TIMEOUT_S", "SUBMISSION_MOUNT", "Child", "ForkedChild",
+           "IsolationUnavailable", "Limits",
            "SandboxResult", "bwrap_path", "error_text", "isolation_available", "run_in_sandbox", "target_of"]
