@@ -13,6 +13,25 @@ as given). Ackermann: ``twist_front_steer_pid`` (steer = atan(L w / v), PID on e
 ``twist_ideal``. Parameters: ``KP``, ``KI``, ``KD``, ``N`` (derivative filter), ``max_torque`` (N m),
 ``V`` / ``W`` (initial set-point, W in rad/s), ``STEER_ANG`` (rad), ``fl_torque`` ... as MVSim.
 
+Two departures from MVSim, both because a real drive behaves so and MVSim's does not:
+
+* **No integrator wind-up against obstacles.** MVSim's PID integrates the speed error without
+  bound while a wall holds the wheels still (its back-calculation anti-windup only acts once the
+  torque saturates, and is off by default). Pushed into a wall for a few seconds, the integral
+  then holds the torque forwards for seconds after the command changes (small_robot: 3 s at
+  -0.5 m/s without moving; the car 3.5 s; turning in place, the wound-up side spins the robot at
+  twice the commanded rate). Here a wheel whose vehicle is in contact and whose speed is below
+  :data:`STALL_SPEED` is *stalled*. A stalled wheel's integral belongs to the command it was
+  pushing for: when its set-point changes, or when the integral opposes the error, the integral
+  starts again from zero, so backing off, turning in place or sliding away responds exactly as
+  from rest. A steady command keeps building it, as in MVSim, so a robot that pushes a movable
+  block still reaches the torque the block's ground friction needs.
+* **Ackermann set-points the car can follow.** A twist asking for more curvature than the
+  steering limit allows (|w/v| > tan(max_steer)/L, or any w at v = 0) is followed at the commanded
+  speed with the largest yaw rate the steering allows, w = v tan(max_steer) / L, instead of
+  driving the front wheels at the speeds of the impossible twist (which made the car go faster
+  than commanded). :func:`feasible_yaw_rate` is that rule.
+
 Everything here runs every physics step, so it uses plain Python floats and no allocations.
 """
 
@@ -24,6 +43,13 @@ from dataclasses import dataclass, field
 DIFFERENTIAL_KINDS = ("differential", "differential_3_wheels", "differential_4_wheels")
 ACKERMANN_KINDS = ("ackermann", "ackermann_drivetrain")
 
+STALL_SPEED = 0.05
+"""Wheel speed (m/s, odometry estimate) below which a wheel of a vehicle in contact counts as held
+by the obstacle (MVSim's own stop threshold is the same 0.05 m/s)."""
+
+SETPOINT_CHANGE = 1e-3
+"""Change of a wheel's speed set-point (m/s) that counts as a new command (MVSim's zero threshold)."""
+
 
 class PID:
     """MVSim's ``PID_Controller`` without the optional reference filter and feed-forward.
@@ -34,7 +60,7 @@ class PID:
     """
 
     __slots__ = ("KP", "KI", "KD", "N", "max_out", "antiwindup", "i_state", "d_state",
-                 "e_prev", "first")
+                 "e_prev", "first", "sp_prev")
 
     def __init__(self, KP: float, KI: float, KD: float, N: float, max_out: float,  # noqa: N803
                  antiwindup: bool = False) -> None:
@@ -48,6 +74,17 @@ class PID:
         self.d_state = 0.0
         self.e_prev = 0.0
         self.first = True
+        self.sp_prev = 0.0
+
+    def compute_wheel(self, setpoint: float, actual: float, dt: float, stalled: bool) -> float:
+        """One update on a wheel speed (m/s): ``stalled`` (an obstacle holds the wheel still)
+        drops an integral that belongs to another set-point or opposes the error."""
+        err = setpoint - actual
+        if stalled and (abs(setpoint - self.sp_prev) > SETPOINT_CHANGE
+                        or self.i_state * err < 0.0):
+            self.i_state = 0.0
+        self.sp_prev = setpoint
+        return self.compute(err, dt)
 
     def compute(self, err: float, dt: float) -> float:
         """One controller update for error ``err`` over ``dt`` seconds; returns the output."""
@@ -115,7 +152,11 @@ class Controller:
         self.v = v
         self.w = w
 
-    def compute(self, odo_vx: float, odo_w: float, dt: float) -> None:  # pragma: no cover
+    def compute(self, odo_vx: float, odo_w: float, dt: float,
+                blocked: bool = False) -> None:  # pragma: no cover
+        """Update ``torques`` / ``steer`` from the odometry velocity (m/s, rad/s) over ``dt`` (s).
+
+        ``blocked``: the vehicle touched something during the last step (see the module notes)."""
         raise NotImplementedError
 
     def reset(self) -> None:
@@ -152,7 +193,7 @@ class DiffTwistPID(Controller):
         self.pid_l.reset()
         self.pid_r.reset()
 
-    def compute(self, odo_vx: float, odo_w: float, dt: float) -> None:
+    def compute(self, odo_vx: float, odo_w: float, dt: float, blocked: bool = False) -> None:
         ht = self.half_track
         sp_l = self.v - self.w * ht
         sp_r = self.v + self.w * ht
@@ -164,8 +205,8 @@ class DiffTwistPID(Controller):
             self.pid_l.reset()
             self.pid_r.reset()
         else:
-            tl = self.pid_l.compute(sp_l - act_l, dt)
-            tr = self.pid_r.compute(sp_r - act_r, dt)
+            tl = self.pid_l.compute_wheel(sp_l, act_l, dt, blocked and abs(act_l) < STALL_SPEED)
+            tr = self.pid_r.compute_wheel(sp_r, act_r, dt, blocked and abs(act_r) < STALL_SPEED)
             if zero:
                 tl = (min(0.0, tl) if act_l > 0.0 else max(0.0, tl)) if act_l != 0.0 else tl
                 tr = (min(0.0, tr) if act_r > 0.0 else max(0.0, tr)) if act_r != 0.0 else tr
@@ -184,7 +225,13 @@ class TwistIdeal(Controller):
     ideal = True
     kind = "twist_ideal"
 
-    def compute(self, odo_vx: float, odo_w: float, dt: float) -> None:
+    def set_twist(self, v: float, w: float) -> None:
+        if not self.geo.left and not self.geo.right:  # Ackermann: only curvatures it can steer
+            w = feasible_yaw_rate(v, w, self.geo)
+        self.v = v
+        self.w = w
+
+    def compute(self, odo_vx: float, odo_w: float, dt: float, blocked: bool = False) -> None:
         if len(self.geo.right) == 0 and len(self.geo.left) == 0:  # Ackermann
             self.steer = _steer_for_twist(self.v, self.w, self.geo)
 
@@ -204,7 +251,7 @@ class DiffRaw(Controller):
     def set_raw(self, left: float, right: float, steer: float = 0.0) -> None:
         self.torque_l, self.torque_r = left, right
 
-    def compute(self, odo_vx: float, odo_w: float, dt: float) -> None:
+    def compute(self, odo_vx: float, odo_w: float, dt: float, blocked: bool = False) -> None:
         t = self.torques
         for i in self.geo.left:
             t[i] = self.torque_l
@@ -221,6 +268,16 @@ def _steer_for_twist(v: float, w: float, geo: DriveGeometry) -> float:
     s = math.atan(geo.wheelbase * w / v)
     m = geo.max_steer
     return m if s > m else (-m if s < -m else s)
+
+
+def feasible_yaw_rate(v: float, w: float, geo: DriveGeometry) -> float:
+    """The yaw rate (rad/s) an Ackermann vehicle can hold at speed ``v`` (m/s) when asked for
+    ``w``: ``w`` itself when |w| <= |v| tan(max_steer) / L (kinematics: w = v tan(delta) / L),
+    else that limit with the sign of ``w v`` (0 at v = 0: a car cannot turn in place)."""
+    limit = abs(v) * math.tan(geo.max_steer) / geo.wheelbase
+    if abs(w) <= limit:
+        return w
+    return math.copysign(limit, w)
 
 
 def front_wheel_angles(steer: float, geo: DriveGeometry) -> tuple[float, float]:
@@ -263,16 +320,18 @@ class AckTwistFrontSteerPID(Controller):
         vr = math.cos(ar) * (v - w * yr) + math.sin(ar) * (w * xr)
         return vl, vr
 
-    def compute(self, odo_vx: float, odo_w: float, dt: float) -> None:
+    def compute(self, odo_vx: float, odo_w: float, dt: float, blocked: bool = False) -> None:
         steer = _steer_for_twist(self.v, self.w, self.geo)
         self.steer = steer
         al, ar = front_wheel_angles(steer, self.geo)
-        sp_l, sp_r = self._front_speeds(self.v, self.w, al, ar)
+        # Wheel set-points of the twist the car can follow (same speed, feasible yaw rate).
+        w_sp = feasible_yaw_rate(self.v, self.w, self.geo)
+        sp_l, sp_r = self._front_speeds(self.v, w_sp, al, ar)
         act_l, act_r = self._front_speeds(odo_vx, odo_w, al, ar)
         fl, fr = self.geo.front
         t = self.torques
-        t[fl] = self.pid_l.compute(sp_l - act_l, dt)
-        t[fr] = self.pid_r.compute(sp_r - act_r, dt)
+        t[fl] = self.pid_l.compute_wheel(sp_l, act_l, dt, blocked and abs(act_l) < STALL_SPEED)
+        t[fr] = self.pid_r.compute_wheel(sp_r, act_r, dt, blocked and abs(act_r) < STALL_SPEED)
 
 
 class AckFrontSteerPID(AckTwistFrontSteerPID):
@@ -308,8 +367,8 @@ class AckFrontSteerPID(AckTwistFrontSteerPID):
         self.steer_sp = float(self.params.get("STEER_ANG", 0.0))
         self._set_from_steer()
 
-    def compute(self, odo_vx: float, odo_w: float, dt: float) -> None:
-        super().compute(odo_vx, odo_w, dt)
+    def compute(self, odo_vx: float, odo_w: float, dt: float, blocked: bool = False) -> None:
+        super().compute(odo_vx, odo_w, dt, blocked)
         self.steer = self.steer_sp
 
 
@@ -329,7 +388,7 @@ class AckRaw(Controller):
     def set_raw(self, left: float, right: float, steer: float = 0.0) -> None:
         self.torque_l, self.torque_r, self.steer_sp = left, right, steer
 
-    def compute(self, odo_vx: float, odo_w: float, dt: float) -> None:
+    def compute(self, odo_vx: float, odo_w: float, dt: float, blocked: bool = False) -> None:
         fl, fr = self.geo.front
         self.torques[fl] = self.torque_l
         self.torques[fr] = self.torque_r

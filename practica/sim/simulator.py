@@ -148,6 +148,7 @@ class Simulator:
         inv_dt = self._inv_dt
         vlist = self._vlist
         for v in vlist:
+            v._blocked = v._touching
             v._touching = False
             v._pre_step(dt, inv_dt)
         self.physics.space.step(dt)

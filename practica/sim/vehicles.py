@@ -38,6 +38,7 @@ from .controllers import (
     DIFFERENTIAL_KINDS,
     Controller,
     DriveGeometry,
+    feasible_yaw_rate,
     front_wheel_angles,
     make_controller,
 )
@@ -113,6 +114,7 @@ class Vehicle:
         self.last_scans: dict = {}
         self.collided = False
         self._touching = False
+        self._blocked = False  # touched something during the previous step (controllers' input)
         self._warned: set[str] = set()
         dyn = spec.dynamics
         self.kind = dyn.kind
@@ -234,6 +236,7 @@ class Vehicle:
         solid_f, prox_f = vehicle_filters(self.index + 1)
         shapes: list[pymunk.Shape] = []
         outlines = list(convex_parts(self.footprint))
+        chassis_parts = list(outlines)
         hull = pymunk.Poly(None, self.footprint)
         for box in self._wheel_boxes:  # wheels that stick out of the chassis collide too
             if any(hull.point_query(q).distance > 1e-6 for q in box):
@@ -241,7 +244,8 @@ class Vehicle:
         ct_prox = CT_PROXIMITY_BASE + self.index
         for part in outlines:
             solid = pymunk.Poly(body, part)
-            solid.friction = 0.3
+            # MVSim's fixtures: chassis friction 0, wheels 0.5 (a robot slides along a wall)
+            solid.friction = 0.0 if part in chassis_parts else 0.5
             solid.elasticity = 0.0
             solid.collision_type = CT_VEHICLE
             solid.filter = solid_f
@@ -274,6 +278,7 @@ class Vehicle:
                       for i, wc in enumerate(self._wc)]
         self.collided = False
         self._touching = False
+        self._blocked = False
         self.odometry = Odometry(self.spec.odometry, p, odometry_rng)
         self._read_state()
 
@@ -321,6 +326,15 @@ class Vehicle:
                                      f"|omega| <= {self.max_omega:.3g} rad/s")
             vx = max(-self.max_speed, min(self.max_speed, vx))
             omega = max(-self.max_omega, min(self.max_omega, omega))
+        if self.is_ackermann and self.controller.accepts_twist:
+            w_ok = feasible_yaw_rate(vx, omega, self.geometry)
+            if w_ok != omega:
+                g = self.geometry
+                self._warn_once("curvature", (
+                    f"cmd_vel ({vx:g} m/s, {omega:g} rad/s) asks for more curvature than the car "
+                    f"can steer (max steering {math.degrees(g.max_steer):.3g} deg, wheelbase "
+                    f"{g.wheelbase:.3g} m: |omega| <= |v| tan(max_steer) / L); it turns at "
+                    f"{w_ok:.3g} rad/s at this speed"))
         if not self.controller.accepts_twist:
             self._warn_once("raw", f"controller {self.controller.kind!r} takes wheel torques, not "
                                    "twists: use set_raw(); command ignored")
@@ -360,6 +374,7 @@ class Vehicle:
             body.space.reindex_shapes_for_body(body)
         self.controller.reset()
         self._steer = 0.0
+        self._blocked = self._touching = False
         self._spin = [0.0] * len(self._spin)
         self.odometry.reset(x, y, yaw)
         self._read_state()
@@ -443,7 +458,7 @@ class Vehicle:
         """Controller, then wheel forces on the body (or the imposed twist), before space.step."""
         ctrl = self.controller
         odo_v, odo_w = self._odo_velocity()
-        ctrl.compute(odo_v, odo_w, dt)
+        ctrl.compute(odo_v, odo_w, dt, self._blocked)
         th = self._th
         c, s = math.cos(th), math.sin(th)
         w = self._w
