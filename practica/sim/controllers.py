@@ -32,13 +32,20 @@ Two departures from MVSim, both because a real drive behaves so and MVSim's does
   driving the front wheels at the speeds of the impossible twist (which made the car go faster
   than commanded). :func:`feasible_yaw_rate` is that rule.
 
-Everything here runs every physics step, so it uses plain Python floats and no allocations.
+Split: the classes below hold what a world file says (kind, gains) and the set-points a user
+writes (``set_twist``, ``set_steer``, ``set_raw``), as small float arrays; once the vehicle joins
+a :class:`~practica.sim.fleet.Fleet` those arrays are rows of the fleet's arrays. The control laws
+themselves are the compiled functions at the end (:func:`control_step` and its helpers), which
+the fleet kernel calls for every vehicle in one pass per physics step.
 """
 
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+
+import numpy as np
+from numba import njit
 
 DIFFERENTIAL_KINDS = ("differential", "differential_3_wheels", "differential_4_wheels")
 ACKERMANN_KINDS = ("ackermann", "ackermann_drivetrain")
@@ -50,64 +57,23 @@ by the obstacle (MVSim's own stop threshold is the same 0.05 m/s)."""
 SETPOINT_CHANGE = 1e-3
 """Change of a wheel's speed set-point (m/s) that counts as a new command (MVSim's zero threshold)."""
 
+# Controller codes (what the fleet kernel switches on).
+K_DIFF_RAW = 0
+K_DIFF_TWIST_PID = 1
+K_TWIST_IDEAL = 2
+K_ACK_TWIST_FRONT_STEER_PID = 3
+K_ACK_FRONT_STEER_PID = 4
+K_ACK_RAW = 5
 
-class PID:
-    """MVSim's ``PID_Controller`` without the optional reference filter and feed-forward.
-
-    ``u = KP e + KI \\int e dt + D`` with ``D = KD de/dt`` (or a first-order filtered derivative
-    when ``N > 0``), clamped to ``[-max_out, max_out]`` when ``max_out > 0``; optional
-    back-calculation anti-windup (``Kaw = KI / KP``).
-    """
-
-    __slots__ = ("KP", "KI", "KD", "N", "max_out", "antiwindup", "i_state", "d_state",
-                 "e_prev", "first", "sp_prev")
-
-    def __init__(self, KP: float, KI: float, KD: float, N: float, max_out: float,  # noqa: N803
-                 antiwindup: bool = False) -> None:
-        self.KP, self.KI, self.KD, self.N = KP, KI, KD, N
-        self.max_out = max_out
-        self.antiwindup = antiwindup
-        self.reset()
-
-    def reset(self) -> None:
-        self.i_state = 0.0
-        self.d_state = 0.0
-        self.e_prev = 0.0
-        self.first = True
-        self.sp_prev = 0.0
-
-    def compute_wheel(self, setpoint: float, actual: float, dt: float, stalled: bool) -> float:
-        """One update on a wheel speed (m/s): ``stalled`` (an obstacle holds the wheel still)
-        drops an integral that belongs to another set-point or opposes the error."""
-        err = setpoint - actual
-        if stalled and (abs(setpoint - self.sp_prev) > SETPOINT_CHANGE
-                        or self.i_state * err < 0.0):
-            self.i_state = 0.0
-        self.sp_prev = setpoint
-        return self.compute(err, dt)
-
-    def compute(self, err: float, dt: float) -> float:
-        """One controller update for error ``err`` over ``dt`` seconds; returns the output."""
-        p = self.KP * err
-        self.i_state += self.KI * err * dt
-        d = 0.0
-        if self.N > 0.0:
-            self.d_state += dt * self.N * (self.KD * err - self.d_state)
-            d = self.d_state
-        elif not self.first and self.KD != 0.0:
-            d = self.KD * (err - self.e_prev) / dt
-        self.e_prev = err
-        self.first = False
-        u = p + self.i_state + d
-        m = self.max_out
-        if m > 0.0:
-            us = m if u > m else (-m if u < -m else u)
-            if self.antiwindup and self.KP > 1e-12:
-                self.i_state += (self.KI / self.KP) * (us - u) * dt
-                u = p + self.i_state + d
-                us = m if u > m else (-m if u < -m else u)
-            return us
-        return u
+# Set-point row: v (m/s), w (rad/s), steer (rad), raw torque left/FL, right/FR (N m).
+SP_V, SP_W, SP_STEER, SP_RAW_L, SP_RAW_R = range(5)
+SP_SIZE = 5
+# Gains row: KP, KI, KD, N, max_out, antiwindup (0/1).
+GAINS_SIZE = 6
+# PID state row, two PIDs (left/FL, right/FR): integral, filtered derivative, previous error,
+# first-call flag, previous set-point.
+PID_SIZE = 5
+STATE_SIZE = 2 * PID_SIZE
 
 
 @dataclass(slots=True)
@@ -129,47 +95,66 @@ class DriveGeometry:
     front_xy: tuple[tuple[float, float], tuple[float, float]] = ((1.3, 1.0), (1.3, -1.0))
     max_steer: float = math.radians(30.0)
 
+    @property
+    def is_ackermann(self) -> bool:
+        return not self.left and not self.right
+
 
 class Controller:
-    """Base class. ``torques`` (N m per wheel) and ``steer`` (rad) are the outputs of
-    :meth:`compute`; ``ideal`` controllers impose the body twist instead (MVSim then skips the
-    friction reaction forces)."""
+    """Base class: the controller's kind, gains and set-point (see the module docstring).
+
+    ``setpoint`` (:data:`SP_SIZE` floats) and ``state`` (:data:`STATE_SIZE` floats) are what the
+    compiled control law reads and writes; ``ideal`` controllers impose the body twist instead of
+    wheel torques (MVSim then skips the friction reaction forces).
+    """
 
     ideal = False
     accepts_twist = True
     kind = "raw"
+    code = K_DIFF_RAW
+    default_gains = (0.0, 0.0, 0.0, 0.0)  # KP, KI, KD, max_torque
 
     def __init__(self, geo: DriveGeometry, params: dict[str, float]) -> None:
         self.geo = geo
         self.params = params
-        self.torques = [0.0] * geo.n_wheels
-        self.steer = 0.0
-        self.v = float(params.get("V", 0.0))
-        self.w = float(params.get("W", 0.0))
+        kp, ki, kd, mt = self.default_gains
+        self.gains = np.array([float(params.get("KP", kp)), float(params.get("KI", ki)),
+                               float(params.get("KD", kd)), float(params.get("N", 0.0)),
+                               float(params.get("max_torque", mt)),
+                               1.0 if params.get("enable_antiwindup", 0.0) else 0.0])
+        self.setpoint = np.zeros(SP_SIZE)
+        self.state = np.zeros(STATE_SIZE)
+        self.reset()
+
+    def bind(self, setpoint_row: np.ndarray, state_row: np.ndarray) -> None:
+        """Move the set-point and state into rows of the fleet's arrays (values kept)."""
+        setpoint_row[:] = self.setpoint
+        state_row[:] = self.state
+        self.setpoint = setpoint_row
+        self.state = state_row
+
+    @property
+    def v(self) -> float:
+        """Linear velocity set-point (m/s)."""
+        return float(self.setpoint[SP_V])
+
+    @property
+    def w(self) -> float:
+        """Angular velocity set-point (rad/s)."""
+        return float(self.setpoint[SP_W])
 
     def set_twist(self, v: float, w: float) -> None:
         """Linear (m/s, vehicle x) and angular (rad/s) velocity set-point."""
-        self.v = v
-        self.w = w
-
-    def compute(self, odo_vx: float, odo_w: float, dt: float,
-                blocked: bool = False) -> None:  # pragma: no cover
-        """Update ``torques`` / ``steer`` from the odometry velocity (m/s, rad/s) over ``dt`` (s).
-
-        ``blocked``: the vehicle touched something during the last step (see the module notes)."""
-        raise NotImplementedError
+        self.setpoint[SP_V] = v
+        self.setpoint[SP_W] = w
 
     def reset(self) -> None:
-        self.torques = [0.0] * self.geo.n_wheels
-        self.steer = 0.0
-        self.v = float(self.params.get("V", 0.0))
-        self.w = float(self.params.get("W", 0.0))
-
-
-def _gains(params: dict[str, float], kp: float, ki: float, kd: float,
-           max_torque: float) -> tuple[float, float, float, float, float]:
-    return (float(params.get("KP", kp)), float(params.get("KI", ki)), float(params.get("KD", kd)),
-            float(params.get("N", 0.0)), float(params.get("max_torque", max_torque)))
+        """Initial set-point (``V``, ``W`` parameters) and PIDs at rest."""
+        self.setpoint[:] = 0.0
+        self.setpoint[SP_V] = float(self.params.get("V", 0.0))
+        self.setpoint[SP_W] = float(self.params.get("W", 0.0))
+        self.state[:] = 0.0
+        self.state[3] = self.state[PID_SIZE + 3] = 1.0  # first call
 
 
 class DiffTwistPID(Controller):
@@ -179,61 +164,23 @@ class DiffTwistPID(Controller):
     moving, torques may only brake."""
 
     kind = "twist_pid"
-
-    def __init__(self, geo: DriveGeometry, params: dict[str, float]) -> None:
-        super().__init__(geo, params)
-        kp, ki, kd, n, mt = _gains(params, 10.0, 0.0, 0.0, 100.0)
-        aw = bool(params.get("enable_antiwindup", 0.0))
-        self.pid_l = PID(kp, ki, kd, n, mt, aw)
-        self.pid_r = PID(kp, ki, kd, n, mt, aw)
-        self.half_track = 0.5 * geo.track
-
-    def reset(self) -> None:
-        super().reset()
-        self.pid_l.reset()
-        self.pid_r.reset()
-
-    def compute(self, odo_vx: float, odo_w: float, dt: float, blocked: bool = False) -> None:
-        ht = self.half_track
-        sp_l = self.v - self.w * ht
-        sp_r = self.v + self.w * ht
-        act_l = odo_vx - odo_w * ht
-        act_r = odo_vx + odo_w * ht
-        zero = abs(sp_l) < 0.001 and abs(sp_r) < 0.001
-        if zero and abs(act_l) < 0.05 and abs(act_r) < 0.05:
-            tl = tr = 0.0
-            self.pid_l.reset()
-            self.pid_r.reset()
-        else:
-            tl = self.pid_l.compute_wheel(sp_l, act_l, dt, blocked and abs(act_l) < STALL_SPEED)
-            tr = self.pid_r.compute_wheel(sp_r, act_r, dt, blocked and abs(act_r) < STALL_SPEED)
-            if zero:
-                tl = (min(0.0, tl) if act_l > 0.0 else max(0.0, tl)) if act_l != 0.0 else tl
-                tr = (min(0.0, tr) if act_r > 0.0 else max(0.0, tr)) if act_r != 0.0 else tr
-        t = self.torques
-        for i in self.geo.left:
-            t[i] = tl
-        for i in self.geo.right:
-            t[i] = tr
+    code = K_DIFF_TWIST_PID
+    default_gains = (10.0, 0.0, 0.0, 100.0)
 
 
 class TwistIdeal(Controller):
     """``twist_ideal``: the body twist is set to the set-point every step (no wheel forces); the
     rigid contacts still stop the vehicle at walls. For Ackermann vehicles the front wheels are
-    steered to match, for looks and for the odometry estimate."""
+    steered to match, and the yaw rate is limited to what the steering allows."""
 
     ideal = True
     kind = "twist_ideal"
+    code = K_TWIST_IDEAL
 
     def set_twist(self, v: float, w: float) -> None:
-        if not self.geo.left and not self.geo.right:  # Ackermann: only curvatures it can steer
-            w = feasible_yaw_rate(v, w, self.geo)
-        self.v = v
-        self.w = w
-
-    def compute(self, odo_vx: float, odo_w: float, dt: float, blocked: bool = False) -> None:
-        if len(self.geo.right) == 0 and len(self.geo.left) == 0:  # Ackermann
-            self.steer = _steer_for_twist(self.v, self.w, self.geo)
+        if self.geo.is_ackermann:
+            w = feasible_yaw_rate(v, w, self.geo.wheelbase, self.geo.max_steer)
+        super().set_twist(v, w)
 
 
 class DiffRaw(Controller):
@@ -242,59 +189,16 @@ class DiffRaw(Controller):
 
     accepts_twist = False
     kind = "raw"
-
-    def __init__(self, geo: DriveGeometry, params: dict[str, float]) -> None:
-        super().__init__(geo, params)
-        self.torque_l = float(params.get("torque_left", 0.0))
-        self.torque_r = float(params.get("torque_right", 0.0))
+    code = K_DIFF_RAW
 
     def set_raw(self, left: float, right: float, steer: float = 0.0) -> None:
-        self.torque_l, self.torque_r = left, right
+        self.setpoint[SP_RAW_L] = left
+        self.setpoint[SP_RAW_R] = right
 
-    def compute(self, odo_vx: float, odo_w: float, dt: float, blocked: bool = False) -> None:
-        t = self.torques
-        for i in self.geo.left:
-            t[i] = self.torque_l
-        for i in self.geo.right:
-            t[i] = self.torque_r
-
-
-def _steer_for_twist(v: float, w: float, geo: DriveGeometry) -> float:
-    """Equivalent (bicycle-model) steering angle for a twist: atan(L w / v), clamped (rad)."""
-    if w == 0.0:
-        return 0.0
-    if v == 0.0:
-        return math.copysign(geo.max_steer, w)
-    s = math.atan(geo.wheelbase * w / v)
-    m = geo.max_steer
-    return m if s > m else (-m if s < -m else s)
-
-
-def feasible_yaw_rate(v: float, w: float, geo: DriveGeometry) -> float:
-    """The yaw rate (rad/s) an Ackermann vehicle can hold at speed ``v`` (m/s) when asked for
-    ``w``: ``w`` itself when |w| <= |v| tan(max_steer) / L (kinematics: w = v tan(delta) / L),
-    else that limit with the sign of ``w v`` (0 at v = 0: a car cannot turn in place)."""
-    limit = abs(v) * math.tan(geo.max_steer) / geo.wheelbase
-    if abs(w) <= limit:
-        return w
-    return math.copysign(limit, w)
-
-
-def front_wheel_angles(steer: float, geo: DriveGeometry) -> tuple[float, float]:
-    """Ackermann angles (FL, FR) in rad for an equivalent steering angle, clamped to
-    ``max_steer`` (MVSim's ``computeFrontWheelAngles``)."""
-    delta = min(abs(steer), geo.max_steer, 0.5 * math.pi - 0.01)
-    if delta < 1e-9:
-        return 0.0, 0.0
-    (xl, yl), (_, yr) = geo.front_xy
-    w_l = (yl - yr) / geo.wheelbase
-    cot_do = 1.0 / math.tan(delta) + 0.5 * w_l
-    cot_di = cot_do - w_l
-    inner = math.atan(1.0 / cot_di)
-    outer = math.atan(1.0 / cot_do)
-    if steer < 0.0:
-        return -outer, -inner
-    return inner, outer
+    def reset(self) -> None:
+        super().reset()
+        self.setpoint[SP_RAW_L] = float(self.params.get("torque_left", 0.0))
+        self.setpoint[SP_RAW_R] = float(self.params.get("torque_right", 0.0))
 
 
 class AckTwistFrontSteerPID(Controller):
@@ -302,36 +206,8 @@ class AckTwistFrontSteerPID(Controller):
     (driven) wheel on its longitudinal speed, desired vs. odometry-estimated."""
 
     kind = "twist_front_steer_pid"
-
-    def __init__(self, geo: DriveGeometry, params: dict[str, float]) -> None:
-        super().__init__(geo, params)
-        kp, ki, kd, n, mt = _gains(params, 100.0, 0.0, 0.0, 100.0)
-        self.pid_l = PID(kp, ki, kd, n, mt)
-        self.pid_r = PID(kp, ki, kd, n, mt)
-
-    def reset(self) -> None:
-        super().reset()
-        self.pid_l.reset()
-        self.pid_r.reset()
-
-    def _front_speeds(self, v: float, w: float, al: float, ar: float) -> tuple[float, float]:
-        (xl, yl), (xr, yr) = self.geo.front_xy
-        vl = math.cos(al) * (v - w * yl) + math.sin(al) * (w * xl)
-        vr = math.cos(ar) * (v - w * yr) + math.sin(ar) * (w * xr)
-        return vl, vr
-
-    def compute(self, odo_vx: float, odo_w: float, dt: float, blocked: bool = False) -> None:
-        steer = _steer_for_twist(self.v, self.w, self.geo)
-        self.steer = steer
-        al, ar = front_wheel_angles(steer, self.geo)
-        # Wheel set-points of the twist the car can follow (same speed, feasible yaw rate).
-        w_sp = feasible_yaw_rate(self.v, self.w, self.geo)
-        sp_l, sp_r = self._front_speeds(self.v, w_sp, al, ar)
-        act_l, act_r = self._front_speeds(odo_vx, odo_w, al, ar)
-        fl, fr = self.geo.front
-        t = self.torques
-        t[fl] = self.pid_l.compute_wheel(sp_l, act_l, dt, blocked and abs(act_l) < STALL_SPEED)
-        t[fr] = self.pid_r.compute_wheel(sp_r, act_r, dt, blocked and abs(act_r) < STALL_SPEED)
+    code = K_ACK_TWIST_FRONT_STEER_PID
+    default_gains = (100.0, 0.0, 0.0, 100.0)
 
 
 class AckFrontSteerPID(AckTwistFrontSteerPID):
@@ -340,36 +216,22 @@ class AckFrontSteerPID(AckTwistFrontSteerPID):
     steering angle (so the wheels turn even at v = 0). ``set_twist`` converts w to a steer."""
 
     kind = "front_steer_pid"
-
-    def __init__(self, geo: DriveGeometry, params: dict[str, float]) -> None:
-        super().__init__(geo, params)
-        self.steer_sp = float(params.get("STEER_ANG", 0.0))
-        self._set_from_steer()
-
-    def _set_from_steer(self) -> None:
-        m = self.geo.max_steer
-        self.steer_sp = m if self.steer_sp > m else (-m if self.steer_sp < -m else self.steer_sp)
-        self.w = self.v * math.tan(self.steer_sp) / self.geo.wheelbase
+    code = K_ACK_FRONT_STEER_PID
 
     def set_steer(self, v: float, steer: float) -> None:
         """Speed (m/s) and equivalent steering angle (rad) set-point."""
-        self.v = v
-        self.steer_sp = steer
-        self._set_from_steer()
+        m = self.geo.max_steer
+        steer = m if steer > m else (-m if steer < -m else steer)
+        self.setpoint[SP_V] = v
+        self.setpoint[SP_STEER] = steer
+        self.setpoint[SP_W] = v * math.tan(steer) / self.geo.wheelbase
 
     def set_twist(self, v: float, w: float) -> None:
-        self.v = v
-        self.steer_sp = _steer_for_twist(v, w, self.geo)
-        self._set_from_steer()
+        self.set_steer(v, steer_for_twist(v, w, self.geo.wheelbase, self.geo.max_steer))
 
     def reset(self) -> None:
         super().reset()
-        self.steer_sp = float(self.params.get("STEER_ANG", 0.0))
-        self._set_from_steer()
-
-    def compute(self, odo_vx: float, odo_w: float, dt: float, blocked: bool = False) -> None:
-        super().compute(odo_vx, odo_w, dt, blocked)
-        self.steer = self.steer_sp
+        self.set_steer(self.v, float(self.params.get("STEER_ANG", 0.0)))
 
 
 class AckRaw(Controller):
@@ -378,22 +240,18 @@ class AckRaw(Controller):
 
     accepts_twist = False
     kind = "raw"
-
-    def __init__(self, geo: DriveGeometry, params: dict[str, float]) -> None:
-        super().__init__(geo, params)
-        self.torque_l = float(params.get("fl_torque", 0.0))
-        self.torque_r = float(params.get("fr_torque", 0.0))
-        self.steer_sp = float(params.get("steer_ang", params.get("STEER_ANG", 0.0)))
+    code = K_ACK_RAW
 
     def set_raw(self, left: float, right: float, steer: float = 0.0) -> None:
-        self.torque_l, self.torque_r, self.steer_sp = left, right, steer
+        self.setpoint[SP_RAW_L] = left
+        self.setpoint[SP_RAW_R] = right
+        self.setpoint[SP_STEER] = steer
 
-    def compute(self, odo_vx: float, odo_w: float, dt: float, blocked: bool = False) -> None:
-        fl, fr = self.geo.front
-        self.torques[fl] = self.torque_l
-        self.torques[fr] = self.torque_r
-        m = self.geo.max_steer
-        self.steer = m if self.steer_sp > m else (-m if self.steer_sp < -m else self.steer_sp)
+    def reset(self) -> None:
+        super().reset()
+        self.set_raw(float(self.params.get("fl_torque", 0.0)),
+                     float(self.params.get("fr_torque", 0.0)),
+                     float(self.params.get("steer_ang", self.params.get("STEER_ANG", 0.0))))
 
 
 def make_controller(dynamics_kind: str, kind: str, geo: DriveGeometry,
@@ -420,3 +278,169 @@ def make_controller(dynamics_kind: str, kind: str, geo: DriveGeometry,
             f"use one of {sorted(table)}"
         ) from None
     return cls(geo, dict(params))
+
+
+# ---------------------------------------------------------------------------------------------
+# Compiled control laws (called by the fleet kernel; plain floats and array rows)
+# ---------------------------------------------------------------------------------------------
+
+
+@njit(cache=True)
+def steer_for_twist(v, w, wheelbase, max_steer):
+    """Equivalent (bicycle-model) steering angle for a twist: atan(L w / v), clamped (rad)."""
+    if w == 0.0:
+        return 0.0
+    if v == 0.0:
+        return math.copysign(max_steer, w)
+    s = math.atan(wheelbase * w / v)
+    return max_steer if s > max_steer else (-max_steer if s < -max_steer else s)
+
+
+@njit(cache=True)
+def feasible_yaw_rate(v, w, wheelbase, max_steer):
+    """The yaw rate (rad/s) an Ackermann vehicle can hold at speed ``v`` (m/s) when asked for
+    ``w``: ``w`` itself when |w| <= |v| tan(max_steer) / L (kinematics: w = v tan(delta) / L),
+    else that limit with the sign of ``w`` (0 at v = 0: a car cannot turn in place)."""
+    limit = abs(v) * math.tan(max_steer) / wheelbase
+    if abs(w) <= limit:
+        return w
+    return math.copysign(limit, w)
+
+
+@njit(cache=True)
+def front_wheel_angles(steer, wheelbase, max_steer, y_left, y_right):
+    """Ackermann angles (FL, FR) in rad for an equivalent steering angle, clamped to
+    ``max_steer`` (MVSim's ``computeFrontWheelAngles``)."""
+    delta = min(abs(steer), max_steer, 0.5 * math.pi - 0.01)
+    if delta < 1e-9:
+        return 0.0, 0.0
+    w_l = (y_left - y_right) / wheelbase
+    cot_do = 1.0 / math.tan(delta) + 0.5 * w_l
+    cot_di = cot_do - w_l
+    inner = math.atan(1.0 / cot_di)
+    outer = math.atan(1.0 / cot_do)
+    if steer < 0.0:
+        return -outer, -inner
+    return inner, outer
+
+
+@njit(cache=True)
+def pid_reset(state, base):
+    state[base] = 0.0
+    state[base + 1] = 0.0
+    state[base + 2] = 0.0
+    state[base + 3] = 1.0
+    state[base + 4] = 0.0
+
+
+@njit(cache=True)
+def pid_update(gains, state, base, setpoint, actual, dt, stalled):
+    """MVSim's ``PID_Controller::compute`` on a wheel speed (m/s) -> torque (N m).
+
+    ``u = KP e + KI \\int e dt + D`` with ``D = KD de/dt`` (or a first-order filtered derivative
+    when ``N > 0``), clamped to ``[-max_out, max_out]`` when ``max_out > 0``, optional
+    back-calculation anti-windup (``Kaw = KI / KP``). ``stalled`` (an obstacle holds the wheel
+    still) drops an integral that belongs to another set-point or opposes the error.
+    """
+    kp = gains[0]
+    ki = gains[1]
+    kd = gains[2]
+    n = gains[3]
+    m = gains[4]
+    err = setpoint - actual
+    if stalled and (abs(setpoint - state[base + 4]) > SETPOINT_CHANGE
+                    or state[base] * err < 0.0):
+        state[base] = 0.0
+    state[base + 4] = setpoint
+    p = kp * err
+    state[base] += ki * err * dt
+    d = 0.0
+    if n > 0.0:
+        state[base + 1] += dt * n * (kd * err - state[base + 1])
+        d = state[base + 1]
+    elif state[base + 3] == 0.0 and kd != 0.0:
+        d = kd * (err - state[base + 2]) / dt
+    state[base + 2] = err
+    state[base + 3] = 0.0
+    u = p + state[base] + d
+    if m > 0.0:
+        us = m if u > m else (-m if u < -m else u)
+        if gains[5] != 0.0 and kp > 1e-12:
+            state[base] += (ki / kp) * (us - u) * dt
+            u = p + state[base] + d
+            us = m if u > m else (-m if u < -m else u)
+        return us
+    return u
+
+
+@njit(cache=True)
+def _front_speed(v, w, angle, x, y):
+    """Longitudinal speed (m/s) of a wheel at (x, y) turned ``angle`` for body twist (v, w)."""
+    return math.cos(angle) * (v - w * y) + math.sin(angle) * (w * x)
+
+
+@njit(cache=True)
+def control_step(code, gains, setpoint, state, ack, odo_v, odo_w, dt, blocked, out):
+    """One controller update. ``ack`` = (half_track or wheelbase, max_steer, FL x, FL y, FR x,
+    FR y); ``odo_v``, ``odo_w``: the wheel-odometry twist (m/s, rad/s). Writes
+    ``out[0:2]`` = torques (N m) of the left/FL and right/FR driven wheels and ``out[2]`` = the
+    equivalent steering angle (rad, Ackermann)."""
+    v = setpoint[SP_V]
+    w = setpoint[SP_W]
+    out[2] = 0.0
+    if code == K_DIFF_RAW:
+        out[0] = setpoint[SP_RAW_L]
+        out[1] = setpoint[SP_RAW_R]
+    elif code == K_DIFF_TWIST_PID:
+        ht = ack[0]
+        sp_l = v - w * ht
+        sp_r = v + w * ht
+        act_l = odo_v - odo_w * ht
+        act_r = odo_v + odo_w * ht
+        zero = abs(sp_l) < 0.001 and abs(sp_r) < 0.001
+        if zero and abs(act_l) < 0.05 and abs(act_r) < 0.05:
+            out[0] = 0.0
+            out[1] = 0.0
+            pid_reset(state, 0)
+            pid_reset(state, PID_SIZE)
+        else:
+            tl = pid_update(gains, state, 0, sp_l, act_l, dt, blocked and abs(act_l) < STALL_SPEED)
+            tr = pid_update(gains, state, PID_SIZE, sp_r, act_r, dt,
+                            blocked and abs(act_r) < STALL_SPEED)
+            if zero:
+                if act_l > 0.0:
+                    tl = min(0.0, tl)
+                elif act_l < 0.0:
+                    tl = max(0.0, tl)
+                if act_r > 0.0:
+                    tr = min(0.0, tr)
+                elif act_r < 0.0:
+                    tr = max(0.0, tr)
+            out[0] = tl
+            out[1] = tr
+    elif code == K_TWIST_IDEAL:
+        out[0] = 0.0
+        out[1] = 0.0
+        if ack[1] > 0.0:  # Ackermann: steer to match (looks, odometry)
+            out[2] = steer_for_twist(v, w, ack[0], ack[1])
+    elif code == K_ACK_RAW:
+        out[0] = setpoint[SP_RAW_L]
+        out[1] = setpoint[SP_RAW_R]
+        ms = ack[1]
+        st = setpoint[SP_STEER]
+        out[2] = ms if st > ms else (-ms if st < -ms else st)
+    else:  # K_ACK_TWIST_FRONT_STEER_PID, K_ACK_FRONT_STEER_PID
+        wb = ack[0]
+        ms = ack[1]
+        steer = steer_for_twist(v, w, wb, ms)
+        al, ar = front_wheel_angles(steer, wb, ms, ack[3], ack[5])
+        # wheel set-points of the twist the car can follow (same speed, feasible yaw rate)
+        w_sp = feasible_yaw_rate(v, w, wb, ms)
+        sp_l = _front_speed(v, w_sp, al, ack[2], ack[3])
+        sp_r = _front_speed(v, w_sp, ar, ack[4], ack[5])
+        act_l = _front_speed(odo_v, odo_w, al, ack[2], ack[3])
+        act_r = _front_speed(odo_v, odo_w, ar, ack[4], ack[5])
+        out[0] = pid_update(gains, state, 0, sp_l, act_l, dt, blocked and abs(act_l) < STALL_SPEED)
+        out[1] = pid_update(gains, state, PID_SIZE, sp_r, act_r, dt,
+                            blocked and abs(act_r) < STALL_SPEED)
+        out[2] = setpoint[SP_STEER] if code == K_ACK_FRONT_STEER_PID else steer

@@ -29,10 +29,10 @@ import math
 import numpy as np
 from numba import njit
 
-from .raycast import SegmentSet, StaticScene
+from .raycast import SegmentSet, StaticScene, cast_batch
 from .spec import LaserSpec, Pose2D
 
-__all__ = ["LaserScanner", "sensor_world_pose"]
+__all__ = ["LaserScanner", "scan_batch", "sensor_world_pose"]
 
 
 def sensor_world_pose(x: float, y: float, yaw: float, mount: Pose2D) -> tuple[float, float, float]:
@@ -165,3 +165,64 @@ class LaserScanner:
         _finish_ranges(self._ranges, self._noise_r, spec.range_std_noise,
                        float(spec.range_min), float(spec.max_range), out)
         return out
+
+
+@njit(cache=True, fastmath=False)
+def _scan_batch_kernel(origins, yaws, offsets, bases, std_a, noise_a, std_r, noise_r, range_min,
+                       max_ranges, skip, cells, gfloat, gint, sseg, sstarts, sbounds, dseg,
+                       dstarts, dbounds, angles, ranges, out):
+    """Ray directions, casting and noisy float32 readings of several scans (see scan_batch)."""
+    for j in range(origins.shape[0]):
+        a0 = offsets[j]
+        a1 = offsets[j + 1]
+        _ray_angles(bases[a0:a1], yaws[j], noise_a[a0:a1], std_a[j], angles[a0:a1])
+    cast_batch(origins, angles, offsets, max_ranges, skip, cells, gfloat, gint, sseg, sstarts,
+               sbounds, dseg, dstarts, dbounds, ranges)
+    for j in range(origins.shape[0]):
+        a0 = offsets[j]
+        a1 = offsets[j + 1]
+        _finish_ranges(ranges[a0:a1], noise_r[a0:a1], std_r[j], range_min[j], max_ranges[j],
+                       out[a0:a1])
+
+
+def scan_batch(scanners: list[LaserScanner], poses: list[tuple[float, float, float]],
+               own_groups: list[int], scene: StaticScene,
+               dynamic: SegmentSet) -> list[np.ndarray]:
+    """One noisy scan per scanner, all cast in a single compiled call.
+
+    ``poses`` are the vehicle poses (x m, y m, yaw rad); ``own_groups[j]`` is the dynamic group
+    of scanner j's own vehicle, which it does not see (-1: none). ``dynamic`` must be refreshed.
+    Each scanner draws its noise from its own generator exactly as :meth:`LaserScanner.scan`
+    does (angles, then ranges), so a batch and one-by-one scans give identical readings.
+    Returns one float32 array per scanner (views of one fresh array).
+    """
+    n = len(scanners)
+    counts = [sc.spec.nrays for sc in scanners]
+    offsets = np.zeros(n + 1, dtype=np.int64)
+    offsets[1:] = np.cumsum(counts)
+    total = int(offsets[-1])
+    noise_a = np.empty(total)
+    noise_r = np.empty(total)
+    origins = np.empty((n, 2))
+    yaws = np.empty(n)
+    params = np.empty((4, n))  # std_a, std_r, range_min, max_range
+    for j, (sc, (x, y, yaw)) in enumerate(zip(scanners, poses, strict=True)):
+        spec = sc.spec
+        mount = spec.pose
+        c, s = math.cos(yaw), math.sin(yaw)
+        origins[j, 0] = x + c * mount.x - s * mount.y
+        origins[j, 1] = y + s * mount.x + c * mount.y
+        yaws[j] = yaw + mount.yaw
+        a0, a1 = offsets[j], offsets[j + 1]
+        sc.rng.standard_normal(out=noise_a[a0:a1])
+        sc.rng.standard_normal(out=noise_r[a0:a1])
+        params[:, j] = (spec.angle_std_noise, spec.range_std_noise, spec.range_min,
+                        spec.max_range)
+    bases = np.concatenate([sc._base for sc in scanners]) if n > 1 else scanners[0]._base
+    out = np.empty(total, dtype=np.float32)
+    ss = scene.segments
+    _scan_batch_kernel(origins, yaws, offsets, bases, params[0], noise_a, params[1], noise_r,
+                       params[2], params[3], np.asarray(own_groups, dtype=np.int64), scene._cells,
+                       scene._gf, scene._gi, ss.segments, ss.starts, ss.bounds, dynamic.segments,
+                       dynamic.starts, dynamic.bounds, np.empty(total), np.empty(total), out)
+    return [out[offsets[j]:offsets[j + 1]] for j in range(n)]

@@ -15,9 +15,9 @@ the objects that could touch them. This module does the same with pymunk (Chipmu
   more than a margin. MVSim instead casts a 50-ray scan around each object every step and puts a
   0.8-cell box at each hit; merged rectangles leave no gaps between cells and cost nothing per step.
 * contacts: every vehicle shape has a *proximity twin*, the same polygon inflated by
-  :data:`CONTACT_CLEARANCE` and marked as a pymunk sensor. The twin's ``pre_solve`` callback (called
-  by Chipmunk once per step for every touching pair) flags the vehicle, so "collision" means
-  "touching or closer than 3 cm", as MVSim's node publishes it, without polling.
+  :data:`CONTACT_CLEARANCE` and marked as a pymunk sensor. The twin's ``begin`` / ``separate``
+  callbacks count the vehicle's touching pairs, so "collision" means "touching or closer than
+  3 cm", as MVSim's node publishes it, and costs nothing per step while nothing touches.
 
 Units: metres, kilograms, seconds, radians, newtons.
 """
@@ -225,6 +225,14 @@ class GridColliders:
         self.windows.append(_GridWindow(half, margin))
         return len(self.windows) - 1
 
+    def window(self, index: int) -> tuple[float, float, float]:
+        """(centre x, centre y, margin) in m of object ``index``'s window; an infinite margin
+        when there are no grids (nothing ever needs rebuilding)."""
+        w = self.windows[index]
+        if not self.grids:
+            return (0.0, 0.0, math.inf)
+        return (w.cx, w.cy, w.margin)
+
     def update(self, index: int, x: float, y: float) -> None:
         """Rebuild object ``index``'s window if it moved more than the margin (cheap otherwise)."""
         w = self.windows[index]
@@ -385,13 +393,11 @@ class PhysicsWorld:
         self.space.add(body, *shapes, pivot, gear)
         return DynamicBlock(block, body, fp, radius)
 
-    def on_proximity(self, collision_type: int, callback: Callable[[], None]) -> None:
-        """Call ``callback()`` once per step for every pair a proximity twin of this type touches."""
-
-        def pre_solve(arbiter: pymunk.Arbiter, space: pymunk.Space, data: object) -> None:
-            callback()
-
-        self.space.on_collision(collision_type, None, pre_solve=pre_solve)
+    def on_touch(self, collision_type: int, begin: Callable, separate: Callable) -> None:
+        """Call ``begin`` when a proximity twin of this type starts touching something and
+        ``separate`` when that pair parts (also when a grid collider under it is removed), so
+        contacts cost Python time only when they start or end."""
+        self.space.on_collision(collision_type, None, begin=begin, separate=separate)
 
     def static_segment_array(self) -> np.ndarray:
         """(N, 4) float64 segments of walls and static blocks for the laser scene."""

@@ -231,12 +231,13 @@ _BIN_SCALE = _NBINS / (2.0 * math.pi)
 
 
 @njit(cache=True, fastmath=False)
-def _bin_groups(ox, oy, bounds, max_range, bin_start, bin_items):
+def _bin_groups(ox, oy, bounds, max_range, bin_start, bin_items, skip=-1):
     """Index the groups by the directions from (ox, oy) in which they can be hit.
 
     Group g can only be hit by rays whose direction lies within asin(r / d) of the direction to
     its circle's centre (all directions when the origin is inside the circle); groups farther than
-    ``max_range`` are left out. Fills ``bin_start`` (_NBINS + 1) and returns ``bin_items``
+    ``max_range`` are left out, and so is group ``skip`` (the scanning vehicle's own body, -1 for
+    none). Fills ``bin_start`` (_NBINS + 1) and returns ``bin_items``
     (grown if needed), CSR style: bin b lists ``bin_items[bin_start[b]:bin_start[b + 1]]``.
     """
     ng = bounds.shape[0]
@@ -249,7 +250,7 @@ def _bin_groups(ox, oy, bounds, max_range, bin_start, bin_items):
         vx = bounds[g, 0] - ox
         vy = bounds[g, 1] - oy
         d = math.sqrt(vx * vx + vy * vy)
-        if r < 0.0 or d - r > max_range:
+        if r < 0.0 or d - r > max_range or g == skip:
             lo[g] = 1
             hi[g] = 0  # never hit
             continue
@@ -543,28 +544,11 @@ def _encode_cells(states, out):
 
 
 @njit(cache=True, fastmath=False)
-def _cast_scene(ox, oy, angles, max_range, cells, gfloat, gint, sseg, sstarts, sbounds,
-                dseg, dstarts, out):
-    """All rays of one scan against every grid, the static and the dynamic segments.
-
-    ``gfloat[g] = x_min, y_min, resolution``; ``gint[g] = width, height, offset into cells``
-    (of the grid stored with its one-cell unknown border). Dynamic segments get their bounds
-    computed here (they move between calls). Both segment sets are binned by direction once per
-    call, so each ray only meets the groups that lie around its direction.
-    """
-    ndg = len(dstarts) - 1
-    dbounds = np.empty((max(ndg, 0), 7))
-    if ndg > 0:
-        _group_bounds(dseg, dstarts, dbounds)
+def _cast_rays(ox, oy, angles, max_range, cells, gfloat, gint, sseg, sstarts, sbounds, s_bin,
+               s_items, dseg, dstarts, dbounds, d_bin, d_items, out):
+    """Rays from (ox, oy) along ``angles`` against the grids and the binned segment groups."""
     nsg = len(sstarts) - 1
-    s_bin = np.empty(_NBINS + 1, dtype=np.int64)
-    d_bin = np.empty(_NBINS + 1, dtype=np.int64)
-    s_items = np.empty(0, dtype=np.int64)
-    d_items = np.empty(0, dtype=np.int64)
-    if nsg > 0:
-        s_items = _bin_groups(ox, oy, sbounds, max_range, s_bin, np.empty(4 * nsg, np.int64))
-    if ndg > 0:
-        d_items = _bin_groups(ox, oy, dbounds, max_range, d_bin, np.empty(4 * ndg, np.int64))
+    ndg = len(dstarts) - 1
     two_pi = 2.0 * math.pi
     ngrids = gfloat.shape[0]
     finite_origin = math.isfinite(ox) and math.isfinite(oy)
@@ -593,6 +577,60 @@ def _cast_scene(ox, oy, angles, max_range, cells, gfloat, gint, sseg, sstarts, s
                 best = _segments_ray(ox, oy, c, s, ic, is_, dseg, dstarts, dbounds, d_items,
                                      d_bin[b], d_bin[b + 1], min(best, max_range))
         out[i] = best if best < max_range else max_range
+
+
+@njit(cache=True, fastmath=False)
+def _cast_scene(ox, oy, angles, max_range, cells, gfloat, gint, sseg, sstarts, sbounds,
+                dseg, dstarts, out):
+    """All rays of one scan against every grid, the static and the dynamic segments.
+
+    ``gfloat[g] = x_min, y_min, resolution``; ``gint[g] = width, height, offset into cells``
+    (of the grid stored with its one-cell unknown border). Dynamic segments get their bounds
+    computed here (they move between calls). Both segment sets are binned by direction once per
+    call, so each ray only meets the groups that lie around its direction.
+    """
+    ndg = len(dstarts) - 1
+    dbounds = np.empty((max(ndg, 0), 7))
+    if ndg > 0:
+        _group_bounds(dseg, dstarts, dbounds)
+    nsg = len(sstarts) - 1
+    s_bin = np.empty(_NBINS + 1, dtype=np.int64)
+    d_bin = np.empty(_NBINS + 1, dtype=np.int64)
+    s_items = np.empty(0, dtype=np.int64)
+    d_items = np.empty(0, dtype=np.int64)
+    if nsg > 0:
+        s_items = _bin_groups(ox, oy, sbounds, max_range, s_bin, np.empty(4 * nsg, np.int64))
+    if ndg > 0:
+        d_items = _bin_groups(ox, oy, dbounds, max_range, d_bin, np.empty(4 * ndg, np.int64))
+    _cast_rays(ox, oy, angles, max_range, cells, gfloat, gint, sseg, sstarts, sbounds, s_bin,
+               s_items, dseg, dstarts, dbounds, d_bin, d_items, out)
+
+
+@njit(cache=True, fastmath=False)
+def cast_batch(origins, angles, offsets, max_ranges, skip, cells, gfloat, gint, sseg, sstarts,
+               sbounds, dseg, dstarts, dbounds, out):
+    """Several scans in one call: scan j casts ``angles[offsets[j]:offsets[j + 1]]`` from
+    ``origins[j]`` up to ``max_ranges[j]`` into the same slice of ``out``, ignoring dynamic group
+    ``skip[j]`` (its own body; -1 for none). ``dbounds`` are the dynamic groups' bounds, already
+    refreshed (:meth:`SegmentSet.refresh`)."""
+    nsg = len(sstarts) - 1
+    ndg = len(dstarts) - 1
+    s_bin = np.empty(_NBINS + 1, dtype=np.int64)
+    d_bin = np.empty(_NBINS + 1, dtype=np.int64)
+    s_items = np.empty(4 * max(nsg, 1), dtype=np.int64)
+    d_items = np.empty(4 * max(ndg, 1), dtype=np.int64)
+    for j in range(origins.shape[0]):
+        ox = origins[j, 0]
+        oy = origins[j, 1]
+        mr = max_ranges[j]
+        if nsg > 0:
+            s_items = _bin_groups(ox, oy, sbounds, mr, s_bin, s_items)
+        if ndg > 0:
+            d_items = _bin_groups(ox, oy, dbounds, mr, d_bin, d_items, skip[j])
+        a0 = offsets[j]
+        a1 = offsets[j + 1]
+        _cast_rays(ox, oy, angles[a0:a1], mr, cells, gfloat, gint, sseg, sstarts, sbounds, s_bin,
+                   s_items, dseg, dstarts, dbounds, d_bin, d_items, out[a0:a1])
 
 
 # --------------------------------------------------------------------------------------------
@@ -682,6 +720,16 @@ class StaticScene:
                     pts = transform_points(b.footprint, b.pose.x, b.pose.y, b.pose.yaw)
                     groups.append(polygon_edges(pts))
         return cls(world.grids, SegmentSet.from_groups(groups))
+
+    def cast_batch(self, origins: np.ndarray, angles: np.ndarray, offsets: np.ndarray,
+                   max_ranges: np.ndarray, dynamic: SegmentSet, skip: np.ndarray,
+                   out: np.ndarray) -> None:
+        """Several scans in one compiled call (see :func:`cast_batch`); ``dynamic`` must have
+        been refreshed since its segments last moved."""
+        ss = self.segments
+        cast_batch(origins, angles, offsets, max_ranges, skip, self._cells, self._gf, self._gi,
+                   ss.segments, ss.starts, ss.bounds, dynamic.segments, dynamic.starts,
+                   dynamic.bounds, out)
 
     def _dynamic(self, dyn: SegmentSet | np.ndarray | None) -> tuple[np.ndarray, np.ndarray]:
         if dyn is None:

@@ -5,11 +5,13 @@
 :class:`~practica.sim.laser.LaserScanner` per laser. :meth:`Simulator.step` advances one physics
 step of ``dt = world.physics_timestep()`` seconds:
 
-1. every vehicle runs its controller and applies its wheel forces (or imposed twist);
-2. ``space.step(dt)`` once (contacts, joints, integration);
-3. every vehicle reads its new state, integrates odometry and latches its collision flag;
+1. the fleet (:mod:`practica.sim.fleet`) runs every vehicle's controller and wheel forces (or
+   imposed twist) in one compiled pass and writes them into the bodies;
+2. Chipmunk steps once (contacts, joints, integration);
+3. the fleet reads every body back, integrates the odometries and latches the collision flags;
 4. grid colliders follow the moving objects (rebuilt only after a margin of travel);
-5. the lasers that are due scan, and the scans are returned as :class:`ScanEvent`.
+5. the lasers that are due scan, all in one compiled call, and the scans are returned as
+   :class:`ScanEvent`.
 
 Time is ``step_count * dt`` exactly (an integer counter, no accumulated rounding). A laser with
 period ``T`` scans at the end of the first step (``t = dt``) and then at the end of the first step
@@ -28,7 +30,8 @@ from typing import NamedTuple
 
 import numpy as np
 
-from .laser import LaserScanner
+from . import fleet as fl
+from .laser import LaserScanner, scan_batch
 from .physics import PhysicsWorld
 from .raycast import SegmentSet, StaticScene
 from .spec import Pose2D, WorldSpec
@@ -104,9 +107,13 @@ class Simulator:
         for v in vlist:
             odo_rng = np.random.Generator(np.random.PCG64(children[ci]))
             ci += 1
-            v._attach(self.physics.space, self.physics.on_proximity, odo_rng)
-            v._grid_index = self.physics.grids.track(v.radius, v.max_speed * self.dt)
-            self.physics.grids.update(v._grid_index, v._x, v._y)
+            v._attach(self.physics.space, self.physics.on_touch, odo_rng)
+        grids = self.physics.grids
+        windows = np.zeros((len(vlist), fl.WIN_COLS))
+        self.fleet = fl.Fleet(vlist, self.physics.space, self.dt, windows)
+        for i, v in enumerate(vlist):
+            v._grid_index = grids.track(v.radius, v.max_speed * self.dt)
+            self._follow(i, v)
         self._slots: list[_LaserSlot] = []
         for vi, v in enumerate(vlist):
             v.lasers.clear()
@@ -123,10 +130,22 @@ class Simulator:
         groups_dyn = [np.zeros((len(v._edges_local), 4)) for v in vlist]
         groups_dyn += [np.zeros((len(b.footprint), 4)) for b in self.physics.blocks]
         self._dyn = SegmentSet.from_groups(groups_dyn) if groups_dyn else SegmentSet.empty()
+        n_vehicle_edges = sum(len(v._edges_local) for v in vlist)
+        self._veh_edges_local = (np.vstack([v._edges_local for v in vlist]) if vlist
+                                 else np.zeros((0, 4)))
+        self._veh_edge_owner = np.repeat(np.arange(len(vlist), dtype=np.int64),
+                                         [len(v._edges_local) for v in vlist]).astype(np.int64)
+        self._n_vehicle_edges = n_vehicle_edges
         st = self._dyn.starts
         self._dyn_rows = [(int(st[i]), int(st[i + 1])) for i in range(len(groups_dyn))]
         self._vlist = vlist
         self._inv_dt = 1.0 / self.dt
+
+    def _follow(self, i: int, v: Vehicle) -> None:
+        """Rebuild vehicle ``i``'s grid colliders around it if due; keep the fleet's copy."""
+        grids = self.physics.grids
+        grids.update(v._grid_index, v._x, v._y)
+        self.fleet.windows[i] = grids.window(v._grid_index)
 
     def reset(self) -> None:
         """Back to the initial state with the same seed: the same commands replay identically.
@@ -139,38 +158,36 @@ class Simulator:
         """Teleport ``vehicle`` to ``pose`` (at rest), with the grid colliders around it rebuilt."""
         v = self.vehicles[vehicle]
         v.set_pose(pose)
-        self.physics.grids.update(v._grid_index, v._x, v._y)
+        self._follow(self._vlist.index(v), v)
 
     # ------------------------------------------------------------------ stepping
     def step(self) -> list[ScanEvent]:
         """Advance one physics step; returns the scans that became due in it."""
-        dt = self.dt
-        inv_dt = self._inv_dt
-        vlist = self._vlist
-        for v in vlist:
-            v._blocked = v._touching
-            v._touching = False
-            v._pre_step(dt, inv_dt)
-        self.physics.space.step(dt)
+        fleet = self.fleet
+        fleet.pre_step()
+        fleet.step_space()
         self.step_count += 1
         n = self.step_count
-        self.time = n * dt
-        grids = self.physics.grids
-        for v in vlist:
-            v._post_step()
-            grids.update(v._grid_index, v._x, v._y)
+        self.time = n * self.dt
+        if fleet.read_state():
+            vlist = self._vlist
+            for i in np.flatnonzero(fleet.due):
+                self._follow(int(i), vlist[i])
         if self.physics.blocks:
             self.physics.update_blocks_grid()
-        events: list[ScanEvent] = []
-        due = [s for s in self._slots if n >= s.next_step] if self._slots else ()
-        if due:
-            self._refresh_dynamic()
-            t = self.time
-            for slot in due:
-                events.append(self._scan(slot, t))
-                slot.k += 1
-                # first scan at step 1, then the first step at or after dt + k*period
-                slot.next_step = max(n + 1, 1 + math.ceil(slot.k * slot.period / dt - 1e-9))
+        if not self._slots:
+            return []
+        due = [s for s in self._slots if n >= s.next_step]
+        if not due:
+            return []
+        self._refresh_dynamic()
+        t = self.time
+        events = self._scan_all(due, t)
+        dt = self.dt
+        for slot in due:
+            slot.k += 1
+            # first scan at step 1, then the first step at or after dt + k*period
+            slot.next_step = max(n + 1, 1 + math.ceil(slot.k * slot.period / dt - 1e-9))
         return events
 
     def run(self, duration: float) -> list[ScanEvent]:
@@ -187,8 +204,8 @@ class Simulator:
     # ------------------------------------------------------------------ lasers
     def _refresh_dynamic(self) -> None:
         segs = self._dyn.segments
-        for v, (a, b) in zip(self._vlist, self._dyn_rows, strict=False):
-            v.edges_world(segs[a:b])
+        ne = self._n_vehicle_edges
+        fl.fleet_edges(self.fleet.state, self._veh_edges_local, self._veh_edge_owner, segs[:ne])
         nv = len(self._vlist)
         for blk, (a, b) in zip(self.physics.blocks, self._dyn_rows[nv:], strict=True):
             pts = blk.footprint_world()
@@ -196,16 +213,16 @@ class Simulator:
             segs[a:b, 2:4] = np.roll(pts, -1, axis=0)
         self._dyn.refresh()
 
-    def _scan(self, slot: _LaserSlot, stamp: float) -> ScanEvent:
-        v = slot.vehicle
-        a, b = self._dyn_rows[slot.vi]
-        segs = self._dyn.segments
-        own = segs[a:b].copy()
-        segs[a:b] = _FAR  # own body is invisible: park its edges far away for this scan
-        self._dyn.refresh()
-        ranges = slot.scanner.scan(self.scene, v._x, v._y, v._th, self._dyn)
-        segs[a:b] = own
-        self._dyn.refresh()
-        ev = ScanEvent(v.name, slot.name, stamp, ranges)
-        v.last_scans[slot.name] = ev
-        return ev
+    def _scan_all(self, due: list[_LaserSlot], stamp: float) -> list[ScanEvent]:
+        """Every due scan in one compiled call; each vehicle's own chassis is not seen."""
+        st = self.fleet.state
+        poses = [(float(st[s.vi, fl.S_X]), float(st[s.vi, fl.S_Y]), float(st[s.vi, fl.S_TH]))
+                 for s in due]
+        ranges = scan_batch([s.scanner for s in due], poses, [s.vi for s in due], self.scene,
+                            self._dyn)
+        events = []
+        for slot, r in zip(due, ranges, strict=True):
+            ev = ScanEvent(slot.vehicle.name, slot.name, stamp, r)
+            slot.vehicle.last_scans[slot.name] = ev
+            events.append(ev)
+        return events

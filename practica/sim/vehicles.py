@@ -21,8 +21,9 @@ Set-points are sanitised before the physics sees them (:meth:`Vehicle.set_twist`
 components stop the vehicle, magnitudes beyond :attr:`Vehicle.max_speed` /
 :attr:`Vehicle.max_omega` are clamped, each with a ``RuntimeWarning`` once per vehicle.
 
-The per-step code uses plain Python floats and, where pymunk exposes it, Chipmunk's C accessors
-(about 0.4 us a call instead of 1.7 us through pymunk's Vec2d properties).
+A vehicle computes its constants here (mass properties, wheel table, drive geometry); the
+per-step work (controller, wheel forces, odometry) runs for all vehicles at once in
+:mod:`practica.sim.fleet`, and a ``Vehicle`` reads its state from its rows of the fleet's arrays.
 """
 
 from __future__ import annotations
@@ -33,13 +34,13 @@ import warnings
 import numpy as np
 import pymunk
 
+from . import fleet as fl
 from .controllers import (
     ACKERMANN_KINDS,
     DIFFERENTIAL_KINDS,
     Controller,
     DriveGeometry,
     feasible_yaw_rate,
-    front_wheel_angles,
     make_controller,
 )
 from .odometry import Odometry, wrap_angle
@@ -52,16 +53,6 @@ from .physics import (
     vehicle_filters,
 )
 from .spec import Pose2D, VehicleSpec
-
-try:  # Chipmunk's C API through pymunk's cffi module: same values, 4x cheaper calls.
-    from pymunk._chipmunk_cffi import lib as _cp
-
-    _FAST = all(hasattr(_cp, n) for n in (
-        "cpBodyGetPosition", "cpBodyGetAngle", "cpBodyGetVelocity", "cpBodyGetAngularVelocity",
-        "cpBodySetForce", "cpBodySetTorque", "cpBodySetVelocity", "cpBodySetAngularVelocity"))
-except Exception:  # pragma: no cover - other pymunk builds
-    _cp = None
-    _FAST = False
 
 DEFAULT_DIFF_FOOTPRINT = [(-0.4, -0.5), (0.4, -0.5), (0.6, -0.3), (0.6, 0.3), (0.4, 0.5),
                           (-0.4, 0.5)]
@@ -112,9 +103,6 @@ class Vehicle:
         self.gravity = float(gravity)
         self.lasers: dict = {}
         self.last_scans: dict = {}
-        self.collided = False
-        self._touching = False
-        self._blocked = False  # touched something during the previous step (controllers' input)
         self._warned: set[str] = set()
         dyn = spec.dynamics
         self.kind = dyn.kind
@@ -195,10 +183,7 @@ class Vehicle:
             normal = k * g
             self._wc.append((w.x - cgx, w.y - cgy, r, 1.0 / r, iyy, 1.0 / iyy,
                              self._mu * normal, k * scale, float(fr.C_rr) * normal * r))
-        self._wcos = [math.cos(w.yaw) for w in wheels]
-        self._wsin = [math.sin(w.yaw) for w in wheels]
-        self._mount_yaw = [float(w.yaw) for w in wheels]
-        self._spin = [0.0] * n_w
+        self._mount_yaw = np.array([float(w.yaw) for w in wheels])
 
         if self.is_ackermann:
             if n_w != 4:
@@ -225,12 +210,13 @@ class Vehicle:
             yl = sum(wheels[i].y for i in left) / len(left)
             yr = sum(wheels[i].y for i in right) / len(right)
             self.geometry = DriveGeometry(n_wheels=n_w, left=left, right=right, track=yl - yr)
-            self._left, self._right = left, right
-        self._steer = 0.0
 
     # ------------------------------------------------------------------ building and resetting
     def _attach(self, space: pymunk.Space, on_touch_register, odometry_rng) -> None:
-        """Create the body and shapes in ``space`` and reset every state to the initial one."""
+        """Create the body and shapes in ``space`` and reset every state to the initial one.
+
+        ``on_touch_register(collision_type, vehicle)`` wires the proximity twin's contact
+        counting (see :class:`practica.sim.fleet.Fleet`)."""
         body = pymunk.Body(self.mass, self.inertia)
         body.center_of_gravity = self.cog
         solid_f, prox_f = vehicle_filters(self.index + 1)
@@ -257,8 +243,8 @@ class Vehicle:
         space.add(body, *shapes)
         self.body = body
         self.shapes = shapes
-        self._cpb = body._body if _FAST else None
-        on_touch_register(ct_prox, self._on_touch)
+        self._ct_prox = ct_prox
+        self._on_touch_register = on_touch_register
 
         p = self.spec.init_pose
         body.angle = p.yaw  # angle first: Chipmunk rotates about the centre of gravity
@@ -270,36 +256,59 @@ class Vehicle:
         body.velocity = (c * lx - s * ly, s * lx + c * ly)
         body.angular_velocity = om
         self.controller.reset()
-        self._steer = 0.0
-        self._wcos = [math.cos(a) for a in self._mount_yaw]
-        self._wsin = [math.sin(a) for a in self._mount_yaw]
-        self._spin = [((vx - om * (wc[1] + cgy)) * self._wcos[i]
-                       + (vy + om * (wc[0] + cgx)) * self._wsin[i]) * wc[3]
-                      for i, wc in enumerate(self._wc)]
-        self.collided = False
-        self._touching = False
-        self._blocked = False
+        self._init_spin = [((vx - om * (wc[1] + cgy)) * math.cos(self._mount_yaw[i])
+                            + (vy + om * (wc[0] + cgx)) * math.sin(self._mount_yaw[i])) * wc[3]
+                           for i, wc in enumerate(self._wc)]
         self.odometry = Odometry(self.spec.odometry, p, odometry_rng)
-        self._read_state()
 
-    def _on_touch(self) -> None:
-        self._touching = True
-
-    def _read_state(self) -> None:
-        if self._cpb is not None:
-            b = self._cpb
-            pos = _cp.cpBodyGetPosition(b)
-            vel = _cp.cpBodyGetVelocity(b)
-            self._x, self._y = pos.x, pos.y
-            self._th = _cp.cpBodyGetAngle(b)
-            self._vx, self._vy = vel.x, vel.y
-            self._w = _cp.cpBodyGetAngularVelocity(b)
+    def _fill_fleet_rows(self, fleet: fl.Fleet, i: int, k: int) -> None:
+        """Write this vehicle's constants and initial state into row ``i`` (wheels from ``k``) of
+        the fleet's arrays, and become a view of them."""
+        n_w = len(self._wc)
+        self.fleet = fleet
+        self.fleet_row = i
+        self._wheel_rows = (k, k + n_w)
+        par = fleet.params[i]
+        par[fl.P_MASS], par[fl.P_INERTIA] = self.mass, self.inertia
+        par[fl.P_CGX], par[fl.P_CGY] = self.cog
+        par[fl.P_CDAMP] = self._c_damp
+        g = self.geometry
+        ints = fleet.ints[i]
+        ints[fl.I_W0], ints[fl.I_W1] = k, k + n_w
+        ints[fl.I_CODE] = self.controller.code
+        ints[fl.I_ACK] = 1 if self.is_ackermann else 0
+        ints[fl.I_IDEAL] = 1 if self.controller.ideal else 0
+        if self.is_ackermann:
+            (flx, fly), (frx, fry) = g.front_xy
+            par[fl.P_ACK:fl.P_ACK + 6] = (g.wheelbase, g.max_steer, flx, fly, frx, fry)
+            par[fl.P_ODO_TRACK], par[fl.P_ODO_Y0] = self._odo_track, self._odo_y0
+            ints[fl.I_FL], ints[fl.I_FR] = k + g.front[0], k + g.front[1]
+            ints[fl.I_ODO0], ints[fl.I_ODO1] = k + self._odo_wheels[0], k + self._odo_wheels[1]
+            fleet.sides[k + g.front[0]] = fl.SIDE_LEFT
+            fleet.sides[k + g.front[1]] = fl.SIDE_RIGHT
         else:
-            body = self.body
-            self._x, self._y = body.position
-            self._th = body.angle
-            self._vx, self._vy = body.velocity
-            self._w = body.angular_velocity
+            par[fl.P_ACK] = 0.5 * g.track
+            par[fl.P_TRACK] = g.track
+            ints[fl.I_NLEFT], ints[fl.I_NRIGHT] = len(g.left), len(g.right)
+            for j in g.left:
+                fleet.sides[k + j] = fl.SIDE_LEFT
+            for j in g.right:
+                fleet.sides[k + j] = fl.SIDE_RIGHT
+        wh = fleet.wheels
+        for j, wc in enumerate(self._wc):
+            px, py, r, inv_r, iyy, inv_i, fmax, k_lat, t_rr = wc
+            wh[k + j, :fl.W_COS] = (px, py, r, inv_r, iyy, inv_i, fmax, k_lat, t_rr)
+            wh[k + j, fl.W_COS] = math.cos(self._mount_yaw[j])
+            wh[k + j, fl.W_SIN] = math.sin(self._mount_yaw[j])
+            wh[k + j, fl.W_SPIN] = self._init_spin[j]
+        fleet.gains[i] = self.controller.gains
+        self.controller.gains = fleet.gains[i]
+        self.controller.bind(fleet.setpoints[i], fleet.ctl_state[i])
+        self.odometry.bind(fleet.odometry[i])
+        self._st = fleet.state[i]
+        self._wheels = wh[k:k + n_w]
+        begin, separate = fleet.touch_callbacks(i)
+        self._on_touch_register(self._ct_prox, begin, separate)
 
     # ------------------------------------------------------------------ commands
     def _warn_once(self, key: str, message: str) -> None:
@@ -313,7 +322,9 @@ class Vehicle:
         Sanitised, because a student's controller will sooner or later divide by zero:
         a NaN or infinite component makes the command a **stop** (0, 0), the fail-safe choice (a
         robot that keeps its last command drives on into the wall); ``|vx| > max_speed`` and
-        ``|omega| > max_omega`` are clamped. Each case warns (``RuntimeWarning``) once per vehicle.
+        ``|omega| > max_omega`` are clamped. An Ackermann vehicle asked for more curvature than
+        its steering allows turns at the steering limit. Each case warns (``RuntimeWarning``)
+        once per vehicle.
         """
         vx, omega = float(vx), float(omega)
         if not (math.isfinite(vx) and math.isfinite(omega)):
@@ -327,9 +338,9 @@ class Vehicle:
             vx = max(-self.max_speed, min(self.max_speed, vx))
             omega = max(-self.max_omega, min(self.max_omega, omega))
         if self.is_ackermann and self.controller.accepts_twist:
-            w_ok = feasible_yaw_rate(vx, omega, self.geometry)
+            g = self.geometry
+            w_ok = feasible_yaw_rate(vx, omega, g.wheelbase, g.max_steer)
             if w_ok != omega:
-                g = self.geometry
                 self._warn_once("curvature", (
                     f"cmd_vel ({vx:g} m/s, {omega:g} rad/s) asks for more curvature than the car "
                     f"can steer (max steering {math.degrees(g.max_steer):.3g} deg, wheelbase "
@@ -373,25 +384,42 @@ class Vehicle:
         if body.space is not None:
             body.space.reindex_shapes_for_body(body)
         self.controller.reset()
-        self._steer = 0.0
-        self._blocked = self._touching = False
-        self._spin = [0.0] * len(self._spin)
+        self._st[fl.S_STEER] = 0.0
+        self._wheels[:, fl.W_SPIN] = 0.0
+        self._wheels[:, fl.W_COS] = np.cos(self._mount_yaw)
+        self._wheels[:, fl.W_SIN] = np.sin(self._mount_yaw)
         self.odometry.reset(x, y, yaw)
-        self._read_state()
+        self.fleet.resync(self.fleet_row)
 
     # ------------------------------------------------------------------ state
     @property
+    def _x(self) -> float:
+        return float(self._st[fl.S_X])
+
+    @property
+    def _y(self) -> float:
+        return float(self._st[fl.S_Y])
+
+    @property
+    def _th(self) -> float:
+        return float(self._st[fl.S_TH])
+
+    @property
     def pose(self) -> Pose2D:
         """Ground-truth pose in the world frame (m, m, rad in [-pi, pi])."""
-        return Pose2D(self._x, self._y, wrap_angle(self._th))
+        st = self._st
+        return Pose2D(float(st[fl.S_X]), float(st[fl.S_Y]), wrap_angle(float(st[fl.S_TH])))
 
     @property
     def twist(self) -> tuple[float, float, float]:
         """(vx, vy) of the vehicle origin in the vehicle frame (m/s) and omega (rad/s)."""
-        c, s = math.cos(self._th), math.sin(self._th)
-        w = self._w
-        lx = c * self._vx + s * self._vy
-        ly = c * self._vy - s * self._vx
+        st = self._st
+        th = float(st[fl.S_TH])
+        c, s = math.cos(th), math.sin(th)
+        w = float(st[fl.S_W])
+        vx, vy = float(st[fl.S_VX]), float(st[fl.S_VY])
+        lx = c * vx + s * vy
+        ly = c * vy - s * vx
         cgx, cgy = self.cog
         return (lx + w * cgy, ly - w * cgx, w)
 
@@ -402,141 +430,43 @@ class Vehicle:
 
     @property
     def in_contact(self) -> bool:
-        """Touching something, or closer than 3 cm, during the last physics step."""
-        return self._touching
+        """Touching something, or closer than 3 cm, after the last physics step."""
+        return bool(self._st[fl.S_TOUCH] > 0.0)
+
+    @property
+    def collided(self) -> bool:
+        """Latched: in contact at some physics step since the last :meth:`clear_collision`."""
+        return bool(self._st[fl.S_COLLIDED])
+
+    @collided.setter
+    def collided(self, value: bool) -> None:
+        self._st[fl.S_COLLIDED] = 1.0 if value else 0.0
 
     def clear_collision(self) -> None:
         """Reset the latched :attr:`collided` flag (the node does it after each publish)."""
-        self.collided = self._touching
+        self.collided = self.in_contact
 
     @property
     def steer_angle(self) -> float:
         """Equivalent steering angle (rad) of an Ackermann vehicle; 0 for differential ones."""
-        return self._steer
+        return float(self._st[fl.S_STEER])
 
     @property
     def wheel_spins(self) -> list[float]:
         """Angular speed of each wheel (rad/s, positive rolling forwards)."""
-        return list(self._spin)
+        return [float(q) for q in self._wheels[:, fl.W_SPIN]]
+
+    @property
+    def wheel_torques(self) -> list[float]:
+        """Motor torque of each wheel during the last step (N m, positive drives forwards)."""
+        return [float(q) for q in self._wheels[:, fl.W_TORQUE]]
 
     def footprint_world(self) -> np.ndarray:
         """(K, 2) chassis polygon in the world frame at the current pose (m)."""
-        c, s = math.cos(self._th), math.sin(self._th)
+        th = self._th
+        c, s = math.cos(th), math.sin(th)
         p = self._fp_local
         out = np.empty_like(p)
         out[:, 0] = self._x + c * p[:, 0] - s * p[:, 1]
         out[:, 1] = self._y + s * p[:, 0] + c * p[:, 1]
         return out
-
-    def edges_world(self, out: np.ndarray) -> None:
-        """Write the chassis edges (K, 4: x0, y0, x1, y1, m) in the world frame into ``out``."""
-        c, s = math.cos(self._th), math.sin(self._th)
-        e = self._edges_local
-        x, y = self._x, self._y
-        out[:, 0] = x + c * e[:, 0] - s * e[:, 1]
-        out[:, 1] = y + s * e[:, 0] + c * e[:, 1]
-        out[:, 2] = x + c * e[:, 2] - s * e[:, 3]
-        out[:, 3] = y + s * e[:, 2] + c * e[:, 3]
-
-    # ------------------------------------------------------------------ per-step physics
-    def _odo_velocity(self) -> tuple[float, float]:
-        """(vx, omega) implied by the wheel spins, MVSim's ``getVelocityLocalOdoEstimate``."""
-        spin = self._spin
-        wc = self._wc
-        if self.is_ackermann:
-            i0, i1 = self._odo_wheels
-            v0 = spin[i0] * wc[i0][2]
-            v1 = spin[i1] * wc[i1][2]
-            w = (v1 - v0) / self._odo_track
-            return v0 + w * self._odo_y0, w
-        left, right = self._left, self._right
-        vl = sum(spin[i] * wc[i][2] for i in left) / len(left)
-        vr = sum(spin[i] * wc[i][2] for i in right) / len(right)
-        return 0.5 * (vl + vr), (vr - vl) / self.geometry.track
-
-    def _pre_step(self, dt: float, inv_dt: float) -> None:
-        """Controller, then wheel forces on the body (or the imposed twist), before space.step."""
-        ctrl = self.controller
-        odo_v, odo_w = self._odo_velocity()
-        ctrl.compute(odo_v, odo_w, dt, self._blocked)
-        th = self._th
-        c, s = math.cos(th), math.sin(th)
-        w = self._w
-        wc = self._wc
-        if self.is_ackermann and ctrl.steer != self._steer:
-            self._steer = ctrl.steer
-            al, ar = front_wheel_angles(ctrl.steer, self.geometry)
-            self._wcos[2], self._wsin[2] = math.cos(al), math.sin(al)
-            self._wcos[3], self._wsin[3] = math.cos(ar), math.sin(ar)
-        if ctrl.ideal:
-            v_sp, w_sp = ctrl.v, ctrl.w
-            cgx, cgy = self.cog
-            lx, ly = v_sp - w_sp * cgy, w_sp * cgx
-            vxw, vyw = c * lx - s * ly, s * lx + c * ly
-            # Reach the set-point twist through the force that gets there in exactly one step:
-            # Chipmunk integrates positions with the *solved* velocity of the previous step, so
-            # writing the velocity directly would move the body before contacts could stop it.
-            m_dt = self.mass * inv_dt
-            fwx, fwy = (vxw - self._vx) * m_dt, (vyw - self._vy) * m_dt
-            tq = (w_sp - w) * self.inertia * inv_dt
-            if self._cpb is not None:
-                _cp.cpBodySetForce(self._cpb, (fwx, fwy))
-                _cp.cpBodySetTorque(self._cpb, tq)
-            else:
-                self.body.force = (fwx, fwy)
-                self.body.torque = tq
-            spin = self._spin
-            wcos, wsin = self._wcos, self._wsin
-            for i in range(len(wc)):
-                k = wc[i]
-                spin[i] = (wcos[i] * (lx - w_sp * k[1]) + wsin[i] * (ly + w_sp * k[0])) * k[3]
-            return
-        vcx = c * self._vx + s * self._vy
-        vcy = c * self._vy - s * self._vx
-        torques = ctrl.torques
-        spin = self._spin
-        wcos, wsin = self._wcos, self._wsin
-        c_damp = self._c_damp
-        fx_t = fy_t = tq = 0.0
-        for i in range(len(wc)):
-            px, py, r, inv_r, iyy, inv_i, fmax, k_lat, t_rr = wc[i]
-            cy, sy = wcos[i], wsin[i]
-            ux = vcx - w * py
-            uy = vcy + w * px
-            v_lon = cy * ux + sy * uy
-            v_lat = cy * uy - sy * ux
-            f_lat = -v_lat * k_lat * inv_dt
-            if f_lat > fmax:
-                f_lat = fmax
-            elif f_lat < -fmax:
-                f_lat = -fmax
-            om = spin[i]
-            t_eff = torques[i] - c_damp * om
-            if t_rr > 0.0 and abs(om) > 1e-4:
-                t_eff -= t_rr * math.tanh(om * 100.0)
-            f_lon = (t_eff - iyy * (v_lon * inv_r - om) * inv_dt) * inv_r
-            if f_lon > fmax:
-                f_lon = fmax
-            elif f_lon < -fmax:
-                f_lon = -fmax
-            spin[i] = om + (t_eff - r * f_lon) * inv_i * dt
-            fx = cy * f_lon - sy * f_lat
-            fy = sy * f_lon + cy * f_lat
-            fx_t += fx
-            fy_t += fy
-            tq += px * fy - py * fx
-        fwx = c * fx_t - s * fy_t
-        fwy = s * fx_t + c * fy_t
-        if self._cpb is not None:
-            _cp.cpBodySetForce(self._cpb, (fwx, fwy))
-            _cp.cpBodySetTorque(self._cpb, tq)
-        else:
-            self.body.force = (fwx, fwy)
-            self.body.torque = tq
-
-    def _post_step(self) -> None:
-        """Read the new state once, update the odometry and the latched collision flag."""
-        self._read_state()
-        self.odometry.update(self._x, self._y, self._th)
-        if self._touching:
-            self.collided = True
