@@ -25,14 +25,15 @@ import time
 os.environ.setdefault("MPLBACKEND", "Agg")
 
 
-def world_yaml(obstacles: list[list[float]], beams: int, max_range: float, radius: float) -> str:
+def world_yaml(obstacles: list[list[float]], beams: int, max_range: float, radius: float,
+               step_time: float = 0.05) -> str:
     obst_states = ", ".join(f"[{x:.6f}, {y:.6f}, 0]" for x, y in obstacles)
     return f"""
 world:
   height: 20
   width: 20
-  step_time: 0.05
-  sample_time: 0.05
+  step_time: {step_time}
+  sample_time: {step_time}
   offset: [0, 0]
   collision_mode: 'unobstructed'
 
@@ -66,6 +67,7 @@ def main() -> int:
     ap.add_argument("--range", type=float, default=10.0, dest="max_range")
     ap.add_argument("--radius", type=float, default=0.3)
     ap.add_argument("--steps", type=int, default=200)
+    ap.add_argument("--step-time", type=float, default=0.05, help="ir-sim step_time (s)")
     args = ap.parse_args()
 
     import irsim  # noqa: PLC0415 - only available in the side venv
@@ -74,7 +76,7 @@ def main() -> int:
     with tempfile.TemporaryDirectory() as tmp:
         path = os.path.join(tmp, "practica_bench.yaml")
         with open(path, "w") as f:
-            f.write(world_yaml(obstacles, args.beams, args.max_range, args.radius))
+            f.write(world_yaml(obstacles, args.beams, args.max_range, args.radius, args.step_time))
         env = irsim.make(path, display=False, disable_all_plot=True)
 
     robot = env.robot_list[0]
@@ -98,6 +100,7 @@ def main() -> int:
         "obstacles": len(obstacles),
         "max_range_m": args.max_range,
         "steps": args.steps,
+        "step_time_s": args.step_time,
         "step_ms_median": statistics.median(step_ms),
         "lidar_ms_median": statistics.median(lidar_ms),
         "hits": int(sum(1 for r in ranges if r < args.max_range)),

@@ -1,8 +1,15 @@
-"""Simulator speed: real-time factors on MVSim's worlds and per-step cost against beams/obstacles.
+"""Simulator speed: real-time factors on MVSim's worlds, the fleet's scaling, ir-sim side by side.
 
 Run on demand (never in the test suite)::
 
-    .venv/bin/python bench/sim_speed.py [--seconds 20] [--irsim-python /tmp/irsim-venv/bin/python]
+    .venv/bin/python bench/sim_speed.py [--seconds 20] [--irsim-python /work/irsim-venv/bin/python]
+    .venv/bin/python bench/sim_speed.py --setup-irsim /tmp/irsim-venv   # makes that venv first
+
+It ends with the targets of issue 9, each measured in this same run and marked met or not:
+demo_many_robots >= 20x real time (full node); 25 robots <= 10x the cost of one (physics and
+lasers, same world and commands); the peers' world (bench/irsim_obstacles.py: 20 m room, 10
+pillars, 360-beam 10 m lidar, 0.1 s steps) <= 0.1 ms per simulated 0.1 s and >= 30x ir-sim
+measured in the same invocation; mvsim_slam >= 300x real time with the full node.
 
 Printed figures:
 
@@ -23,8 +30,10 @@ the registries this project may use); the ir-sim ratio is measured live.
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import math
+import os
 import statistics
 import subprocess
 import sys
@@ -90,6 +99,17 @@ def rtf_node(world: str, seconds: float) -> float:
         ctx.shutdown()
 
 
+def cost_per_sim_second(spec: WorldSpec, seconds: float) -> float:
+    """Wall seconds per simulated second of ``Simulator.run`` (physics and lasers)."""
+    sim = Simulator(spec, seed=0)
+    for i, v in enumerate(sim.vehicles.values()):
+        v.set_twist(0.5, 0.2 if i % 2 else -0.2)
+    sim.run(0.5)
+    t0 = time.perf_counter()
+    sim.run(seconds)
+    return (time.perf_counter() - t0) / seconds
+
+
 def octagon(radius: float) -> list[tuple[float, float]]:
     return [(radius * math.cos(k * math.pi / 4), radius * math.sin(k * math.pi / 4)) for k in range(8)]
 
@@ -134,13 +154,43 @@ def step_cost_ms(n_obstacles: int, n_beams: int, steps: int = 2000) -> float:
     return statistics.median(samples)
 
 
-def irsim_step_ms(python: str, n_obstacles: int, n_beams: int) -> float | None:
+PEERS_STEP = 0.1
+"""The peers' step (s): ir-sim's ``step_time`` and practica's ``simul_timestep`` in that world."""
+
+
+def peers_world() -> WorldSpec:
+    """bench/irsim_obstacles.py's world in practica: 20 m room, 10 pillars, one robot with a
+    360-beam 10 m lidar scanning every 0.1 s, stepped at 0.1 s as ir-sim steps it."""
+    w = obstacle_world(10, 360)
+    robot = w.vehicles[0]
+    laser = dataclasses.replace(robot.lasers[0], period=PEERS_STEP)
+    return dataclasses.replace(w, simul_timestep=PEERS_STEP,
+                               vehicles=[dataclasses.replace(robot, lasers=[laser])])
+
+
+def peers_ms_per_step(simulated: float = 200.0) -> float:
+    """practica's wall time (ms) per simulated 0.1 s in the peers' world (median of 5 runs)."""
+    sim = Simulator(peers_world(), seed=0)
+    sim.vehicles["r1"].set_twist(0.3, 0.4)
+    sim.run(1.0)
+    samples = []
+    for _ in range(5):
+        t0 = time.perf_counter()
+        sim.run(simulated / 5)
+        samples.append((time.perf_counter() - t0) / (simulated / 5 / PEERS_STEP) * 1e3)
+    return statistics.median(samples)
+
+
+def irsim_step_ms(python: str, n_obstacles: int, n_beams: int,
+                  step_time: float | None = None) -> float | None:
     """ir-sim's median ``env.step()`` in the same room with the same pillar centres (circles)."""
     script = Path(__file__).with_name("irsim_obstacles.py")
     centres = [[b.pose.x, b.pose.y] for b in obstacle_world(n_obstacles, n_beams).blocks]
+    cmd = [python, str(script), "--obstacles", json.dumps(centres), "--beams", str(n_beams)]
+    if step_time is not None:
+        cmd += ["--step-time", str(step_time)]
     try:
-        out = subprocess.run([python, str(script), "--obstacles", json.dumps(centres), "--beams", str(n_beams)],
-                             capture_output=True, text=True, timeout=600, check=True)
+        out = subprocess.run(cmd, capture_output=True, text=True, timeout=600, check=True)
     except (OSError, subprocess.SubprocessError) as exc:
         print(f"  ir-sim run failed: {exc}", file=sys.stderr)
         return None
@@ -155,38 +205,90 @@ def irsim_step_ms(python: str, n_obstacles: int, n_beams: int) -> float | None:
     return None
 
 
+def setup_irsim(venv: Path) -> Path:
+    """Create ``venv`` with ir-sim 2.12 (never a practica dependency); returns its python."""
+    python = venv / "bin" / "python"
+    if not python.exists():
+        subprocess.run([sys.executable, "-m", "venv", str(venv)], check=True)
+    subprocess.run([str(python), "-m", "pip", "install", "-q", "ir-sim==2.12.*"], check=True)
+    return python
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--seconds", type=float, default=20.0, help="simulated seconds per RTF measurement")
     ap.add_argument("--irsim-python", default=None, help="interpreter of a side venv with ir-sim installed")
+    ap.add_argument("--setup-irsim", type=Path, default=None, metavar="VENV",
+                    help="create VENV with ir-sim 2.12 first and use it (outside the repository)")
+    ap.add_argument("--no-table", action="store_true", help="only the issue's targets")
     args = ap.parse_args()
     warnings.simplefilter("ignore")
+    if args.setup_irsim is not None:
+        args.irsim_python = str(setup_irsim(args.setup_irsim))
+    print(f"python {sys.version.split()[0]}, {os.cpu_count()} CPUs, "
+          f"load average {os.getloadavg()[0]:.2f} at start")
 
-    print("Real-time factor (simulated s / wall s; higher is faster)")
-    print(f"{'world':<20}{'physics':>10}{'full node':>11}{'MVSim C++':>11}{'node/MVSim':>12}")
-    for world, secs in (("mvsim_slam", args.seconds), ("demo_1robot", args.seconds / 2),
-                        ("demo_many_robots", args.seconds / 4)):
-        core = rtf_core(world, secs)
-        node = rtf_node(world, secs)
-        ref = MVSIM_CPP_RTF[world]
-        print(f"{world:<20}{core:>9.1f}x{node:>10.1f}x{ref:>10.2f}x{node / ref:>11.1f}x")
+    node_rtf: dict[str, float] = {}
+    if not args.no_table:
+        print("\nReal-time factor (simulated s / wall s; higher is faster)")
+        print(f"{'world':<20}{'physics':>10}{'full node':>11}{'MVSim C++':>11}{'node/MVSim':>12}")
+        for world, secs in (("mvsim_slam", args.seconds), ("demo_1robot", args.seconds / 2),
+                            ("demo_many_robots", args.seconds / 4)):
+            core = rtf_core(world, secs)
+            node = rtf_node(world, secs)
+            node_rtf[world] = node
+            ref = MVSIM_CPP_RTF[world]
+            print(f"{world:<20}{core:>9.1f}x{node:>10.1f}x{ref:>10.2f}x{node / ref:>11.1f}x")
 
-    print("\nPer-step cost, physics + one 360-deg scan per step (ms, median of 5 batches)")
-    header = f"{'obstacles':>9}{'beams':>7}{'practica':>10}"
+        print("\nPer-step cost, physics + one 360-deg scan per step (ms, median of 5 batches)")
+        header = f"{'obstacles':>9}{'beams':>7}{'practica':>10}"
+        if args.irsim_python:
+            header += f"{'ir-sim':>9}{'ir-sim/practica':>17}"
+        print(header)
+        for n_obs in (10, 100):
+            for beams in (90, 360, 1440):
+                ours = step_cost_ms(n_obs, beams)
+                line = f"{n_obs:>9}{beams:>7}{ours:>10.3f}"
+                if args.irsim_python:
+                    theirs = irsim_step_ms(args.irsim_python, n_obs, beams)
+                    if theirs is None:
+                        line += f"{'n/a':>9}{'':>17}"
+                    else:
+                        line += f"{theirs:>9.3f}{theirs / ours:>16.1f}x"
+                print(line)
+
+    # ------------------------------------------------------------------ the issue's targets
+    print("\nTargets (issue 9), all measured in this run")
+    rows: list[tuple[str, str, bool | None]] = []
+    many = node_rtf.get("demo_many_robots") or rtf_node("demo_many_robots", args.seconds / 4)
+    rows.append(("demo_many_robots, full node >= 20x real time", f"{many:.1f}x", many >= 20.0))
+    spec = load_world(resolve_world("demo_many_robots"), seed=0)
+    one = dataclasses.replace(spec, vehicles=spec.vehicles[:1])
+    c1 = cost_per_sim_second(one, args.seconds / 2)
+    c25 = cost_per_sim_second(spec, args.seconds / 4)
+    ratio = c25 / c1
+    rows.append((f"{len(spec.vehicles)} robots <= 10x the cost of 1 (demo_many_robots, physics "
+                 "+ lasers)", f"{ratio:.1f}x ({c25 * 1e3:.2f} vs {c1 * 1e3:.2f} ms per sim s)",
+                 ratio <= 10.0))
+    peers = peers_ms_per_step()
+    rows.append(("peers' world <= 0.1 ms per simulated 0.1 s", f"{peers:.3f} ms", peers <= 0.1))
     if args.irsim_python:
-        header += f"{'ir-sim':>9}{'ir-sim/practica':>17}"
-    print(header)
-    for n_obs in (10, 100):
-        for beams in (90, 360, 1440):
-            ours = step_cost_ms(n_obs, beams)
-            line = f"{n_obs:>9}{beams:>7}{ours:>10.3f}"
-            if args.irsim_python:
-                theirs = irsim_step_ms(args.irsim_python, n_obs, beams)
-                if theirs is None:
-                    line += f"{'n/a':>9}{'':>17}"
-                else:
-                    line += f"{theirs:>9.3f}{theirs / ours:>16.1f}x"
-            print(line)
+        theirs = irsim_step_ms(args.irsim_python, 10, 360, step_time=PEERS_STEP)
+        if theirs is None:
+            rows.append(("peers' world >= 30x ir-sim", "ir-sim failed to run", None))
+        else:
+            rows.append(("peers' world >= 30x ir-sim (same invocation)",
+                         f"{theirs / peers:.1f}x (ir-sim {theirs:.3f} ms per step)",
+                         theirs / peers >= 30.0))
+    else:
+        rows.append(("peers' world >= 30x ir-sim", "not measured: pass --irsim-python or "
+                     "--setup-irsim", None))
+    slam = node_rtf.get("mvsim_slam") or rtf_node("mvsim_slam", args.seconds)
+    rows.append(("mvsim_slam, full node >= 300x real time", f"{slam:.1f}x", slam >= 300.0))
+    width = max(len(r[0]) for r in rows) + 2
+    for name, value, ok in rows:
+        mark = "MET" if ok else ("not measured" if ok is None else "NOT MET")
+        print(f"  {name:<{width}}{value:<48}{mark}")
     return 0
 
 

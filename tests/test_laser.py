@@ -166,3 +166,30 @@ def test_other_vehicles_are_seen_through_dynamic_segments():
     other = SegmentSet.from_polygons([[[4.0, 0.5], [4.5, 0.5], [4.5, 1.5], [4.0, 1.5]]])
     r = laser.scan(StaticScene(segments=ROOM), 2.0, 1.0, 0.0, dynamic_segments=other)
     np.testing.assert_allclose(r, [1.0, 2.0, 5.0], atol=1e-6)
+
+
+def test_batched_scans_equal_one_by_one_scans_and_skip_their_own_body():
+    from practica.sim.laser import LaserBatch
+    from practica.sim.raycast import SegmentSet, polygon_edges
+
+    spec_a = LaserSpec(nrays=181, range_std_noise=0.01, angle_std_noise=0.001)
+    spec_b = LaserSpec(nrays=90, fov=2 * math.pi, range_std_noise=0.0, angle_std_noise=0.0,
+                       pose=Pose2D(0.2, 0.1, 0.3))
+    scene = StaticScene(segments=ROOM)
+    own = [polygon_edges([(1.8, 1.8), (2.2, 1.8), (2.2, 2.2), (1.8, 2.2)]),
+           polygon_edges([(6.8, 3.8), (7.2, 3.8), (7.2, 4.2), (6.8, 4.2)])]
+    dyn = SegmentSet.from_groups(own)
+    state = np.array([[2.0, 2.0, 0.0], [7.0, 4.0, 1.0]])
+    batch = LaserBatch([LaserScanner(spec_a, np.random.default_rng(3)),
+                        LaserScanner(spec_b, np.random.default_rng(4))], [0, 1], [0, 1])
+    single = [LaserScanner(spec_a, np.random.default_rng(3)),
+              LaserScanner(spec_b, np.random.default_rng(4))]
+    for _ in range(3):
+        got = batch.scan([0, 1], state, scene, dyn)
+        for j, sc in enumerate(single):
+            others = SegmentSet.from_groups([own[1 - j]])  # what scanner j may see
+            want = sc.scan(scene, *state[j], others)
+            np.testing.assert_array_equal(got[j], want)
+        got = batch.scan([1], state, scene, dyn)  # a subset due
+        np.testing.assert_array_equal(got[0], single[1].scan(scene, *state[1],
+                                                             SegmentSet.from_groups([own[0]])))

@@ -8,9 +8,10 @@ vehicles (MVSim's own loop, and practica's before this module, walk the vehicles
    ground forces of MVSim's ``DefaultFriction`` (:func:`practica.sim.friction.wheel_forces`), or
    for ``twist_ideal`` the force that reaches the set-point twist in one step. Result: one force
    and torque per body.
-2. one ``pymunk.batch.set_space_bodies`` call writes those forces into every body, then Chipmunk's
-   ``cpSpaceStep`` (contacts, joints, integration);
-3. one ``pymunk.batch.get_space_bodies`` call reads every body's pose and velocity back, and
+2. one call of pymunk's batch iterator (``pymunk.batch.set_space_bodies``'s C function, on
+   buffers allocated once and backed by numpy arrays) writes those forces into every body, then
+   Chipmunk's ``cpSpaceStep`` (contacts, joints, integration);
+3. one call of the batch getter reads every body's pose and velocity back into a numpy array, and
    :func:`fleet_post_step` (numba) stores the new state, integrates the odometries, latches the
    collision flags and finds the grid-collider windows that must follow their vehicle (rare).
 
@@ -42,10 +43,16 @@ from .controllers import (
 from .friction import wheel_forces
 from .odometry import ODO_SIZE, odometry_update
 
-try:  # Chipmunk's step without pymunk's Python bookkeeping (nothing is added during a step)
+try:  # pymunk's C layer: the batch iterators and Chipmunk's step without Python bookkeeping
+    from pymunk._chipmunk_cffi import ffi as _ffi
     from pymunk._chipmunk_cffi import lib as _cp
+
+    _DIRECT = all(hasattr(_cp, n) for n in ("cpSpaceEachBody", "cpSpaceStep", "pmFloatArrayNew",
+                                            "pmIntArrayNew", "pmSpaceBodyGetIteratorFuncBatched",
+                                            "pmSpaceBodySetIteratorFuncBatched"))
 except Exception:  # pragma: no cover - other pymunk builds
-    _cp = None
+    _ffi = _cp = None
+    _DIRECT = False
 
 # Vehicle state row (float): origin pose, centre-of-gravity velocity (world frame), steering,
 # touching-pair count, latched collision flag.
@@ -260,11 +267,12 @@ class Fleet:
         self._layout, self._stride = _record_layout()
         flay, fstride = _force_layout()
         self._force_layout = np.array([flay[0], flay[1], fstride], dtype=np.int64)
-        self.forces = np.zeros(max(self.n_bodies, 1) * fstride)
-        self._get = pmbatch.Buffer()
-        self._set = pmbatch.Buffer()
-        self._set.set_float_buf(self.forces)
-        self.batched = all(v.body.id in row_of for v in self.vehicles) and self._verify(row_of)
+        # Both directions work on numpy memory handed to the C iterators once (with slack, so
+        # the iterator never needs to grow it).
+        self.forces = np.zeros(max(self.n_bodies, 1) * fstride + 8)
+        self._records = np.zeros(max(self.n_bodies, 1) * self._stride + 8)
+        self.batched = (_DIRECT and all(v.body.id in row_of for v in self.vehicles)
+                        and self._make_io() and self._verify(row_of))
         for i, v in enumerate(self.vehicles):
             self.ints[i, I_ROW] = row_of.get(v.body.id, i) if self.batched else i
         if not self.batched:  # per-body fallback: one record per vehicle, our own layout
@@ -275,14 +283,38 @@ class Fleet:
         self._space_ptr = space._space if _cp is not None else None
         self.read_state()
 
+    def _make_io(self) -> bool:
+        """The C iterators' data blocks, created once; False if this pymunk lacks them."""
+        try:
+            self._io_keep = []
+            blocks = []
+            for fields, arr in ((_FIELDS, self._records), (_FORCE_FIELDS, self.forces)):
+                data = _ffi.new("pmBatchedData *")
+                data.fields = fields.value
+                farr = _cp.pmFloatArrayNew(0)
+                mem = _ffi.from_buffer("cpFloat[]", arr)
+                farr.arr = mem
+                farr.max = len(arr)
+                farr.num = 0
+                data.floatArray = farr
+                data.intArray = _cp.pmIntArrayNew(0)
+                self._io_keep += [data, mem]
+                blocks.append((data, farr))
+            (self._get_data, self._get_arr), (self._set_data, self._set_arr) = blocks
+            self._get_fn = _ffi.addressof(_cp, "pmSpaceBodyGetIteratorFuncBatched")
+            self._set_fn = _ffi.addressof(_cp, "pmSpaceBodySetIteratorFuncBatched")
+        except Exception:  # pragma: no cover - a pymunk whose batch internals differ
+            return False
+        return True
+
     def _verify(self, row_of: dict[int, int]) -> bool:
         """True when the batch records match every body's accessors (layout and order)."""
-        buf = pmbatch.Buffer()
-        pmbatch.get_space_bodies(self.space, _FIELDS, buf)
-        rec = np.frombuffer(buf.float_buf(), dtype=np.float64)
+        self._get_arr.num = 0
+        _cp.cpSpaceEachBody(self.space._space, self._get_fn, self._get_data)
         lay, st = self._layout, self._stride
-        if len(rec) != st * self.n_bodies:
+        if self._get_arr.num != st * self.n_bodies:
             return False
+        rec = self._records
         for body in self.space.bodies:
             r = row_of.get(body.id)
             if r is None:
@@ -301,7 +333,8 @@ class Fleet:
         fleet_pre_step(self.dt, self.params, self.ints, self.state, self.wheels, self.sides,
                        self.gains, self.setpoints, self.ctl_state, self.forces, self._force_layout)
         if self.batched:
-            pmbatch.set_space_bodies(self.space, _FORCE_FIELDS, self._set)
+            self._set_arr.num = 0
+            _cp.cpSpaceEachBody(self._space_ptr, self._set_fn, self._set_data)
         else:
             f = self.forces
             for i, v in enumerate(self.vehicles):
@@ -320,10 +353,9 @@ class Fleet:
         """Every vehicle's new state, odometry and collision latch; returns how many vehicles
         left their grid-collider window (``due``)."""
         if self.batched:
-            buf = self._get
-            buf.clear()
-            pmbatch.get_space_bodies(self.space, _FIELDS, buf)
-            rec = np.frombuffer(buf.float_buf(), dtype=np.float64)
+            self._get_arr.num = 0
+            _cp.cpSpaceEachBody(self._space_ptr, self._get_fn, self._get_data)
+            rec = self._records
         else:
             rec = self._records
             for i, v in enumerate(self.vehicles):

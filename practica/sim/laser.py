@@ -32,7 +32,7 @@ from numba import njit
 from .raycast import SegmentSet, StaticScene, cast_batch
 from .spec import LaserSpec, Pose2D
 
-__all__ = ["LaserScanner", "scan_batch", "sensor_world_pose"]
+__all__ = ["LaserBatch", "LaserScanner", "sensor_world_pose"]
 
 
 def sensor_world_pose(x: float, y: float, yaw: float, mount: Pose2D) -> tuple[float, float, float]:
@@ -74,9 +74,10 @@ def _finish_ranges(ranges, noise, std, range_min, range_max, out):
 class LaserScanner:
     """A 2D scanner following ``spec``, drawing its noise from ``rng``.
 
-    Scans are deterministic for a given generator state: every scan draws exactly ``2 * nrays``
-    standard normals (angles first, then ranges), whatever the rays hit and whether the standard
-    deviations are zero, so the random stream never depends on the geometry.
+    Scans are deterministic for a given generator state: every scan of a noisy scanner draws
+    exactly ``2 * nrays`` standard normals (angles first, then ranges), whatever the rays hit, so
+    the random stream never depends on the geometry; a scanner with both standard deviations 0
+    draws none (they could not change a reading).
 
     Args:
         spec: the sensor as the world file declares it (angles in radians, distances in metres).
@@ -99,8 +100,10 @@ class LaserScanner:
         self._base = spec.angle_min + spec.angle_increment * np.arange(n, dtype=np.float64)
         self._angles = np.empty(n, dtype=np.float64)
         self._ranges = np.empty(n, dtype=np.float64)
-        self._noise_a = np.empty(n, dtype=np.float64)
-        self._noise_r = np.empty(n, dtype=np.float64)
+        self._noise = np.zeros(2 * n, dtype=np.float64)  # angle noise, then range noise
+        self._noise_a = self._noise[:n]
+        self._noise_r = self._noise[n:]
+        self.noisy = spec.angle_std_noise > 0.0 or spec.range_std_noise > 0.0
 
     # --- sensor_msgs/LaserScan fields (sensor frame) -------------------------------------------
     @property
@@ -155,8 +158,8 @@ class LaserScanner:
         c, s = math.cos(yaw), math.sin(yaw)
         sx = x + c * pose.x - s * pose.y
         sy = y + s * pose.x + c * pose.y
-        self.rng.standard_normal(out=self._noise_a)
-        self.rng.standard_normal(out=self._noise_r)
+        if self.noisy:
+            self.rng.standard_normal(out=self._noise)
         _ray_angles(self._base, yaw + pose.yaw, self._noise_a, spec.angle_std_noise, self._angles)
         scene.cast(sx, sy, self._angles, spec.max_range, dynamic_segments, out=self._ranges)
         out = np.empty(spec.nrays, dtype=np.float32)
@@ -168,61 +171,109 @@ class LaserScanner:
 
 
 @njit(cache=True, fastmath=False)
-def _scan_batch_kernel(origins, yaws, offsets, bases, std_a, noise_a, std_r, noise_r, range_min,
-                       max_ranges, skip, cells, gfloat, gint, sseg, sstarts, sbounds, dseg,
-                       dstarts, dbounds, angles, ranges, out):
-    """Ray directions, casting and noisy float32 readings of several scans (see scan_batch)."""
-    for j in range(origins.shape[0]):
+def _scan_batch_kernel(state, vehicle, mounts, offsets, bases, params, noise, skip, cells, gfloat,
+                       gint, sseg, sstarts, sbounds, dseg, dstarts, dbounds, origins, angles,
+                       ranges, out):
+    """Sensor poses, ray directions, casting and noisy float32 readings of several scans.
+
+    Scan j: vehicle ``vehicle[j]`` (row of the fleet's ``state``: x, y, yaw first), mounting pose
+    ``mounts[j]`` (x, y, yaw), rays ``offsets[j]:offsets[j+1]``, ``params[j]`` = (angle std,
+    range std, range_min, max_range), noise block ``noise[2 a0 : 2 a1]`` (angles, then ranges)."""
+    n = offsets.shape[0] - 1
+    max_ranges = np.empty(n)
+    for j in range(n):
+        i = vehicle[j]
+        x = state[i, 0]
+        y = state[i, 1]
+        yaw = state[i, 2]
+        c = math.cos(yaw)
+        s = math.sin(yaw)
+        origins[j, 0] = x + c * mounts[j, 0] - s * mounts[j, 1]
+        origins[j, 1] = y + s * mounts[j, 0] + c * mounts[j, 1]
         a0 = offsets[j]
         a1 = offsets[j + 1]
-        _ray_angles(bases[a0:a1], yaws[j], noise_a[a0:a1], std_a[j], angles[a0:a1])
+        k = a1 - a0
+        _ray_angles(bases[a0:a1], yaw + mounts[j, 2], noise[2 * a0:2 * a0 + k], params[j, 0],
+                    angles[a0:a1])
+        max_ranges[j] = params[j, 3]
     cast_batch(origins, angles, offsets, max_ranges, skip, cells, gfloat, gint, sseg, sstarts,
                sbounds, dseg, dstarts, dbounds, ranges)
-    for j in range(origins.shape[0]):
+    for j in range(n):
         a0 = offsets[j]
         a1 = offsets[j + 1]
-        _finish_ranges(ranges[a0:a1], noise_r[a0:a1], std_r[j], range_min[j], max_ranges[j],
-                       out[a0:a1])
+        k = a1 - a0
+        _finish_ranges(ranges[a0:a1], noise[2 * a0 + k:2 * a1], params[j, 1], params[j, 2],
+                       params[j, 3], out[a0:a1])
 
 
-def scan_batch(scanners: list[LaserScanner], poses: list[tuple[float, float, float]],
-               own_groups: list[int], scene: StaticScene,
-               dynamic: SegmentSet) -> list[np.ndarray]:
-    """One noisy scan per scanner, all cast in a single compiled call.
+class LaserBatch:
+    """The lasers of a simulator, scanned together: one compiled call per step for all due scans.
 
-    ``poses`` are the vehicle poses (x m, y m, yaw rad); ``own_groups[j]`` is the dynamic group
-    of scanner j's own vehicle, which it does not see (-1: none). ``dynamic`` must be refreshed.
-    Each scanner draws its noise from its own generator exactly as :meth:`LaserScanner.scan`
-    does (angles, then ranges), so a batch and one-by-one scans give identical readings.
-    Returns one float32 array per scanner (views of one fresh array).
+    Built once: every laser's ray directions, mounting pose and noise parameters in arrays.
+    Each scanner still draws its noise from its own generator exactly as
+    :meth:`LaserScanner.scan` does (2 * nrays standard normals per scan: angles, then ranges;
+    none when both standard deviations are 0, where they could not change a reading), so adding
+    a sensor never changes the others' noise and one-by-one and batched scans agree.
+
+    Args:
+        scanners: the lasers, in the simulator's slot order.
+        vehicles: the fleet row of each laser's vehicle.
+        own_groups: each laser's own vehicle's group in the dynamic segments (-1: none).
     """
-    n = len(scanners)
-    counts = [sc.spec.nrays for sc in scanners]
-    offsets = np.zeros(n + 1, dtype=np.int64)
-    offsets[1:] = np.cumsum(counts)
-    total = int(offsets[-1])
-    noise_a = np.empty(total)
-    noise_r = np.empty(total)
-    origins = np.empty((n, 2))
-    yaws = np.empty(n)
-    params = np.empty((4, n))  # std_a, std_r, range_min, max_range
-    for j, (sc, (x, y, yaw)) in enumerate(zip(scanners, poses, strict=True)):
-        spec = sc.spec
-        mount = spec.pose
-        c, s = math.cos(yaw), math.sin(yaw)
-        origins[j, 0] = x + c * mount.x - s * mount.y
-        origins[j, 1] = y + s * mount.x + c * mount.y
-        yaws[j] = yaw + mount.yaw
-        a0, a1 = offsets[j], offsets[j + 1]
-        sc.rng.standard_normal(out=noise_a[a0:a1])
-        sc.rng.standard_normal(out=noise_r[a0:a1])
-        params[:, j] = (spec.angle_std_noise, spec.range_std_noise, spec.range_min,
-                        spec.max_range)
-    bases = np.concatenate([sc._base for sc in scanners]) if n > 1 else scanners[0]._base
-    out = np.empty(total, dtype=np.float32)
-    ss = scene.segments
-    _scan_batch_kernel(origins, yaws, offsets, bases, params[0], noise_a, params[1], noise_r,
-                       params[2], params[3], np.asarray(own_groups, dtype=np.int64), scene._cells,
-                       scene._gf, scene._gi, ss.segments, ss.starts, ss.bounds, dynamic.segments,
-                       dynamic.starts, dynamic.bounds, np.empty(total), np.empty(total), out)
-    return [out[offsets[j]:offsets[j + 1]] for j in range(n)]
+
+    def __init__(self, scanners: list[LaserScanner], vehicles: list[int],
+                 own_groups: list[int]) -> None:
+        self.scanners = list(scanners)
+        n = len(self.scanners)
+        self.vehicle = np.asarray(vehicles, dtype=np.int64)
+        self.skip = np.asarray(own_groups, dtype=np.int64)
+        self.offsets = np.zeros(n + 1, dtype=np.int64)
+        self.offsets[1:] = np.cumsum([sc.spec.nrays for sc in self.scanners])
+        self.bases = (np.concatenate([sc._base for sc in self.scanners]) if n
+                      else np.zeros(0))
+        self.mounts = np.array([(sc.spec.pose.x, sc.spec.pose.y, sc.spec.pose.yaw)
+                                for sc in self.scanners], dtype=np.float64).reshape(n, 3)
+        self.params = np.array([(sc.spec.angle_std_noise, sc.spec.range_std_noise,
+                                 sc.spec.range_min, sc.spec.max_range)
+                                for sc in self.scanners], dtype=np.float64).reshape(n, 4)
+        self.noisy = [sc.noisy for sc in self.scanners]
+        total = int(self.offsets[-1])
+        self._noise = np.zeros(2 * total)
+        self._origins = np.empty((n, 2))
+        self._angles = np.empty(total)
+        self._ranges = np.empty(total)
+
+    def scan(self, due: list[int], state: np.ndarray, scene: StaticScene,
+             dynamic: SegmentSet) -> list[np.ndarray]:
+        """Scans of lasers ``due`` (indices, increasing) from the vehicle poses in ``state`` (the
+        fleet's state rows); ``dynamic`` must be refreshed. One float32 array per due laser."""
+        if len(due) == len(self.scanners):
+            offsets, noise, sel = self.offsets, self._noise, None
+            origins, angles, ranges = self._origins, self._angles, self._ranges
+        else:
+            sel = np.asarray(due, dtype=np.int64)
+            counts = self.offsets[sel + 1] - self.offsets[sel]
+            offsets = np.zeros(len(sel) + 1, dtype=np.int64)
+            offsets[1:] = np.cumsum(counts)
+            noise = np.zeros(2 * int(offsets[-1]))
+            origins = np.empty((len(sel), 2))
+            angles = np.empty(int(offsets[-1]))
+            ranges = np.empty(int(offsets[-1]))
+        for j, li in enumerate(due):
+            if self.noisy[li]:
+                a0, a1 = offsets[j], offsets[j + 1]
+                self.scanners[li].rng.standard_normal(out=noise[2 * a0:2 * a1])
+        if sel is None:
+            vehicle, mounts, params, skip = self.vehicle, self.mounts, self.params, self.skip
+            bases = self.bases
+        else:
+            vehicle, mounts, params, skip = (self.vehicle[sel], self.mounts[sel],
+                                             self.params[sel], self.skip[sel])
+            bases = np.concatenate([self.scanners[li]._base for li in due])
+        out = np.empty(int(offsets[-1]), dtype=np.float32)
+        ss = scene.segments
+        _scan_batch_kernel(state, vehicle, mounts, offsets, bases, params, noise, skip,
+                           scene._cells, scene._gf, scene._gi, ss.segments, ss.starts, ss.bounds,
+                           dynamic.segments, dynamic.starts, dynamic.bounds, origins, angles,
+                           ranges, out)
+        return [out[offsets[j]:offsets[j + 1]] for j in range(len(due))]

@@ -231,14 +231,16 @@ _BIN_SCALE = _NBINS / (2.0 * math.pi)
 
 
 @njit(cache=True, fastmath=False)
-def _bin_groups(ox, oy, bounds, max_range, bin_start, bin_items, skip=-1):
+def _bin_groups(ox, oy, bounds, max_range, bin_start, bin_items, near, skip=-1):
     """Index the groups by the directions from (ox, oy) in which they can be hit.
 
     Group g can only be hit by rays whose direction lies within asin(r / d) of the direction to
     its circle's centre (all directions when the origin is inside the circle); groups farther than
     ``max_range`` are left out, and so is group ``skip`` (the scanning vehicle's own body, -1 for
-    none). Fills ``bin_start`` (_NBINS + 1) and returns ``bin_items``
-    (grown if needed), CSR style: bin b lists ``bin_items[bin_start[b]:bin_start[b + 1]]``.
+    none). Fills ``bin_start`` (_NBINS + 1) and ``near`` (the nearest distance at which each group
+    can be hit, d - r) and returns ``bin_items`` (grown if needed), CSR style: bin b lists
+    ``bin_items[bin_start[b]:bin_start[b + 1]]``, nearest groups first, so a ray can stop at the
+    first group that starts beyond its best hit.
     """
     ng = bounds.shape[0]
     lo = np.empty(ng, dtype=np.int64)
@@ -250,6 +252,7 @@ def _bin_groups(ox, oy, bounds, max_range, bin_start, bin_items, skip=-1):
         vx = bounds[g, 0] - ox
         vy = bounds[g, 1] - oy
         d = math.sqrt(vx * vx + vy * vy)
+        near[g] = max(d - r, 0.0)
         if r < 0.0 or d - r > max_range or g == skip:
             lo[g] = 1
             hi[g] = 0  # never hit
@@ -275,7 +278,7 @@ def _bin_groups(ox, oy, bounds, max_range, bin_start, bin_items, skip=-1):
     if len(bin_items) < total:
         bin_items = np.empty(2 * total, dtype=np.int64)
     fill = bin_start[:_NBINS].copy()
-    for g in range(ng):
+    for g in np.argsort(near[:ng], kind="mergesort"):  # nearest first in every bin
         for b in range(lo[g], hi[g] + 1):
             k = b % _NBINS
             bin_items[fill[k]] = g
@@ -321,13 +324,16 @@ def _ray_segment(ox, oy, c, s, x0, y0, x1, y1, best):
 
 
 @njit(cache=True, fastmath=False)
-def _segments_ray(ox, oy, c, s, ic, is_, segs, starts, bounds, items, i0, i1, best):
-    """Nearest hit (< best) of one ray among the groups ``items[i0:i1]``; returns the new best.
+def _segments_ray(ox, oy, c, s, ic, is_, segs, starts, bounds, items, near, i0, i1, best):
+    """Nearest hit (< best) of one ray among the groups ``items[i0:i1]`` (nearest first, with
+    ``near`` their nearest possible distances); returns the new best.
 
     ``ic``, ``is_`` are 1/c and 1/s (huge but finite when c or s is 0).
     """
     for j in range(i0, i1):
         g = items[j]
+        if near[g] > best:
+            break  # this group and all after it start beyond the best hit
         # ray vs the group's box (slab test)
         ta = (bounds[g, 3] - ox) * ic
         tb = (bounds[g, 5] - ox) * ic
@@ -545,7 +551,7 @@ def _encode_cells(states, out):
 
 @njit(cache=True, fastmath=False)
 def _cast_rays(ox, oy, angles, max_range, cells, gfloat, gint, sseg, sstarts, sbounds, s_bin,
-               s_items, dseg, dstarts, dbounds, d_bin, d_items, out):
+               s_items, s_near, dseg, dstarts, dbounds, d_bin, d_items, d_near, out):
     """Rays from (ox, oy) along ``angles`` against the grids and the binned segment groups."""
     nsg = len(sstarts) - 1
     ndg = len(dstarts) - 1
@@ -572,10 +578,10 @@ def _cast_rays(ox, oy, angles, max_range, cells, gfloat, gint, sseg, sstarts, sb
             is_ = 1.0 / s if s != 0.0 else 1e300
             if nsg > 0:
                 best = _segments_ray(ox, oy, c, s, ic, is_, sseg, sstarts, sbounds, s_items,
-                                     s_bin[b], s_bin[b + 1], min(best, max_range))
+                                     s_near, s_bin[b], s_bin[b + 1], min(best, max_range))
             if ndg > 0:
                 best = _segments_ray(ox, oy, c, s, ic, is_, dseg, dstarts, dbounds, d_items,
-                                     d_bin[b], d_bin[b + 1], min(best, max_range))
+                                     d_near, d_bin[b], d_bin[b + 1], min(best, max_range))
         out[i] = best if best < max_range else max_range
 
 
@@ -598,12 +604,16 @@ def _cast_scene(ox, oy, angles, max_range, cells, gfloat, gint, sseg, sstarts, s
     d_bin = np.empty(_NBINS + 1, dtype=np.int64)
     s_items = np.empty(0, dtype=np.int64)
     d_items = np.empty(0, dtype=np.int64)
+    s_near = np.empty(max(nsg, 0))
+    d_near = np.empty(max(ndg, 0))
     if nsg > 0:
-        s_items = _bin_groups(ox, oy, sbounds, max_range, s_bin, np.empty(4 * nsg, np.int64))
+        s_items = _bin_groups(ox, oy, sbounds, max_range, s_bin, np.empty(4 * nsg, np.int64),
+                              s_near)
     if ndg > 0:
-        d_items = _bin_groups(ox, oy, dbounds, max_range, d_bin, np.empty(4 * ndg, np.int64))
+        d_items = _bin_groups(ox, oy, dbounds, max_range, d_bin, np.empty(4 * ndg, np.int64),
+                              d_near)
     _cast_rays(ox, oy, angles, max_range, cells, gfloat, gint, sseg, sstarts, sbounds, s_bin,
-               s_items, dseg, dstarts, dbounds, d_bin, d_items, out)
+               s_items, s_near, dseg, dstarts, dbounds, d_bin, d_items, d_near, out)
 
 
 @njit(cache=True, fastmath=False)
@@ -619,18 +629,20 @@ def cast_batch(origins, angles, offsets, max_ranges, skip, cells, gfloat, gint, 
     d_bin = np.empty(_NBINS + 1, dtype=np.int64)
     s_items = np.empty(4 * max(nsg, 1), dtype=np.int64)
     d_items = np.empty(4 * max(ndg, 1), dtype=np.int64)
+    s_near = np.empty(max(nsg, 0))
+    d_near = np.empty(max(ndg, 0))
     for j in range(origins.shape[0]):
         ox = origins[j, 0]
         oy = origins[j, 1]
         mr = max_ranges[j]
         if nsg > 0:
-            s_items = _bin_groups(ox, oy, sbounds, mr, s_bin, s_items)
+            s_items = _bin_groups(ox, oy, sbounds, mr, s_bin, s_items, s_near)
         if ndg > 0:
-            d_items = _bin_groups(ox, oy, dbounds, mr, d_bin, d_items, skip[j])
+            d_items = _bin_groups(ox, oy, dbounds, mr, d_bin, d_items, d_near, skip[j])
         a0 = offsets[j]
         a1 = offsets[j + 1]
         _cast_rays(ox, oy, angles[a0:a1], mr, cells, gfloat, gint, sseg, sstarts, sbounds, s_bin,
-                   s_items, dseg, dstarts, dbounds, d_bin, d_items, out[a0:a1])
+                   s_items, s_near, dseg, dstarts, dbounds, d_bin, d_items, d_near, out[a0:a1])
 
 
 # --------------------------------------------------------------------------------------------

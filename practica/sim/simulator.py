@@ -31,7 +31,7 @@ from typing import NamedTuple
 import numpy as np
 
 from . import fleet as fl
-from .laser import LaserScanner, scan_batch
+from .laser import LaserBatch, LaserScanner
 from .physics import PhysicsWorld
 from .raycast import SegmentSet, StaticScene
 from .spec import Pose2D, WorldSpec
@@ -50,7 +50,8 @@ class ScanEvent(NamedTuple):
 
 
 class _LaserSlot:
-    __slots__ = ("vehicle", "vi", "name", "scanner", "period_steps", "next_step", "period", "k")
+    __slots__ = ("vehicle", "vi", "name", "scanner", "period_steps", "next_step", "period", "k",
+                 "index")
 
     def __init__(self, vehicle: Vehicle, vi: int, scanner: LaserScanner, dt: float) -> None:
         self.vehicle = vehicle
@@ -60,6 +61,7 @@ class _LaserSlot:
         self.period = float(scanner.spec.period)
         self.k = 0
         self.next_step = 1
+        self.index = 0
 
 
 class Simulator:
@@ -138,8 +140,14 @@ class Simulator:
         self._n_vehicle_edges = n_vehicle_edges
         st = self._dyn.starts
         self._dyn_rows = [(int(st[i]), int(st[i + 1])) for i in range(len(groups_dyn))]
+        for k, slot in enumerate(self._slots):
+            slot.index = k
+        self._lasers = LaserBatch([s.scanner for s in self._slots], [s.vi for s in self._slots],
+                                  [s.vi for s in self._slots])
         self._vlist = vlist
         self._inv_dt = 1.0 / self.dt
+        self._has_blocks = bool(self.physics.blocks)
+        self._next_scan = min((s.next_step for s in self._slots), default=math.inf)
 
     def _follow(self, i: int, v: Vehicle) -> None:
         """Rebuild vehicle ``i``'s grid colliders around it if due; keep the fleet's copy."""
@@ -173,13 +181,11 @@ class Simulator:
             vlist = self._vlist
             for i in np.flatnonzero(fleet.due):
                 self._follow(int(i), vlist[i])
-        if self.physics.blocks:
+        if self._has_blocks:
             self.physics.update_blocks_grid()
-        if not self._slots:
+        if n < self._next_scan:
             return []
         due = [s for s in self._slots if n >= s.next_step]
-        if not due:
-            return []
         self._refresh_dynamic()
         t = self.time
         events = self._scan_all(due, t)
@@ -188,6 +194,7 @@ class Simulator:
             slot.k += 1
             # first scan at step 1, then the first step at or after dt + k*period
             slot.next_step = max(n + 1, 1 + math.ceil(slot.k * slot.period / dt - 1e-9))
+        self._next_scan = min(s.next_step for s in self._slots)
         return events
 
     def run(self, duration: float) -> list[ScanEvent]:
@@ -214,12 +221,10 @@ class Simulator:
         self._dyn.refresh()
 
     def _scan_all(self, due: list[_LaserSlot], stamp: float) -> list[ScanEvent]:
-        """Every due scan in one compiled call; each vehicle's own chassis is not seen."""
-        st = self.fleet.state
-        poses = [(float(st[s.vi, fl.S_X]), float(st[s.vi, fl.S_Y]), float(st[s.vi, fl.S_TH]))
-                 for s in due]
-        ranges = scan_batch([s.scanner for s in due], poses, [s.vi for s in due], self.scene,
-                            self._dyn)
+        """Every due scan in one compiled call; each vehicle's own chassis is not seen (its
+        group in the dynamic segments is skipped)."""
+        ranges = self._lasers.scan([s.index for s in due], self.fleet.state, self.scene,
+                                   self._dyn)
         events = []
         for slot, r in zip(due, ranges, strict=True):
             ev = ScanEvent(slot.vehicle.name, slot.name, stamp, r)
