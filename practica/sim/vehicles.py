@@ -43,7 +43,7 @@ from .controllers import (
     feasible_yaw_rate,
     make_controller,
 )
-from .odometry import Odometry, wrap_angle
+from .odometry import Odometry
 from .physics import (
     CONTACT_CLEARANCE,
     CT_PROXIMITY_BASE,
@@ -407,17 +407,14 @@ class Vehicle:
     @property
     def pose(self) -> Pose2D:
         """Ground-truth pose in the world frame (m, m, rad in [-pi, pi])."""
-        st = self._st
-        return Pose2D(float(st[fl.S_X]), float(st[fl.S_Y]), wrap_angle(float(st[fl.S_TH])))
+        x, y, th = self._st[:3].tolist()
+        return Pose2D(x, y, math.remainder(th, math.tau))
 
     @property
     def twist(self) -> tuple[float, float, float]:
         """(vx, vy) of the vehicle origin in the vehicle frame (m/s) and omega (rad/s)."""
-        st = self._st
-        th = float(st[fl.S_TH])
+        _, _, th, vx, vy, w = self._st[:6].tolist()
         c, s = math.cos(th), math.sin(th)
-        w = float(st[fl.S_W])
-        vx, vy = float(st[fl.S_VX]), float(st[fl.S_VY])
         lx = c * vx + s * vy
         ly = c * vy - s * vx
         cgx, cgy = self.cog
