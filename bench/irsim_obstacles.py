@@ -8,7 +8,8 @@ ir-sim (PyPI ``ir-sim``) is *not* a practica dependency; install it in a side ve
 The world: a 20 m x 20 m room (its walls as one closed linestring obstacle), ``--obstacles``
 circles of radius 0.3 m, one static differential robot at the centre carrying a 360-degree lidar of
 ``--beams`` beams and ``--range`` metres, no display. Prints one JSON object: the median wall time
-of ``env.step()`` and, separately, of the lidar update alone, in milliseconds.
+of ``env.step()`` and, separately, of the lidar update alone, in milliseconds, and the mean CPU
+time of ``env.step()`` (``step_cpu_ms``, this process only: what bench/sim_speed.py compares).
 """
 
 from __future__ import annotations
@@ -83,15 +84,19 @@ def main() -> int:
     lidar = robot.lidar
     step_ms: list[float] = []
     lidar_ms: list[float] = []
+    cpu = 0.0
     for k in range(args.steps + 10):
+        c0 = time.process_time()
         t0 = time.perf_counter()
         env.step([0.0, 0.0])
         t1 = time.perf_counter()
+        c1 = time.process_time()
         lidar.step(robot.state)
         t2 = time.perf_counter()
         if k >= 10:  # warm-up
             step_ms.append(1e3 * (t1 - t0))
             lidar_ms.append(1e3 * (t2 - t1))
+            cpu += c1 - c0
     ranges = lidar.get_scan()["ranges"]
     print(json.dumps({
         "irsim_version": getattr(irsim, "__version__", "unknown"),
@@ -102,6 +107,7 @@ def main() -> int:
         "steps": args.steps,
         "step_time_s": args.step_time,
         "step_ms_median": statistics.median(step_ms),
+        "step_cpu_ms": 1e3 * cpu / args.steps,
         "lidar_ms_median": statistics.median(lidar_ms),
         "hits": int(sum(1 for r in ranges if r < args.max_range)),
     }))

@@ -342,12 +342,17 @@ class Fleet:
                 v.body.torque = f[3 * i + 2]
 
     def step_space(self) -> None:
-        """Chipmunk's step (pymunk's ``Space.step`` when callbacks may add or remove objects)."""
-        if self._space_ptr is not None and not self.space._add_later \
-                and not self.space._remove_later and not self.space._post_step_callbacks:
+        """Chipmunk's step. pymunk's ``Space.step`` adds only bookkeeping for objects added or
+        removed from callbacks, which practica's callbacks never do; it is used whenever that
+        bookkeeping is not empty or cannot be checked on this pymunk."""
+        sp = self.space
+        if self._space_ptr is not None and not (getattr(sp, "_add_later", True)
+                                                or getattr(sp, "_remove_later", True)
+                                                or getattr(sp, "_post_step_callbacks", True)
+                                                or getattr(sp, "_bodies_to_check", True)):
             _cp.cpSpaceStep(self._space_ptr, self.dt)
-        else:  # pragma: no cover - other pymunk builds
-            self.space.step(self.dt)
+        else:
+            sp.step(self.dt)
 
     def read_state(self) -> int:
         """Every vehicle's new state, odometry and collision latch; returns how many vehicles

@@ -121,8 +121,8 @@ class Odometry:
 
     def pose(self) -> Pose2D:
         """The odometry pose, yaw wrapped to (-pi, pi]."""
-        r = self.row
-        return Pose2D(float(r[O_X]), float(r[O_Y]), wrap_angle(float(r[O_YAW])))
+        x, y, yaw = self.row[O_X:O_YAW + 1].tolist()
+        return Pose2D(x, y, math.remainder(yaw, math.tau))
 
 
 def wrap_angle(a: float) -> float:

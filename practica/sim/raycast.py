@@ -566,11 +566,8 @@ def _cast_rays(ox, oy, angles, max_range, cells, gfloat, gint, sseg, sstarts, sb
         c = math.cos(a)
         s = math.sin(a)
         best = np.inf
-        for g in range(ngrids):
-            t = _grid_ray(cells, gint[g, 2], gint[g, 0], gint[g, 1], gfloat[g, 0], gfloat[g, 1],
-                          gfloat[g, 2], ox, oy, c, s, min(best, max_range))
-            if t < best:
-                best = t
+        # Segments first (culled, cheap): a nearer hit (another robot, a pillar) then cuts the
+        # grid walk short.
         if nsg > 0 or ndg > 0:
             b = int(math.floor((a - two_pi * math.floor(a / two_pi)) * _BIN_SCALE))
             b = min(max(b, 0), _NBINS - 1)
@@ -582,6 +579,11 @@ def _cast_rays(ox, oy, angles, max_range, cells, gfloat, gint, sseg, sstarts, sb
             if ndg > 0:
                 best = _segments_ray(ox, oy, c, s, ic, is_, dseg, dstarts, dbounds, d_items,
                                      d_near, d_bin[b], d_bin[b + 1], min(best, max_range))
+        for g in range(ngrids):
+            t = _grid_ray(cells, gint[g, 2], gint[g, 0], gint[g, 1], gfloat[g, 0], gfloat[g, 1],
+                          gfloat[g, 2], ox, oy, c, s, min(best, max_range))
+            if t < best:
+                best = t
         out[i] = best if best < max_range else max_range
 
 

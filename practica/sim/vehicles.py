@@ -407,8 +407,8 @@ class Vehicle:
     @property
     def pose(self) -> Pose2D:
         """Ground-truth pose in the world frame (m, m, rad in [-pi, pi])."""
-        x, y, th = self._st[:3].tolist()
-        return Pose2D(x, y, math.remainder(th, math.tau))
+        st = self._st
+        return Pose2D(st.item(0), st.item(1), math.remainder(st.item(2), math.tau))
 
     @property
     def twist(self) -> tuple[float, float, float]:
@@ -428,12 +428,12 @@ class Vehicle:
     @property
     def in_contact(self) -> bool:
         """Touching something, or closer than 3 cm, after the last physics step."""
-        return bool(self._st[fl.S_TOUCH] > 0.0)
+        return self._st.item(fl.S_TOUCH) > 0.0
 
     @property
     def collided(self) -> bool:
         """Latched: in contact at some physics step since the last :meth:`clear_collision`."""
-        return bool(self._st[fl.S_COLLIDED])
+        return self._st.item(fl.S_COLLIDED) != 0.0
 
     @collided.setter
     def collided(self, value: bool) -> None:
@@ -441,7 +441,8 @@ class Vehicle:
 
     def clear_collision(self) -> None:
         """Reset the latched :attr:`collided` flag (the node does it after each publish)."""
-        self.collided = self.in_contact
+        st = self._st
+        st[fl.S_COLLIDED] = 1.0 if st.item(fl.S_TOUCH) > 0.0 else 0.0
 
     @property
     def steer_angle(self) -> float:
