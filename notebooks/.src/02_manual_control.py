@@ -102,13 +102,13 @@ cmd_pub.publish(Twist())            # the zero command, for good measure
 # Here is that drive as a small node: a timer plays a list of `(seconds, v, w)` commands. The turn
 # is 2.6 s at 0.5 rad/s: 1.3 rad, about 75 deg commanded, *not* 90. The `/collision` topic (`std_msgs/Bool`,
 # 50 Hz, true while the chassis touches something) tells us when and where it hit. The live view
-# shows the map, the car (red while in contact), its trail and the laser points; it runs at
-# `SPEED` times real time.
+# shows the map, the car (red while in contact), its trail and the laser points. It plays in real
+# time; the **speed** buttons above it switch to 2x, 5x or as fast as possible (max), even while it
+# drives. The picture stays in the notebook when you save it.
 
 # %%
 from practica.viz.live import LiveView
 
-SPEED = 4.0                                   # realtime factor of the replay (1.0 = real time)
 PLAN = [(7.9, 2.0, 0.0),                      # along the corridor, 2 m/s
         (2.6, 1.5, 0.5),                      # turn left: 1.3 rad, about 75 deg (not 90!)
         (12.0, 2.0, 0.0)]                     # straight on again
@@ -153,7 +153,7 @@ watcher.create_subscription(Bool, "/collision", on_collision, 10)
 
 view = LiveView(ctx, view_size=34.0, title="demo_1robot: the lab's drive")
 view.show()
-ctx.start(realtime_factor=SPEED)              # simulate in the background, paced, while the view updates
+ctx.start(realtime_factor=view.realtime_factor())   # simulate in the background at the chosen speed
 bot = ScriptedDriver(ctx.create_node("lab_driver"), PLAN)
 finished = ctx.spin_until(lambda: bot.done, timeout_sec=sum(d for d, _, _ in PLAN) + 2.0)
 ctx.stop()

@@ -31,7 +31,6 @@ from pathlib import Path
 
 import matplotlib.pyplot as plt
 import numpy as np
-from IPython.display import display
 
 ROOT = next(p for p in [Path.cwd(), *Path.cwd().parents] if (p / "pyproject.toml").exists())
 OUT = ROOT / "outputs"
@@ -302,8 +301,9 @@ checks.report(checks.run_piece(pf, "force_to_twist"))
 # Choose a goal: **click on the map** (like RViz's *2D Goal Pose*), or type x and y and press
 # *Send goal*. If you do nothing, the next cell sets the goal by code. `checks.drive` then runs your
 # `create_controller` on the simulator, exactly as `ros2 run reactive_nav potential_fields_nav` would
-# run it against MVSim, and the view below updates as the robot moves: green = attraction,
-# red = repulsion, blue = total (the controller's `last_forces`).
+# run it against MVSim, and the view below plays the run in real time (`SPEED`: "2x", "5x" or
+# "max" to go faster): green = attraction, red = repulsion, blue = total (the controller's
+# `last_forces`). The last frame stays in the notebook.
 
 # %%
 run_world = checks.pillar_world()
@@ -313,13 +313,14 @@ picker
 # %%
 reload_controller()
 goal = picker.goal or picker.set_goal(10.0, 0.0)  # clicked goal, or this one (headless runs)
+SPEED = "1x"       # how fast the run plays while you watch: "1x" (real time), "2x", "5x" or "max"
 view = ForceView(run_world, goal=goal, title="potential fields", scale=1.5)
-handle = display(view.image(), display_id=True)
+view.show(speed=SPEED)
 result = None
 t0 = time.perf_counter()
 try:
-    result = checks.drive(pf, run_world, goal, timeout=40.0,
-                          on_step=lambda ctx, ctrl, t: view.on_step(ctx, ctrl, t, every=0.5, handle=handle))
+    result = checks.drive(pf, run_world, goal, timeout=40.0, on_step=view.on_step)
+    view.finish()                                          # the run's last frame stays
     gif = view.save_gif(OUT / "03_potential_fields.gif")
     print(f"{result.outcome}: {result.message}  ({time.perf_counter() - t0:.1f} s wall)")
     print("GIF saved to", gif.relative_to(ROOT))

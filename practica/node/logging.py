@@ -2,6 +2,11 @@
 
 Messages print like ROS 2 does (``[INFO] [1700000000.123] [node]: text``) with the backend's
 clock, and go to the ``practica.node.<name>`` logger so tests and the grader can capture them.
+
+In a notebook (an IPython kernel) DEBUG and INFO go to stdout and WARN, ERROR and FATAL to stderr,
+so INFO lines render as normal output and only warnings and errors get JupyterLab's red stderr
+background. Everywhere else (scripts, ``practica ... --json``, the grader's child processes) every
+level goes to stderr, as rclpy's console output does, and stdout stays free for program output.
 """
 
 from __future__ import annotations
@@ -21,11 +26,28 @@ class _RosFormatter(_logging.Formatter):
         return f"[{level}] [{stamp:.3f}] [{name}]: {record.getMessage()}"
 
 
-class _CurrentStderrHandler(_logging.StreamHandler):
-    """Writes to whatever ``sys.stderr`` is *now* (Jupyter and pytest replace it after import)."""
+def _in_notebook_kernel() -> bool:
+    ipython = sys.modules.get("IPython")
+    if ipython is None:
+        return False
+    shell = ipython.get_ipython()
+    return shell is not None and getattr(shell, "kernel", None) is not None
+
+
+class _CurrentStreamHandler(_logging.StreamHandler):
+    """Writes to whatever ``sys.stdout``/``sys.stderr`` is *now* (Jupyter and pytest replace
+    them after import), for records in ``[low, high)`` levels. ``notebook_stdout``: this
+    handler's records go to stdout inside a notebook kernel, to stderr elsewhere."""
+
+    def __init__(self, low: int, high: int, *, notebook_stdout: bool):
+        super().__init__()
+        self._notebook_stdout = notebook_stdout
+        self.addFilter(lambda record: low <= record.levelno < high)
 
     @property
     def stream(self):  # type: ignore[override]
+        if self._notebook_stdout and _in_notebook_kernel():
+            return sys.stdout
         return sys.stderr
 
     @stream.setter
@@ -35,9 +57,11 @@ class _CurrentStderrHandler(_logging.StreamHandler):
 
 def _ensure_handler() -> None:
     if not _ROOT.handlers:
-        handler = _CurrentStderrHandler()
-        handler.setFormatter(_RosFormatter())
-        _ROOT.addHandler(handler)
+        for handler in (_CurrentStreamHandler(0, _logging.WARNING, notebook_stdout=True),
+                        _CurrentStreamHandler(_logging.WARNING, _logging.CRITICAL + 100,
+                                              notebook_stdout=False)):
+            handler.setFormatter(_RosFormatter())
+            _ROOT.addHandler(handler)
         _ROOT.setLevel(_logging.INFO)
         _ROOT.propagate = False
 

@@ -9,6 +9,11 @@ Repulsive forces grow like ``1/D^3`` near an obstacle, so drawn lengths are ``sc
 capped at ``max_length`` metres; the direction is always exact. Figures are plain
 ``matplotlib.figure.Figure`` objects on an Agg canvas, so this works headless (CI, nbval) and
 never opens a window.
+
+Watching a run: ``view.show()`` puts a plain image output in the notebook (it stays in the saved
+file), ``drive(..., on_step=view.on_step)`` plays the run into it at real time (or the chosen
+speed: 1x, 2x, 5x, max) at 10 frames per second while someone watches, and ``view.finish()``
+leaves the final frame. Headless runs (nbval, CI) are not paced and show the final frame.
 """
 
 from __future__ import annotations
@@ -25,6 +30,7 @@ from matplotlib.figure import Figure
 
 from practica.sim.spec import Pose2D, WorldSpec
 
+from .display import Pacer, Picture, playback_speed, png_bytes
 from .mapview import draw_world, footprint_patch
 
 #: colour of each force's arrow (the legend names them)
@@ -113,8 +119,21 @@ class ForceView:
         for artist in self._animated:
             artist.set_animated(True)
         self._background = None
+        self.picture = Picture()
+        self.pacer = Pacer(0.0)  # unpaced until show() finds someone watching
+        self._last_t = -math.inf
         if goal is not None:
             self.set_goal(goal)
+
+    def show(self, *, speed: str | float | None = None) -> None:
+        """Display the current picture (a plain image output) and pace the coming run: ``speed``
+        is "1x" (default), "2x", "5x" or "max" when someone watches, unpaced when headless."""
+        self.pacer = Pacer(playback_speed(speed))
+        self.picture.show(png_bytes(self.image()))
+
+    def finish(self) -> None:
+        """End on a static frame: the run's last state stays in the picture."""
+        self.picture.update(png_bytes(self.image()))
 
     def set_goal(self, goal: Sequence[float] | None) -> None:
         if goal is None:
@@ -164,23 +183,31 @@ class ForceView:
 
     def on_step(self, ctx: Any, controller: Any, t: float, *, every: float = 0.5,
                 handle: Any = None) -> None:
-        """A ``drive(on_step=...)`` hook: update from the simulator every ``every`` seconds.
+        """A ``drive(on_step=...)`` hook, called every simulated step at simulated time ``t`` (s).
 
-        With an IPython ``display`` handle the picture is refreshed in place (a live view).
+        Keeps a GIF frame every ``every`` simulated seconds; after :meth:`show`, refreshes the
+        picture 10 times per wall second and waits so the run plays at the chosen speed. With an
+        IPython ``display`` handle, the kept frames also go there.
         """
-        if self._trail and t - getattr(self, "_last_t", -math.inf) < every - 1e-9:
-            return
-        self._last_t = t
-        vehicle = ctx.sim.vehicle()
-        scan = vehicle.last_scans.get("laser1") if hasattr(vehicle, "last_scans") else None
-        pts = None
-        if scan is not None:
-            pts = _scan_world_points(vehicle, scan.ranges)
-        self.set_goal(getattr(controller, "goal", None))
-        self.update(vehicle.pose, getattr(controller, "last_forces", None), scan_points=pts, t=t)
-        img = self.frame()
-        if handle is not None:
-            handle.update(img)
+        keep = not self._trail or t - self._last_t >= every - 1e-9
+        live = self.picture.shown and self.pacer.speed > 0 and self.pacer.frame_due()
+        if keep or live:
+            vehicle = ctx.sim.vehicle()
+            scan = vehicle.last_scans.get("laser1") if hasattr(vehicle, "last_scans") else None
+            pts = None
+            if scan is not None:
+                pts = _scan_world_points(vehicle, scan.ranges)
+            self.set_goal(getattr(controller, "goal", None))
+            self.update(vehicle.pose, getattr(controller, "last_forces", None), scan_points=pts, t=t)
+            img = None
+            if keep:
+                self._last_t = t
+                img = self.frame()
+                if handle is not None:
+                    handle.update(img)
+            if live:
+                self.picture.update(png_bytes(img if img is not None else self.image()))
+        self.pacer.wait(t)
 
     def save_gif(self, path: str | Path, *, fps: float = 6.0) -> Path:
         """Write the kept frames as an animated GIF (looping) and return its path."""

@@ -4,9 +4,14 @@
 frame. With a node it publishes a ``geometry_msgs/PoseStamped`` on ``goal_pose`` exactly as RViz
 does (``header.frame_id = "map"``); without one it only records the goal for the next run.
 
-Clicks need ``ipyevents`` (in the ``lab`` extra). Without it, or headless (nbval, CI, a script),
-the same widget offers x/y boxes and a button, and :meth:`GoalPicker.set_goal` sets a goal by code,
-so a notebook runs unattended the same way it runs interactively.
+Clicks need ``ipyevents`` (in the ``lab`` extra). Without it the same widget offers x/y boxes and
+a button, and :meth:`GoalPicker.set_goal` sets a goal by code, so a notebook runs unattended the
+same way it runs interactively. The figure has the map's aspect ratio and is shown at its own pixel
+size (never stretched). Under the widget a small plain image (a :class:`~practica.viz.display.Picture`)
+records the map with the latest goal: it is what the saved notebook and its HTML export show, and
+the only output when nobody watches (nbval, CI). A click is published at once, so a controller
+running in the background (``ctx.start()``) turns to the new goal while it drives;
+:meth:`GoalPicker.attach` points the picker at another node (a new run's context).
 """
 
 from __future__ import annotations
@@ -20,7 +25,23 @@ from matplotlib.figure import Figure
 
 from practica.sim.spec import WorldSpec
 
-from .mapview import draw_world
+from .display import Picture, is_live
+from .mapview import draw_world, world_bounds
+
+#: width of the map figure (inches at ``dpi``); the height follows the map's aspect ratio
+MAP_WIDTH_IN = 6.4
+#: displayed width (px) of the saved-notebook record under a live widget
+RECORD_WIDTH_PX = 320
+
+
+def map_figsize(world: WorldSpec, width: float = MAP_WIDTH_IN) -> tuple[float, float]:
+    """A figure size (inches) with the map's aspect ratio (height clamped to 0.3-1.6 x width),
+    plus room for the title and axis labels."""
+    b = world_bounds(world)
+    if b is None:
+        return (width, width * 0.75)
+    aspect = (b[3] - b[2]) / max(b[1] - b[0], 1e-9)
+    return (width, width * min(max(aspect, 0.3), 1.6) + 0.7)
 
 
 def pixel_to_world(px: float, py: float, *, shown_width: float, shown_height: float, fig: Figure,
@@ -49,20 +70,20 @@ class GoalPicker:
     """
 
     def __init__(self, world: WorldSpec, *, node: Any = None, topic: str = "goal_pose", frame: str = "map",
-                 on_goal: Callable[[float, float], None] | None = None, figsize: tuple[float, float] = (6.0, 4.0),
-                 dpi: int = 80, start: Sequence[float] | None = None):
+                 on_goal: Callable[[float, float], None] | None = None,
+                 figsize: tuple[float, float] | None = None, dpi: int = 100,
+                 start: Sequence[float] | None = None):
         self.world = world
         self.frame = frame
+        self.topic = topic
         self.on_goal = on_goal
         self.goal: tuple[float, float] | None = None
         self.goals: list[tuple[float, float]] = []
         self._pub = None
-        self._node = node
+        self._node = None
         if node is not None:
-            from practica.msgs import PoseStamped
-
-            self._pub = node.create_publisher(PoseStamped, topic, 1)
-        self.fig = Figure(figsize=figsize, dpi=dpi)
+            self.attach(node)
+        self.fig = Figure(figsize=figsize or map_figsize(world), dpi=dpi, layout="constrained")
         FigureCanvasAgg(self.fig)
         self.ax = self.fig.add_subplot(1, 1, 1)
         draw_world(self.ax, world, vehicles=True)
@@ -73,7 +94,16 @@ class GoalPicker:
         self._widget = None
         self._image = None
         self._status = None
+        self.picture = Picture()
         self.has_clicks = False
+
+    def attach(self, node: Any) -> None:
+        """Publish goals from now on through ``node`` (e.g. a node of a context driving a
+        controller in the background): the next click reaches that controller at once."""
+        from practica.msgs import PoseStamped
+
+        self._node = node
+        self._pub = node.create_publisher(PoseStamped, self.topic, 1)
 
     # --- goals --------------------------------------------------------------------------------
     def set_goal(self, x: float, y: float) -> tuple[float, float]:
@@ -107,9 +137,16 @@ class GoalPicker:
         self.fig.savefig(buf, format="png")
         return buf.getvalue()
 
+    def size_px(self) -> tuple[int, int]:
+        """The figure's own size in pixels (the widget shows it at exactly this size)."""
+        w, h = self.fig.canvas.get_width_height()
+        return int(w), int(h)
+
     def _refresh(self) -> None:
+        png = self.png()
         if self._image is not None:
-            self._image.value = self.png()
+            self._image.value = png
+        self.picture.update(png)
         if self._status is not None and self.goal is not None:
             self._status.value = f"goal: ({self.goal[0]:.2f}, {self.goal[1]:.2f}) in '{self.frame}'"
 
@@ -120,7 +157,11 @@ class GoalPicker:
             return self._widget
         import ipywidgets as w
 
-        self._image = w.Image(value=self.png(), format="png")
+        width, height = self.size_px()
+        self._image = w.Image(value=self.png(), format="png",
+                              layout=w.Layout(width=f"{width}px", height=f"{height}px",
+                                              object_fit="contain"))
+        self._image.add_class("practica-goal-map")
         try:
             from ipyevents import Event
 
@@ -138,10 +179,18 @@ class GoalPicker:
         self._widget = w.VBox([self._image, w.HBox([gx, gy, send]), self._status])
         return self._widget
 
-    def _ipython_display_(self) -> None:
+    def show(self, *, live: bool | None = None) -> None:
+        """The clickable widget plus a small record image when someone watches; else the map."""
         from IPython.display import display
 
-        display(self.widget)
+        live = is_live() if live is None else live
+        if live:
+            display(self.widget)
+            self.picture.width = RECORD_WIDTH_PX
+        self.picture.show(self.png())
+
+    def _ipython_display_(self) -> None:
+        self.show()
 
 
 __all__ = ["GoalPicker", "pixel_to_world"]

@@ -7,13 +7,16 @@ Two pieces, so the teleop widget and the view share one set of subscriptions:
   lasers, ``collision``, ``chassis_polygon``) through the practica API, so the same view works on
   the built-in simulator and on live ROS 2 / ROS 1 topics;
 - :class:`LiveView` renders the tracker's state to PNG with matplotlib's Agg canvas (no pyplot,
-  so nothing leaks into inline output) and pushes it into an ``ipywidgets.Image`` a few times a
-  second from a bounded daemon thread. The map is drawn once per view window and blitted, so a
-  frame costs milliseconds even on the 150 m x 220 m ``uma_campus`` grid.
+  so nothing leaks into inline output) into a plain image output (:class:`~practica.viz.display.Picture`)
+  that a bounded daemon thread replaces in place 10 times a second. The map is drawn once per view
+  window and blitted, so a frame costs milliseconds even on the 150 m x 220 m ``uma_campus`` grid.
 
-Without ipywidgets (a plain script, a terminal) or with ``PRACTICA_LIVE=0``, :meth:`LiveView.show`
-displays one rendered still image instead. Every loop is bounded by ``max_seconds`` and stops when
-the context shuts down, so no cell ever blocks or leaks a thread forever.
+The picture is an ordinary ``image/png`` output, so it survives save and reopen and nbconvert's
+HTML export; :meth:`LiveView.stop` leaves the final frame in it. Only when a person watches
+(:func:`~practica.viz.display.display_mode` is ``"live"``) does it animate, with a speed choice
+(1x, 2x, 5x, max) that paces a context spinning in the background; headless runs (nbval, CI) show
+the final frame only. Every loop is bounded by ``max_seconds`` and stops when the context shuts
+down, so no cell ever blocks or leaks a thread forever.
 """
 
 from __future__ import annotations
@@ -21,7 +24,6 @@ from __future__ import annotations
 import io
 import logging
 import math
-import os
 import threading
 import time
 from dataclasses import dataclass, field
@@ -44,6 +46,7 @@ from practica.msgs import (
 )
 from practica.node.qos import QoSProfile, ReliabilityPolicy, qos_profile_latched
 
+from .display import Picture, current_speed, is_live, playback_speed, speed_widget
 from .mapview import FREE, OCCUPIED, UNKNOWN, draw_world, footprint_patch, world_bounds
 
 log = logging.getLogger("practica.viz.live")
@@ -55,16 +58,8 @@ DEFAULT_FOOTPRINT = ((-0.25, -0.2), (-0.25, 0.2), (0.3, 0.0))
 
 
 def widgets_available() -> bool:
-    """True inside an IPython kernel with ipywidgets importable and live views not disabled."""
-    if os.environ.get("PRACTICA_LIVE", "1").strip() in ("0", "false", "no"):
-        return False
-    try:
-        import ipywidgets  # noqa: F401
-        from IPython import get_ipython
-    except ImportError:
-        return False
-    shell = get_ipython()
-    return shell is not None and getattr(shell, "kernel", None) is not None
+    """True when a person watches a kernel with ipywidgets (:func:`practica.viz.display.is_live`)."""
+    return is_live()
 
 
 @dataclass(slots=True)
@@ -264,11 +259,12 @@ class LiveView:
     """A top-down picture of one robot that re-renders while the simulation runs.
 
     ``view_size`` (m) is the side of the window kept around the robot (re-centred when the robot
-    nears its edge); ``None`` shows the whole world. ``hz`` is the refresh rate of the widget.
+    nears its edge); ``None`` shows the whole world. ``hz`` is the refresh rate (frames per wall
+    second) of the picture while someone watches.
     """
 
     def __init__(self, ctx, *, vehicle: str | None = None, tracker: RobotTracker | None = None,
-                 view_size: float | None = 30.0, hz: float = 4.0, figsize: tuple[float, float] = (6.0, 6.0),
+                 view_size: float | None = 30.0, hz: float = 10.0, figsize: tuple[float, float] = (6.0, 6.0),
                  dpi: int = 80, max_seconds: float = 900.0, title: str | None = None):
         self.ctx = ctx
         self.tracker = tracker if tracker is not None else RobotTracker(ctx, vehicle)
@@ -287,7 +283,9 @@ class LiveView:
         self._render_lock = threading.Lock()
         self._thread: threading.Thread | None = None
         self._stop = threading.Event()
-        self._image = None
+        self.picture = Picture()
+        self._speed_ui = None
+        self._applied_speed: float | None = None
         self._last_version = -1
         self.frames = 0
         sim = getattr(ctx, "sim", None)
@@ -407,7 +405,9 @@ class LiveView:
         """Write the current frame as a PNG file (folders are created)."""
         path = Path(path)
         path.parent.mkdir(parents=True, exist_ok=True)
-        path.write_bytes(self.render())
+        png = self.render()
+        path.write_bytes(png)
+        self.picture.update(png)  # the notebook's picture shows what was saved
         return path
 
     def still(self):
@@ -416,20 +416,16 @@ class LiveView:
 
         return Image(data=self.render(), format="png")
 
-    # --- live widget -----------------------------------------------------------------------------
-    @property
-    def widget(self):
-        """The ``ipywidgets.Image`` the frames go to (created on first use)."""
-        if self._image is None:
-            import ipywidgets as w
-
-            self._image = w.Image(value=self.render(), format="png",
-                                  layout=w.Layout(width=f"{int(self._fig.get_figwidth() * self._fig.dpi)}px"))
-            self._image.add_class("practica-live-view")
-        return self._image
+    # --- live picture ----------------------------------------------------------------------------
+    def realtime_factor(self, speed: str | float | None = None) -> float:
+        """The pace for ``ctx.start(realtime_factor=...)``: the chosen speed when someone watches
+        (default 1x: real time), 0.0 (as fast as possible) in headless runs."""
+        factor = playback_speed(speed)
+        self._applied_speed = factor
+        return factor
 
     def start(self) -> None:
-        """Refresh the widget at ``hz`` from a daemon thread, for at most ``max_seconds``."""
+        """Refresh the picture at ``hz`` from a daemon thread, for at most ``max_seconds``."""
         if self._thread is not None and self._thread.is_alive():
             return
         self._stop.clear()
@@ -439,38 +435,55 @@ class LiveView:
     def _loop(self) -> None:
         deadline = time.monotonic() + self.max_seconds
         period = 1.0 / max(self.hz, 0.1)
-        image = self.widget
         while not self._stop.is_set() and time.monotonic() < deadline and self.ctx.ok():
             t0 = time.monotonic()
             try:
+                self._follow_speed_choice()
                 if self.tracker.state().version != self._last_version or not self._map_drawn:
-                    image.value = self.render()
+                    self.picture.update(self.render())
             except Exception as exc:  # noqa: BLE001 - a view must never take the kernel down
                 log.warning("live view stopped: %s", exc)
                 break
             self._stop.wait(max(0.0, period - (time.monotonic() - t0)))
 
+    def _follow_speed_choice(self) -> None:
+        """A new choice on the speed buttons re-paces a context spinning in the background."""
+        if self._speed_ui is None or self._applied_speed is None:
+            return
+        wanted = current_speed()
+        if wanted != self._applied_speed and self.ctx.spinning:
+            self._applied_speed = wanted
+            self.ctx.start(realtime_factor=wanted)
+
     def stop(self) -> None:
+        """Stop animating and leave the final frame in the picture (a static image)."""
         self._stop.set()
         t = self._thread
         if t is not None and t is not threading.current_thread():
             t.join(timeout=2.0)
+        if self.picture.shown and self.ctx.ok():
+            try:
+                self.picture.update(self.render())
+            except Exception as exc:  # noqa: BLE001 - the last frame is a nicety
+                log.warning("live view: final frame not drawn: %s", exc)
 
     @property
     def running(self) -> bool:
         return self._thread is not None and self._thread.is_alive()
 
-    def show(self, *, live: bool | None = None) -> None:
-        """Display the view: a live widget in a notebook, else one still image (returns None, so
-        a cell ending in ``view.show()`` shows it once)."""
+    def show(self, *, live: bool | None = None, speed_control: bool = True) -> None:
+        """Display the view as a plain image output: animated (10 frames/s) with speed buttons
+        when someone watches, else the current frame (``stop()`` then leaves the final one).
+        Returns None, so a cell ending in ``view.show()`` shows it once."""
         from IPython.display import display
 
-        live = widgets_available() if live is None else live
+        live = is_live() if live is None else live
+        if live and speed_control and getattr(self.ctx, "sim", None) is not None:
+            self._speed_ui = speed_widget()
+            display(self._speed_ui)
+        self.picture.show(self.render())
         if live:
-            display(self.widget)
             self.start()
-        else:
-            display(self.still())
 
     def close(self) -> None:
         self.stop()

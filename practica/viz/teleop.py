@@ -8,10 +8,13 @@ would stop the robot a second later.
 - Buttons **latch**: *forward* / *back* drive straight on until *stop*; *left* / *right* add (or
   take away) one step of turning, so forward then left is an arc and a second right straightens
   up. A robot that cannot turn on the spot (the lab's Ackermann car) only turns while moving.
-- Arrow keys (with ``ipyevents``, in the ``lab`` extra) act while **held**: click the picture
+- Arrow keys (with ``ipyevents``, in the ``lab`` extra) act while **held**: click the panel
   first so it has the keyboard focus; space or ``s`` stops. Without ipyevents the buttons remain.
-- The pose readout (CSS class ``practica-pose``) shows the ground-truth pose a few times a
-  second; *screenshot* and *trajectory* save PNGs under ``outputs/`` for the lab report.
+- The status line (CSS class ``practica-status``) shows the command being sent, from buttons or
+  keys; the pose readout (``practica-pose``) the ground-truth pose a few times a second;
+  *screenshot* and *trajectory* save PNGs under ``outputs/`` for the lab report.
+- The view is a plain image output (:class:`~practica.viz.live.LiveView`) below the panel, so the
+  picture stays in the saved notebook; :meth:`Teleop.close` replaces the panel with a summary.
 
 When the panel stops commanding it sends a few zero twists and then goes quiet, so scripted
 drivers in later cells are not fought by stale teleop commands.
@@ -26,7 +29,8 @@ from typing import Any
 
 from practica.msgs import Twist
 
-from .live import LiveView, RobotTracker, plot_trajectory, widgets_available
+from .display import is_live
+from .live import LiveView, RobotTracker, plot_trajectory
 
 #: zero twists sent after the last command, so a lost message cannot keep the robot going
 STOP_REPEATS = 3
@@ -66,6 +70,8 @@ class Teleop:
         self._ticks = 0
         self._timer = self.node.create_timer(1.0 / rate_hz, self._tick)
         self._ui: Any = None
+        self._panel = None  # the display handle of the panel (replaced by a summary on close)
+        self._shown_command = ""
         self._shots = 0
 
     # --- commands --------------------------------------------------------------------------------
@@ -89,7 +95,7 @@ class Teleop:
             self._latched = [lin, ang]
             if (lin, ang) == (0, 0):
                 self._stop_left = STOP_REPEATS
-        self._set_status(f"command: {self._describe()}")
+        self._show_command()
 
     def hold(self, key: str, down: bool) -> None:
         """Keyboard: ``key`` in up/down/left/right is held (True) or released (False)."""
@@ -97,6 +103,7 @@ class Teleop:
             self._held[key] = down
             if not down and not any(self._held.values()) and self._latched == [0, 0]:
                 self._stop_left = STOP_REPEATS
+        self._show_command()
 
     def command(self) -> tuple[float, float]:
         """The (linear m/s, angular rad/s) being sent now; (0, 0) when idle."""
@@ -113,6 +120,21 @@ class Teleop:
         v, w = self.command()
         return "stopped" if (v, w) == (0.0, 0.0) else f"v = {v:+.2f} m/s, w = {w:+.2f} rad/s"
 
+    def status_text(self) -> str:
+        """What the status line says: the command being sent now, and where."""
+        v, w = self.command()
+        if (v, w) == (0.0, 0.0):
+            return f"command: stopped (nothing sent on {self.topic})"
+        with self._lock:
+            source = "keys" if any(self._held.values()) else "buttons"
+        return f"command ({source}): sending linear.x = {v:+.2f} m/s, angular.z = {w:+.2f} rad/s on {self.topic}"
+
+    def _show_command(self) -> None:
+        text = self.status_text()
+        if text != self._shown_command:
+            self._shown_command = text
+            self._set_status(text)
+
     def _tick(self) -> None:
         v, w = self.command()
         active = (v, w) != (0.0, 0.0)
@@ -126,6 +148,7 @@ class Teleop:
         self._ticks += 1
         if self._ticks % self._readout_every == 0:
             self._update_readout()
+            self._show_command()  # slider changes while driving
 
     # --- readout ---------------------------------------------------------------------------------
     def pose_text(self) -> str:
@@ -206,15 +229,18 @@ class Teleop:
         blank = w.Label(layout=w.Layout(width="100px"))
         pad = w.GridBox([blank, fwd, blank, left, stop, right, blank, back, blank],
                         layout=w.Layout(grid_template_columns="repeat(3, 104px)"))
+        full = {"description_width": "initial"}  # the whole label, never "angular r..."
         lin = w.FloatSlider(value=self.linear, min=0.0, max=self.max_linear, step=0.05,
-                            description="linear m/s", continuous_update=True)
+                            description="linear speed [m/s]", continuous_update=True, style=full,
+                            layout=w.Layout(width="340px"))
         ang = w.FloatSlider(value=self.angular, min=0.0, max=self.max_angular, step=0.05,
-                            description="angular rad/s", continuous_update=True)
+                            description="angular speed [rad/s]", continuous_update=True, style=full,
+                            layout=w.Layout(width="340px"))
         lin.observe(lambda ch: setattr(self, "linear", float(ch["new"])), "value")
         ang.observe(lambda ch: setattr(self, "angular", float(ch["new"])), "value")
         pose = w.HTML(value=f"<code>{self.pose_text()}</code>")
         pose.add_class("practica-pose")
-        status = w.HTML(value="command: stopped")
+        status = w.HTML(value=self.status_text())
         status.add_class("practica-status")
         shot = w.Button(description="screenshot", icon="camera", layout=w.Layout(width="130px"))
         shot.add_class("practica-screenshot")
@@ -223,13 +249,10 @@ class Teleop:
         traj.add_class("practica-trajectory")
         traj.on_click(lambda _b: self.save_trajectory())
         keys_note = w.HTML()
-        controls = w.VBox([pad, lin, ang, w.HBox([shot, traj]), keys_note])
-        children = [controls]
-        if self.view is not None:
-            children.insert(0, self.view.widget)
-            keys_note.value = self._attach_keys(self.view.widget)
-        root = w.VBox([w.HBox(children), pose, status])
+        root = w.VBox([pad, lin, ang, w.HBox([shot, traj]), keys_note, pose, status],
+                      layout=w.Layout(border="1px solid #ccc", padding="6px", width="fit-content"))
         root.add_class("practica-teleop")
+        keys_note.value = self._attach_keys(root)
         return {"root": root, "pose": pose, "status": status, "linear": lin, "angular": ang}
 
     def _attach_keys(self, target) -> str:
@@ -249,25 +272,28 @@ class Teleop:
 
         ev.on_dom_event(on_key)
         self._events = ev
-        return "<small>click the picture, then hold the arrow keys (space stops)</small>"
+        return "<small>click this panel, then hold the arrow keys (space stops)</small>"
 
     def show(self, *, realtime_factor: float = 1.0, live: bool | None = None) -> None:
-        """Display the panel and make sure the context spins in the background (wall-clock paced).
+        """Display the panel and the view, and spin the context in the background (real time).
 
-        Outside a notebook (or with ``PRACTICA_LIVE=0``) it displays a still picture instead.
-        Returns None, so a cell ending in ``teleop.show()`` shows the panel once.
+        The view is a plain image output under the panel (it stays in the saved notebook). When
+        nobody watches (headless runs, ``PRACTICA_LIVE=0``) only the picture is shown. Returns
+        None, so a cell ending in ``teleop.show()`` shows the panel once.
         """
         from IPython.display import display
 
         self.ctx.start(realtime_factor=realtime_factor)
-        live = widgets_available() if live is None else live
-        if not live:
-            if self.view is not None:
-                self.view.show(live=False)
-            return
-        display(self.widget)
+        live = is_live() if live is None else live
+        if live:
+            self._panel = display(self.widget, display_id=True)
         if self.view is not None:
-            self.view.start()
+            self.view.show(live=live, speed_control=False)
+
+    def summary(self) -> str:
+        """One line for the saved notebook once the panel is closed."""
+        return (f"teleop closed: {self.published} commands sent on {self.topic}; "
+                f"last pose {self.pose_text()}")
 
     def close(self) -> None:
         """Stop the robot (one zero twist), the view's thread and the node."""
@@ -277,9 +303,15 @@ class Teleop:
         except Exception:  # noqa: BLE001 - context may be gone already
             pass
         if self.view is not None:
+            self.view.stop()  # the picture keeps the final frame
             self.view.close()
         else:
             self.tracker.close()
+        if self._panel is not None:  # a closed widget would read "model not found" after reopen
+            from IPython.display import HTML
+
+            self._panel.update(HTML(f"<code>{self.summary()}</code>"))
+            self._panel = None
         try:
             self.node.destroy_node()
         except Exception:  # noqa: BLE001

@@ -1,0 +1,274 @@
+"""Where a view's pictures go, and how fast a run plays for a person watching it.
+
+Three pieces shared by every live view (:class:`~practica.viz.live.LiveView`, the teleop panel,
+the goal picker, :class:`~practica.viz.forces.ForceView`):
+
+- :func:`display_mode` says who is watching. ``"live"``: an IPython kernel with a person behind
+  it (JupyterLab, Notebook, VS Code): views animate and runs are paced. ``"headless"``: a kernel
+  nobody watches (nbval, ``nbconvert --execute``/nbclient under pytest or CI): views render their
+  final frame only and runs go as fast as the CPU allows. ``"script"``: no kernel at all.
+  How it is decided, first match wins:
+
+  1. no IPython kernel -> ``"script"``;
+  2. ``PRACTICA_LIVE=0`` (or false/no/off) -> ``"headless"``; ``PRACTICA_LIVE=1`` -> ``"live"``;
+  3. ``CI`` or ``PYTEST_CURRENT_TEST`` in the kernel's environment -> ``"headless"``
+     (pytest sets the latter while nbval starts the notebook's kernel, which inherits it; CI
+     services set ``CI``);
+  4. otherwise ``"live"``.
+
+  A kernel cannot see whether a browser renders its output, so batch runs outside pytest/CI
+  (``jupyter nbconvert --execute``, papermill) should set ``PRACTICA_LIVE=0``, or they play in real
+  time (correct, only slower).
+
+- :class:`Picture` is a plain ``image/png`` output updated in place through a display id. It is
+  what a saved notebook, ``nbconvert --to html`` and GitHub show, and it animates in a live kernel
+  (JupyterLab applies display updates sent from any thread, also after the cell has finished).
+  Widgets are used only for controls (buttons, sliders, clicks), never as the only copy of a
+  picture: a widget's view is gone after save and reopen ("model not found").
+
+- :class:`Pacer` keeps simulated time in step with the wall clock at a chosen speed (1x, 2x, 5x or
+  as fast as possible) and says when the next display frame is due (>= 10 frames/s). The clock is
+  injectable, so the pacing is tested on simulated clocks.
+"""
+
+from __future__ import annotations
+
+import io
+import math
+import os
+import threading
+import time
+from collections.abc import Callable
+from typing import Any
+
+#: the speed choices offered to a student: multiples of real time; 0.0 = as fast as possible
+SPEEDS: dict[str, float] = {"1x": 1.0, "2x": 2.0, "5x": 5.0, "max": 0.0}
+#: display frames per wall-clock second while a run plays
+FRAME_RATE_HZ = 10.0
+#: a run that falls this far behind the wall clock (s) is re-anchored instead of rushing to catch up
+MAX_LAG_S = 0.25
+
+_FALSE = ("0", "false", "no", "off")
+_TRUE = ("1", "true", "yes", "on")
+_speed_lock = threading.Lock()
+_speed: float | None = None  # None: PRACTICA_SPEED or 1x
+
+
+def in_kernel() -> bool:
+    """True inside an IPython kernel (a notebook), False in a plain interpreter or terminal IPython."""
+    try:
+        from IPython import get_ipython
+    except ImportError:
+        return False
+    shell = get_ipython()
+    return shell is not None and getattr(shell, "kernel", None) is not None
+
+
+def display_mode() -> str:
+    """``"live"``, ``"headless"`` or ``"script"``: see the module docstring for the rules."""
+    if not in_kernel():
+        return "script"
+    flag = os.environ.get("PRACTICA_LIVE", "").strip().lower()
+    if flag in _FALSE:
+        return "headless"
+    if flag in _TRUE:
+        return "live"
+    if os.environ.get("CI") or os.environ.get("PYTEST_CURRENT_TEST"):
+        return "headless"
+    return "live"
+
+
+def is_live() -> bool:
+    """True when a person watches (views animate, runs are paced, widgets are shown)."""
+    if display_mode() != "live":
+        return False
+    try:
+        import ipywidgets  # noqa: F401
+    except ImportError:
+        return False
+    return True
+
+
+def parse_speed(speed: str | float | None) -> float:
+    """``"1x"``, ``"2x"``, ``"5x"``, ``"max"`` (or a number: times real time; 0 = max) -> factor."""
+    if speed is None:
+        return current_speed()
+    if isinstance(speed, str):
+        key = speed.strip().lower()
+        if key in SPEEDS:
+            return SPEEDS[key]
+        if key in ("fast", "fastest", "inf", "unpaced"):
+            return 0.0
+        try:
+            value = float(key.rstrip("x"))
+        except ValueError:
+            raise ValueError(f"unknown speed {speed!r}: one of {', '.join(SPEEDS)} or a number") from None
+    else:
+        value = float(speed)
+    if not math.isfinite(value) or value < 0:
+        raise ValueError(f"speed must be a finite multiple of real time >= 0 (0 = max), got {speed!r}")
+    return value
+
+
+def current_speed() -> float:
+    """The kernel-wide default speed (``set_speed``, else ``PRACTICA_SPEED``, else 1x)."""
+    with _speed_lock:
+        if _speed is not None:
+            return _speed
+    return parse_speed(os.environ.get("PRACTICA_SPEED", "1x"))
+
+
+def set_speed(speed: str | float) -> float:
+    """Set the default speed of the runs that live views show from now on; returns the factor."""
+    global _speed
+    value = parse_speed(speed)
+    with _speed_lock:
+        _speed = value
+    return value
+
+
+def playback_speed(speed: str | float | None = None) -> float:
+    """The factor a run should be paced at now: 0.0 (unpaced) unless someone watches."""
+    return parse_speed(speed) if is_live() else 0.0
+
+
+def speed_label(factor: float) -> str:
+    for name, value in SPEEDS.items():
+        if value == factor:
+            return name
+    return f"{factor:g}x"
+
+
+class Pacer:
+    """Plays simulated time at ``speed`` x the wall clock and times the display frames.
+
+    ``wait(sim_t)`` sleeps until the wall clock has caught up with simulated time ``sim_t`` (s);
+    ``frame_due()`` is True at most ``fps`` times per wall second (and on the first call). With
+    ``speed == 0`` nothing waits. ``clock``/``sleep`` default to ``time.monotonic``/``time.sleep``;
+    tests pass a simulated clock.
+    """
+
+    def __init__(self, speed: str | float = 1.0, *, fps: float = FRAME_RATE_HZ,
+                 clock: Callable[[], float] = time.monotonic,
+                 sleep: Callable[[float], Any] = time.sleep):
+        self._clock, self._sleep = clock, sleep
+        self.fps = float(fps)
+        self._speed = parse_speed(speed)
+        self._anchor: tuple[float, float] | None = None  # (wall s, sim s)
+        self._last_frame = -math.inf
+        self.frames = 0
+        self.waited_s = 0.0
+
+    @property
+    def speed(self) -> float:
+        return self._speed
+
+    @speed.setter
+    def speed(self, value: str | float) -> None:
+        self._speed = parse_speed(value)
+        self._anchor = None  # a new speed starts from here, without jumps
+
+    def wait(self, sim_t: float) -> float:
+        """Sleep until the wall clock matches ``sim_t``; returns the seconds slept."""
+        if self._speed <= 0:
+            return 0.0
+        now = self._clock()
+        if self._anchor is None:
+            self._anchor = (now, sim_t)
+            return 0.0
+        wall0, sim0 = self._anchor
+        delay = wall0 + (sim_t - sim0) / self._speed - now
+        if delay < -MAX_LAG_S:  # rendering or the controller is slower than real time: re-anchor
+            self._anchor = (now, sim_t)
+            return 0.0
+        if delay > 0:
+            self._sleep(delay)
+            self.waited_s += delay
+            return delay
+        return 0.0
+
+    def frame_due(self) -> bool:
+        """True when a display frame should be rendered now (counts it)."""
+        now = self._clock()
+        if now - self._last_frame >= 1.0 / self.fps - 1e-9:
+            self._last_frame = now
+            self.frames += 1
+            return True
+        return False
+
+
+class Picture:
+    """One plain ``image/png`` output, replaced in place (a display id), that outlives the kernel.
+
+    ``show(png)`` displays it (once); ``update(png)`` replaces the image (from any thread, also
+    after the cell finished). ``width`` (px) fixes the displayed width, e.g. a thumbnail.
+    """
+
+    def __init__(self, *, width: int | None = None):
+        self.width = width
+        self._handle = None
+        self._lock = threading.Lock()
+        self.updates = 0
+        self.last_png: bytes | None = None
+
+    @property
+    def shown(self) -> bool:
+        return self._handle is not None
+
+    def _image(self, png: bytes):
+        from IPython.display import Image
+
+        return Image(data=png, format="png", width=self.width)
+
+    def show(self, png: bytes) -> None:
+        from IPython.display import display
+
+        with self._lock:
+            self.last_png = png
+            if self._handle is None:
+                self._handle = display(self._image(png), display_id=True)
+            else:
+                self._handle.update(self._image(png))
+
+    def update(self, png: bytes) -> None:
+        """Replace the displayed image (does nothing before ``show``)."""
+        with self._lock:
+            self.last_png = png
+            if self._handle is None:
+                return
+            self._handle.update(self._image(png))
+            self.updates += 1
+
+
+def png_bytes(image: Any) -> bytes:
+    """PNG bytes of a PIL image (or pass PNG bytes through)."""
+    if isinstance(image, bytes | bytearray):
+        return bytes(image)
+    buf = io.BytesIO()
+    image.save(buf, format="PNG", compress_level=1)
+    return buf.getvalue()
+
+
+def speed_widget(on_change: Callable[[float], None] | None = None, *, value: float | None = None):
+    """Toggle buttons 1x / 2x / 5x / max that set :func:`set_speed` (and call ``on_change``)."""
+    import ipywidgets as w
+
+    factor = current_speed() if value is None else value
+    buttons = w.ToggleButtons(options=list(SPEEDS), value=speed_label(factor) if speed_label(factor) in SPEEDS else "1x",
+                              description="speed", tooltips=["real time", "2 x real time", "5 x real time",
+                                                             "as fast as possible"],
+                              style={"button_width": "56px", "description_width": "initial"})
+    buttons.add_class("practica-speed")
+
+    def changed(change: dict) -> None:
+        new = set_speed(change["new"])
+        if on_change is not None:
+            on_change(new)
+
+    buttons.observe(changed, "value")
+    return buttons
+
+
+__all__ = ["FRAME_RATE_HZ", "MAX_LAG_S", "SPEEDS", "Pacer", "Picture", "current_speed", "display_mode",
+           "in_kernel", "is_live", "parse_speed", "playback_speed", "png_bytes", "set_speed",
+           "speed_label", "speed_widget"]
