@@ -11,6 +11,7 @@ that also runs on ROS. It shows the whole stack working on a machine with no dis
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -98,6 +99,19 @@ class Tour:
         return self.index == len(self.waypoints) - 1 and self.reached == len(self.waypoints)
 
 
+@dataclass(slots=True)
+class DemoFrame:
+    """What one GIF frame shows (world frame, SI units)."""
+
+    t: float                                   # simulated seconds since the start
+    trail: np.ndarray                          # (n, 2) path so far
+    pose: object                               # Pose2D of the robot
+    scan_points: np.ndarray                    # (m, 2) laser returns
+    goal: tuple[float, float] | None           # the waypoint being driven to
+    forces: dict | None                        # the controller's last_forces, if any
+    goal_index: int = -1
+
+
 def run_demo(*, world: str = "mvsim_slam", duration: float = 120.0, output: Path = Path("practica-demo"),
              gif: bool = False, seed: int = 0) -> list[Path]:
     import matplotlib
@@ -128,7 +142,7 @@ def run_demo(*, world: str = "mvsim_slam", duration: float = 120.0, output: Path
             controller = improved.create_controller(nav, laser_topic=scan_topic, pose_topic=gt_topic,
                                                     cmd_topic=sim.topic(vehicle.name, "cmd_vel"))
             tour = Tour(nav, ctx, SLAM_TOUR, goal_topic="/goal_pose")
-        frames: list[tuple[np.ndarray, object, np.ndarray]] = []
+        frames: list[DemoFrame] = []
         collided = False
         steps = int(duration / 0.5)
         for _ in range(steps):
@@ -139,7 +153,11 @@ def run_demo(*, world: str = "mvsim_slam", duration: float = 120.0, output: Path
             ctx.spin_for(0.5)
             collided = collided or vehicle.collided
             if gif and bot.scan is not None:
-                frames.append((np.array(bot.trail), vehicle.pose, _world_points(bot.scan, vehicle, laser)))
+                goal = SLAM_TOUR[tour.index] if tour is not None and tour.index >= 0 else None
+                frames.append(DemoFrame(ctx.now(), np.array(bot.trail), vehicle.pose,
+                                        _world_points(bot.scan, vehicle, laser), goal,
+                                        dict(getattr(controller, "last_forces", {}) or {}) or None,
+                                        tour.index if tour is not None else -1))
         pose = vehicle.pose
         pts = _world_points(bot.scan, vehicle, laser) if bot.scan is not None else np.zeros((0, 2))
         fig, ax = plt.subplots(figsize=(9, 6), dpi=110)
@@ -159,7 +177,10 @@ def run_demo(*, world: str = "mvsim_slam", duration: float = 120.0, output: Path
         plt.close(fig)
         written = [png]
         if gif and frames:
-            written.append(_write_gif(output / "demo.gif", sim.world, vehicle.name, frames))
+            footprint = list(vehicle.spec.dynamics.chassis.footprint)
+            written.append(write_gif(output / "demo.gif", sim.world, footprint, frames,
+                                     title=f"practica demo: {world}",
+                                     waypoints=SLAM_TOUR if tour is not None else None))
         return written
     finally:
         ctx.shutdown()
@@ -173,23 +194,82 @@ def _world_points(scan: LaserScan, vehicle, laser: str) -> np.ndarray:
     return scan_to_points(scan, sensor_pose=sensor)
 
 
-def _write_gif(path: Path, world, name: str, frames) -> Path:
-    import matplotlib.pyplot as plt
-    from matplotlib.animation import FuncAnimation, PillowWriter
+def write_gif(path: Path, world, footprint, frames: list[DemoFrame], *, title: str = "",
+              waypoints=None, zoom_m: float = 14.0, fps: float = 8.0) -> Path:
+    """An 800x384 GIF a person can read: the whole map with the path and the goal (left), and a
+    ``zoom_m`` wide window that follows the robot (right): chassis to scale with a heading arrow,
+    laser returns, goal and force arrows; simulated time in the title."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+    from PIL import Image
 
-    from practica.viz import draw_run
+    from practica.sim.spec import Pose2D
+    from practica.viz.forces import FORCE_ORDER, arrow_vectors, draw_forces
+    from practica.viz.mapview import _transform, draw_world, footprint_patch, world_bounds
 
-    fig, ax = plt.subplots(figsize=(6, 4), dpi=80)
-
-    def render(i: int):
-        ax.clear()
-        trail, pose, pts = frames[i]
-        draw_run(ax, world, {name: trail}, final_poses={name: pose}, scan_points={name: pts})
-        ax.set_title(f"t = {0.5 * (i + 1):.1f} s")
-
-    anim = FuncAnimation(fig, render, frames=len(frames))
-    anim.save(path, writer=PillowWriter(fps=8))
-    plt.close(fig)
+    fig = Figure(figsize=(10, 4.8), dpi=80)
+    FigureCanvasAgg(fig)
+    ax_all, ax_zoom = fig.subplots(1, 2, gridspec_kw={"width_ratios": [1.25, 1]})
+    fig.subplots_adjust(left=0.05, right=0.98, bottom=0.1, top=0.86, wspace=0.15)
+    body = np.asarray(footprint, dtype=float)
+    length = float(body[:, 0].max() - body[:, 0].min()) if len(body) else 0.5
+    artists = {}
+    for key, ax in (("all", ax_all), ("zoom", ax_zoom)):
+        draw_world(ax, world, vehicles=False)
+        (trail,) = ax.plot([], [], "-", color="tab:purple", lw=1.5 if key == "all" else 2.0, zorder=4)
+        (pts,) = ax.plot([], [], ".", color="tab:red", ms=2 if key == "all" else 3, zorder=5)
+        robot = footprint_patch(footprint, Pose2D(), facecolor="tab:blue", alpha=0.9, zorder=7)
+        ax.add_patch(robot)
+        (goal,) = ax.plot([], [], "*", color="gold", ms=18 if key == "zoom" else 14, mec="k", zorder=8)
+        artists[key] = (trail, pts, robot, goal)
+    if waypoints:
+        ax_all.plot(*zip(*waypoints, strict=True), "+", color="0.3", ms=8, zorder=6, label="waypoints")
+    (heading,) = ax_zoom.plot([], [], "-", color="k", lw=2.5, zorder=9, solid_capstyle="round")
+    (robot_dot,) = ax_all.plot([], [], "o", color="tab:blue", ms=7, mec="k", zorder=9)
+    quiver = draw_forces(ax_zoom, (0.0, 0.0), None, scale=1.0, max_length=zoom_m / 5, legend=True)
+    ax_zoom.plot([], [], "-", color="k", lw=2.5, label="heading")
+    ax_zoom.plot([], [], ".", color="tab:red", label="laser")
+    ax_zoom.legend(loc="upper right", fontsize=9, framealpha=0.85)
+    b = world_bounds(world)
+    if b is not None:
+        ax_all.set_xlim(b[0], b[1])
+        ax_all.set_ylim(b[2], b[3])
+    ax_all.set_title("the whole map: path and goal", fontsize=11)
+    ax_zoom.set_title(f"around the robot ({zoom_m:.0f} m wide, to scale)", fontsize=11)
+    suptitle = fig.suptitle("", fontsize=13)
+    images = []
+    for f in frames:
+        yaw = f.pose.yaw
+        for key in ("all", "zoom"):
+            trail, pts, robot, goal = artists[key]
+            if len(f.trail):
+                trail.set_data(f.trail[:, 0], f.trail[:, 1])
+            if len(f.scan_points):
+                pts.set_data(f.scan_points[:, 0], f.scan_points[:, 1])
+            robot.set_xy(_transform(footprint, f.pose))
+            goal.set_data(*([[f.goal[0]], [f.goal[1]]] if f.goal else [[], []]))
+        robot_dot.set_data([f.pose.x], [f.pose.y])
+        tip = max(length, 0.4) * 1.6
+        heading.set_data([f.pose.x, f.pose.x + tip * math.cos(yaw)], [f.pose.y, f.pose.y + tip * math.sin(yaw)])
+        vecs = arrow_vectors(f.forces, scale=1.0, max_length=zoom_m / 5)
+        quiver.set_offsets(np.tile([f.pose.x, f.pose.y], (len(FORCE_ORDER), 1)))
+        uv = np.array([vecs[k] for k in FORCE_ORDER])
+        quiver.set_UVC(uv[:, 0], uv[:, 1])
+        half_w, half_h = zoom_m / 2, zoom_m / 2 * 0.8
+        ax_zoom.set_xlim(f.pose.x - half_w, f.pose.x + half_w)
+        ax_zoom.set_ylim(f.pose.y - half_h, f.pose.y + half_h)
+        goal_text = ""
+        if f.goal is not None:
+            d = math.hypot(f.goal[0] - f.pose.x, f.goal[1] - f.pose.y)
+            n = f"{f.goal_index + 1}/{len(waypoints)} " if waypoints and f.goal_index >= 0 else ""
+            goal_text = f"   goal {n}({f.goal[0]:.0f}, {f.goal[1]:.0f}) m, {d:.1f} m away"
+        suptitle.set_text(f"{title}   t = {f.t:5.1f} s{goal_text}")
+        fig.canvas.draw()
+        w, h = fig.canvas.get_width_height()
+        images.append(Image.frombuffer("RGBA", (w, h), bytes(fig.canvas.buffer_rgba()), "raw", "RGBA", 0, 1)
+                      .convert("RGB"))
+    palette = images[-1].quantize(colors=128, method=Image.Quantize.MEDIANCUT)
+    first, *rest = [im.quantize(palette=palette, dither=Image.Dither.NONE) for im in images]
+    path.parent.mkdir(parents=True, exist_ok=True)
+    first.save(path, save_all=True, append_images=rest, duration=int(1000 / fps), loop=0)
     return path
-
-

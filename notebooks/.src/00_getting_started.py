@@ -177,7 +177,7 @@ world_pts = scan_to_points(scan, sensor_pose=sensor)  # world frame
 fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(12, 5))
 ax1.plot(local[:, 0], local[:, 1], ".", ms=3, color="tab:red")
 ax1.plot(0, 0, "^", ms=12, color="tab:blue")
-ax1.set_aspect("equal")
+ax1.set_aspect("equal", adjustable="datalim")   # metres are metres, and the panel stays square
 ax1.grid(alpha=0.3)
 ax1.set_title("laser1 in its own frame (x forwards)")
 ax1.set_xlabel("x [m]")

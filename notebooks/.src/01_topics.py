@@ -88,7 +88,10 @@ print(tools.topic_info(ctx, "/cmd_vel").describe())
 #
 # Nodes are ellipses, topics are boxes. Alone, the simulator is a star: everything it publishes
 # goes nowhere yet. Add two nodes of our own, a listener of the laser and odometry (as RViz is in
-# the lab's picture) and a commander of `/cmd_vel` (as a teleop is), and the arrows connect.
+# the lab's picture) and a commander that reads `/laser1` and publishes `/cmd_vel` (as your
+# Assignment 3 controller will), and the arrows connect. The commander closes a loop
+# (`/mvsim` -> `/laser1` -> `/my_commander` -> `/cmd_vel` -> `/mvsim`): the arrow going back into
+# the simulator is drawn in red.
 
 # %%
 from practica.msgs import LaserScan, Odometry, Twist
@@ -100,11 +103,12 @@ plt.show()
 listener = ctx.create_node("my_listener")
 listener.create_subscription(LaserScan, "/laser1", lambda msg: None, 10)
 listener.create_subscription(Odometry, "/odom", lambda msg: None, 10)
-commander = ctx.create_node("my_commander")
+commander = ctx.create_node("my_commander")      # a controller: reads the laser, drives the robot
+commander.create_subscription(LaserScan, "/laser1", lambda msg: None, 10)
 commander_pub = commander.create_publisher(Twist, "/cmd_vel", 10)
 
 graph = ctx.graph()
-fig = plot_graph(graph, title="with a listener and a commander (red: the loop back into /mvsim)")
+fig = plot_graph(graph, title="with a listener and a controller (red: /cmd_vel closing the loop into /mvsim)")
 fig.savefig(OUTPUTS / "01_graph.png", bbox_inches="tight")
 plt.show()
 assert "/my_listener" in graph.topic("/laser1").subscribers

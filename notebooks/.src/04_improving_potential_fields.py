@@ -73,16 +73,24 @@ def run(controller: str, scenario: str):
     return _runs[key]
 
 
+# one style per controller: the textbook path wide and pale underneath, the others thinner and
+# dashed on top, so a path hidden under another one still shows
+STYLES = {"naive": dict(color="tab:orange", lw=5, alpha=0.55, zorder=5),
+          "improved": dict(color="tab:blue", lw=2, ls="--", zorder=6),
+          "yours": dict(color="tab:purple", lw=2, ls=":", zorder=7)}
+
+
 def show(ax, scenario: str, results: dict, title: str = ""):
     """The scenario's world, the start, the goal and one trajectory per controller."""
     sc = load_scenario(next(p for p in bundled_scenarios() if p.stem == scenario))
     draw_world(ax, scenario_world(sc), vehicles=False)
     for label, r in results.items():
-        ax.plot(r.trajectory[:, 1], r.trajectory[:, 2], lw=2, label=f"{label}: {r.outcome}")
-    ax.plot(*sc.start[:2], "o", color="tab:green", ms=8)
-    ax.plot(*sc.goal, "*", color="gold", ms=16, mec="k")
-    ax.set_title(title or scenario)
-    ax.legend(loc="lower left", fontsize=8)
+        ax.plot(r.trajectory[:, 1], r.trajectory[:, 2], label=f"{label}: {r.outcome}",
+                **STYLES.get(label, dict(lw=2, zorder=6)))
+    ax.plot(*sc.start[:2], "o", color="tab:green", ms=9, mec="k", zorder=8, label="start")
+    ax.plot(*sc.goal, "*", color="gold", ms=16, mec="k", zorder=8, label="goal")
+    ax.set_title(title or scenario, fontsize=12)
+    ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.12), ncol=2, fontsize=10, frameon=False)
 
 
 NAIVE, IMPROVED = "practica.nav.naive", "practica.nav.improved"
@@ -176,7 +184,7 @@ assert naive_f.omega_sign_changes > 40
 # The same three scenarios with the improved controller:
 
 # %%
-fig, axs = plt.subplots(1, 3, figsize=(16, 4.5))
+fig, axs = plt.subplots(1, 3, figsize=(17, 6))
 for ax, (sc, naive_r) in zip(axs, [("u_trap", naive_u), ("goal_near_pillar", naive_g), ("funnel_corridor", naive_f)], strict=True):
     show(ax, sc, {"naive": naive_r, "improved": run(IMPROVED, sc)})
 plt.tight_layout()

@@ -102,8 +102,9 @@ for ax, (label, r), view in zip(axs, results.items(), views, strict=True):
     sc = runs[label]
     draw_world(ax, scenario_world(sc), vehicles=False)
     ax.plot(r.trajectory[:, 1], r.trajectory[:, 2], lw=2, color="tab:blue")
-    ax.plot(*sc.start[:2], "o", color="tab:green", ms=8)
-    ax.plot(*sc.goal, "*", color="gold", ms=16, mec="k")
+    ax.plot(*sc.start[:2], "o", color="tab:green", ms=8, mec="k", label="start")
+    ax.plot(*sc.goal, "*", color="gold", ms=16, mec="k", label="goal")
+    ax.legend(loc="upper right", fontsize=9)
     ax.set_xlim(view[:2])
     ax.set_ylim(view[2:])
     ax.set_title(f"{label}: {r.outcome}")
@@ -167,12 +168,18 @@ def plot_two(result, goals, title):
     fig, ax = plt.subplots(figsize=(10, 3.5))
     draw_run(ax, world, result["trails"])
     for name, g in goals.items():
-        ax.plot(*g, "*", ms=14, mec="k")
-        ax.annotate(name, g, textcoords="offset points", xytext=(6, 6))
+        start = result["trails"][name][0]
+        ax.plot(*start, "o", ms=9, color="tab:green", mec="k", zorder=8)
+        ax.annotate(f"{name} start", start, textcoords="offset points", xytext=(6, -14), fontsize=9)
+        ax.plot(*g, "*", ms=14, color="gold", mec="k", zorder=8)
+        ax.annotate(f"{name} goal", g, textcoords="offset points", xytext=(6, 6), fontsize=9)
     ax.set_xlim(-13, 20)
     ax.set_ylim(-4, 7)
-    ax.legend(fontsize=8, loc="upper left")
-    ax.set_title(f"{title}: reached {result['reached']}, touched {result['collided']}, t = {result['time']:.1f} s")
+    ax.legend(fontsize=9, loc="upper left")
+    outcome = "; ".join(f"{n} {'reached its goal' if ok else 'did not arrive'}"
+                        f"{' (touched something)' if result['collided'][n] else ''}"
+                        for n, ok in result["reached"].items())
+    ax.set_title(f"{title}: {outcome}; t = {result['time']:.1f} s")
 
 
 crossing = {"r1": (5.0, -2.0), "r2": (10.0, 2.0)}

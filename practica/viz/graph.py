@@ -167,12 +167,14 @@ def draw_graph(ax: Axes, graph: GraphSnapshot, *, hide_topics: Iterable[str] = D
         start = (xa + half_w[a] + (0.15 if kinds[a] == _NODE else 0), ya)
         end = (xb - half_w[b] - (0.15 if kinds[b] == _NODE else 0), yb)
         style = "arc3,rad=0.0"
-        if is_back:
-            start, end = (xa, ya - 0.26), (xb, yb - 0.3)
+        if is_back:  # over the top, from the top of the box to the top of the ellipse, head visible
+            start, end = (xa, ya + 0.26), (xb, yb + 0.32)
             style = "arc3,rad=0.35"
-        ax.add_patch(FancyArrowPatch(start, end, arrowstyle="-|>", mutation_scale=12, lw=1.0,
-                                     color="#555555" if not is_back else "#b03a2e",
-                                     connectionstyle=style, zorder=2, shrinkA=0, shrinkB=2))
+        ax.add_patch(FancyArrowPatch(start, end, arrowstyle="-|>", mutation_scale=14 if is_back else 12,
+                                     lw=1.8 if is_back else 1.0,
+                                     color="#555555" if not is_back else "#c0392b",
+                                     connectionstyle=style, zorder=5 if is_back else 2, shrinkA=0,
+                                     shrinkB=2))
     if xy:
         xs = [p[0] for p in xy.values()]
         ys = [p[1] for p in xy.values()]
