@@ -350,6 +350,37 @@ else:
     print("implement the four pieces, then re-run this section")
 
 # %% [markdown]
+# ### Click while it drives
+#
+# Now your node runs in the background, as `ros2 run` runs it, so the notebook stays free: **click
+# on the map above** (or type x, y and press *Send goal*) and the goal is published on `/goal_pose`
+# at once; the robot turns toward it while it drives, in the picture below. Unattended runs (the
+# tests) set the goals by code instead. `live_ctx.shutdown()` stops it.
+
+# %%
+from practica.viz.display import is_live
+from practica.viz.live import LiveView
+
+live_ctx = nav = None
+if result is not None:                                    # your four pieces work
+    live_ctx = practica.Context("sim", world=run_world, seed=0)
+    nav = pf.create_controller(live_ctx.create_node("potential_fields_nav"))
+    picker.attach(live_ctx.create_node("rviz"))           # from now on a click reaches this node
+    live_view = LiveView(live_ctx, view_size=None, figsize=(7.0, 4.2), title="your node: click a goal above")
+    live_view.show()
+    live_ctx.start(realtime_factor=live_view.realtime_factor())
+    picker.set_goal(*goal)                                # the first goal; click for the next ones
+    if not is_live():                                     # unattended: a second goal, sent mid-drive
+        live_ctx.spin_until(lambda: live_ctx.now() > 4.0, timeout_sec=10.0)
+        picker.set_goal(6.0, -2.0)
+        live_ctx.spin_until(lambda: nav.reached, timeout_sec=40.0)
+        live_view.stop()
+        print(f"goal now {nav.goal}, reached: {nav.reached}")
+        assert np.allclose(nav.goal, (6.0, -2.0)) and nav.reached, "a new goal should replace the old one at once"
+else:
+    print("implement the four pieces, then re-run this section")
+
+# %% [markdown]
 # ### A local minimum
 #
 # Put the pillar **exactly** on the line to the goal. Attraction and repulsion now cancel on the

@@ -275,7 +275,7 @@ class LiveView:
         self.title = title
         self._fig = Figure(figsize=figsize, dpi=dpi)
         self._canvas = FigureCanvasAgg(self._fig)
-        self._ax = self._fig.add_axes((0.1, 0.08, 0.86, 0.84))
+        self._ax = self._fig.add_axes((0.11, 0.1, 0.85, 0.82))
         self._map_drawn = False
         self._map_msg: OccupancyGrid | None = None
         self._limits: tuple[float, float, float, float] | None = None
