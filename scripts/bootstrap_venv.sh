@@ -39,3 +39,12 @@ if [ ! -f "$stamp" ] || [ pyproject.toml -nt "$stamp" ]; then
   "$venv/bin/python" -m pip install -q -e "$spec"
   touch "$stamp"
 fi
+
+# JupyterLab (the lab extra): save widget state with the notebook, so a reopened notebook shows its
+# teleop panel and goal picker as they were instead of "Error displaying widget: model not found".
+# (The pictures themselves are plain image outputs and need nothing.)
+case ",$extras," in
+  *,lab,*)
+    mkdir -p "$venv/share/jupyter/lab/settings"
+    cp scripts/jupyterlab-overrides.json "$venv/share/jupyter/lab/settings/overrides.json" ;;
+esac

@@ -24,12 +24,13 @@ ROOT = Path(__file__).resolve().parents[1]
 WIDGET = "application/vnd.jupyter.widget-view+json"
 #: cells that show a view: LiveView/Teleop ``.show()``, a GoalPicker as the cell's value,
 #: ForceView ``.show(speed=...)``
-VIEW_CELL = re.compile(r"\b(view|teleop)\.show\(|^picker\s*$", re.M)
+VIEW_CELL = re.compile(r"\b(view|teleop|live_view)\.show\(|^picker\s*$", re.M)
 
 pytestmark = pytest.mark.slow
 
 
 def _execute(name: str) -> nbformat.NotebookNode:
+    """Run a notebook with the reference solution (so 03's runs happen, as for a finished student)."""
     nb = nbformat.read(ROOT / "notebooks" / name, as_version=4)
     client = nbclient.NotebookClient(nb, timeout=600, kernel_name="python3",
                                      resources={"metadata": {"path": str(ROOT / "notebooks")}})
@@ -52,6 +53,7 @@ def _view_cells(nb) -> list:
 def test_watched_notebook_keeps_a_picture_next_to_every_widget(name, monkeypatch):
     monkeypatch.setenv("PRACTICA_LIVE", "1")
     monkeypatch.setenv("PRACTICA_SPEED", "max")
+    monkeypatch.setenv("PRACTICA_USE_REFERENCE", "1")
     nb = _execute(name)
     widget_cells = 0
     for cell in _view_cells(nb):
@@ -67,6 +69,7 @@ def test_watched_notebook_keeps_a_picture_next_to_every_widget(name, monkeypatch
 @pytest.mark.parametrize("name", ["02_manual_control.ipynb", "03_potential_fields.ipynb"])
 def test_headless_notebook_shows_pictures_and_no_widgets(name, monkeypatch):
     monkeypatch.delenv("PRACTICA_LIVE", raising=False)   # pytest's env marks the kernel headless
+    monkeypatch.setenv("PRACTICA_USE_REFERENCE", "1")
     nb = _execute(name)
     for cell in _view_cells(nb):
         assert any("image/png" in m for m in _mimes(cell)), cell.source[:80]

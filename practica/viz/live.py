@@ -46,7 +46,7 @@ from practica.msgs import (
 )
 from practica.node.qos import QoSProfile, ReliabilityPolicy, qos_profile_latched
 
-from .display import Picture, current_speed, is_live, playback_speed, speed_widget
+from .display import Picture, current_speed, is_live, playback_speed, speed_label, speed_widget
 from .mapview import FREE, OCCUPIED, UNKNOWN, draw_world, footprint_patch, world_bounds
 
 log = logging.getLogger("practica.viz.live")
@@ -285,6 +285,7 @@ class LiveView:
         self._stop = threading.Event()
         self.picture = Picture()
         self._speed_ui = None
+        self._speed_handle = None
         self._applied_speed: float | None = None
         self._last_version = -1
         self.frames = 0
@@ -466,6 +467,12 @@ class LiveView:
                 self.picture.update(self.render())
             except Exception as exc:  # noqa: BLE001 - the last frame is a nicety
                 log.warning("live view: final frame not drawn: %s", exc)
+        if self._speed_handle is not None:  # the run is over: the buttons become a plain line
+            from IPython.display import HTML
+
+            played = speed_label(self._applied_speed) if self._applied_speed else "as fast as possible"
+            self._speed_handle.update(HTML(f"<small>played at {played}; the run has ended</small>"))
+            self._speed_handle = None
 
     @property
     def running(self) -> bool:
@@ -480,7 +487,7 @@ class LiveView:
         live = is_live() if live is None else live
         if live and speed_control and getattr(self.ctx, "sim", None) is not None:
             self._speed_ui = speed_widget()
-            display(self._speed_ui)
+            self._speed_handle = display(self._speed_ui, display_id=True)
         self.picture.show(self.render())
         if live:
             self.start()

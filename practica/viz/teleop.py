@@ -226,9 +226,11 @@ class Teleop:
         left = button("left", "left", "arrow-left")
         right = button("right", "right", "arrow-right")
         stop = button("stop", "stop", "stop", "danger")
-        blank = w.Label(layout=w.Layout(width="100px"))
-        pad = w.GridBox([blank, fwd, blank, left, stop, right, blank, back, blank],
-                        layout=w.Layout(grid_template_columns="repeat(3, 104px)"))
+        def blank() -> w.Label:
+            return w.Label(layout=w.Layout(width="100px"))
+
+        pad = w.VBox([w.HBox([blank(), fwd, blank()]), w.HBox([left, stop, right]),
+                      w.HBox([blank(), back, blank()])])
         full = {"description_width": "initial"}  # the whole label, never "angular r..."
         lin = w.FloatSlider(value=self.linear, min=0.0, max=self.max_linear, step=0.05,
                             description="linear speed [m/s]", continuous_update=True, style=full,

@@ -9,27 +9,14 @@ Skipped, with the reason, when /usr/bin/chromium is absent.
 
 from __future__ import annotations
 
-import json
-import os
 import re
-import secrets
 import shutil
-import signal
-import socket
-import subprocess
-import sys
 import time
-import urllib.request
-from pathlib import Path
 
 import pytest
+from _lab import ARTIFACTS, CHROMIUM, CHROMIUM_ARGS, ROOT, kernels_idle
 
-CHROMIUM = Path("/usr/bin/chromium")
-ROOT = Path(__file__).resolve().parents[2]
 NOTEBOOK = ROOT / "notebooks" / "02_manual_control.ipynb"
-ARTIFACTS = ROOT / "artifacts" / "browser"
-CHROMIUM_ARGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
-                 "--disable-background-networking", "--disable-component-update", "--disable-sync"]
 
 pytestmark = [
     pytest.mark.browser,
@@ -38,73 +25,14 @@ pytestmark = [
 ]
 
 
-def _free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
-
-
-def _get(url: str, timeout: float = 2.0):
-    with urllib.request.urlopen(url, timeout=timeout) as r:  # noqa: S310 - loopback only
-        return json.loads(r.read().decode())
-
-
 @pytest.fixture()
-def lab(tmp_path):
-    """A JupyterLab server on a scratch copy of the project's notebook; yields (url, token, api)."""
-    pytest.importorskip("jupyterlab", reason="pip install -e '.[lab]'")
+def lab(tmp_path, lab_server):
+    """A JupyterLab server on a scratch copy of the project's notebook; (url, token, api)."""
     work = tmp_path / "project"
     (work / "notebooks").mkdir(parents=True)
     (work / "assignments").mkdir()
     shutil.copy(NOTEBOOK, work / "notebooks" / NOTEBOOK.name)
-    port, token = _free_port(), secrets.token_hex(16)
-    env = dict(os.environ, JUPYTER_CONFIG_DIR=str(tmp_path / "jconfig"),
-               JUPYTERLAB_SETTINGS_DIR=str(tmp_path / "lab-settings"),
-               JUPYTERLAB_WORKSPACES_DIR=str(tmp_path / "lab-workspaces"),
-               JUPYTER_RUNTIME_DIR=str(tmp_path / "runtime"), PRACTICA_BACKEND="sim")
-    news = tmp_path / "lab-settings" / "@jupyterlab" / "apputils-extension"
-    news.mkdir(parents=True)
-    (news / "notification.jupyterlab-settings").write_text('{"fetchNews": "false", "checkForUpdates": false}')
-    log = open(tmp_path / "jupyterlab.log", "wb")  # noqa: SIM115 - closed below
-    proc = subprocess.Popen(
-        [sys.executable, "-m", "jupyterlab", "--no-browser", f"--ServerApp.port={port}",
-         "--ServerApp.ip=127.0.0.1", f"--IdentityProvider.token={token}",
-         f"--ServerApp.root_dir={work}", "--ServerApp.port_retries=0",
-         "--LabApp.expose_app_in_browser=True", "--LabApp.news_url=", "--LabApp.extension_manager=readonly",
-         "--LabApp.check_for_updates_class=jupyterlab.NeverCheckForUpdate",
-         *(["--allow-root"] if os.geteuid() == 0 else [])],
-        cwd=work, env=env, stdout=log, stderr=subprocess.STDOUT, start_new_session=True)
-    api = f"http://127.0.0.1:{port}/api"
-    try:
-        deadline = time.monotonic() + 60
-        while True:
-            try:
-                _get(f"{api}/status?token={token}")
-                break
-            except OSError:
-                if proc.poll() is not None or time.monotonic() > deadline:
-                    log.flush()
-                    pytest.fail("JupyterLab did not start:\n" + (tmp_path / "jupyterlab.log").read_text()[-3000:])
-                time.sleep(0.3)
-        yield f"http://127.0.0.1:{port}", token, api
-    finally:
-        if proc.poll() is None:
-            os.killpg(proc.pid, signal.SIGTERM)  # the server we started, and its kernels
-            try:
-                proc.wait(timeout=15)
-            except subprocess.TimeoutExpired:
-                os.killpg(proc.pid, signal.SIGKILL)
-        log.close()
-
-
-def _kernels_idle(api: str, token: str) -> bool:
-    """True when a kernel exists and all are idle. A failed request (jupyter_server answers
-    500 for a moment while a kernel is being started on a loaded machine) counts as "not yet"."""
-    try:
-        kernels = _get(f"{api}/kernels?token={token}")
-    except OSError:  # urllib's HTTPError and URLError are OSErrors
-        return False
-    return bool(kernels) and all(k.get("execution_state") == "idle" for k in kernels)
+    return lab_server(work)
 
 
 def _x_of(text: str) -> float:
@@ -128,7 +56,7 @@ def test_run_all_then_forward_moves_the_robot(lab, tmp_path):
             page.wait_for_function("window.jupyterapp && window.jupyterapp.commands", timeout=60_000)
             # the kernel must be up before running (a fresh session starts one)
             deadline = time.monotonic() + 60
-            while not _kernels_idle(api, token):
+            while not kernels_idle(api, token):
                 assert time.monotonic() < deadline, "the kernel did not start"
                 time.sleep(0.5)
             page.screenshot(path=str(ARTIFACTS / "01_opened.png"))
@@ -137,7 +65,7 @@ def test_run_all_then_forward_moves_the_robot(lab, tmp_path):
             forward.wait_for(state="visible", timeout=150_000)
             time.sleep(1.0)
             deadline = time.monotonic() + 120
-            while not _kernels_idle(api, token):  # let the last cells (the unattended check) finish
+            while not kernels_idle(api, token):  # let the last cells (the unattended check) finish
                 assert time.monotonic() < deadline, "the notebook did not finish running"
                 time.sleep(0.5)
             body = page.locator(".jp-Notebook").inner_text()

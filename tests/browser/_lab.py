@@ -1,0 +1,92 @@
+"""Helpers shared by the browser tests: a JupyterLab server (this venv) on loopback, a free port and a
+random token, serving a scratch project directory; Debian's chromium driven by Playwright."""
+
+from __future__ import annotations
+
+import json
+import os
+import secrets
+import socket
+import subprocess
+import sys
+import time
+import urllib.request
+from pathlib import Path
+
+import pytest
+
+CHROMIUM = Path("/usr/bin/chromium")
+ROOT = Path(__file__).resolve().parents[2]
+ARTIFACTS = ROOT / "artifacts" / "browser"
+CHROMIUM_ARGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
+                 "--disable-background-networking", "--disable-component-update", "--disable-sync"]
+
+
+def _free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def _get(url: str, timeout: float = 2.0):
+    with urllib.request.urlopen(url, timeout=timeout) as r:  # noqa: S310 - loopback only
+        return json.loads(r.read().decode())
+
+
+def wait_idle(api: str, token: str, timeout: float) -> None:
+    """Until every kernel is idle (a notebook finished running), or fail after ``timeout`` s."""
+    deadline = time.monotonic() + timeout
+    while not kernels_idle(api, token):
+        assert time.monotonic() < deadline, f"the kernel was not idle within {timeout:.0f} s"
+        time.sleep(0.5)
+
+
+def start_lab(tmp_path: Path, work: Path, settings: dict, env_extra: dict, procs: list):
+    port, token = _free_port(), secrets.token_hex(16)
+    run = tmp_path / f"lab-{len(procs)}"
+    env = dict(os.environ, JUPYTER_CONFIG_DIR=str(run / "jconfig"),
+               JUPYTERLAB_SETTINGS_DIR=str(run / "lab-settings"),
+               JUPYTERLAB_WORKSPACES_DIR=str(run / "lab-workspaces"),
+               JUPYTER_RUNTIME_DIR=str(run / "runtime"), PRACTICA_BACKEND="sim", **env_extra)
+    # a kernel started by this server is what a student gets: no pytest marker in its env
+    env.pop("PYTEST_CURRENT_TEST", None)
+    settings = {"@jupyterlab/apputils-extension/notification":
+                {"fetchNews": "false", "checkForUpdates": False}, **settings}
+    for plugin, values in settings.items():
+        package, name = plugin.rsplit("/", 1)
+        folder = run / "lab-settings" / package
+        folder.mkdir(parents=True, exist_ok=True)
+        (folder / f"{name}.jupyterlab-settings").write_text(json.dumps(values))
+    log = open(run / "jupyterlab.log", "wb")  # noqa: SIM115 - closed by the fixture
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "jupyterlab", "--no-browser", f"--ServerApp.port={port}",
+         "--ServerApp.ip=127.0.0.1", f"--IdentityProvider.token={token}",
+         f"--ServerApp.root_dir={work}", "--ServerApp.port_retries=0",
+         "--LabApp.expose_app_in_browser=True", "--LabApp.news_url=", "--LabApp.extension_manager=readonly",
+         "--LabApp.check_for_updates_class=jupyterlab.NeverCheckForUpdate",
+         *(["--allow-root"] if os.geteuid() == 0 else [])],
+        cwd=work, env=env, stdout=log, stderr=subprocess.STDOUT, start_new_session=True)
+    procs.append((proc, log))
+    api = f"http://127.0.0.1:{port}/api"
+    deadline = time.monotonic() + 60
+    while True:
+        try:
+            _get(f"{api}/status?token={token}")
+            return f"http://127.0.0.1:{port}", token, api
+        except OSError:
+            if proc.poll() is not None or time.monotonic() > deadline:
+                log.flush()
+                pytest.fail("JupyterLab did not start:\n" + (run / "jupyterlab.log").read_text()[-3000:])
+            time.sleep(0.3)
+
+
+def kernels_idle(api: str, token: str) -> bool:
+    """True when a kernel exists and all are idle. A failed request (jupyter_server answers
+    500 for a moment while a kernel is being started on a loaded machine) counts as "not yet"."""
+    try:
+        kernels = _get(f"{api}/kernels?token={token}")
+    except OSError:  # urllib's HTTPError and URLError are OSErrors
+        return False
+    return bool(kernels) and all(k.get("execution_state") == "idle" for k in kernels)
+
+
