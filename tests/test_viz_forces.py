@@ -107,3 +107,41 @@ def test_goal_picker_widget_builds_and_clicks_set_goals():
                       "boundingRectHeight": h})
     assert picker.goal == pytest.approx((3.0, 2.0), abs=1e-6)
     assert "3.00" in picker._status.value
+
+
+def test_goal_picker_has_the_maps_aspect_and_is_shown_at_its_own_size():
+    from practica.viz.mapview import world_bounds
+
+    world = pillar_world()
+    picker = GoalPicker(world)
+    picker.png()
+    b = world_bounds(world)
+    x0, x1 = picker.ax.get_xlim()
+    y0, y1 = picker.ax.get_ylim()
+    box = picker.ax.get_window_extent()
+    # equal axes: metres per pixel the same both ways, and the box follows the map's shape
+    assert (x1 - x0) / box.width == pytest.approx((y1 - y0) / box.height, rel=0.02)
+    assert box.height / box.width == pytest.approx((b[3] - b[2]) / (b[1] - b[0]), rel=0.25)
+    w, h = picker.size_px()
+    image = picker.widget.children[0]
+    assert (image.layout.width, image.layout.height) == (f"{w}px", f"{h}px")  # never stretched
+
+
+def test_goal_picker_attached_to_a_running_context_reaches_the_controller_at_once():
+    """A click (set_goal) while a controller spins in the background changes its goal without
+    re-running anything: the picker publishes on the running context's /goal_pose."""
+    import practica
+    from practica.nav import improved
+
+    ctx = practica.Context("sim", world=pillar_world(), seed=0)
+    try:
+        nav = improved.create_controller(ctx.create_node("potential_fields_nav"))
+        picker = GoalPicker(pillar_world())
+        picker.attach(ctx.create_node("rviz"))
+        ctx.start(realtime_factor=0.0)
+        picker.set_goal(10.0, 0.0)
+        assert ctx.spin_until(lambda: nav.goal is not None, timeout_sec=2.0)
+        picker.set_goal(4.0, -3.0)
+        assert ctx.spin_until(lambda: nav.goal is not None and abs(nav.goal[1] + 3.0) < 1e-9, timeout_sec=2.0)
+    finally:
+        ctx.shutdown()

@@ -76,3 +76,33 @@ def test_widget_readout_and_saving(ctx, tmp_path):
     assert tp.save_screenshot().name == "screenshot_01.png"
     assert tp.save_trajectory().exists()
     tp.close()
+
+
+def test_status_says_what_is_sent_from_buttons_and_keys(ctx):
+    pytest.importorskip("ipywidgets")
+    tp = Teleop(ctx, view=False, linear=1.0, angular=0.5)
+    status = lambda: tp._ui["status"].value  # noqa: E731
+    tp.widget
+    assert "stopped" in status()
+    tp.hold("up", True)                      # arrow keys drive: the status must say so at once
+    assert "(keys)" in status() and "linear.x = +1.00" in status() and "/cmd_vel" in status()
+    tp.hold("left", True)
+    assert "angular.z = +0.50" in status()
+    tp.hold("up", False)
+    tp.hold("left", False)
+    assert "stopped" in status()
+    tp.press("forward")
+    assert "(buttons)" in status() and "linear.x = +1.00" in status()
+    tp._ui["linear"].value = 2.0             # a slider change while driving shows within a tick
+    ctx.spin_for(0.5)
+    assert "linear.x = +2.00" in status()
+
+
+def test_slider_labels_are_whole(ctx):
+    pytest.importorskip("ipywidgets")
+    tp = Teleop(ctx, view=False)
+    tp.widget
+    for key in ("linear", "angular"):
+        slider = tp._ui[key]
+        assert slider.style.description_width == "initial"  # never cut to "angular r..."
+        assert slider.description.startswith(key) and slider.description.endswith("]")
