@@ -82,7 +82,7 @@ def test_status_says_what_is_sent_from_buttons_and_keys(ctx):
     pytest.importorskip("ipywidgets")
     tp = Teleop(ctx, view=False, linear=1.0, angular=0.5)
     status = lambda: tp._ui["status"].value  # noqa: E731
-    tp.widget
+    assert tp.widget is not None  # built
     assert "stopped" in status()
     tp.hold("up", True)                      # arrow keys drive: the status must say so at once
     assert "(keys)" in status() and "linear.x = +1.00" in status() and "/cmd_vel" in status()
@@ -101,7 +101,7 @@ def test_status_says_what_is_sent_from_buttons_and_keys(ctx):
 def test_slider_labels_are_whole(ctx):
     pytest.importorskip("ipywidgets")
     tp = Teleop(ctx, view=False)
-    tp.widget
+    assert tp.widget is not None  # built
     for key in ("linear", "angular"):
         slider = tp._ui[key]
         assert slider.style.description_width == "initial"  # never cut to "angular r..."
