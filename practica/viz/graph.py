@@ -9,6 +9,7 @@ barycentre sweeps order every layer to reduce crossings. Back edges are drawn as
 
 from __future__ import annotations
 
+import math
 from collections.abc import Iterable
 
 from matplotlib.axes import Axes
@@ -161,6 +162,7 @@ def draw_graph(ax: Axes, graph: GraphSnapshot, *, hide_topics: Iterable[str] = D
             ax.add_patch(FancyBboxPatch((x - w / 2, y - 0.24), w, 0.48, boxstyle="square,pad=0.02",
                                         facecolor="#fdf1d8", edgecolor="#9a6b12", lw=1.1, zorder=3))
         ax.text(x, y, label, ha="center", va="center", fontsize=fontsize, zorder=4)
+    arc_top = -math.inf  # how high the back edges' arcs reach (they go over the top)
     for a, b in edges:
         (xa, ya), (xb, yb) = xy[a], xy[b]
         is_back = (a, b) in back or xb <= xa
@@ -170,6 +172,9 @@ def draw_graph(ax: Axes, graph: GraphSnapshot, *, hide_topics: Iterable[str] = D
         if is_back:  # over the top, from the top of the box to the top of the ellipse, head visible
             start, end = (xa, ya + 0.26), (xb, yb + 0.32)
             style = "arc3,rad=0.35"
+            # a quadratic Bezier with its control point rad * chord off the chord peaks at half that
+            chord = math.hypot(end[0] - start[0], end[1] - start[1])
+            arc_top = max(arc_top, max(start[1], end[1]) + 0.5 * 0.35 * chord)
         ax.add_patch(FancyArrowPatch(start, end, arrowstyle="-|>", mutation_scale=14 if is_back else 12,
                                      lw=1.8 if is_back else 1.0,
                                      color="#555555" if not is_back else "#c0392b",
@@ -180,7 +185,7 @@ def draw_graph(ax: Axes, graph: GraphSnapshot, *, hide_topics: Iterable[str] = D
         ys = [p[1] for p in xy.values()]
         pad = max(half_w.values()) + 0.4
         ax.set_xlim(min(xs) - pad, max(xs) + pad)
-        ax.set_ylim(min(ys) - 1.0, max(ys) + 0.7)
+        ax.set_ylim(min(ys) - 1.0, max(max(ys) + 0.7, arc_top + 0.15 * abs(arc_top) + 0.5))
     ax.set_aspect("auto")
     ax.axis("off")
     if title:

@@ -88,8 +88,24 @@ def test_run_all_then_forward_moves_the_robot(lab, tmp_path):
                 time.sleep(0.25)
             readout.scroll_into_view_if_needed()
             page.screenshot(path=str(ARTIFACTS / "04_after_forward.png"))
+            status = page.locator(".practica-status")
+            sending = status.inner_text()
             page.locator(".practica-stop").click()
             assert moved is not None, f"the pose readout did not move forward: {before!r} -> {readout.inner_text()!r}"
             assert moved != before
+            assert "(buttons)" in sending and "linear.x = +1.00" in sending, sending
+
+            # arrow keys: click the panel (keyboard focus), hold up: the status names the command
+            page.locator(".practica-teleop .practica-pose").click()
+            page.keyboard.down("ArrowUp")
+            try:
+                page.wait_for_function(
+                    "() => document.querySelector('.practica-status').innerText.includes('(keys)')",
+                    timeout=10_000)
+                held = status.inner_text()
+            finally:
+                page.keyboard.up("ArrowUp")
+            page.screenshot(path=str(ARTIFACTS / "05_keys_held.png"))
+            assert "linear.x = +1.00" in held, held
         finally:
             context.close()
