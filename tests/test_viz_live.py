@@ -87,3 +87,10 @@ def test_widgets_are_not_assumed_outside_a_kernel(monkeypatch):
     assert widgets_available() is False  # pytest is no IPython kernel
     monkeypatch.setenv("PRACTICA_LIVE", "0")
     assert widgets_available() is False
+
+
+def test_a_world_without_a_chassis_polygon_still_draws_the_robot():
+    from practica.checks.assignment3 import pillar_world
+
+    with practica.Context("sim", world=pillar_world()) as c:
+        assert len(RobotTracker(c).footprint) >= 3

@@ -313,7 +313,7 @@ picker
 # %%
 reload_controller()
 goal = picker.goal or picker.set_goal(10.0, 0.0)  # clicked goal, or this one (headless runs)
-SPEED = "1x"       # how fast the run plays while you watch: "1x" (real time), "2x", "5x" or "max"
+SPEED = os.environ.get("PRACTICA_SPEED", "1x")   # while you watch: "1x" (real time), "2x", "5x" or "max"
 view = ForceView(run_world, goal=goal, title="potential fields", scale=1.5)
 view.show(speed=SPEED)
 result = None

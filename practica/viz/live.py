@@ -105,7 +105,8 @@ class RobotTracker:
         if sim is not None:
             v = sim.vehicle(vehicle)
             self.vehicle = v.name
-            self.footprint = [tuple(p) for p in v.spec.dynamics.chassis.footprint]
+            # a world without a chassis polygon keeps the default arrowhead (never an invisible robot)
+            self.footprint = [tuple(p) for p in v.spec.dynamics.chassis.footprint] or list(DEFAULT_FOOTPRINT)
             for name, scanner in v.lasers.items():
                 sp = scanner.spec.pose
                 self.sensor_mounts.setdefault(name, (sp.x, sp.y, sp.yaw))

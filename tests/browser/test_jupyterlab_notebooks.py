@@ -1,8 +1,8 @@
 """A student's round trip in a real browser, for every notebook: open it in JupyterLab, run all,
 save, shut the kernel down, reopen it, and find every picture still there.
 
-Each notebook runs in a scratch copy of the project (the notebooks copied; assignments, instructor
-and tests/data linked). The kernel is started by JupyterLab without pytest's environment, so it is
+Each notebook runs in a scratch copy of the project (the notebooks copied; assignments, instructor,
+pyproject.toml and tests/data linked). The kernel is started by JupyterLab without pytest's environment, so it is
 a *watched* kernel: live views animate, runs are paced (``PRACTICA_SPEED=5x`` keeps the test
 short), widgets are shown. ``PRACTICA_USE_REFERENCE=1`` runs notebook 03-05 with the instructor's
 solution, as a student who finished the assignment sees them. After the reopen the widget models are gone (a new kernel), which is
@@ -44,8 +44,8 @@ def _project(tmp_path: Path, name: str) -> Path:
     work = tmp_path / "project"
     (work / "notebooks").mkdir(parents=True)
     shutil.copy(ROOT / "notebooks" / name, work / "notebooks" / name)
-    for linked in ("assignments", "instructor"):
-        if (ROOT / linked).is_dir():
+    for linked in ("assignments", "instructor", "pyproject.toml"):  # how notebooks find the root
+        if (ROOT / linked).exists():
             (work / linked).symlink_to(ROOT / linked)
     (work / "tests").mkdir()
     (work / "tests" / "data").symlink_to(ROOT / "tests" / "data")
@@ -95,7 +95,8 @@ def test_notebook_round_trip_keeps_every_picture(name, tmp_path, lab_server):
             wait_idle(api, token, RUN_TIMEOUT_S)
             page.wait_for_timeout(2000)  # the live views' last frames
             body = page.locator(".jp-Notebook").inner_text()
-            assert "Traceback" not in body, body[-3000:]
+            at = body.find("Traceback")
+            assert at < 0, body[max(0, at - 1500): at + 2500]
             for k, out in enumerate(page.locator(".jp-Cell-outputWrapper:has(.jupyter-widgets)").all()):
                 out.scroll_into_view_if_needed()
                 out.screenshot(path=str(SHOTS / f"{prefix}_live_{k}.png"))
