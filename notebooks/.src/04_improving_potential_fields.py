@@ -90,7 +90,7 @@ def show(ax, scenario: str, results: dict, title: str = ""):
     ax.plot(*sc.start[:2], "o", color="tab:green", ms=9, mec="k", zorder=8, label="start")
     ax.plot(*sc.goal, "*", color="gold", ms=16, mec="k", zorder=8, label="goal")
     ax.set_title(title or scenario, fontsize=12)
-    ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.12), ncol=2, fontsize=10, frameon=False)
+    ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.13), ncol=2, fontsize=11, frameon=False)
 
 
 NAIVE, IMPROVED = "practica.nav.naive", "practica.nav.improved"
@@ -184,7 +184,7 @@ assert naive_f.omega_sign_changes > 40
 # The same three scenarios with the improved controller:
 
 # %%
-fig, axs = plt.subplots(1, 3, figsize=(17, 6))
+fig, axs = plt.subplots(1, 3, figsize=(13, 5.2))   # fits a notebook column unscaled-ish
 for ax, (sc, naive_r) in zip(axs, [("u_trap", naive_u), ("goal_near_pillar", naive_g), ("funnel_corridor", naive_f)], strict=True):
     show(ax, sc, {"naive": naive_r, "improved": run(IMPROVED, sc)})
 plt.tight_layout()
