@@ -227,8 +227,9 @@ if SIM:
 #
 # The teleop panel publishes on `/cmd_vel` at 10 Hz while a command is active (the watchdog would
 # stop the car otherwise). Buttons latch: **forward** drives on until **stop**; **left**/**right**
-# steer (the car only turns while moving). Or click the picture and hold the arrow keys. The
-# readout under the panel is the true pose. **screenshot** and **trajectory** save PNGs in
+# steer (the car only turns while moving). Or click the panel and hold the arrow keys; the status
+# line says what is being sent. The readout is the true pose, and the picture under the panel
+# (it stays in the saved notebook) the live view. **screenshot** and **trajectory** save PNGs in
 # `outputs/` for your report.
 #
 # The simulation runs in the background in real time; a fresh world puts the car back at the
