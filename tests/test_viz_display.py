@@ -142,3 +142,28 @@ def test_node_info_goes_to_stdout_in_a_notebook_and_warnings_to_stderr(capsys, m
         log.info("outside a notebook")  # scripts and `--json` CLIs: stdout stays clean
         out, err = capsys.readouterr()
         assert out == "" and "outside a notebook" in err
+
+
+@pytest.mark.parametrize("env,expected", [({}, "headless"), ({"PYTEST_CURRENT_TEST": None}, "live"),
+                                          ({"PYTEST_CURRENT_TEST": None, "PRACTICA_LIVE": "0"}, "headless")])
+def test_a_real_kernel_started_from_pytest_is_headless_and_a_clean_one_is_watched(env, expected, monkeypatch):
+    """nbval/nbclient start kernels from inside pytest: they inherit PYTEST_CURRENT_TEST. A kernel
+    started by JupyterLab has no such marker and counts as watched."""
+    nbformat = pytest.importorskip("nbformat")
+    nbclient = pytest.importorskip("nbclient")
+    for var in ("CI", "PRACTICA_LIVE"):
+        monkeypatch.delenv(var, raising=False)
+    for var, value in env.items():
+        if value is None:
+            monkeypatch.delenv(var, raising=False)
+        else:
+            monkeypatch.setenv(var, value)
+    nb = nbformat.v4.new_notebook(cells=[nbformat.v4.new_code_cell(
+        "from practica.viz.display import display_mode\nprint(display_mode())")])
+    import os
+
+    kernel_env = dict(os.environ)
+    if "PYTEST_CURRENT_TEST" in env and env["PYTEST_CURRENT_TEST"] is None:
+        kernel_env.pop("PYTEST_CURRENT_TEST", None)  # pytest re-sets it each phase: drop it here
+    nbclient.NotebookClient(nb, kernel_name="python3", timeout=120).execute(env=kernel_env)
+    assert nb.cells[0].outputs[0]["text"].strip() == expected
