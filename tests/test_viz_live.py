@@ -94,3 +94,18 @@ def test_a_world_without_a_chassis_polygon_still_draws_the_robot():
 
     with practica.Context("sim", world=pillar_world()) as c:
         assert len(RobotTracker(c).footprint) >= 3
+
+
+def test_a_new_speed_choice_re_paces_a_running_context_from_now(ctx):
+    """The live view's speed buttons call ctx.start(realtime_factor=...) on a spinning context:
+    the pace must restart from the current instant (no multi-second stall after 5x -> 1x)."""
+    ctx.start(realtime_factor=5.0)
+    try:
+        ctx.spin_until(lambda: ctx.now() > 0.5, timeout_sec=5.0)
+        backend = ctx.backend
+        ctx.start(realtime_factor=1.0)
+        anchor = backend._anchor
+        assert backend.realtime_factor == 1.0
+        assert anchor is None or anchor[1] >= int(0.5e9)  # re-anchored at (or after) the change
+    finally:
+        ctx.stop()

@@ -308,8 +308,10 @@ class InProcessBackend(Backend):
     def start_background(self, realtime_factor: float | None = 1.0, **_: Any) -> None:
         with self._lock:
             if self._background is not None and self._background.is_alive():
-                if realtime_factor is not None:
+                if realtime_factor is not None and realtime_factor != self.realtime_factor:
                     self.realtime_factor = realtime_factor
+                    self._anchor = None  # the new pace starts now (no stall, no rush to catch up)
+                    self._cond.notify_all()
                 return
             self._saved_rtf = self.realtime_factor
             self.realtime_factor = realtime_factor if realtime_factor is not None else self.realtime_factor
