@@ -8,21 +8,29 @@ as exactly 0.5, like in MVSim, and so do cells with ``l = 0`` in gridmap files.
 
 Decoded grids are cached (bounded, keyed by path, mtime, size and parameters); the returned
 ``p_free`` arrays are read-only views shared between loads: copy before modifying.
+
+Map files are untrusted like the worlds naming them: an image's pixel count is checked from its
+header before any pixel is decoded, a ``.gridmap.gz`` is decompressed at most up to the bytes a
+grid within the limits can need (no gzip bomb), files are read with a size cap and only if they
+are regular files (see :mod:`.limits`).
 """
 
 from __future__ import annotations
 
 import functools
-import gzip
 import math
+import os
+import stat
 import struct
 import warnings
+import zlib
 from pathlib import Path
 
 import numpy as np
 import yaml
 
 from ..spec import GridMap, WorldFileError, WorldWarning
+from .limits import MAX_GRID_CELLS, MAX_MAP_FILE_BYTES, MAX_YAML_FILE_BYTES, read_at_most
 
 LOGODD_K = 16.0
 _P2L_TABLE_SIZE = 127  # MRPT's int8 log-odds traits: P2LTABLE_SIZE = CELLTYPE_MAX
@@ -83,27 +91,117 @@ def quantize_p_free(p_free: np.ndarray) -> np.ndarray:
 # --------------------------------------------------------------------------- images
 
 
-def _image_grey(path: Path) -> np.ndarray:
-    """Grey level in [0, 1] of an image, row 0 = top; colour uses 0.3 R + 0.59 G + 0.11 B."""
-    from PIL import Image, UnidentifiedImageError
+def _open_image(path: Path, what: str = "image"):
+    """PIL image of ``path``, header read only, refused if it has more than MAX_GRID_CELLS pixels.
+
+    PIL's own decompression-bomb guard (a warning, then an error, at 89 M / 179 M pixels) is
+    replaced by this lower limit, reported as a GridMapError like any other bad map.
+    """
+    from PIL import Image
+
+    _check_regular_file(path, what)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", Image.DecompressionBombWarning)
+        try:
+            im = Image.open(path)
+        except Image.DecompressionBombError as exc:
+            raise GridMapError(
+                path, f"{what} exceeds the limit of {MAX_GRID_CELLS} cells ({exc})"
+            ) from None
+    width, height = im.size
+    if width * height > MAX_GRID_CELLS:
+        im.close()
+        raise GridMapError(
+            path,
+            f"{what} of {width} x {height} = {width * height} pixels exceeds the limit of "
+            f"{MAX_GRID_CELLS} cells",
+        )
+    return im
+
+
+def _check_regular_file(path: Path, what: str) -> None:
+    """Only regular files are opened (a FIFO or device could block or never end)."""
+    try:
+        mode = os.stat(path).st_mode
+    except FileNotFoundError:
+        raise GridMapError(path, f"{what} file not found") from None
+    except OSError as exc:
+        raise GridMapError(path, f"cannot access {what} file: {exc}") from None
+    if not stat.S_ISREG(mode):
+        raise GridMapError(path, f"{what} file is not a regular file")
+
+
+def _read_capped(path: Path, what: str, max_bytes: int) -> bytes:
+    _check_regular_file(path, what)
+    try:
+        with open(path, "rb") as f:
+            raw = read_at_most(f, max_bytes)
+    except OSError as exc:
+        raise GridMapError(path, f"cannot read {what}: {exc}") from None
+    if len(raw) > max_bytes:
+        raise GridMapError(path, f"{what} file is larger than the limit of {max_bytes} bytes")
+    return raw
+
+
+IMAGE_ROWS_PER_CHUNK = 256  # rows converted at a time: float64 temporaries stay small
+
+
+def _grey_to_p_free(grey: np.ndarray) -> np.ndarray:
+    """Grey level in [0, 1] -> stored p_free (clamped to [0.01, 0.99], then quantised)."""
+    return quantize_p_free(np.clip(grey, 0.01, 0.99))
+
+
+def _by_rows(shape: tuple[int, ...], band_p_free) -> np.ndarray:
+    """p_free of an image (row 0 = top) computed a band of rows at a time by
+    ``band_p_free(first_row, end_row)``, written bottom row first (memory: the output plus one
+    band; a 4096 x 4096 colour map would otherwise hold several full-size float64 copies)."""
+    height = shape[0]
+    out = np.empty(shape[:2], dtype=np.float32)
+    for r in range(0, height, IMAGE_ROWS_PER_CHUNK):
+        band = band_p_free(r, min(height, r + IMAGE_ROWS_PER_CHUNK))
+        out[height - r - len(band) : height - r] = band[::-1]
+    return out
+
+
+def _grey_by_rows(pixels: np.ndarray, to_grey) -> np.ndarray:
+    return _by_rows(pixels.shape, lambda a, b: _grey_to_p_free(to_grey(pixels[a:b])))
+
+
+_GREY8_P_FREE = _grey_to_p_free(np.arange(256, dtype=np.float64) / 255.0)  # 8-bit grey lookup
+
+
+def _image_p_free(path: Path) -> np.ndarray:
+    """p_free of every pixel of an image, row 0 = bottom (y_min): the grey level is the
+    probability of being free; colour uses 0.3 R + 0.59 G + 0.11 B; 16-bit images are scaled by
+    65535."""
+    from PIL import UnidentifiedImageError
 
     try:
-        with Image.open(path) as im:
+        with _open_image(path) as im:
             im.load()
             mode = im.mode
             if mode in ("I;16", "I;16B", "I;16L", "I"):
-                arr = np.asarray(im, dtype=np.float64)
-                return arr / (65535.0 if mode.startswith("I;16") or arr.max() > 255 else 255.0)
+                arr = np.asarray(im)
+                scale = 65535.0 if mode.startswith("I;16") or arr.max() > 255 else 255.0
+                return _grey_by_rows(arr, lambda band: band.astype(np.float64) / scale)
             if mode == "F":
-                return np.clip(np.asarray(im, dtype=np.float64), 0.0, 1.0)
+                arr = np.asarray(im)
+                return _grey_by_rows(
+                    arr, lambda band: np.clip(band.astype(np.float64), 0.0, 1.0)
+                )
             if mode in ("1", "L", "LA"):
-                return np.asarray(im.convert("L"), dtype=np.float64) / 255.0
-            rgb = np.asarray(im.convert("RGB"), dtype=np.float64)
+                return _GREY8_P_FREE[np.asarray(im.convert("L"))[::-1]]
+            rgb = np.asarray(im.convert("RGB"))
     except FileNotFoundError:
         raise GridMapError(path, "image file not found") from None
     except (UnidentifiedImageError, OSError, ValueError) as exc:
         raise GridMapError(path, f"cannot read image: {exc}") from None
-    return (0.3 * rgb[..., 0] + 0.59 * rgb[..., 1] + 0.11 * rgb[..., 2]) / 255.0
+
+    def weighted(band: np.ndarray) -> np.ndarray:
+        c = band.astype(np.float64)
+        return (0.3 * c[..., 0] + 0.59 * c[..., 1] + 0.11 * c[..., 2]) / 255.0
+
+    return _grey_by_rows(rgb, weighted)
 
 
 def grid_from_image(
@@ -117,13 +215,11 @@ def grid_from_image(
     """
     if not resolution > 0 or not math.isfinite(resolution):
         raise GridMapError(path, f"resolution must be a positive number, got {resolution}")
-    grey = _image_grey(path)
-    if grey.ndim != 2 or grey.size == 0:
+    p_free = _image_p_free(path)
+    if p_free.ndim != 2 or p_free.size == 0:
         raise GridMapError(path, "image has no pixels")
-    p = np.clip(grey, 0.01, 0.99)[::-1, :]  # row 0 = bottom = y_min
-    p_free = quantize_p_free(p)
     return GridMap(
-        p_free=np.ascontiguousarray(p_free),
+        p_free=p_free,
         x_min=-centerpixel_x * resolution,
         y_min=-centerpixel_y * resolution,
         resolution=float(resolution),
@@ -146,17 +242,13 @@ def grid_from_mrpt_gridmap(path: Path) -> GridMap:
     float32 x_min, x_max, y_min, y_max, resolution, then size_x*size_y log-odds cells row-major
     with row 0 at y_min (little-endian); optional trailing blocks we do not need.
     """
-    try:
-        raw = path.read_bytes()
-    except FileNotFoundError:
-        raise GridMapError(path, "gridmap file not found") from None
-    except OSError as exc:
-        raise GridMapError(path, f"cannot read gridmap: {exc}") from None
+    raw = _read_capped(path, "gridmap", MAX_MAP_FILE_BYTES)
+    inflater: _Inflater | None = None
     if raw[:2] == b"\x1f\x8b":
-        try:
-            raw = gzip.decompress(raw)
-        except (OSError, EOFError, ValueError) as exc:
-            raise GridMapError(path, f"corrupt gzip data: {exc}") from None
+        # The header first, then exactly the cells it announces (once checked against the
+        # limits): a gzip bomb is never decompressed beyond what a valid grid needs.
+        inflater = _Inflater(path, raw)
+        raw = inflater.read(_MAX_HEADER_BYTES)
     if len(raw) < 2 or not raw[0] & 0x80:
         raise GridMapError(path, "not an MRPT serialised object")
     n = raw[0] & 0x7F
@@ -178,12 +270,20 @@ def grid_from_mrpt_gridmap(path: Path) -> GridMap:
     off += 8
     x_min, x_max, y_min, y_max, res = struct.unpack_from("<5f", raw, off)
     off += 20
-    if size_x == 0 or size_y == 0 or size_x * size_y > 400_000_000:
+    if size_x == 0 or size_y == 0:
         raise GridMapError(path, f"implausible grid size {size_x} x {size_y}")
+    if size_x * size_y > MAX_GRID_CELLS:
+        raise GridMapError(
+            path,
+            f"grid of {size_x} x {size_y} = {size_x * size_y} cells exceeds the limit of "
+            f"{MAX_GRID_CELLS} cells",
+        )
     if not (res > 0 and all(math.isfinite(v) for v in (x_min, x_max, y_min, y_max, res))):
         raise GridMapError(path, "invalid grid limits or resolution")
     dtype = np.dtype("<i1") if bits == 8 else np.dtype("<i2")
     nbytes = size_x * size_y * dtype.itemsize
+    if inflater is not None:
+        raw += inflater.read(off + nbytes - len(raw))
     if len(raw) < off + nbytes:
         raise GridMapError(
             path,
@@ -201,6 +301,28 @@ def grid_from_mrpt_gridmap(path: Path) -> GridMap:
     )
 
 
+_MAX_HEADER_BYTES = 1 + 127 + 2 + 8 + 20  # name length byte, name, version, bits, sizes, limits
+
+
+class _Inflater:
+    """Incremental gunzip of a byte string: ``read(n)`` gives at most the next n bytes."""
+
+    def __init__(self, path: Path, compressed: bytes):
+        self.path = path
+        self.pending = compressed
+        self.unpack = zlib.decompressobj(wbits=16 + zlib.MAX_WBITS)
+
+    def read(self, n: int) -> bytes:
+        if n <= 0:
+            return b""
+        try:
+            out = self.unpack.decompress(self.pending, n)
+        except zlib.error as exc:
+            raise GridMapError(self.path, f"corrupt gzip data: {exc}") from None
+        self.pending = self.unpack.unconsumed_tail
+        return out
+
+
 # --------------------------------------------------------------------------- ROS map_server
 
 
@@ -213,20 +335,27 @@ def grid_from_ros_yaml(path: Path) -> GridMap:
     unknown). ``origin`` is the pose of the lower-left pixel; a non-zero yaw is not supported
     (warned and ignored).
     """
-    from PIL import Image, UnidentifiedImageError
+    from PIL import UnidentifiedImageError
 
+    raw = _read_capped(path, "map yaml", MAX_YAML_FILE_BYTES)
     try:
-        meta = yaml.safe_load(path.read_text(encoding="utf-8"))
-    except FileNotFoundError:
-        raise GridMapError(path, "map yaml not found") from None
-    except (OSError, yaml.YAMLError) as exc:
+        meta = yaml.safe_load(raw.decode("utf-8", errors="replace"))
+    except (yaml.YAMLError, RecursionError) as exc:
         raise GridMapError(path, f"cannot read map yaml: {exc}") from None
     if not isinstance(meta, dict):
         raise GridMapError(path, "map yaml must be a mapping")
+    # Only plain scalars where scalars are expected: str() of a YAML alias bomb (nested lists
+    # referring to each other) would take forever, float() of one fails at once.
+    for key in ("image", "mode"):
+        if key in meta and not isinstance(meta[key], str):
+            raise GridMapError(path, f"'{key}' must be a string in the map yaml")
+    origin_value = meta.get("origin", [0.0, 0.0, 0.0])
+    if not isinstance(origin_value, list) or len(origin_value) > 3:
+        raise GridMapError(path, "origin must be [x, y, yaw]")
     try:
         image = meta["image"]
         resolution = float(meta["resolution"])
-        origin = [float(v) for v in meta.get("origin", [0.0, 0.0, 0.0])]
+        origin = [float(v) for v in origin_value]
         negate = int(meta.get("negate", 0))
         occ_th = float(meta.get("occupied_thresh", 0.65))
         free_th = float(meta.get("free_thresh", 0.196))
@@ -251,40 +380,45 @@ def grid_from_ros_yaml(path: Path) -> GridMap:
     if not img_path.is_absolute():
         img_path = path.parent / img_path
     try:
-        with Image.open(img_path) as im:
+        with _open_image(img_path, "map image") as im:
             im.load()
             has_alpha = im.mode in ("RGBA", "LA") or (im.mode == "P" and "transparency" in im.info)
             alpha = np.asarray(im.convert("RGBA"))[..., 3] if has_alpha else None
             if im.mode in ("1", "L", "LA", "P", "RGB", "RGBA"):
                 conv = im.convert("RGB") if im.mode in ("P", "RGB", "RGBA") else im.convert("L")
-                arr = np.asarray(conv, dtype=np.float64)
+                arr = np.asarray(conv)
             else:
-                arr = np.asarray(im, dtype=np.float64)
+                arr = np.asarray(im)
     except FileNotFoundError:
         raise GridMapError(path, f"map image '{img_path}' not found") from None
     except (UnidentifiedImageError, OSError, ValueError) as exc:
         raise GridMapError(path, f"cannot read map image '{img_path}': {exc}") from None
-    value = arr.mean(axis=2) if arr.ndim == 3 else arr  # map_server averages the channels
-    if mode == "raw":
-        occ_pct = value
-        p_free = np.where(occ_pct > 100, 0.5, 1.0 - np.clip(occ_pct, 0, 100) / 100.0)
-        unknown = occ_pct > 100
-    else:
-        occ = value / 255.0 if negate else (255.0 - value) / 255.0
-        occupied = occ > occ_th
-        free = occ < free_th
-        if mode == "trinary":
-            p_free = np.where(occupied, 0.0, np.where(free, 1.0, 0.5))
-            unknown = ~(occupied | free)
+
+    def band_p_free(a: int, b: int) -> np.ndarray:
+        band = arr[a:b].astype(np.float64)
+        value = band.mean(axis=2) if band.ndim == 3 else band  # map_server averages channels
+        if mode == "raw":
+            occ_pct = value
+            p_free = np.where(occ_pct > 100, 0.5, 1.0 - np.clip(occ_pct, 0, 100) / 100.0)
+            unknown = occ_pct > 100
         else:
-            p_free = np.where(occupied, 0.0, np.where(free, 1.0, 1.0 - occ))
-            unknown = np.zeros_like(occupied)
-        if alpha is not None:
-            unknown = unknown | (alpha == 0)
-    q = quantize_p_free(p_free)
-    q[unknown] = 0.5
+            occ = value / 255.0 if negate else (255.0 - value) / 255.0
+            occupied = occ > occ_th
+            free = occ < free_th
+            if mode == "trinary":
+                p_free = np.where(occupied, 0.0, np.where(free, 1.0, 0.5))
+                unknown = ~(occupied | free)
+            else:
+                p_free = np.where(occupied, 0.0, np.where(free, 1.0, 1.0 - occ))
+                unknown = np.zeros_like(occupied)
+            if alpha is not None:
+                unknown = unknown | (alpha[a:b] == 0)
+        q = quantize_p_free(p_free)
+        q[unknown] = 0.5
+        return q
+
     return GridMap(
-        p_free=np.ascontiguousarray(q[::-1, :]),
+        p_free=_by_rows(arr.shape, band_p_free),
         x_min=origin[0],
         y_min=origin[1],
         resolution=resolution,
@@ -342,6 +476,8 @@ def load_grid(
         raise GridMapError(p, "map file not found") from None
     except OSError as exc:
         raise GridMapError(p, f"cannot access map file: {exc}") from None
+    if not stat.S_ISREG(st.st_mode):
+        raise GridMapError(p, "map file is not a regular file")
     kind = grid_kind(p)
     if kind != "image":
         resolution, centerpixel_x, centerpixel_y = 0.0, 0.0, 0.0  # irrelevant: one cache entry
