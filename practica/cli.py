@@ -110,7 +110,7 @@ def _run_as_ros_node(args: argparse.Namespace) -> int:
     from practica.sim.node import SimNode
 
     backend = "ros2" if args.ros2 else "ros1"
-    options = {}
+    options: dict = {"use_sim_time": False}  # the simulator is the clock source: it runs on the wall
     if backend == "ros1" and getattr(args, "start_master", False):
         options["start_master"] = True
     spec = _load(args.world, args.seed, args.allow_shell)

@@ -24,7 +24,8 @@ a :class:`Report` whose problems each say what is missing or wrong:
 
 Nodes the notebook itself creates (a teleop, the echo helper) are not part of the lab's system:
 pass their names in ``ignore_nodes``; hidden nodes (names starting with ``_``) are never shown.
-``/parameter_events`` and ``/rosout`` exist on every ROS 2 graph; they are checked if the
+``/parameter_events`` and ``/rosout`` exist on every ROS 2 graph, and ``/clock`` wherever a
+simulator publishes simulated time (``practica sim --ros2/--ros1``); they are checked if the
 student lists them and never required.
 """
 
@@ -37,8 +38,8 @@ from typing import Any
 
 from practica.node.graph import GraphSnapshot, ros2_type_name
 
-#: Topics every ROS 2 node brings along; optional in an answer.
-OPTIONAL_TOPICS = frozenset({"/parameter_events", "/rosout", "/rosout_agg"})
+#: Topics every ROS 2 node brings along, and the simulator's clock; optional in an answer.
+OPTIONAL_TOPICS = frozenset({"/parameter_events", "/rosout", "/rosout_agg", "/clock"})
 
 
 @dataclass(slots=True)

@@ -36,6 +36,7 @@ from .helpers import (
     yaw_from_quaternion,
 )
 from .nav_msgs import MapMetaData, OccupancyGrid, Odometry
+from .rosgraph_msgs import Clock
 from .sensor_msgs import LaserScan
 from .std_msgs import Bool, ColorRGBA, Float64, Header, String
 from .tf2_msgs import TFMessage
@@ -54,7 +55,7 @@ def message_type(name: str) -> type[Message]:
 
 
 __all__ = [
-    "Bool", "ColorRGBA", "Duration", "Float64", "Header", "LaserScan", "MapMetaData", "Marker",
+    "Bool", "Clock", "ColorRGBA", "Duration", "Float64", "Header", "LaserScan", "MapMetaData", "Marker",
     "MarkerArray", "Message", "OccupancyGrid", "Odometry", "Point", "Point32", "Polygon",
     "PolygonStamped", "Pose", "Pose2D", "PoseArray", "PoseStamped", "PoseWithCovariance",
     "PoseWithCovarianceStamped", "Quaternion", "String", "TFMessage", "Time", "Transform",

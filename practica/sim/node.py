@@ -27,6 +27,7 @@ from typing import TYPE_CHECKING
 
 from practica.msgs import (
     Bool,
+    Clock,
     ColorRGBA,
     Header,
     LaserScan,
@@ -77,6 +78,7 @@ QOS_LATCHED_1 = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL,
 QOS_LATCHED_5 = QoSProfile(depth=5, durability=DurabilityPolicy.TRANSIENT_LOCAL)
 QOS_TF = QoSProfile(depth=100)  # tf2_ros::DynamicBroadcasterQoS
 QOS_TF_STATIC = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL)
+QOS_CLOCK = QoSProfile(depth=10)  # reliable: matches rclpy's best-effort /clock subscription too
 
 
 @dataclass
@@ -131,9 +133,19 @@ class SimNode:
         self._on_sim_bus = context.backend_name == "sim"
         dt = self.simulator.dt
         self._state_every = max(1, int(round(STATE_PERIOD / dt)))
-        self._now_ns = context.backend.now_ns  # stamps: the backend's clock (sim time on `sim`)
-        self._t0_ns = self._now_ns()
         self._wall0: float | None = None
+        self._clock_pub: Publisher | None = None
+        if self._on_sim_bus:
+            # The bus clock *is* simulated time: stamps come straight from it.
+            self._now_ns = context.backend.now_ns
+            self._t0_ns = self._now_ns()
+        else:
+            # On ROS the simulator is the clock source: simulated time, counted from the wall
+            # time at start-up (so at real-time factor 1 stamps read like the wall clock to nodes
+            # that ignore use_sim_time), published on /clock for the nodes that honour it.
+            self._t0_ns = time.time_ns()
+            self._now_ns = self._sim_now_ns
+            self._clock_pub = self.node.create_publisher(Clock, "/clock", QOS_CLOCK)
 
         self._commanded = 0  # vehicles whose cmd_vel watchdog is armed
         many = len(self.simulator.vehicles) > 1 or force_vehicle_namespace
@@ -145,6 +157,20 @@ class SimNode:
         self._publish_static()
         tick = dt if self._on_sim_bus else 1.0 / SIMUL_RATE_HZ
         self._timer = self.node.create_timer(tick, self._tick)
+        self._publish_clock()
+
+    def _sim_now_ns(self) -> int:
+        """Simulated time in ROS nanoseconds (only used on the ROS backends)."""
+        return self._t0_ns + int(round(self.simulator.time * 1e9))
+
+    def sim_time_ns(self) -> int:
+        """The simulator's clock as a ROS time in nanoseconds: what /clock says and every stamp
+        carries (on ``sim`` it is the bus clock, which is the same thing)."""
+        return self._now_ns()
+
+    def _publish_clock(self) -> None:
+        if self._clock_pub is not None:
+            self._clock_pub.publish(Clock(clock=TimeMsg.from_nanoseconds(self._now_ns())))
 
     # --- set-up ------------------------------------------------------------------------------
     def _make_io(self, vehicle: Vehicle, prefix: str) -> _VehicleIO:
@@ -208,7 +234,7 @@ class SimNode:
                 log.warning("world has %d occupancy grids; simul_map carries the first (%s)",
                             len(self.world.grids), grid.source)
             info = MapMetaData(resolution=float(grid.resolution), width=grid.width, height=grid.height,
-                               map_load_time=self.node.get_clock().now().to_msg())
+                               map_load_time=TimeMsg.from_nanoseconds(self._now_ns()))
             info.origin.position.x, info.origin.position.y = float(grid.x_min), float(grid.y_min)
             self._map_pub.publish(OccupancyGrid(header=self._header("map"), info=info,
                                                 data=grid.to_ros_data()))
@@ -244,8 +270,12 @@ class SimNode:
         sim = self.simulator
         target = self._target_time()
         half_dt = 0.5 * sim.dt
+        stepped = False
         while sim.time + half_dt <= target:
             self._advance()
+            stepped = True
+        if stepped:
+            self._publish_clock()
 
     def _advance(self) -> None:
         """One physics step, then what became due: scans, and the 20 ms state messages."""

@@ -15,7 +15,7 @@ INSTALL_HINT = (
     "the ros1 backend needs rospy, which this Python cannot import. Install ROS 1 from Debian:\n"
     "    apt-get install python3-rospy python3-rosmaster python3-rosgraph python3-rosnode "
     "python3-std-msgs python3-geometry-msgs python3-sensor-msgs python3-nav-msgs "
-    "python3-visualization-msgs python3-tf2-msgs\n"
+    "python3-visualization-msgs python3-tf2-msgs python3-rosgraph-msgs\n"
     "or run scripts/setup_ros1.sh, which also makes .venv-ros1 (a venv of Debian's /usr/bin/python3 "
     "with --system-site-packages) and installs practica into it; then use .venv-ros1/bin/python. "
     "rospy only works under Debian's /usr/bin/python3 or with a sourced ROS Noetic install, and it "

@@ -279,13 +279,17 @@ class Ros1Backend(Backend):
         show_rosout: include the /rosout logging topics in the graph.
         start_master: when no master answers at a local URI, start ``rosmaster --core`` on its
             port and stop it again in ``shutdown()`` (``practica sim --ros1 --start-master``).
+        use_sim_time: None follows ROS 1's rule (``/use_sim_time`` on the parameter server when
+            rospy starts); True sets ``/use_sim_time`` before rospy starts, as a launch file does;
+            False keeps this context on the wall clock whatever the server says (the simulator,
+            which is the clock source, must not wait for its own /clock).
     """
 
     name = "ros1"
 
     def __init__(self, *, master_uri: str | None = None, master_timeout: float | None = 5.0,
                  node_name: str | None = None, anonymous: bool = False, show_rosout: bool = False,
-                 start_master: bool = False):
+                 start_master: bool = False, use_sim_time: bool | None = None):
         if rospy.core.is_initialized():
             current = rosgraph.get_master_uri()
             if master_uri is not None and master_uri.rstrip("/") != current.rstrip("/"):
@@ -304,6 +308,12 @@ class Ros1Backend(Backend):
         if start_master and not master_is_up(master_uri, timeout=0.5):
             self._own_master = start_private_master(master_uri, master_timeout)
         wait_for_master(master_uri, master_timeout)
+        self._wall_clock = use_sim_time is False
+        if use_sim_time:
+            if rospy.core.is_initialized() and rospy.rostime.is_wallclock():
+                log.warning("use_sim_time=True: this process's rospy node already runs on the wall "
+                            "clock and keeps doing so; restart the Python process to follow /clock")
+            rosgraph.Master("/practica_setup", master_uri=master_uri).setParam("/use_sim_time", True)
         self._anonymous = anonymous
         self._show_rosout = show_rosout
         self._cond = threading.Condition(threading.Lock())
@@ -366,8 +376,9 @@ class Ros1Backend(Backend):
 
     # --- time ------------------------------------------------------------------------------------
     def now_ns(self) -> int:
-        """ROS time (``rospy.get_rostime``); wall time until the rospy node exists."""
-        if rospy.rostime.is_rostime_initialized():
+        """ROS time (``rospy.get_rostime``); wall time until the rospy node exists, or always
+        with ``use_sim_time=False``."""
+        if not self._wall_clock and rospy.rostime.is_rostime_initialized():
             return rospy.get_rostime().to_nsec()
         return time.time_ns()
 

@@ -156,11 +156,14 @@ class _Timer(TimerImpl):
             self.rnode.destroy_timer(timer)
 
 
-def _node_kwargs() -> dict[str, Any]:
+def _node_kwargs(use_sim_time: bool | None = None) -> dict[str, Any]:
+    overrides = [Parameter("start_type_description_service", Parameter.Type.BOOL, False)]
+    if use_sim_time is not None:  # else rclpy's rules: --ros-args -p use_sim_time:=true, or False
+        overrides.append(Parameter("use_sim_time", Parameter.Type.BOOL, bool(use_sim_time)))
     return {
         "enable_rosout": False,
         "start_parameter_services": False,
-        "parameter_overrides": [Parameter("start_type_description_service", Parameter.Type.BOOL, False)],
+        "parameter_overrides": overrides,
     }
 
 
@@ -171,14 +174,20 @@ class Ros2Backend(Backend):
     ``domain_id``: the ROS 2 domain (default: ``ROS_DOMAIN_ID``, else 0). Discovery range and
     middleware come from the usual environment (``ROS_AUTOMATIC_DISCOVERY_RANGE``,
     ``ROS_LOCALHOST_ONLY``, ``RMW_IMPLEMENTATION``).
+
+    ``use_sim_time``: every node of this context (and the context's clock) follows ``/clock``
+    (True) or the wall clock (False); None leaves it to rclpy, i.e. to ``--ros-args -p
+    use_sim_time:=true`` on the command line, else False.
     """
 
     name = "ros2"
 
-    def __init__(self, *, domain_id: int | None = None, **_ignored: Any):
+    def __init__(self, *, domain_id: int | None = None, use_sim_time: bool | None = None,
+                 **_ignored: Any):
         if domain_id is None and os.environ.get("ROS_DOMAIN_ID", "").strip():
             domain_id = int(os.environ["ROS_DOMAIN_ID"])
         self.domain_id = domain_id
+        self.use_sim_time = use_sim_time
         self.hidden_topics: frozenset[str] = HIDDEN_TOPICS
         self._lock = threading.RLock()
         self._ctx = rclpy.Context()
@@ -186,7 +195,7 @@ class Ros2Backend(Backend):
                    signal_handler_options=SignalHandlerOptions.NO)
         self._executor = SingleThreadedExecutor(context=self._ctx)
         self._helper = RclpyNode(f"_practica_{os.getpid()}_{next(_instances)}", context=self._ctx,
-                                 **_node_kwargs())
+                                 **_node_kwargs(use_sim_time))
         self._executor.add_node(self._helper)
         self._nodes: dict[int, RclpyNode] = {}  # id(practica node) -> rclpy node
         self._ran = 0  # callbacks run: spin_once's "did anything run"
@@ -207,7 +216,7 @@ class Ros2Backend(Backend):
     def add_node(self, node: Any) -> None:
         with self._lock:
             rnode = RclpyNode(node.get_name(), namespace=node.get_namespace(), context=self._ctx,
-                              **_node_kwargs())
+                              **_node_kwargs(self.use_sim_time))
             self._nodes[id(node)] = rnode
             self._executor.add_node(rnode)
 

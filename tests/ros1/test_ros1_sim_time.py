@@ -1,0 +1,67 @@
+"""Sim time over ROS 1: ``practica sim WORLD --ros1 --realtime-factor K`` publishes /clock, and a
+plain rospy node (another process) started while ``/use_sim_time`` is true sees ROS time run K
+times faster than the wall, with every stamp on the simulator's clock."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import xmlrpc.client
+from pathlib import Path
+
+import pytest
+
+from practica.node.errors import BackendUnavailableError
+
+try:
+    import practica.backends.ros1  # noqa: F401
+except BackendUnavailableError as exc:  # e.g. collected by the main .venv, which has rclpy
+    pytest.skip(str(exc), allow_module_level=True)
+
+from .conftest import Master
+
+pytestmark = [pytest.mark.ros1, pytest.mark.slow]
+
+PROBE = Path(__file__).with_name("rospy_clock_probe.py")
+K = 3.0
+
+
+@pytest.fixture
+def sim_time_master(ros_home):
+    """A master of its own: /use_sim_time is global in ROS 1 and must not leak into other tests."""
+    master = Master(ros_home=ros_home).wait_up()
+    xmlrpc.client.ServerProxy(master.uri).setParam("/test", "/use_sim_time", True)
+    yield master.uri
+    master.stop()
+
+
+def test_a_rospy_node_on_sim_time_sees_time_run_at_the_realtime_factor(sim_time_master):
+    env = dict(os.environ, ROS_MASTER_URI=sim_time_master, ROS_IP="127.0.0.1")
+    sim = subprocess.Popen([sys.executable, "-m", "practica.cli", "sim", "demo_1robot", "--ros1",
+                            "--realtime-factor", str(K)], stdout=subprocess.PIPE,
+                           stderr=subprocess.PIPE, text=True, env=env, start_new_session=True)
+    try:
+        line = sim.stdout.readline()
+        assert "simulating demo_1robot as node /mvsim on ros1" in line, sim.stderr.read()[-3000:]
+        probe = subprocess.run([sys.executable, str(PROBE), "4.0"], capture_output=True, text=True,
+                               timeout=90, env=env)
+        assert probe.returncode == 0, probe.stderr[-3000:]
+        out = json.loads(probe.stdout.strip().splitlines()[-1])
+    finally:
+        os.killpg(sim.pid, signal.SIGINT)
+        try:
+            sim.wait(10)
+        except subprocess.TimeoutExpired:
+            os.killpg(sim.pid, signal.SIGKILL)
+            sim.wait(5)
+    assert out["use_sim_time"] is True
+    assert out["sim"][0] > 0, "the probe never received /clock"
+    ratio = (out["sim"][1] - out["sim"][0]) / (out["wall"][1] - out["wall"][0])
+    # never ahead of K x wall; a loaded machine may make the simulator lag, never sprint
+    assert 0.5 * K < ratio < 1.15 * K, ratio
+    lags = out["stamp_minus_clock"]
+    assert len(lags) > 20, "no ground truth received"
+    assert max(abs(x) for x in lags) < 0.5, (min(lags), max(lags))

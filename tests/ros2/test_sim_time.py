@@ -1,0 +1,48 @@
+"""Sim time over ROS 2: ``practica sim WORLD --ros2 --realtime-factor K`` publishes /clock, and a
+plain rclpy node with ``use_sim_time:=true`` (another process) sees its time run K times faster
+than the wall, with every stamp on the simulator's clock."""
+
+from __future__ import annotations
+
+import json
+import sys
+
+import pytest
+
+from .conftest import HERE
+
+pytestmark = [pytest.mark.ros2, pytest.mark.slow]
+
+K = 3.0
+
+
+def test_a_use_sim_time_node_sees_time_run_at_the_realtime_factor(spawn):
+    sim = spawn(argv=[sys.executable, "-m", "practica.cli", "sim", "demo_1robot", "--ros2",
+                      "--realtime-factor", str(K)])
+    sim.wait_for_line(lambda line: "simulating demo_1robot" in line, timeout=30)
+    probe = spawn(argv=[sys.executable, str(HERE / "rclpy_clock_probe.py"), "4.0",
+                        "--ros-args", "-p", "use_sim_time:=true"])
+    out = json.loads(probe.wait_for_line(lambda line: line.startswith("{"), timeout=60))
+    assert out["use_sim_time"] is True
+    sim_elapsed = out["sim"][1] - out["sim"][0]
+    wall_elapsed = out["wall"][1] - out["wall"][0]
+    assert out["sim"][0] > 0, "the probe never received /clock"
+    ratio = sim_elapsed / wall_elapsed
+    # The simulator never runs ahead of K x wall; a loaded machine may make it lag (it never
+    # sprints to catch up), hence the generous lower bound, still far above real time.
+    assert 0.5 * K < ratio < 1.15 * K, (sim_elapsed, wall_elapsed, ratio)
+    lags = out["stamp_minus_clock"]
+    assert len(lags) > 20, "no ground truth received"
+    # stamps are simulated time: within a tick or two of the clock (K x 10 ms per tick)
+    assert max(abs(x) for x in lags) < 0.5, (min(lags), max(lags))
+
+
+def test_a_node_without_use_sim_time_stays_on_the_wall_clock(spawn):
+    sim = spawn(argv=[sys.executable, "-m", "practica.cli", "sim", "demo_1robot", "--ros2",
+                      "--realtime-factor", str(K)])
+    sim.wait_for_line(lambda line: "simulating demo_1robot" in line, timeout=30)
+    probe = spawn(argv=[sys.executable, str(HERE / "rclpy_clock_probe.py"), "2.0"])
+    out = json.loads(probe.wait_for_line(lambda line: line.startswith("{"), timeout=60))
+    assert out["use_sim_time"] is False
+    ratio = (out["sim"][1] - out["sim"][0]) / (out["wall"][1] - out["wall"][0])
+    assert 0.9 < ratio < 1.1  # ROS time == wall time
