@@ -15,7 +15,9 @@ from practica.node import (
     BackendUnavailableError,
     CallbackError,
     Context,
+    Parameter,
     QoSProfile,
+    SetParametersResult,
     connect,
     create_node,
     init,
@@ -30,7 +32,8 @@ from practica.node import (
 __version__ = "0.1.0"
 
 __all__ = [
-    "BackendUnavailableError", "CallbackError", "Context", "QoSProfile", "__version__", "connect",
+    "BackendUnavailableError", "CallbackError", "Context", "Parameter", "QoSProfile",
+    "SetParametersResult", "__version__", "connect",
     "create_node", "init", "ok", "qos_profile_sensor_data", "shutdown", "spin", "spin_once",
     "spin_until",
 ]

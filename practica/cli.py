@@ -214,8 +214,23 @@ def build_parser() -> argparse.ArgumentParser:
     return p
 
 
+def without_ros_args(argv: list[str]) -> list[str]:
+    """``argv`` minus its ``--ros-args ... [--]`` sections, which belong to ROS (rclpy reads them
+    from ``sys.argv``; practica's parameters too: ``practica sim W --ros2 --ros-args -p
+    realtime_factor:=2.0``)."""
+    out, inside = [], False
+    for a in argv:
+        if a == "--ros-args":
+            inside = True
+        elif inside and a == "--":
+            inside = False
+        elif not inside:
+            out.append(a)
+    return out
+
+
 def main(argv: list[str] | None = None) -> int:
-    args = build_parser().parse_args(argv)
+    args = build_parser().parse_args(without_ros_args(sys.argv[1:] if argv is None else argv))
     try:
         with warnings.catch_warnings():
             warnings.simplefilter("default")

@@ -17,6 +17,13 @@ from .context import (
 from .errors import BackendUnavailableError, CallbackError, ShutdownError
 from .graph import GraphSnapshot, NodeInfo, TopicEndpointInfo, TopicInfo
 from .node import Node, Publisher, Subscription, Timer
+from .parameters import (
+    Parameter,
+    ParameterAlreadyDeclaredException,
+    ParameterDescriptor,
+    ParameterNotDeclaredException,
+    SetParametersResult,
+)
 from .qos import (
     DurabilityPolicy,
     HistoryPolicy,
@@ -29,7 +36,9 @@ from .qos import (
 
 __all__ = [
     "BACKENDS", "BackendUnavailableError", "CallbackError", "Clock", "Context", "DurabilityPolicy",
-    "Duration", "GraphSnapshot", "HistoryPolicy", "Node", "NodeInfo", "Publisher", "QoSProfile",
+    "Duration", "GraphSnapshot", "HistoryPolicy", "Node", "NodeInfo", "Parameter",
+    "ParameterAlreadyDeclaredException", "ParameterDescriptor", "ParameterNotDeclaredException",
+    "Publisher", "QoSProfile", "SetParametersResult",
     "ReliabilityPolicy", "ShutdownError", "Subscription", "Time", "Timer", "TopicEndpointInfo",
     "TopicInfo", "connect", "create_node", "default_context", "init", "ok", "qos_profile_latched",
     "qos_profile_sensor_data", "qos_profile_system_default", "shutdown", "spin", "spin_once",

@@ -12,6 +12,7 @@ from collections.abc import Callable
 from typing import Any
 
 from .graph import GraphSnapshot, TopicEndpointInfo
+from .parameters import ParameterStore, overrides_from_args
 from .qos import QoSProfile
 
 
@@ -68,6 +69,20 @@ class Backend(abc.ABC):
 
     @abc.abstractmethod
     def create_timer(self, node: Any, period_ns: int, callback: Callable[[], None]) -> TimerImpl: ...
+
+    def create_parameters(self, node: Any, overrides: dict[str, Any]) -> ParameterStore:
+        """The node's parameters (after ``add_node``): kept in this process unless the backend
+        has a parameter service of its own. ``overrides`` are ``parameter_overrides=``; the
+        command line's ``--ros-args -p`` apply under them. Like rclpy, every node has
+        ``use_sim_time``."""
+        store = ParameterStore(node.get_fully_qualified_name(), {**overrides_from_args(), **overrides})
+        store.declare("use_sim_time", False)
+        return store
+
+    def log_forwarder(self, node: Any) -> Callable[[int, str], None] | None:
+        """Where a node's log lines go besides Python logging (ROS 2: rcutils and /rosout);
+        None: printed by practica's own handler."""
+        return None
 
     # --- time and execution ----------------------------------------------------------------
     @abc.abstractmethod

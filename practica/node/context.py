@@ -69,11 +69,12 @@ class Context:
             self.sim = SimNode(world, context=self, seed=seed, **sim_options)
 
     # --- nodes -----------------------------------------------------------------------------
-    def create_node(self, node_name: str, *, namespace: str | None = None):
+    def create_node(self, node_name: str, *, namespace: str | None = None,
+                    parameter_overrides: Any = None):
         from .node import Node
 
         self._check_open()
-        return Node(node_name, namespace=namespace, context=self)
+        return Node(node_name, namespace=namespace, context=self, parameter_overrides=parameter_overrides)
 
     def _track(self, node) -> None:
         self._nodes.append(node)
@@ -190,8 +191,10 @@ def default_context() -> Context:
         return _default
 
 
-def create_node(node_name: str, *, namespace: str | None = None, context: Context | None = None):
-    return (context or default_context()).create_node(node_name, namespace=namespace)
+def create_node(node_name: str, *, namespace: str | None = None, context: Context | None = None,
+                parameter_overrides: Any = None):
+    return (context or default_context()).create_node(node_name, namespace=namespace,
+                                                      parameter_overrides=parameter_overrides)
 
 
 def _ctx_of(node) -> Context:

@@ -32,6 +32,10 @@ class _CurrentStderrHandler(_logging.StreamHandler):
     def stream(self, _value) -> None:
         pass
 
+    def emit(self, record: _logging.LogRecord) -> None:
+        if not getattr(record, "ros_forwarded", False):  # rcutils printed it already
+            super().emit(record)
+
 
 def _ensure_handler() -> None:
     if not _ROOT.handlers:
@@ -45,9 +49,11 @@ def _ensure_handler() -> None:
 class NodeLogger:
     """debug/info/warn/error/fatal with rclpy's ``once`` and ``throttle_duration_sec`` options."""
 
-    def __init__(self, name: str, now_sec: Callable[[], float]):
+    def __init__(self, name: str, now_sec: Callable[[], float],
+                 forward: Callable[[int, str], None] | None = None):
         _ensure_handler()
         self.name = name
+        self._forward = forward  # ROS 2: rcutils (console and /rosout)
         self._logger = _ROOT.getChild(name.strip("/").replace("/", ".") or "root")
         self._now_sec = now_sec
         self._once: set[str] = set()
@@ -69,7 +75,12 @@ class NodeLogger:
             if last is not None and now - last < throttle_duration_sec:
                 return False
             self._last[key] = now
-        self._logger.log(level, msg, extra={"ros_time": now, "ros_node": self.name})
+        forwarded = False
+        if self._forward is not None and self._logger.isEnabledFor(level):
+            self._forward(level, msg)
+            forwarded = True
+        self._logger.log(level, msg, extra={"ros_time": now, "ros_node": self.name,
+                                            "ros_forwarded": forwarded})
         return True
 
     def debug(self, msg: str, **kw) -> bool:

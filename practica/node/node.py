@@ -22,6 +22,7 @@ from .clock import Clock
 from .graph import TopicEndpointInfo
 from .logging import NodeLogger
 from .names import fully_qualified, normalize_namespace, resolve_topic_name, validate_node_name
+from .parameters import NodeParameters, Parameter, overrides_dict
 from .qos import QoSProfile, as_qos
 
 if TYPE_CHECKING:
@@ -110,10 +111,15 @@ class Timer:
         self._impl.destroy()
 
 
-class Node:
-    """A participant in the graph. Create it with ``create_node`` or ``context.create_node``."""
+class Node(NodeParameters):
+    """A participant in the graph. Create it with ``create_node`` or ``context.create_node``.
 
-    def __init__(self, node_name: str, *, namespace: str | None = None, context: Context | None = None):
+    ``parameter_overrides``: Parameters (or a dict) that replace the defaults its
+    ``declare_parameter`` calls give, as rclpy's; see ``practica.node.parameters``.
+    """
+
+    def __init__(self, node_name: str, *, namespace: str | None = None, context: Context | None = None,
+                 parameter_overrides: list[Parameter] | dict[str, Any] | None = None):
         from .context import default_context
 
         self._name = validate_node_name(node_name)
@@ -121,12 +127,15 @@ class Node:
         self.context = context if context is not None else default_context()
         self._backend = self.context.backend
         self._clock = Clock(self._backend.now_ns)
-        self._logger = NodeLogger(self.get_fully_qualified_name(), lambda: self._backend.now_ns() * 1e-9)
         self.publishers: list[Publisher] = []
         self.subscriptions: list[Subscription] = []
         self.timers: list[Timer] = []
         self._destroyed = False
+        self._parameter_overrides = overrides_dict(parameter_overrides)
         self._backend.add_node(self)
+        self._parameters = self._backend.create_parameters(self, self._parameter_overrides)
+        self._logger = NodeLogger(self.get_fully_qualified_name(), lambda: self._backend.now_ns() * 1e-9,
+                                  self._backend.log_forwarder(self))
         self.context._track(self)
 
     # --- identity ------------------------------------------------------------------------

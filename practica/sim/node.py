@@ -51,6 +51,7 @@ from practica.msgs import (
     quaternion_from_yaw,
 )
 from practica.msgs.builtin_interfaces import Time as TimeMsg
+from practica.node.parameters import Parameter, ParameterDescriptor, SetParametersResult
 from practica.node.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 
 from .spec import Pose2D, WorldSpec
@@ -120,19 +121,20 @@ class SimNode:
                  node_name: str = "mvsim", variables: dict[str, str] | None = None,
                  do_fake_localization: bool = True, publish_tf: bool = True,
                  force_vehicle_namespace: bool = False, realtime_factor: float = 1.0,
-                 headless: bool = True):
+                 headless: bool = True, parameter_overrides: list[Parameter] | dict | None = None):
         from .simulator import Simulator
 
         self.world = load_world_spec(world, seed=seed, variables=variables)
         self.simulator: Simulator = Simulator(self.world, seed=seed)
         self.context = context
-        self.node: Node = context.create_node(node_name)
-        self.do_fake_localization = do_fake_localization
-        self.publish_tf = publish_tf
-        self.realtime_factor = realtime_factor
+        self.node: Node = context.create_node(node_name, parameter_overrides=parameter_overrides)
         self._on_sim_bus = context.backend_name == "sim"
+        self._declare_parameters(world, do_fake_localization=do_fake_localization, headless=headless,
+                                 realtime_factor=realtime_factor)
+        self.publish_tf = publish_tf
         dt = self.simulator.dt
-        self._state_every = max(1, int(round(STATE_PERIOD / dt)))
+        self._state_every = max(1, int(round(self.period_ms_publish_tf * 1e-3 / dt)))
+        self._qos_history = QoSProfile(depth=self.publisher_history_len)
         self._wall0: float | None = None
         self._clock_pub: Publisher | None = None
         if self._on_sim_bus:
@@ -155,9 +157,59 @@ class SimNode:
         self._map_pub = self.node.create_publisher(OccupancyGrid, "simul_map", QOS_LATCHED_1)
         self._map_meta_pub = self.node.create_publisher(MapMetaData, "simul_map_metadata", QOS_LATCHED_1)
         self._publish_static()
-        tick = dt if self._on_sim_bus else 1.0 / SIMUL_RATE_HZ
+        tick = dt if self._on_sim_bus else 1.0 / self.simul_rate
         self._timer = self.node.create_timer(tick, self._tick)
         self._publish_clock()
+
+    # --- parameters (mvsim_node's) ------------------------------------------------------------
+    def _declare_parameters(self, world: object, *, do_fake_localization: bool, headless: bool,
+                            realtime_factor: float) -> None:
+        """Declare mvsim_node's parameters; overrides (``--ros-args -p``, a launch file, the ROS 1
+        parameter server) win over the constructor's values. Only ``realtime_factor`` can change
+        while running, and only on ROS (on ``sim`` the context's ``start(realtime_factor=)``
+        paces the bus)."""
+        n = self.node
+        fixed = ParameterDescriptor(read_only=True)
+        path = self.world.path if getattr(self.world, "path", None) else world
+        self.world_file = n.declare_parameter(
+            "world_file", str(path), ParameterDescriptor("the .world.xml simulated", read_only=True)).value
+        self.headless = n.declare_parameter("headless", bool(headless), fixed).value
+        self.do_fake_localization = n.declare_parameter(
+            "do_fake_localization", bool(do_fake_localization),
+            ParameterDescriptor("publish amcl_pose, particlecloud and map->odom", read_only=True)).value
+        rtf = n.declare_parameter("realtime_factor", float(realtime_factor), ParameterDescriptor(
+            "simulated seconds per wall second (ROS backends)", read_only=self._on_sim_bus)).value
+        self.realtime_factor = self._check_realtime_factor(rtf)
+        self.simul_rate = n.declare_parameter("simul_rate", SIMUL_RATE_HZ, ParameterDescriptor(
+            "ticks per wall second on ROS backends (Hz)", read_only=True)).value
+        self.period_ms_publish_tf = n.declare_parameter("period_ms_publish_tf", int(STATE_PERIOD * 1000),
+                                                        ParameterDescriptor("odometry, ground truth and "
+                                                                            "TF period (ms)",
+                                                                            read_only=True)).value
+        self.publisher_history_len = n.declare_parameter("publisher_history_len", HISTORY, fixed).value
+        if not n.has_parameter("use_sim_time"):  # rclpy and the sim bus declare it for every node
+            n.declare_parameter("use_sim_time", False)
+        if not (self.simul_rate > 0 and math.isfinite(self.simul_rate)):
+            raise ValueError(f"simul_rate must be a positive number of Hz, got {self.simul_rate}")
+        if self.period_ms_publish_tf <= 0 or self.publisher_history_len <= 0:
+            raise ValueError("period_ms_publish_tf and publisher_history_len must be positive")
+        n.add_on_set_parameters_callback(self._on_set_parameters)
+
+    @staticmethod
+    def _check_realtime_factor(value: float) -> float:
+        if not (value > 0 and math.isfinite(value)):
+            raise ValueError(f"realtime_factor must be a positive number, got {value}")
+        return float(value)
+
+    def _on_set_parameters(self, params: list[Parameter]) -> SetParametersResult:
+        for p in params:
+            if p.name == "realtime_factor":
+                if not (isinstance(p.value, float) and p.value > 0 and math.isfinite(p.value)):
+                    return SetParametersResult(False, f"realtime_factor must be > 0, got {p.value!r}")
+                self.realtime_factor = p.value
+                self._wall0 = None  # re-anchor: simulated time goes on from where it is
+                self.node.get_logger().info(f"realtime_factor set to {p.value:g}")
+        return SetParametersResult(True)
 
     def _sim_now_ns(self) -> int:
         """Simulated time in ROS nanoseconds (only used on the ROS backends)."""
@@ -178,15 +230,15 @@ class SimNode:
         io = _VehicleIO(
             vehicle=vehicle,
             prefix=prefix,
-            odom=n.create_publisher(Odometry, prefix + "odom", QOS_HISTORY),
-            ground_truth=n.create_publisher(Odometry, prefix + "base_pose_ground_truth", QOS_HISTORY),
-            collision=n.create_publisher(Bool, prefix + "collision", QOS_HISTORY),
+            odom=n.create_publisher(Odometry, prefix + "odom", self._qos_history),
+            ground_truth=n.create_publisher(Odometry, prefix + "base_pose_ground_truth", self._qos_history),
+            collision=n.create_publisher(Bool, prefix + "collision", self._qos_history),
             markers=n.create_publisher(MarkerArray, prefix + "chassis_markers", QOS_LATCHED_5),
             polygon=n.create_publisher(Polygon, prefix + "chassis_polygon", QOS_LATCHED_1),
             tf=n.create_publisher(TFMessage, prefix + "tf", QOS_TF) if self.publish_tf else None,
             tf_static=(n.create_publisher(TFMessage, prefix + "tf_static", QOS_TF_STATIC)
                        if self.publish_tf else None),
-            lasers={s: n.create_publisher(LaserScan, prefix + s, QOS_HISTORY) for s in vehicle.lasers},
+            lasers={s: n.create_publisher(LaserScan, prefix + s, self._qos_history) for s in vehicle.lasers},
         )
         if self.do_fake_localization:
             io.amcl_pose = n.create_publisher(PoseWithCovarianceStamped, prefix + "amcl_pose", QOS_LATCHED_1)

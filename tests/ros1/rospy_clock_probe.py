@@ -18,8 +18,13 @@ def main() -> None:
     wall_seconds = float(sys.argv[1])
     rospy.init_node("clock_probe")
     lags: list[float] = []
-    rospy.Subscriber("/base_pose_ground_truth", Odometry,
-                     lambda m: lags.append((m.header.stamp - rospy.get_rostime()).to_sec()))
+
+    def on_odom(m: Odometry) -> None:
+        now = rospy.get_rostime()
+        if not now.is_zero():  # before the first /clock rospy's time is 0
+            lags.append((m.header.stamp - now).to_sec())
+
+    rospy.Subscriber("/base_pose_ground_truth", Odometry, on_odom)
     give_up = time.monotonic() + 30.0
     while rospy.get_rostime().is_zero() and time.monotonic() < give_up:  # no /clock yet
         time.sleep(0.01)

@@ -25,8 +25,9 @@ def main() -> None:
     lags: list[float] = []
 
     def on_odom(msg: Odometry) -> None:
-        stamp = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
-        lags.append(stamp - clock.now().nanoseconds * 1e-9)
+        now = clock.now().nanoseconds
+        if now:  # before the first /clock a use_sim_time node's time is 0
+            lags.append(msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9 - now * 1e-9)
 
     node.create_subscription(Odometry, "/base_pose_ground_truth", on_odom, 10)
     use_sim_time = node.get_parameter("use_sim_time").value

@@ -79,6 +79,7 @@ def samples() -> dict[str, M.Message]:
             intensities=np.ones(1440, dtype=np.float32)),
         "visualization_msgs/msg/Marker": marker,
         "visualization_msgs/msg/MarkerArray": M.MarkerArray(markers=[marker, M.Marker(id=4)]),
+        "rosgraph_msgs/msg/Clock": M.Clock(clock=M.Time(sec=12, nanosec=34)),
     }
     return out
 

@@ -58,6 +58,7 @@ from practica.node.names import fully_qualified
 from practica.node.qos import HistoryPolicy, QoSProfile
 
 from .conversions import converter_from_ros1, converter_to_ros1, ros1_class
+from .parameters import ParamServerParameters
 
 log = logging.getLogger("practica.backends.ros1")
 
@@ -343,6 +344,10 @@ class Ros1Backend(Backend):
                      self.ros_node_name)
         with self._cond:
             self._nodes.append(node)
+
+    def create_parameters(self, node: Any, overrides: dict[str, Any]) -> ParamServerParameters:
+        """Private parameters of the node on the parameter server (see ``parameters.py``)."""
+        return ParamServerParameters(node.get_fully_qualified_name(), overrides)
 
     def remove_node(self, node: Any) -> None:
         with self._cond:

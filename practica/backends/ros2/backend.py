@@ -23,8 +23,9 @@ timeouts are wall-clock seconds; discovery takes about a second on loopback; QoS
 
 The infrastructure topics every rclpy node adds (``/parameter_events``, ``/rosout``) are left out
 of graph answers (``hidden_topics``), so a graph here has the same GraphSnapshot as the same
-graph on the simulator backend. Our nodes are created without rosout, parameter services or
-the type-description service: fewer DDS endpoints, faster discovery.
+graph on the simulator backend. The hidden helper is created without rosout, parameter services or
+the type-description service: fewer DDS endpoints, faster discovery. practica's own nodes are
+full rclpy nodes: parameter services (``ros2 param``, see ``parameters.py``) and /rosout.
 """
 
 from __future__ import annotations
@@ -40,6 +41,7 @@ from typing import Any
 import rclpy
 import rclpy.qos as rqos
 from rclpy.executors import SingleThreadedExecutor
+from rclpy.logging import LoggingSeverity
 from rclpy.node import Node as RclpyNode
 from rclpy.parameter import Parameter
 from rclpy.signals import SignalHandlerOptions
@@ -50,6 +52,7 @@ from practica.node.graph import TopicEndpointInfo
 from practica.node.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 from . import conversions
+from .parameters import RclpyParameters
 
 log = logging.getLogger("practica.backends.ros2")
 
@@ -156,14 +159,18 @@ class _Timer(TimerImpl):
             self.rnode.destroy_timer(timer)
 
 
-def _node_kwargs(use_sim_time: bool | None = None) -> dict[str, Any]:
-    overrides = [Parameter("start_type_description_service", Parameter.Type.BOOL, False)]
+def _node_kwargs(use_sim_time: bool | None = None, *, services: bool = False,
+                 overrides: dict[str, Any] | None = None) -> dict[str, Any]:
+    """rclpy Node options: practica's nodes (``services=True``) have rclpy's parameter services
+    and log to /rosout, as any rclpy node; the hidden helper has neither (fewer endpoints)."""
+    params = [Parameter(name, value=value) for name, value in (overrides or {}).items()]
+    params.append(Parameter("start_type_description_service", Parameter.Type.BOOL, False))
     if use_sim_time is not None:  # else rclpy's rules: --ros-args -p use_sim_time:=true, or False
-        overrides.append(Parameter("use_sim_time", Parameter.Type.BOOL, bool(use_sim_time)))
+        params.append(Parameter("use_sim_time", Parameter.Type.BOOL, bool(use_sim_time)))
     return {
-        "enable_rosout": False,
-        "start_parameter_services": False,
-        "parameter_overrides": overrides,
+        "enable_rosout": services,
+        "start_parameter_services": services,
+        "parameter_overrides": params,
     }
 
 
@@ -216,9 +223,24 @@ class Ros2Backend(Backend):
     def add_node(self, node: Any) -> None:
         with self._lock:
             rnode = RclpyNode(node.get_name(), namespace=node.get_namespace(), context=self._ctx,
-                              **_node_kwargs(self.use_sim_time))
+                              **_node_kwargs(self.use_sim_time, services=True,
+                                             overrides=getattr(node, "_parameter_overrides", None)))
             self._nodes[id(node)] = rnode
             self._executor.add_node(rnode)
+
+    def create_parameters(self, node: Any, overrides: dict[str, Any]) -> RclpyParameters:
+        """rclpy's own parameters (overrides went to the rclpy node in ``add_node``)."""
+        return RclpyParameters(self.rclpy_node(node))
+
+    def log_forwarder(self, node: Any) -> Callable[[int, str], None]:
+        """rcutils prints the line and publishes it on /rosout (rclpy severities = logging levels)."""
+        logger = self.rclpy_node(node).get_logger()
+        severities = {lvl: LoggingSeverity(lvl) for lvl in (10, 20, 30, 40, 50)}
+
+        def forward(level: int, msg: str) -> None:
+            logger.log(msg, severities.get(level, LoggingSeverity.INFO))
+
+        return forward
 
     def remove_node(self, node: Any) -> None:
         with self._lock:
