@@ -8,10 +8,10 @@ export PYTHON
 .PHONY: lab demo notebooks test test-fast test-ros1 bench setup setup-test setup-ros1 setup-browser clean
 
 setup:            ## the venv with the notebooks' dependencies
-	@scripts/bootstrap_venv.sh $(VENV) lab
+	@scripts/bootstrap_venv.sh $(VENV) lab,record
 
 setup-test:
-	@scripts/bootstrap_venv.sh $(VENV) test,ros2,lab
+	@scripts/bootstrap_venv.sh $(VENV) test,ros2,lab,record
 
 setup-ros1:       ## Debian's rospy + a venv that sees it (.venv-ros1)
 	@scripts/setup_ros1.sh

@@ -90,6 +90,8 @@ def _cmd_sim(args: argparse.Namespace) -> int:
     if args.duration is None:
         print("error: give --duration SECONDS (or --ros2 / --ros1 to run as a ROS node)", file=sys.stderr)
         return 2
+    if args.record:
+        return _record_headless(args)
     summary = run_headless(args.world, duration=args.duration, cmd_vel=tuple(args.cmd_vel), seed=args.seed,
                            allow_shell=args.allow_shell)
     if args.json:
@@ -101,6 +103,44 @@ def _cmd_sim(args: argparse.Namespace) -> int:
             x, y, yaw = v["pose"]
             print(f"  {name}: x={x:.3f} y={y:.3f} yaw={math.degrees(yaw):.1f} deg"
                   f"{'  COLLIDED' if v['collided'] else ''}")
+    return 0
+
+
+def simulator_topics(sim) -> dict[str, type]:
+    """Every topic the simulator node publishes or subscribes (``/cmd_vel``: the commands) and
+    ``/clock``: what ``--record`` records unless ``--record-topics`` says otherwise."""
+    topics = {p.topic_name: p.msg_type for p in sim.node.publishers}
+    topics.update({s.topic_name: s.msg_type for s in sim.node.subscriptions})
+    return dict(sorted(topics.items()))
+
+
+def _start_recording(args: argparse.Namespace, ctx, sim):
+    topics = simulator_topics(sim)
+    if args.record_topics:
+        wanted = [t if t.startswith("/") else "/" + t for t in args.record_topics]
+        unknown = sorted(set(wanted) - set(topics))
+        if unknown:
+            raise SystemExit(f"error: --record-topics {unknown}: the simulator has no such topics; "
+                             f"it has {sorted(topics)}")
+        topics = {t: topics[t] for t in wanted}
+    return ctx.record(args.record, topics, clock_ns=sim.sim_time_ns)
+
+
+def _record_headless(args: argparse.Namespace) -> int:
+    """``practica sim W --duration D --record run.mcap``: the simulator node on the in-process
+    bus (same topics as over ROS), every vehicle under the constant ``--cmd-vel``."""
+    import practica
+
+    spec = _load(args.world, args.seed, args.allow_shell)
+    with practica.Context("sim", world=spec, seed=args.seed) as ctx:
+        recorder = _start_recording(args, ctx, ctx.sim)
+        for vehicle in ctx.sim.simulator.vehicles.values():
+            vehicle.set_twist(*args.cmd_vel)
+        ctx.spin_for(args.duration)
+        recorder.stop()
+        counts = recorder.message_counts
+    print(f"recorded {sum(counts.values())} messages on {len(counts)} topics "
+          f"({args.duration:g} s simulated) to {args.record}")
     return 0
 
 
@@ -126,12 +166,20 @@ def _run_as_ros_node(args: argparse.Namespace) -> int:
             return 2
         sim = SimNode(spec, context=ctx, seed=args.seed, node_name="mvsim",
                       realtime_factor=args.realtime_factor)
+        recorder = _start_recording(args, ctx, sim) if args.record else None
         print(f"practica: simulating {args.world} as node /mvsim on {backend} "
               f"({len(sim.simulator.vehicles)} vehicles). Ctrl-C to stop.", flush=True)
-        if args.duration is not None:
-            ctx.spin_for(args.duration)
-        else:
-            ctx.spin()
+        try:
+            if args.duration is not None:
+                ctx.spin_for(args.duration)
+            else:
+                ctx.spin()
+        finally:
+            if recorder is not None:
+                recorder.stop()
+                counts = recorder.message_counts
+                print(f"recorded {sum(counts.values())} messages on {len(counts)} topics to "
+                      f"{args.record}", flush=True)
     finally:
         ctx.shutdown()
     return 0
@@ -192,6 +240,11 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--ros1", action="store_true", help="publish on ROS 1 as node /mvsim (paced to wall time)")
     s.add_argument("--start-master", action="store_true", help="with --ros1: start a rosmaster if none answers")
     s.add_argument("--realtime-factor", type=float, default=1.0, help="with --ros2/--ros1: sim speed vs wall")
+    s.add_argument("--record", metavar="RUN.mcap", default=None,
+                   help="record the run as a rosbag2 MCAP file (ros2 bag info, Foxglove); needs the "
+                        "`record` extra")
+    s.add_argument("--record-topics", nargs="+", metavar="TOPIC", default=None,
+                   help="with --record: only these topics (default: all the simulator's and /cmd_vel)")
     s.set_defaults(func=_cmd_sim)
 
     d = sub.add_parser("demo", help="headless demo: a robot drives itself through a world; writes pictures")

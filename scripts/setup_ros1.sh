@@ -46,7 +46,7 @@ if [[ ! -x "$VENV/bin/python" ]]; then
     echo "creating $VENV from $PY"
     "$PY" -m venv --system-site-packages "$VENV"
 fi
-"$VENV/bin/python" -m pip install -q --disable-pip-version-check -e "$ROOT[test]"
+"$VENV/bin/python" -m pip install -q --disable-pip-version-check -e "$ROOT[test,record]"
 
 "$VENV/bin/python" - <<'EOF'
 import rospy, rosgraph, geometry_msgs.msg, sensor_msgs.msg, nav_msgs.msg  # noqa: F401

@@ -7,6 +7,7 @@ installed: a missing ROS install is an error that says how to install it.
 
 from __future__ import annotations
 
+import logging
 import os
 import threading
 from collections.abc import Callable
@@ -56,6 +57,7 @@ class Context:
         # Nodes live until destroy_node() or shutdown(), as in rclpy: a node created and not kept
         # in a variable (``create_controller(ctx.create_node('nav'))``) must keep working.
         self._nodes: list = []
+        self._on_shutdown: list[Callable[[], Any]] = []
         self._closed = False
         self.sim = None
         if world is not None:
@@ -137,12 +139,33 @@ class Context:
     def graph(self) -> GraphSnapshot:
         return self.backend.graph()
 
+    # --- recording ---------------------------------------------------------------------------
+    def record(self, path: Any, topics: Any, **options: Any):
+        """Record ``topics`` into the rosbag2 MCAP file ``path`` until the returned Recorder's
+        ``stop()`` or this context's shutdown (see ``practica.record``; needs the ``record``
+        extra)."""
+        from practica.record import Recorder
+
+        self._check_open()
+        return Recorder(self, path, topics, **options)
+
+    def add_on_shutdown(self, callback: Callable[[], Any]) -> None:
+        """Run ``callback()`` at ``shutdown()``, before the nodes are destroyed (a recorder
+        finishing its file, say)."""
+        self._on_shutdown.append(callback)
+
     # --- lifetime ----------------------------------------------------------------------------
     def shutdown(self) -> None:
         global _default
         if self._closed:
             return
         self.backend.stop_background()
+        for callback in reversed(self._on_shutdown):
+            try:
+                callback()
+            except Exception:  # noqa: BLE001 - one failing callback must not leak the nodes
+                logging.getLogger("practica.node").exception("on-shutdown callback %r failed", callback)
+        self._on_shutdown.clear()
         for node in list(self._nodes):
             node.destroy_node()
         self.backend.shutdown()
