@@ -256,3 +256,37 @@ after = teleop.tracker.pose
 print(teleop.pose_text())
 assert np.hypot(after[0] - before[0], after[1] - before[1]) > 0.3, "forward should move the car"
 teleop.save_screenshot(OUTPUTS / "02_teleop.png")
+
+# %% [markdown]
+# ## Record this drive (rosbag2)
+#
+# `ros2 bag record`, from the notebook: `ctx.record` writes everything the chosen topics carry to
+# a rosbag2 file (MCAP, the ROS 2 default), on every backend, the built-in simulator included. Run
+# the next cell, drive with the panel above, then run the one after it to stop. Open the file in
+# [Foxglove](https://foxglove.dev) (plots, the map, the laser) or, on a ROS 2 machine, with
+# `ros2 bag info outputs/02_drive.mcap` and `ros2 bag play outputs/02_drive.mcap`.
+
+# %%
+BAG = OUTPUTS / "02_drive.mcap"
+recorder = ctx.record(BAG, topics=["/cmd_vel", "/base_pose_ground_truth", "/odom", "/laser1", "/collision"])
+recorder
+
+# %% [markdown]
+# Drive now. (Run unattended, the next cell drives forward for two seconds by itself first.)
+
+# %%
+if not recorder.message_counts["/cmd_vel"]:
+    teleop.press("forward")
+    ctx.spin_for(2.0)
+    teleop.press("stop")
+    ctx.spin_for(0.5)
+bag = recorder.stop()
+
+from rosbags.rosbag2 import Reader  # what `ros2 bag info` prints, without ROS
+
+with Reader(bag) as reader:
+    print(f"{bag.relative_to(ROOT)}: {reader.message_count} messages over {reader.duration * 1e-9:.1f} s")
+    for c in sorted(reader.connections, key=lambda c: c.topic):
+        print(f"  {c.topic:26s} {c.msgtype:30s} {c.msgcount:6d} messages")
+    recorded = {c.topic: c.msgcount for c in reader.connections}
+assert recorded["/cmd_vel"] > 0 and recorded["/base_pose_ground_truth"] > 0, "the drive should be in the bag"
