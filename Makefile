@@ -11,7 +11,7 @@ setup:            ## the venv with the notebooks' dependencies
 	@scripts/bootstrap_venv.sh $(VENV) lab,record
 
 setup-test:
-	@scripts/bootstrap_venv.sh $(VENV) test,ros2,lab,record
+	@scripts/bootstrap_venv.sh $(VENV) test,ros2,lab,record,ament-lint
 
 setup-ros1:       ## Debian's rospy + a venv that sees it (.venv-ros1)
 	@scripts/setup_ros1.sh

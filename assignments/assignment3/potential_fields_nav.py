@@ -44,7 +44,8 @@ Attraction, quadratic near the goal and conic beyond ``d*`` (C1 at the switch)::
     F_att    = -grad U_att = k (q_goal - q)              (d <= d*)
                            = k d* (q_goal - q) / d       (d >  d*)
 
-so the pull is bounded far away (|F| = k d*) and vanishes smoothly at the goal (no NaN, no chatter).
+so the pull is bounded far away (|F| = k d*) and vanishes smoothly at the goal (no NaN, no
+chatter).
 
 Repulsion (FIRAS), one term per obstacle i, with clearance ``D_i = |q - c_i| - r_robot`` to its
 closest point ``c_i`` and influence distance ``Q*``::
@@ -58,7 +59,8 @@ on how long the wall is. ``D_i`` is floored at ``D_MIN`` so a return at (or insi
 radius gives a large but finite push.
 
 Force to a differential-drive command: with the heading ``th`` from the pose's quaternion,
-``F_fwd = Fx cos th + Fy sin th``, ``F_side = -Fx sin th + Fy cos th``, ``e = atan2(F_side, F_fwd)``;
+``F_fwd = Fx cos th + Fy sin th``, ``F_side = -Fx sin th + Fy cos th``,
+``e = atan2(F_side, F_fwd)``;
 ``omega = sat(k_w e, +-w_max)`` and ``v = sat(F_fwd, 0, v_max)`` (the force is in m/s: the gains
 scale it). Never drive backwards into what you cannot see, and never exceed the limits.
 """
@@ -87,7 +89,7 @@ PARAMS: dict[str, Any] = {
     "k_att": 1.0,          # attractive gain k [1/s]: |F_att| = k d near the goal
     "d_star": 1.0,         # quadratic -> conic switch distance d* [m]
     "k_rep": 0.5,          # repulsive gain h [m^3/s]
-    "influence": 2.0,      # influence distance Q* [m] (clearance beyond which an obstacle is ignored)
+    "influence": 2.0,      # influence distance Q* [m] (clearance beyond it: obstacle ignored)
     "robot_radius": 0.65,  # radius of the circle enclosing the robot [m] (MVSim small_robot: 0.67)
     "v_max": 0.8,          # linear speed limit [m/s]
     "w_max": 1.5,          # angular speed limit [rad/s]
@@ -121,9 +123,10 @@ def laser_to_world_points(scan: LaserScan, robot_pose: Sequence[float],
     Rows keep beam order, which is what :func:`repulsive_force` uses to find obstacles.
     """
     # TODO 1: beams -> world points.
-    #  - angle of beam i: scan.angle_min + i * scan.angle_increment, with i the index in the ORIGINAL
-    #    scan.ranges (number the beams BEFORE you drop the invalid ones);
-    #  - keep finite ranges with scan.range_min <= r < scan.range_max (practica.msgs.valid_ranges_mask);
+    #  - angle of beam i: scan.angle_min + i * scan.angle_increment, with i the index in the
+    #    ORIGINAL scan.ranges (number the beams BEFORE you drop the invalid ones);
+    #  - keep finite ranges with scan.range_min <= r < scan.range_max
+    #    (practica.msgs.valid_ranges_mask);
     #  - sensor frame -> robot frame with sensor_pose, robot frame -> world with robot_pose:
     #    the world angle of a beam is th + syaw + phi_i, NOT th alone.
     #  Return np.ndarray of shape (N, 2), rows in beam order.
@@ -175,7 +178,8 @@ def repulsive_force(position: Sequence[float], obstacle_points: np.ndarray, k_re
     #  - keep the points within the influence distance: |q - p| - robot_radius <= influence;
     #  - group them into obstacles with obstacle_clusters(points, cluster_gap) (given above);
     #  - per cluster: c = its point closest to q, d = |q - c|, D = max(d - robot_radius, D_MIN),
-    #    F_i = k_rep * (1/D - 1/influence) / D**2 * (q - c) / d   (a UNIT vector times the magnitude);
+    #    F_i = k_rep * (1/D - 1/influence) / D**2 * (q - c) / d
+    #    (a UNIT vector times the magnitude);
     #  - guard d == 0 (no division by zero: the result must stay finite).
     #  Return np.ndarray of shape (2,), zeros when nothing is within the influence distance.
     raise NotImplementedError("TODO: repulsive_force (FIRAS per obstacle cluster)")
@@ -193,7 +197,8 @@ def force_to_twist(force: Sequence[float], yaw: float, v_max: float, w_max: floa
     chatter between +w_max and -w_max. A zero force gives (0, 0).
     """
     # TODO 4: world-frame force -> (v, omega) for a differential drive.
-    #  F_fwd = Fx cos(yaw) + Fy sin(yaw);  F_side = -Fx sin(yaw) + Fy cos(yaw);  e = atan2(F_side, F_fwd)
+    #  F_fwd = Fx cos(yaw) + Fy sin(yaw);  F_side = -Fx sin(yaw) + Fy cos(yaw);
+    #  e = atan2(F_side, F_fwd)
     #  omega = clip(k_w * e, -w_max, w_max);  v = clip(F_fwd, 0, v_max)
     #  A zero force gives (0.0, 0.0). Return two Python floats.
     raise NotImplementedError("TODO: force_to_twist (heading error, saturated v and omega)")
@@ -231,7 +236,8 @@ class PotentialFieldsController:
         self._t_scan = -math.inf
         self._stale_warned = False
         sp = self.params["sensor_pose"]
-        self.sensor_pose: tuple[float, float, float] = tuple(sp) if sp is not None else (0.0, 0.0, 0.0)
+        self.sensor_pose: tuple[float, float, float] = (tuple(sp) if sp is not None
+                                                        else (0.0, 0.0, 0.0))
 
         self._cmd_pub = node.create_publisher(Twist, cmd_topic, 10)
         node.create_subscription(LaserScan, laser_topic, self._on_scan, 10)
@@ -323,7 +329,8 @@ class PotentialFieldsController:
         """One control step at pose (x, y, yaw): forces, command, publish. Returns (v, omega)."""
         p = self.params
         points = laser_to_world_points(self.scan, (x, y, yaw), self.sensor_pose)
-        f_att = np.asarray(attractive_force((x, y), self.goal, p["k_att"], p["d_star"]), dtype=float)
+        f_att = np.asarray(attractive_force((x, y), self.goal, p["k_att"], p["d_star"]),
+                           dtype=float)
         f_rep = np.asarray(repulsive_force((x, y), points, p["k_rep"], p["influence"],
                                            p["robot_radius"]), dtype=float)
         # numpy arrays add element-wise; Python tuples would concatenate into 4 numbers
@@ -353,8 +360,10 @@ def main(argv: Sequence[str] | None = None) -> None:
     """
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--world", help="run on the built-in simulator with this world")
-    ap.add_argument("--goal", nargs=2, type=float, metavar=("X", "Y"), help="goal in the map frame")
-    ap.add_argument("--duration", type=float, default=60.0, help="simulated seconds (with --world)")
+    ap.add_argument("--goal", nargs=2, type=float, metavar=("X", "Y"),
+                    help="goal in the map frame")
+    ap.add_argument("--duration", type=float, default=60.0,
+                    help="simulated seconds (with --world)")
     args = ap.parse_args(argv)
     ctx = practica.connect("sim", world=args.world) if args.world else practica.connect()
     node = ctx.create_node("potential_fields_nav")

@@ -19,7 +19,19 @@ def _cmd_export_ros2(args: argparse.Namespace) -> int:
     print(f"wrote the ament_python package {path}\n"
           f"  put it in your workspace's src/, then: colcon build --packages-select {args.name}\n"
           f"  source install/setup.bash && ros2 run {args.name} {args.node}\n"
-          "  (it needs practica importable next to ROS 2: pip install practica)")
+          f"  (it needs practica importable next to ROS 2: see {path / 'README.md'})")
+    from .ament_style import lint
+
+    report = lint(path)
+    if not report:
+        print("  (ament_flake8/ament_pep257 not installed here: pip install -e '.[ament-lint]' to "
+              "check what colcon test will say)")
+    for linter, (status, text) in report.items():
+        if status == 0:
+            print(f"  {linter}: clean")
+        else:
+            print(f"  {linter}: colcon test will fail; fix these in {args.source} and export again:\n"
+                  + "\n".join("    " + line for line in text.splitlines()), file=sys.stderr)
     return 0
 
 

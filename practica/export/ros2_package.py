@@ -9,8 +9,13 @@ the four linters as ``<test_depend>``, ``<build_type>ament_python</build_type>``
 looks), the empty ``resource/NAME`` marker, ``NAME/__init__.py`` and the three standard tests.
 So ``colcon build`` and ``ros2 run NAME NODE`` work as students are taught.
 
-Two files differ from a fresh ``ros2 pkg create``: ``NAME/NODE.py`` is a real node instead of
-"Hi from", and ``NAME/controller.py`` is the student's module, copied verbatim.
+Files that differ from a fresh ``ros2 pkg create``: ``NAME/NODE.py`` is a real node instead of
+"Hi from"; ``NAME/controller.py`` is the student's module, restyled to ROS 2's linters by
+``ament_style.restyle`` (quotes, docstrings, import order: provably the same program);
+``package.xml`` also lists the run-time rosdep keys (``python3-numpy``...) and the ROS packages
+of every message type the controller imports; ``README.md`` says how practica gets onto the ROS
+machine. ``colcon test`` then passes ament_flake8 and ament_pep257 on the reference solution;
+what restyling cannot fix in a student's module (long lines, say) ``practica export`` reports.
 
 Why vendor the student's module and run it on practica's ros2 backend (rather than generate a
 standalone rclpy node that re-implements the subscriptions and converts messages itself):
@@ -41,7 +46,14 @@ import shutil
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from .ament_style import restyle
+
 DEPENDENCIES = ("rclpy", "geometry_msgs", "sensor_msgs", "nav_msgs")
+#: Python modules -> their rosdep keys (exec_depend). numpy and yaml are always needed: practica's
+#: ros2 backend converts arrays with numpy, and the node reads ``-p`` values as YAML.
+ROSDEP_KEYS = {"numpy": "python3-numpy", "yaml": "python3-yaml", "scipy": "python3-scipy",
+               "matplotlib": "python3-matplotlib", "shapely": "python3-shapely", "PIL": "python3-pil"}
+ALWAYS_EXEC = ("python3-numpy", "python3-yaml")
 TEST_DEPENDENCIES = ("ament_copyright", "ament_flake8", "ament_pep257", "python3-pytest")
 NAME_RE = re.compile(r"^[a-z][a-z0-9_]*$")
 
@@ -62,6 +74,7 @@ class PackageSpec:
     maintainer_email: str = ""
     license: str = "TODO: License declaration"
     dependencies: tuple[str, ...] = DEPENDENCIES
+    exec_dependencies: tuple[str, ...] = ALWAYS_EXEC
     extra_files: dict[str, str] = field(default_factory=dict)
 
     @property
@@ -98,8 +111,36 @@ def check_controller_source(source: Path) -> str:
 
 
 # --- templates (ros2cli ros2pkg/resource/ament_python, Jazzy) --------------------------------------
+def runtime_dependencies(controller_source: str) -> tuple[tuple[str, ...], tuple[str, ...]]:
+    """(``<depend>`` ROS packages, ``<exec_depend>`` rosdep keys) the controller needs at run time,
+    from its imports: the ROS package of every practica message it imports (the ros2 backend
+    converts to that package's types) and the rosdep key of every third-party module."""
+    from practica.msgs import REGISTRY
+
+    tree = ast.parse(controller_source)
+    ros, exe = list(DEPENDENCIES), list(ALWAYS_EXEC)
+    by_name = {cls.__name__: t.split("/")[0] for t, cls in REGISTRY.items()}
+    for node in ast.walk(tree):
+        modules = []
+        if isinstance(node, ast.Import):
+            modules = [a.name for a in node.names]
+        elif isinstance(node, ast.ImportFrom) and node.module and not node.level:
+            modules = [node.module]
+            if node.module.startswith("practica.msgs"):
+                for alias in node.names:
+                    pkg = by_name.get(alias.name)
+                    if pkg and pkg != "builtin_interfaces" and pkg not in ros:
+                        ros.append(pkg)
+        for module in modules:
+            key = ROSDEP_KEYS.get(module.split(".")[0])
+            if key and key not in exe:
+                exe.append(key)
+    return tuple(ros), tuple(exe)
+
+
 def package_xml(spec: PackageSpec) -> str:
     deps = "".join(f"  <depend>{d}</depend>\n" for d in spec.dependencies)
+    execs = "".join(f"  <exec_depend>{d}</exec_depend>\n" for d in spec.exec_dependencies)
     tests = "".join(f"  <test_depend>{d}</test_depend>\n" for d in TEST_DEPENDENCIES)
     return (
         '<?xml version="1.0"?>\n'
@@ -113,8 +154,9 @@ def package_xml(spec: PackageSpec) -> str:
         f"  <license>{spec.license}</license>\n"
         "\n"
         f"{deps}"
+        f"{execs}"
         "  <!-- Also needed at run time, from pip (not a rosdep key): practica, which runs the\n"
-        "       vendored controller on rclpy. pip install practica -->\n"
+        "       vendored controller on rclpy. README.md says how to install it. -->\n"
         "\n"
         f"{tests}"
         "\n"
@@ -221,11 +263,14 @@ def node_py(spec: PackageSpec, source_name: str) -> str:
 
     Kept flake8 (99 columns) and pep257 clean, so the package's own linters pass on it.
     """
-    return f'''"""ROS 2 node {spec.node}: the controller in {spec.name}.controller on rclpy.
+    return f'''"""
+ROS 2 node {spec.node}: the controller in {spec.name}.controller on rclpy.
 
-Generated by `practica export ros2-package` from {source_name}. The controller is the
-student's module, unchanged; practica's ros2 backend gives it rclpy publishers, subscriptions
-and timers and converts the messages. Run it with
+Generated by `practica export ros2-package` from
+{source_name}. The controller is the student's module
+(restyled to ROS 2's conventions, the same program); practica's ros2
+backend gives it rclpy publishers, subscriptions and timers and converts
+the messages. Run it with
 
     ros2 run {spec.name} {spec.node} [--laser-topic T] [--pose-topic T]
         [--goal-topic T] [--cmd-topic T] [--ros-args -r __ns:=/r1 -p v_max:=0.5]
@@ -237,7 +282,7 @@ import sys
 
 
 def split_ros_args(argv):
-    """Split argv into (our options, namespace, node name, parameters) per `--ros-args`."""
+    """Split argv into (options, namespace, node name, parameters)."""
     ours, ns, name, params = [], None, None, {{}}
     in_ros, expect = False, None
     for arg in argv:
@@ -276,7 +321,8 @@ def main(args=None):
     """Entry point of `ros2 run {spec.name} {spec.node}`."""
     argv = sys.argv[1:] if args is None else list(args)
     ours, ns, name, params = split_ros_args(argv)
-    parser = argparse.ArgumentParser(prog='{spec.node}', description=__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(prog='{spec.node}',
+                                     description=__doc__.strip().splitlines()[0])
     parser.add_argument('--laser-topic', default='laser1')
     parser.add_argument('--pose-topic', default='base_pose_ground_truth')
     parser.add_argument('--goal-topic', default='goal_pose')
@@ -286,7 +332,8 @@ def main(args=None):
         import practica
         from practica.msgs import Twist
     except ImportError as exc:
-        sys.exit(f'{spec.node}: needs practica next to ROS 2 ({{exc}}): pip install practica')
+        sys.exit(f'{spec.node}: needs practica next to ROS 2 ({{exc}}); '
+                 'see the README.md of this package')
     from {spec.name} import controller
 
     def on_term(signum, frame):
@@ -297,12 +344,12 @@ def main(args=None):
     node = None
     try:
         node = ctx.create_node(name or '{spec.node}', namespace=ns)
-        kwargs = dict(laser_topic=opts.laser_topic, pose_topic=opts.pose_topic,
-                      goal_topic=opts.goal_topic, cmd_topic=opts.cmd_topic)
+        kwargs = {{'laser_topic': opts.laser_topic, 'pose_topic': opts.pose_topic,
+                  'goal_topic': opts.goal_topic, 'cmd_topic': opts.cmd_topic}}
         if params:
             kwargs['params'] = params
         controller.create_controller(node, **kwargs)
-        node.get_logger().info('{spec.node} ready: waiting for a goal on ' + opts.goal_topic)
+        node.get_logger().info('ready: waiting for a goal on ' + opts.goal_topic)
         ctx.spin()
     except KeyboardInterrupt:
         pass
@@ -321,16 +368,62 @@ if __name__ == '__main__':
 '''
 
 
+def readme_md(spec: PackageSpec, source_name: str) -> str:
+    """How the package runs, and how practica gets onto the ROS 2 machine."""
+    return f"""# {spec.name}
+
+`ros2 run {spec.name} {spec.node}`: the controller from `{source_name}` as a ROS 2 node
+(generated by `practica export ros2-package`). `{spec.name}/controller.py` is that module,
+restyled to ROS 2's linters (quotes, docstrings, import order: the same program, checked when
+it was exported); `{spec.name}/{spec.node}.py` is the node around it.
+
+## practica on the ROS 2 machine
+
+The controller is written against practica's rclpy-shaped API, so the node imports `practica`,
+which then uses that machine's own rclpy (its ros2 backend): practica must be importable by the
+Python that runs ROS 2. It is a pip package, not a rosdep key, so `rosdep install` does not
+bring it; do it once per machine, with ROS 2 sourced (`source /opt/ros/jazzy/setup.bash`):
+
+```bash
+# from a copy of the practica repository on that machine (git clone, or scp -r):
+python3 -m pip install --user --break-system-packages /path/to/practica
+# or build a wheel where practica is, copy it over, and install that:
+#   pip wheel --no-deps -w dist /path/to/practica   ->  dist/practica-*.whl
+python3 -m pip install --user --break-system-packages practica-*.whl
+```
+
+(`--break-system-packages` is needed on Ubuntu 24.04's Python; a virtual environment works too
+if it is made with `python3 -m venv --system-site-packages` so that it still sees ROS 2's rclpy.
+Do not `pip install` practica's `ros2` extra there: the sourced ROS 2 provides rclpy.)
+Check with `python3 -c "import practica.backends.ros2"`.
+
+## Build, run, test
+
+```bash
+cd ~/ros2_ws/src && cp -r /path/to/{spec.name} . && cd ..
+rosdep install --from-paths src --ignore-src -y   # {", ".join(spec.exec_dependencies)}...
+colcon build --packages-select {spec.name} && source install/setup.bash
+ros2 run {spec.name} {spec.node} --ros-args -p v_max:=0.5    # then send a goal on /goal_pose
+colcon test --packages-select {spec.name} && colcon test-result --verbose
+```
+
+Options: `--laser-topic`, `--pose-topic`, `--goal-topic`, `--cmd-topic` (defaults: MVSim's
+`laser1`, `base_pose_ground_truth`, `goal_pose`, `cmd_vel`); after `--ros-args`,
+`-r __ns:=/r1`, `-r __node:=NAME` and `-p NAME:=VALUE` (the controller's parameters).
+"""
+
+
 def package_files(spec: PackageSpec, controller_source: str, source_name: str) -> dict[str, str]:
     """Relative path -> text of every file of the package."""
     files = {
+        "README.md": readme_md(spec, source_name),
         "package.xml": package_xml(spec),
         "setup.py": setup_py(spec),
         "setup.cfg": setup_cfg(spec),
         f"resource/{spec.name}": "",
         f"{spec.name}/__init__.py": "",
-        f"{spec.name}/{spec.node}.py": node_py(spec, source_name),
-        f"{spec.name}/controller.py": controller_source,
+        f"{spec.name}/{spec.node}.py": restyle(node_py(spec, source_name)),
+        f"{spec.name}/controller.py": restyle(controller_source),
         "test/test_copyright.py": TEST_COPYRIGHT,
         "test/test_flake8.py": TEST_FLAKE8,
         "test/test_pep257.py": TEST_PEP257,
@@ -360,8 +453,10 @@ def export_ros2_package(source: str | Path, output: str | Path = ".", *, name: s
         if not force:
             raise ExportError(f"{target} already exists: remove it, choose another --output, or pass --force")
         shutil.rmtree(target)
+    ros_deps, exec_deps = runtime_dependencies(text)
     spec = PackageSpec(name=name, node=node, maintainer=maintainer, maintainer_email=maintainer_email,
-                       description=description, license=license)
+                       description=description, license=license, dependencies=ros_deps,
+                       exec_dependencies=exec_deps)
     for rel, content in package_files(spec, text, source.name).items():
         path = target / rel
         path.parent.mkdir(parents=True, exist_ok=True)
@@ -370,4 +465,4 @@ def export_ros2_package(source: str | Path, output: str | Path = ".", *, name: s
 
 
 __all__ = ["DEPENDENCIES", "ExportError", "PackageSpec", "TEST_DEPENDENCIES", "check_controller_source",
-           "export_ros2_package", "package_files"]
+           "export_ros2_package", "package_files", "runtime_dependencies"]

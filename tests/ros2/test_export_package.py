@@ -45,19 +45,26 @@ def test_generated_package_has_ros2_pkg_create_layout(tmp_path):
 
     pkg = export_ros2_package(REFERENCE, tmp_path)
     files = sorted(str(p.relative_to(pkg)) for p in pkg.rglob("*") if p.is_file())
-    assert files == ["package.xml", "reactive_nav/__init__.py", "reactive_nav/controller.py",
+    assert files == ["README.md", "package.xml", "reactive_nav/__init__.py", "reactive_nav/controller.py",
                      "reactive_nav/potential_fields_nav.py", "resource/reactive_nav", "setup.cfg", "setup.py",
                      "test/test_copyright.py", "test/test_flake8.py", "test/test_pep257.py"]
     xml = (pkg / "package.xml").read_text()
-    for dep in ("rclpy", "geometry_msgs", "sensor_msgs", "nav_msgs"):
+    for dep in ("rclpy", "geometry_msgs", "sensor_msgs", "nav_msgs", "tf2_msgs"):  # TFMessage imported
         assert f"<depend>{dep}</depend>" in xml
+    for dep in ("python3-numpy", "python3-yaml"):
+        assert f"<exec_depend>{dep}</exec_depend>" in xml
     for dep in ("ament_copyright", "ament_flake8", "ament_pep257", "python3-pytest"):
         assert f"<test_depend>{dep}</test_depend>" in xml
     assert '<package format="3">' in xml and "<build_type>ament_python</build_type>" in xml
     assert "'potential_fields_nav = reactive_nav.potential_fields_nav:main'" in (pkg / "setup.py").read_text()
     assert (pkg / "setup.cfg").read_text() == ("[develop]\nscript_dir=$base/lib/reactive_nav\n"
                                                "[install]\ninstall_scripts=$base/lib/reactive_nav\n")
-    assert (pkg / "reactive_nav" / "controller.py").read_text() == REFERENCE.read_text()
+    import ast
+
+    vendored = (pkg / "reactive_nav" / "controller.py").read_text()
+    assert ast.dump(ast.parse(vendored)).count("FunctionDef") == ast.dump(ast.parse(REFERENCE.read_text())).count(
+        "FunctionDef")  # the same module, restyled (tests/test_export_lint.py proves it)
+    assert "pip install" in (pkg / "README.md").read_text()
 
 
 def test_exported_node_drives_practica_sim_to_a_goal_over_ros2(tmp_path, spawn, monkeypatch):

@@ -13,7 +13,8 @@ Attraction, quadratic near the goal and conic beyond ``d*`` (C1 at the switch)::
     F_att    = -grad U_att = k (q_goal - q)              (d <= d*)
                            = k d* (q_goal - q) / d       (d >  d*)
 
-so the pull is bounded far away (|F| = k d*) and vanishes smoothly at the goal (no NaN, no chatter).
+so the pull is bounded far away (|F| = k d*) and vanishes smoothly at the goal (no NaN, no
+chatter).
 
 Repulsion (FIRAS), one term per obstacle i, with clearance ``D_i = |q - c_i| - r_robot`` to its
 closest point ``c_i`` and influence distance ``Q*``::
@@ -27,7 +28,8 @@ on how long the wall is. ``D_i`` is floored at ``D_MIN`` so a return at (or insi
 radius gives a large but finite push.
 
 Force to a differential-drive command: with the heading ``th`` from the pose's quaternion,
-``F_fwd = Fx cos th + Fy sin th``, ``F_side = -Fx sin th + Fy cos th``, ``e = atan2(F_side, F_fwd)``;
+``F_fwd = Fx cos th + Fy sin th``, ``F_side = -Fx sin th + Fy cos th``,
+``e = atan2(F_side, F_fwd)``;
 ``omega = sat(k_w e, +-w_max)`` and ``v = sat(F_fwd, 0, v_max)`` (the force is in m/s: the gains
 scale it). Never drive backwards into what you cannot see, and never exceed the limits.
 """
@@ -56,7 +58,7 @@ PARAMS: dict[str, Any] = {
     "k_att": 1.0,          # attractive gain k [1/s]: |F_att| = k d near the goal
     "d_star": 1.0,         # quadratic -> conic switch distance d* [m]
     "k_rep": 0.5,          # repulsive gain h [m^3/s]
-    "influence": 2.0,      # influence distance Q* [m] (clearance beyond which an obstacle is ignored)
+    "influence": 2.0,      # influence distance Q* [m] (clearance beyond it: obstacle ignored)
     "robot_radius": 0.65,  # radius of the circle enclosing the robot [m] (MVSim small_robot: 0.67)
     "v_max": 0.8,          # linear speed limit [m/s]
     "w_max": 1.5,          # angular speed limit [rad/s]
@@ -227,7 +229,8 @@ class PotentialFieldsController:
         self._t_scan = -math.inf
         self._stale_warned = False
         sp = self.params["sensor_pose"]
-        self.sensor_pose: tuple[float, float, float] = tuple(sp) if sp is not None else (0.0, 0.0, 0.0)
+        self.sensor_pose: tuple[float, float, float] = (tuple(sp) if sp is not None
+                                                        else (0.0, 0.0, 0.0))
 
         self._cmd_pub = node.create_publisher(Twist, cmd_topic, 10)
         node.create_subscription(LaserScan, laser_topic, self._on_scan, 10)
@@ -319,7 +322,8 @@ class PotentialFieldsController:
         """One control step at pose (x, y, yaw): forces, command, publish. Returns (v, omega)."""
         p = self.params
         points = laser_to_world_points(self.scan, (x, y, yaw), self.sensor_pose)
-        f_att = np.asarray(attractive_force((x, y), self.goal, p["k_att"], p["d_star"]), dtype=float)
+        f_att = np.asarray(attractive_force((x, y), self.goal, p["k_att"], p["d_star"]),
+                           dtype=float)
         f_rep = np.asarray(repulsive_force((x, y), points, p["k_rep"], p["influence"],
                                            p["robot_radius"]), dtype=float)
         # numpy arrays add element-wise; Python tuples would concatenate into 4 numbers
@@ -349,8 +353,10 @@ def main(argv: Sequence[str] | None = None) -> None:
     """
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--world", help="run on the built-in simulator with this world")
-    ap.add_argument("--goal", nargs=2, type=float, metavar=("X", "Y"), help="goal in the map frame")
-    ap.add_argument("--duration", type=float, default=60.0, help="simulated seconds (with --world)")
+    ap.add_argument("--goal", nargs=2, type=float, metavar=("X", "Y"),
+                    help="goal in the map frame")
+    ap.add_argument("--duration", type=float, default=60.0,
+                    help="simulated seconds (with --world)")
     args = ap.parse_args(argv)
     ctx = practica.connect("sim", world=args.world) if args.world else practica.connect()
     node = ctx.create_node("potential_fields_nav")
