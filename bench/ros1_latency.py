@@ -123,9 +123,9 @@ def conversion_table() -> list[tuple[str, float, float, float, float]]:
 
     rows = []
     for label, msg in sample_messages().items():
-        to_ros = conv.converter_to_ros1(type(msg))
-        from_ros = conv.converter_from_ros1(type(msg))
-        wire = conv.ros1_class(type(msg))
+        to_ros = conv.converter(type(msg)).to_ros
+        from_ros = conv.converter(type(msg)).from_ros
+        wire = conv.ros_wire_class(type(msg))
         ros_msg = to_ros(msg)
 
         def ser(r=ros_msg) -> bytes:

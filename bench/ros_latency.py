@@ -68,15 +68,15 @@ def conversion_costs(repeat: int = 200) -> list[tuple[str, float, float]]:
     ]
     out = []
     for label, msg in cases:
-        ros = conv.to_ros(msg)
+        ros = conv.message_to_ros(msg)
         cls = type(msg)
         n = repeat if msg is not grid else max(repeat // 4, 10)
         t0 = time.perf_counter()
         for _ in range(n):
-            conv.to_ros(msg)
+            conv.message_to_ros(msg)
         t1 = time.perf_counter()
         for _ in range(n):
-            conv.from_ros(ros, cls)
+            conv.message_from_ros(ros, cls)
         t2 = time.perf_counter()
         out.append((label, (t1 - t0) / n * 1e6, (t2 - t1) / n * 1e6))
     return out

@@ -30,7 +30,7 @@ _ARRAYS = {"float32": np.float32, "float64": np.float64, "int8": np.int8}
 
 def filled(msg_type: type, depth: int = 0):
     """An instance with a non-default value in every field, driven by the ROS 1 slot types."""
-    ros_cls = conv.ros1_message_class(msg_type)
+    ros_cls = conv.ros_message_class(msg_type)
     types = dict(zip(ros_cls.__slots__, ros_cls._slot_types, strict=True))
     values = {}
     for f in dataclasses.fields(msg_type):
@@ -56,19 +56,22 @@ def filled(msg_type: type, depth: int = 0):
 
 def wire_round_trip(msg):
     """practica -> rospy -> bytes (genpy) -> rospy -> practica."""
-    ros_msg = conv.to_ros1(msg)
+    ros_msg = conv.message_to_ros(msg)
     buf = io.BytesIO()
     ros_msg.serialize(buf)
-    received = conv.ros1_class(type(msg))().deserialize(buf.getvalue())
-    return conv.from_ros1(received, type(msg))
+    received = conv.ros_wire_class(type(msg))().deserialize(buf.getvalue())
+    return conv.message_from_ros(received, type(msg))
 
 
 def test_every_practica_type_with_a_ros1_package_is_supported():
-    missing = {n for n, c in REGISTRY.items() if c not in conv.supported_types()}
+    support = conv.supported_types()
+    assert set(support) == set(REGISTRY)
+    missing = {n for n, ok in support.items() if not ok}
     assert missing == {"builtin_interfaces/msg/Time", "builtin_interfaces/msg/Duration"}
 
 
-@pytest.mark.parametrize("msg_type", conv.supported_types(), ids=lambda c: c.__name__)
+@pytest.mark.parametrize("msg_type", [REGISTRY[n] for n, ok in conv.supported_types().items() if ok],
+                         ids=lambda c: c.__name__)
 def test_round_trip_preserves_every_field(msg_type):
     msg = filled(msg_type)
     assert msg != msg_type()  # really non-default
@@ -80,10 +83,10 @@ def test_header_seq_and_time_fields_map_to_ros1_names():
     msg = msgs.LaserScan()
     msg.header.stamp = msgs.Time(sec=5, nanosec=123_456_789)
     msg.header.frame_id = "laser1"
-    ros = conv.to_ros1(msg)
+    ros = conv.message_to_ros(msg)
     assert (ros.header.seq, ros.header.stamp.secs, ros.header.stamp.nsecs) == (0, 5, 123_456_789)
     assert ros._type == "sensor_msgs/LaserScan"
-    back = conv.from_ros1(ros)
+    back = conv.message_from_ros(ros)
     assert back.header.stamp == msg.header.stamp
 
 
@@ -113,5 +116,18 @@ def test_large_map_converts_without_per_cell_python_loops():
 
 
 def test_builtin_interfaces_have_no_ros1_topic_type():
-    with pytest.raises(TypeError, match="no ROS 1 message"):
-        conv.ros1_class(msgs.Time)
+    with pytest.raises(conv.MissingRosType, match="no ROS 1 message"):
+        conv.ros_wire_class(msgs.Time)
+
+
+def test_time_and_qos_helpers_share_the_ros2_vocabulary():
+    from practica.node.qos import DurabilityPolicy, HistoryPolicy, QoSProfile
+
+    t = msgs.Time(sec=3, nanosec=7)
+    assert conv.time_from_ros(conv.time_to_ros(t)) == t and conv.time_to_ros(t).nsecs == 7
+    d = msgs.Duration(sec=1, nanosec=2)
+    assert conv.duration_from_ros(conv.duration_to_ros(d)) == d
+    assert conv.qos_to_ros(QoSProfile(depth=5)) == {"queue_size": 5, "latch": False}
+    latched = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL)
+    assert conv.qos_to_ros(latched) == {"queue_size": 1, "latch": True}
+    assert conv.qos_to_ros(QoSProfile(history=HistoryPolicy.KEEP_ALL))["queue_size"] == 0

@@ -94,9 +94,9 @@ def test_every_type_with_a_wheel_has_a_sample_and_a_converter():
 @pytest.mark.parametrize("type_name", sorted(samples()))
 def test_round_trip_in_memory_is_exact(type_name):
     msg = samples()[type_name]
-    ros = conv.to_ros(msg)
+    ros = conv.message_to_ros(msg)
     assert type(ros).__module__.split(".")[0] == type_name.split("/")[0]
-    back = conv.from_ros(ros, type(msg))
+    back = conv.message_from_ros(ros, type(msg))
     assert type(back) is type(msg) and back == msg
 
 
@@ -105,9 +105,9 @@ def test_round_trip_through_ros_serialization_is_exact(type_name):
     from rclpy.serialization import deserialize_message, serialize_message
 
     msg = samples()[type_name]
-    ros_cls = conv.ros_class(type(msg))
-    wire = serialize_message(conv.to_ros(msg))
-    back = conv.from_ros(deserialize_message(wire, ros_cls))  # type looked up by ROS name
+    ros_cls = conv.ros_message_class(type(msg))
+    wire = serialize_message(conv.message_to_ros(msg))
+    back = conv.message_from_ros(deserialize_message(wire, ros_cls))  # type looked up by ROS name
     assert back == msg
 
 
@@ -115,10 +115,10 @@ def test_rclpy_built_messages_convert_with_ros_defaults():
     from nav_msgs.msg import Odometry
     from sensor_msgs.msg import LaserScan
 
-    scan = conv.from_ros(LaserScan(ranges=[1.0, 2.0]))
+    scan = conv.message_from_ros(LaserScan(ranges=[1.0, 2.0]))
     assert isinstance(scan, M.LaserScan) and scan.ranges.dtype == np.float32
     assert list(scan.ranges) == [1.0, 2.0]
-    odom = conv.from_ros(Odometry())
+    odom = conv.message_from_ros(Odometry())
     assert odom == M.Odometry() and odom.pose.pose.orientation.w == 1.0
 
 
@@ -126,9 +126,9 @@ def test_ints_and_lists_from_students_are_accepted():
     from rclpy.serialization import serialize_message
 
     twist = M.Twist(linear=M.Vector3(x=1))  # an int where ROS wants a double
-    assert conv.to_ros(twist).linear.x == 1.0 and isinstance(conv.to_ros(twist).linear.x, float)
+    assert conv.message_to_ros(twist).linear.x == 1.0 and isinstance(conv.message_to_ros(twist).linear.x, float)
     scan = M.LaserScan(ranges=[1.0, 2.5, 3.0])  # a plain list instead of a numpy array
-    assert len(serialize_message(conv.to_ros(scan))) > 12
+    assert len(serialize_message(conv.message_to_ros(scan))) > 12
 
 
 def test_big_arrays_convert_through_buffers_not_loops():
@@ -136,15 +136,15 @@ def test_big_arrays_convert_through_buffers_not_loops():
     grid = M.OccupancyGrid(data=np.zeros(2000 * 2000, dtype=np.int8))
     grid.info.width = grid.info.height = 2000
     for msg, budget_us in ((scan, 200.0), (grid, 500.0)):
-        ros = conv.to_ros(msg)
-        conv.from_ros(ros, type(msg))
+        ros = conv.message_to_ros(msg)
+        conv.message_from_ros(ros, type(msg))
         t0 = time.perf_counter()
         for _ in range(20):
-            conv.from_ros(conv.to_ros(msg), type(msg))
+            conv.message_from_ros(conv.message_to_ros(msg), type(msg))
         per = (time.perf_counter() - t0) / 20 * 1e6
         assert per < budget_us, f"{type(msg).__name__} took {per:.0f} us per round trip"
     # inbound arrays view rclpy's buffer (no copy); outbound share the student's array
-    ros = conv.to_ros(grid)
+    ros = conv.message_to_ros(grid)
     assert np.shares_memory(np.asarray(ros.data), grid.data)
 
 
@@ -160,3 +160,26 @@ def test_tf_publisher_is_skipped_with_one_warning(ctx, caplog):
     warnings = [r for r in caplog.records if "tf2_msgs" in r.getMessage()]
     assert len(warnings) == 1 and "/opt/ros" in warnings[0].getMessage()
     assert pub.get_subscription_count() == 0
+
+
+def test_time_and_qos_helpers_share_the_ros1_vocabulary():
+    from practica.node.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+
+    t = M.Time(sec=3, nanosec=7)
+    assert conv.time_from_ros(conv.time_to_ros(t)) == t and conv.time_to_ros(t).nanosec == 7
+    d = M.Duration(sec=1, nanosec=2)
+    assert conv.duration_from_ros(conv.duration_to_ros(d)) == d
+    qos = QoSProfile(depth=5, durability=DurabilityPolicy.TRANSIENT_LOCAL,
+                     reliability=ReliabilityPolicy.BEST_EFFORT)
+    assert conv.qos_from_ros(conv.qos_to_ros(qos)) == qos
+
+
+def test_both_conversion_modules_export_one_vocabulary():
+    from pathlib import Path
+
+    ros1 = Path(conv.__file__).parents[1] / "ros1" / "conversions.py"
+    text = ros1.read_text()
+    start = text.index("__all__ = [")
+    ros1_names = set(eval(text[start + len("__all__ = "):text.index("]", start) + 1]))  # noqa: S307
+    assert set(conv.__all__) - ros1_names == {"qos_from_ros"}  # ROS 1 graphs carry no QoS
+    assert ros1_names - set(conv.__all__) == {"ros_wire_class"}  # numpy_msg classes: ROS 1 only

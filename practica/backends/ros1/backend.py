@@ -55,9 +55,9 @@ from practica.node.backend import Backend, PublisherImpl, SubscriptionImpl, Time
 from practica.node.errors import BackendUnavailableError, CallbackFailures
 from practica.node.graph import GraphSnapshot, TopicEndpointInfo
 from practica.node.names import fully_qualified
-from practica.node.qos import HistoryPolicy, QoSProfile
+from practica.node.qos import QoSProfile
 
-from .conversions import converter_from_ros1, converter_to_ros1, ros1_class
+from .conversions import converter, qos_to_ros, ros_wire_class
 from .parameters import ParamServerParameters
 
 log = logging.getLogger("practica.backends.ros1")
@@ -176,18 +176,13 @@ def _ensure_rospy_node(name: str, namespace: str, *, anonymous: bool = False) ->
 
 
 # --- entities ------------------------------------------------------------------------------------
-def _queue_size(qos: QoSProfile) -> int:
-    return 0 if qos.history == HistoryPolicy.KEEP_ALL else max(qos.depth, 1)
-
-
 class _Publisher(PublisherImpl):
     __slots__ = ("backend", "node", "msg_type", "topic", "qos", "ros_pub", "convert", "destroyed")
 
     def __init__(self, backend: Ros1Backend, node: Any, msg_type: type, topic: str, qos: QoSProfile):
         self.backend, self.node, self.msg_type, self.topic, self.qos = backend, node, msg_type, topic, qos
-        self.convert = converter_to_ros1(msg_type)
-        self.ros_pub = rospy.Publisher(topic, ros1_class(msg_type), queue_size=_queue_size(qos),
-                                       latch=qos.transient_local, tcp_nodelay=True)
+        self.convert = converter(msg_type).to_ros
+        self.ros_pub = rospy.Publisher(topic, ros_wire_class(msg_type), **qos_to_ros(qos), tcp_nodelay=True)
         self.destroyed = False
 
     def publish(self, msg: Any) -> None:
@@ -212,12 +207,12 @@ class _Subscription(SubscriptionImpl):
         self.backend, self.node, self.msg_type, self.topic, self.qos = backend, node, msg_type, topic, qos
         self.callback = callback
         self.queue: deque = deque(maxlen=max(qos.depth, 1))
-        self.convert = converter_from_ros1(msg_type)
+        self.convert = converter(msg_type).from_ros
         self.destroyed = False
         # tcp_nodelay: without it Nagle's algorithm holds small messages (Twist) up to 40 ms.
-        self.ros_sub = rospy.Subscriber(topic, ros1_class(msg_type), self._on_ros_msg,
-                                        queue_size=_queue_size(qos) or None, buff_size=1 << 22,
-                                        tcp_nodelay=True)
+        self.ros_sub = rospy.Subscriber(topic, ros_wire_class(msg_type), self._on_ros_msg,
+                                        queue_size=qos_to_ros(qos)["queue_size"] or None,
+                                        buff_size=1 << 22, tcp_nodelay=True)
 
     def _on_ros_msg(self, ros_msg: Any) -> None:
         """On a rospy thread: convert here (off the executor), then hand over to the executor."""

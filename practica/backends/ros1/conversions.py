@@ -1,5 +1,11 @@
 """practica messages <-> rospy (genpy) messages: the ROS 1 edge, in one place.
 
+The vocabulary is the ROS 2 module's (``practica.backends.ros2.conversions``), name for name:
+``message_to_ros`` / ``message_from_ros``, ``converter(T).to_ros`` / ``.from_ros``,
+``ros_message_class``, ``time_to_ros`` / ``time_from_ros``, ``duration_to_ros`` /
+``duration_from_ros``, ``qos_to_ros`` (rospy's ``queue_size`` and ``latch``), ``supported_types``
+and ``MissingRosType``; "ros" is rospy here. One name more, for ROS 1 only: ``ros_wire_class``.
+
 Conversion is driven by the ROS 1 class's own ``__slots__`` / ``_slot_types`` matched by name
 against the practica dataclass fields, and compiled once per type into a list of small per-field
 functions; so every practica type with a Debian message package converts, and a field that
@@ -29,7 +35,7 @@ import dataclasses
 import importlib
 from collections.abc import Callable
 from operator import attrgetter
-from typing import Any
+from typing import Any, NamedTuple
 
 import genpy
 import numpy as np
@@ -39,6 +45,7 @@ from practica.msgs import REGISTRY, Message, message_type
 from practica.msgs.builtin_interfaces import Duration as PDuration
 from practica.msgs.builtin_interfaces import Time as PTime
 from practica.node.errors import BackendUnavailableError
+from practica.node.qos import DurabilityPolicy, HistoryPolicy, QoSProfile
 
 _NUMERIC: dict[str, type] = {
     "float32": np.float32, "float64": np.float64,
@@ -64,7 +71,12 @@ def _debian_package(pkg: str) -> str:
     return "python3-" + pkg.replace("_", "-")
 
 
-def ros1_message_class(msg_type: type) -> type:
+class MissingRosType(LookupError):
+    """No ROS 1 message class for a practica type: its Debian package is not installed, or ROS 1
+    has no such message (``builtin_interfaces``)."""
+
+
+def ros_message_class(msg_type: type) -> type:
     """The plain genpy class for a practica message class (``Twist`` -> ``geometry_msgs.msg.Twist``)."""
     cls = _ros_classes.get(msg_type)
     if cls is not None:
@@ -72,7 +84,7 @@ def ros1_message_class(msg_type: type) -> type:
     if not (isinstance(msg_type, type) and issubclass(msg_type, Message)):
         raise TypeError(f"expected a practica message class, got {msg_type!r}")
     if msg_type in (PTime, PDuration):
-        raise TypeError(
+        raise MissingRosType(
             f"{msg_type.ros2_type()} has no ROS 1 message: ROS 1 has time/duration as field types "
             "only. Publish a message that contains one (e.g. a Header stamp) instead."
         )
@@ -81,7 +93,7 @@ def ros1_message_class(msg_type: type) -> type:
         module = importlib.import_module(f"{pkg}.msg")
         cls = getattr(module, name)
     except (ImportError, AttributeError) as exc:
-        raise TypeError(
+        raise MissingRosType(
             f"no ROS 1 message {msg_type.ros1_type()} is installed: "
             f"apt-get install {_debian_package(pkg)} (or run scripts/setup_ros1.sh)"
         ) from exc
@@ -98,27 +110,27 @@ def _has_numeric_sequence(ros_cls: type) -> bool:
     return any(t.endswith("[]") and t[:-2] in _NUMERIC for t in ros_cls._slot_types)
 
 
-def ros1_class(msg_type: type) -> type:
+def ros_wire_class(msg_type: type) -> type:
     """The class the ROS 1 backend puts on the wire for ``msg_type``: the genpy class, or its
     ``numpy_msg`` variant when it carries a variable-length numeric array (same type and md5,
     so peers cannot tell)."""
     cls = _wire_classes.get(msg_type)
     if cls is None:
-        plain = ros1_message_class(msg_type)
+        plain = ros_message_class(msg_type)
         cls = numpy_msg(plain) if _has_numeric_sequence(plain) else plain
         _wire_classes[msg_type] = cls
     return cls
 
 
-def supported_types() -> list[type]:
-    """Every practica message class that has an installed ROS 1 counterpart."""
-    out = []
-    for cls in REGISTRY.values():
+def supported_types() -> dict[str, bool]:
+    """Every practica message type -> whether it converts here (False: no ROS 1 class for it)."""
+    out = {}
+    for name, cls in sorted(REGISTRY.items()):
         try:
-            ros1_message_class(cls)
-        except TypeError:
-            continue
-        out.append(cls)
+            ros_message_class(cls)
+            out[name] = True
+        except MissingRosType:
+            out[name] = False
     return out
 
 
@@ -128,20 +140,28 @@ _to_plans: dict[tuple[type, bool], _Fn] = {}
 _from_plans: dict[type, _Fn] = {}
 
 
-def _to_time(t: PTime) -> genpy.Time:
+def time_to_ros(t: PTime) -> genpy.Time:
+    """practica ``builtin_interfaces/Time`` -> ROS 1 ``time`` (``nanosec`` -> ``nsecs``)."""
     return genpy.Time(t.sec, t.nanosec)
 
 
-def _to_duration(d: PDuration) -> genpy.Duration:
+def duration_to_ros(d: PDuration) -> genpy.Duration:
     return genpy.Duration(d.sec, d.nanosec)
 
 
-def _from_time(t: Any) -> PTime:
+def time_from_ros(t: Any) -> PTime:
     return PTime(t.secs, t.nsecs)
 
 
-def _from_duration(d: Any) -> PDuration:
+def duration_from_ros(d: Any) -> PDuration:
     return PDuration(d.secs, d.nsecs)
+
+
+def qos_to_ros(qos: QoSProfile) -> dict[str, Any]:
+    """practica QoS -> rospy's ``Publisher``/``Subscriber`` options: ``queue_size`` (the depth;
+    KEEP_ALL: 0, unbounded) and ``latch`` (transient-local; rospy latches the last message)."""
+    queue = 0 if qos.history == HistoryPolicy.KEEP_ALL else max(qos.depth, 1)
+    return {"queue_size": queue, "latch": qos.durability == DurabilityPolicy.TRANSIENT_LOCAL}
 
 
 def _to_array_list(v: Any) -> list:
@@ -162,7 +182,7 @@ def _practica_class_for(ros_type: str) -> type:
 def _field_to_ros(name: str, slot_type: str, numpy_mode: bool) -> _Fn:
     get = attrgetter(name)
     if slot_type in ("time", "duration"):
-        conv = _to_time if slot_type == "time" else _to_duration
+        conv = time_to_ros if slot_type == "time" else duration_to_ros
         return lambda m: conv(get(m))
     if slot_type in _PRIMITIVE:
         return get
@@ -186,7 +206,7 @@ def _to_plan(msg_type: type, numpy_mode: bool) -> _Fn:
     plan = _to_plans.get(key)
     if plan is not None:
         return plan
-    ros_cls = ros1_message_class(msg_type)
+    ros_cls = ros_message_class(msg_type)
     fields = {f.name for f in dataclasses.fields(msg_type)}
     extra = fields - set(ros_cls.__slots__)
     if extra:
@@ -216,7 +236,7 @@ def _to_plan(msg_type: type, numpy_mode: bool) -> _Fn:
 def _field_from_ros(name: str, slot_type: str) -> _Fn:
     get = attrgetter(name)
     if slot_type in ("time", "duration"):
-        conv = _from_time if slot_type == "time" else _from_duration
+        conv = time_from_ros if slot_type == "time" else duration_from_ros
         return lambda r: conv(get(r))
     if slot_type in _PRIMITIVE:
         return get
@@ -235,7 +255,7 @@ def _from_plan(msg_type: type) -> _Fn:
     plan = _from_plans.get(msg_type)
     if plan is not None:
         return plan
-    ros_cls = ros1_message_class(msg_type)
+    ros_cls = ros_message_class(msg_type)
     slot_types = dict(zip(ros_cls.__slots__, ros_cls._slot_types, strict=True))
     getters: list[_Fn] = []
     for f in dataclasses.fields(msg_type):
@@ -251,25 +271,36 @@ def _from_plan(msg_type: type) -> _Fn:
 
 
 # --- public entry points -----------------------------------------------------------------------
-def to_ros1(msg: Any) -> Any:
-    """A practica message as the rospy message the ROS 1 backend publishes (``ros1_class``)."""
-    cls = type(msg)
-    return _to_plan(cls, ros1_class(cls) is not ros1_message_class(cls))(msg)
+class Converter(NamedTuple):
+    """Both directions for one type: ``to_ros(practica) -> wire message``, ``from_ros(rospy) ->
+    practica``, compiled once."""
+
+    to_ros: _Fn
+    from_ros: _Fn
 
 
-def from_ros1(ros_msg: Any, msg_type: type | None = None) -> Any:
+_converters: dict[type, Converter] = {}
+
+
+def converter(msg_type: type) -> Converter:
+    """The (cached) converter for a practica message class; ``MissingRosType`` if none."""
+    conv = _converters.get(msg_type)
+    if conv is None:
+        numpy_mode = ros_wire_class(msg_type) is not ros_message_class(msg_type)
+        conv = _converters[msg_type] = Converter(_to_plan(msg_type, numpy_mode), _from_plan(msg_type))
+    return conv
+
+
+def message_to_ros(msg: Any) -> Any:
+    """A practica message as the rospy message the ROS 1 backend publishes (``ros_wire_class``)."""
+    return converter(type(msg)).to_ros(msg)
+
+
+def message_from_ros(ros_msg: Any, msg_type: type | None = None) -> Any:
     """A rospy message as a practica message (``msg_type`` defaults to the one named by ``_type``)."""
-    return _from_plan(msg_type or message_type(ros_msg._type))(ros_msg)
+    return converter(msg_type or message_type(ros_msg._type)).from_ros(ros_msg)
 
 
-def converter_to_ros1(msg_type: type) -> _Fn:
-    """The compiled practica -> rospy function for ``msg_type`` (saves a lookup per message)."""
-    return _to_plan(msg_type, ros1_class(msg_type) is not ros1_message_class(msg_type))
-
-
-def converter_from_ros1(msg_type: type) -> _Fn:
-    return _from_plan(msg_type)
-
-
-__all__ = ["converter_from_ros1", "converter_to_ros1", "from_ros1", "ros1_class", "ros1_message_class",
-           "supported_types", "to_ros1"]
+__all__ = ["Converter", "MissingRosType", "converter", "duration_from_ros", "duration_to_ros",
+           "message_from_ros", "message_to_ros", "qos_to_ros", "ros_message_class", "ros_wire_class",
+           "supported_types", "time_from_ros", "time_to_ros"]

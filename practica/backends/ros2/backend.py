@@ -39,7 +39,6 @@ from collections.abc import Callable
 from typing import Any
 
 import rclpy
-import rclpy.qos as rqos
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.logging import LoggingSeverity
 from rclpy.node import Node as RclpyNode
@@ -49,7 +48,7 @@ from rclpy.signals import SignalHandlerOptions
 from practica.node.backend import Backend, PublisherImpl, SubscriptionImpl, TimerImpl
 from practica.node.errors import CallbackFailures
 from practica.node.graph import TopicEndpointInfo
-from practica.node.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from practica.node.qos import QoSProfile
 
 from . import conversions
 from .parameters import RclpyParameters
@@ -60,36 +59,6 @@ _instances = itertools.count()
 _warned_missing: set[str] = set()
 
 HIDDEN_TOPICS = frozenset({"/parameter_events", "/rosout"})
-
-
-# --- QoS ------------------------------------------------------------------------------------
-def to_rclpy_qos(qos: QoSProfile) -> rqos.QoSProfile:
-    """practica QoS -> rclpy QoS (same four policies, mapped by name; KEEP_LAST depth >= 1)."""
-    history = rqos.HistoryPolicy[qos.history.name]
-    depth = max(int(qos.depth), 1) if history == rqos.HistoryPolicy.KEEP_LAST else int(qos.depth)
-    return rqos.QoSProfile(
-        history=history,
-        depth=depth,
-        reliability=rqos.ReliabilityPolicy[qos.reliability.name],
-        durability=rqos.DurabilityPolicy[qos.durability.name],
-    )
-
-
-def from_rclpy_qos(qos: Any) -> QoSProfile | None:
-    """rclpy QoS (as the graph reports it) -> practica QoS; policies practica lacks -> SYSTEM_DEFAULT."""
-    if qos is None:
-        return None
-
-    def pick(enum_cls, value):
-        name = getattr(value, "name", str(value)).upper()
-        return enum_cls[name] if name in enum_cls.__members__ else enum_cls.SYSTEM_DEFAULT
-
-    return QoSProfile(
-        depth=int(qos.depth),
-        history=pick(HistoryPolicy, qos.history),
-        reliability=pick(ReliabilityPolicy, qos.reliability),
-        durability=pick(DurabilityPolicy, qos.durability),
-    )
 
 
 # --- entities -------------------------------------------------------------------------------
@@ -250,8 +219,9 @@ class Ros2Backend(Backend):
             rnode.destroy_node()
 
     def _ros_type(self, msg_type: type, topic: str, what: str):
-        cls = conversions.ros_class(msg_type)
-        if cls is None:
+        try:
+            cls = conversions.ros_message_class(msg_type)
+        except conversions.MissingRosType:
             if msg_type._type not in _warned_missing:
                 _warned_missing.add(msg_type._type)
                 log.warning(
@@ -267,7 +237,7 @@ class Ros2Backend(Backend):
             return _SkippedEndpoint()
         conv = conversions.converter(msg_type)
         rnode = self.rclpy_node(node)
-        return _Publisher(self, rnode, rnode.create_publisher(cls, topic, to_rclpy_qos(qos)), conv.to_ros)
+        return _Publisher(self, rnode, rnode.create_publisher(cls, topic, conversions.qos_to_ros(qos)), conv.to_ros)
 
     def create_subscription(self, node: Any, msg_type: type, topic: str, callback: Callable[[Any], None],
                             qos: QoSProfile) -> SubscriptionImpl:
@@ -285,7 +255,7 @@ class Ros2Backend(Backend):
             except Exception as exc:  # noqa: BLE001 - user code
                 self._fail(where, exc, id(on_message))
 
-        return _Subscription(rnode, rnode.create_subscription(cls, topic, on_message, to_rclpy_qos(qos)))
+        return _Subscription(rnode, rnode.create_subscription(cls, topic, on_message, conversions.qos_to_ros(qos)))
 
     def create_timer(self, node: Any, period_ns: int, callback: Callable[[], None]) -> TimerImpl:
         rnode = self.rclpy_node(node)
@@ -416,7 +386,7 @@ class Ros2Backend(Backend):
             raise ValueError(f"endpoint_type must be 'PUBLISHER' or 'SUBSCRIPTION', not {endpoint_type!r}")
         return [
             TopicEndpointInfo(i.node_name, i.node_namespace, i.topic_type, endpoint_type,
-                              from_rclpy_qos(i.qos_profile))
+                              conversions.qos_from_ros(i.qos_profile))
             for i in infos
             if not i.node_name.startswith("_practica_")
         ]

@@ -1,5 +1,11 @@
 """practica messages <-> rclpy messages: the whole ROS 2 message edge in one file.
 
+The vocabulary is the ROS 1 module's (``practica.backends.ros1.conversions``), name for name:
+``message_to_ros`` / ``message_from_ros``, ``converter(T).to_ros`` / ``.from_ros``,
+``ros_message_class``, ``time_to_ros`` / ``time_from_ros``, ``duration_to_ros`` /
+``duration_from_ros``, ``qos_to_ros`` / ``qos_from_ros``, ``supported_types`` and
+``MissingRosType``; "ros" is rclpy here and rospy there.
+
 Every practica message type maps to the rclpy class of the same ROS 2 name
 (``geometry_msgs/msg/Twist`` -> ``geometry_msgs.msg.Twist``). Converters are generated once per
 type by walking the practica dataclass fields next to the rclpy field types, and compiled to
@@ -23,7 +29,8 @@ since ROS 2 Dashing; it is checked when a converter is built, and a type whose l
 falls back to the public attributes (slower, still correct).
 
 Types whose ROS package has no Python module here (``tf2_msgs``: there is no PyPI wheel) have
-no converter: ``ros_class`` returns None and the backend skips those endpoints with one warning.
+no converter: ``ros_message_class`` raises ``MissingRosType`` and the backend skips those
+endpoints with one warning.
 
 Precision: ROS ``float`` fields (LaserScan angles and ranges) are float32 on the wire. The
 conversion itself keeps whatever Python float it is given; serialization rounds to float32.
@@ -40,14 +47,24 @@ from typing import Any
 import numpy as np
 
 from practica.msgs import REGISTRY, Message
+from practica.msgs.builtin_interfaces import Duration as PDuration
+from practica.msgs.builtin_interfaces import Time as PTime
+from practica.node.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 __all__ = [
+    "Converter",
     "MissingRosType",
     "converter",
-    "from_ros",
-    "ros_class",
+    "duration_from_ros",
+    "duration_to_ros",
+    "message_from_ros",
+    "message_to_ros",
+    "qos_from_ros",
+    "qos_to_ros",
+    "ros_message_class",
     "supported_types",
-    "to_ros",
+    "time_from_ros",
+    "time_to_ros",
 ]
 
 #: ROS primitive type name -> numpy dtype of its sequences and fixed arrays.
@@ -77,12 +94,11 @@ class MissingRosType(LookupError):
 
 
 _ros_classes: dict[type, type | None] = {}
-_converters: dict[type, _Converter] = {}
+_converters: dict[type, Converter] = {}
 _lock = threading.RLock()
 
 
-def ros_class(practica_cls: type) -> type | None:
-    """The rclpy message class for a practica message class, or None if its package is missing."""
+def _find_ros_class(practica_cls: type) -> type | None:
     try:
         return _ros_classes[practica_cls]
     except KeyError:
@@ -93,6 +109,19 @@ def ros_class(practica_cls: type) -> type | None:
     except (ImportError, AttributeError):
         cls = None
     _ros_classes[practica_cls] = cls
+    return cls
+
+
+def ros_message_class(msg_type: type) -> type:
+    """The rclpy message class for a practica message class (``Twist`` ->
+    ``geometry_msgs.msg.Twist``); ``MissingRosType`` if its package is not installed."""
+    cls = _find_ros_class(msg_type)
+    if cls is None:
+        pkg = msg_type._type.split("/")[0]
+        raise MissingRosType(
+            f"{msg_type._type}: its ROS 2 Python package ({pkg}) is not installed. tf2_msgs has no "
+            "PyPI wheel; `source /opt/ros/<distro>/setup.bash` provides it."
+        )
     return cls
 
 
@@ -125,7 +154,7 @@ def _split_type(ros_type: str) -> tuple[str, str, int | None]:
     return "scalar", base, None
 
 
-class _Converter:
+class Converter:
     """Both directions for one type, as compiled functions ``to_ros(m)`` and ``from_ros(r)``."""
 
     __slots__ = ("practica_cls", "ros_cls", "to_ros", "from_ros", "source")
@@ -138,13 +167,8 @@ class _Converter:
         self.source = source
 
 
-def _build(practica_cls: type) -> _Converter:
-    ros_cls = ros_class(practica_cls)
-    if ros_cls is None:
-        raise MissingRosType(
-            f"{practica_cls._type}: its ROS 2 Python package ({practica_cls._type.split('/')[0]}) is not "
-            "installed. tf2_msgs has no PyPI wheel; `source /opt/ros/<distro>/setup.bash` provides it."
-        )
+def _build(practica_cls: type) -> Converter:
+    ros_cls = ros_message_class(practica_cls)
     ros_fields: dict[str, str] = ros_cls.get_fields_and_field_types()
     slots = set(getattr(ros_cls, "__slots__", ()))
     p_fields = [f.name for f in dataclasses.fields(practica_cls)]
@@ -212,10 +236,10 @@ def _build(practica_cls: type) -> _Converter:
     in_lines.append("    return m")
     source = "\n".join(out_lines) + "\n\n" + "\n".join(in_lines) + "\n"
     exec(compile(source, f"<practica ros2 converter {practica_cls._type}>", "exec"), ns)  # noqa: S102
-    return _Converter(practica_cls, ros_cls, ns["to_ros"], ns["from_ros"], source)
+    return Converter(practica_cls, ros_cls, ns["to_ros"], ns["from_ros"], source)
 
 
-def converter(practica_cls: type) -> _Converter:
+def converter(practica_cls: type) -> Converter:
     """The (cached) converter for a practica message class; MissingRosType if it has no rclpy twin."""
     try:
         return _converters[practica_cls]
@@ -228,18 +252,66 @@ def converter(practica_cls: type) -> _Converter:
         return conv
 
 
-def to_ros(msg: Message) -> Any:
+def message_to_ros(msg: Message) -> Any:
     """A practica message as a new rclpy message (numpy arrays are shared, not copied)."""
     return converter(type(msg)).to_ros(msg)
 
 
-def from_ros(msg: Any, practica_cls: type | None = None) -> Message:
-    """An rclpy message as a practica message (of ``practica_cls``, else looked up by ROS name)."""
-    if practica_cls is None:
-        t = type(msg)
+def message_from_ros(ros_msg: Any, msg_type: type | None = None) -> Message:
+    """An rclpy message as a practica message (of ``msg_type``, else looked up by ROS name)."""
+    if msg_type is None:
+        t = type(ros_msg)
         pkg = t.__module__.split(".")[0]
-        practica_cls = REGISTRY[f"{pkg}/msg/{t.__name__}"]
-    return converter(practica_cls).from_ros(msg)
+        msg_type = REGISTRY[f"{pkg}/msg/{t.__name__}"]
+    return converter(msg_type).from_ros(ros_msg)
+
+
+def time_to_ros(t: PTime) -> Any:
+    """practica ``builtin_interfaces/Time`` -> rclpy's."""
+    return converter(PTime).to_ros(t)
+
+
+def time_from_ros(t: Any) -> PTime:
+    return converter(PTime).from_ros(t)
+
+
+def duration_to_ros(d: PDuration) -> Any:
+    return converter(PDuration).to_ros(d)
+
+
+def duration_from_ros(d: Any) -> PDuration:
+    return converter(PDuration).from_ros(d)
+
+
+def qos_to_ros(qos: QoSProfile) -> Any:
+    """practica QoS -> rclpy QoS (same four policies, mapped by name; KEEP_LAST depth >= 1)."""
+    import rclpy.qos as rqos
+
+    history = rqos.HistoryPolicy[qos.history.name]
+    depth = max(int(qos.depth), 1) if history == rqos.HistoryPolicy.KEEP_LAST else int(qos.depth)
+    return rqos.QoSProfile(
+        history=history,
+        depth=depth,
+        reliability=rqos.ReliabilityPolicy[qos.reliability.name],
+        durability=rqos.DurabilityPolicy[qos.durability.name],
+    )
+
+
+def qos_from_ros(qos: Any) -> QoSProfile | None:
+    """rclpy QoS (as the graph reports it) -> practica QoS; policies practica lacks -> SYSTEM_DEFAULT."""
+    if qos is None:
+        return None
+
+    def pick(enum_cls, value):
+        name = getattr(value, "name", str(value)).upper()
+        return enum_cls[name] if name in enum_cls.__members__ else enum_cls.SYSTEM_DEFAULT
+
+    return QoSProfile(
+        depth=int(qos.depth),
+        history=pick(HistoryPolicy, qos.history),
+        reliability=pick(ReliabilityPolicy, qos.reliability),
+        durability=pick(DurabilityPolicy, qos.durability),
+    )
 
 
 def supported_types() -> dict[str, bool]:
