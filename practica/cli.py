@@ -123,7 +123,10 @@ def _start_recording(args: argparse.Namespace, ctx, sim):
             raise SystemExit(f"error: --record-topics {unknown}: the simulator has no such topics; "
                              f"it has {sorted(topics)}")
         topics = {t: topics[t] for t in wanted}
-    return ctx.record(args.record, topics, clock_ns=sim.sim_time_ns)
+    try:
+        return ctx.record(args.record, topics, clock_ns=sim.sim_time_ns)
+    except ImportError as exc:  # the record extra is missing: say how to get it, in one line
+        raise SystemExit(f"error: {exc}") from None
 
 
 def _record_headless(args: argparse.Namespace) -> int:

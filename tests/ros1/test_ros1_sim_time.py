@@ -65,3 +65,45 @@ def test_a_rospy_node_on_sim_time_sees_time_run_at_the_realtime_factor(sim_time_
     lags = out["stamp_minus_clock"]
     assert len(lags) > 20, "no ground truth received"
     assert max(abs(x) for x in lags) < 0.5, (min(lags), max(lags))
+
+
+CLIENT = """
+import json, sys, time
+import practica
+ctx = practica.connect("ros1", use_sim_time=True, node_name="sim_timed")
+node = ctx.create_node("sim_timed")
+ticks = []
+node.create_timer(0.5, lambda: ticks.append(ctx.now()))
+ok = ctx.spin_until(lambda: len(ticks) >= 2, 30.0)
+sim0, wall0, n0 = ctx.now(), time.monotonic(), len(ticks)
+while time.monotonic() - wall0 < 3.0:
+    ctx.spin_once(0.05)
+print(json.dumps({"ok": ok, "sim": ctx.now() - sim0, "wall": time.monotonic() - wall0,
+                  "fired": len(ticks) - n0}), flush=True)
+ctx.shutdown()
+"""
+
+
+def test_practica_nodes_honour_use_sim_time_on_ros1(sim_time_master):
+    env = dict(os.environ, ROS_MASTER_URI=sim_time_master, ROS_IP="127.0.0.1")
+    sim = subprocess.Popen([sys.executable, "-m", "practica.cli", "sim", "demo_1robot", "--ros1",
+                            "--realtime-factor", str(K)], stdout=subprocess.PIPE,
+                           stderr=subprocess.PIPE, text=True, env=env, start_new_session=True)
+    try:
+        assert "simulating demo_1robot" in sim.stdout.readline(), sim.stderr.read()[-3000:]
+        client = subprocess.run([sys.executable, "-c", CLIENT], capture_output=True, text=True,
+                                timeout=90, env=env)
+        assert client.returncode == 0, client.stderr[-3000:]
+        out = json.loads(client.stdout.strip().splitlines()[-1])
+    finally:
+        os.killpg(sim.pid, signal.SIGINT)
+        try:
+            sim.wait(10)
+        except subprocess.TimeoutExpired:
+            os.killpg(sim.pid, signal.SIGKILL)
+            sim.wait(5)
+    assert out["ok"], "no /clock, or practica's timers ignore it"
+    ratio = out["sim"] / out["wall"]
+    assert 0.5 * K < ratio < 1.15 * K, out
+    expected = out["sim"] / 0.5
+    assert 0.6 * expected <= out["fired"] <= expected + 1.5, out

@@ -46,3 +46,33 @@ def test_a_node_without_use_sim_time_stays_on_the_wall_clock(spawn):
     assert out["use_sim_time"] is False
     ratio = (out["sim"][1] - out["sim"][0]) / (out["wall"][1] - out["wall"][0])
     assert 0.9 < ratio < 1.1  # ROS time == wall time
+
+
+def test_practica_nodes_honour_use_sim_time(spawn):
+    """practica's own nodes (connect("ros2", use_sim_time=True)): the context's clock, node
+    clocks and timers follow /clock."""
+    import time
+
+    import practica.node as pn
+
+    sim = spawn(argv=[sys.executable, "-m", "practica.cli", "sim", "demo_1robot", "--ros2",
+                      "--realtime-factor", str(K)])
+    sim.wait_for_line(lambda line: "simulating demo_1robot" in line, timeout=30)
+    ctx = pn.Context("ros2", use_sim_time=True)
+    try:
+        node = ctx.create_node("sim_timed")
+        assert node.get_parameter("use_sim_time").value is True
+        ticks: list[int] = []
+        node.create_timer(0.5, lambda: ticks.append(node.get_clock().now().nanoseconds))
+        assert ctx.spin_until(lambda: len(ticks) >= 2, 30.0), "no /clock, or the timer ignores it"
+        sim0, wall0, n0 = ctx.now(), time.monotonic(), len(ticks)
+        while time.monotonic() - wall0 < 3.0:
+            ctx.spin_once(0.05)
+        sim_elapsed, wall_elapsed = ctx.now() - sim0, time.monotonic() - wall0
+        ratio = sim_elapsed / wall_elapsed
+        assert 0.5 * K < ratio < 1.15 * K, (sim_elapsed, wall_elapsed)
+        fired = len(ticks) - n0
+        expected = sim_elapsed / 0.5  # a 0.5 s timer on simulated time
+        assert 0.6 * expected <= fired <= expected + 1.5, (fired, expected)
+    finally:
+        ctx.shutdown()

@@ -461,13 +461,23 @@ class Ros1Backend(Backend):
         return False
 
     def spin_until(self, predicate: Callable[[], bool], timeout_sec: float | None) -> bool:
-        deadline = None if timeout_sec is None else self.now_ns() + int(round(timeout_sec * 1e9))
+        """Timeouts are ROS seconds; while ROS time is 0 (sim time before the first /clock) they
+        count in wall seconds, so a missing simulator cannot hang the caller."""
+        timeout_ns = None if timeout_sec is None else int(round(timeout_sec * 1e9))
+        start = self.now_ns()
+        wall_deadline = None if timeout_sec is None else time.monotonic() + timeout_sec
+        deadline = None if timeout_ns is None or start == 0 else start + timeout_ns
         while True:
             if predicate():
                 return True
             if self._closed:
                 return False
             now = self.now_ns()
+            if timeout_ns is not None and deadline is None:
+                if now != 0:  # the clock started: the timeout runs on it from here
+                    deadline = now + timeout_ns
+                elif time.monotonic() >= wall_deadline:
+                    return False
             if deadline is not None and now >= deadline:
                 return False
             left = 0.1 if deadline is None else min(0.1, (deadline - now) * 1e-9)
