@@ -32,7 +32,7 @@ def test_simulator_and_client_recordings_over_ros2(ctx, spawn, tmp_path):
 
     sim_bag, client_bag = tmp_path / "sim.mcap", tmp_path / "client.mcap"
     sim = spawn(argv=[sys.executable, "-m", "practica.cli", "sim", "demo_1robot", "--ros2",
-                      "--duration", "8", "--record", str(sim_bag)])
+                      "--duration", "8", "--realtime-factor", "2", "--record", str(sim_bag)])
     sim.wait_for_line(lambda line: "simulating demo_1robot" in line, timeout=30)
     node = ctx.create_node("driver")
     cmd = node.create_publisher(M.Twist, "/cmd_vel", 10)
@@ -53,10 +53,13 @@ def test_simulator_and_client_recordings_over_ros2(ctx, spawn, tmp_path):
     assert len(gt) > 100
     stamps = [_stamp_ns(m.ros_msg) for m in gt]
     assert stamps == sorted(stamps)
-    # the simulator's bag is in simulated time: log times are the stamps plus the delivery
-    # through DDS back into the process (a tick or so; more when a loaded machine stalls it)
-    lags = sorted(m.log_time_ns - s for m, s in zip(gt, stamps, strict=True))
-    assert lags[0] >= 0 and lags[len(lags) // 2] < 50_000_000 and lags[-1] < 1_000_000_000, lags[-5:]
+    # the simulator's bag is in simulated time (here 2x the wall): log times are the stamps plus
+    # the delivery through DDS back into the process, never before them, and they span what the
+    # stamps span (on the wall clock they would span half, and fall behind the stamps)
+    lags = [m.log_time_ns - s for m, s in zip(gt, stamps, strict=True)]
+    assert min(lags) >= 0, min(lags)
+    span_ratio = (gt[-1].log_time_ns - gt[0].log_time_ns) / (stamps[-1] - stamps[0])
+    assert 0.8 < span_ratio < 1.25, span_ratio
     assert gt[-1].ros_msg.pose.pose.position.x - gt[0].ros_msg.pose.pose.position.x > 0.5
 
     client_topics = _by_topic(client_bag)
