@@ -55,9 +55,10 @@ from practica.node.backend import Backend, PublisherImpl, SubscriptionImpl, Time
 from practica.node.errors import BackendUnavailableError, CallbackFailures
 from practica.node.graph import GraphSnapshot, TopicEndpointInfo
 from practica.node.names import fully_qualified
-from practica.node.qos import HistoryPolicy, QoSProfile
+from practica.node.qos import QoSProfile
 
-from .conversions import converter_from_ros1, converter_to_ros1, ros1_class
+from .conversions import converter, qos_to_ros, ros_wire_class
+from .parameters import ParamServerParameters
 
 log = logging.getLogger("practica.backends.ros1")
 
@@ -175,18 +176,13 @@ def _ensure_rospy_node(name: str, namespace: str, *, anonymous: bool = False) ->
 
 
 # --- entities ------------------------------------------------------------------------------------
-def _queue_size(qos: QoSProfile) -> int:
-    return 0 if qos.history == HistoryPolicy.KEEP_ALL else max(qos.depth, 1)
-
-
 class _Publisher(PublisherImpl):
     __slots__ = ("backend", "node", "msg_type", "topic", "qos", "ros_pub", "convert", "destroyed")
 
     def __init__(self, backend: Ros1Backend, node: Any, msg_type: type, topic: str, qos: QoSProfile):
         self.backend, self.node, self.msg_type, self.topic, self.qos = backend, node, msg_type, topic, qos
-        self.convert = converter_to_ros1(msg_type)
-        self.ros_pub = rospy.Publisher(topic, ros1_class(msg_type), queue_size=_queue_size(qos),
-                                       latch=qos.transient_local, tcp_nodelay=True)
+        self.convert = converter(msg_type).to_ros
+        self.ros_pub = rospy.Publisher(topic, ros_wire_class(msg_type), **qos_to_ros(qos), tcp_nodelay=True)
         self.destroyed = False
 
     def publish(self, msg: Any) -> None:
@@ -211,12 +207,12 @@ class _Subscription(SubscriptionImpl):
         self.backend, self.node, self.msg_type, self.topic, self.qos = backend, node, msg_type, topic, qos
         self.callback = callback
         self.queue: deque = deque(maxlen=max(qos.depth, 1))
-        self.convert = converter_from_ros1(msg_type)
+        self.convert = converter(msg_type).from_ros
         self.destroyed = False
         # tcp_nodelay: without it Nagle's algorithm holds small messages (Twist) up to 40 ms.
-        self.ros_sub = rospy.Subscriber(topic, ros1_class(msg_type), self._on_ros_msg,
-                                        queue_size=_queue_size(qos) or None, buff_size=1 << 22,
-                                        tcp_nodelay=True)
+        self.ros_sub = rospy.Subscriber(topic, ros_wire_class(msg_type), self._on_ros_msg,
+                                        queue_size=qos_to_ros(qos)["queue_size"] or None,
+                                        buff_size=1 << 22, tcp_nodelay=True)
 
     def _on_ros_msg(self, ros_msg: Any) -> None:
         """On a rospy thread: convert here (off the executor), then hand over to the executor."""
@@ -279,13 +275,17 @@ class Ros1Backend(Backend):
         show_rosout: include the /rosout logging topics in the graph.
         start_master: when no master answers at a local URI, start ``rosmaster --core`` on its
             port and stop it again in ``shutdown()`` (``practica sim --ros1 --start-master``).
+        use_sim_time: None follows ROS 1's rule (``/use_sim_time`` on the parameter server when
+            rospy starts); True sets ``/use_sim_time`` before rospy starts, as a launch file does;
+            False keeps this context on the wall clock whatever the server says (the simulator,
+            which is the clock source, must not wait for its own /clock).
     """
 
     name = "ros1"
 
     def __init__(self, *, master_uri: str | None = None, master_timeout: float | None = 5.0,
                  node_name: str | None = None, anonymous: bool = False, show_rosout: bool = False,
-                 start_master: bool = False):
+                 start_master: bool = False, use_sim_time: bool | None = None):
         if rospy.core.is_initialized():
             current = rosgraph.get_master_uri()
             if master_uri is not None and master_uri.rstrip("/") != current.rstrip("/"):
@@ -304,6 +304,12 @@ class Ros1Backend(Backend):
         if start_master and not master_is_up(master_uri, timeout=0.5):
             self._own_master = start_private_master(master_uri, master_timeout)
         wait_for_master(master_uri, master_timeout)
+        self._wall_clock = use_sim_time is False
+        if use_sim_time:
+            if rospy.core.is_initialized() and rospy.rostime.is_wallclock():
+                log.warning("use_sim_time=True: this process's rospy node already runs on the wall "
+                            "clock and keeps doing so; restart the Python process to follow /clock")
+            rosgraph.Master("/practica_setup", master_uri=master_uri).setParam("/use_sim_time", True)
         self._anonymous = anonymous
         self._show_rosout = show_rosout
         self._cond = threading.Condition(threading.Lock())
@@ -333,6 +339,10 @@ class Ros1Backend(Backend):
                      self.ros_node_name)
         with self._cond:
             self._nodes.append(node)
+
+    def create_parameters(self, node: Any, overrides: dict[str, Any]) -> ParamServerParameters:
+        """Private parameters of the node on the parameter server (see ``parameters.py``)."""
+        return ParamServerParameters(node.get_fully_qualified_name(), overrides)
 
     def remove_node(self, node: Any) -> None:
         with self._cond:
@@ -366,8 +376,9 @@ class Ros1Backend(Backend):
 
     # --- time ------------------------------------------------------------------------------------
     def now_ns(self) -> int:
-        """ROS time (``rospy.get_rostime``); wall time until the rospy node exists."""
-        if rospy.rostime.is_rostime_initialized():
+        """ROS time (``rospy.get_rostime``); wall time until the rospy node exists, or always
+        with ``use_sim_time=False``."""
+        if not self._wall_clock and rospy.rostime.is_rostime_initialized():
             return rospy.get_rostime().to_nsec()
         return time.time_ns()
 
@@ -450,13 +461,23 @@ class Ros1Backend(Backend):
         return False
 
     def spin_until(self, predicate: Callable[[], bool], timeout_sec: float | None) -> bool:
-        deadline = None if timeout_sec is None else self.now_ns() + int(round(timeout_sec * 1e9))
+        """Timeouts are ROS seconds; while ROS time is 0 (sim time before the first /clock) they
+        count in wall seconds, so a missing simulator cannot hang the caller."""
+        timeout_ns = None if timeout_sec is None else int(round(timeout_sec * 1e9))
+        start = self.now_ns()
+        wall_deadline = None if timeout_sec is None else time.monotonic() + timeout_sec
+        deadline = None if timeout_ns is None or start == 0 else start + timeout_ns
         while True:
             if predicate():
                 return True
             if self._closed:
                 return False
             now = self.now_ns()
+            if timeout_ns is not None and deadline is None:
+                if now != 0:  # the clock started: the timeout runs on it from here
+                    deadline = now + timeout_ns
+                elif time.monotonic() >= wall_deadline:
+                    return False
             if deadline is not None and now >= deadline:
                 return False
             left = 0.1 if deadline is None else min(0.1, (deadline - now) * 1e-9)

@@ -23,8 +23,9 @@ timeouts are wall-clock seconds; discovery takes about a second on loopback; QoS
 
 The infrastructure topics every rclpy node adds (``/parameter_events``, ``/rosout``) are left out
 of graph answers (``hidden_topics``), so a graph here has the same GraphSnapshot as the same
-graph on the simulator backend. Our nodes are created without rosout, parameter services or
-the type-description service: fewer DDS endpoints, faster discovery.
+graph on the simulator backend. The hidden helper is created without rosout, parameter services or
+the type-description service: fewer DDS endpoints, faster discovery. practica's own nodes are
+full rclpy nodes: parameter services (``ros2 param``, see ``parameters.py``) and /rosout.
 """
 
 from __future__ import annotations
@@ -38,8 +39,8 @@ from collections.abc import Callable
 from typing import Any
 
 import rclpy
-import rclpy.qos as rqos
 from rclpy.executors import SingleThreadedExecutor
+from rclpy.logging import LoggingSeverity
 from rclpy.node import Node as RclpyNode
 from rclpy.parameter import Parameter
 from rclpy.signals import SignalHandlerOptions
@@ -47,9 +48,10 @@ from rclpy.signals import SignalHandlerOptions
 from practica.node.backend import Backend, PublisherImpl, SubscriptionImpl, TimerImpl
 from practica.node.errors import CallbackFailures
 from practica.node.graph import TopicEndpointInfo
-from practica.node.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from practica.node.qos import QoSProfile
 
 from . import conversions
+from .parameters import RclpyParameters
 
 log = logging.getLogger("practica.backends.ros2")
 
@@ -57,36 +59,6 @@ _instances = itertools.count()
 _warned_missing: set[str] = set()
 
 HIDDEN_TOPICS = frozenset({"/parameter_events", "/rosout"})
-
-
-# --- QoS ------------------------------------------------------------------------------------
-def to_rclpy_qos(qos: QoSProfile) -> rqos.QoSProfile:
-    """practica QoS -> rclpy QoS (same four policies, mapped by name; KEEP_LAST depth >= 1)."""
-    history = rqos.HistoryPolicy[qos.history.name]
-    depth = max(int(qos.depth), 1) if history == rqos.HistoryPolicy.KEEP_LAST else int(qos.depth)
-    return rqos.QoSProfile(
-        history=history,
-        depth=depth,
-        reliability=rqos.ReliabilityPolicy[qos.reliability.name],
-        durability=rqos.DurabilityPolicy[qos.durability.name],
-    )
-
-
-def from_rclpy_qos(qos: Any) -> QoSProfile | None:
-    """rclpy QoS (as the graph reports it) -> practica QoS; policies practica lacks -> SYSTEM_DEFAULT."""
-    if qos is None:
-        return None
-
-    def pick(enum_cls, value):
-        name = getattr(value, "name", str(value)).upper()
-        return enum_cls[name] if name in enum_cls.__members__ else enum_cls.SYSTEM_DEFAULT
-
-    return QoSProfile(
-        depth=int(qos.depth),
-        history=pick(HistoryPolicy, qos.history),
-        reliability=pick(ReliabilityPolicy, qos.reliability),
-        durability=pick(DurabilityPolicy, qos.durability),
-    )
 
 
 # --- entities -------------------------------------------------------------------------------
@@ -156,11 +128,18 @@ class _Timer(TimerImpl):
             self.rnode.destroy_timer(timer)
 
 
-def _node_kwargs() -> dict[str, Any]:
+def _node_kwargs(use_sim_time: bool | None = None, *, services: bool = False,
+                 overrides: dict[str, Any] | None = None) -> dict[str, Any]:
+    """rclpy Node options: practica's nodes (``services=True``) have rclpy's parameter services
+    and log to /rosout, as any rclpy node; the hidden helper has neither (fewer endpoints)."""
+    params = [Parameter(name, value=value) for name, value in (overrides or {}).items()]
+    params.append(Parameter("start_type_description_service", Parameter.Type.BOOL, False))
+    if use_sim_time is not None:  # else rclpy's rules: --ros-args -p use_sim_time:=true, or False
+        params.append(Parameter("use_sim_time", Parameter.Type.BOOL, bool(use_sim_time)))
     return {
-        "enable_rosout": False,
-        "start_parameter_services": False,
-        "parameter_overrides": [Parameter("start_type_description_service", Parameter.Type.BOOL, False)],
+        "enable_rosout": services,
+        "start_parameter_services": services,
+        "parameter_overrides": params,
     }
 
 
@@ -171,14 +150,20 @@ class Ros2Backend(Backend):
     ``domain_id``: the ROS 2 domain (default: ``ROS_DOMAIN_ID``, else 0). Discovery range and
     middleware come from the usual environment (``ROS_AUTOMATIC_DISCOVERY_RANGE``,
     ``ROS_LOCALHOST_ONLY``, ``RMW_IMPLEMENTATION``).
+
+    ``use_sim_time``: every node of this context (and the context's clock) follows ``/clock``
+    (True) or the wall clock (False); None leaves it to rclpy, i.e. to ``--ros-args -p
+    use_sim_time:=true`` on the command line, else False.
     """
 
     name = "ros2"
 
-    def __init__(self, *, domain_id: int | None = None, **_ignored: Any):
+    def __init__(self, *, domain_id: int | None = None, use_sim_time: bool | None = None,
+                 **_ignored: Any):
         if domain_id is None and os.environ.get("ROS_DOMAIN_ID", "").strip():
             domain_id = int(os.environ["ROS_DOMAIN_ID"])
         self.domain_id = domain_id
+        self.use_sim_time = use_sim_time
         self.hidden_topics: frozenset[str] = HIDDEN_TOPICS
         self._lock = threading.RLock()
         self._ctx = rclpy.Context()
@@ -186,7 +171,7 @@ class Ros2Backend(Backend):
                    signal_handler_options=SignalHandlerOptions.NO)
         self._executor = SingleThreadedExecutor(context=self._ctx)
         self._helper = RclpyNode(f"_practica_{os.getpid()}_{next(_instances)}", context=self._ctx,
-                                 **_node_kwargs())
+                                 **_node_kwargs(use_sim_time))
         self._executor.add_node(self._helper)
         self._nodes: dict[int, RclpyNode] = {}  # id(practica node) -> rclpy node
         self._ran = 0  # callbacks run: spin_once's "did anything run"
@@ -207,9 +192,24 @@ class Ros2Backend(Backend):
     def add_node(self, node: Any) -> None:
         with self._lock:
             rnode = RclpyNode(node.get_name(), namespace=node.get_namespace(), context=self._ctx,
-                              **_node_kwargs())
+                              **_node_kwargs(self.use_sim_time, services=True,
+                                             overrides=getattr(node, "_parameter_overrides", None)))
             self._nodes[id(node)] = rnode
             self._executor.add_node(rnode)
+
+    def create_parameters(self, node: Any, overrides: dict[str, Any]) -> RclpyParameters:
+        """rclpy's own parameters (overrides went to the rclpy node in ``add_node``)."""
+        return RclpyParameters(self.rclpy_node(node))
+
+    def log_forwarder(self, node: Any) -> Callable[[int, str], None]:
+        """rcutils prints the line and publishes it on /rosout (rclpy severities = logging levels)."""
+        logger = self.rclpy_node(node).get_logger()
+        severities = {lvl: LoggingSeverity(lvl) for lvl in (10, 20, 30, 40, 50)}
+
+        def forward(level: int, msg: str) -> None:
+            logger.log(msg, severities.get(level, LoggingSeverity.INFO))
+
+        return forward
 
     def remove_node(self, node: Any) -> None:
         with self._lock:
@@ -219,8 +219,9 @@ class Ros2Backend(Backend):
             rnode.destroy_node()
 
     def _ros_type(self, msg_type: type, topic: str, what: str):
-        cls = conversions.ros_class(msg_type)
-        if cls is None:
+        try:
+            cls = conversions.ros_message_class(msg_type)
+        except conversions.MissingRosType:
             if msg_type._type not in _warned_missing:
                 _warned_missing.add(msg_type._type)
                 log.warning(
@@ -236,7 +237,7 @@ class Ros2Backend(Backend):
             return _SkippedEndpoint()
         conv = conversions.converter(msg_type)
         rnode = self.rclpy_node(node)
-        return _Publisher(self, rnode, rnode.create_publisher(cls, topic, to_rclpy_qos(qos)), conv.to_ros)
+        return _Publisher(self, rnode, rnode.create_publisher(cls, topic, conversions.qos_to_ros(qos)), conv.to_ros)
 
     def create_subscription(self, node: Any, msg_type: type, topic: str, callback: Callable[[Any], None],
                             qos: QoSProfile) -> SubscriptionImpl:
@@ -254,7 +255,7 @@ class Ros2Backend(Backend):
             except Exception as exc:  # noqa: BLE001 - user code
                 self._fail(where, exc, id(on_message))
 
-        return _Subscription(rnode, rnode.create_subscription(cls, topic, on_message, to_rclpy_qos(qos)))
+        return _Subscription(rnode, rnode.create_subscription(cls, topic, on_message, conversions.qos_to_ros(qos)))
 
     def create_timer(self, node: Any, period_ns: int, callback: Callable[[], None]) -> TimerImpl:
         rnode = self.rclpy_node(node)
@@ -385,7 +386,7 @@ class Ros2Backend(Backend):
             raise ValueError(f"endpoint_type must be 'PUBLISHER' or 'SUBSCRIPTION', not {endpoint_type!r}")
         return [
             TopicEndpointInfo(i.node_name, i.node_namespace, i.topic_type, endpoint_type,
-                              from_rclpy_qos(i.qos_profile))
+                              conversions.qos_from_ros(i.qos_profile))
             for i in infos
             if not i.node_name.startswith("_practica_")
         ]
