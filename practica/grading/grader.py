@@ -309,8 +309,9 @@ def run_scenario_remote(module: Any, path: Path) -> dict[str, Any]:
     scenario = load_scenario(path)
     world = scenario_world(scenario)
     try:
-        r = a3.drive(module, world, scenario.goal, timeout=scenario.timeout, tolerance=scenario.tolerance,
-                     seed=scenario.seed or 0, settle=False)
+        with a3._quiet_nodes():  # the node's log lines are not the grader's output
+            r = a3.drive(module, world, scenario.goal, timeout=scenario.timeout, tolerance=scenario.tolerance,
+                         seed=scenario.seed or 0, settle=False)
     except NotImplementedError as exc:
         return {"outcome": "error", "message": f"not implemented yet ({exc})", "time": 0.0}
     straight = scenario.straight_line
