@@ -27,6 +27,8 @@ from practica.node import (
     spin_until,
 )
 
+from . import backends  # noqa: E402,F401  (registers sim, ros2, ros1 with practica.node)
+
 __version__ = "0.1.0"
 
 __all__ = [

@@ -1,8 +1,8 @@
 """The rclpy-shaped Node API that student code is written against (see ``practica.node.node``)."""
 
+from .backend import register_backend, registered_backends
 from .clock import Clock, Duration, Time
 from .context import (
-    BACKENDS,
     Context,
     connect,
     create_node,
@@ -28,10 +28,10 @@ from .qos import (
 )
 
 __all__ = [
-    "BACKENDS", "BackendUnavailableError", "CallbackError", "Clock", "Context", "DurabilityPolicy",
+    "BackendUnavailableError", "CallbackError", "Clock", "Context", "DurabilityPolicy",
     "Duration", "GraphSnapshot", "HistoryPolicy", "Node", "NodeInfo", "Publisher", "QoSProfile",
     "ReliabilityPolicy", "ShutdownError", "Subscription", "Time", "Timer", "TopicEndpointInfo",
     "TopicInfo", "connect", "create_node", "default_context", "init", "ok", "qos_profile_latched",
-    "qos_profile_sensor_data", "qos_profile_system_default", "shutdown", "spin", "spin_once",
-    "spin_until",
+    "qos_profile_sensor_data", "qos_profile_system_default", "register_backend", "registered_backends",
+    "shutdown", "spin", "spin_once", "spin_until",
 ]

@@ -3,15 +3,24 @@
 A backend owns the transport, the clock and the executor. ``Node`` only validates names, keeps
 track of what it created and forwards here, so adding a backend never touches student-facing
 code.
+
+The layers point one way: backends (``practica.backends``) and the simulator (``practica.sim``)
+import this package, never the reverse. Backends *register* themselves here
+(:func:`register_backend`, done by ``practica.backends`` when ``practica`` is imported) with a
+loader that imports their libraries only when a context asks for them, so ``import practica``
+never needs rclpy or rospy, and ``Context`` finds backends (and the built-in simulator behind
+``world=``) by name.
 """
 
 from __future__ import annotations
 
 import abc
 from collections.abc import Callable
+from dataclasses import dataclass
 from typing import Any
 
 from .graph import GraphSnapshot, TopicEndpointInfo
+from .options import keyword_names
 from .qos import QoSProfile
 
 
@@ -113,3 +122,66 @@ class Backend(abc.ABC):
             for kind in ("PUBLISHER", "SUBSCRIPTION"):
                 endpoints += [(topic, ep) for ep in self.get_endpoints_info_by_topic(topic, kind)]
         return GraphSnapshot.build(self.get_node_names_and_namespaces(), topics, endpoints)
+
+
+# --- the registry -----------------------------------------------------------------------------
+@dataclass(frozen=True)
+class BackendEntry:
+    """One registered backend.
+
+    ``load`` returns the Backend class, importing its libraries (it raises
+    ``BackendUnavailableError`` with install instructions when they are missing); its keyword
+    parameters are the backend's options. ``load_world``, when given, returns the class that runs
+    a world on this backend for ``Context(world=...)`` (``SimNode`` on ``sim``): called as
+    ``cls(world, context=ctx, seed=seed, **world_options)``.
+    """
+
+    name: str
+    load: Callable[[], type[Backend]]
+    description: str = ""
+    load_world: Callable[[], type] | None = None
+
+    def options(self) -> tuple[str, ...]:
+        """The backend's option names (from its class's keyword parameters)."""
+        return keyword_names(self.load().__init__)
+
+    def world_options(self) -> tuple[str, ...]:
+        """The option names the world runner takes besides the world, context and seed."""
+        if self.load_world is None:
+            return ()
+        return keyword_names(self.load_world().__init__, exclude=("world", "context", "seed"))
+
+
+_registry: dict[str, BackendEntry] = {}
+
+
+def register_backend(name: str, load: Callable[[], type[Backend]], *, description: str = "",
+                     load_world: Callable[[], type] | None = None) -> None:
+    """Make ``connect(name)`` / ``Context(name)`` / ``PRACTICA_BACKEND=name`` available.
+
+    :param name: the backend's name, lower case (``"sim"``, ``"ros2"``, ``"ros1"``).
+    :param load: returns the Backend class; imports the backend's libraries lazily.
+    :param description: one line for error messages and listings.
+    :param load_world: returns the class that runs ``world=`` on this backend, if any.
+    :raises ValueError: if ``name`` is empty or not lower case.
+    """
+    if not name or name != name.strip().lower():
+        raise ValueError(f"backend names are lower case words, got {name!r}")
+    _registry[name] = BackendEntry(name, load, description, load_world)
+
+
+def registered_backends() -> tuple[str, ...]:
+    """Names of the registered backends, in registration order."""
+    return tuple(_registry)
+
+
+def backend_entry(name: str) -> BackendEntry:
+    """The registered backend called ``name``.
+
+    :raises ValueError: if no backend of that name is registered (the message lists them).
+    """
+    try:
+        return _registry[name]
+    except KeyError:
+        raise ValueError(f"unknown backend {name!r}: choose one of "
+                         f"{', '.join(_registry) or '(none registered: import practica)'}") from None

@@ -2,39 +2,75 @@
 
 ``connect(backend=...)`` (or the ``PRACTICA_BACKEND`` environment variable) picks where messages
 go; the default is the built-in simulator. The choice is never guessed from what happens to be
-installed: a missing ROS install is an error that says how to install it.
+installed: a missing ROS install is an error that says how to install it. Backends are found by
+name in the registry of ``practica.node.backend`` (``practica.backends`` fills it), so this
+module imports no backend and no simulator.
+
+Lifetime follows rclpy: a context lives until ``shutdown()``; ``connect()`` shuts the previous
+default one down first (re-running a notebook's connect cell replaces its nodes, it never adds
+a second set); and every context still open when the interpreter exits (a script that never
+called ``shutdown()``, a notebook kernel being restarted) is shut down at exit, so background
+spinners stop before the ROS libraries are torn down instead of aborting the process.
 """
 
 from __future__ import annotations
 
+import atexit
+import logging
 import os
 import threading
+import weakref
 from collections.abc import Callable
 from typing import Any
 
-from .backend import Backend
+from .backend import Backend, backend_entry, registered_backends
 from .errors import BackendUnavailableError, ShutdownError
 from .graph import GraphSnapshot
+from .options import unknown_option_error
 
-BACKENDS = ("sim", "ros2", "ros1")
+log = logging.getLogger("practica.node")
+
 _default: Context | None = None
 _default_lock = threading.RLock()
+#: Contexts not yet shut down (weak: one nobody references and that does not spin can go).
+_open: weakref.WeakSet[Context] = weakref.WeakSet()
+#: Contexts spinning in the background (strong: their spinner must be stopped at exit).
+_spinning: set[Context] = set()
 
 
-def _make_backend(name: str, options: dict[str, Any]) -> Backend:
-    if name == "sim":
-        from practica.backends.inprocess import InProcessBackend
+def _shutdown_all() -> None:
+    """At interpreter exit: shut down every open context, spinning ones first."""
+    for ctx in [*_spinning, *list(_open)]:
+        try:
+            ctx.shutdown()
+        except Exception as exc:  # noqa: BLE001 - best effort on the way out; never abort the exit
+            log.debug("shutting down %r at exit: %s", ctx, exc)
 
-        return InProcessBackend(realtime_factor=options.pop("realtime_factor", None))
-    if name == "ros2":
-        from practica.backends.ros2 import Ros2Backend  # raises BackendUnavailableError
 
-        return Ros2Backend(**options)
-    if name == "ros1":
-        from practica.backends.ros1 import Ros1Backend  # raises BackendUnavailableError
+def _run_shutdown_at_exit_first() -> None:
+    """(Re-)register :func:`_shutdown_all` so that it runs before the handlers the ROS libraries
+    registered when they were imported (atexit runs the last registered first): rospy's handler
+    shuts its node down, and ours must unregister our endpoints before that."""
+    atexit.unregister(_shutdown_all)
+    atexit.register(_shutdown_all)
 
-        return Ros1Backend(**options)
-    raise ValueError(f"unknown backend {name!r}: choose one of {', '.join(BACKENDS)}")
+
+def _split_options(name: str, options: dict[str, Any], with_world: bool) -> tuple[dict, dict]:
+    """Options for the backend and for the world runner; unknown names are a TypeError."""
+    entry = backend_entry(name)
+    backend_names = set(entry.options())
+    for_backend = {k: v for k, v in options.items() if k in backend_names}
+    rest = {k: v for k, v in options.items() if k not in backend_names}
+    if not rest:
+        return for_backend, {}
+    world_names = set(entry.world_options())  # imports the simulator only when needed
+    unknown = [k for k in rest if k not in world_names]
+    if unknown:
+        valid = {"world", "seed", *backend_names, *world_names} if entry.load_world else backend_names
+        raise unknown_option_error(f"connect({name!r})", unknown, valid)
+    if not with_world:
+        raise TypeError(f"connect({name!r}): {', '.join(sorted(rest))} only apply with world=...")
+    return for_backend, rest
 
 
 class Context:
@@ -46,27 +82,47 @@ class Context:
 
     def __init__(self, backend: str | None = None, *, world: Any = None, seed: int | None = None,
                  **options: Any):
+        """Connect to one graph.
+
+        :param backend: a registered backend name (``"sim"``, ``"ros2"``, ``"ros1"``); default
+            ``PRACTICA_BACKEND``, else ``"sim"``.
+        :param world: on ``sim``: a world to simulate (bundled name, ``.world.xml`` path or
+            ``WorldSpec``), run by ``SimNode`` and reachable as ``ctx.sim``.
+        :param seed: the simulator's random seed (sensor noise).
+        :param options: the backend's options (``realtime_factor`` on sim, ``domain_id`` on
+            ros2, ``master_uri``... on ros1) and, with ``world=``, the simulator's.
+        :raises ValueError: for an unknown backend name, or ``world=`` on a ROS backend.
+        :raises TypeError: for an option neither the backend nor the simulator takes (the
+            message lists the valid ones).
+        :raises BackendUnavailableError: when the backend's libraries are not installed.
+        """
+        source = "argument" if backend else "PRACTICA_BACKEND"
         name = (backend or os.environ.get("PRACTICA_BACKEND") or "sim").strip().lower()
-        if name not in BACKENDS:
-            raise ValueError(f"unknown backend {name!r} (from {'argument' if backend else 'PRACTICA_BACKEND'}):"
-                             f" choose one of {', '.join(BACKENDS)}")
+        if name not in registered_backends():
+            raise ValueError(f"unknown backend {name!r} (from {source}): choose one of "
+                             f"{', '.join(registered_backends())}")
+        entry = backend_entry(name)
+        if world is not None and entry.load_world is None:
+            raise ValueError(
+                f"world= runs the built-in simulator, which needs backend='sim'. To drive it over "
+                f"{name}, start `practica sim WORLD --{name}` in a terminal and connect without world=."
+            )
+        backend_options, world_options = _split_options(name, options, world is not None)
         self.backend_name = name
-        sim_options = {k: options.pop(k) for k in ("variables", "headless", "publish_tf") if k in options}
-        self.backend: Backend = _make_backend(name, options)
+        self.backend: Backend = entry.load()(**backend_options)
         # Nodes live until destroy_node() or shutdown(), as in rclpy: a node created and not kept
         # in a variable (``create_controller(ctx.create_node('nav'))``) must keep working.
         self._nodes: list = []
         self._closed = False
+        _open.add(self)
+        _run_shutdown_at_exit_first()
         self.sim = None
         if world is not None:
-            if name != "sim":
-                raise ValueError(
-                    f"world= runs the built-in simulator, which needs backend='sim'. To drive it over "
-                    f"{name}, start `practica sim WORLD --{name}` in a terminal and connect without world=."
-                )
-            from practica.sim.node import SimNode
-
-            self.sim = SimNode(world, context=self, seed=seed, **sim_options)
+            try:
+                self.sim = entry.load_world()(world, context=self, seed=seed, **world_options)
+            except BaseException:
+                self.shutdown()  # a bad world file must not leave a half-open context behind
+                raise
 
     # --- nodes -----------------------------------------------------------------------------
     def create_node(self, node_name: str, *, namespace: str | None = None):
@@ -117,12 +173,20 @@ class Context:
             pass
 
     def start(self, **options: Any) -> None:
-        """Spin on a background thread (notebooks): idempotent, stop() and start() again freely."""
+        """Spin on a background thread (notebooks): idempotent, stop() and start() again freely.
+
+        The spinner stops at ``stop()``, ``shutdown()`` or, at the latest, interpreter exit.
+
+        :param options: the backend's pacing options (``realtime_factor`` on sim).
+        """
         self._check_open()
         self.backend.start_background(**options)
+        _spinning.add(self)
 
     def stop(self) -> None:
+        """Stop the background spinner (joins it); callbacks then run only in spin calls."""
         self.backend.stop_background()
+        _spinning.discard(self)
 
     @property
     def spinning(self) -> bool:
@@ -134,6 +198,11 @@ class Context:
         return self.backend.now_ns() * 1e-9
 
     def graph(self) -> GraphSnapshot:
+        """Nodes and topics as the backend sees them now (``ros2 node list`` + ``topic list``).
+
+        :raises ShutdownError: after ``shutdown()``.
+        """
+        self._check_open()
         return self.backend.graph()
 
     # --- lifetime ----------------------------------------------------------------------------
@@ -141,14 +210,19 @@ class Context:
         global _default
         if self._closed:
             return
-        self.backend.stop_background()
-        for node in list(self._nodes):
-            node.destroy_node()
-        self.backend.shutdown()
         self._closed = True
-        with _default_lock:
-            if _default is self:
-                _default = None
+        try:
+            self.backend.stop_background()
+            _spinning.discard(self)
+            for node in list(self._nodes):
+                node.destroy_node()
+        finally:
+            self.backend.shutdown()
+            _spinning.discard(self)
+            _open.discard(self)
+            with _default_lock:
+                if _default is self:
+                    _default = None
 
     def ok(self) -> bool:
         return not self._closed
@@ -220,5 +294,5 @@ def ok() -> bool:
     return _default is not None and _default.ok()
 
 
-__all__ = ["BACKENDS", "BackendUnavailableError", "Context", "connect", "create_node", "default_context",
+__all__ = ["BackendUnavailableError", "Context", "connect", "create_node", "default_context",
            "init", "ok", "shutdown", "spin", "spin_once", "spin_until"]

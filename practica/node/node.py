@@ -38,6 +38,13 @@ def _check_msg_type(msg_type: Any) -> type:
 
 
 class Publisher:
+    """Sends messages of one type on one topic; made by :meth:`Node.create_publisher`.
+
+    :ivar topic_name: the fully qualified topic name.
+    :ivar msg_type: the practica message class it publishes.
+    :ivar qos_profile: the QoS it offers.
+    """
+
     def __init__(self, node: Node, msg_type: type, topic: str, qos: QoSProfile, impl: PublisherImpl):
         self.node = node
         self.msg_type = msg_type
@@ -48,9 +55,16 @@ class Publisher:
 
     @property
     def topic(self) -> str:
+        """The fully qualified topic name (as rclpy's ``Publisher.topic``)."""
         return self.topic_name
 
     def publish(self, msg: Any) -> None:
+        """Send a message to every matched subscription.
+
+        :param msg: an instance of exactly this publisher's message class.
+        :raises TypeError: if ``msg`` is of another type.
+        :raises RuntimeError: if the publisher has been destroyed.
+        """
         if type(msg) is not self.msg_type:
             raise TypeError(
                 f"publisher on {self.topic_name} publishes {self.msg_type.__name__}, "
@@ -61,15 +75,25 @@ class Publisher:
         self._impl.publish(msg)
 
     def get_subscription_count(self) -> int:
+        """How many subscriptions are matched with this publisher right now."""
         return self._impl.get_subscription_count()
 
     def destroy(self) -> None:
+        """Stop publishing and leave the graph (idempotent); prefer ``Node.destroy_publisher``."""
         if not self._destroyed:
             self._destroyed = True
             self._impl.destroy()
 
 
 class Subscription:
+    """Receives messages on one topic and calls its callback with each, from the executor;
+    made by :meth:`Node.create_subscription`.
+
+    :ivar topic_name: the fully qualified topic name.
+    :ivar msg_type: the practica message class the callback receives.
+    :ivar qos_profile: the QoS it requests.
+    """
+
     def __init__(self, node: Node, msg_type: type, topic: str, callback: Callable, qos: QoSProfile,
                  impl: SubscriptionImpl):
         self.node = node
@@ -82,38 +106,63 @@ class Subscription:
 
     @property
     def topic(self) -> str:
+        """The fully qualified topic name (as rclpy's ``Subscription.topic``)."""
         return self.topic_name
 
     def destroy(self) -> None:
+        """Stop receiving and leave the graph (idempotent); prefer ``Node.destroy_subscription``."""
         if not self._destroyed:
             self._destroyed = True
             self._impl.destroy()
 
 
 class Timer:
+    """Calls its callback every ``timer_period_ns`` of the node's clock (simulated time on
+    ``sim``, ROS time on ROS), from the executor; made by :meth:`Node.create_timer`."""
+
     def __init__(self, node: Node, period_ns: int, callback: Callable, impl: TimerImpl):
         self.node = node
         self.timer_period_ns = period_ns
         self.callback = callback
         self._impl = impl
 
+    @property
+    def timer_period_sec(self) -> float:
+        """The period in seconds."""
+        return self.timer_period_ns * 1e-9
+
     def cancel(self) -> None:
+        """Stop calling the callback until :meth:`reset`."""
         self._impl.cancel()
 
     def reset(self) -> None:
+        """Restart the period from now (and un-cancel)."""
         self._impl.reset()
 
     def is_canceled(self) -> bool:
+        """True after :meth:`cancel` (and before :meth:`reset`)."""
         return self._impl.is_canceled()
 
     def destroy(self) -> None:
+        """Remove the timer for good; prefer ``Node.destroy_timer``."""
         self._impl.destroy()
 
 
 class Node:
-    """A participant in the graph. Create it with ``create_node`` or ``context.create_node``."""
+    """A participant in the graph. Create it with ``create_node`` or ``context.create_node``.
+
+    The node lives until :meth:`destroy_node` or its context's ``shutdown()`` (as in rclpy, a
+    node nobody keeps in a variable goes on working).
+    """
 
     def __init__(self, node_name: str, *, namespace: str | None = None, context: Context | None = None):
+        """
+        :param node_name: the node's name, without namespace (letters, digits, underscores).
+        :param namespace: the namespace (``"robot1"`` or ``"/robot1"``); default ``/``.
+        :param context: the context (connection) to join; default: ``practica``'s default one.
+        :raises ValueError: if the name or namespace is not a valid ROS name.
+        :raises ShutdownError: if the context has been shut down.
+        """
         from .context import default_context
 
         self._name = validate_node_name(node_name)
@@ -131,21 +180,31 @@ class Node:
 
     # --- identity ------------------------------------------------------------------------
     def get_name(self) -> str:
+        """The node's name without namespace."""
         return self._name
 
     def get_namespace(self) -> str:
+        """The node's namespace (``/`` by default)."""
         return self._namespace
 
     def get_fully_qualified_name(self) -> str:
+        """Namespace and name: ``/robot1/driver``."""
         return fully_qualified(self._name, self._namespace)
 
     def resolve_topic_name(self, topic: str) -> str:
+        """The fully qualified name of ``topic`` for this node (relative names join the
+        namespace, ``~`` the node's name).
+
+        :raises ValueError: if ``topic`` is not a valid ROS name.
+        """
         return resolve_topic_name(topic, self._namespace, self._name)
 
     def get_logger(self) -> NodeLogger:
+        """The node's logger (``.info()``, ``.warning()``... as rclpy's)."""
         return self._logger
 
     def get_clock(self) -> Clock:
+        """The node's clock: simulated time on ``sim``, ROS time on ROS backends."""
         return self._clock
 
     # --- entities --------------------------------------------------------------------------
@@ -153,7 +212,18 @@ class Node:
         if self._destroyed:
             raise RuntimeError(f"node {self.get_fully_qualified_name()} has been destroyed")
 
-    def create_publisher(self, msg_type: type, topic: str, qos_profile: QoSProfile | int = 10) -> Publisher:
+    def create_publisher(self, msg_type: type, topic: str, qos_profile: QoSProfile | int) -> Publisher:
+        """Create a publisher (rclpy's signature: the QoS is required).
+
+        :param msg_type: a message class from ``practica.msgs`` (``Twist``...).
+        :param topic: the topic name, relative (``cmd_vel``: joins the namespace) or absolute.
+        :param qos_profile: a :class:`QoSProfile`, or an int: the history depth with defaults.
+        :return: the new :class:`Publisher`.
+        :raises TypeError: if ``msg_type`` is not a practica message class or the QoS is neither
+            a profile nor an int.
+        :raises ValueError: if the topic name is invalid or the depth negative.
+        :raises RuntimeError: if the node has been destroyed.
+        """
         self._alive()
         msg_type = _check_msg_type(msg_type)
         name = self.resolve_topic_name(topic)
@@ -163,7 +233,24 @@ class Node:
         return pub
 
     def create_subscription(self, msg_type: type, topic: str, callback: Callable[[Any], None],
-                            qos_profile: QoSProfile | int = 10) -> Subscription:
+                            qos_profile: QoSProfile | int) -> Subscription:
+        """Create a subscription (rclpy's signature: the QoS is required).
+
+        The callback runs in the executor (``spin*`` calls, or the background spinner), one
+        callback at a time, with each message as a practica message.
+
+        :param msg_type: a message class from ``practica.msgs``.
+        :param topic: the topic name, relative or absolute.
+        :param callback: called with each message.
+        :param qos_profile: a :class:`QoSProfile`, or an int: the history depth with defaults.
+            A RELIABLE subscription never matches a BEST_EFFORT publisher (``qos_profile_sensor_data``
+            matches both).
+        :return: the new :class:`Subscription`.
+        :raises TypeError: if ``msg_type`` is not a practica message class, ``callback`` is not
+            callable or the QoS is neither a profile nor an int.
+        :raises ValueError: if the topic name is invalid or the depth negative.
+        :raises RuntimeError: if the node has been destroyed.
+        """
         self._alive()
         msg_type = _check_msg_type(msg_type)
         if not callable(callback):
@@ -176,6 +263,15 @@ class Node:
         return sub
 
     def create_timer(self, timer_period_sec: float, callback: Callable[[], None]) -> Timer:
+        """Call ``callback`` every ``timer_period_sec`` seconds of the node's clock.
+
+        :param timer_period_sec: the period in seconds (> 0).
+        :param callback: called without arguments, from the executor.
+        :return: the new :class:`Timer`.
+        :raises TypeError: if ``callback`` is not callable.
+        :raises ValueError: if the period is not a positive finite number.
+        :raises RuntimeError: if the node has been destroyed.
+        """
         self._alive()
         if not callable(callback):
             raise TypeError(f"timer callback must be callable, got {callback!r}")
@@ -188,21 +284,25 @@ class Node:
         return timer
 
     def destroy_publisher(self, pub: Publisher) -> None:
+        """Destroy one of this node's publishers (idempotent)."""
         pub.destroy()
         if pub in self.publishers:
             self.publishers.remove(pub)
 
     def destroy_subscription(self, sub: Subscription) -> None:
+        """Destroy one of this node's subscriptions (idempotent)."""
         sub.destroy()
         if sub in self.subscriptions:
             self.subscriptions.remove(sub)
 
     def destroy_timer(self, timer: Timer) -> None:
+        """Destroy one of this node's timers (idempotent)."""
         timer.destroy()
         if timer in self.timers:
             self.timers.remove(timer)
 
     def destroy_node(self) -> None:
+        """Destroy every timer, subscription and publisher, and leave the graph (idempotent)."""
         if self._destroyed:
             return
         for t in list(self.timers):
@@ -217,24 +317,31 @@ class Node:
 
     # --- graph -----------------------------------------------------------------------------
     def get_node_names(self) -> list[str]:
+        """Names (without namespace) of every node in the graph."""
         return [n for n, _ in self._backend.get_node_names_and_namespaces()]
 
     def get_node_names_and_namespaces(self) -> list[tuple[str, str]]:
+        """``(name, namespace)`` of every node in the graph."""
         return self._backend.get_node_names_and_namespaces()
 
     def get_topic_names_and_types(self) -> list[tuple[str, list[str]]]:
+        """``(topic, [type, ...])`` of every topic in the graph (types as ``pkg/msg/Name``)."""
         return self._backend.get_topic_names_and_types()
 
     def get_publishers_info_by_topic(self, topic_name: str) -> list[TopicEndpointInfo]:
+        """Node, type and QoS of every publisher on ``topic_name`` (resolved for this node)."""
         return self._backend.get_endpoints_info_by_topic(self.resolve_topic_name(topic_name), "PUBLISHER")
 
     def get_subscriptions_info_by_topic(self, topic_name: str) -> list[TopicEndpointInfo]:
+        """Node, type and QoS of every subscription on ``topic_name`` (resolved for this node)."""
         return self._backend.get_endpoints_info_by_topic(self.resolve_topic_name(topic_name), "SUBSCRIPTION")
 
     def count_publishers(self, topic_name: str) -> int:
+        """How many publishers ``topic_name`` has in the graph."""
         return len(self.get_publishers_info_by_topic(topic_name))
 
     def count_subscribers(self, topic_name: str) -> int:
+        """How many subscriptions ``topic_name`` has in the graph."""
         return len(self.get_subscriptions_info_by_topic(topic_name))
 
     def _names_and_types_by_node(self, node_name: str, node_namespace: str, side: str):
@@ -246,9 +353,17 @@ class Node:
         return sorted((t, list(ts)) for t, ts in table.items())
 
     def get_publisher_names_and_types_by_node(self, node_name: str, node_namespace: str = "/"):
+        """``(topic, [types])`` that one node publishes.
+
+        :raises KeyError: if that node is not in the graph.
+        """
         return self._names_and_types_by_node(node_name, node_namespace, "pub")
 
     def get_subscriber_names_and_types_by_node(self, node_name: str, node_namespace: str = "/"):
+        """``(topic, [types])`` that one node subscribes to.
+
+        :raises KeyError: if that node is not in the graph.
+        """
         return self._names_and_types_by_node(node_name, node_namespace, "sub")
 
     def __repr__(self) -> str:

@@ -50,6 +50,7 @@ from practica.msgs import (
     quaternion_from_yaw,
 )
 from practica.msgs.builtin_interfaces import Time as TimeMsg
+from practica.node.options import strict_options
 from practica.node.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 
 from .spec import Pose2D, WorldSpec
@@ -114,6 +115,7 @@ def load_world_spec(world: str | Path | WorldSpec, *, seed: int | None = None,
 class SimNode:
     """The simulator on the node API. ``sim_node.simulator`` is the physics underneath."""
 
+    @strict_options
     def __init__(self, world: str | Path | WorldSpec, *, context: Context, seed: int | None = None,
                  node_name: str = "mvsim", variables: dict[str, str] | None = None,
                  do_fake_localization: bool = True, publish_tf: bool = True,

@@ -175,7 +175,7 @@ class Ros2Backend(Backend):
 
     name = "ros2"
 
-    def __init__(self, *, domain_id: int | None = None, **_ignored: Any):
+    def __init__(self, *, domain_id: int | None = None):
         if domain_id is None and os.environ.get("ROS_DOMAIN_ID", "").strip():
             domain_id = int(os.environ["ROS_DOMAIN_ID"])
         self.domain_id = domain_id
