@@ -82,6 +82,77 @@ def topic_info(ctx: Context, topic: str) -> TopicInfo:
     return ctx.graph().topic(topic)
 
 
+def _wait_for_graph(ctx: Context, missing_in, timeout: float, hint: str):
+    """Poll the graph (wall time) until ``missing_in(graph)`` lists nothing; else TimeoutError."""
+    deadline = time.monotonic() + timeout
+    while True:
+        graph = ctx.graph()
+        missing = missing_in(graph)
+        if not missing:
+            return graph
+        if ctx.backend_name == "sim":  # in-process: the graph is complete, waiting cannot help
+            raise TimeoutError(f"no {', '.join(missing)} in this context" + (f": {hint}" if hint else ""))
+        if time.monotonic() >= deadline:
+            raise TimeoutError(f"no {', '.join(missing)} after {timeout:g} s" + (f": {hint}" if hint else ""))
+        time.sleep(0.05)
+
+
+def wait_for_node(ctx: Context, node: str, *, publishes: tuple[str, ...] | list[str] = (),
+                  subscribes: tuple[str, ...] | list[str] = (), timeout: float = 10.0,
+                  hint: str = "") -> NodeInfo:
+    """Wait until ``node`` is in the graph with the given endpoints; return its ``NodeInfo``.
+
+    On ROS 2 a node appears a moment after its process starts (discovery), and its topics a
+    moment after that: a program that needs ``/mvsim`` waits for it rather than sleeping a fixed
+    time. Polls the graph in wall-clock time, at most ``timeout`` seconds.
+
+    :raises TimeoutError: naming what is still missing, followed by ``hint`` (how to start it).
+    """
+    name = _abs(node)
+    pubs, subs = sorted({_abs(t) for t in publishes}), sorted({_abs(t) for t in subscribes})
+
+    def missing_in(graph) -> list[str]:
+        info = graph.nodes.get(name)
+        if info is None:
+            return [name]
+        return ([f"{name} publishing {t}" for t in pubs if t not in info.publishers]
+                + [f"{name} subscribed to {t}" for t in subs if t not in info.subscribers])
+
+    return _wait_for_graph(ctx, missing_in, timeout, hint).nodes[name]
+
+
+def wait_for_simulator(ctx: Context, world: str = "demo_1robot", *, timeout: float = 10.0) -> NodeInfo:
+    """Wait for MVSim (or ``practica sim WORLD --ros2|--ros1``): node ``/mvsim`` subscribed to a
+    vehicle's ``cmd_vel`` and publishing its ``odom`` and ``base_pose_ground_truth`` (prefixed
+    by the vehicle's name in worlds with several). ``world`` only goes into the message.
+
+    On ``sim`` the simulator runs in this process (``connect("sim", world=...)``): it is there
+    or it is not, no waiting.
+
+    :raises TimeoutError: e.g. "no /mvsim after 10 s: start `practica sim demo_1robot --ros2`
+        or MVSim (`ros2 launch mvsim demo_1robot.launch.py`)".
+    """
+    backend = ctx.backend_name
+    if backend == "ros2":
+        hint = f"start `practica sim {world} --ros2` or MVSim (`ros2 launch mvsim {world}.launch.py`)"
+    elif backend == "ros1":
+        hint = (f"start `practica sim {world} --ros1 --start-master` or MVSim "
+                f"(`roslaunch mvsim {world}.launch`)")
+    else:
+        hint = f"practica.connect('sim', world={world!r}) runs the built-in simulator"
+
+    def missing_in(graph) -> list[str]:
+        info = graph.nodes.get("/mvsim")
+        if info is None:
+            return ["/mvsim"]
+        wanted = [("subscribed to", info.subscribers, "cmd_vel"), ("publishing", info.publishers, "odom"),
+                  ("publishing", info.publishers, "base_pose_ground_truth")]
+        return [f"/mvsim {what} {leaf}" for what, table, leaf in wanted
+                if not any(t.rsplit("/", 1)[-1] == leaf for t in table)]
+
+    return _wait_for_graph(ctx, missing_in, timeout, hint).nodes["/mvsim"]
+
+
 # --- echo -------------------------------------------------------------------------------------
 def _matching_qos(ctx: Context, topic: str, depth: int) -> QoSProfile:
     """A subscription QoS every publisher of ``topic`` is compatible with (what ros2cli does):
@@ -103,13 +174,21 @@ def _matching_qos(ctx: Context, topic: str, depth: int) -> QoSProfile:
     return QoSProfile(depth=max(depth, 1), reliability=reliability, durability=durability)
 
 
-def _resolve_type(ctx: Context, topic: str, msg_type: type | str | None) -> type:
+def _resolve_type(ctx: Context, topic: str, msg_type: type | str | None, wall_timeout: float = 0.0) -> type:
+    """The topic's message class: ``msg_type``, else its type in the graph, waiting up to
+    ``wall_timeout`` s for the topic to be discovered (on ROS 2 a topic appears a moment after
+    its publisher's node does)."""
     if isinstance(msg_type, type):
         return msg_type
     if isinstance(msg_type, str):
         return message_type(msg_type)
-    graph = ctx.graph()
-    info = graph.topics.get(topic)
+    deadline = time.monotonic() + wall_timeout
+    while True:
+        graph = ctx.graph()
+        info = graph.topics.get(topic)
+        if (info is not None and info.types) or ctx.backend_name == "sim" or time.monotonic() >= deadline:
+            break
+        time.sleep(0.05)
     if info is None or not info.types:
         raise LookupError(
             f"topic {topic} is not in the graph (yet), so its type is unknown. Topics now: "
@@ -137,7 +216,7 @@ def topic_echo(ctx: Context, topic: str, count: int = 1, *, timeout: float = 5.0
     topic's publishers in the message so the cause is easy to find.
     """
     topic = _abs(topic)
-    cls = _resolve_type(ctx, topic, msg_type)
+    cls = _resolve_type(ctx, topic, msg_type, min(timeout, 10.0))
     qos = _matching_qos(ctx, topic, count)
     received: list[Message] = []
     lock = threading.Lock()
@@ -227,7 +306,7 @@ def topic_hz(ctx: Context, topic: str, *, duration: float = 2.0, window: int = 1
     Only the last ``window`` periods are kept, as ``ros2 topic hz --window`` does.
     """
     topic = _abs(topic)
-    cls = _resolve_type(ctx, topic, msg_type)
+    cls = _resolve_type(ctx, topic, msg_type, min(duration, 10.0))
     qos = _matching_qos(ctx, topic, 10)
     qos = QoSProfile(depth=qos.depth, reliability=qos.reliability)  # never count latched replays
     stamps: list[float] = []
@@ -259,4 +338,4 @@ def topic_hz(ctx: Context, topic: str, *, duration: float = 2.0, window: int = 1
 
 
 __all__ = ["INFRASTRUCTURE_TOPICS", "HzResult", "TopicList", "format_message", "node_info", "node_list",
-           "topic_echo", "topic_hz", "topic_info", "topic_list"]
+           "topic_echo", "topic_hz", "topic_info", "topic_list", "wait_for_node", "wait_for_simulator"]

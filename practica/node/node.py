@@ -12,6 +12,7 @@ has written rclpy code; it runs unchanged on the simulator, ROS 2 and ROS 1 back
 
 from __future__ import annotations
 
+import time
 from collections.abc import Callable
 from typing import TYPE_CHECKING, Any
 
@@ -323,6 +324,32 @@ class Node:
     def get_node_names_and_namespaces(self) -> list[tuple[str, str]]:
         """``(name, namespace)`` of every node in the graph."""
         return self._backend.get_node_names_and_namespaces()
+
+    def get_fully_qualified_node_names(self) -> list[str]:
+        """``/namespace/name`` of every node in the graph."""
+        return [fully_qualified(n, ns) for n, ns in self._backend.get_node_names_and_namespaces()]
+
+    def wait_for_node(self, fully_qualified_node_name: str, timeout: float) -> bool:
+        """Wait until a node of that name is in the graph (rclpy's ``Node.wait_for_node``).
+
+        Discovery is not instantaneous on ROS 2 (a second or more on a loaded machine): wait for
+        the node a program needs instead of sleeping a fixed time. Polls the graph in wall time
+        without running callbacks, as rclpy does.
+
+        :param fully_qualified_node_name: e.g. ``/mvsim`` (a leading ``/`` is added if missing).
+        :param timeout: wall-clock seconds to wait at most.
+        :return: True if the node appeared in time, False otherwise.
+        """
+        name = fully_qualified_node_name if fully_qualified_node_name.startswith("/") \
+            else "/" + fully_qualified_node_name
+        deadline = time.monotonic() + float(timeout)
+        while self.context.ok() and not self._destroyed:
+            if name in self.get_fully_qualified_node_names():
+                return True
+            if time.monotonic() >= deadline:
+                return False
+            time.sleep(min(0.05, max(0.0, deadline - time.monotonic())))
+        return False
 
     def get_topic_names_and_types(self) -> list[tuple[str, list[str]]]:
         """``(topic, [type, ...])`` of every topic in the graph (types as ``pkg/msg/Name``)."""
