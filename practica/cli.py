@@ -10,6 +10,7 @@ import argparse
 import json
 import math
 import os
+import signal
 import sys
 import time
 import warnings
@@ -115,6 +116,9 @@ def _run_as_ros_node(args: argparse.Namespace) -> int:
         options["start_master"] = True
     spec = _load(args.world, args.seed, args.allow_shell)
     ctx = practica.connect(backend, **options)
+    # SIGTERM (kill, timeout, a test harness) leaves as Ctrl-C does: /mvsim unregistered, a
+    # private master stopped; without this Python dies on it without running `finally`.
+    signal.signal(signal.SIGTERM, _exit_on_sigterm)
     try:
         others = running_simulators(ctx, spec)
         if others:
@@ -137,6 +141,10 @@ def _run_as_ros_node(args: argparse.Namespace) -> int:
     return 0
 
 
+def _exit_on_sigterm(signum: int, _frame) -> None:
+    raise SystemExit(128 + signum)
+
+
 def running_simulators(ctx, spec, *, discovery_sec: float = 2.0) -> list[str]:
     """Nodes already publishing what a simulator of ``spec`` would: a node named ``mvsim``, or
     any publisher of its vehicles' ground truth or of ``/simul_map``.
@@ -154,7 +162,8 @@ def running_simulators(ctx, spec, *, discovery_sec: float = 2.0) -> list[str]:
         names = {n for n in graph.nodes if n.rsplit("/", 1)[-1] == "mvsim"}
         for t in topics & set(graph.topics):
             names.update(graph.topics[t].publishers)
-        found[:] = sorted(names)
+        # a ROS 1 master still lists a SIGKILLed simulator: registering /mvsim again replaces it
+        found[:] = sorted(n for n in names if ctx.backend.node_is_alive(n))
         return bool(found)
 
     ctx.spin_until(look, discovery_sec if ctx.backend_name == "ros2" else 0.0)

@@ -16,6 +16,7 @@ PKGS=(
     python3-rospy python3-rosmaster python3-rosgraph python3-rosnode
     python3-std-msgs python3-geometry-msgs python3-sensor-msgs python3-nav-msgs
     python3-visualization-msgs python3-tf2-msgs python3-venv
+    python3-netifaces  # rospy needs it to resolve ROS_HOSTNAME (e.g. localhost)
 )
 
 missing=()
@@ -51,6 +52,7 @@ fi
 "$VENV/bin/python" - <<'EOF'
 import rospy, rosgraph, geometry_msgs.msg, sensor_msgs.msg, nav_msgs.msg  # noqa: F401
 import std_msgs.msg, tf2_msgs.msg, visualization_msgs.msg  # noqa: F401
+import netifaces  # noqa: F401  (rospy resolves ROS_HOSTNAME with it)
 import practica.backends.ros1  # noqa: F401
 print("ROS 1 backend ready: rospy", rospy.__file__)
 EOF

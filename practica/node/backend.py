@@ -115,6 +115,12 @@ class Backend(abc.ABC):
     def get_endpoints_info_by_topic(self, topic: str, endpoint_type: str) -> list[TopicEndpointInfo]:
         """``endpoint_type`` is "PUBLISHER" or "SUBSCRIPTION"."""
 
+    def node_is_alive(self, fully_qualified_name: str) -> bool:
+        """False when the graph lists a node whose process is gone. A ROS 1 master keeps a killed
+        node's registration until a node of the same name replaces it; the other graphs list
+        live nodes only (DDS drops a dead participant), so the default is True."""
+        return True
+
     def graph(self) -> GraphSnapshot:
         topics = self.get_topic_names_and_types()
         endpoints: list[tuple[str, TopicEndpointInfo]] = []

@@ -34,9 +34,11 @@ Master
 from __future__ import annotations
 
 import atexit
+import ctypes
 import logging
 import os
 import shutil
+import signal
 import socket
 import subprocess
 import sys
@@ -115,10 +117,32 @@ def _port_of(uri: str) -> str:
     return tail[1] if len(tail) == 2 and tail[1].isdigit() else "11311"
 
 
+_PR_SET_PDEATHSIG = 1  # <linux/prctl.h>
+
+
+def _die_with_parent(parent_pid: int) -> Callable[[], None]:
+    """A ``preexec_fn`` that makes the child get SIGTERM when its parent dies, however it dies
+    (SIGKILL included), with Linux's ``prctl(PR_SET_PDEATHSIG)``; elsewhere a no-op."""
+
+    def preexec() -> None:
+        if not sys.platform.startswith("linux"):
+            return
+        libc = ctypes.CDLL(None, use_errno=True)
+        libc.prctl(_PR_SET_PDEATHSIG, signal.SIGTERM)
+        if os.getppid() != parent_pid:  # the parent died before prctl took effect
+            os.kill(os.getpid(), signal.SIGTERM)
+
+    return preexec
+
+
 def start_private_master(master_uri: str, timeout: float | None) -> subprocess.Popen:
     """Start ``rosmaster --core`` on ``master_uri``'s port (a local URI only) and wait for it.
 
-    The caller owns the process: ``Ros1Backend`` stops it in ``shutdown()`` (and at exit).
+    The caller owns the process: ``Ros1Backend`` stops it in ``shutdown()`` and at exit, and on
+    Linux the master also gets SIGTERM when the thread that started it dies in any way (SIGKILL
+    of ``practica sim --ros1 --start-master``), so a dead simulator never leaves a master behind
+    holding its stale ``/mvsim`` registration. Start it from a thread that lives as long as the
+    master should (the main thread, as the CLI and notebooks do).
     """
     host = urllib.parse.urlparse(master_uri).hostname or ""
     if host not in ("localhost", "127.0.0.1", "::1", socket.gethostname()) and not host.startswith("127."):
@@ -129,7 +153,8 @@ def start_private_master(master_uri: str, timeout: float | None) -> subprocess.P
     if shutil.which("rosmaster") is None:
         raise BackendUnavailableError("start_master needs rosmaster: apt-get install python3-rosmaster")
     proc = subprocess.Popen(["rosmaster", "--core", "-p", _port_of(master_uri)],
-                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
+                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True,
+                            preexec_fn=_die_with_parent(os.getpid()))
     atexit.register(_stop_process, proc)
     try:
         wait_for_master(master_uri, 10.0 if timeout is None else max(timeout, 10.0))
@@ -150,8 +175,21 @@ def _stop_process(proc: subprocess.Popen) -> None:
             proc.wait(5)
 
 
+def node_answers(uri: str, timeout: float = 1.0) -> bool:
+    """True if a ROS 1 node's XML-RPC server at ``uri`` answers ``getPid``."""
+    return master_is_up(uri, timeout)  # the same call: every ROS 1 node (and the master) has getPid
+
+
 def _ensure_rospy_node(name: str, namespace: str, *, anonymous: bool = False) -> str:
-    """Initialise rospy once for the process (as ``namespace/name``); return the node's name."""
+    """Initialise rospy once for the process (as ``namespace/name``); return the node's name.
+
+    A node practica makes for itself (``_practica_echo_3`` from ``tools.topic_echo``...) that
+    happens to be the process's first gets an anonymous name: two notebooks with the same first
+    helper would otherwise share a ROS name, and the master shuts the older one down. (ROS 1
+    base names start with a letter, so it loses its leading underscore: ``practica_echo_3_<pid>_<t>``.)
+    """
+    if name.startswith("_practica_"):
+        name, anonymous = name.lstrip("_"), True
     with _process_lock:
         if rospy.core.is_shutdown_requested() or rospy.is_shutdown():
             raise BackendUnavailableError(
@@ -514,6 +552,15 @@ class Ros1Backend(Backend):
             self._own_master = None
 
     # --- graph -----------------------------------------------------------------------------------
+    def node_is_alive(self, fully_qualified_name: str, timeout: float = 1.0) -> bool:
+        """False for a registration whose process is gone: the master keeps a SIGKILLed node's
+        name and topics until a node of the same name registers (ROS 1 then replaces it)."""
+        try:
+            uri = self._master().lookupNode(fully_qualified_name)
+        except (rosgraph.MasterError, OSError):
+            return False
+        return node_answers(uri, timeout)
+
     def _master(self) -> rosgraph.Master:
         return rosgraph.Master(self.ros_node_name or "/practica_graph", master_uri=self.master_uri)
 
