@@ -12,6 +12,11 @@
 #
 # In this notebook: what nodes, topics and messages are; how the backend is chosen; the lab's worlds
 # (`demo_1robot` on the UMA campus map, and a small indoor world); and the robot's laser.
+#
+# **On live ROS** (`PRACTICA_BACKEND=ros2` or `ros1`), start the world first, in a terminal:
+# `practica sim demo_1robot --ros2` (ROS 1: `practica sim demo_1robot --ros1 --start-master`), or
+# MVSim itself (`ros2 launch mvsim demo_1robot.launch.py`). Start it afresh before each run of this
+# notebook: a live simulator keeps the robot wherever the last run left it.
 
 # %%
 import os
@@ -96,10 +101,10 @@ assert cmd.linear.x == 0.5 and Twist.ros2_type() == "geometry_msgs/msg/Twist"
 if SIM:
     ctx = practica.connect("sim", world="demo_1robot", seed=0)   # the built-in simulator runs the world
 else:
-    # Real ROS: start MVSim first, in a terminal:  ros2 launch mvsim demo_1robot.launch.py
+    # Live ROS: start the world first, in a terminal (see the top of this notebook)
     ctx = practica.connect(BACKEND)
     ctx.start()                      # spin in the background so discovery and messages flow
-    ctx.spin_for(2.0)                # give discovery a moment
+    tools.wait_for_simulator(ctx, "demo_1robot", timeout=10.0)   # /mvsim and its topics, or a clear error
 ctx
 
 # %% [markdown]

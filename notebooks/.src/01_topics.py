@@ -18,6 +18,11 @@
 # | `ros2 topic hz /laser1` | `tools.topic_hz(ctx, "/laser1")` |
 #
 # Your answer goes in `assignments/assignment1/answers.yaml` (the end of this notebook checks it).
+#
+# **On live ROS** (`PRACTICA_BACKEND=ros2` or `ros1`), start the world first, in a terminal:
+# `practica sim demo_1robot --ros2` (ROS 1: `practica sim demo_1robot --ros1 --start-master`), or
+# MVSim itself (`ros2 launch mvsim demo_1robot.launch.py`). Start it afresh before each run of this
+# notebook: a live simulator keeps the robot wherever the last run left it.
 
 # %%
 import os
@@ -43,10 +48,10 @@ print(f"backend: {BACKEND}   project: {ROOT}")
 if SIM:
     ctx = practica.connect("sim", world="demo_1robot", seed=0)   # the built-in simulator runs the world
 else:
-    # Real ROS: start MVSim first, in a terminal:  ros2 launch mvsim demo_1robot.launch.py
+    # Live ROS: start the world first, in a terminal (see the top of this notebook)
     ctx = practica.connect(BACKEND)
     ctx.start()                      # spin in the background so discovery and messages flow
-    ctx.spin_for(2.0)                # give discovery a moment
+    tools.wait_for_simulator(ctx, "demo_1robot", timeout=10.0)   # /mvsim and its topics, or a clear error
 ctx
 
 # %% [markdown]
@@ -107,8 +112,16 @@ graph = ctx.graph()
 fig = plot_graph(graph, title="with a listener and a commander (red: the loop back into /mvsim)")
 fig.savefig(OUTPUTS / "01_graph.png", bbox_inches="tight")
 plt.show()
-assert "/my_listener" in graph.topic("/laser1").subscribers
-assert graph.topic("/cmd_vel").publishers == ["/my_commander"]
+
+
+def listed(name: str) -> str:
+    """How the graph lists one of this kernel's nodes. ROS 1 allows one node per process, so
+    there all of them appear under the ROS name of the first (``ctx.backend.ros_node_name``)."""
+    return ctx.backend.ros_node_name if BACKEND == "ros1" else name
+
+
+assert listed("/my_listener") in graph.topic("/laser1").subscribers
+assert graph.topic("/cmd_vel").publishers == [listed("/my_commander")]
 
 # %% [markdown]
 # ## Looking inside a message (`ros2 topic echo`)
@@ -165,7 +178,7 @@ print(f"{ANSWERS.relative_to(ROOT)}: {len(answers.get('topics') or {})} topic(s)
 # Type names may be written the ROS 1 way (`geometry_msgs/Twist`) too.
 
 # %%
-HELPERS = ["/my_listener", "/my_commander"]      # this notebook's own nodes: not part of the answer
+HELPERS = sorted({listed("/my_listener"), listed("/my_commander")})   # this notebook's own nodes: not part of the answer
 report = a1.check_answers(answers, ctx.graph(), ignore_nodes=HELPERS)
 print(report)
 print(f"score: {report.score:.0%}")

@@ -12,6 +12,11 @@
 # This notebook: publish `Twist` from code; replay the lab's drive (along the corridor, an
 # imprecise left turn, a pillar, the wall) and detect the crash on `/collision`; then drive by hand
 # with the teleop panel. Answer the questions in `assignments/assignment2/answers.md`.
+#
+# **On live ROS** (`PRACTICA_BACKEND=ros2` or `ros1`), start the world first, in a terminal:
+# `practica sim demo_1robot --ros2` (ROS 1: `practica sim demo_1robot --ros1 --start-master`), or
+# MVSim itself (`ros2 launch mvsim demo_1robot.launch.py`). Start it afresh before each run of this
+# notebook: a live simulator keeps the robot wherever the last run left it.
 
 # %%
 import os
@@ -38,10 +43,10 @@ print(f"backend: {BACKEND}   project: {ROOT}")
 if SIM:
     ctx = practica.connect("sim", world="demo_1robot", seed=0)   # the built-in simulator runs the world
 else:
-    # Real ROS: start MVSim first, in a terminal:  ros2 launch mvsim demo_1robot.launch.py
+    # Live ROS: start the world first, in a terminal (see the top of this notebook)
     ctx = practica.connect(BACKEND)
     ctx.start()                      # spin in the background so discovery and messages flow
-    ctx.spin_for(2.0)                # give discovery a moment
+    tools.wait_for_simulator(ctx, "demo_1robot", timeout=10.0)   # /mvsim and its topics, or a clear error
 ctx
 
 # %% [markdown]
@@ -136,12 +141,13 @@ class ScriptedDriver:
             self.done = True                  # plan over: publish zeros (stop)
         self.pub.publish(msg)
 
+T0 = ctx.now()                                # times below count from here (0 in a fresh world on sim)
 history = []                                  # (t, x, y, yaw) from /base_pose_ground_truth, 50 Hz
 contacts = []                                 # (t, x, y) of every /collision == true
 
 def on_pose(msg):
     p = msg.pose.pose
-    history.append((ctx.now(), p.position.x, p.position.y, yaw_from_quaternion(p.orientation)))
+    history.append((ctx.now() - T0, p.position.x, p.position.y, yaw_from_quaternion(p.orientation)))
 
 def on_collision(msg):
     if msg.data and history:
@@ -157,7 +163,8 @@ ctx.start(realtime_factor=SPEED)              # simulate in the background, pace
 bot = ScriptedDriver(ctx.create_node("lab_driver"), PLAN)
 finished = ctx.spin_until(lambda: bot.done, timeout_sec=sum(d for d, _, _ in PLAN) + 2.0)
 ctx.stop()
-print(f"plan finished: {finished}; simulated {ctx.now():.1f} s; {len(contacts)} collision messages")
+bot.node.destroy_node()                       # else its timer goes on publishing zeros on /cmd_vel
+print(f"plan finished: {finished}; {ctx.now() - T0:.1f} s of drive; {len(contacts)} collision messages")
 
 # %% [markdown]
 # ### What happened
@@ -176,7 +183,7 @@ for e in episodes:
     print(f"contact from t = {e['start']:.2f} s to {e['end']:.2f} s, first at ({e['x0']:.1f}, {e['y0']:.1f}), "
           f"last at ({e['x']:.1f}, {e['y']:.1f})")
 track = np.array(history)
-turn_end = PLAN[0][0] + PLAN[1][0] + 0.5
+turn_end = (bot.t0 - T0) + PLAN[0][0] + PLAN[1][0] + 0.5   # the plan started at bot.t0
 yaw_after_turn = np.degrees(track[track[:, 0] >= turn_end][0, 3])
 final = dict(zip(("t", "x", "y", "yaw"), track[-1], strict=True))
 print(f"heading after the turn: {yaw_after_turn:.1f} deg (90 would follow the side corridor)")
@@ -192,7 +199,9 @@ view.stop()
 from practica.viz.live import plot_trajectory
 
 fig, ax = plt.subplots(figsize=(7, 7))
-plot_trajectory(ax, view.tracker, world=ctx.sim.world if SIM else None,
+from practica.sim.node import load_world_spec
+
+plot_trajectory(ax, view.tracker, world=ctx.sim.world if SIM else load_world_spec("demo_1robot"),
                 title="the lab's drive: corridor, imprecise left turn, pillar, wall")
 fig.savefig(OUTPUTS / "02_trajectory.png", bbox_inches="tight")
 plt.show()
@@ -202,8 +211,9 @@ if SIM:
     assert episodes, "the car should have crashed"
     assert abs(yaw_after_turn - 90.0) > 5.0, "the turn should be imprecise (not 90 deg)"
     last = episodes[-1]
-    assert last["end"] >= ctx.now() - 0.5, "the car should still be pressed against the wall at the end"
-    assert np.hypot(*(track[-1, 1:3] - track[track[:, 0] >= ctx.now() - 2.0][0, 1:3])) < 0.2, "...and not moving"
+    end = ctx.now() - T0
+    assert last["end"] >= end - 0.5, "the car should still be pressed against the wall at the end"
+    assert np.hypot(*(track[-1, 1:3] - track[track[:, 0] >= end - 2.0][0, 1:3])) < 0.2, "...and not moving"
     assert final["y"] > 8.0, "the crash happens after the left turn, in the side corridor"
 
 # %% [markdown]
@@ -231,8 +241,8 @@ if SIM:
 # readout under the panel is the true pose. **screenshot** and **trajectory** save PNGs in
 # `outputs/` for your report.
 #
-# The simulation runs in the background in real time; a fresh world puts the car back at the
-# start of the corridor.
+# The simulation runs in the background in real time; on `sim` a fresh world puts the car back at
+# the start of the corridor (a live simulator leaves it against the wall: back it out first).
 
 # %%
 from practica.viz.teleop import Teleop
@@ -242,17 +252,22 @@ teleop = Teleop(ctx, linear=1.0, angular=0.4, outputs=OUTPUTS)
 teleop.show()
 
 # %% [markdown]
-# A quick check that the panel drives (what the **forward** button does), for unattended runs:
+# A quick check that the panel drives, for unattended runs: **back** puts a reverse command on
+# `/cmd_vel` (the watchdog's topic: `tools.topic_echo` sees it as `ros2 topic echo` would). On `sim`
+# the fresh world's corridor is free behind the car, so it must move; on live ROS the car is
+# wherever the lab's drive left it, possibly jammed against the wall or the pillar.
 
 # %%
-
 ctx.spin_until(lambda: teleop.tracker.pose is not None, timeout_sec=5.0)
 before = teleop.tracker.pose
-teleop.press("forward")
+teleop.press("back")
+sent = tools.topic_echo(ctx, "/cmd_vel", timeout=5.0)[0]
 ctx.spin_until(lambda: np.hypot(teleop.tracker.pose[0] - before[0], teleop.tracker.pose[1] - before[1]) > 0.3,
                timeout_sec=5.0)
 teleop.press("stop")
 after = teleop.tracker.pose
 print(teleop.pose_text())
-assert np.hypot(after[0] - before[0], after[1] - before[1]) > 0.3, "forward should move the car"
+assert sent.linear.x == -1.0 and sent.angular.z == 0.0, f"the panel should command reverse: {sent}"
+if SIM:
+    assert np.hypot(after[0] - before[0], after[1] - before[1]) > 0.3, "back should move the car"
 teleop.save_screenshot(OUTPUTS / "02_teleop.png")
