@@ -4,6 +4,10 @@ PYTHON ?= python3
 VENV   ?= .venv
 PORT   ?= 8888
 export PYTHON
+# the notebooks `make test` also runs on live ROS 2 and ROS 1, each against a fresh
+# `practica sim WORLD --ros2|--ros1` (tests/live_notebooks.py)
+LIVE_NOTEBOOKS = notebooks/00_getting_started.ipynb notebooks/01_topics.ipynb \
+                 notebooks/02_manual_control.ipynb notebooks/03_potential_fields.ipynb
 
 .PHONY: lab demo notebooks test test-fast test-ros1 bench setup setup-test setup-ros1 setup-browser clean
 
@@ -32,6 +36,8 @@ notebooks: setup-test  ## regenerate notebooks/*.ipynb from their sources notebo
 test: setup-test setup-ros1 setup-browser   ## every test: unit, simulator, ROS 2, ROS 1, notebooks, browser
 	$(VENV)/bin/python -m pytest -q tests notebooks --nbval-lax
 	PRACTICA_USE_REFERENCE=1 $(VENV)/bin/python -m pytest -q --nbval-lax notebooks/03_potential_fields.ipynb
+	PRACTICA_BACKEND=ros2 $(VENV)/bin/python -m pytest -q -p tests.live_notebooks --nbval-lax $(LIVE_NOTEBOOKS)
+	PRACTICA_BACKEND=ros1 .venv-ros1/bin/python -m pytest -q -p no:cacheprovider -p tests.live_notebooks --nbval-lax $(LIVE_NOTEBOOKS)
 	.venv-ros1/bin/python -m pytest -q -p no:cacheprovider tests/ros1
 
 test-fast: setup-test

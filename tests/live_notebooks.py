@@ -3,8 +3,8 @@
     PRACTICA_BACKEND=ros2 .venv/bin/python -m pytest -p tests.live_notebooks --nbval-lax notebooks/0[0-3]_*.ipynb
     PRACTICA_BACKEND=ros1 .venv-ros1/bin/python -m pytest -p tests.live_notebooks --nbval-lax notebooks/0[0-3]_*.ipynb
 
-What a student does by hand, done around each notebook: the notebook says at its top which world
-to start (``practica sim WORLD --ros2``); before its first cell runs, this starts that command
+What a student does by hand, done around each notebook: the notebook says in its first cell which
+world to start (``practica sim WORLD --ros2``); before its first cell runs, this starts that command
 afresh (ROS 1: ``--ros1 --start-master``), waits until it simulates, and stops it after the last
 cell (SIGTERM, then SIGKILL), so every notebook meets a robot where the world file puts it. A
 notebook that names no world (one that runs the built-in simulator only) gets none.
@@ -17,6 +17,7 @@ cell fails (``--live-sim-log``: a directory to keep each simulator's stderr).
 
 from __future__ import annotations
 
+import json
 import os
 import re
 import signal
@@ -38,9 +39,10 @@ def _free_port() -> int:
 
 
 def world_of(notebook: Path) -> str | None:
-    """The world a notebook asks for in its first lines (``practica sim WORLD --ros2``)."""
-    head = notebook.read_text(encoding="utf-8")[:20_000]
-    match = WORLD_LINE.search(head)
+    """The world a notebook asks for in its first (markdown) cell: ``practica sim WORLD --ros2``."""
+    cells = json.loads(notebook.read_text(encoding="utf-8"))["cells"]
+    first = "".join(cells[0]["source"]) if cells else ""
+    match = WORLD_LINE.search(first)
     return match.group(1) if match else None
 
 

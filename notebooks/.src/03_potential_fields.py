@@ -20,6 +20,10 @@
 # The node wiring (subscriptions, publisher, a 10 Hz timer, stopping on stale data, goal frame
 # check, latched stop on arrival) is already written in the template: read it, it is the rclpy
 # pattern you will reuse in every ROS node. Your job is the maths.
+#
+# **On live ROS** (`PRACTICA_BACKEND=ros2` or `ros1`) there is nothing to start for this notebook:
+# its drives and checks run on the built-in simulator whatever the backend, since they need worlds
+# they build themselves. Section 5 says how to run your node against MVSim or `practica sim`.
 
 # %%
 import importlib

@@ -73,6 +73,22 @@ def _split_options(name: str, options: dict[str, Any], with_world: bool) -> tupl
     return for_backend, rest
 
 
+def _resolve(backend: str | None, world: Any, options: dict[str, Any]) -> tuple[str, dict, dict]:
+    """The backend's name and its options and the world runner's; bad input raises here, before
+    anything is created or replaced."""
+    source = "argument" if backend else "PRACTICA_BACKEND"
+    name = (backend or os.environ.get("PRACTICA_BACKEND") or "sim").strip().lower()
+    if name not in registered_backends():
+        raise ValueError(f"unknown backend {name!r} (from {source}): choose one of "
+                         f"{', '.join(registered_backends())}")
+    if world is not None and backend_entry(name).load_world is None:
+        raise ValueError(
+            f"world= runs the built-in simulator, which needs backend='sim'. To drive it over "
+            f"{name}, start `practica sim WORLD --{name}` in a terminal and connect without world=."
+        )
+    return (name, *_split_options(name, options, world is not None))
+
+
 class Context:
     """One connection to one graph, with its nodes and (on ``sim``) the simulator.
 
@@ -96,18 +112,8 @@ class Context:
             message lists the valid ones).
         :raises BackendUnavailableError: when the backend's libraries are not installed.
         """
-        source = "argument" if backend else "PRACTICA_BACKEND"
-        name = (backend or os.environ.get("PRACTICA_BACKEND") or "sim").strip().lower()
-        if name not in registered_backends():
-            raise ValueError(f"unknown backend {name!r} (from {source}): choose one of "
-                             f"{', '.join(registered_backends())}")
+        name, backend_options, world_options = _resolve(backend, world, options)
         entry = backend_entry(name)
-        if world is not None and entry.load_world is None:
-            raise ValueError(
-                f"world= runs the built-in simulator, which needs backend='sim'. To drive it over "
-                f"{name}, start `practica sim WORLD --{name}` in a terminal and connect without world=."
-            )
-        backend_options, world_options = _split_options(name, options, world is not None)
         self.backend_name = name
         self.backend: Backend = entry.load()(**backend_options)
         # Nodes live until destroy_node() or shutdown(), as in rclpy: a node created and not kept
@@ -245,7 +251,8 @@ def connect(backend: str | None = None, **options: Any) -> Context:
     "ros1"; ``PRACTICA_BACKEND`` supplies it when the argument is omitted.
     """
     global _default
-    with _default_lock:
+    _resolve(backend, options.get("world"), {k: v for k, v in options.items() if k not in ("world", "seed")})
+    with _default_lock:  # a typo above raised before the working default context was touched
         if _default is not None:
             _default.shutdown()
         _default = Context(backend, **options)
