@@ -132,6 +132,12 @@ class Context:
 
     # --- nodes -----------------------------------------------------------------------------
     def create_node(self, node_name: str, *, namespace: str | None = None):
+        """A new :class:`~practica.node.Node` in this context (rclpy's ``rclpy.create_node``).
+
+        :param node_name: the node's name (letters, digits, underscores).
+        :param namespace: its namespace; default ``/``.
+        :raises ShutdownError: after ``shutdown()``.
+        """
         from .node import Node
 
         self._check_open()
@@ -154,6 +160,12 @@ class Context:
             raise ShutdownError("this practica context was shut down; call practica.connect() again")
 
     def spin_once(self, timeout_sec: float | None = None) -> bool:
+        """Run at most one ready callback, waiting up to ``timeout_sec`` for one.
+
+        :return: True if a callback ran.
+        :raises CallbackError: if that callback raised.
+        :raises ShutdownError: after ``shutdown()``.
+        """
         self._check_open()
         return self.backend.spin_once(timeout_sec)
 
@@ -213,6 +225,7 @@ class Context:
 
     # --- lifetime ----------------------------------------------------------------------------
     def shutdown(self) -> None:
+        """Stop the spinner, destroy every node, close the connection (idempotent)."""
         global _default
         if self._closed:
             return
