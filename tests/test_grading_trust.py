@@ -204,6 +204,10 @@ def pids():
     return sorted(int(p) for p in os.listdir("/proc") if p.isdigit())
 
 
+def environment():
+    return dict(os.environ)
+
+
 def big_file():
     try:
         with open("/tmp/big.bin", "wb") as f:
@@ -293,6 +297,15 @@ def test_inside_bwrap_the_hard_memory_limit_cannot_be_raised(probe):
     assert res.ok and res.value.startswith("refused"), res.value
     _, soft, hard = res.value.split()
     assert int(soft) == int(hard) == 1024 * 1024 * 1024
+
+
+@pytest.mark.parametrize("isolation", ["auto", "none"])
+def test_the_child_gets_none_of_the_graders_environment(probe, monkeypatch, isolation):
+    from practica.grading.sandbox import run_in_sandbox
+
+    monkeypatch.setenv("PRACTICA_GRADER_SECRET", "token-for-the-instructors-cluster")
+    env = run_in_sandbox(probe("environment"), timeout=30, isolation=isolation).value
+    assert "PRACTICA_GRADER_SECRET" not in env and "token-for" not in json.dumps(env)
 
 
 @needs_bwrap

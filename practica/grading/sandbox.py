@@ -81,6 +81,19 @@ def bwrap_path() -> str | None:
     return exe if probe.returncode == 0 else None
 
 
+@functools.lru_cache(maxsize=1)
+def _bwrap_options(exe: str) -> frozenset[str]:
+    """The options this bwrap knows (``--disable-userns`` is 0.8+, ``--size`` 0.6+: Ubuntu 22.04
+    ships 0.6.1), so the sandbox uses what is there instead of failing on an unknown option."""
+    import re
+
+    try:
+        text = subprocess.run([exe, "--help"], capture_output=True, text=True, timeout=10).stdout
+    except (OSError, subprocess.TimeoutExpired):
+        return frozenset()
+    return frozenset(re.findall(r"--[a-z][a-z-]*", text))
+
+
 def isolation_available() -> bool:
     return bwrap_path() is not None
 
@@ -215,9 +228,18 @@ def _python_roots() -> list[Path]:
 def _bwrap_command(exe: str, mounts: dict[str, Path], limits: Limits, child_args: list[str]) -> list[str]:
     import practica
 
-    cmd = [exe, "--unshare-all", "--unshare-user", "--disable-userns", "--die-with-parent", "--new-session",
-           "--cap-drop", "ALL", "--clearenv", "--proc", "/proc", "--dev", "/dev",
-           "--size", str(limits.scratch_mb * 1024 * 1024), "--perms", "1777", "--tmpfs", "/tmp"]
+    known = _bwrap_options(exe)
+    cmd = [exe, "--unshare-all", "--unshare-user", "--die-with-parent", "--new-session", "--cap-drop", "ALL"]
+    if "--disable-userns" in known:  # no nested user namespace to rearrange the mounts from
+        cmd.append("--disable-userns")
+    cmd += ["--clearenv", "--proc", "/proc", "--dev", "/dev"]
+    if "--size" in known:  # otherwise RLIMIT_FSIZE still caps each file
+        cmd += ["--size", str(limits.scratch_mb * 1024 * 1024)]
+    if "--perms" in known:
+        cmd += ["--perms", "1777"]
+    cmd += ["--tmpfs", "/tmp"]
+    if "--clearenv" not in known:  # bwrap < 0.5: the environment is set by Popen instead
+        cmd.remove("--clearenv")
     for top in ("usr", "bin", "sbin", "lib", "lib32", "lib64", "libx32"):
         p = Path("/") / top
         if p.is_symlink():
@@ -293,7 +315,7 @@ class Child:
         self.nproc_limited = os.geteuid() != 0 or drop is not None or self._cgroup is not None
         if exe:
             cmd = _bwrap_command(exe, self.mounts, self.limits, child_args)
-            env = None
+            env = _child_env()  # also what bwrap itself sees: none of the grader's environment
         else:
             cmd = [sys.executable, "-m", "practica.grading._child", *child_args]
             env = {**_child_env(), "PATH": os.environ.get("PATH", "/usr/bin:/bin")}
