@@ -5,8 +5,8 @@ seconds, and returns a :class:`CheckResult` whose message says what went wrong a
 Nothing here reads the student's source: a check passes or fails on behaviour only, so any
 correct implementation passes, however it is written.
 
-The ten classic bugs (``/work/shared/NAV_NOTES.md``; the lab's original node had all of them)
-and the check that catches each:
+The ten classic bugs (the lab's original node had all of them; ``tests/data/lab_student_node.py``
+keeps them) and the check that catches each:
 
 ====  ==============================  ============================================================
 bug   check                           how it is caught
@@ -22,14 +22,14 @@ bug   check                           how it is caught
                                       must drive straight, not turn as if it faced +x
 5     ``check_attraction``            finite zero force at the goal, weakening as it nears (quadratic),
                                       bounded far away (conic), continuous at d*
-6     ``check_force_sum``             forces are numpy (2,) arrays; an obstacle near the path must
-                                      change the command (repulsion not silently dropped)
+6     ``check_force_sum``             forces are 2-vectors (arrays or tuples); a pillar 0.3 m beside
+                                      the path must change the command (repulsion not dropped)
 7     ``check_saturation``            v <= v_max and \\|w\\| <= w_max for huge forces; no forward speed
                                       for a force pointing backwards; v never grows as a wall nears
 8     ``check_timer_control``         cmd_vel rate the same with 5 Hz and 20 Hz scans; commands go on
                                       and fall to zero when scans (or poses) stop
-9     ``check_goal_handling``         no goal: no motion; a goal in ``base_link`` is refused or
-                                      warned about; a goal in ``map`` is followed
+9     ``check_goal_handling``         no goal: no motion; a goal in ``base_link`` is transformed,
+                                      refused or warned about; a goal in ``map`` is followed
 10    ``check_arrival``               still driving 0.7 m from the goal; stopped on arrival and
                                       latched when nudged away; a new goal restarts it
 ====  ==============================  ============================================================
@@ -45,6 +45,13 @@ Use from a notebook::
 
 A piece that still raises ``NotImplementedError`` gives status ``"todo"`` (not implemented yet),
 never an exception.
+
+The same checks grade submissions: ``practica grade`` runs them in its own process on a
+:class:`practica.grading.remote.RemoteModule` (the student's pieces evaluated in a sandboxed child,
+its node driven over a lockstep channel), with the crafted inputs varied by a secret seed
+(:func:`varied_inputs`), so a verdict never depends on code the student controls. A whole-node
+submission (a ``main()``, no pieces) gets its node checks and drives, and each piece check names
+the function it needs.
 """
 
 from __future__ import annotations

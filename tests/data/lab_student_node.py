@@ -1,7 +1,7 @@
 """The lab's original student node (lab_experiencing_ros2, Assignment 3), ported to the practica API.
 
 A deliberately buggy controller module for the checks' tests: it keeps the lab node's structure
-and its ten bugs (``/work/shared/NAV_NOTES.md``) while following the controller contract's
+and its ten bugs (listed below) while following the controller contract's
 function names, so ``practica.checks.assignment3`` can run it. Do not fix it.
 
 1. beam angles from the index in a list already filtered by range;
