@@ -1175,7 +1175,8 @@ def why_not_there(r: Any, *, tolerance: float) -> str:
     if not stopped:
         return "it was still driving when time ran out: too slow (v_max?) or going round the goal"
     x, y = (float(traj[-1, 1]), float(traj[-1, 2])) if len(traj) else (0.0, 0.0)
-    free = r.world is None or not hasattr(r.world, "walls") or _distance_to_obstacles(r.world, x, y) > 1.5
+    world = getattr(r, "world", None)
+    free = world is None or not hasattr(world, "walls") or _distance_to_obstacles(world, x, y) > 1.5
     if r.final_distance <= 1.5 and free:
         return (f"it stopped {r.final_distance:.2f} m from the goal with nothing in its way: the run asks for "
                 f"{tolerance:g} m, so your arrival threshold (goal_tolerance) is too large")

@@ -324,7 +324,10 @@ def run_scenario_remote(module: Any, path: Path) -> dict[str, Any]:
     if r.outcome == "timeout":
         out["why"] = a3.why_not_there(r, tolerance=scenario.tolerance)
     traj = r.trajectory
-    if r.outcome == "collision" and len(traj):
+    hit = getattr(r, "hit", None)  # the run loop may already name what was hit
+    if isinstance(hit, dict) and hit.get("label"):
+        out["hit"] = {"label": str(hit["label"]), "point": list(hit.get("point") or [])[:2] or None}
+    elif r.outcome == "collision" and len(traj):
         label, px, py = _obstacle_near(world, float(traj[-1, 1]), float(traj[-1, 2]))
         out["hit"] = {"label": label, "point": [px, py]}
     return _finite(out)
