@@ -1,21 +1,13 @@
 """Wheeled vehicles as pymunk bodies driven by MVSim's wheel-force model.
 
 One rigid body per vehicle (chassis + wheels, mass and inertia of both, as MVSim's Box2D body),
-pushed every step by one force per wheel computed like MVSim's ``DefaultFriction``:
-
-* each wheel carries ``chassis_mass / n_wheels + wheel_mass`` (its *partial mass*) and can exert
-  at most ``mu * partial_mass * g`` along each of its own axes (friction box, not circle);
-* **lateral**: the force that cancels the wheel's side-slip velocity within one step,
-  ``-v_lat * partial_mass / dt``, capped. (Scaled down when the wheel layout would make the sum of
-  these one-step corrections overshoot in yaw; see :func:`lateral_gain_scale`.)
-* **longitudinal**: the wheel's spin ``omega_w`` is a state. With motor torque ``tau``, shaft
-  damping ``C_damping * omega_w`` and rolling resistance ``C_rr * N * R * tanh(100 omega_w)``,
-  the ground force is the one that makes the wheel roll without slipping this step,
-  ``F = (tau_eff - I_w (v_lon / R - omega_w) / dt) / R``, capped at ``mu N``; the wheel spin then
-  integrates ``I_w d omega_w / dt = tau_eff - R F``. Past the cap the wheel spins (or locks).
-* ``twist_ideal`` controllers instead impose the body twist every step and apply no wheel forces
-  (MVSim does the same). The twist is imposed as the force that reaches it within the step, not by
-  writing the velocity, so that contacts still stop the body at obstacles.
+pushed every step by one force per wheel computed like MVSim's ``DefaultFriction``
+(:mod:`practica.sim.friction`: partial mass per wheel, friction box ``mu N``, lateral force that
+cancels side-slip in one step, longitudinal force from the wheel's spin state). The lateral gains
+are scaled down when the wheel layout would make the sum of these one-step corrections overshoot
+in yaw (:func:`lateral_gain_scale`). ``twist_ideal`` controllers instead impose the body twist
+every step and apply no wheel forces (MVSim does the same), as the force that reaches the twist
+within the step rather than by writing the velocity, so that contacts still stop the body.
 
 Set-points are sanitised before the physics sees them (:meth:`Vehicle.set_twist`): non-finite
 components stop the vehicle, magnitudes beyond :attr:`Vehicle.max_speed` /
