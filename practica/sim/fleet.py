@@ -281,6 +281,11 @@ class Fleet:
             self.forces = np.zeros(max(n, 1) * 3)
             self._records = np.zeros(max(n, 1) * 6)
         self._space_ptr = space._space if _cp is not None else None
+        # pymunk's own bookkeeping containers (mutated in place, never replaced)
+        names = ("_add_later", "_remove_later", "_post_step_callbacks", "_bodies_to_check")
+        self._pending = (tuple(getattr(space, n) for n in names)
+                         if self._space_ptr is not None and all(hasattr(space, n) for n in names)
+                         else None)
         self.read_state()
 
     def _make_io(self) -> bool:
@@ -345,14 +350,11 @@ class Fleet:
         """Chipmunk's step. pymunk's ``Space.step`` adds only bookkeeping for objects added or
         removed from callbacks, which practica's callbacks never do; it is used whenever that
         bookkeeping is not empty or cannot be checked on this pymunk."""
-        sp = self.space
-        if self._space_ptr is not None and not (getattr(sp, "_add_later", True)
-                                                or getattr(sp, "_remove_later", True)
-                                                or getattr(sp, "_post_step_callbacks", True)
-                                                or getattr(sp, "_bodies_to_check", True)):
+        pending = self._pending
+        if pending is not None and not (pending[0] or pending[1] or pending[2] or pending[3]):
             _cp.cpSpaceStep(self._space_ptr, self.dt)
         else:
-            sp.step(self.dt)
+            self.space.step(self.dt)
 
     def read_state(self) -> int:
         """Every vehicle's new state, odometry and collision latch; returns how many vehicles
