@@ -238,7 +238,7 @@ def main() -> int:
 
     node_rtf: dict[str, float] = {}
     if not args.no_table:
-        print("\nReal-time factor (simulated s / wall s; higher is faster)")
+        print("\nReal-time factor (simulated s / CPU s of this process; higher is faster)")
         print(f"{'world':<20}{'physics':>10}{'full node':>11}{'MVSim C++':>11}{'node/MVSim':>12}")
         for world, secs in (("mvsim_slam", args.seconds), ("demo_1robot", args.seconds / 2),
                             ("demo_many_robots", args.seconds / 4)):
