@@ -15,7 +15,9 @@ from practica.node import (
     BackendUnavailableError,
     CallbackError,
     Context,
+    Parameter,
     QoSProfile,
+    SetParametersResult,
     connect,
     create_node,
     init,
@@ -27,10 +29,13 @@ from practica.node import (
     spin_until,
 )
 
+from . import backends  # noqa: E402,F401  (registers sim, ros2, ros1 with practica.node)
+
 __version__ = "0.1.0"
 
 __all__ = [
-    "BackendUnavailableError", "CallbackError", "Context", "QoSProfile", "__version__", "connect",
+    "BackendUnavailableError", "CallbackError", "Context", "Parameter", "QoSProfile",
+    "SetParametersResult", "__version__", "connect",
     "create_node", "init", "ok", "qos_profile_sensor_data", "shutdown", "spin", "spin_once",
     "spin_until",
 ]

@@ -12,6 +12,11 @@
 # This notebook: publish `Twist` from code; replay the lab's drive (along the corridor, an
 # imprecise left turn, a pillar, the wall) and detect the crash on `/collision`; then drive by hand
 # with the teleop panel. Answer the questions in `assignments/assignment2/answers.md`.
+#
+# **On live ROS** (`PRACTICA_BACKEND=ros2` or `ros1`), start the world first, in a terminal:
+# `practica sim demo_1robot --ros2` (ROS 1: `practica sim demo_1robot --ros1 --start-master`), or
+# MVSim itself (`ros2 launch mvsim demo_1robot.launch.py`). Start it afresh before each run of this
+# notebook: a live simulator keeps the robot wherever the last run left it.
 
 # %%
 import os
@@ -38,10 +43,10 @@ print(f"backend: {BACKEND}   project: {ROOT}")
 if SIM:
     ctx = practica.connect("sim", world="demo_1robot", seed=0)   # the built-in simulator runs the world
 else:
-    # Real ROS: start MVSim first, in a terminal:  ros2 launch mvsim demo_1robot.launch.py
+    # Live ROS: start the world first, in a terminal (see the top of this notebook)
     ctx = practica.connect(BACKEND)
     ctx.start()                      # spin in the background so discovery and messages flow
-    ctx.spin_for(2.0)                # give discovery a moment
+    tools.wait_for_simulator(ctx, "demo_1robot", timeout=10.0)   # /mvsim and its topics, or a clear error
 ctx
 
 # %% [markdown]
@@ -102,13 +107,13 @@ cmd_pub.publish(Twist())            # the zero command, for good measure
 # Here is that drive as a small node: a timer plays a list of `(seconds, v, w)` commands. The turn
 # is 2.6 s at 0.5 rad/s: 1.3 rad, about 75 deg commanded, *not* 90. The `/collision` topic (`std_msgs/Bool`,
 # 50 Hz, true while the chassis touches something) tells us when and where it hit. The live view
-# shows the map, the car (red while in contact), its trail and the laser points; it runs at
-# `SPEED` times real time.
+# shows the map, the car (red while in contact), its trail and the laser points. It plays in real
+# time; the **speed** buttons above it switch to 2x, 5x or as fast as possible (max), even while it
+# drives. The picture stays in the notebook when you save it.
 
 # %%
 from practica.viz.live import LiveView
 
-SPEED = 4.0                                   # realtime factor of the replay (1.0 = real time)
 PLAN = [(7.9, 2.0, 0.0),                      # along the corridor, 2 m/s
         (2.6, 1.5, 0.5),                      # turn left: 1.3 rad, about 75 deg (not 90!)
         (12.0, 2.0, 0.0)]                     # straight on again
@@ -136,12 +141,13 @@ class ScriptedDriver:
             self.done = True                  # plan over: publish zeros (stop)
         self.pub.publish(msg)
 
+T0 = ctx.now()                                # times below count from here (0 in a fresh world on sim)
 history = []                                  # (t, x, y, yaw) from /base_pose_ground_truth, 50 Hz
 contacts = []                                 # (t, x, y) of every /collision == true
 
 def on_pose(msg):
     p = msg.pose.pose
-    history.append((ctx.now(), p.position.x, p.position.y, yaw_from_quaternion(p.orientation)))
+    history.append((ctx.now() - T0, p.position.x, p.position.y, yaw_from_quaternion(p.orientation)))
 
 def on_collision(msg):
     if msg.data and history:
@@ -153,11 +159,12 @@ watcher.create_subscription(Bool, "/collision", on_collision, 10)
 
 view = LiveView(ctx, view_size=34.0, title="demo_1robot: the lab's drive")
 view.show()
-ctx.start(realtime_factor=SPEED)              # simulate in the background, paced, while the view updates
+ctx.start(realtime_factor=view.realtime_factor())   # simulate in the background at the chosen speed
 bot = ScriptedDriver(ctx.create_node("lab_driver"), PLAN)
 finished = ctx.spin_until(lambda: bot.done, timeout_sec=sum(d for d, _, _ in PLAN) + 2.0)
 ctx.stop()
-print(f"plan finished: {finished}; simulated {ctx.now():.1f} s; {len(contacts)} collision messages")
+bot.node.destroy_node()                       # else its timer goes on publishing zeros on /cmd_vel
+print(f"plan finished: {finished}; {ctx.now() - T0:.1f} s of drive; {len(contacts)} collision messages")
 
 # %% [markdown]
 # ### What happened
@@ -176,7 +183,7 @@ for e in episodes:
     print(f"contact from t = {e['start']:.2f} s to {e['end']:.2f} s, first at ({e['x0']:.1f}, {e['y0']:.1f}), "
           f"last at ({e['x']:.1f}, {e['y']:.1f})")
 track = np.array(history)
-turn_end = PLAN[0][0] + PLAN[1][0] + 0.5
+turn_end = (bot.t0 - T0) + PLAN[0][0] + PLAN[1][0] + 0.5   # the plan started at bot.t0
 yaw_after_turn = np.degrees(track[track[:, 0] >= turn_end][0, 3])
 final = dict(zip(("t", "x", "y", "yaw"), track[-1], strict=True))
 print(f"heading after the turn: {yaw_after_turn:.1f} deg (90 would follow the side corridor)")
@@ -192,7 +199,9 @@ view.stop()
 from practica.viz.live import plot_trajectory
 
 fig, ax = plt.subplots(figsize=(7, 7))
-plot_trajectory(ax, view.tracker, world=ctx.sim.world if SIM else None,
+from practica.sim.node import load_world_spec
+
+plot_trajectory(ax, view.tracker, world=ctx.sim.world if SIM else load_world_spec("demo_1robot"),
                 title="the lab's drive: corridor, imprecise left turn, pillar, wall")
 fig.savefig(OUTPUTS / "02_trajectory.png", bbox_inches="tight")
 plt.show()
@@ -202,8 +211,9 @@ if SIM:
     assert episodes, "the car should have crashed"
     assert abs(yaw_after_turn - 90.0) > 5.0, "the turn should be imprecise (not 90 deg)"
     last = episodes[-1]
-    assert last["end"] >= ctx.now() - 0.5, "the car should still be pressed against the wall at the end"
-    assert np.hypot(*(track[-1, 1:3] - track[track[:, 0] >= ctx.now() - 2.0][0, 1:3])) < 0.2, "...and not moving"
+    end = ctx.now() - T0
+    assert last["end"] >= end - 0.5, "the car should still be pressed against the wall at the end"
+    assert np.hypot(*(track[-1, 1:3] - track[track[:, 0] >= end - 2.0][0, 1:3])) < 0.2, "...and not moving"
     assert final["y"] > 8.0, "the crash happens after the left turn, in the side corridor"
 
 # %% [markdown]
@@ -227,12 +237,13 @@ if SIM:
 #
 # The teleop panel publishes on `/cmd_vel` at 10 Hz while a command is active (the watchdog would
 # stop the car otherwise). Buttons latch: **forward** drives on until **stop**; **left**/**right**
-# steer (the car only turns while moving). Or click the picture and hold the arrow keys. The
-# readout under the panel is the true pose. **screenshot** and **trajectory** save PNGs in
+# steer (the car only turns while moving). Or click the panel and hold the arrow keys; the status
+# line says what is being sent. The readout is the true pose, and the picture under the panel
+# (it stays in the saved notebook) the live view. **screenshot** and **trajectory** save PNGs in
 # `outputs/` for your report.
 #
-# The simulation runs in the background in real time; a fresh world puts the car back at the
-# start of the corridor.
+# The simulation runs in the background in real time; on `sim` a fresh world puts the car back at
+# the start of the corridor (a live simulator leaves it against the wall: back it out first).
 
 # %%
 from practica.viz.teleop import Teleop
@@ -242,17 +253,56 @@ teleop = Teleop(ctx, linear=1.0, angular=0.4, outputs=OUTPUTS)
 teleop.show()
 
 # %% [markdown]
-# A quick check that the panel drives (what the **forward** button does), for unattended runs:
+# A quick check that the panel drives, for unattended runs: **back** puts a reverse command on
+# `/cmd_vel` (the watchdog's topic: `tools.topic_echo` sees it as `ros2 topic echo` would). On `sim`
+# the fresh world's corridor is free behind the car, so it must move; on live ROS the car is
+# wherever the lab's drive left it, possibly jammed against the wall or the pillar.
 
 # %%
-
 ctx.spin_until(lambda: teleop.tracker.pose is not None, timeout_sec=5.0)
 before = teleop.tracker.pose
-teleop.press("forward")
+teleop.press("back")
+sent = tools.topic_echo(ctx, "/cmd_vel", timeout=5.0)[0]
 ctx.spin_until(lambda: np.hypot(teleop.tracker.pose[0] - before[0], teleop.tracker.pose[1] - before[1]) > 0.3,
                timeout_sec=5.0)
 teleop.press("stop")
 after = teleop.tracker.pose
 print(teleop.pose_text())
-assert np.hypot(after[0] - before[0], after[1] - before[1]) > 0.3, "forward should move the car"
+assert sent.linear.x == -1.0 and sent.angular.z == 0.0, f"the panel should command reverse: {sent}"
+if SIM:
+    assert np.hypot(after[0] - before[0], after[1] - before[1]) > 0.3, "back should move the car"
 teleop.save_screenshot(OUTPUTS / "02_teleop.png")
+
+# %% [markdown]
+# ## Record this drive (rosbag2)
+#
+# `ros2 bag record`, from the notebook: `ctx.record` writes everything the chosen topics carry to
+# a rosbag2 file (MCAP, the ROS 2 default), on every backend, the built-in simulator included. Run
+# the next cell, drive with the panel above, then run the one after it to stop. Open the file in
+# [Foxglove](https://foxglove.dev) (plots, the map, the laser) or, on a ROS 2 machine, with
+# `ros2 bag info outputs/02_drive.mcap` and `ros2 bag play outputs/02_drive.mcap`.
+
+# %%
+BAG = OUTPUTS / "02_drive.mcap"
+recorder = ctx.record(BAG, topics=["/cmd_vel", "/base_pose_ground_truth", "/odom", "/laser1", "/collision"])
+recorder
+
+# %% [markdown]
+# Drive now. (Run unattended, the next cell drives forward for two seconds by itself first.)
+
+# %%
+if not recorder.message_counts["/cmd_vel"]:
+    teleop.press("forward")
+    ctx.spin_for(2.0)
+    teleop.press("stop")
+    ctx.spin_for(0.5)
+bag = recorder.stop()
+
+from rosbags.rosbag2 import Reader  # what `ros2 bag info` prints, without ROS
+
+with Reader(bag) as reader:
+    print(f"{bag.relative_to(ROOT)}: {reader.message_count} messages over {reader.duration * 1e-9:.1f} s")
+    for c in sorted(reader.connections, key=lambda c: c.topic):
+        print(f"  {c.topic:26s} {c.msgtype:30s} {c.msgcount:6d} messages")
+    recorded = {c.topic: c.msgcount for c in reader.connections}
+assert recorded["/cmd_vel"] > 0 and recorded["/base_pose_ground_truth"] > 0, "the drive should be in the bag"

@@ -20,6 +20,10 @@
 # The node wiring (subscriptions, publisher, a 10 Hz timer, stopping on stale data, goal frame
 # check, latched stop on arrival) is already written in the template: read it, it is the rclpy
 # pattern you will reuse in every ROS node. Your job is the maths.
+#
+# **On live ROS** (`PRACTICA_BACKEND=ros2` or `ros1`) there is nothing to start for this notebook:
+# its drives and checks run on the built-in simulator whatever the backend, since they need worlds
+# they build themselves. Section 5 says how to run your node against MVSim or `practica sim`.
 
 # %%
 import importlib
@@ -31,7 +35,6 @@ from pathlib import Path
 
 import matplotlib.pyplot as plt
 import numpy as np
-from IPython.display import display
 
 ROOT = next(p for p in [Path.cwd(), *Path.cwd().parents] if (p / "pyproject.toml").exists())
 OUT = ROOT / "outputs"
@@ -302,8 +305,9 @@ checks.report(checks.run_piece(pf, "force_to_twist"))
 # Choose a goal: **click on the map** (like RViz's *2D Goal Pose*), or type x and y and press
 # *Send goal*. If you do nothing, the next cell sets the goal by code. `checks.drive` then runs your
 # `create_controller` on the simulator, exactly as `ros2 run reactive_nav potential_fields_nav` would
-# run it against MVSim, and the view below updates as the robot moves: green = attraction,
-# red = repulsion, blue = total (the controller's `last_forces`).
+# run it against MVSim, and the view below plays the run in real time (`SPEED`: "2x", "5x" or
+# "max" to go faster): green = attraction, red = repulsion, blue = total (the controller's
+# `last_forces`). The last frame stays in the notebook.
 
 # %%
 run_world = checks.pillar_world()
@@ -313,13 +317,14 @@ picker
 # %%
 reload_controller()
 goal = picker.goal or picker.set_goal(10.0, 0.0)  # clicked goal, or this one (headless runs)
+SPEED = os.environ.get("PRACTICA_SPEED", "1x")   # while you watch: "1x" (real time), "2x", "5x" or "max"
 view = ForceView(run_world, goal=goal, title="potential fields", scale=1.5)
-handle = display(view.image(), display_id=True)
+view.show(speed=SPEED)
 result = None
 t0 = time.perf_counter()
 try:
-    result = checks.drive(pf, run_world, goal, timeout=40.0,
-                          on_step=lambda ctx, ctrl, t: view.on_step(ctx, ctrl, t, every=0.5, handle=handle))
+    result = checks.drive(pf, run_world, goal, timeout=40.0, on_step=view.on_step)
+    view.finish()                                          # the run's last frame stays
     gif = view.save_gif(OUT / "03_potential_fields.gif")
     print(f"{result.outcome}: {result.message}  ({time.perf_counter() - t0:.1f} s wall)")
     print("GIF saved to", gif.relative_to(ROOT))
@@ -345,6 +350,37 @@ if result is not None:
     ax.set(xlabel="t [s]", ylabel="|F|", yscale="log", title="force magnitudes during the run")
     ax.legend()
     plt.show()
+else:
+    print("implement the four pieces, then re-run this section")
+
+# %% [markdown]
+# ### Click while it drives
+#
+# Now your node runs in the background, as `ros2 run` runs it, so the notebook stays free: **click
+# on the map above** (or type x, y and press *Send goal*) and the goal is published on `/goal_pose`
+# at once; the robot turns toward it while it drives, in the picture below. Unattended runs (the
+# tests) set the goals by code instead. `live_ctx.shutdown()` stops it.
+
+# %%
+from practica.viz.display import is_live
+from practica.viz.live import LiveView
+
+live_ctx = nav = None
+if result is not None:                                    # your four pieces work
+    live_ctx = practica.Context("sim", world=run_world, seed=0)
+    nav = pf.create_controller(live_ctx.create_node("potential_fields_nav"))
+    picker.attach(live_ctx.create_node("rviz"))           # from now on a click reaches this node
+    live_view = LiveView(live_ctx, view_size=None, figsize=(7.0, 4.2), title="your node: click a goal above")
+    live_view.show()
+    live_ctx.start(realtime_factor=live_view.realtime_factor())
+    picker.set_goal(*goal)                                # the first goal; click for the next ones
+    if not is_live():                                     # unattended: a second goal, sent mid-drive
+        live_ctx.spin_until(lambda: live_ctx.now() > 4.0, timeout_sec=10.0)
+        picker.set_goal(6.0, -2.0)
+        live_ctx.spin_until(lambda: nav.reached, timeout_sec=40.0)
+        live_view.stop()
+        print(f"goal now {nav.goal}, reached: {nav.reached}")
+        assert np.allclose(nav.goal, (6.0, -2.0)) and nav.reached, "a new goal should replace the old one at once"
 else:
     print("implement the four pieces, then re-run this section")
 

@@ -34,9 +34,11 @@ Master
 from __future__ import annotations
 
 import atexit
+import ctypes
 import logging
 import os
 import shutil
+import signal
 import socket
 import subprocess
 import sys
@@ -55,9 +57,10 @@ from practica.node.backend import Backend, PublisherImpl, SubscriptionImpl, Time
 from practica.node.errors import BackendUnavailableError, CallbackFailures
 from practica.node.graph import GraphSnapshot, TopicEndpointInfo
 from practica.node.names import fully_qualified
-from practica.node.qos import HistoryPolicy, QoSProfile
+from practica.node.qos import QoSProfile
 
-from .conversions import converter_from_ros1, converter_to_ros1, ros1_class
+from .conversions import converter, qos_to_ros, ros_wire_class
+from .parameters import ParamServerParameters
 
 log = logging.getLogger("practica.backends.ros1")
 
@@ -115,10 +118,32 @@ def _port_of(uri: str) -> str:
     return tail[1] if len(tail) == 2 and tail[1].isdigit() else "11311"
 
 
+_PR_SET_PDEATHSIG = 1  # <linux/prctl.h>
+
+
+def _die_with_parent(parent_pid: int) -> Callable[[], None]:
+    """A ``preexec_fn`` that makes the child get SIGTERM when its parent dies, however it dies
+    (SIGKILL included), with Linux's ``prctl(PR_SET_PDEATHSIG)``; elsewhere a no-op."""
+
+    def preexec() -> None:
+        if not sys.platform.startswith("linux"):
+            return
+        libc = ctypes.CDLL(None, use_errno=True)
+        libc.prctl(_PR_SET_PDEATHSIG, signal.SIGTERM)
+        if os.getppid() != parent_pid:  # the parent died before prctl took effect
+            os.kill(os.getpid(), signal.SIGTERM)
+
+    return preexec
+
+
 def start_private_master(master_uri: str, timeout: float | None) -> subprocess.Popen:
     """Start ``rosmaster --core`` on ``master_uri``'s port (a local URI only) and wait for it.
 
-    The caller owns the process: ``Ros1Backend`` stops it in ``shutdown()`` (and at exit).
+    The caller owns the process: ``Ros1Backend`` stops it in ``shutdown()`` and at exit, and on
+    Linux the master also gets SIGTERM when the thread that started it dies in any way (SIGKILL
+    of ``practica sim --ros1 --start-master``), so a dead simulator never leaves a master behind
+    holding its stale ``/mvsim`` registration. Start it from a thread that lives as long as the
+    master should (the main thread, as the CLI and notebooks do).
     """
     host = urllib.parse.urlparse(master_uri).hostname or ""
     if host not in ("localhost", "127.0.0.1", "::1", socket.gethostname()) and not host.startswith("127."):
@@ -129,7 +154,8 @@ def start_private_master(master_uri: str, timeout: float | None) -> subprocess.P
     if shutil.which("rosmaster") is None:
         raise BackendUnavailableError("start_master needs rosmaster: apt-get install python3-rosmaster")
     proc = subprocess.Popen(["rosmaster", "--core", "-p", _port_of(master_uri)],
-                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
+                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True,
+                            preexec_fn=_die_with_parent(os.getpid()))
     atexit.register(_stop_process, proc)
     try:
         wait_for_master(master_uri, 10.0 if timeout is None else max(timeout, 10.0))
@@ -150,8 +176,21 @@ def _stop_process(proc: subprocess.Popen) -> None:
             proc.wait(5)
 
 
+def node_answers(uri: str, timeout: float = 1.0) -> bool:
+    """True if a ROS 1 node's XML-RPC server at ``uri`` answers ``getPid``."""
+    return master_is_up(uri, timeout)  # the same call: every ROS 1 node (and the master) has getPid
+
+
 def _ensure_rospy_node(name: str, namespace: str, *, anonymous: bool = False) -> str:
-    """Initialise rospy once for the process (as ``namespace/name``); return the node's name."""
+    """Initialise rospy once for the process (as ``namespace/name``); return the node's name.
+
+    A node practica makes for itself (``_practica_echo_3`` from ``tools.topic_echo``...) that
+    happens to be the process's first gets an anonymous name: two notebooks with the same first
+    helper would otherwise share a ROS name, and the master shuts the older one down. (ROS 1
+    base names start with a letter, so it loses its leading underscore: ``practica_echo_3_<pid>_<t>``.)
+    """
+    if name.startswith("_practica_"):
+        name, anonymous = name.lstrip("_"), True
     with _process_lock:
         if rospy.core.is_shutdown_requested() or rospy.is_shutdown():
             raise BackendUnavailableError(
@@ -175,18 +214,13 @@ def _ensure_rospy_node(name: str, namespace: str, *, anonymous: bool = False) ->
 
 
 # --- entities ------------------------------------------------------------------------------------
-def _queue_size(qos: QoSProfile) -> int:
-    return 0 if qos.history == HistoryPolicy.KEEP_ALL else max(qos.depth, 1)
-
-
 class _Publisher(PublisherImpl):
     __slots__ = ("backend", "node", "msg_type", "topic", "qos", "ros_pub", "convert", "destroyed")
 
     def __init__(self, backend: Ros1Backend, node: Any, msg_type: type, topic: str, qos: QoSProfile):
         self.backend, self.node, self.msg_type, self.topic, self.qos = backend, node, msg_type, topic, qos
-        self.convert = converter_to_ros1(msg_type)
-        self.ros_pub = rospy.Publisher(topic, ros1_class(msg_type), queue_size=_queue_size(qos),
-                                       latch=qos.transient_local, tcp_nodelay=True)
+        self.convert = converter(msg_type).to_ros
+        self.ros_pub = rospy.Publisher(topic, ros_wire_class(msg_type), **qos_to_ros(qos), tcp_nodelay=True)
         self.destroyed = False
 
     def publish(self, msg: Any) -> None:
@@ -211,12 +245,12 @@ class _Subscription(SubscriptionImpl):
         self.backend, self.node, self.msg_type, self.topic, self.qos = backend, node, msg_type, topic, qos
         self.callback = callback
         self.queue: deque = deque(maxlen=max(qos.depth, 1))
-        self.convert = converter_from_ros1(msg_type)
+        self.convert = converter(msg_type).from_ros
         self.destroyed = False
         # tcp_nodelay: without it Nagle's algorithm holds small messages (Twist) up to 40 ms.
-        self.ros_sub = rospy.Subscriber(topic, ros1_class(msg_type), self._on_ros_msg,
-                                        queue_size=_queue_size(qos) or None, buff_size=1 << 22,
-                                        tcp_nodelay=True)
+        self.ros_sub = rospy.Subscriber(topic, ros_wire_class(msg_type), self._on_ros_msg,
+                                        queue_size=qos_to_ros(qos)["queue_size"] or None,
+                                        buff_size=1 << 22, tcp_nodelay=True)
 
     def _on_ros_msg(self, ros_msg: Any) -> None:
         """On a rospy thread: convert here (off the executor), then hand over to the executor."""
@@ -279,13 +313,17 @@ class Ros1Backend(Backend):
         show_rosout: include the /rosout logging topics in the graph.
         start_master: when no master answers at a local URI, start ``rosmaster --core`` on its
             port and stop it again in ``shutdown()`` (``practica sim --ros1 --start-master``).
+        use_sim_time: None follows ROS 1's rule (``/use_sim_time`` on the parameter server when
+            rospy starts); True sets ``/use_sim_time`` before rospy starts, as a launch file does;
+            False keeps this context on the wall clock whatever the server says (the simulator,
+            which is the clock source, must not wait for its own /clock).
     """
 
     name = "ros1"
 
     def __init__(self, *, master_uri: str | None = None, master_timeout: float | None = 5.0,
                  node_name: str | None = None, anonymous: bool = False, show_rosout: bool = False,
-                 start_master: bool = False):
+                 start_master: bool = False, use_sim_time: bool | None = None):
         if rospy.core.is_initialized():
             current = rosgraph.get_master_uri()
             if master_uri is not None and master_uri.rstrip("/") != current.rstrip("/"):
@@ -304,6 +342,12 @@ class Ros1Backend(Backend):
         if start_master and not master_is_up(master_uri, timeout=0.5):
             self._own_master = start_private_master(master_uri, master_timeout)
         wait_for_master(master_uri, master_timeout)
+        self._wall_clock = use_sim_time is False
+        if use_sim_time:
+            if rospy.core.is_initialized() and rospy.rostime.is_wallclock():
+                log.warning("use_sim_time=True: this process's rospy node already runs on the wall "
+                            "clock and keeps doing so; restart the Python process to follow /clock")
+            rosgraph.Master("/practica_setup", master_uri=master_uri).setParam("/use_sim_time", True)
         self._anonymous = anonymous
         self._show_rosout = show_rosout
         self._cond = threading.Condition(threading.Lock())
@@ -333,6 +377,10 @@ class Ros1Backend(Backend):
                      self.ros_node_name)
         with self._cond:
             self._nodes.append(node)
+
+    def create_parameters(self, node: Any, overrides: dict[str, Any]) -> ParamServerParameters:
+        """Private parameters of the node on the parameter server (see ``parameters.py``)."""
+        return ParamServerParameters(node.get_fully_qualified_name(), overrides)
 
     def remove_node(self, node: Any) -> None:
         with self._cond:
@@ -366,8 +414,9 @@ class Ros1Backend(Backend):
 
     # --- time ------------------------------------------------------------------------------------
     def now_ns(self) -> int:
-        """ROS time (``rospy.get_rostime``); wall time until the rospy node exists."""
-        if rospy.rostime.is_rostime_initialized():
+        """ROS time (``rospy.get_rostime``); wall time until the rospy node exists, or always
+        with ``use_sim_time=False``."""
+        if not self._wall_clock and rospy.rostime.is_rostime_initialized():
             return rospy.get_rostime().to_nsec()
         return time.time_ns()
 
@@ -450,13 +499,23 @@ class Ros1Backend(Backend):
         return False
 
     def spin_until(self, predicate: Callable[[], bool], timeout_sec: float | None) -> bool:
-        deadline = None if timeout_sec is None else self.now_ns() + int(round(timeout_sec * 1e9))
+        """Timeouts are ROS seconds; while ROS time is 0 (sim time before the first /clock) they
+        count in wall seconds, so a missing simulator cannot hang the caller."""
+        timeout_ns = None if timeout_sec is None else int(round(timeout_sec * 1e9))
+        start = self.now_ns()
+        wall_deadline = None if timeout_sec is None else time.monotonic() + timeout_sec
+        deadline = None if timeout_ns is None or start == 0 else start + timeout_ns
         while True:
             if predicate():
                 return True
             if self._closed:
                 return False
             now = self.now_ns()
+            if timeout_ns is not None and deadline is None:
+                if now != 0:  # the clock started: the timeout runs on it from here
+                    deadline = now + timeout_ns
+                elif time.monotonic() >= wall_deadline:
+                    return False
             if deadline is not None and now >= deadline:
                 return False
             left = 0.1 if deadline is None else min(0.1, (deadline - now) * 1e-9)
@@ -514,6 +573,15 @@ class Ros1Backend(Backend):
             self._own_master = None
 
     # --- graph -----------------------------------------------------------------------------------
+    def node_is_alive(self, fully_qualified_name: str, timeout: float = 1.0) -> bool:
+        """False for a registration whose process is gone: the master keeps a SIGKILLed node's
+        name and topics until a node of the same name registers (ROS 1 then replaces it)."""
+        try:
+            uri = self._master().lookupNode(fully_qualified_name)
+        except (rosgraph.MasterError, OSError):
+            return False
+        return node_answers(uri, timeout)
+
     def _master(self) -> rosgraph.Master:
         return rosgraph.Master(self.ros_node_name or "/practica_graph", master_uri=self.master_uri)
 
