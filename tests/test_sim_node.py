@@ -213,3 +213,25 @@ def test_nan_or_absurd_cmd_vel_never_corrupts_the_physics(slam, v, w):
     assert all(math.isfinite(c) for c in (p2.x, p2.y, p2.yaw))
     # the map boundary is a wall: whatever was commanded, the robot is still inside it
     assert 0.25 <= p2.x <= 80.25 and 0.25 <= p2.y <= 50.25
+
+
+def test_state_topics_follow_listeners_that_come_and_go_mid_run(slam):
+    """The simulator builds state messages only for topics somebody hears, and learns who hears
+    from the graph: a subscriber that joins mid-run gets the next publish, and one that joins,
+    leaves and joins again on another node is served each time."""
+    ctx = slam
+    ctx.spin_for(0.5)  # nobody listens to /odom yet
+    watcher = ctx.create_node("late_watcher")
+    got: list[Odometry] = []
+    sub = watcher.create_subscription(Odometry, "odom", got.append, 10)
+    ctx.spin_for(0.1)
+    assert got, "a subscriber that joined mid-run received nothing"
+    watcher.destroy_subscription(sub)
+    got.clear()
+    ctx.spin_for(0.1)
+    assert not got
+    other = ctx.create_node("later_watcher")
+    again: list[Odometry] = []
+    other.create_subscription(Odometry, "odom", again.append, 10)
+    ctx.spin_for(0.1)
+    assert again and again[-1].header.stamp.sec * 1e9 + again[-1].header.stamp.nanosec >= 0.6e9

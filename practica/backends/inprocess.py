@@ -29,16 +29,18 @@ log = logging.getLogger("practica.backends.inprocess")
 
 
 class _Topic:
-    __slots__ = ("name", "publishers", "subscriptions")
+    __slots__ = ("name", "bus", "publishers", "subscriptions")
 
-    def __init__(self, name: str):
+    def __init__(self, name: str, bus: InProcessBackend):
         self.name = name
+        self.bus = bus
         self.publishers: list[_Publisher] = []
         self.subscriptions: list[_Subscription] = []
 
     def rewire(self) -> None:
         """Recompute who each publisher delivers to (same type, compatible QoS): done when an
         endpoint comes or goes, so that publishing is just a loop over a ready list."""
+        self.bus._graph_version += 1
         for pub in self.publishers:
             pub.connected = [s for s in self.subscriptions
                              if s.msg_type is pub.msg_type and compatible(pub.qos, s.qos)]
@@ -145,6 +147,7 @@ class InProcessBackend(Backend):
         self._timers: list[tuple[int, int, int, _Timer]] = []
         self._seq = itertools.count()
         self._now_ns = 0
+        self._graph_version = 0  # bumped whenever a publisher or subscription comes or goes
         self.realtime_factor = realtime_factor
         self._anchor: tuple[float, int] | None = None
         self._background: threading.Thread | None = None
@@ -157,8 +160,11 @@ class InProcessBackend(Backend):
     def _topic(self, name: str) -> _Topic:
         t = self._topics.get(name)
         if t is None:
-            t = self._topics[name] = _Topic(name)
+            t = self._topics[name] = _Topic(name, self)
         return t
+
+    def graph_version(self) -> int:
+        return self._graph_version
 
     def add_node(self, node: Any) -> None:
         with self._lock:

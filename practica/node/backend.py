@@ -68,6 +68,13 @@ class Backend(abc.ABC):
     @abc.abstractmethod
     def remove_node(self, node: Any) -> None: ...
 
+    def graph_version(self) -> int | None:
+        """A number that changes whenever a publisher or subscription comes or goes, or None
+        when the backend cannot tell (ROS: discovery is asynchronous). Lets a publisher of many
+        topics (the simulator) skip asking each of them for its subscription count when nothing
+        has changed."""
+        return None
+
     @abc.abstractmethod
     def create_publisher(self, node: Any, msg_type: type, topic: str, qos: QoSProfile) -> PublisherImpl: ...
 

@@ -154,6 +154,8 @@ class SimNode:
         self._commanded = 0  # vehicles whose cmd_vel watchdog is armed
         many = len(self.simulator.vehicles) > 1 or force_vehicle_namespace
         self.io: dict[str, _VehicleIO] = {}
+        self._heard: list[tuple[_VehicleIO, tuple[bool, ...]]] = []
+        self._heard_version: int | None = None
         for name, vehicle in self.simulator.vehicles.items():
             self.io[name] = self._make_io(vehicle, f"{name}/" if many else "")
         self._map_pub = self.node.create_publisher(OccupancyGrid, "simul_map", QOS_LATCHED_1)
@@ -379,10 +381,9 @@ class SimNode:
         unheard messages would cost more than the physics.
         """
         stamp = TimeMsg.from_nanoseconds(self._now_ns())
-        for io in self.io.values():
+        for io, heard in self._heard_state_topics():
             v = io.vehicle
-            gt_subs = io.ground_truth.get_subscription_count()
-            amcl_subs = io.amcl_pose is not None and io.amcl_pose.get_subscription_count()
+            gt_subs, amcl_subs, cloud_subs, odom_subs, tf_subs, markers_subs, collision_subs = heard
             if gt_subs or amcl_subs:
                 gt = ground_truth_message(v.pose, v.twist, Header(stamp=stamp, frame_id="odom"))
                 if gt_subs:
@@ -391,25 +392,44 @@ class SimNode:
                     amcl = PoseWithCovarianceStamped(header=gt.header)
                     amcl.pose.pose = gt.pose.pose
                     io.amcl_pose.publish(amcl)
-            if io.particlecloud is not None and io.particlecloud.get_subscription_count():
+            if cloud_subs:
                 io.particlecloud.publish(PoseArray(header=Header(stamp=stamp, frame_id="map"),
                                                    poses=[pose_message(v.pose)]))
-            if io.odom.get_subscription_count():
+            if odom_subs:
                 odom = Odometry(header=Header(stamp=stamp, frame_id="odom"), child_frame_id="base_link")
                 odom.pose.pose = pose_message(v.odom_pose)
                 io.odom.publish(odom)
-            if io.tf is not None and io.tf.get_subscription_count():
+            if tf_subs:
                 transforms = [transform_message(v.odom_pose, Header(stamp=stamp, frame_id="odom"), "base_link")]
                 if self.do_fake_localization:
                     transforms.insert(0, TransformStamped(header=Header(stamp=stamp, frame_id="map"),
                                                           child_frame_id="odom"))
                 io.tf.publish(TFMessage(transforms=transforms))
-            if io.markers.get_subscription_count():
+            if markers_subs:
                 io.markers.publish(io.marker_msg)
             collided = v.collided
             v.clear_collision()
-            if io.collision.get_subscription_count():
+            if collision_subs:
                 io.collision.publish(Bool(data=bool(collided)))
+
+    def _heard_state_topics(self) -> list[tuple[_VehicleIO, tuple[bool, ...]]]:
+        """For each vehicle, which of its state topics somebody listens to.
+
+        Asked of every publisher only when the graph may have changed: with 25 robots, asking
+        seven publishers each, 50 times per simulated second, cost as much as the physics. The
+        in-process bus says when its graph changes; ROS backends cannot, so they are asked every
+        time.
+        """
+        version = self.context.backend.graph_version()
+        if version is None or version != self._heard_version:
+            def heard(pub: Publisher | None) -> bool:
+                return pub is not None and pub.get_subscription_count() > 0
+
+            self._heard = [(io, (heard(io.ground_truth), heard(io.amcl_pose), heard(io.particlecloud),
+                                 heard(io.odom), heard(io.tf), heard(io.markers), heard(io.collision)))
+                           for io in self.io.values()]
+            self._heard_version = version
+        return self._heard
 
     # --- conveniences for notebooks, tests and the grader ----------------------------------------
     def vehicle(self, name: str | None = None) -> Vehicle:
