@@ -331,7 +331,7 @@ class NodeBridge:
         except BaseException:
             self.close()
             raise
-        if self.failure is not None and not self.ended:
+        if self.failure is not None:
             self.close()
             if self.not_implemented is not None:
                 raise NotImplementedError(self.not_implemented)
@@ -379,9 +379,13 @@ class NodeBridge:
             self._fail(error_text(err), str(err.get("type"))[:100])
             return
         if op == "ended":
+            # the node returned on its own (main() after its own spin_until): not a failure; it
+            # just publishes nothing more, as a ROS node that exited (the run judges where it is)
             why = reply.get("why") if isinstance(reply.get("why"), str) else "it ended"
             self.ended = why[:200]
-            self._fail(f"your node stopped before the run was over ({self.ended})", "Ended")
+            if self._timer is not None:
+                self._timer.cancel()
+            self.child.close()
             return
         if op != "done":
             self._fail("your node's process broke the step protocol", "ProtocolError")
@@ -443,7 +447,7 @@ class NodeBridge:
 
     # --- lockstep --------------------------------------------------------------------------------
     def _tick(self) -> None:
-        if self.failure is not None:
+        if self.failure is not None or self.ended is not None:
             return
         now = self.node.context.backend.now_ns()
         due = self._next_due
