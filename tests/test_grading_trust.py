@@ -510,3 +510,12 @@ def test_a_node_that_stops_at_its_own_coarse_threshold_is_told_so_not_local_mini
         r = checks.check_drive_open(m)
     assert r.status == checks.FAIL
     assert "arrival threshold" in r.message and "local minimum" not in r.message, r.message
+
+
+def test_a_whole_node_whose_main_returns_after_arriving_keeps_its_drive(tmp_path):
+    path = _planted(tmp_path, "returns", "    practica.spin(node)\n", "    practica.spin_until(lambda: reached, 25.0)\n",
+                    source=SUBS / "whole_node" / "assignment3" / "potential_fields_nav.py")
+    with RemoteModule(path) as m:
+        assert checks.check_drive_open(m).passed
+        arrival = checks.check_arrival(m)  # it exited: a new goal is not followed
+    assert arrival.status == checks.FAIL and "new goal" in arrival.message
