@@ -70,7 +70,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     g.add_argument("--scenarios", metavar="DIR", help="also run the node on the hidden scenarios (*.yaml) in DIR")
     g.add_argument("--rubric", metavar="FILE", help="a YAML merged over practica/grading/rubric.yaml")
     g.add_argument("--timeout", type=float, default=None, metavar="S",
-                   help="wall seconds allowed per sandboxed item (default: the rubric's, 60)")
+                   help="wall seconds one run of your node (a drive, a scenario) may use in all (default: the "
+                        "rubric's sandbox.timeout, 60; each 10 ms step has its own budget, sandbox.step_timeout)")
     g.add_argument("--no-verify", action="store_true", help="grade a zip even if its MANIFEST.json does not match")
     g.add_argument("--require-isolation", action="store_true",
                    help="refuse to grade unless student code can run under bubblewrap (bwrap); without this, a "
