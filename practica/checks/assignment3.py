@@ -66,6 +66,9 @@ from typing import Any
 
 import numpy as np
 
+from practica.geometry import box_segments
+from practica.nav.runner import RunResult as DriveResult  # a drive's result is the one run loop's
+
 PASS, FAIL, TODO, ERROR = "pass", "fail", "todo", "error"
 PIECES = ("laser_to_world_points", "attractive_force", "repulsive_force", "force_to_twist")
 
@@ -260,12 +263,6 @@ def cast_scan(pose: Sequence[float], segments: np.ndarray, *, nrays: int = 181,
     hit = (np.abs(denom) > 1e-12) & (t > 0) & (u >= 0) & (u <= 1)
     t = np.where(hit, t, np.inf).min(axis=1)
     return np.where(t < range_max, t, range_max)
-
-
-def box_segments(cx: float, cy: float, half: float) -> np.ndarray:
-    """The four sides of an axis-aligned square as segments (4, 4)."""
-    c = [(cx - half, cy - half), (cx + half, cy - half), (cx + half, cy + half), (cx - half, cy + half)]
-    return np.array([(*c[i], *c[(i + 1) % 4]) for i in range(4)], dtype=np.float64)
 
 
 class Harness:
@@ -807,105 +804,52 @@ DRIVES: dict[str, tuple[Callable[[], Any], tuple[float, float], float]] = {
 }
 
 
-@dataclass
-class DriveResult:
-    """One run of a controller on the simulator (the same fields as the scenario runner's metrics)."""
-
-    outcome: str  # success | collision | timeout | error
-    time: float
-    path_length: float
-    min_clearance: float
-    final_distance: float
-    omega_sign_changes: int
-    trajectory: np.ndarray
-    forces: list[dict[str, tuple[float, float]]]
-    world: Any
-    goal: tuple[float, float]
-    message: str = ""
-
-
 def drive(module: Any, world: Any, goal: Sequence[float], *, timeout: float = 40.0,
           tolerance: float = 0.3, params: dict[str, Any] | None = None, seed: int = 0,
-          on_step: Callable[[Any, Any, float], None] | None = None, step: float = 0.1) -> DriveResult:
+          on_step: Callable[[Any, Any, float], None] | None = None, step: float = 0.1,
+          settle: float = 0.2, require_stop: bool = True) -> DriveResult:
     """Run ``module``'s controller on ``world`` (a WorldSpec or bundled world name) toward ``goal``.
 
-    Success: within ``tolerance`` of the goal with no collision. Collision ends the run. Every
-    ``step`` simulated seconds the pose and the controller's ``last_forces`` are recorded and
-    ``on_step(ctx, controller, t)`` is called (live views hook in there).
+    The run is :func:`practica.nav.runner.run` (the one run loop, the same metrics as the grader's
+    scenarios) in a private simulator context: success is being within ``tolerance`` of the goal,
+    standing (``require_stop``), without a collision; a collision ends the run. Every ``step``
+    simulated seconds the pose and the controller's ``last_forces`` are recorded and
+    ``on_step(ctx, controller, t)`` is called (live views hook in there). ``settle`` seconds pass
+    before the goal is sent.
     """
     import practica
-    from practica.msgs import Bool, PoseStamped
+    from practica.nav.runner import failed_run, run
 
     module = load_module(module)
     ctx = practica.Context("sim", world=world, seed=seed)
     try:
-        sim = ctx.sim
-        vehicle = sim.vehicle()
-        node = ctx.create_node("potential_fields_nav")
-        ctrl = module.create_controller(node, params=params)
-        rig = ctx.create_node("drive_rig")
-        hits: list[bool] = []
-        rig.create_subscription(Bool, "collision", lambda msg: hits.append(bool(msg.data)), 50)
-        goal_pub = rig.create_publisher(PoseStamped, "goal_pose", 1)
-        ctx.spin_for(0.2)
-        msg = PoseStamped()
-        msg.header.frame_id = "map"
-        msg.pose.position.x, msg.pose.position.y = float(goal[0]), float(goal[1])
-        goal_pub.publish(msg)
-        traj, forces, omegas = [], [], []
-        outcome, text = "timeout", f"not within {tolerance} m of the goal after {timeout:.0f} s"
-        clearance = math.inf
-        t0 = ctx.now()
-        while ctx.now() - t0 < timeout:
-            ctx.spin_for(step)
-            p = vehicle.pose
-            traj.append((ctx.now() - t0, p.x, p.y, p.yaw))
-            forces.append(dict(getattr(ctrl, "last_forces", {}) or {}))
-            omegas.append(float(getattr(ctrl, "last_cmd", (0.0, vehicle.twist[2]))[1]))
-            clearance = min(clearance, _clearance(sim.world, vehicle))
-            if on_step is not None:
-                on_step(ctx, ctrl, ctx.now() - t0)
-            if any(hits):
-                outcome, text = "collision", f"touched an obstacle at ({p.x:.2f}, {p.y:.2f})"
-                break
-            if math.hypot(p.x - goal[0], p.y - goal[1]) < tolerance and abs(vehicle.twist[0]) < 0.05:
-                outcome, text = "success", f"reached the goal in {ctx.now() - t0:.1f} s"
-                break
-    except Exception as exc:  # noqa: BLE001 - the student's code
-        nie = _not_implemented(exc)
-        if nie is not None:
-            raise nie from None
-        root = _root_cause(exc)
-        outcome, text = "error", f"{type(root).__name__}: {root}"
-        traj = traj if "traj" in locals() else []
-        forces = forces if "forces" in locals() else []
-        omegas, clearance = [], math.inf
+        vehicle = ctx.sim.vehicle()
+        p = vehicle.pose
+        start = (p.x, p.y, p.yaw)
+        try:
+            ctrl = module.create_controller(ctx.create_node("potential_fields_nav"), params=params)
+        except Exception as exc:  # noqa: BLE001 - the student's code
+            nie = _not_implemented(exc)
+            if nie is not None:
+                raise nie from None
+            root = _root_cause(exc)
+            return failed_run(f"{type(root).__name__}: {root}", root, goal=goal, start=start, world=ctx.sim.world)
+        r = run(ctx, goal, timeout=timeout, tolerance=tolerance, controller=ctrl, settle=settle,
+                require_stop=require_stop, sample_period=step, on_step=on_step, start=start)
     finally:
         ctx.shutdown()
-    arr = np.asarray(traj, dtype=float).reshape(-1, 4)
-    path = float(np.sum(np.hypot(*np.diff(arr[:, 1:3], axis=0).T))) if len(arr) > 1 else 0.0
-    final = float(math.hypot(arr[-1, 1] - goal[0], arr[-1, 2] - goal[1])) if len(arr) else math.inf
-    signs = np.sign([w for w in omegas if abs(w) > 0.05])
-    changes = int(np.sum(signs[1:] != signs[:-1])) if len(signs) > 1 else 0
-    return DriveResult(outcome, float(arr[-1, 0]) if len(arr) else 0.0, path, clearance, final, changes,
-                       arr, forces, world, (float(goal[0]), float(goal[1])), text)
-
-
-def _clearance(world: Any, vehicle: Any) -> float:
-    """Distance from the vehicle's footprint to the nearest wall or block (polygons' vertices)."""
-    fp = vehicle.footprint_world()
-    best = math.inf
-    segs = [(w.x0, w.y0, w.x1, w.y1) for w in world.walls]
-    for b in world.blocks:
-        c, s = math.cos(b.pose.yaw), math.sin(b.pose.yaw)
-        pts = [(b.pose.x + c * x - s * y, b.pose.y + s * x + c * y) for x, y in b.footprint]
-        segs += [(*pts[i], *pts[(i + 1) % len(pts)]) for i in range(len(pts))]
-    for x0, y0, x1, y1 in segs:
-        d = np.array([x1 - x0, y1 - y0])
-        L2 = float(d @ d) or 1e-12
-        t = np.clip(((fp[:, 0] - x0) * d[0] + (fp[:, 1] - y0) * d[1]) / L2, 0, 1)
-        best = min(best, float(np.min(np.hypot(fp[:, 0] - x0 - t * d[0], fp[:, 1] - y0 - t * d[1]))))
-    return best
+    if r.outcome == "error":
+        nie = _not_implemented(r.error)
+        if nie is not None:
+            raise nie from None
+        root = _root_cause(r.error) if r.error is not None else None
+        r.message = f"{type(root).__name__}: {root}" if root is not None else r.message
+    elif r.outcome == "timeout":
+        r.message = f"not within {tolerance} m of the goal after {timeout:.0f} s"
+    else:
+        r.message = r.summary
+    r.world = world
+    return r
 
 
 def _drive_check(name: str) -> Callable[[ModuleType], tuple[str, dict]]:
@@ -953,10 +897,8 @@ SCENARIOS = ("open_field", "pillar_offset", "door_centred")
 
 
 def check_scenario(module: Any, scenario: str) -> CheckResult:
-    """Run the controller on a bundled scenario with ``practica.nav.runner`` (the grader's runner).
-
-    Note that the runner replaces the default context (``practica.connect``), unlike :func:`drive`.
-    """
+    """Run the controller on a bundled scenario with ``practica.nav.runner`` (the grader's runner),
+    in a private context (the caller's default context is left alone)."""
     title = f"Scenario: {scenario}"
     t0 = time.perf_counter()
     try:

@@ -77,47 +77,10 @@ def a3_checks(module_path: str, keys: list[str] | None = None) -> list[dict[str,
 
 
 # --- Assignment 3: one scenario -------------------------------------------------------------------
-def _obstacle_near(spec: Any, x: float, y: float) -> tuple[str, float, float]:
-    """(label, px, py): the static obstacle whose boundary is closest to (x, y), and that point."""
-    best = (math.inf, "an obstacle", x, y)
-
-    def consider(label: str, ax: float, ay: float, bx: float, by: float) -> None:
-        nonlocal best
-        dx, dy = bx - ax, by - ay
-        den = dx * dx + dy * dy
-        t = 0.0 if den <= 0 else max(0.0, min(1.0, ((x - ax) * dx + (y - ay) * dy) / den))
-        px, py = ax + t * dx, ay + t * dy
-        d = math.hypot(x - px, y - py)
-        if d < best[0]:
-            best = (d, label, px, py)
-
-    for w in spec.walls:
-        consider("a wall", w.x0, w.y0, w.x1, w.y1)
-    for b in spec.blocks:
-        label = b.class_name or b.name or "block"
-        label = "the " + label.split("_")[0].replace("-", " ") if label else "a block"
-        c, s = math.cos(b.pose.yaw), math.sin(b.pose.yaw)
-        pts = [(b.pose.x + c * p[0] - s * p[1], b.pose.y + s * p[0] + c * p[1]) for p in b.footprint]
-        for (ax, ay), (bx, by) in zip(pts, pts[1:] + pts[:1], strict=False):
-            consider(label, ax, ay, bx, by)
-    for g in spec.grids:
-        occ = g.occupied()
-        if occ.any():
-            import numpy as np
-
-            rows, cols = np.nonzero(occ)
-            cx = g.x_min + (cols + 0.5) * g.resolution
-            cy = g.y_min + (rows + 0.5) * g.resolution
-            i = int(np.argmin(np.hypot(cx - x, cy - y)))
-            d = float(math.hypot(cx[i] - x, cy[i] - y)) - 0.5 * g.resolution
-            if d < best[0]:
-                best = (d, "a wall of the map", float(cx[i]), float(cy[i]))
-    return best[1], best[2], best[3]
-
-
 def a3_scenario(module_path: str, scenario_path: str) -> dict[str, Any]:
-    """Run the student's controller on one scenario; metrics plus, on a collision, what was hit."""
-    from practica.nav.runner import run_scenario, scenario_world
+    """Run the student's controller on one scenario (the one run loop, practica.nav.runner): its
+    metrics, the final pose and, on a collision, what was hit (``hit``: label and point)."""
+    from practica.nav.runner import run_scenario
     from practica.nav.scenario import load_scenario
 
     scenario = load_scenario(scenario_path)
@@ -127,10 +90,6 @@ def a3_scenario(module_path: str, scenario_path: str) -> dict[str, Any]:
     traj = result.trajectory
     if len(traj):
         out["final_pose"] = [float(v) for v in traj[-1, 1:4]]
-    if result.outcome == "collision" and len(traj):
-        x, y = float(traj[-1, 1]), float(traj[-1, 2])
-        label, px, py = _obstacle_near(scenario_world(scenario), x, y)
-        out["hit"] = {"label": label, "point": [px, py]}
     out["description"] = scenario.description
     return _finite(out)
 

@@ -1,16 +1,17 @@
 """Small, exact helpers that every robotics student rewrites (and gets subtly wrong).
 
 - yaw <-> quaternion for planar robots (z-axis rotations, right-handed, radians);
-- angle wrapping to [-pi, pi);
+- angle wrapping to [-pi, pi) (the formulas live in :mod:`practica.geometry`, written once);
 - laser beams -> angles and points, using the *original* beam index for the angle so that
   filtering out invalid ranges never shifts an obstacle's bearing.
 """
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
+
+from practica.geometry import wrap_angle as wrap_angle  # re-exported: written once there
+from practica.geometry import xyzw_from_yaw, yaw_from_xyzw
 
 from .geometry_msgs import Pose, Quaternion
 from .sensor_msgs import LaserScan
@@ -18,24 +19,17 @@ from .sensor_msgs import LaserScan
 
 def yaw_from_quaternion(q: Quaternion) -> float:
     """Yaw (rad) of a quaternion: the rotation about z, valid for any orientation."""
-    return math.atan2(2.0 * (q.w * q.z + q.x * q.y), 1.0 - 2.0 * (q.y * q.y + q.z * q.z))
+    return yaw_from_xyzw(q.x, q.y, q.z, q.w)
 
 
 def quaternion_from_yaw(yaw: float) -> Quaternion:
     """The unit quaternion of a rotation of ``yaw`` radians about z."""
-    half = 0.5 * yaw
-    return Quaternion(x=0.0, y=0.0, z=math.sin(half), w=math.cos(half))
+    x, y, z, w = xyzw_from_yaw(yaw)
+    return Quaternion(x=x, y=y, z=z, w=w)
 
 
 def yaw_from_pose(pose: Pose) -> float:
     return yaw_from_quaternion(pose.orientation)
-
-
-def wrap_angle(angle: float | np.ndarray) -> float | np.ndarray:
-    """Wrap to [-pi, pi). Works on floats and numpy arrays."""
-    if isinstance(angle, np.ndarray):
-        return (angle + np.pi) % (2.0 * np.pi) - np.pi
-    return (angle + math.pi) % (2.0 * math.pi) - math.pi
 
 
 def scan_angles(scan: LaserScan) -> np.ndarray:

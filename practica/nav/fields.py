@@ -18,6 +18,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from practica.geometry import compose_pose, rotate  # noqa: F401 - written once there, re-exported
 from practica.msgs import LaserScan, scan_angles, valid_ranges_mask
 
 #: Clearances below this (m) are clamped, so FIRAS stays finite when a point touches the robot.
@@ -228,15 +229,6 @@ def cluster_closest_points(points: np.ndarray, labels: np.ndarray,
 
 
 # --------------------------------------------------------------------------- laser geometry
-def compose_pose(robot_pose: Pose3, sensor_pose: Pose3) -> tuple[float, float, float]:
-    """World pose of a sensor mounted at ``sensor_pose`` (robot frame) on a robot at ``robot_pose``:
-    ``p_s = p + R(th) t``, ``th_s = th + phi``."""
-    x, y, th = (float(v) for v in robot_pose)
-    sx, sy, sth = (float(v) for v in sensor_pose)
-    c, s = math.cos(th), math.sin(th)
-    return (x + c * sx - s * sy, y + s * sx + c * sy, th + sth)
-
-
 def scan_points_world(scan: LaserScan, robot_pose: Pose3,
                       sensor_pose: Pose3 = (0.0, 0.0, 0.0)) -> tuple[np.ndarray, np.ndarray]:
     """Every beam's end point in the world frame, in beam order, and the valid-beam mask.
@@ -372,13 +364,6 @@ def cluster_argmin(values: np.ndarray, labels: np.ndarray) -> np.ndarray:
     first = np.ones(len(order), dtype=bool)
     first[1:] = lab[order][1:] != lab[order][:-1]
     return order[first]
-
-
-def rotate(vectors: np.ndarray, angle: float) -> np.ndarray:
-    """Rotate (N, 2) or (2,) vectors by ``angle`` rad (counter-clockwise)."""
-    c, s = math.cos(angle), math.sin(angle)
-    v = np.asarray(vectors, dtype=np.float64)
-    return np.stack((c * v[..., 0] - s * v[..., 1], s * v[..., 0] + c * v[..., 1]), axis=-1)
 
 
 # --------------------------------------------------------------------------- local 360-degree profile

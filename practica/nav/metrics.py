@@ -1,17 +1,55 @@
-"""What makes navigation runs comparable: path length, clearance, oscillation; pure functions.
+"""What makes navigation runs comparable: the one implementation of every run metric.
 
-Clearance is measured on the *geometry*, not on the laser (which sees neither behind the robot
-nor its sides when mounted in front): the Euclidean distance between the robot's chassis polygon
-and the nearest obstacle, where obstacles are the laser-visible segments of walls and blocks and
-the occupied cells of grids (as points, less half a cell). It is 0 when they touch or overlap.
+The checks' drives, ``practica nav``, the grader's scenarios and the notebooks all measure a run
+through this module (via :func:`practica.nav.runner.run`), so "min clearance 0.31 m" means the
+same thing in a notebook, in a table and in a grade.
+
+- **time** (s, simulated): when the goal was reached, else when the run ended;
+- **path length** (m) of the true trajectory, and its ratio to the straight line;
+- **clearance** (m): the distance between the robot's chassis polygon and the nearest thing it
+  can hit, measured on the *geometry*, not on the laser (which sees neither behind the robot nor
+  its sides): walls (as the boxes of their thickness), static and dynamic blocks (where they are
+  now), the occupied cells of occupancy grids (as squares: exact), and the other vehicles.
+  0 when they touch or overlap; ``inf`` when nothing is within :data:`CLEARANCE_HORIZON`;
+- **omega sign changes**: left-right wobbles of the commanded angular rate;
+- **stall episodes**: times the robot stood (moved less than :data:`STALL_DISTANCE` in
+  :data:`STALL_WINDOW`) away from the goal: local minima, measured, not self-reported;
+- **outcome**: success, collision, timeout or error (:data:`OUTCOMES`).
+
+The geometry (distances, polygons, transforms) is :mod:`practica.geometry`; the names it used to
+have here (``polygon_clearance``, ``point_segment_distances``...) are re-exported.
 """
 
 from __future__ import annotations
 
 import math
 from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
+
+from practica.geometry import (
+    closest_points_on_segments,
+    grid_boundary_segments,
+    near,
+    point_segment_distances,
+    points_in_polygon,
+    polygon_clearance,
+    polygon_edges,
+    polygon_segments_distances,
+    segments_intersect,
+    segments_near,
+)
+
+OUTCOMES = ("success", "collision", "timeout", "error")
+#: |omega| below this (rad/s) is "going straight" for omega sign changes
+OMEGA_THRESHOLD = 0.05
+#: obstacles farther than this from the robot's origin are ignored by the clearance (m)
+CLEARANCE_HORIZON = 3.0
+#: a stall: the robot moved less than STALL_DISTANCE (m) in STALL_WINDOW (s), away from the goal
+STALL_WINDOW = 2.0
+STALL_DISTANCE = 0.05
 
 
 def path_length(xy: np.ndarray) -> float:
@@ -22,7 +60,12 @@ def path_length(xy: np.ndarray) -> float:
     return float(np.sum(np.hypot(*np.diff(xy, axis=0).T)))
 
 
-def sign_changes(values: Sequence[float], threshold: float = 0.05) -> int:
+def path_ratio(length: float, straight_line: float) -> float:
+    """Path length over the straight-line distance (1 = ideal); NaN when start == goal."""
+    return length / straight_line if straight_line > 0 else math.nan
+
+
+def sign_changes(values: Sequence[float], threshold: float = OMEGA_THRESHOLD) -> int:
     """How often ``values`` flip sign, ignoring those with ``|v| < threshold``.
 
     Applied to the commanded omega it counts left-right-left wobbles: a controller that
@@ -33,85 +76,126 @@ def sign_changes(values: Sequence[float], threshold: float = 0.05) -> int:
     return int(np.count_nonzero(s[1:] != s[:-1])) if len(s) > 1 else 0
 
 
-def point_segment_distances(points: np.ndarray, segments: np.ndarray) -> np.ndarray:
-    """(N, M) distances from each point (N, 2) to each segment (M, 4: x0, y0, x1, y1).
+def stall_episodes(trajectory: np.ndarray, goal: Sequence[float], tolerance: float, *,
+                   window: float = STALL_WINDOW, distance: float = STALL_DISTANCE) -> int:
+    """How many times the robot stood still (less than ``distance`` m covered in ``window`` s)
+    while farther than ``tolerance`` from ``goal``; one episode per uninterrupted standstill.
 
-    The closest point of segment ``a + t (b - a)`` has ``t = clip((p - a).(b - a) / |b - a|^2, 0, 1)``.
+    ``trajectory`` rows are ``t, x, y, yaw`` (as the run loop records them).
     """
-    p = np.asarray(points, dtype=float).reshape(-1, 2)
-    s = np.asarray(segments, dtype=float).reshape(-1, 4)
-    a, ab = s[:, :2], s[:, 2:] - s[:, :2]
-    ap = p[:, None, :] - a[None, :, :]
-    denom = np.maximum(np.sum(ab * ab, axis=1), 1e-18)
-    t = np.clip(np.sum(ap * ab[None], axis=2) / denom[None], 0.0, 1.0)
-    d = ap - t[..., None] * ab[None]
-    return np.hypot(d[..., 0], d[..., 1])
+    traj = np.asarray(trajectory, dtype=float).reshape(-1, 4)
+    if len(traj) < 2:
+        return 0
+    t, xy = traj[:, 0], traj[:, 1:3]
+    j = np.searchsorted(t, t + window)  # first sample at least `window` later
+    ok = j < len(t)
+    i = np.nonzero(ok)[0]
+    moved = np.hypot(*(xy[j[ok]] - xy[i]).T)
+    away = np.hypot(*(xy[i] - np.asarray(goal, dtype=float)).T) > tolerance
+    standing = (moved < distance) & away
+    return int(np.count_nonzero(standing[1:] & ~standing[:-1]) + (1 if len(standing) and standing[0] else 0))
 
 
-def _cross(o: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    return (a[..., 0] - o[..., 0]) * (b[..., 1] - o[..., 1]) - (a[..., 1] - o[..., 1]) * (b[..., 0] - o[..., 0])
+@dataclass(frozen=True)
+class Nearest:
+    """The obstacle closest to the robot: what it is (a student's words) and the closest point."""
+
+    label: str
+    distance: float
+    point: tuple[float, float]
 
 
-def segments_intersect(A: np.ndarray, B: np.ndarray) -> np.ndarray:
-    """(K, M) True where segment A_k crosses segment B_m (proper crossings; touching is distance 0
-    anyway)."""
-    a0, a1 = A[:, None, :2], A[:, None, 2:]
-    b0, b1 = B[None, :, :2], B[None, :, 2:]
-    d1, d2 = _cross(b0, b1, a0), _cross(b0, b1, a1)
-    d3, d4 = _cross(a0, a1, b0), _cross(a0, a1, b1)
-    return (d1 * d2 < 0) & (d3 * d4 < 0)
+class Obstacles:
+    """Everything a robot can hit in a running simulator, for clearance and "what did it hit".
 
+    Static geometry (wall boxes, static blocks, the outline of every grid's occupied cells) is
+    prepared once, with a label per segment; dynamic blocks and the other vehicles are read at
+    their current pose on every call.
+    """
 
-def polygon_edges(polygon: np.ndarray) -> np.ndarray:
-    """(K, 4) closed-polygon edges from (K, 2) vertices."""
-    p = np.asarray(polygon, dtype=float).reshape(-1, 2)
-    return np.hstack((p, np.roll(p, -1, axis=0)))
+    def __init__(self, simulator: Any, vehicle: str | None = None, *, horizon: float = CLEARANCE_HORIZON):
+        world = simulator.world
+        physics = simulator.physics
+        self.simulator = simulator
+        self.vehicle = vehicle if vehicle is not None else next(iter(simulator.vehicles))
+        self.horizon = float(horizon)
+        groups: list[np.ndarray] = []
+        labels: list[str] = []
+        static_blocks = [b for b in world.blocks if b.static]
+        for k, seg in enumerate(physics.static_segments):  # walls first, then static blocks (physics order)
+            groups.append(np.asarray(seg, dtype=float).reshape(-1, 4))
+            labels += [_block_label(static_blocks[k - len(world.walls)]) if k >= len(world.walls) else "a wall"] \
+                * len(groups[-1])
+        for grid in world.grids:
+            seg = grid_boundary_segments(grid.occupied(), grid.x_min, grid.y_min, grid.resolution)
+            groups.append(seg)
+            labels += ["a wall of the map"] * len(seg)
+        self.segments = np.vstack(groups) if groups else np.zeros((0, 4))
+        self.labels = np.asarray(labels, dtype=object)
+        self._grids = list(world.grids)
+        self._masks = [g.occupied() for g in world.grids]
 
+    def _moving(self) -> tuple[list[np.ndarray], list[str]]:
+        polys, labels = [], []
+        for b in self.simulator.physics.blocks:
+            polys.append(b.footprint_world())
+            labels.append(_block_label(b.spec))
+        for name, v in self.simulator.vehicles.items():
+            if name != self.vehicle:
+                polys.append(v.footprint_world())
+                labels.append(f"the robot {name}")
+        return polys, labels
 
-def points_in_polygon(points: np.ndarray, polygon: np.ndarray) -> np.ndarray:
-    """(N,) even-odd rule."""
-    p = np.asarray(points, dtype=float).reshape(-1, 2)
-    v = np.asarray(polygon, dtype=float).reshape(-1, 2)
-    x, y = p[:, 0:1], p[:, 1:2]
-    x0, y0 = v[:, 0][None], v[:, 1][None]
-    x1, y1 = np.roll(v[:, 0], -1)[None], np.roll(v[:, 1], -1)[None]
-    with np.errstate(divide="ignore", invalid="ignore"):
-        crosses = ((y0 > y) != (y1 > y)) & (x < (x1 - x0) * (y - y0) / (y1 - y0) + x0)
-    return np.count_nonzero(crosses, axis=1) % 2 == 1
+    def _candidates(self, footprint: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        cx, cy = (float(v) for v in np.asarray(footprint).mean(axis=0))
+        keep = segments_near(self.segments, cx, cy, self.horizon) if len(self.segments) else np.zeros(0, bool)
+        segs, labels = [self.segments[keep]], [self.labels[keep]]
+        for poly, label in zip(*self._moving(), strict=True):
+            e = polygon_edges(poly)
+            segs.append(e)
+            labels.append(np.asarray([label] * len(e), dtype=object))
+        return np.vstack(segs), np.concatenate(labels)
 
+    def _inside_grid(self, footprint: np.ndarray) -> bool:
+        """A vertex of the footprint inside an occupied cell (only a teleport puts it there)."""
+        for g, occ in zip(self._grids, self._masks, strict=True):
+            col = np.floor((footprint[:, 0] - g.x_min) / g.resolution).astype(int)
+            row = np.floor((footprint[:, 1] - g.y_min) / g.resolution).astype(int)
+            ok = (row >= 0) & (row < occ.shape[0]) & (col >= 0) & (col < occ.shape[1])
+            if np.any(occ[row[ok], col[ok]]):
+                return True
+        return False
 
-def polygon_clearance(polygon: np.ndarray, segments: np.ndarray | None = None,
-                      points: np.ndarray | None = None, point_radius: float = 0.0) -> float:
-    """Distance (m) from a polygon to the nearest segment or point (points count as discs of
-    ``point_radius``); 0 on contact or overlap, ``inf`` with no obstacles at all."""
-    poly = np.asarray(polygon, dtype=float).reshape(-1, 2)
-    edges = polygon_edges(poly)
-    best = math.inf
-    if segments is not None and len(segments):
-        segs = np.asarray(segments, dtype=float).reshape(-1, 4)
-        if np.any(segments_intersect(edges, segs)):
+    def clearance(self, footprint: np.ndarray) -> float:
+        """Distance (m) from the footprint polygon (world frame) to the nearest obstacle within the
+        horizon; 0 on contact or overlap; inf with nothing in range."""
+        fp = np.asarray(footprint, dtype=float).reshape(-1, 2)
+        segs, _ = self._candidates(fp)
+        if self._inside_grid(fp):
             return 0.0
-        ends = np.vstack((segs[:, :2], segs[:, 2:]))
-        if np.any(points_in_polygon(ends, poly)):
-            return 0.0
-        best = min(float(point_segment_distances(poly, segs).min()),
-                   float(point_segment_distances(ends, edges).min()))
-    if points is not None and len(points):
-        pts = np.asarray(points, dtype=float).reshape(-1, 2)
-        if np.any(points_in_polygon(pts, poly)):
-            return 0.0
-        best = min(best, float(point_segment_distances(pts, edges).min()) - point_radius)
-    return max(0.0, best)
+        return polygon_clearance(fp, segs)
+
+    def nearest(self, footprint: np.ndarray) -> Nearest | None:
+        """The closest obstacle within the horizon (label, distance, closest point), or None."""
+        fp = np.asarray(footprint, dtype=float).reshape(-1, 2)
+        segs, labels = self._candidates(fp)
+        if not len(segs):
+            return None
+        d = polygon_segments_distances(fp, segs)
+        k = int(np.argmin(d))
+        px, py = closest_points_on_segments(fp.mean(axis=0), segs[k:k + 1])[0, 0]
+        return Nearest(str(labels[k]), float(d[k]), (float(px), float(py)))
 
 
-def near(segments: np.ndarray, x: float, y: float, radius: float) -> np.ndarray:
-    """The segments whose bounding box comes within ``radius`` of (x, y): a cheap pre-filter."""
-    s = segments
-    lo_x, hi_x = np.minimum(s[:, 0], s[:, 2]), np.maximum(s[:, 0], s[:, 2])
-    lo_y, hi_y = np.minimum(s[:, 1], s[:, 3]), np.maximum(s[:, 1], s[:, 3])
-    keep = (lo_x <= x + radius) & (hi_x >= x - radius) & (lo_y <= y + radius) & (hi_y >= y - radius)
-    return s[keep]
+def _block_label(block: Any) -> str:
+    """``the pillar`` for a block named ``pillar`` (or of class ``pillar_...``); else ``a block``."""
+    name = getattr(block, "class_name", "") or getattr(block, "name", "") or ""
+    name = name.split("_")[0].replace("-", " ").strip()
+    return f"the {name}" if name else "a block"
 
 
-__all__ = ["near", "path_length", "point_segment_distances", "points_in_polygon", "polygon_clearance",
-           "polygon_edges", "segments_intersect", "sign_changes"]
+__all__ = [
+    "CLEARANCE_HORIZON", "Nearest", "OMEGA_THRESHOLD", "OUTCOMES", "Obstacles", "STALL_DISTANCE",
+    "STALL_WINDOW", "near", "path_length", "path_ratio", "point_segment_distances", "points_in_polygon",
+    "polygon_clearance", "polygon_edges", "segments_intersect", "sign_changes", "stall_episodes",
+]

@@ -1,20 +1,27 @@
-"""Run one controller on one scenario on the built-in simulator, as fast as the CPU allows.
+"""The one run loop: a world, a controller and a goal in, a trajectory, an outcome and metrics out.
 
-The run is what a student would do by hand, made repeatable: load the world with the scenario's
-seed, put the robot at ``start``, wire the controller (docs/controller_contract.md) onto a node,
-publish the goal once as a PoseStamped in "map" on ``goal_pose``, and spin simulated time until
-one of:
+Every evaluation in practica goes through :func:`run`: the Assignment 3 checks' drives
+(``practica.checks.assignment3.drive``), ``practica nav run|suite`` and the grader's scenarios
+(:func:`run_scenario`), bench/nav_suite.py and notebooks 03-05. So a run measured in a notebook
+and the same run graded give the same numbers.
+
+:func:`run` takes an explicit :class:`practica.Context` that holds the simulator
+(``Context("sim", world=...)``). The *controller* is whatever nodes are attached to that context:
+a controller wired in-process (``create_controller(ctx.create_node(...))``), or a bridge whose
+node relays another process's messages. The loop only talks to the graph: it publishes the goal
+once as a PoseStamped in "map" on the vehicle's ``goal_pose``, listens to ``cmd_vel`` and
+``collision``, reads the true pose from the simulator, and spins simulated time until one of:
 
 - ``success``: the robot's true position is within ``tolerance`` of the goal (the first time
-  counts: success is latched);
+  counts: success is latched; with ``require_stop`` it must also be standing, |v| < 0.05 m/s);
 - ``collision``: the simulator's ``collision`` flag for the robot (MVSim: touching, or closer than
   3 cm);
-- ``timeout``: ``timeout`` simulated seconds passed;
-- ``error``: the controller raised (in ``create_controller`` or in a callback): the message says
-  where and what.
+- ``timeout``: ``timeout`` simulated seconds passed since the goal was sent;
+- ``error``: a callback raised (the message says where and what).
 
-A monitor timer (20 Hz, sim time) records the true trajectory and the clearance; the commanded
-``cmd_vel`` is recorded as published. See :class:`RunResult` for the metrics.
+It never calls ``practica.connect()`` and never shuts the context down: a notebook's default
+context and its live views survive a run. :func:`run_scenario` is the same loop on a scenario
+file, in a private context it makes and closes itself. The metrics are :mod:`practica.nav.metrics`.
 """
 
 from __future__ import annotations
@@ -26,7 +33,8 @@ import math
 import sys
 import time
 import warnings
-from dataclasses import asdict, dataclass, field
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
 from pathlib import Path
 from types import ModuleType
 from typing import Any
@@ -36,29 +44,46 @@ import numpy as np
 from practica.msgs import Bool, PoseStamped, Twist, quaternion_from_yaw
 from practica.sim.spec import Pose2D, WorldSpec
 
-from .metrics import near, path_length, polygon_clearance, sign_changes
+from .metrics import (
+    CLEARANCE_HORIZON,
+    OMEGA_THRESHOLD,
+    OUTCOMES,
+    Obstacles,
+    path_length,
+    path_ratio,
+    sign_changes,
+    stall_episodes,
+)
 from .scenario import Scenario, load_scenario
 
-#: |omega| below this (rad/s) is "going straight" for omega_sign_changes
-OMEGA_THRESHOLD = 0.05
-#: monitor period (s of sim time): trajectory samples, success and clearance checks
+#: sample period (s of sim time): trajectory samples, success and clearance checks
 MONITOR_PERIOD = 0.05
-#: obstacles farther than this from the robot's origin are ignored by the clearance metric (m)
-CLEARANCE_HORIZON = 3.0
-OUTCOMES = ("success", "collision", "timeout", "error")
+#: |v| (m/s) below which the robot counts as standing (``require_stop``)
+STOPPED_SPEED = 0.05
+
+#: RunResult fields that go into its JSON (the rest are Python objects for notebooks and checks)
+_JSON_FIELDS = ("scenario", "controller", "outcome", "time", "path_length", "straight_line", "path_ratio",
+                "min_clearance", "final_distance", "omega_sign_changes", "message", "wall_time", "stalls",
+                "stall_episodes", "goal", "start", "scenario_file", "hit")
 
 
 @dataclass
 class RunResult:
-    """One run's outcome and metrics (SI units, simulated seconds).
+    """One run's outcome and metrics (SI units, simulated seconds; see :mod:`practica.nav.metrics`).
 
-    - ``time``: when the goal was reached, else when the run ended;
+    - ``time``: when the goal was reached, else when the run ended (from when the goal was sent);
     - ``path_length``: length of the true trajectory; ``path_ratio`` = that / ``straight_line``;
-    - ``min_clearance``: the minimum over the run (sampled at 20 Hz) of the distance between the
-      chassis polygon and the nearest wall, block or occupied cell (0 on contact);
+    - ``min_clearance``: the minimum over the run (sampled every ``MONITOR_PERIOD``) of the distance
+      between the chassis polygon and the nearest wall, block, occupied cell or other robot
+      (0 on contact, inf with nothing within 3 m);
     - ``final_distance``: from the robot's origin to the goal at the end;
     - ``omega_sign_changes``: sign flips of the commanded omega, ignoring ``|omega| < 0.05 rad/s``;
-    - ``trajectory``: (N, 4) rows ``t, x, y, yaw`` of the true pose.
+    - ``stalls``: the controller's own count of stall escapes, if it keeps one (the improved
+      controller does), else None; ``stall_episodes``: standstills away from the goal, measured;
+    - ``trajectory``: (N, 4) rows ``t, x, y, yaw`` of the true pose;
+    - ``forces``: the controller's ``last_forces`` at each sample, when the controller object was
+      given (in-process); ``hit``: on a collision, what was hit, ``{"label": "the pillar",
+      "point": [x, y]}`` (the closest point of the nearest obstacle); ``error``: the exception behind an ``error`` outcome; ``world``: the spec.
     """
 
     scenario: str
@@ -74,24 +99,48 @@ class RunResult:
     message: str = ""
     wall_time: float = 0.0
     stalls: int | None = None
+    stall_episodes: int = 0
     goal: tuple[float, float] = (0.0, 0.0)
     start: tuple[float, float, float] = (0.0, 0.0, 0.0)
     scenario_file: str = ""
     trajectory: np.ndarray = field(default_factory=lambda: np.zeros((0, 4)), repr=False)
+    forces: list[dict[str, Any]] = field(default_factory=list, repr=False)
+    hit: dict[str, Any] | None = None
+    error: BaseException | None = field(default=None, repr=False, compare=False)
+    world: Any = field(default=None, repr=False, compare=False)
 
     @property
     def success(self) -> bool:
         return self.outcome == "success"
 
+    @property
+    def summary(self) -> str:
+        """One line for a person: what happened, where and when."""
+        if self.outcome == "success":
+            return f"reached the goal in {self.time:.1f} s"
+        if self.outcome == "collision":
+            x, y = (self.trajectory[-1, 1:3] if len(self.trajectory) else (math.nan, math.nan))
+            return f"touched an obstacle at ({x:.2f}, {y:.2f})"
+        if self.outcome == "timeout":
+            return f"not within the goal's tolerance after {self.time:.0f} s"
+        return self.message or "the controller failed"
+
+    def metrics(self) -> dict[str, Any]:
+        """The metric fields only (what checks, grader and tests compare)."""
+        return {k: getattr(self, k) for k in ("outcome", "time", "path_length", "path_ratio", "min_clearance",
+                                              "final_distance", "omega_sign_changes", "stall_episodes")}
+
     def to_json(self, trajectory: bool = True) -> dict[str, Any]:
-        """A JSON-ready dict (``min_clearance`` of inf becomes None); the trajectory as lists."""
-        d = asdict(self)
-        d["trajectory"] = self.trajectory.round(4).tolist() if trajectory else None
-        if not trajectory:
-            del d["trajectory"]
+        """A JSON-ready dict (non-finite floats become None); the trajectory as lists if asked."""
+        d: dict[str, Any] = {}
+        for k in _JSON_FIELDS:
+            v = getattr(self, k)
+            d[k] = list(v) if isinstance(v, tuple) else v
         for k, v in d.items():
             if isinstance(v, float) and not math.isfinite(v):
                 d[k] = None
+        if trajectory:
+            d["trajectory"] = self.trajectory.round(4).tolist()
         return d
 
     def to_json_str(self, trajectory: bool = True) -> str:
@@ -143,32 +192,32 @@ def scenario_world(scenario: Scenario) -> WorldSpec:
     return spec
 
 
-class _Obstacles:
-    """Static obstacle geometry for the clearance metric: segments and occupied-cell centres."""
+def scenario_context(scenario: Scenario, **options: Any):
+    """A private simulator context for ``scenario`` (never the default one): close it yourself."""
+    from practica.node import Context
 
-    def __init__(self, simulator) -> None:
-        self.segments = simulator.physics.static_segment_array()
-        cells = []
-        self.cell_radius = 0.0
-        for grid in simulator.world.grids:
-            rows, cols = np.nonzero(grid.occupied())
-            cells.append(np.column_stack((grid.x_min + (cols + 0.5) * grid.resolution,
-                                          grid.y_min + (rows + 0.5) * grid.resolution)))
-            self.cell_radius = max(self.cell_radius, 0.5 * grid.resolution)
-        self.cells = np.vstack(cells) if cells else np.zeros((0, 2))
-        self.blocks = list(simulator.physics.blocks)  # dynamic ones
+    return Context("sim", world=scenario_world(scenario), seed=scenario.seed, **options)
 
-    def clearance(self, footprint: np.ndarray, x: float, y: float) -> float:
-        segs = near(self.segments, x, y, CLEARANCE_HORIZON) if len(self.segments) else None
-        for blk in self.blocks:
-            pts = blk.footprint_world()
-            edges = np.hstack((pts, np.roll(pts, -1, axis=0)))
-            segs = edges if segs is None else np.vstack((segs, edges))
-        pts = None
-        if len(self.cells):
-            c = self.cells
-            pts = c[(np.abs(c[:, 0] - x) <= CLEARANCE_HORIZON) & (np.abs(c[:, 1] - y) <= CLEARANCE_HORIZON)]
-        return polygon_clearance(footprint, segs, pts, self.cell_radius)
+
+def controller_topics(ctx: Any, vehicle: str | None = None) -> dict[str, str]:
+    """The ``create_controller`` keyword arguments that wire a controller to ``vehicle``'s topics
+    in ``ctx``'s simulator (docs/controller_contract.md): laser, true pose, goal, cmd_vel."""
+    sim = _sim_of(ctx)
+    v = sim.vehicle(vehicle) if vehicle is not None else next(iter(sim.simulator.vehicles.values()))
+    laser = next(iter(v.lasers), "laser1")
+
+    def topic(base: str) -> str:
+        return sim.topic(v.name, base).lstrip("/")
+
+    return dict(laser_topic=topic(laser), pose_topic=topic("base_pose_ground_truth"),
+                goal_topic=topic("goal_pose"), cmd_topic=topic("cmd_vel"))
+
+
+def _sim_of(ctx: Any):
+    sim = getattr(ctx, "sim", None)
+    if sim is None:
+        raise ValueError("run() needs a context with a simulator: practica.Context('sim', world=...)")
+    return sim
 
 
 # --------------------------------------------------------------------------- the run
@@ -182,92 +231,169 @@ def _origin(exc: BaseException) -> str:
     return f" (at {tb.tb_frame.f_code.co_filename}:{tb.tb_lineno})"
 
 
+def describe_exception(exc: BaseException) -> tuple[str, BaseException]:
+    """(message, the student's exception) for an exception raised while wiring or spinning."""
+    from practica.node.errors import CallbackError
+
+    if isinstance(exc, CallbackError):
+        return f"{exc}{_origin(exc.original)}", exc.original
+    return f"{type(exc).__name__}: {exc}{_origin(exc)}", exc
+
+
+class _Recorder:
+    """What the loop observes: samples of the true pose, clearance, commands, collisions."""
+
+    def __init__(self, ctx: Any, vehicle: Any, obstacles: Obstacles, controller: Any, t0: float) -> None:
+        self.ctx, self.vehicle, self.obstacles, self.controller, self.t0 = ctx, vehicle, obstacles, controller, t0
+        self.samples: list[tuple[float, float, float, float]] = []
+        self.forces: list[dict[str, Any]] = []
+        self.omegas: list[float] = []
+        self.min_clearance = math.inf
+        self.collided_at: float | None = None
+
+    def on_cmd(self, msg: Twist) -> None:
+        self.omegas.append(float(msg.angular.z))
+
+    def on_collision(self, msg: Bool) -> None:
+        if msg.data and self.collided_at is None:
+            self.collided_at = self.ctx.now() - self.t0
+
+    def sample(self) -> tuple[float, Pose2D]:
+        p = self.vehicle.pose
+        t = self.ctx.now() - self.t0
+        self.samples.append((t, p.x, p.y, p.yaw))
+        self.min_clearance = min(self.min_clearance, self.obstacles.clearance(self.vehicle.footprint_world()))
+        if self.controller is not None:
+            self.forces.append(dict(getattr(self.controller, "last_forces", None) or {}))
+        return t, p
+
+
+def run(ctx: Any, goal: Sequence[float], *, timeout: float, tolerance: float, vehicle: str | None = None,
+        controller: Any = None, settle: float = 0.0, require_stop: bool = False,
+        sample_period: float = MONITOR_PERIOD, on_step: Callable[[Any, Any, float], None] | None = None,
+        scenario: str = "", label: str = "", start: Sequence[float] | None = None,
+        scenario_file: str = "") -> RunResult:
+    """Drive ``vehicle`` of ``ctx``'s simulator to ``goal`` (x, y in "map") with whatever controller
+    nodes are attached to ``ctx``; never raises for the controller's bugs, never closes ``ctx``.
+
+    ``settle``: simulated seconds spun before the goal is sent (let subscriptions see a first scan
+    and pose); ``require_stop``: success needs the robot standing within ``tolerance``;
+    ``sample_period``: seconds between samples; ``on_step(ctx, controller, t)`` after each sample
+    (live views hook in there); ``controller``: the in-process controller object, if any, for its
+    ``last_forces`` and ``stalls`` (a bridge has none: both are then left empty).
+    ``scenario``, ``label``, ``start``, ``scenario_file`` only name the run in its result.
+    """
+    sim = _sim_of(ctx)
+    wall0 = time.perf_counter()
+    v = sim.vehicle(vehicle) if vehicle is not None else next(iter(sim.simulator.vehicles.values()))
+    gx, gy = float(goal[0]), float(goal[1])
+    topics = controller_topics(ctx, v.name)
+    obstacles = Obstacles(sim.simulator, v.name)
+    monitor = ctx.create_node("nav_runner")
+    outcome: str | None = None
+    t_end: float | None = None
+    message = ""
+    error: BaseException | None = None
+    rec = _Recorder(ctx, v, obstacles, controller, ctx.now())
+    try:
+        monitor.create_subscription(Bool, sim.topic(v.name, "collision").lstrip("/"), rec.on_collision, 50)
+        monitor.create_subscription(Twist, topics["cmd_topic"], rec.on_cmd, 50)
+        goal_pub = monitor.create_publisher(PoseStamped, topics["goal_topic"], 10)
+        try:
+            if settle > 0:
+                ctx.spin_for(settle)
+            rec.t0 = ctx.now()
+            rec.sample()
+            msg = PoseStamped()
+            msg.header.frame_id = "map"
+            msg.header.stamp = monitor.get_clock().now().to_msg()
+            msg.pose.position.x, msg.pose.position.y = gx, gy
+            msg.pose.orientation = quaternion_from_yaw(0.0)
+            goal_pub.publish(msg)
+            while outcome is None:
+                left = timeout - (ctx.now() - rec.t0)
+                if left <= 1e-9:
+                    break
+                ctx.spin_until(lambda: rec.collided_at is not None, min(sample_period, left))
+                t, p = rec.sample()
+                if on_step is not None:
+                    on_step(ctx, controller, t)
+                if rec.collided_at is not None:
+                    outcome, t_end = "collision", rec.collided_at
+                elif math.hypot(p.x - gx, p.y - gy) <= tolerance and (
+                        not require_stop or abs(v.twist[0]) < STOPPED_SPEED):
+                    outcome, t_end = "success", t
+        except Exception as exc:  # noqa: BLE001 - a student's controller failing in a callback
+            message, error = describe_exception(exc)
+            outcome, t_end = "error", ctx.now() - rec.t0
+        if outcome is None:
+            outcome, t_end = "timeout", ctx.now() - rec.t0
+        if not rec.samples or rec.samples[-1][0] < ctx.now() - rec.t0 - 1e-12:
+            rec.sample()
+        nearest = obstacles.nearest(v.footprint_world()) if outcome == "collision" else None
+        hit = None if nearest is None else {"label": nearest.label, "point": list(nearest.point)}
+    finally:
+        if ctx.ok():
+            monitor.destroy_node()
+    traj = np.asarray(rec.samples, dtype=float).reshape(-1, 4)
+    x0, y0, yaw0 = (tuple(start) if start is not None else tuple(traj[0, 1:4]))
+    straight = math.hypot(gx - x0, gy - y0)
+    length = path_length(traj[:, 1:3])
+    return RunResult(
+        scenario=scenario, controller=label, outcome=outcome, time=float(t_end), path_length=length,
+        straight_line=straight, path_ratio=path_ratio(length, straight), min_clearance=rec.min_clearance,
+        final_distance=math.hypot(traj[-1, 1] - gx, traj[-1, 2] - gy),
+        omega_sign_changes=sign_changes(rec.omegas, OMEGA_THRESHOLD), message=message,
+        wall_time=time.perf_counter() - wall0, stalls=getattr(controller, "stalls", None),
+        stall_episodes=stall_episodes(traj, (gx, gy), tolerance), goal=(gx, gy),
+        start=(float(x0), float(y0), float(yaw0)), scenario_file=scenario_file, trajectory=traj,
+        forces=rec.forces, hit=hit, error=error, world=sim.world)
+
+
+def failed_run(message: str, error: BaseException | None, *, goal: Sequence[float], start: Sequence[float],
+               scenario: str = "", label: str = "", scenario_file: str = "", world: Any = None) -> RunResult:
+    """The result of a run that could not start (the controller failed to load or wire up)."""
+    gx, gy = float(goal[0]), float(goal[1])
+    x0, y0, yaw0 = (float(v) for v in start)
+    straight = math.hypot(gx - x0, gy - y0)
+    return RunResult(scenario=scenario, controller=label, outcome="error", time=0.0, path_length=0.0,
+                     straight_line=straight, path_ratio=path_ratio(0.0, straight), min_clearance=math.inf,
+                     final_distance=straight, omega_sign_changes=0, message=message, goal=(gx, gy),
+                     start=(x0, y0, yaw0), scenario_file=scenario_file,
+                     trajectory=np.array([[0.0, x0, y0, yaw0]]), error=error, world=world)
+
+
 def run_scenario(controller: str | Path, scenario: Scenario | str | Path, *,
                  params: dict[str, Any] | None = None) -> RunResult:
-    """Run ``controller`` (module name or .py path) on ``scenario``; never raises for controller bugs.
+    """Run ``controller`` (module name or .py path) on ``scenario`` in a private simulator context;
+    never raises for controller bugs, never touches the caller's default context.
 
     ``params`` are passed to ``create_controller(..., params=params)`` when given.
     """
-    import practica
-    from practica.node.errors import CallbackError
-
     if not isinstance(scenario, Scenario):
         scenario = load_scenario(scenario)
     label = controller_label(controller)
+    names = dict(scenario=scenario.name, label=label, scenario_file=str(scenario.path or ""))
     wall0 = time.perf_counter()
-    spec = scenario_world(scenario)
-    ctx = practica.connect("sim", world=spec, seed=scenario.seed)
-    sim = ctx.sim
-    vehicle = sim.vehicle(spec.vehicles[0].name)
-    obstacles = _Obstacles(sim.simulator)
-    gx, gy = scenario.goal
-    state: dict[str, Any] = {"outcome": None, "time": None, "message": ""}
-    samples: list[tuple[float, float, float, float]] = []
-    omegas: list[float] = []
-    min_clear = [math.inf]
-
-    def topic(base: str) -> str:
-        return sim.topic(vehicle.name, base).lstrip("/")
-
-    def sample() -> None:
-        p = vehicle.pose
-        t = ctx.now()
-        samples.append((t, p.x, p.y, p.yaw))
-        min_clear[0] = min(min_clear[0], obstacles.clearance(vehicle.footprint_world(), p.x, p.y))
-        if state["outcome"] is None and math.hypot(p.x - gx, p.y - gy) <= scenario.tolerance:
-            state.update(outcome="success", time=t)
-
-    def on_collision(msg: Bool) -> None:
-        if msg.data and state["outcome"] is None:
-            state.update(outcome="collision", time=ctx.now())
-
-    ctrl = None
+    ctx = scenario_context(scenario)
     try:
-        monitor = ctx.create_node("nav_runner")
-        monitor.create_subscription(Bool, topic("collision"), on_collision, 50)
-        monitor.create_subscription(Twist, topic("cmd_vel"), lambda m: omegas.append(m.angular.z), 50)
-        goal_pub = monitor.create_publisher(PoseStamped, topic("goal_pose"), 10)
-        sample()
         try:
             module = load_controller(controller)
-            node = ctx.create_node("potential_fields_nav")
-            laser = next(iter(vehicle.lasers), "laser1")
-            kwargs: dict[str, Any] = dict(laser_topic=topic(laser), pose_topic=topic("base_pose_ground_truth"),
-                                          goal_topic=topic("goal_pose"), cmd_topic=topic("cmd_vel"))
+            kwargs: dict[str, Any] = controller_topics(ctx)
             if params is not None:
                 kwargs["params"] = params
-            ctrl = module.create_controller(node, **kwargs)
-            goal = PoseStamped()
-            goal.header.frame_id = "map"
-            goal.header.stamp = node.get_clock().now().to_msg()
-            goal.pose.position.x, goal.pose.position.y = float(gx), float(gy)
-            goal.pose.orientation = quaternion_from_yaw(0.0)
-            goal_pub.publish(goal)
-            monitor.create_timer(MONITOR_PERIOD, sample)
-            ctx.spin_until(lambda: state["outcome"] is not None, scenario.timeout)
-        except CallbackError as exc:
-            state.update(outcome="error", time=ctx.now(), message=f"{exc}{_origin(exc.original)}")
+            ctrl = module.create_controller(ctx.create_node("potential_fields_nav"), **kwargs)
         except Exception as exc:  # noqa: BLE001 - a student's controller failing to load or wire up
-            state.update(outcome="error", time=ctx.now(), message=f"{type(exc).__name__}: {exc}{_origin(exc)}")
-        if state["outcome"] is None:
-            state.update(outcome="timeout", time=ctx.now())
-        p = vehicle.pose
-        if not samples or samples[-1][0] < ctx.now():
-            samples.append((ctx.now(), p.x, p.y, p.yaw))
+            message, error = describe_exception(exc)
+            return failed_run(message, error, goal=scenario.goal, start=scenario.start, world=ctx.sim.world, **names)
+        result = run(ctx, scenario.goal, timeout=scenario.timeout, tolerance=scenario.tolerance, controller=ctrl,
+                     start=scenario.start, **names)
     finally:
         ctx.shutdown()
-    traj = np.asarray(samples, dtype=float).reshape(-1, 4)
-    length = path_length(traj[:, 1:3])
-    straight = scenario.straight_line
-    return RunResult(
-        scenario=scenario.name, controller=label, outcome=state["outcome"], time=float(state["time"]),
-        path_length=length, straight_line=straight,
-        path_ratio=length / straight if straight > 0 else math.nan,
-        min_clearance=min_clear[0], final_distance=math.hypot(traj[-1, 1] - gx, traj[-1, 2] - gy),
-        omega_sign_changes=sign_changes(omegas, OMEGA_THRESHOLD), message=state["message"],
-        wall_time=time.perf_counter() - wall0, stalls=getattr(ctrl, "stalls", None),
-        goal=(gx, gy), start=scenario.start, scenario_file=str(scenario.path or ""), trajectory=traj,
-    )
+    result.wall_time = time.perf_counter() - wall0
+    return result
 
 
-__all__ = ["OUTCOMES", "RunResult", "controller_label", "load_controller", "run_scenario", "scenario_world"]
+__all__ = ["CLEARANCE_HORIZON", "MONITOR_PERIOD", "OUTCOMES", "RunResult", "controller_label", "controller_topics",
+           "describe_exception", "failed_run", "load_controller", "run", "run_scenario", "scenario_context",
+           "scenario_world"]
