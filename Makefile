@@ -11,7 +11,7 @@ setup:            ## the venv with the notebooks' dependencies
 	@scripts/bootstrap_venv.sh $(VENV) lab
 
 setup-test:
-	@scripts/bootstrap_venv.sh $(VENV) test,ros2,lab
+	@scripts/bootstrap_venv.sh $(VENV) test,ros2,lab,cluster
 
 setup-ros1:       ## Debian's rospy + a venv that sees it (.venv-ros1)
 	@scripts/setup_ros1.sh

@@ -15,9 +15,9 @@ import pytest
 
 import practica
 from practica import geometry
-from practica.msgs import Twist
 from practica.checks import assignment3 as checks
 from practica.grading import tasks
+from practica.msgs import Twist
 from practica.nav import naive
 from practica.nav.metrics import Obstacles, stall_episodes
 from practica.nav.runner import controller_topics, run, run_scenario, scenario_world
@@ -26,7 +26,6 @@ from practica.node import context as node_context
 from practica.sim.sample_worlds import BlockSpec, LaserSpec, Pose2D, small_robot, world
 from practica.sim.simulator import Simulator
 from practica.sim.spec import GridMap, WallSegment
-
 
 
 @pytest.fixture

@@ -16,6 +16,18 @@ def _cmd_grade(args: argparse.Namespace) -> int:
     from .grader import GradeError, grade
     from .rubric import RubricError
 
+    if args.gradebook:
+        return _cmd_grade_batch(args)
+    for flag, given in (("--workers", args.workers is not None), ("--dask", args.dask), ("--resume", args.resume)):
+        if given:
+            print(f"error: {flag} grades a batch: give --gradebook FILE.csv", file=sys.stderr)
+            return 2
+    if len(args.path) > 1:
+        print(f"error: {len(args.path)} submissions given: grade them into a CSV with --gradebook FILE.csv",
+              file=sys.stderr)
+        return 2
+    args.path = args.path[0]
+
     def progress(msg: str) -> None:
         if not args.quiet:
             print(f"grading: {msg}", file=sys.stderr, flush=True)
@@ -30,6 +42,36 @@ def _cmd_grade(args: argparse.Namespace) -> int:
         print(json.dumps(report.to_json(), indent=2))
     else:
         print(report.to_table())
+    return 0
+
+
+def _cmd_grade_batch(args: argparse.Namespace) -> int:
+    """``practica grade SUB... --gradebook FILE.csv``: a class at once (practica.grading.batch)."""
+    from .batch import BatchError, grade_batch
+
+    if args.json:
+        print("error: --json prints one report; with --gradebook each report is written beside the CSV",
+              file=sys.stderr)
+        return 2
+    if args.workers is not None and args.dask:
+        print("error: --workers and --dask exclude each other (the cluster decides how many run)", file=sys.stderr)
+        return 2
+    if args.workers is not None and args.workers < 1:
+        print("error: --workers must be at least 1", file=sys.stderr)
+        return 2
+    try:
+        res = grade_batch(args.path, args.gradebook, workers=args.workers, dask=args.dask,
+                          scenarios=args.scenarios, rubric=args.rubric, timeout=args.timeout,
+                          verify=not args.no_verify, resume=args.resume,
+                          require_isolation=getattr(args, "require_isolation", False), progress=not args.quiet)
+    except BatchError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    print(f"wrote {res.gradebook} ({len(res.rows)} rows) and {len(res.rows) - len(res.errors)} reports in "
+          f"{res.reports}: {res.graded} graded, {res.skipped} unchanged (--resume), {len(res.errors)} could not be "
+          f"graded, in {res.seconds:.0f} s")
+    for e in res.errors:
+        print(f"error row: {e}", file=sys.stderr)
     return 0
 
 
@@ -65,7 +107,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     """Add ``grade`` and ``submit`` to the ``practica`` parser."""
     g = sub.add_parser("grade", help="grade an assignments/ folder or a submission zip: points and feedback",
                        description="Grade Assignments 1-3: a table (or --json) of items with points and feedback.")
-    g.add_argument("path", help="an assignments/ folder, a repository containing one, or a zip from `practica submit`")
+    g.add_argument("path", nargs="+", metavar="SUB",
+                   help="an assignments/ folder, a repository containing one, or a zip from `practica submit` "
+                        "(several with --gradebook)")
     g.add_argument("--json", action="store_true", help="print JSON: items with points, max_points, feedback; total")
     g.add_argument("--scenarios", metavar="DIR", help="also run the node on the hidden scenarios (*.yaml) in DIR")
     g.add_argument("--rubric", metavar="FILE", help="a YAML merged over practica/grading/rubric.yaml")
@@ -73,6 +117,15 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="wall seconds allowed per sandboxed item (default: the rubric's, 60)")
     g.add_argument("--no-verify", action="store_true", help="grade a zip even if its MANIFEST.json does not match")
     g.add_argument("-q", "--quiet", action="store_true", help="no progress lines on stderr")
+    b = g.add_argument_group("a whole class (practica.grading.batch)")
+    b.add_argument("--gradebook", metavar="FILE.csv",
+                   help="grade every SUB into this CSV (one row each), reports in FILE_reports/")
+    b.add_argument("--workers", type=int, default=None, metavar="N",
+                   help="with --gradebook: local worker processes (default: the number of cores)")
+    b.add_argument("--dask", metavar="tcp://HOST:PORT",
+                   help="with --gradebook: send the submissions to this Dask scheduler (pip install 'practica[cluster]')")
+    b.add_argument("--resume", action="store_true",
+                   help="with --gradebook: skip submissions already in it with the same sha256")
     g.set_defaults(func=_cmd_grade)
 
     s = sub.add_parser("submit", help="bundle notebooks and assignments/ into a zip with a MANIFEST.json",

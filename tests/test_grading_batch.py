@@ -1,0 +1,122 @@
+"""``practica grade SUB... --gradebook FILE.csv``: a class graded at once, the same on 1 worker,
+2 workers and a real Dask cluster; ``--resume`` skips what is unchanged; a broken submission is an
+error row, never the end of the batch.
+
+The class: the unfilled template (a folder), a reference-like node handed in as a ``practica
+submit`` zip (the library's textbook pieces, so the test needs no ``instructor/``), and a zip that
+is not a zip.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import shutil
+from pathlib import Path
+
+import pytest
+
+from practica.cli import main as cli
+from practica.grading.batch import grade_batch, tree_sha256
+from practica.grading.submission import make_submission
+
+ROOT = Path(__file__).resolve().parents[1]
+REFERENCE_LIKE = '''"""A node made of the library's textbook pieces (what a correct student node does)."""
+from practica.nav.fields import attractive_force, force_to_twist, laser_to_world_points, repulsive_force  # noqa: F401
+from practica.nav.naive import create_controller  # noqa: F401
+'''
+
+pytestmark = pytest.mark.slow
+
+
+@pytest.fixture(scope="module")
+def klass(tmp_path_factory) -> list[Path]:
+    d = tmp_path_factory.mktemp("class")
+    template = d / "tom" / "assignments"
+    shutil.copytree(ROOT / "assignments", template, ignore=shutil.ignore_patterns("__pycache__"))
+    work = d / "work" / "assignments"
+    shutil.copytree(ROOT / "assignments", work, ignore=shutil.ignore_patterns("__pycache__"))
+    (work / "assignment3" / "potential_fields_nav.py").write_text(REFERENCE_LIKE)
+    alice, _, _ = make_submission(d / "alice.zip", assignments=work, notebooks=None)
+    broken = d / "bob.zip"
+    broken.write_bytes(b"PK\x03\x04 this is not really a zip")
+    return [template, alice, broken]
+
+
+def _rows(book: Path) -> dict[str, dict[str, str]]:
+    with open(book, newline="") as f:
+        return {r["submission"]: r for r in csv.DictReader(f)}
+
+
+@pytest.fixture(scope="module")
+def one_worker(klass, tmp_path_factory):
+    book = tmp_path_factory.mktemp("w1") / "grades.csv"
+    res = grade_batch(klass, book, workers=1, progress=False)
+    return book, res
+
+
+def test_a_class_grades_into_a_gradebook_with_reports_and_an_error_row(klass, one_worker):
+    book, res = one_worker
+    rows = _rows(book)
+    assert list(rows) == ["tom", "alice", "bob"]
+    assert res.graded == 2 and len(res.errors) == 1
+    tom, alice, bob = rows["tom"], rows["alice"], rows["bob"]
+    assert float(tom["total"]) == 0 and float(tom["max_total"]) > 0 and tom["error"] == ""
+    assert float(alice["assignment3"]) >= 30 and float(alice["a3.scenario.open_field"]) > 0
+    assert float(alice["a3.check.beam_angles"]) > 0
+    assert bob["total"] == "" and "not a readable zip" in bob["error"] and "practica-batch" not in bob["error"]
+    header = next(csv.reader(open(book)))
+    assert header[:7] == ["submission", "sha256", "total", "max_total", "assignment1", "assignment2",
+                          "assignment3"] and header[-1] == "error" and "a1.topics" in header
+    report = json.loads((res.reports / "alice.json").read_text())
+    assert report["total"] == float(alice["total"]) and report["source"].endswith("alice.zip")
+    assert sum(i["points"] for i in report["items"]) == pytest.approx(report["total"])
+    assert not (res.reports / "bob.json").exists()
+    assert tom["sha256"] == tree_sha256(klass[0]) and len(alice["sha256"]) == 64
+
+
+def test_two_workers_and_a_dask_cluster_give_the_same_gradebook(klass, one_worker, tmp_path):
+    distributed = pytest.importorskip("distributed")
+    book1, _ = one_worker
+    book2 = tmp_path / "two.csv"
+    grade_batch(klass, book2, workers=2, progress=False)
+    assert _rows(book2) == _rows(book1)
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
+                                  dashboard_address=None) as cluster:
+        book3 = tmp_path / "dask.csv"
+        res = grade_batch(klass, book3, dask=cluster.scheduler_address, progress=False)
+    assert _rows(book3) == _rows(book1) and res.graded == 2
+    a1 = json.loads((book1.parent / "grades_reports" / "alice.json").read_text())
+    a3 = json.loads((tmp_path / "dask_reports" / "alice.json").read_text())
+    assert [(i["id"], i["points"], i["status"]) for i in a3["items"]] == \
+        [(i["id"], i["points"], i["status"]) for i in a1["items"]]
+
+
+def test_resume_skips_unchanged_submissions_and_regrades_changed_ones(klass, one_worker, tmp_path):
+    book1, _ = one_worker
+    book = tmp_path / "grades.csv"
+    shutil.copy(book1, book)
+    shutil.copytree(book1.parent / "grades_reports", tmp_path / "grades_reports")
+    res = grade_batch(klass, book, workers=1, resume=True, progress=False)
+    assert res.skipped == 2 and res.graded == 0 and _rows(book) == _rows(book1)  # bob (an error) is retried
+    template = klass[0]
+    answers = template / "assignment2" / "answers.md"
+    answers.write_text(answers.read_text() + "\n")  # tom hands in a changed file
+    try:
+        res = grade_batch(klass, book, workers=1, resume=True, progress=False)
+        assert res.skipped == 1 and res.graded == 1
+        assert _rows(book)["tom"]["sha256"] == tree_sha256(template) != _rows(book1)["tom"]["sha256"]
+    finally:
+        answers.write_text(answers.read_text()[:-1])
+
+
+def test_the_cli_grades_a_batch_and_refuses_several_submissions_without_a_gradebook(klass, tmp_path, capsys):
+    assert cli(["grade", str(klass[0]), str(klass[2]), "-q"]) == 2
+    assert "--gradebook" in capsys.readouterr().err
+    assert cli(["grade", str(klass[0]), "--workers", "2", "-q"]) == 2
+    book = tmp_path / "g.csv"
+    assert cli(["grade", str(klass[0]), str(klass[2]), "--gradebook", str(book), "--workers", "1"]) == 0
+    out = capsys.readouterr()
+    assert "1 graded" in out.out and "1 could not be graded" in out.out and "error row: bob" in out.err
+    assert "grading" in out.err  # the progress bar
+    assert list(_rows(book)) == ["tom", "bob"]
