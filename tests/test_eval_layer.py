@@ -194,3 +194,15 @@ def test_stall_episodes_are_measured_from_the_trajectory():
     traj = np.column_stack((t, x, np.zeros_like(t), np.zeros_like(t)))
     assert stall_episodes(traj, (5.0, 0.0), 0.3) == 1
     assert stall_episodes(traj, (3.0, 0.0), 0.3) == 0  # standing at the goal is not a stall
+
+
+def test_the_clearance_pruning_is_exact():
+    from practica.nav.metrics import _prune
+
+    rng = np.random.default_rng(7)
+    hexagon = np.array([(np.cos(a), np.sin(a)) for a in np.linspace(0, 2 * np.pi, 7)[:-1]]) * 0.4
+    for _ in range(200):
+        segs = rng.uniform(-4, 4, size=(int(rng.integers(9, 300)), 4))
+        segs[:, 2:] = segs[:, :2] + rng.uniform(-0.5, 0.5, size=(len(segs), 2))
+        poly = hexagon + rng.uniform(-2, 2, size=2)
+        assert geometry.polygon_clearance(poly, _prune(poly, segs)) == geometry.polygon_clearance(poly, segs)

@@ -173,7 +173,7 @@ class Obstacles:
         segs, _ = self._candidates(fp)
         if self._inside_grid(fp):
             return 0.0
-        return polygon_clearance(fp, segs)
+        return polygon_clearance(fp, _prune(fp, segs))
 
     def nearest(self, footprint: np.ndarray) -> Nearest | None:
         """The closest obstacle within the horizon (label, distance, closest point), or None."""
@@ -185,6 +185,21 @@ class Obstacles:
         k = int(np.argmin(d))
         px, py = closest_points_on_segments(fp.mean(axis=0), segs[k:k + 1])[0, 0]
         return Nearest(str(labels[k]), float(d[k]), (float(px), float(py)))
+
+
+def _prune(polygon: np.ndarray, segments: np.ndarray) -> np.ndarray:
+    """The segments that can be the nearest to ``polygon``, from distances to its centre alone.
+
+    With ``c`` the vertices' mean and ``R`` the largest vertex distance from it, every segment's
+    distance to the polygon lies within ``d(c, s) - R`` and ``d(c, s) + R``; a segment whose lower
+    bound exceeds the best upper bound cannot be the nearest. Exact, and it leaves the expensive
+    polygon-segment tests a handful of segments instead of thousands (a map's outline)."""
+    if len(segments) <= 8:
+        return segments
+    c = polygon.mean(axis=0)
+    radius = float(np.max(np.hypot(*(polygon - c).T)))
+    d = point_segment_distances(c, segments)[0]
+    return segments[d - radius <= d.min() + radius]
 
 
 def _block_label(block: Any) -> str:
