@@ -1,0 +1,112 @@
+"""Seconds per submission and speedup of ``practica grade --gradebook`` for 1..N workers.
+
+    .venv/bin/python bench/grade_batch.py [--submissions 8] [--max-workers N] [--dask]
+
+Makes a class of ``--submissions`` copies of one complete submission (the library's textbook
+pieces and controller: every check and every scenario runs, the slowest kind of submission; each
+copy differs by a comment so each has its own sha256), grades it with ``grade_batch`` on 1, 2, ...
+``--max-workers`` local workers (default: the number of cores) and, with ``--dask``, on a local
+Dask cluster of that many single-thread workers, and prints per run: wall time, seconds per
+submission, speedup over 1 worker and parallel efficiency. Every run must give the same totals.
+
+Then it extrapolates, from the measured figures, what 300 submissions cost on 16 cores: the
+1-worker seconds per submission divided by 16 and by the best measured efficiency (a machine
+with more cores than measured is assumed no better than the best efficiency seen here).
+Targets: at most 20 s per submission with one worker on a 2-core machine, near-linear speedup,
+300 submissions on 16 cores in under 10 minutes.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import shutil
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
+
+from practica.grading.batch import grade_batch  # noqa: E402
+
+ROOT = Path(__file__).resolve().parent.parent
+NODE = '''"""A complete node made of the library's textbook pieces (copy {n})."""
+from practica.nav.fields import attractive_force, force_to_twist, laser_to_world_points, repulsive_force  # noqa: F401
+from practica.nav.naive import create_controller  # noqa: F401
+'''
+TARGET_S_PER_SUBMISSION = 20.0
+TARGET_CLASS_S = 600.0
+
+
+def make_class(folder: Path, n: int) -> list[Path]:
+    subs = []
+    for i in range(n):
+        dest = folder / f"student{i:03d}" / "assignments"
+        shutil.copytree(ROOT / "assignments", dest, ignore=shutil.ignore_patterns("__pycache__"))
+        (dest / "assignment3" / "potential_fields_nav.py").write_text(NODE.format(n=i))
+        subs.append(dest)
+    return subs
+
+
+def measure(subs: list[Path], book: Path, **kw) -> tuple[float, dict[str, str]]:
+    t0 = time.perf_counter()
+    res = grade_batch(subs, book, progress=False, **kw)
+    wall = time.perf_counter() - t0
+    if res.errors:
+        raise SystemExit(f"grading failed: {res.errors}")
+    return wall, {r["submission"]: str(r["total"]) for r in res.rows}
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--submissions", type=int, default=None, help="class size (default: 4 x max workers)")
+    ap.add_argument("--max-workers", type=int, default=os.cpu_count() or 1)
+    ap.add_argument("--dask", action="store_true", help="also on a local Dask cluster (needs practica[cluster])")
+    args = ap.parse_args(argv)
+    n = args.submissions or 4 * args.max_workers
+    cores = os.cpu_count() or 1
+    print(f"{n} complete submissions; {cores} cores on this machine")
+    with tempfile.TemporaryDirectory(prefix="practica-bench-") as tmp:
+        subs = make_class(Path(tmp) / "class", n)
+        runs: list[tuple[str, int, float]] = []
+        totals = None
+        for w in range(1, args.max_workers + 1):
+            wall, t = measure(subs, Path(tmp) / f"w{w}.csv", workers=w)
+            totals = totals or t
+            if t != totals:
+                raise SystemExit(f"{w} workers gave different totals: {t} vs {totals}")
+            runs.append((f"{w} worker(s)", w, wall))
+        if args.dask:
+            from distributed import LocalCluster
+
+            with LocalCluster(n_workers=args.max_workers, threads_per_worker=1, processes=True,
+                              dashboard_address=None) as cluster:
+                wall, t = measure(subs, Path(tmp) / "dask.csv", dask=cluster.scheduler_address)
+            if t != totals:
+                raise SystemExit(f"Dask gave different totals: {t} vs {totals}")
+            runs.append((f"dask x{args.max_workers}", args.max_workers, wall))
+    base = runs[0][2] / n
+    print(f"{'run':<14} {'wall [s]':>9} {'s/submission':>13} {'speedup':>8} {'efficiency':>10}")
+    best_eff = 0.0
+    for label, w, wall in runs:
+        per = wall / n
+        speedup = base / per
+        eff = speedup / w
+        if w > 1 and not label.startswith("dask"):
+            best_eff = max(best_eff, eff)
+        print(f"{label:<14} {wall:9.1f} {per:13.2f} {speedup:8.2f} {eff:10.2f}")
+    flag = "" if base <= TARGET_S_PER_SUBMISSION else f"  (over the {TARGET_S_PER_SUBMISSION:.0f} s target)"
+    print(f"one worker: {base:.1f} s per submission{flag}; all runs gave the same totals")
+    eff = best_eff or 1.0
+    class_s = 300 * base / (16 * eff)
+    flag = "" if class_s <= TARGET_CLASS_S else f"  (over the {TARGET_CLASS_S / 60:.0f} min target)"
+    print(f"extrapolated: 300 submissions on 16 cores = 300 x {base:.1f} s / (16 x efficiency {eff:.2f}) = "
+          f"{class_s:.0f} s ({class_s / 60:.1f} min){flag}")
+    if cores < args.max_workers:
+        print(f"note: {args.max_workers} workers on {cores} cores: efficiency is bounded by the cores")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
