@@ -53,7 +53,7 @@ STUDENT = implemented(STUDENT_FILE) if STUDENT_FILE.is_file() else False
 print("your controller:", STUDENT_FILE.relative_to(ROOT) if STUDENT else "not implemented yet (left out)")
 
 import practica
-from practica.msgs import Bool, PoseStamped
+from practica.nav.runner import controller_topics, run_fleet
 from practica.sim.loader import load_world
 from practica.viz.mapview import draw_run
 from practica.worlds import list_worlds, resolve_world
@@ -128,51 +128,32 @@ assert results["demo_1robot: corridor"].outcome == "success"
 
 # %%
 def two_robots(goals: dict, controller: str = CONTROLLER, timeout: float = 60.0):
-    """Run one controller node per robot of demo_2robots; trails, reached, collided, time."""
+    """One controller node per robot of demo_2robots, driven by the one run loop (run_fleet, the
+    grader's): a RunResult per robot (outcome, time, trajectory, clearance to walls AND the other
+    robot). A private context: nothing else in this notebook is shut down by it."""
     module = load_controller(controller)
-    ctx = practica.connect("sim", world="demo_2robots", seed=0)
-    sim = ctx.sim
-    monitor = ctx.create_node("monitor")
-    ctrls, trails, hits = {}, {name: [] for name in goals}, dict.fromkeys(goals, False)
-    for name, goal in goals.items():
-        def topic(base, n=name):
-            return sim.topic(n, base).lstrip("/")      # "r1/laser1": relative, like a ROS namespace
-        node = ctx.create_node(f"nav_{name}")
-        ctrls[name] = module.create_controller(node, laser_topic=topic("laser1"),
-                                               pose_topic=topic("base_pose_ground_truth"),
-                                               goal_topic=topic("goal_pose"), cmd_topic=topic("cmd_vel"))
-        monitor.create_subscription(Bool, topic("collision"),
-                                    lambda m, n=name: hits.__setitem__(n, hits[n] or m.data), 10)
-        goal_msg = PoseStamped()
-        goal_msg.header.frame_id = "map"
-        goal_msg.pose.position.x, goal_msg.pose.position.y = goal
-        monitor.create_publisher(PoseStamped, topic("goal_pose"), 1).publish(goal_msg)
-
-    def sample():
-        for n in goals:
-            p = sim.vehicle(n).pose
-            trails[n].append((p.x, p.y))
-
-    monitor.create_timer(0.1, sample)
-    print("topics:", ", ".join(t for t in sorted(ctx.graph().topics) if t.endswith(("laser1", "cmd_vel"))))
-    ctx.spin_until(lambda: all(c.reached for c in ctrls.values()), timeout)
-    out = {"trails": {n: np.array(t) for n, t in trails.items()}, "reached": {n: c.reached for n, c in ctrls.items()},
-           "collided": hits, "time": ctx.now()}
-    ctx.shutdown()
-    return out
+    with practica.Context("sim", world="demo_2robots", seed=0) as ctx:
+        ctrls = {}
+        for name in goals:
+            # controller_topics: "r1/laser1", "r1/cmd_vel"...: relative names, like a ROS namespace
+            ctrls[name] = module.create_controller(ctx.create_node(f"nav_{name}"), **controller_topics(ctx, name))
+        print("topics:", ", ".join(t for t in sorted(ctx.graph().topics) if t.endswith(("laser1", "cmd_vel"))))
+        return run_fleet(ctx, goals, timeout=timeout, tolerance=0.3, controllers=ctrls, sample_period=0.1)
 
 
 def plot_two(result, goals, title):
     world = load_world(resolve_world("demo_2robots"))
     fig, ax = plt.subplots(figsize=(10, 3.5))
-    draw_run(ax, world, result["trails"])
+    draw_run(ax, world, {n: r.trajectory[:, 1:3] for n, r in result.items()})
     for name, g in goals.items():
         ax.plot(*g, "*", ms=14, mec="k")
         ax.annotate(name, g, textcoords="offset points", xytext=(6, 6))
     ax.set_xlim(-13, 20)
     ax.set_ylim(-4, 7)
     ax.legend(fontsize=8, loc="upper left")
-    ax.set_title(f"{title}: reached {result['reached']}, touched {result['collided']}, t = {result['time']:.1f} s")
+    outcomes = ", ".join(f"{n} {r.outcome} at {r.time:.1f} s (min clearance {r.min_clearance:.2f} m)"
+                         for n, r in result.items())
+    ax.set_title(f"{title}: {outcomes}", fontsize=9)
 
 
 crossing = {"r1": (5.0, -2.0), "r2": (10.0, 2.0)}

@@ -241,21 +241,29 @@ def describe_exception(exc: BaseException) -> tuple[str, BaseException]:
 
 
 class _Recorder:
-    """What the loop observes: samples of the true pose, clearance, commands, collisions."""
+    """What the loop observes of one vehicle: true-pose samples, clearance, commands, collisions,
+    and its outcome once it has one (then it stops recording)."""
 
-    def __init__(self, ctx: Any, vehicle: Any, obstacles: Obstacles, controller: Any, t0: float) -> None:
-        self.ctx, self.vehicle, self.obstacles, self.controller, self.t0 = ctx, vehicle, obstacles, controller, t0
+    def __init__(self, ctx: Any, vehicle: Any, goal: Sequence[float], obstacles: Obstacles,
+                 controller: Any) -> None:
+        self.ctx, self.vehicle, self.obstacles, self.controller = ctx, vehicle, obstacles, controller
+        self.goal = (float(goal[0]), float(goal[1]))
+        self.t0 = ctx.now()
         self.samples: list[tuple[float, float, float, float]] = []
         self.forces: list[dict[str, Any]] = []
         self.omegas: list[float] = []
         self.min_clearance = math.inf
         self.collided_at: float | None = None
+        self.outcome: str | None = None
+        self.t_end = 0.0
+        self.hit: dict[str, Any] | None = None
 
     def on_cmd(self, msg: Twist) -> None:
-        self.omegas.append(float(msg.angular.z))
+        if self.outcome is None:
+            self.omegas.append(float(msg.angular.z))
 
     def on_collision(self, msg: Bool) -> None:
-        if msg.data and self.collided_at is None:
+        if msg.data and self.collided_at is None and self.outcome is None:
             self.collided_at = self.ctx.now() - self.t0
 
     def sample(self) -> tuple[float, Pose2D]:
@@ -266,6 +274,23 @@ class _Recorder:
         if self.controller is not None:
             self.forces.append(dict(getattr(self.controller, "last_forces", None) or {}))
         return t, p
+
+    def judge(self, tolerance: float, require_stop: bool) -> None:
+        """Sample, then latch an outcome: a collision, or the goal reached (and standing)."""
+        t, p = self.sample()
+        if self.collided_at is not None:
+            self.finish("collision", self.collided_at)
+        elif math.hypot(p.x - self.goal[0], p.y - self.goal[1]) <= tolerance and (
+                not require_stop or abs(self.vehicle.twist[0]) < STOPPED_SPEED):
+            self.finish("success", t)
+
+    def finish(self, outcome: str, t_end: float) -> None:
+        self.outcome, self.t_end = outcome, t_end
+        if not self.samples or self.samples[-1][0] < self.ctx.now() - self.t0 - 1e-12:
+            self.sample()
+        if outcome == "collision":
+            near = self.obstacles.nearest(self.vehicle.footprint_world())
+            self.hit = None if near is None else {"label": near.label, "point": list(near.point)}
 
 
 def run(ctx: Any, goal: Sequence[float], *, timeout: float, tolerance: float, vehicle: str | None = None,
@@ -284,70 +309,93 @@ def run(ctx: Any, goal: Sequence[float], *, timeout: float, tolerance: float, ve
     ``scenario``, ``label``, ``start``, ``scenario_file`` only name the run in its result.
     """
     sim = _sim_of(ctx)
+    name = sim.vehicle(vehicle).name if vehicle is not None else next(iter(sim.simulator.vehicles))
+    return run_fleet(ctx, {name: goal}, timeout=timeout, tolerance=tolerance, controllers={name: controller},
+                     settle=settle, require_stop=require_stop, sample_period=sample_period, on_step=on_step,
+                     scenario=scenario, label=label, starts=None if start is None else {name: start},
+                     scenario_file=scenario_file)[name]
+
+
+def run_fleet(ctx: Any, goals: dict[str, Sequence[float]], *, timeout: float, tolerance: float,
+              controllers: dict[str, Any] | None = None, settle: float = 0.0, require_stop: bool = False,
+              sample_period: float = MONITOR_PERIOD, on_step: Callable[[Any, Any, float], None] | None = None,
+              scenario: str = "", label: str = "", starts: dict[str, Sequence[float]] | None = None,
+              scenario_file: str = "") -> dict[str, RunResult]:
+    """:func:`run` for several vehicles of one world at once (a goal each, on its own topics): one
+    :class:`RunResult` per vehicle. Each vehicle's run ends with its own outcome (a collision ends
+    that robot's run, the others go on); the loop ends when every vehicle has one, or at
+    ``timeout``. ``on_step(ctx, controllers, t)`` gets the controllers dict when there are
+    several vehicles (the one controller when there is one)."""
+    sim = _sim_of(ctx)
     wall0 = time.perf_counter()
-    v = sim.vehicle(vehicle) if vehicle is not None else next(iter(sim.simulator.vehicles.values()))
-    gx, gy = float(goal[0]), float(goal[1])
-    topics = controller_topics(ctx, v.name)
-    obstacles = Obstacles(sim.simulator, v.name)
+    controllers = controllers or {}
+    recs = {name: _Recorder(ctx, sim.vehicle(name), goal, Obstacles(sim.simulator, name), controllers.get(name))
+            for name, goal in goals.items()}
     monitor = ctx.create_node("nav_runner")
-    outcome: str | None = None
-    t_end: float | None = None
     message = ""
     error: BaseException | None = None
-    rec = _Recorder(ctx, v, obstacles, controller, ctx.now())
+
+    def open_() -> list[_Recorder]:
+        return [r for r in recs.values() if r.outcome is None]
+
     try:
-        monitor.create_subscription(Bool, sim.topic(v.name, "collision").lstrip("/"), rec.on_collision, 50)
-        monitor.create_subscription(Twist, topics["cmd_topic"], rec.on_cmd, 50)
-        goal_pub = monitor.create_publisher(PoseStamped, topics["goal_topic"], 10)
+        pubs = {}
+        for name, rec in recs.items():
+            topics = controller_topics(ctx, name)
+            monitor.create_subscription(Bool, sim.topic(name, "collision").lstrip("/"), rec.on_collision, 50)
+            monitor.create_subscription(Twist, topics["cmd_topic"], rec.on_cmd, 50)
+            pubs[name] = monitor.create_publisher(PoseStamped, topics["goal_topic"], 10)
         try:
             if settle > 0:
                 ctx.spin_for(settle)
-            rec.t0 = ctx.now()
-            rec.sample()
-            msg = PoseStamped()
-            msg.header.frame_id = "map"
-            msg.header.stamp = monitor.get_clock().now().to_msg()
-            msg.pose.position.x, msg.pose.position.y = gx, gy
-            msg.pose.orientation = quaternion_from_yaw(0.0)
-            goal_pub.publish(msg)
-            while outcome is None:
-                left = timeout - (ctx.now() - rec.t0)
+            t0 = ctx.now()
+            for name, rec in recs.items():
+                rec.t0 = t0
+                rec.sample()
+                msg = PoseStamped()
+                msg.header.frame_id = "map"
+                msg.header.stamp = monitor.get_clock().now().to_msg()
+                msg.pose.position.x, msg.pose.position.y = rec.goal
+                msg.pose.orientation = quaternion_from_yaw(0.0)
+                pubs[name].publish(msg)
+            step_arg = next(iter(controllers.values()), None) if len(recs) == 1 else controllers
+            while open_():
+                left = timeout - (ctx.now() - t0)
                 if left <= 1e-9:
                     break
-                ctx.spin_until(lambda: rec.collided_at is not None, min(sample_period, left))
-                t, p = rec.sample()
+                ctx.spin_until(lambda: any(r.collided_at is not None for r in open_()), min(sample_period, left))
+                for rec in open_():
+                    rec.judge(tolerance, require_stop)
                 if on_step is not None:
-                    on_step(ctx, controller, t)
-                if rec.collided_at is not None:
-                    outcome, t_end = "collision", rec.collided_at
-                elif math.hypot(p.x - gx, p.y - gy) <= tolerance and (
-                        not require_stop or abs(v.twist[0]) < STOPPED_SPEED):
-                    outcome, t_end = "success", t
+                    on_step(ctx, step_arg, ctx.now() - t0)
         except Exception as exc:  # noqa: BLE001 - a student's controller failing in a callback
             message, error = describe_exception(exc)
-            outcome, t_end = "error", ctx.now() - rec.t0
-        if outcome is None:
-            outcome, t_end = "timeout", ctx.now() - rec.t0
-        if not rec.samples or rec.samples[-1][0] < ctx.now() - rec.t0 - 1e-12:
-            rec.sample()
-        nearest = obstacles.nearest(v.footprint_world()) if outcome == "collision" else None
-        hit = None if nearest is None else {"label": nearest.label, "point": list(nearest.point)}
+            for rec in open_():
+                rec.finish("error", ctx.now() - rec.t0)
+        for rec in open_():
+            rec.finish("timeout", ctx.now() - rec.t0)
     finally:
         if ctx.ok():
             monitor.destroy_node()
-    traj = np.asarray(rec.samples, dtype=float).reshape(-1, 4)
-    x0, y0, yaw0 = (tuple(start) if start is not None else tuple(traj[0, 1:4]))
-    straight = math.hypot(gx - x0, gy - y0)
-    length = path_length(traj[:, 1:3])
-    return RunResult(
-        scenario=scenario, controller=label, outcome=outcome, time=float(t_end), path_length=length,
-        straight_line=straight, path_ratio=path_ratio(length, straight), min_clearance=rec.min_clearance,
-        final_distance=math.hypot(traj[-1, 1] - gx, traj[-1, 2] - gy),
-        omega_sign_changes=sign_changes(rec.omegas, OMEGA_THRESHOLD), message=message,
-        wall_time=time.perf_counter() - wall0, stalls=getattr(controller, "stalls", None),
-        stall_episodes=stall_episodes(traj, (gx, gy), tolerance), goal=(gx, gy),
-        start=(float(x0), float(y0), float(yaw0)), scenario_file=scenario_file, trajectory=traj,
-        forces=rec.forces, hit=hit, error=error, world=sim.world)
+    out = {}
+    for name, rec in recs.items():
+        traj = np.asarray(rec.samples, dtype=float).reshape(-1, 4)
+        gx, gy = rec.goal
+        start = (starts or {}).get(name)
+        x0, y0, yaw0 = (tuple(start) if start is not None else tuple(traj[0, 1:4]))
+        straight = math.hypot(gx - x0, gy - y0)
+        length = path_length(traj[:, 1:3])
+        out[name] = RunResult(
+            scenario=scenario, controller=label, outcome=rec.outcome or "timeout", time=float(rec.t_end),
+            path_length=length, straight_line=straight, path_ratio=path_ratio(length, straight),
+            min_clearance=rec.min_clearance, final_distance=math.hypot(traj[-1, 1] - gx, traj[-1, 2] - gy),
+            omega_sign_changes=sign_changes(rec.omegas, OMEGA_THRESHOLD),
+            message=message if rec.outcome == "error" else "", wall_time=time.perf_counter() - wall0,
+            stalls=getattr(rec.controller, "stalls", None), stall_episodes=stall_episodes(traj, (gx, gy), tolerance),
+            goal=(gx, gy), start=(float(x0), float(y0), float(yaw0)), scenario_file=scenario_file,
+            trajectory=traj, forces=rec.forces, hit=rec.hit, error=error if rec.outcome == "error" else None,
+            world=sim.world)
+    return out
 
 
 def failed_run(message: str, error: BaseException | None, *, goal: Sequence[float], start: Sequence[float],
@@ -395,5 +443,5 @@ def run_scenario(controller: str | Path, scenario: Scenario | str | Path, *,
 
 
 __all__ = ["CLEARANCE_HORIZON", "MONITOR_PERIOD", "OUTCOMES", "RunResult", "controller_label", "controller_topics",
-           "describe_exception", "failed_run", "load_controller", "run", "run_scenario", "scenario_context",
+           "describe_exception", "failed_run", "load_controller", "run", "run_fleet", "run_scenario", "scenario_context",
            "scenario_world"]
