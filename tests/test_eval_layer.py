@@ -162,7 +162,7 @@ def test_metrics_agree_across_checks_runner_and_grader(name, naive_file):
     by_runner = run_scenario(naive_file, sc)
     by_grader = tasks.a3_scenario(str(naive_file), str(sc.path))
     by_checks = checks.drive(naive_file, scenario_world(sc), sc.goal, timeout=sc.timeout, tolerance=sc.tolerance,
-                             seed=sc.seed, step=0.05, settle=0.0, require_stop=False)
+                             seed=sc.seed, step=0.05, warmup=0.0, settle=False)
     m = by_runner.metrics()
     assert by_checks.metrics() == m
     for k, v in m.items():

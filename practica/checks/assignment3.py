@@ -807,15 +807,15 @@ DRIVES: dict[str, tuple[Callable[[], Any], tuple[float, float], float]] = {
 def drive(module: Any, world: Any, goal: Sequence[float], *, timeout: float = 40.0,
           tolerance: float = 0.3, params: dict[str, Any] | None = None, seed: int = 0,
           on_step: Callable[[Any, Any, float], None] | None = None, step: float = 0.1,
-          settle: float = 0.2, require_stop: bool = True) -> DriveResult:
+          settle: bool = True, warmup: float = 0.2) -> DriveResult:
     """Run ``module``'s controller on ``world`` (a WorldSpec or bundled world name) toward ``goal``.
 
     The run is :func:`practica.nav.runner.run` (the one run loop, the same metrics as the grader's
-    scenarios) in a private simulator context: success is being within ``tolerance`` of the goal,
-    standing (``require_stop``), without a collision; a collision ends the run. Every ``step``
-    simulated seconds the pose and the controller's ``last_forces`` are recorded and
-    ``on_step(ctx, controller, t)`` is called (live views hook in there). ``settle`` seconds pass
-    before the goal is sent.
+    scenarios) in a private simulator context: success is being within ``tolerance`` of the goal
+    (and, with ``settle``, nearly stopped there) without a collision; a collision ends the run.
+    Every ``step`` simulated seconds the pose and the controller's ``last_forces`` are recorded and
+    ``on_step(ctx, controller, t)`` is called (live views hook in there; an exception it raises ends
+    the run as an error). ``warmup`` simulated seconds pass before the goal is sent.
     """
     import practica
     from practica.nav.runner import failed_run, run
@@ -834,8 +834,8 @@ def drive(module: Any, world: Any, goal: Sequence[float], *, timeout: float = 40
                 raise nie from None
             root = _root_cause(exc)
             return failed_run(f"{type(root).__name__}: {root}", root, goal=goal, start=start, world=ctx.sim.world)
-        r = run(ctx, goal, timeout=timeout, tolerance=tolerance, controller=ctrl, settle=settle,
-                require_stop=require_stop, sample_period=step, on_step=on_step, start=start)
+        r = run(ctx, goal, timeout=timeout, tolerance=tolerance, controller=ctrl, warmup=warmup,
+                require_stop=settle, sample_period=step, on_step=on_step, start=start)
     finally:
         ctx.shutdown()
     if r.outcome == "error":

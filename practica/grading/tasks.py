@@ -77,6 +77,21 @@ def a3_checks(module_path: str, keys: list[str] | None = None) -> list[dict[str,
 
 
 # --- Assignment 3: one scenario -------------------------------------------------------------------
+def _obstacle_near(spec: Any, x: float, y: float) -> tuple[str, float, float]:
+    """(label, px, py): the obstacle whose boundary is closest to the point (x, y), and that point
+    (:class:`practica.nav.metrics.Obstacles`, the metrics' own obstacle set). A run's result
+    already carries this for its collision (``RunResult.hit``); this is for a bare world and point."""
+    import numpy as np
+
+    from practica.nav.metrics import Obstacles
+    from practica.sim.simulator import Simulator
+
+    sim = Simulator(spec)
+    dot = np.array([(x - 1e-3, y - 1e-3), (x + 1e-3, y - 1e-3), (x + 1e-3, y + 1e-3), (x - 1e-3, y + 1e-3)])
+    near = Obstacles(sim, next(iter(sim.vehicles), None), horizon=math.inf).nearest(dot)
+    return ("an obstacle", x, y) if near is None else (near.label, near.point[0], near.point[1])
+
+
 def a3_scenario(module_path: str, scenario_path: str) -> dict[str, Any]:
     """Run the student's controller on one scenario (the one run loop, practica.nav.runner): its
     metrics, the final pose and, on a collision, what was hit (``hit``: label and point)."""

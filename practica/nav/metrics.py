@@ -117,7 +117,7 @@ class Obstacles:
         world = simulator.world
         physics = simulator.physics
         self.simulator = simulator
-        self.vehicle = vehicle if vehicle is not None else next(iter(simulator.vehicles))
+        self.vehicle = vehicle if vehicle is not None else next(iter(simulator.vehicles), None)
         self.horizon = float(horizon)
         groups: list[np.ndarray] = []
         labels: list[str] = []

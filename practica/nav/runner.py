@@ -294,14 +294,14 @@ class _Recorder:
 
 
 def run(ctx: Any, goal: Sequence[float], *, timeout: float, tolerance: float, vehicle: str | None = None,
-        controller: Any = None, settle: float = 0.0, require_stop: bool = False,
+        controller: Any = None, warmup: float = 0.0, require_stop: bool = False,
         sample_period: float = MONITOR_PERIOD, on_step: Callable[[Any, Any, float], None] | None = None,
         scenario: str = "", label: str = "", start: Sequence[float] | None = None,
         scenario_file: str = "") -> RunResult:
     """Drive ``vehicle`` of ``ctx``'s simulator to ``goal`` (x, y in "map") with whatever controller
     nodes are attached to ``ctx``; never raises for the controller's bugs, never closes ``ctx``.
 
-    ``settle``: simulated seconds spun before the goal is sent (let subscriptions see a first scan
+    ``warmup``: simulated seconds spun before the goal is sent (let subscriptions see a first scan
     and pose); ``require_stop``: success needs the robot standing within ``tolerance``;
     ``sample_period``: seconds between samples; ``on_step(ctx, controller, t)`` after each sample
     (live views hook in there); ``controller``: the in-process controller object, if any, for its
@@ -311,13 +311,13 @@ def run(ctx: Any, goal: Sequence[float], *, timeout: float, tolerance: float, ve
     sim = _sim_of(ctx)
     name = sim.vehicle(vehicle).name if vehicle is not None else next(iter(sim.simulator.vehicles))
     return run_fleet(ctx, {name: goal}, timeout=timeout, tolerance=tolerance, controllers={name: controller},
-                     settle=settle, require_stop=require_stop, sample_period=sample_period, on_step=on_step,
+                     warmup=warmup, require_stop=require_stop, sample_period=sample_period, on_step=on_step,
                      scenario=scenario, label=label, starts=None if start is None else {name: start},
                      scenario_file=scenario_file)[name]
 
 
 def run_fleet(ctx: Any, goals: dict[str, Sequence[float]], *, timeout: float, tolerance: float,
-              controllers: dict[str, Any] | None = None, settle: float = 0.0, require_stop: bool = False,
+              controllers: dict[str, Any] | None = None, warmup: float = 0.0, require_stop: bool = False,
               sample_period: float = MONITOR_PERIOD, on_step: Callable[[Any, Any, float], None] | None = None,
               scenario: str = "", label: str = "", starts: dict[str, Sequence[float]] | None = None,
               scenario_file: str = "") -> dict[str, RunResult]:
@@ -346,8 +346,8 @@ def run_fleet(ctx: Any, goals: dict[str, Sequence[float]], *, timeout: float, to
             monitor.create_subscription(Twist, topics["cmd_topic"], rec.on_cmd, 50)
             pubs[name] = monitor.create_publisher(PoseStamped, topics["goal_topic"], 10)
         try:
-            if settle > 0:
-                ctx.spin_for(settle)
+            if warmup > 0:
+                ctx.spin_for(warmup)
             t0 = ctx.now()
             for name, rec in recs.items():
                 rec.t0 = t0
