@@ -120,3 +120,22 @@ def test_the_cli_grades_a_batch_and_refuses_several_submissions_without_a_gradeb
     assert "1 graded" in out.out and "1 could not be graded" in out.out and "error row: bob" in out.err
     assert "grading" in out.err  # the progress bar
     assert list(_rows(book)) == ["tom", "bob"]
+
+
+def _dies_on_two(task: dict) -> dict:
+    """A stand-in for grade_task whose worker process dies on one task (as an OOM kill would)."""
+    import os
+
+    if task["n"] == 2:
+        os._exit(9)
+    return {"ok": True, "n": task["n"]}
+
+
+def test_a_worker_that_dies_costs_only_its_own_row():
+    from practica.grading.batch import _run_local
+
+    tasks = [lambda n=n: {"n": n} for n in range(5)]
+    results = dict(_run_local(tasks, 2, fn=_dies_on_two))
+    assert sorted(results) == [0, 1, 2, 3, 4]
+    assert [results[n].get("n") for n in (0, 1, 3, 4)] == [0, 1, 3, 4]
+    assert not results[2]["ok"] and "worker process died" in results[2]["error"]

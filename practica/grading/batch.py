@@ -230,7 +230,8 @@ def grade_task(task: dict[str, Any]) -> dict[str, Any]:
 
 
 # --------------------------------------------------------------------------------- executors
-def _run_local(tasks: Sequence[Callable[[], dict[str, Any]]], workers: int) -> Iterator[tuple[int, dict[str, Any]]]:
+def _run_local(tasks: Sequence[Callable[[], dict[str, Any]]], workers: int,
+               fn: Callable[[dict[str, Any]], dict[str, Any]] | None = None) -> Iterator[tuple[int, dict[str, Any]]]:
     """(index, result) as tasks finish, on a pool of ``workers`` processes (at most 2 tasks per
     worker in flight: tasks carry bytes). A worker that dies takes only its task's row with it:
     the tasks its death interrupted are retried one by one in fresh processes."""
@@ -238,6 +239,7 @@ def _run_local(tasks: Sequence[Callable[[], dict[str, Any]]], workers: int) -> I
     from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
     from concurrent.futures.process import BrokenProcessPool
 
+    fn = fn or grade_task
     ctx = mp.get_context("spawn")  # the parent has threads (progress bar); never fork them
     broken: list[int] = []
     pending = list(range(len(tasks)))[::-1]
@@ -246,7 +248,7 @@ def _run_local(tasks: Sequence[Callable[[], dict[str, Any]]], workers: int) -> I
         while pending or running:
             while pending and len(running) < 2 * workers and not broken:
                 i = pending.pop()
-                running[pool.submit(grade_task, tasks[i]())] = i
+                running[pool.submit(fn, tasks[i]())] = i
             if not running:
                 break
             done, _ = wait(running, return_when=FIRST_COMPLETED)
@@ -263,7 +265,7 @@ def _run_local(tasks: Sequence[Callable[[], dict[str, Any]]], workers: int) -> I
     for i in broken:
         with ProcessPoolExecutor(max_workers=1, mp_context=ctx) as pool:
             try:
-                yield i, pool.submit(grade_task, tasks[i]()).result()
+                yield i, pool.submit(fn, tasks[i]()).result()
             except BrokenProcessPool:
                 yield i, {"ok": False, "error": "the grader's worker process died while grading this submission "
                                                 "(killed for memory, or a crash in the grader itself)"}
