@@ -26,7 +26,7 @@ from practica.nav.fields import attractive_force, force_to_twist, laser_to_world
 from practica.nav.naive import create_controller  # noqa: F401
 '''
 
-pytestmark = pytest.mark.slow
+pytestmark = [pytest.mark.slow, pytest.mark.timeout(900)]  # three whole batches on a shared machine
 
 
 @pytest.fixture(scope="module")
@@ -43,15 +43,32 @@ def klass(tmp_path_factory) -> list[Path]:
     return [template, alice, broken]
 
 
+@pytest.fixture(scope="module")
+def hidden(tmp_path_factory) -> dict:
+    """A hidden scenario folder (its world inside it): it travels with every task, as bytes."""
+    d = tmp_path_factory.mktemp("hidden")
+    src = ROOT / "practica" / "scenarios"
+    (d / "worlds" / "defs").mkdir(parents=True)
+    shutil.copy(src / "worlds" / "open_field.world.xml", d / "worlds")
+    for f in ("small_robot.vehicle.xml", "lidar2d.sensor.xml"):
+        shutil.copy(ROOT / "practica" / "worlds" / "mvsim" / "definitions" / f, d / "worlds" / "defs")
+    robot = (src / "worlds" / "lab_robot.xml").read_text().replace("../../worlds/mvsim/definitions/", "defs/")
+    (d / "worlds" / "lab_robot.xml").write_text(robot)
+    (d / "secret_field.yaml").write_text((src / "open_field.yaml").read_text()
+                                         .replace("name: open_field", "name: secret_field")
+                                         .replace("goal: [10.0, 3.0]", "goal: [9.0, -2.0]"))
+    return {"scenarios": d}
+
+
 def _rows(book: Path) -> dict[str, dict[str, str]]:
     with open(book, newline="") as f:
         return {r["submission"]: r for r in csv.DictReader(f)}
 
 
 @pytest.fixture(scope="module")
-def one_worker(klass, tmp_path_factory):
+def one_worker(klass, hidden, tmp_path_factory):
     book = tmp_path_factory.mktemp("w1") / "grades.csv"
-    res = grade_batch(klass, book, workers=1, progress=False)
+    res = grade_batch(klass, book, workers=1, progress=False, **hidden)
     return book, res
 
 
@@ -64,6 +81,7 @@ def test_a_class_grades_into_a_gradebook_with_reports_and_an_error_row(klass, on
     assert float(tom["total"]) == 0 and float(tom["max_total"]) > 0 and tom["error"] == ""
     assert float(alice["assignment3"]) >= 30 and float(alice["a3.scenario.open_field"]) > 0
     assert float(alice["a3.check.beam_angles"]) > 0
+    assert float(alice["a3.hidden.secret_field"]) > 0 and tom["a3.hidden.secret_field"] == "0"
     assert bob["total"] == "" and "not a readable zip" in bob["error"] and "practica-batch" not in bob["error"]
     header = next(csv.reader(open(book)))
     assert header[:7] == ["submission", "sha256", "total", "max_total", "assignment1", "assignment2",
@@ -75,16 +93,16 @@ def test_a_class_grades_into_a_gradebook_with_reports_and_an_error_row(klass, on
     assert tom["sha256"] == tree_sha256(klass[0]) and len(alice["sha256"]) == 64
 
 
-def test_two_workers_and_a_dask_cluster_give_the_same_gradebook(klass, one_worker, tmp_path):
+def test_two_workers_and_a_dask_cluster_give_the_same_gradebook(klass, hidden, one_worker, tmp_path):
     distributed = pytest.importorskip("distributed")
     book1, _ = one_worker
     book2 = tmp_path / "two.csv"
-    grade_batch(klass, book2, workers=2, progress=False)
+    grade_batch(klass, book2, workers=2, progress=False, **hidden)
     assert _rows(book2) == _rows(book1)
     with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
                                   dashboard_address=None) as cluster:
         book3 = tmp_path / "dask.csv"
-        res = grade_batch(klass, book3, dask=cluster.scheduler_address, progress=False)
+        res = grade_batch(klass, book3, dask=cluster.scheduler_address, progress=False, **hidden)
     assert _rows(book3) == _rows(book1) and res.graded == 2
     a1 = json.loads((book1.parent / "grades_reports" / "alice.json").read_text())
     a3 = json.loads((tmp_path / "dask_reports" / "alice.json").read_text())
@@ -92,18 +110,18 @@ def test_two_workers_and_a_dask_cluster_give_the_same_gradebook(klass, one_worke
         [(i["id"], i["points"], i["status"]) for i in a1["items"]]
 
 
-def test_resume_skips_unchanged_submissions_and_regrades_changed_ones(klass, one_worker, tmp_path):
+def test_resume_skips_unchanged_submissions_and_regrades_changed_ones(klass, hidden, one_worker, tmp_path):
     book1, _ = one_worker
     book = tmp_path / "grades.csv"
     shutil.copy(book1, book)
     shutil.copytree(book1.parent / "grades_reports", tmp_path / "grades_reports")
-    res = grade_batch(klass, book, workers=1, resume=True, progress=False)
+    res = grade_batch(klass, book, workers=1, resume=True, progress=False, **hidden)
     assert res.skipped == 2 and res.graded == 0 and _rows(book) == _rows(book1)  # bob (an error) is retried
     template = klass[0]
     answers = template / "assignment2" / "answers.md"
     answers.write_text(answers.read_text() + "\n")  # tom hands in a changed file
     try:
-        res = grade_batch(klass, book, workers=1, resume=True, progress=False)
+        res = grade_batch(klass, book, workers=1, resume=True, progress=False, **hidden)
         assert res.skipped == 1 and res.graded == 1
         assert _rows(book)["tom"]["sha256"] == tree_sha256(template) != _rows(book1)["tom"]["sha256"]
     finally:
