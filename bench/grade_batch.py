@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import argparse
 import os
+import resource
 import shutil
 import sys
 import tempfile
@@ -49,13 +50,21 @@ def make_class(folder: Path, n: int) -> list[Path]:
     return subs
 
 
-def measure(subs: list[Path], book: Path, **kw) -> tuple[float, dict[str, str]]:
-    t0 = time.perf_counter()
+def _cpu() -> float:
+    """CPU seconds (user + system) of this process and of every child it has reaped."""
+    me, kids = resource.getrusage(resource.RUSAGE_SELF), resource.getrusage(resource.RUSAGE_CHILDREN)
+    return me.ru_utime + me.ru_stime + kids.ru_utime + kids.ru_stime
+
+
+def measure(subs: list[Path], book: Path, **kw) -> tuple[float, float, dict[str, str]]:
+    """(wall s, CPU s, totals by submission) of one batch (the pool's workers are reaped at its end,
+    so their CPU time and their sandbox children's is counted)."""
+    t0, c0 = time.perf_counter(), _cpu()
     res = grade_batch(subs, book, progress=False, **kw)
-    wall = time.perf_counter() - t0
+    wall, cpu = time.perf_counter() - t0, _cpu() - c0
     if res.errors:
         raise SystemExit(f"grading failed: {res.errors}")
-    return wall, {r["submission"]: str(r["total"]) for r in res.rows}
+    return wall, cpu, {r["submission"]: str(r["total"]) for r in res.rows}
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -69,33 +78,37 @@ def main(argv: list[str] | None = None) -> int:
     print(f"{n} complete submissions; {cores} cores on this machine")
     with tempfile.TemporaryDirectory(prefix="practica-bench-") as tmp:
         subs = make_class(Path(tmp) / "class", n)
-        runs: list[tuple[str, int, float]] = []
+        runs: list[tuple[str, int, float, float]] = []
         totals = None
         for w in range(1, args.max_workers + 1):
-            wall, t = measure(subs, Path(tmp) / f"w{w}.csv", workers=w)
+            wall, cpu, t = measure(subs, Path(tmp) / f"w{w}.csv", workers=w)
             totals = totals or t
             if t != totals:
                 raise SystemExit(f"{w} workers gave different totals: {t} vs {totals}")
-            runs.append((f"{w} worker(s)", w, wall))
+            runs.append((f"{w} worker(s)", w, wall, cpu))
         if args.dask:
             from distributed import LocalCluster
 
             with LocalCluster(n_workers=args.max_workers, threads_per_worker=1, processes=True,
                               dashboard_address=None) as cluster:
-                wall, t = measure(subs, Path(tmp) / "dask.csv", dask=cluster.scheduler_address)
+                wall, cpu, t = measure(subs, Path(tmp) / "dask.csv", dask=cluster.scheduler_address)
             if t != totals:
                 raise SystemExit(f"Dask gave different totals: {t} vs {totals}")
-            runs.append((f"dask x{args.max_workers}", args.max_workers, wall))
+            runs.append((f"dask x{args.max_workers}", args.max_workers, wall, cpu))
     base = runs[0][2] / n
-    print(f"{'run':<14} {'wall [s]':>9} {'s/submission':>13} {'speedup':>8} {'efficiency':>10}")
+    load = os.getloadavg()[0]
+    print(f"{'run':<14} {'wall [s]':>9} {'s/submission':>13} {'CPU s/subm.':>12} {'speedup':>8} {'efficiency':>10}")
     best_eff = 0.0
-    for label, w, wall in runs:
+    for label, w, wall, cpu in runs:
         per = wall / n
         speedup = base / per
         eff = speedup / w
         if w > 1 and not label.startswith("dask"):
             best_eff = max(best_eff, eff)
-        print(f"{label:<14} {wall:9.1f} {per:13.2f} {speedup:8.2f} {eff:10.2f}")
+        print(f"{label:<14} {wall:9.1f} {per:13.2f} {cpu / n:12.2f} {speedup:8.2f} {eff:10.2f}")
+    cpu1 = runs[0][3] / n
+    print(f"load average at the end: {load:.1f} on {cores} cores (other work on the machine slows the wall "
+          f"times; CPU s per submission is what one idle core would take, {cpu1:.1f} s)")
     flag = "" if base <= TARGET_S_PER_SUBMISSION else f"  (over the {TARGET_S_PER_SUBMISSION:.0f} s target)"
     print(f"one worker: {base:.1f} s per submission{flag}; all runs gave the same totals")
     eff = best_eff or 1.0
@@ -103,6 +116,9 @@ def main(argv: list[str] | None = None) -> int:
     flag = "" if class_s <= TARGET_CLASS_S else f"  (over the {TARGET_CLASS_S / 60:.0f} min target)"
     print(f"extrapolated: 300 submissions on 16 cores = 300 x {base:.1f} s / (16 x efficiency {eff:.2f}) = "
           f"{class_s:.0f} s ({class_s / 60:.1f} min){flag}")
+    idle_s = 300 * cpu1 / 16
+    print(f"extrapolated from CPU time (idle cores, linear): 300 x {cpu1:.1f} s / 16 = {idle_s:.0f} s "
+          f"({idle_s / 60:.1f} min)")
     if cores < args.max_workers:
         print(f"note: {args.max_workers} workers on {cores} cores: efficiency is bounded by the cores")
     return 0
