@@ -23,6 +23,7 @@ from matplotlib.axes import Axes
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
+from practica.geometry import transform_points
 from practica.sim.spec import Pose2D, WorldSpec
 
 from .mapview import draw_world, footprint_patch
@@ -209,9 +210,8 @@ def _scan_world_points(vehicle: Any, ranges: np.ndarray) -> np.ndarray:
     ok = np.isfinite(r) & (r < spec.max_range)
     p = vehicle.pose
     sx, sy, syaw = spec.pose.x, spec.pose.y, spec.pose.yaw
-    px, py = sx + r[ok] * np.cos(a[ok] + syaw), sy + r[ok] * np.sin(a[ok] + syaw)
-    c, s = math.cos(p.yaw), math.sin(p.yaw)
-    return np.column_stack((p.x + c * px - s * py, p.y + s * px + c * py))
+    local = np.column_stack((sx + r[ok] * np.cos(a[ok] + syaw), sy + r[ok] * np.sin(a[ok] + syaw)))
+    return transform_points(local, (p.x, p.y, p.yaw))
 
 
 def render_run(world: WorldSpec, trajectory: np.ndarray, forces: Sequence[Mapping[str, Any]] | None = None, *,
