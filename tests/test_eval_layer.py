@@ -156,11 +156,21 @@ def test_run_reports_a_raising_controller_as_an_error_in_the_callers_context():
         ctx.shutdown()
 
 
+def _grader_scenario(module_file: Path, scenario_path: Path) -> dict:
+    """The grader's own scenario run, as JSON: the sandbox task on a grader that runs scenarios in
+    the child (``tasks.a3_scenario``), else the grader-side run it drives the node from."""
+    from practica.grading import grader
+
+    if hasattr(tasks, "a3_scenario"):
+        return tasks.a3_scenario(str(module_file), str(scenario_path))
+    return grader.run_scenario_remote(checks.load_module(module_file), scenario_path)
+
+
 @pytest.mark.parametrize("name", ["pillar_offset", "goal_near_pillar"])
 def test_metrics_agree_across_checks_runner_and_grader(name, naive_file):
     sc = load_scenario(resolve_scenario(name))
     by_runner = run_scenario(naive_file, sc)
-    by_grader = tasks.a3_scenario(str(naive_file), str(sc.path))
+    by_grader = _grader_scenario(naive_file, sc.path)
     by_checks = checks.drive(naive_file, scenario_world(sc), sc.goal, timeout=sc.timeout, tolerance=sc.tolerance,
                              seed=sc.seed, step=0.05, warmup=0.0, settle=False)
     m = by_runner.metrics()

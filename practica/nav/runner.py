@@ -411,6 +411,33 @@ def failed_run(message: str, error: BaseException | None, *, goal: Sequence[floa
                      trajectory=np.array([[0.0, x0, y0, yaw0]]), error=error, world=world)
 
 
+def run_scenario_with(scenario: Scenario | str | Path, wire: Callable[[Any], Any], *, label: str = "",
+                      on_step: Callable[[Any, Any, float], None] | None = None) -> RunResult:
+    """The scenario run that ``practica nav`` and the grader share, with the controller started by
+    ``wire(ctx)`` (it attaches the controller's node(s) to ``ctx``, e.g. ``create_controller(
+    ctx.create_node("potential_fields_nav"), **controller_topics(ctx))``, or a bridge to another
+    process, and returns the controller object or None). A private context, closed at the end;
+    ``wire`` raising is an ``error`` outcome, as is ``on_step`` raising (a bridge that lost its node).
+    """
+    if not isinstance(scenario, Scenario):
+        scenario = load_scenario(scenario)
+    names = dict(scenario=scenario.name, label=label, scenario_file=str(scenario.path or ""))
+    wall0 = time.perf_counter()
+    ctx = scenario_context(scenario)
+    try:
+        try:
+            ctrl = wire(ctx)
+        except Exception as exc:  # noqa: BLE001 - a student's controller failing to load or wire up
+            message, error = describe_exception(exc)
+            return failed_run(message, error, goal=scenario.goal, start=scenario.start, world=ctx.sim.world, **names)
+        result = run(ctx, scenario.goal, timeout=scenario.timeout, tolerance=scenario.tolerance, controller=ctrl,
+                     start=scenario.start, on_step=on_step, **names)
+    finally:
+        ctx.shutdown()
+    result.wall_time = time.perf_counter() - wall0
+    return result
+
+
 def run_scenario(controller: str | Path, scenario: Scenario | str | Path, *,
                  params: dict[str, Any] | None = None) -> RunResult:
     """Run ``controller`` (module name or .py path) on ``scenario`` in a private simulator context;
@@ -418,30 +445,16 @@ def run_scenario(controller: str | Path, scenario: Scenario | str | Path, *,
 
     ``params`` are passed to ``create_controller(..., params=params)`` when given.
     """
-    if not isinstance(scenario, Scenario):
-        scenario = load_scenario(scenario)
-    label = controller_label(controller)
-    names = dict(scenario=scenario.name, label=label, scenario_file=str(scenario.path or ""))
-    wall0 = time.perf_counter()
-    ctx = scenario_context(scenario)
-    try:
-        try:
-            module = load_controller(controller)
-            kwargs: dict[str, Any] = controller_topics(ctx)
-            if params is not None:
-                kwargs["params"] = params
-            ctrl = module.create_controller(ctx.create_node("potential_fields_nav"), **kwargs)
-        except Exception as exc:  # noqa: BLE001 - a student's controller failing to load or wire up
-            message, error = describe_exception(exc)
-            return failed_run(message, error, goal=scenario.goal, start=scenario.start, world=ctx.sim.world, **names)
-        result = run(ctx, scenario.goal, timeout=scenario.timeout, tolerance=scenario.tolerance, controller=ctrl,
-                     start=scenario.start, **names)
-    finally:
-        ctx.shutdown()
-    result.wall_time = time.perf_counter() - wall0
-    return result
+    def wire(ctx: Any) -> Any:
+        module = load_controller(controller)
+        kwargs: dict[str, Any] = controller_topics(ctx)
+        if params is not None:
+            kwargs["params"] = params
+        return module.create_controller(ctx.create_node("potential_fields_nav"), **kwargs)
+
+    return run_scenario_with(scenario, wire, label=controller_label(controller))
 
 
 __all__ = ["CLEARANCE_HORIZON", "MONITOR_PERIOD", "OUTCOMES", "RunResult", "controller_label", "controller_topics",
-           "describe_exception", "failed_run", "load_controller", "run", "run_fleet", "run_scenario", "scenario_context",
+           "describe_exception", "failed_run", "load_controller", "run", "run_fleet", "run_scenario", "run_scenario_with", "scenario_context",
            "scenario_world"]
