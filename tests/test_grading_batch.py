@@ -138,6 +138,11 @@ def test_the_cli_grades_a_batch_and_refuses_several_submissions_without_a_gradeb
     assert "1 graded" in out.out and "1 could not be graded" in out.out and "error row: bob" in out.err
     assert "grading" in out.err  # the progress bar
     assert list(_rows(book)) == ["tom", "bob"]
+    other = tmp_path / "marks.csv"
+    other.write_text("name,mark\nann,7\n")  # an instructor's own spreadsheet is never overwritten
+    assert cli(["grade", str(klass[2]), "--gradebook", str(other), "-q"]) == 2
+    assert "not a practica gradebook" in capsys.readouterr().err and "ann,7" in other.read_text()
+    assert not (tmp_path / "marks_reports").exists()
 
 
 def _dies_on_two(task: dict) -> dict:

@@ -409,10 +409,11 @@ def grade_batch(paths: Sequence[str | Path], gradebook: str | Path, *, workers: 
     if require_isolation:
         options["require_isolation"] = True
 
+    previous = read_gradebook(book)  # also refuses to overwrite a CSV that is not a gradebook
     subs = find_submissions(paths)
     reports = reports_dir(book)
     reports.mkdir(parents=True, exist_ok=True)
-    old = {r["submission"]: r for r in read_gradebook(book)} if resume else {}
+    old = {r["submission"]: r for r in previous} if resume else {}
     rows: dict[str, dict[str, Any]] = {}
     if resume:  # rows of submissions not in this batch are kept, in their order
         names = {s.name for s in subs}
