@@ -102,8 +102,9 @@ for ax, (label, r), view in zip(axs, results.items(), views, strict=True):
     sc = runs[label]
     draw_world(ax, scenario_world(sc), vehicles=False)
     ax.plot(r.trajectory[:, 1], r.trajectory[:, 2], lw=2, color="tab:blue")
-    ax.plot(*sc.start[:2], "o", color="tab:green", ms=8)
-    ax.plot(*sc.goal, "*", color="gold", ms=16, mec="k")
+    ax.plot(*sc.start[:2], "o", color="tab:green", ms=8, mec="k", label="start")
+    ax.plot(*sc.goal, "*", color="gold", ms=16, mec="k", label="goal")
+    ax.legend(loc="upper right", fontsize=9)
     ax.set_xlim(view[:2])
     ax.set_ylim(view[2:])
     ax.set_title(f"{label}: {r.outcome}")
@@ -146,14 +147,18 @@ def plot_two(result, goals, title):
     fig, ax = plt.subplots(figsize=(10, 3.5))
     draw_run(ax, world, {n: r.trajectory[:, 1:3] for n, r in result.items()})
     for name, g in goals.items():
-        ax.plot(*g, "*", ms=14, mec="k")
-        ax.annotate(name, g, textcoords="offset points", xytext=(6, 6))
+        start = result[name].trajectory[0, 1:3]
+        ax.plot(*start, "o", ms=9, color="tab:green", mec="k", zorder=8)
+        ax.annotate(f"{name} start", start, textcoords="offset points", xytext=(6, -14), fontsize=9)
+        ax.plot(*g, "*", ms=14, color="gold", mec="k", zorder=8)
+        ax.annotate(f"{name} goal", g, textcoords="offset points", xytext=(6, 6), fontsize=9)
     ax.set_xlim(-13, 20)
     ax.set_ylim(-4, 7)
-    ax.legend(fontsize=8, loc="upper left")
-    outcomes = ", ".join(f"{n} {r.outcome} at {r.time:.1f} s (min clearance {r.min_clearance:.2f} m)"
-                         for n, r in result.items())
-    ax.set_title(f"{title}: {outcomes}", fontsize=9)
+    ax.legend(fontsize=9, loc="upper left")
+    words = {"success": "reached its goal", "timeout": "did not arrive", "error": "failed"}
+    outcome = "; ".join(f"{n} {words.get(r.outcome) or 'touched ' + (r.hit or {}).get('label', 'something')} "
+                        f"at {r.time:.1f} s (min clearance {r.min_clearance:.2f} m)" for n, r in result.items())
+    ax.set_title(f"{title}: {outcome}", fontsize=9)
 
 
 crossing = {"r1": (5.0, -2.0), "r2": (10.0, 2.0)}

@@ -27,6 +27,7 @@ from typing import TYPE_CHECKING
 
 from practica.msgs import (
     Bool,
+    Clock,
     ColorRGBA,
     Header,
     LaserScan,
@@ -50,6 +51,8 @@ from practica.msgs import (
     quaternion_from_yaw,
 )
 from practica.msgs.builtin_interfaces import Time as TimeMsg
+from practica.node.options import strict_options
+from practica.node.parameters import Parameter, ParameterDescriptor, SetParametersResult
 from practica.node.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 
 from .spec import Pose2D, WorldSpec
@@ -77,6 +80,7 @@ QOS_LATCHED_1 = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL,
 QOS_LATCHED_5 = QoSProfile(depth=5, durability=DurabilityPolicy.TRANSIENT_LOCAL)
 QOS_TF = QoSProfile(depth=100)  # tf2_ros::DynamicBroadcasterQoS
 QOS_TF_STATIC = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL)
+QOS_CLOCK = QoSProfile(depth=10)  # reliable: matches rclpy's best-effort /clock subscription too
 
 
 @dataclass
@@ -114,26 +118,38 @@ def load_world_spec(world: str | Path | WorldSpec, *, seed: int | None = None,
 class SimNode:
     """The simulator on the node API. ``sim_node.simulator`` is the physics underneath."""
 
+    @strict_options
     def __init__(self, world: str | Path | WorldSpec, *, context: Context, seed: int | None = None,
                  node_name: str = "mvsim", variables: dict[str, str] | None = None,
                  do_fake_localization: bool = True, publish_tf: bool = True,
                  force_vehicle_namespace: bool = False, realtime_factor: float = 1.0,
-                 headless: bool = True):
+                 headless: bool = True, parameter_overrides: list[Parameter] | dict | None = None):
         from .simulator import Simulator
 
         self.world = load_world_spec(world, seed=seed, variables=variables)
         self.simulator: Simulator = Simulator(self.world, seed=seed)
         self.context = context
-        self.node: Node = context.create_node(node_name)
-        self.do_fake_localization = do_fake_localization
-        self.publish_tf = publish_tf
-        self.realtime_factor = realtime_factor
+        self.node: Node = context.create_node(node_name, parameter_overrides=parameter_overrides)
         self._on_sim_bus = context.backend_name == "sim"
+        self._declare_parameters(world, do_fake_localization=do_fake_localization, headless=headless,
+                                 realtime_factor=realtime_factor)
+        self.publish_tf = publish_tf
         dt = self.simulator.dt
-        self._state_every = max(1, int(round(STATE_PERIOD / dt)))
-        self._now_ns = context.backend.now_ns  # stamps: the backend's clock (sim time on `sim`)
-        self._t0_ns = self._now_ns()
+        self._state_every = max(1, int(round(self.period_ms_publish_tf * 1e-3 / dt)))
+        self._qos_history = QoSProfile(depth=self.publisher_history_len)
         self._wall0: float | None = None
+        self._clock_pub: Publisher | None = None
+        if self._on_sim_bus:
+            # The bus clock *is* simulated time: stamps come straight from it.
+            self._now_ns = context.backend.now_ns
+            self._t0_ns = self._now_ns()
+        else:
+            # On ROS the simulator is the clock source: simulated time, counted from the wall
+            # time at start-up (so at real-time factor 1 stamps read like the wall clock to nodes
+            # that ignore use_sim_time), published on /clock for the nodes that honour it.
+            self._t0_ns = time.time_ns()
+            self._now_ns = self._sim_now_ns
+            self._clock_pub = self.node.create_publisher(Clock, "/clock", QOS_CLOCK)
 
         self._commanded = 0  # vehicles whose cmd_vel watchdog is armed
         many = len(self.simulator.vehicles) > 1 or force_vehicle_namespace
@@ -143,8 +159,72 @@ class SimNode:
         self._map_pub = self.node.create_publisher(OccupancyGrid, "simul_map", QOS_LATCHED_1)
         self._map_meta_pub = self.node.create_publisher(MapMetaData, "simul_map_metadata", QOS_LATCHED_1)
         self._publish_static()
-        tick = dt if self._on_sim_bus else 1.0 / SIMUL_RATE_HZ
+        tick = dt if self._on_sim_bus else 1.0 / self.simul_rate
         self._timer = self.node.create_timer(tick, self._tick)
+        self._publish_clock()
+
+    # --- parameters (mvsim_node's) ------------------------------------------------------------
+    def _declare_parameters(self, world: object, *, do_fake_localization: bool, headless: bool,
+                            realtime_factor: float) -> None:
+        """Declare mvsim_node's parameters; overrides (``--ros-args -p``, a launch file, the ROS 1
+        parameter server) win over the constructor's values. Only ``realtime_factor`` can change
+        while running, and only on ROS (on ``sim`` the context's ``start(realtime_factor=)``
+        paces the bus)."""
+        n = self.node
+        fixed = ParameterDescriptor(read_only=True)
+        path = self.world.path if getattr(self.world, "path", None) else world
+        self.world_file = n.declare_parameter(
+            "world_file", str(path), ParameterDescriptor("the .world.xml simulated", read_only=True)).value
+        self.headless = n.declare_parameter("headless", bool(headless), fixed).value
+        self.do_fake_localization = n.declare_parameter(
+            "do_fake_localization", bool(do_fake_localization),
+            ParameterDescriptor("publish amcl_pose, particlecloud and map->odom", read_only=True)).value
+        rtf = n.declare_parameter("realtime_factor", float(realtime_factor), ParameterDescriptor(
+            "simulated seconds per wall second (ROS backends)", read_only=self._on_sim_bus)).value
+        self.realtime_factor = self._check_realtime_factor(rtf)
+        self.simul_rate = n.declare_parameter("simul_rate", SIMUL_RATE_HZ, ParameterDescriptor(
+            "ticks per wall second on ROS backends (Hz)", read_only=True)).value
+        self.period_ms_publish_tf = n.declare_parameter("period_ms_publish_tf", int(STATE_PERIOD * 1000),
+                                                        ParameterDescriptor("odometry, ground truth and "
+                                                                            "TF period (ms)",
+                                                                            read_only=True)).value
+        self.publisher_history_len = n.declare_parameter("publisher_history_len", HISTORY, fixed).value
+        if not n.has_parameter("use_sim_time"):  # rclpy and the sim bus declare it for every node
+            n.declare_parameter("use_sim_time", False)
+        if not (self.simul_rate > 0 and math.isfinite(self.simul_rate)):
+            raise ValueError(f"simul_rate must be a positive number of Hz, got {self.simul_rate}")
+        if self.period_ms_publish_tf <= 0 or self.publisher_history_len <= 0:
+            raise ValueError("period_ms_publish_tf and publisher_history_len must be positive")
+        n.add_on_set_parameters_callback(self._on_set_parameters)
+
+    @staticmethod
+    def _check_realtime_factor(value: float) -> float:
+        if not (value > 0 and math.isfinite(value)):
+            raise ValueError(f"realtime_factor must be a positive number, got {value}")
+        return float(value)
+
+    def _on_set_parameters(self, params: list[Parameter]) -> SetParametersResult:
+        for p in params:
+            if p.name == "realtime_factor":
+                if not (isinstance(p.value, float) and p.value > 0 and math.isfinite(p.value)):
+                    return SetParametersResult(False, f"realtime_factor must be > 0, got {p.value!r}")
+                self.realtime_factor = p.value
+                self._wall0 = None  # re-anchor: simulated time goes on from where it is
+                self.node.get_logger().info(f"realtime_factor set to {p.value:g}")
+        return SetParametersResult(True)
+
+    def _sim_now_ns(self) -> int:
+        """Simulated time in ROS nanoseconds (only used on the ROS backends)."""
+        return self._t0_ns + int(round(self.simulator.time * 1e9))
+
+    def sim_time_ns(self) -> int:
+        """The simulator's clock as a ROS time in nanoseconds: what /clock says and every stamp
+        carries (on ``sim`` it is the bus clock, which is the same thing)."""
+        return self._now_ns()
+
+    def _publish_clock(self) -> None:
+        if self._clock_pub is not None:
+            self._clock_pub.publish(Clock(clock=TimeMsg.from_nanoseconds(self._now_ns())))
 
     # --- set-up ------------------------------------------------------------------------------
     def _make_io(self, vehicle: Vehicle, prefix: str) -> _VehicleIO:
@@ -152,15 +232,15 @@ class SimNode:
         io = _VehicleIO(
             vehicle=vehicle,
             prefix=prefix,
-            odom=n.create_publisher(Odometry, prefix + "odom", QOS_HISTORY),
-            ground_truth=n.create_publisher(Odometry, prefix + "base_pose_ground_truth", QOS_HISTORY),
-            collision=n.create_publisher(Bool, prefix + "collision", QOS_HISTORY),
+            odom=n.create_publisher(Odometry, prefix + "odom", self._qos_history),
+            ground_truth=n.create_publisher(Odometry, prefix + "base_pose_ground_truth", self._qos_history),
+            collision=n.create_publisher(Bool, prefix + "collision", self._qos_history),
             markers=n.create_publisher(MarkerArray, prefix + "chassis_markers", QOS_LATCHED_5),
             polygon=n.create_publisher(Polygon, prefix + "chassis_polygon", QOS_LATCHED_1),
             tf=n.create_publisher(TFMessage, prefix + "tf", QOS_TF) if self.publish_tf else None,
             tf_static=(n.create_publisher(TFMessage, prefix + "tf_static", QOS_TF_STATIC)
                        if self.publish_tf else None),
-            lasers={s: n.create_publisher(LaserScan, prefix + s, QOS_HISTORY) for s in vehicle.lasers},
+            lasers={s: n.create_publisher(LaserScan, prefix + s, self._qos_history) for s in vehicle.lasers},
         )
         if self.do_fake_localization:
             io.amcl_pose = n.create_publisher(PoseWithCovarianceStamped, prefix + "amcl_pose", QOS_LATCHED_1)
@@ -208,7 +288,7 @@ class SimNode:
                 log.warning("world has %d occupancy grids; simul_map carries the first (%s)",
                             len(self.world.grids), grid.source)
             info = MapMetaData(resolution=float(grid.resolution), width=grid.width, height=grid.height,
-                               map_load_time=self.node.get_clock().now().to_msg())
+                               map_load_time=TimeMsg.from_nanoseconds(self._now_ns()))
             info.origin.position.x, info.origin.position.y = float(grid.x_min), float(grid.y_min)
             self._map_pub.publish(OccupancyGrid(header=self._header("map"), info=info,
                                                 data=grid.to_ros_data()))
@@ -244,8 +324,12 @@ class SimNode:
         sim = self.simulator
         target = self._target_time()
         half_dt = 0.5 * sim.dt
+        stepped = False
         while sim.time + half_dt <= target:
             self._advance()
+            stepped = True
+        if stepped:
+            self._publish_clock()
 
     def _advance(self) -> None:
         """One physics step, then what became due: scans, and the 20 ms state messages."""

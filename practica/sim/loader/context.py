@@ -7,9 +7,12 @@ the element the value came from.
 
 from __future__ import annotations
 
+import contextlib
 import math
 import os
 import warnings
+from collections import ChainMap
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -17,15 +20,15 @@ import numpy as np
 
 from ..spec import Pose2D, WorldFileError, WorldSpec, WorldWarning
 from .expressions import numeric_prefix
+from .limits import MAX_WARNINGS, Budget, LimitExceeded
 from .substitution import SubstitutionError, parse_value
-from .xml_tree import Node
-
-MAX_INCLUDE_DEPTH = 32
+from .xml_tree import LocatedError, Node, one_line
 
 
 @dataclass
 class LoadContext:
-    """Everything a load needs to carry around: variables, classes, RNG, output, warnings."""
+    """Everything a load needs to carry around: variables, classes, RNG, output, warnings, and
+    the budget every per-load limit is counted in (see :mod:`.limits`)."""
 
     root_file: Path
     rng: np.random.Generator
@@ -36,8 +39,19 @@ class LoadContext:
     block_classes: dict[str, Node] = field(default_factory=dict)
     include_stack: list[Path] = field(default_factory=list)
     warned: set[str] = field(default_factory=set)
+    vehicle_names: set[str] = field(default_factory=set)
     vehicle_counter: int = 0
     block_counter: int = 0
+    budget: Budget = field(default_factory=Budget)
+
+    # ------------------------------------------------------------------ limits
+    def charge(self, node: Node, kind: str, amount: int = 1) -> None:
+        """Count ``amount`` of ``kind`` against the load's budget; over the limit is an error
+        located at ``node`` (the element that asked for it)."""
+        try:
+            self.budget.charge(kind, amount)
+        except LimitExceeded as exc:
+            raise node.error(str(exc)) from None
 
     # ------------------------------------------------------------------ warnings
     def warn(self, key: str, message: str) -> None:
@@ -45,18 +59,45 @@ class LoadContext:
         if key in self.warned:
             return
         self.warned.add(key)
+        if len(self.warned) > MAX_WARNINGS:
+            if len(self.warned) == MAX_WARNINGS + 1:
+                message = f"more than {MAX_WARNINGS} distinct warnings; the rest are not shown"
+            else:
+                return
+        message = one_line(message)
         self.spec.warnings.append(message)
         warnings.warn(message, WorldWarning, stacklevel=4)
+
+    @contextlib.contextmanager
+    def building(self, node: Node, what: Callable[[], str]) -> Iterator[None]:
+        """Name the instance being built in errors raised outside its own element.
+
+        A class (or a file the instance includes) is read once per instance, with the instance's
+        variables: an error inside it says where it is *and* which instance it was building,
+        "..., building vehicle 'r2' (w.world.xml:14)". ``what()`` names the instance.
+        """
+        try:
+            yield
+        except WorldFileError as exc:
+            sites = getattr(exc, "included_from", ())
+            if node.spans(exc.file, exc.line) or any(node.spans(s.file, s.line) for s in sites):
+                raise  # the error, or an include it names, already points into the instance
+            where = f"{node.file.name}:{node.line}"
+            raise LocatedError(
+                exc.file, exc.line, exc.element, f"{exc.message}, building {what()} ({where})", sites
+            ) from None
 
     # ------------------------------------------------------------------ substitution
     def parse(
         self, node: Node, text: str, extra: dict[str, str] | None = None, what: str | None = None
     ) -> str:
         """``mvsim::parse`` of ``text`` (a value belonging to ``node``) with the world variables."""
-        variables = self.variables if not extra else {**self.variables, **extra}
+        variables = self.variables if not extra else ChainMap(extra, self.variables)
         try:
-            return parse_value(text, variables, rng=self.rng, allow_shell=self.allow_shell)
-        except SubstitutionError as exc:
+            return parse_value(
+                text, variables, rng=self.rng, allow_shell=self.allow_shell, budget=self.budget
+            )
+        except (SubstitutionError, LimitExceeded) as exc:
             label = f"{what}: " if what else ""
             raise node.error(f"{label}{exc}") from None
 
@@ -71,6 +112,8 @@ class LoadContext:
         value = numeric_prefix(s)
         if value is None:
             raise node.error(f"{what}: expected a number, got '{s.strip()}'")
+        if not math.isfinite(value):  # inf/nan (also from $f{1/0}) would poison the physics
+            raise node.error(f"{what}: expected a finite number, got '{s.strip()}'")
         return value
 
     def integer(self, node: Node, text: str, what: str, extra: dict[str, str] | None = None) -> int:
@@ -106,6 +149,8 @@ class LoadContext:
         if len(values) not in counts:
             expected = " or ".join(str(c) for c in counts)
             raise node.error(f"{what}: expected {expected} numbers, got '{s.strip()}'")
+        if not all(math.isfinite(v) for v in values):
+            raise node.error(f"{what}: expected finite numbers, got '{s.strip()}'")
         return values
 
     def pose(self, node: Node, what: str = "pose") -> Pose2D:
