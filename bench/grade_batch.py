@@ -105,7 +105,9 @@ def main(argv: list[str] | None = None) -> int:
         eff = speedup / w
         if w > 1 and not label.startswith("dask"):
             best_eff = max(best_eff, eff)
-        print(f"{label:<14} {wall:9.1f} {per:13.2f} {cpu / n:12.2f} {speedup:8.2f} {eff:10.2f}")
+        # a Dask cluster's worker processes are not this process's reaped children: no CPU figure
+        cpu_txt = "-" if label.startswith("dask") else f"{cpu / n:.2f}"
+        print(f"{label:<14} {wall:9.1f} {per:13.2f} {cpu_txt:>12} {speedup:8.2f} {eff:10.2f}")
     cpu1 = runs[0][3] / n
     print(f"load average at the end: {load:.1f} on {cores} cores (other work on the machine slows the wall "
           f"times; CPU s per submission is what one idle core would take, {cpu1:.1f} s)")
