@@ -48,3 +48,7 @@ case ",$extras," in
     mkdir -p "$venv/share/jupyter/lab/settings"
     cp scripts/jupyterlab-overrides.json "$venv/share/jupyter/lab/settings/overrides.json" ;;
 esac
+
+# Compile the simulator's numba kernels now (about 10 s once, cached beside the modules), not
+# inside the first notebook cell, teleop press or graded drive that happens to run first.
+"$venv/bin/python" -m practica.sim.warmup

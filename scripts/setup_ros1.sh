@@ -48,6 +48,7 @@ if [[ ! -x "$VENV/bin/python" ]]; then
     "$PY" -m venv --system-site-packages "$VENV"
 fi
 "$VENV/bin/python" -m pip install -q --disable-pip-version-check -e "$ROOT[test,record]"
+"$VENV/bin/python" -m practica.sim.warmup  # numba kernels compiled now, not in the first test
 
 "$VENV/bin/python" - <<'EOF'
 import rospy, rosgraph, geometry_msgs.msg, sensor_msgs.msg, nav_msgs.msg  # noqa: F401
