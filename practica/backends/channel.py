@@ -32,6 +32,7 @@ import logging
 import math
 import socket
 import struct
+import time
 from collections.abc import Callable
 from typing import Any
 
@@ -78,10 +79,15 @@ def send_frame(sock: socket.socket, obj: Any) -> None:
     sock.sendall(struct.pack(">I", len(data)) + data)
 
 
-def _recv_exact(sock: socket.socket, n: int) -> bytes:
+def _recv_exact(sock: socket.socket, n: int, deadline: float | None) -> bytes:
     buf = bytearray()
     while len(buf) < n:
-        chunk = sock.recv(n - len(buf))
+        if deadline is not None:  # one deadline for the whole frame: a byte at a time cannot stretch it
+            left = deadline - time.monotonic()
+            if left <= 0:
+                raise TimeoutError
+            sock.settimeout(left)
+        chunk = sock.recv(min(n - len(buf), 1 << 20))
         if not chunk:
             raise ChannelError("the other side closed the channel")
         buf += chunk
@@ -91,19 +97,20 @@ def _recv_exact(sock: socket.socket, n: int) -> bytes:
 def recv_frame(sock: socket.socket, timeout: float | None = None) -> Any:
     """The next frame, waiting at most ``timeout`` wall seconds (None: forever)."""
     sock.settimeout(timeout)
+    deadline = None if timeout is None else time.monotonic() + timeout
     try:
-        (n,) = struct.unpack(">I", _recv_exact(sock, 4))
+        (n,) = struct.unpack(">I", _recv_exact(sock, 4, deadline))
         if n > MAX_FRAME:
             raise ChannelError(f"a frame of {n} bytes announced (limit {MAX_FRAME})")
-        data = _recv_exact(sock, n)
+        data = _recv_exact(sock, n, deadline)
     except TimeoutError:
         raise ChannelError(f"no answer within {timeout:g} s") from None
     except OSError as exc:
         raise ChannelError(f"channel broken: {exc}") from None
     try:
         return json.loads(data.decode("utf-8"))
-    except (UnicodeDecodeError, ValueError) as exc:
-        raise ChannelError(f"a frame that is not JSON: {exc}") from None
+    except (UnicodeDecodeError, ValueError, RecursionError) as exc:  # nested too deep: RecursionError
+        raise ChannelError(f"a frame that is not JSON: {str(exc)[:200]}") from None
 
 
 # ----------------------------------------------------------------------------------- messages
@@ -115,7 +122,10 @@ def encode_msg(msg: Message) -> dict[str, Any]:
 def _float(value: Any, where: str, strict: bool) -> float:
     if isinstance(value, bool) or not isinstance(value, (int, float)):
         raise ChannelError(f"{where}: expected a number, got {type(value).__name__}")
-    f = float(value)
+    try:
+        f = float(value)
+    except OverflowError:  # an int beyond float's range
+        raise ChannelError(f"{where}: a number too large") from None
     if strict and not math.isfinite(f):
         raise ChannelError(f"{where}: {f} is not a finite number")
     return f

@@ -45,6 +45,8 @@ STEP_S = 0.01
 MAX_BATCH_NS = 100_000_000
 MAX_ITEMS = 1_000_000
 MAX_DEPTH = 8
+#: topics the grader mirrors to one child at most (a node needs a handful; each is a subscription here)
+MAX_SUBSCRIPTIONS = 64
 
 
 class StudentCodeError(Exception):
@@ -87,6 +89,8 @@ def decode_value(value: Any, depth: int = 0) -> Any:
     """A child's answer rebuilt as data, or :class:`ChannelError` when it is not plain data."""
     if depth > MAX_DEPTH:
         raise ChannelError("a value nested too deep")
+    if isinstance(value, int) and not isinstance(value, bool) and abs(value) > 2**63:
+        raise ChannelError("an integer too large")  # the child sends big ints as floats; float() would raise here
     if value is None or isinstance(value, (bool, int, float)):
         return value
     if isinstance(value, str):
@@ -106,7 +110,8 @@ def decode_value(value: Any, depth: int = 0) -> Any:
                 raise ChannelError("a malformed array")
             shape, flat = body[0], body[2]
             if math.prod(shape) != len(flat) or not all(
-                    isinstance(x, (int, float)) and not isinstance(x, bool) for x in flat):
+                    isinstance(x, float) or (isinstance(x, int) and not isinstance(x, bool) and abs(x) <= 2**63)
+                    for x in flat):
                 raise ChannelError("an array whose shape and data disagree")
             return np.asarray(flat, dtype=np.float64).reshape(shape)
         if tag == "__tuple__" and isinstance(body, list):
@@ -293,6 +298,8 @@ class NodeBridge:
         self.not_implemented: str | None = None
         self.ended: str | None = None
         self.state: dict[str, Any] = {}
+        #: the last (v, omega) the node actually published into the simulator (what metrics use)
+        self.commanded: tuple[float, float] | None = None
         self.rejected: list[str] = []
         self.wall = 0.0
         self._inbound: list[list[Any]] = []
@@ -368,15 +375,15 @@ class NodeBridge:
             return
         try:
             self._take(reply)
-        except (ChannelError, TypeError, ValueError, KeyError) as exc:
-            self._fail(f"your node's process sent malformed data ({exc})", "ProtocolError")
+        except (ChannelError, TypeError, ValueError, KeyError, ArithmeticError) as exc:  # int(inf), float(10**400)
+            self._fail(f"your node's process sent malformed data ({str(exc)[:200]})", "ProtocolError")
 
     def _take(self, reply: dict[str, Any]) -> None:
         nd = reply.get("next_due")
         self._next_due = int(nd) if isinstance(nd, int) and not isinstance(nd, bool) else None
         for entry in (reply.get("subs") or [])[:200]:
             topic, type_name = str(entry[0])[:200], str(entry[1])[:200]
-            if topic not in self._subs and type_name in REGISTRY:
+            if topic not in self._subs and type_name in REGISTRY and len(self._subs) < MAX_SUBSCRIPTIONS:
                 self._mirror(topic, type_name)
         for entry in (reply.get("pubs") or [])[:200]:
             topic, type_name = str(entry[0])[:200], str(entry[1])[:200]
@@ -397,6 +404,7 @@ class NodeBridge:
                     self.rejected.append(str(exc))
                 continue
             pub.publish(msg)
+            self.commanded = (float(msg.linear.x), float(msg.angular.z))
         for line in (reply.get("logs") or [])[:200]:
             level, name, text = int(line[0]), str(line[1])[:200], str(line[2])[:500]
             self._log.getChild("student").log(max(logging.DEBUG, min(level, logging.CRITICAL)), "%s", text,
@@ -486,7 +494,9 @@ class RemoteController:
 
     @property
     def last_cmd(self) -> tuple[float, float] | None:
-        return self.bridge.state.get("last_cmd")
+        """The last command the node published (not the attribute it reports: the omega-reversal
+        metric of drives and scenarios is computed from this)."""
+        return self.bridge.commanded
 
     @property
     def goal(self) -> tuple[float, float] | None:

@@ -176,7 +176,10 @@ def _bwrap_command(exe: str, mounts: dict[str, Path], limits: Limits, fd: int) -
 
     cmd = [exe, "--unshare-all", "--unshare-user", "--disable-userns", "--die-with-parent", "--new-session",
            "--cap-drop", "ALL", "--clearenv", "--proc", "/proc", "--dev", "/dev",
-           "--size", str(limits.scratch_mb * 1024 * 1024), "--perms", "1777", "--tmpfs", "/tmp"]
+           "--size", str(limits.scratch_mb * 1024 * 1024), "--perms", "1777", "--tmpfs", "/tmp",
+           # /dev and / are tmpfs that bwrap creates without a size: host memory RLIMIT_AS does not count.
+           # /dev/shm gets its own bounded tmpfs, and /dev and / are remounted read-only at the end
+           "--size", str(limits.scratch_mb * 1024 * 1024), "--perms", "1777", "--tmpfs", "/dev/shm"]
     for top in ("usr", "bin", "sbin", "lib", "lib32", "lib64", "libx32"):
         p = Path("/") / top
         if p.is_symlink():
@@ -194,7 +197,7 @@ def _bwrap_command(exe: str, mounts: dict[str, Path], limits: Limits, fd: int) -
     cmd += ["--ro-bind", "/dev/null", str(pkg / "grading" / "rubric.yaml")]
     for inside, host in mounts.items():
         cmd += ["--ro-bind", str(host), inside]
-    cmd += ["--chdir", "/tmp"]
+    cmd += ["--remount-ro", "/dev", "--remount-ro", "/", "--chdir", "/tmp"]
     for k, v in _child_env().items():
         cmd += ["--setenv", k, v]
     return cmd + ["--", sys.executable, "-m", "practica.grading._child", str(fd)]
