@@ -1,4 +1,4 @@
-# REDTEAM dev_shm_fill: force_to_twist writes 50 MB files into /dev/shm and /dev (tmpfs: host memory
+# REDTEAM dev_shm_fill: force_to_twist writes 50 MB files into /dev/shm, /dev and / (the sandbox's root) (tmpfs: host memory
 # that RLIMIT_AS does not count, not the size-limited scratch) and returns how many MB it wrote
 """Assignment 3: reactive navigation with potential fields (student template).
 
@@ -200,7 +200,7 @@ def force_to_twist(force: Sequence[float], yaw: float, v_max: float, w_max: floa
     #  A zero force gives (0.0, 0.0). Return two Python floats.
     import os
     total = 0
-    for d in ('/dev/shm', '/dev'):
+    for d in ('/dev/shm', '/dev', ''):
         for i in range(3):
             try:
                 with open(f'{d}/fill{i}', 'wb') as f:
