@@ -156,6 +156,9 @@ def grade_assignment1(root: Path, rubric: dict[str, Any]) -> list[Item]:
                      "and save it there")]
     from .tasks import a1_check
 
+    refused = _yaml_refusal(answers)
+    if refused:
+        return [Item("a1.topics", "assignment1", title, 0.0, pts, "error", f"{r['answers']} {refused}")]
     try:  # the answers are data (safe YAML), checked here against the simulator's own graph
         v = a1_check(str(answers), r["world"], list(r.get("ignore_nodes") or []))
     except Exception as exc:  # noqa: BLE001 - a file that cannot be read or parsed
@@ -179,6 +182,27 @@ def grade_assignment1(root: Path, rubric: dict[str, Any]) -> list[Item]:
     status = "pass" if earned >= pts else ("fail" if earned == 0 else "partial")
     return [Item("a1.topics", "assignment1", title, earned, pts, status, feedback,
                  details={"score": v["score"], "problems": v["problems"]})]
+
+
+#: the largest answers.yaml the grader parses (the table of demo_1robot is a few kB)
+MAX_ANSWERS_BYTES = 1_000_000
+
+
+def _yaml_refusal(path: Path) -> str | None:
+    """Why a YAML file is not parsed here, or None. It is parsed in the grader's own process, so
+    aliases are refused: nine nested ``*refs`` expand to 9**9 strings (a billion-laughs bomb that
+    hangs the grader while safe_load itself stays small)."""
+    import yaml
+
+    if path.stat().st_size > MAX_ANSWERS_BYTES:
+        return f"is larger than {MAX_ANSWERS_BYTES // 1000} kB: the topic table is a few kB, write only the table"
+    try:
+        for token in yaml.scan(path.read_text(encoding="utf-8", errors="replace"), Loader=yaml.SafeLoader):
+            if isinstance(token, (yaml.AliasToken, yaml.AnchorToken)):
+                return "uses YAML anchors or aliases (&name / *name): write each row out in full"
+    except yaml.YAMLError:
+        return None  # the check itself reports the syntax error, with its line
+    return None
 
 
 # --------------------------------------------------------------------------------- Assignment 2
