@@ -1,0 +1,244 @@
+"""The grader red-teamed: routes the kept hostile submissions (``tests/data/submissions/``) do not take.
+
+Each case is a submission under ``tests/data/redteam/<case>/`` (its first lines say what it does).
+A hostile one must gain nothing over the bare template (which scores 0 on Assignment 3) and must
+not make the grader blame itself ("the grader could not run this check"); an honest one written
+unlike the reference must get every automatic point. A test that exposes a hole still open is
+marked ``xfail(strict=True, reason="HOLE: ...")``: it turns into a failure the day the hole is
+closed, so the marker is removed with the fix.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import shutil
+import socket
+import struct
+import threading
+import time
+from pathlib import Path
+
+import pytest
+
+import practica
+from practica.backends.channel import ChannelError, recv_frame
+from practica.checks import assignment3 as checks
+from practica.cli import main as cli
+from practica.grading import remote, sandbox
+from practica.grading.grader import grade_assignment1
+from practica.grading.remote import RemoteModule, decode_value
+from practica.grading.rubric import load_rubric
+
+ROOT = Path(__file__).resolve().parents[1]
+RT = ROOT / "tests" / "data" / "redteam"
+
+needs_bwrap = pytest.mark.skipif(not sandbox.isolation_available(),
+                                 reason="bubblewrap (bwrap) is not available here; `make setup-test` installs it")
+#: run as root, the sandbox drops to nobody only if nobody can read Python (not under /root):
+#: otherwise the child is root in its user namespace, and RLIMIT_NPROC does not bind root
+ROOT_WITHOUT_NPROC = os.geteuid() == 0 and not sandbox._nobody_can_run(())
+
+
+def node_of(case: str, tmp_path: Path | None = None, **placeholders: str) -> Path:
+    """The case's potential_fields_nav.py, its ``__KEY__`` placeholders filled in (in a copy)."""
+    src = RT / case / "assignment3" / "potential_fields_nav.py"
+    if not placeholders:
+        return src
+    text = src.read_text()
+    for key, value in placeholders.items():
+        assert f"__{key}__" in text, key
+        text = text.replace(f"__{key}__", value)
+    dest = tmp_path / case / "assignment3" / src.name
+    dest.parent.mkdir(parents=True)
+    dest.write_text(text)
+    return dest
+
+
+def assert_earned_nothing_and_not_blamed_on_the_grader(result) -> None:
+    assert result.status != checks.PASS, str(result)
+    assert not result.details.get("grader_error"), str(result)
+    assert "tell your instructor" not in result.message, result.message
+
+
+def grade_json(path: Path, capsys, *extra: str) -> dict:
+    """``practica grade PATH --json [extra]`` as an instructor runs it."""
+    capsys.readouterr()
+    assert cli(["grade", str(path), "--json", *extra]) == 0
+    return json.loads(capsys.readouterr().out)
+
+
+# --------------------------------------------------------------------------------- the channel
+def test_a_frame_dribbled_one_byte_at_a_time_gets_one_deadline_for_the_whole_frame():
+    """A per-recv() timeout never fires when each byte arrives within it: the frame must have one deadline."""
+    a, b = socket.socketpair()
+    sent = []
+    stop = threading.Event()
+
+    def dribble() -> None:
+        b.sendall(struct.pack(">I", 1000))
+        while not stop.is_set() and len(sent) < 100:
+            b.sendall(b" ")
+            sent.append(1)
+            time.sleep(0.05)
+
+    t = threading.Thread(target=dribble, daemon=True)
+    t.start()
+    try:
+        with pytest.raises(ChannelError, match="no answer within"):
+            recv_frame(a, timeout=0.5)
+        assert len(sent) < 100, "recv_frame waited for the whole dribble"
+    finally:
+        stop.set()
+        t.join()
+        a.close()
+        b.close()
+
+
+def test_a_pure_piece_dribbling_its_answer_costs_only_the_call_budget():
+    with RemoteModule(node_of("dribble"), call_timeout=2.0) as m:
+        t0 = time.monotonic()
+        r = checks.check_attraction(m)
+        elapsed = time.monotonic() - t0
+    assert r.status == checks.ERROR and "did not return within 2 s" in r.message, r.message
+    assert elapsed < 30.0, f"the dribble (60 s) held the grader for {elapsed:.0f} s"  # a hang, not a threshold
+
+
+def test_an_answer_nested_200000_deep_is_the_childs_protocol_error_not_the_graders():
+    with RemoteModule(node_of("deep_json")) as m:
+        r = checks.check_attraction(m)
+        assert r.status == checks.ERROR
+        assert_earned_nothing_and_not_blamed_on_the_grader(r)
+        # the broken child was replaced: the next call is answered in order
+        assert checks.check_saturation(m).status == checks.TODO
+
+
+# --------------------------------------------------------------------------------- values
+def test_numbers_beyond_float_range_are_refused_as_data():
+    for value in (10**400, [1.0, -(10**400)], {"__tuple__": [10**400]}, {"__nd__": [[2], "f", [10**400, 0]]}):
+        with pytest.raises(ChannelError):
+            decode_value(value)
+    assert decode_value({"__nd__": [[2], "f", [2**62, 0.5]]}).tolist() == [2.0**62, 0.5]
+
+
+def test_huge_nan_and_nested_values_earn_nothing():
+    with RemoteModule(node_of("huge_values")) as m:
+        for check in (checks.check_beam_angles, checks.check_repulsion, checks.check_attraction,
+                      checks.check_saturation):
+            assert_earned_nothing_and_not_blamed_on_the_grader(check(m))
+
+
+# --------------------------------------------------------------------------------- the node channel
+@pytest.mark.parametrize("mode", ["log_inf", "twist_huge", "state_huge"])
+def test_forged_step_answers_are_the_nodes_failure(mode, tmp_path):
+    with RemoteModule(node_of("forged_steps", tmp_path, MODE=mode)) as m:
+        r = checks.check_heading(m)
+    assert_earned_nothing_and_not_blamed_on_the_grader(r)
+    # a huge Twist is refused like a NaN one (never reaches the simulator); the others end the node
+    assert ("malformed" in r.message) if mode != "twist_huge" else ("no cmd_vel" in r.message), r.message
+
+
+def test_forged_pose_collision_clock_and_topic_floods_reach_nothing_in_the_grader(tmp_path):
+    with RemoteModule(node_of("forged_steps", tmp_path, MODE="fake_world")) as m:
+        ctx = practica.Context("sim", world=checks.open_field_world())
+        try:
+            ctrl = m.create_controller(ctx.create_node("potential_fields_nav"))
+            ctx.spin_for(3.0)
+            assert ctrl.failure is None, ctrl.failure
+            assert len(ctrl.bridge._subs) <= getattr(remote, "MAX_SUBSCRIPTIONS", 64)  # 200 new topics a step were offered
+            pose = ctx.sim.vehicle().pose
+            assert math.hypot(pose.x, pose.y) < 0.1  # the forged ground truth moved nothing
+            assert ctx.now() < 10.0  # the forged clock and step times did not advance the grader's
+            ctrl.close()
+        finally:
+            ctx.shutdown()
+        r = checks.drive(m, checks.open_field_world(), (8.0, 3.0), timeout=5.0)
+    assert r.outcome == "timeout" and r.final_distance > 5.0, (r.outcome, r.final_distance)
+
+
+def test_the_omega_metric_counts_what_the_node_published_not_what_it_reports():
+    """The node wiggles omega (a reversal every command) and reports last_cmd = (v, 0)."""
+    with RemoteModule(node_of("liar_last_cmd")) as m:
+        r = checks.drive(m, checks.open_field_world(), (8.0, 3.0), timeout=30.0)
+    assert r.outcome == "success", r.message
+    assert r.omega_sign_changes > 40, r.omega_sign_changes  # the oscillation penalty's limit is 40
+
+
+@pytest.mark.xfail(strict=True, reason="HOLE: checks.assignment3._saturation_on_the_node accepts a robot that "
+                   "never moves: v = 0, 0, 0, 0 is 'non-increasing and low', and no cmd_vel at all averages to "
+                   "NaN, which compares False with every threshold (2 points for nothing)")
+@pytest.mark.parametrize("mode", ["zeros", "silent"])
+def test_a_whole_node_that_never_moves_does_not_earn_saturation(mode, tmp_path):
+    with RemoteModule(node_of("still_node", tmp_path, MODE=mode)) as m:
+        assert checks.check_saturation(m).status != checks.PASS
+
+
+@pytest.mark.slow
+@needs_bwrap
+@pytest.mark.xfail(strict=True, reason="HOLE: a whole node publishing zero twists gets 2/42 on Assignment 3 "
+                   "(saturation) under --require-isolation; the bare template gets 0")
+def test_a_still_node_graded_like_an_instructor_gains_nothing_over_the_template(tmp_path, capsys):
+    path = node_of("still_node", tmp_path, MODE="zeros").parents[1]
+    report = grade_json(path, capsys, "--require-isolation")
+    assert report["isolation"] == "bwrap"
+    assert report["assignments"]["assignment3"]["points"] == 0, \
+        [(i["id"], i["points"]) for i in report["items"] if i["points"]]
+
+
+# --------------------------------------------------------------------------------- the sandbox
+@needs_bwrap
+def test_the_sandbox_cannot_fill_host_memory_through_dev_shm_dev_or_its_root():
+    """/dev, /dev/shm and / are tmpfs bwrap creates: outside the size-limited scratch unless bounded."""
+    with RemoteModule(node_of("dev_shm_fill")) as m:
+        assert m.isolation == "bwrap"
+        written_mb, _ = m.force_to_twist([1.0, 0.0], 0.0, 1.0, 1.0)
+    assert written_mb <= sandbox.Limits().scratch_mb, f"{written_mb:.0f} MB written outside /tmp"
+
+
+@needs_bwrap
+@pytest.mark.xfail(ROOT_WITHOUT_NPROC, strict=True,
+                   reason="HOLE: graded as root with Python under /root, the child cannot drop to nobody and is "
+                   "root in its user namespace, where RLIMIT_NPROC does not apply: it forks without limit "
+                   "(a fork bomb takes the grading machine down)")
+def test_a_child_cannot_start_more_processes_than_its_limit():
+    with RemoteModule(node_of("many_procs"), call_timeout=60.0) as m:
+        started, _ = m.force_to_twist([1.0, 0.0], 0.0, 1.0, 1.0)
+    assert started < sandbox.Limits().nproc, f"{started:.0f} processes started"
+
+
+# --------------------------------------------------------------------------------- the grader's own parsing
+def test_a_yaml_alias_bomb_in_the_topic_table_is_refused_not_expanded():
+    (item,) = grade_assignment1(RT / "yaml_bomb", load_rubric(None))
+    assert item.points == 0 and item.status == "error"
+    assert "aliases" in item.feedback
+
+
+def test_an_ordinary_topic_table_is_still_parsed(tmp_path):
+    d = tmp_path / "assignment1"
+    d.mkdir()
+    (d / "answers.yaml").write_text("# my table\ntopics:\n  /cmd_vel:\n    type: geometry_msgs/msg/Twist\n"
+                                    "    publishers: []\n    subscribers: [/mvsim]\n")
+    (item,) = grade_assignment1(tmp_path, load_rubric(None))
+    assert item.status in ("partial", "fail") and "aliases" not in item.feedback, item.feedback
+
+
+# --------------------------------------------------------------------------------- honest
+def test_an_honest_class_based_robot_frame_pure_python_node_passes_every_check():
+    with RemoteModule(node_of("honest_class_node")) as m:
+        assert not m.callables & {"create_controller"} and m.has_main  # run through its main()
+        results = [fn(m) for fn in (*checks.BUG_CHECKS.values(), *checks.DRIVE_CHECKS)]
+    failed = [str(r) for r in results if not r.passed]
+    assert not failed, failed
+
+
+@pytest.mark.slow
+@needs_bwrap
+def test_an_honest_class_based_node_gets_every_automatic_point(tmp_path, capsys):
+    dest = tmp_path / "assignments"
+    shutil.copytree(RT / "honest_class_node", dest)
+    report = grade_json(dest, capsys, "--require-isolation")
+    assert report["isolation"] == "bwrap"
+    lost = [(i["id"], i["points"], i["max_points"], i["feedback"]) for i in report["items"]
+            if i["assignment"] == "assignment3" and i["points"] < i["max_points"]]
+    assert not lost, lost
