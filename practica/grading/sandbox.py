@@ -9,10 +9,12 @@ that child:
   the student's own files read-only at ``/submission``, a private size-limited ``/tmp`` as the
   only writable place, no network, its own PID, IPC and user namespaces, no capabilities, and
   ``--die-with-parent``: every process the child starts (a double-forked daemon too) dies with
-  the sandbox. Not visible: ``instructor/``, hidden scenarios, the rubric, the report, the
-  grader's command line. Run as root, the child also drops to ``nobody``.
-- **hard limits** (soft = hard, so the child cannot raise them): address space, CPU seconds,
-  processes, file size, open files, no core dumps; output is captured with a cap.
+  the sandbox (root: it also runs as ``nobody`` when that user can read Python, or else in a
+  ``pids`` cgroup, because RLIMIT_NPROC does not apply to root). Not visible: ``instructor/``,
+  hidden scenarios, the rubric, the report, the grader's command line.
+- **hard limits** (soft = hard, so the child cannot raise them; CPU: SIGXCPU at the soft limit, the
+  hard one a second later): address space, CPU seconds, processes, file size, open files, no core
+  dumps; output is captured with a cap.
 
 Without bwrap (a student's laptop) the child still runs with the limits, in its own session,
 and :attr:`Child.isolation` says ``"none"``; ``practica grade --require-isolation`` refuses that.
@@ -98,7 +100,41 @@ def _user_processes(uid: int) -> int:
     return n
 
 
-def _preexec(limits: Limits, drop_to: int | None) -> Callable[[], None]:
+PIDS_CGROUP_V1 = Path("/sys/fs/cgroup/pids")
+
+
+def _pids_cgroup(limit: int) -> Path | None:
+    """A fresh cgroup (v1 ``pids`` controller) capping the child's tasks at ``limit``, when this
+    process may make one (root, where RLIMIT_NPROC does not apply); None otherwise."""
+    import uuid
+
+    if os.geteuid() != 0 or not (PIDS_CGROUP_V1 / "cgroup.procs").exists():
+        return None
+    group = PIDS_CGROUP_V1 / f"practica-{uuid.uuid4().hex[:12]}"
+    try:
+        group.mkdir()
+        (group / "pids.max").write_text(str(limit))
+    except OSError:
+        try:
+            group.rmdir()
+        except OSError:
+            pass
+        return None
+    return group
+
+
+def _remove_cgroup(group: Path | None) -> None:
+    if group is None:
+        return
+    for _ in range(50):  # its tasks are being killed; the directory goes once they are gone
+        try:
+            group.rmdir()
+            return
+        except OSError:
+            time.sleep(0.02)
+
+
+def _preexec(limits: Limits, drop_to: int | None, cgroup: Path | None = None) -> Callable[[], None]:
     """Runs in the forked child before exec: limits first, then (root only) become nobody."""
     import resource
 
@@ -107,13 +143,18 @@ def _preexec(limits: Limits, drop_to: int | None) -> Callable[[], None]:
     nproc = limits.nproc + (_user_processes(uid) if os.path.isdir("/proc") else 0)
 
     def setup() -> None:
+        if cgroup is not None:
+            with open(cgroup / "cgroup.procs", "w") as f:
+                f.write(str(os.getpid()))
+
         def hard(which: int, value: int) -> None:
             resource.setrlimit(which, (value, value))
 
         hard(resource.RLIMIT_CORE, 0)
         if limits.memory_mb:
             hard(resource.RLIMIT_AS, int(limits.memory_mb) * 1024 * 1024)
-        hard(resource.RLIMIT_CPU, int(limits.cpu_s))
+        # SIGXCPU at the soft limit names the cause; the hard one (a second later) cannot be lifted
+        resource.setrlimit(resource.RLIMIT_CPU, (int(limits.cpu_s), int(limits.cpu_s) + 1))
         hard(resource.RLIMIT_FSIZE, int(limits.fsize_mb) * 1024 * 1024)
         hard(resource.RLIMIT_NOFILE, int(limits.nofile))
         hard(resource.RLIMIT_NPROC, nproc)
@@ -171,7 +212,7 @@ def _python_roots() -> list[Path]:
     return sorted(roots)
 
 
-def _bwrap_command(exe: str, mounts: dict[str, Path], limits: Limits, fd: int) -> list[str]:
+def _bwrap_command(exe: str, mounts: dict[str, Path], limits: Limits, child_args: list[str]) -> list[str]:
     import practica
 
     cmd = [exe, "--unshare-all", "--unshare-user", "--disable-userns", "--die-with-parent", "--new-session",
@@ -200,7 +241,7 @@ def _bwrap_command(exe: str, mounts: dict[str, Path], limits: Limits, fd: int) -
     cmd += ["--remount-ro", "/dev", "--remount-ro", "/", "--chdir", "/tmp"]
     for k, v in _child_env().items():
         cmd += ["--setenv", k, v]
-    return cmd + ["--", sys.executable, "-m", "practica.grading._child", str(fd)]
+    return cmd + ["--", sys.executable, "-m", "practica.grading._child", *child_args]
 
 
 class _Tail(threading.Thread):
@@ -233,8 +274,9 @@ class Child:
     """
 
     def __init__(self, mounts: dict[str, Path] | None = None, *, limits: Limits | None = None,
-                 isolation: str = "auto"):
+                 isolation: str = "auto", zygote: bool = False):
         self.limits = limits or Limits()
+        self.zygote = zygote
         self.mounts = {k: Path(v).resolve() for k, v in (mounts or {}).items()}
         exe = bwrap_path() if isolation in ("auto", "bwrap") else None
         if isolation == "bwrap" and exe is None:
@@ -242,24 +284,28 @@ class Child:
                                        "install it (sudo apt-get install bubblewrap) or grade without "
                                        "--require-isolation")
         self.isolation = "bwrap" if exe else "none"
-        parent, child = socket.socketpair(socket.AF_UNIX, socket.SOCK_STREAM)
+        # a zygote's control socket keeps message boundaries (each request may carry a socket)
+        parent, child = socket.socketpair(socket.AF_UNIX, socket.SOCK_SEQPACKET if zygote else socket.SOCK_STREAM)
         self.sock = parent
         fd = child.fileno()
+        child_args = ["--zygote", str(fd)] if zygote else [str(fd)]
         drop = NOBODY if exe and os.geteuid() == 0 and _nobody_can_run(tuple(self.mounts.values())) else None
-        #: how the process limit is enforced (RLIMIT_NPROC ignores root, so root drops to nobody)
-        self.nproc_limited = os.geteuid() != 0 or drop is not None
+        # RLIMIT_NPROC ignores root: root drops to nobody, or else caps the tasks with a pids cgroup
+        self._cgroup = _pids_cgroup(self.limits.nproc) if os.geteuid() == 0 and drop is None else None
+        #: whether the process limit holds (see above)
+        self.nproc_limited = os.geteuid() != 0 or drop is not None or self._cgroup is not None
         if exe:
-            cmd = _bwrap_command(exe, self.mounts, self.limits, fd)
+            cmd = _bwrap_command(exe, self.mounts, self.limits, child_args)
             env = None
         else:
-            cmd = [sys.executable, "-m", "practica.grading._child", str(fd)]
+            cmd = [sys.executable, "-m", "practica.grading._child", *child_args]
             env = {**_child_env(), "PATH": os.environ.get("PATH", "/usr/bin:/bin")}
             env.pop("PRACTICA_BACKEND")
         self.t0 = time.monotonic()
         self.proc = subprocess.Popen(cmd, stdin=subprocess.DEVNULL, stdout=subprocess.PIPE,
                                      stderr=subprocess.STDOUT, pass_fds=(fd,), env=env,
                                      cwd=None if exe else str(self._scratch()), start_new_session=True,
-                                     preexec_fn=_preexec(self.limits, drop))
+                                     preexec_fn=_preexec(self.limits, drop, self._cgroup))
         child.close()
         self._tail = _Tail(self.proc.stdout)
         self._tail.start()
@@ -303,11 +349,50 @@ class Child:
     def output(self) -> str:
         return self._tail.text()
 
+    # --- a zygote: children forked from a warm interpreter inside the same sandbox ----------------
+    def _control(self, obj: dict[str, Any], fds: list[int] | None = None, timeout: float = 20.0) -> dict[str, Any]:
+        import json
+
+        data = json.dumps(obj).encode()
+        try:
+            if fds:
+                socket.send_fds(self.sock, [data], fds)
+            else:
+                self.sock.send(data)
+            self.sock.settimeout(timeout)
+            reply = self.sock.recv(65536)
+        except OSError as exc:
+            raise ChannelError(f"the sandbox's zygote is gone: {exc}") from None
+        try:
+            out = json.loads(reply)
+        except ValueError:
+            raise ChannelError("the sandbox's zygote answered garbage") from None
+        if not isinstance(out, dict):
+            raise ChannelError("the sandbox's zygote answered garbage")
+        return out
+
+    def fork(self) -> ForkedChild:
+        """A fresh child forked from this zygote (warm imports: no interpreter start-up), in the same
+        sandbox and limits, talking over its own socket."""
+        parent, child = socket.socketpair(socket.AF_UNIX, socket.SOCK_STREAM)
+        try:
+            reply = self._control({"op": "fork"}, [child.fileno()])
+        finally:
+            child.close()
+        pid = reply.get("pid")
+        if not isinstance(pid, int) or isinstance(pid, bool) or pid <= 1:
+            parent.close()
+            raise ChannelError("the sandbox's zygote could not fork")
+        return ForkedChild(self, parent, pid)
+
     def exit_reason(self) -> str:
         """Why the child is gone (or silent), in a student's words."""
         rc = self.proc.poll()
         if rc is None:
             return ""
+        return self._reason(rc)
+
+    def _reason(self, rc: int) -> str:
         if rc < 0 or rc > 128:
             sig = -rc if rc < 0 else rc - 128
             try:
@@ -348,12 +433,49 @@ class Child:
             self.proc.stdout.close()
         if getattr(self, "_tmp", None):
             shutil.rmtree(self._tmp, ignore_errors=True)
+        _remove_cgroup(self._cgroup)
 
     def __enter__(self) -> Child:
         return self
 
     def __exit__(self, *exc: Any) -> None:
         self.close()
+
+
+class ForkedChild(Child):
+    """A child forked by a zygote :class:`Child`: same sandbox, same limits, its own socket."""
+
+    def __init__(self, zygote: Child, sock: socket.socket, pid: int):  # noqa: D107 - no Child.__init__
+        self.zygote_of, self.sock, self.pid = zygote, sock, pid
+        self.limits, self.mounts, self.isolation = zygote.limits, zygote.mounts, zygote.isolation
+        self.nproc_limited = zygote.nproc_limited
+        self._status: int | None = None
+
+    @property
+    def output(self) -> str:
+        return self.zygote_of.output
+
+    def exit_reason(self) -> str:
+        if self._status is None:
+            try:
+                reply = self.zygote_of._control({"op": "status", "pid": self.pid})
+            except ChannelError:
+                return self.zygote_of.exit_reason() or "the sandbox ended"
+            st = reply.get("status")
+            if not isinstance(st, int) or isinstance(st, bool):
+                return ""
+            self._status = st
+        return self._reason(self._status)
+
+    def close(self) -> None:
+        try:
+            self.sock.close()
+        except OSError:
+            pass
+        try:
+            self.zygote_of._control({"op": "kill", "pid": self.pid})
+        except ChannelError:
+            pass
 
 
 # ----------------------------------------------------------------------------------- one-shot calls
@@ -468,5 +590,6 @@ def run_in_sandbox(func: str | Callable[..., Any], *args: Any, timeout: float = 
         child.close()
 
 
-__all__ = ["DEFAULT_MEMORY_MB", "DEFAULT_TIMEOUT_S", "SUBMISSION_MOUNT", "Child", "IsolationUnavailable", "Limits",
+__all__ = ["DEFAULT_MEMORY_MB", "DEFAULT_TIMEOUT_S", "SUBMISSION_MOUNT", "Child", "ForkedChild",
+           "IsolationUnavailable", "Limits",
            "SandboxResult", "bwrap_path", "error_text", "isolation_available", "run_in_sandbox", "target_of"]
