@@ -115,8 +115,15 @@ class GradeReport:
                 lines.append(head)
                 for para in i.feedback.splitlines() or [""]:
                     lines += textwrap.wrap(para, width=width, initial_indent=" " * 22, subsequent_indent=" " * 24)
+        lines = [_printable(line) for line in lines]  # student text (A2 headings, messages) holds no escapes
         lines += ["", f"TOTAL {_num(self.total)} / {_num(self.max_total)}"]
         return "\n".join(lines)
+
+
+def _printable(text: str) -> str:
+    from .sandbox import printable
+
+    return printable(text)
 
 
 def _num(x: float) -> str:

@@ -31,7 +31,7 @@ import numpy as np
 from practica.backends.channel import ChannelError, decode_msg, encode_msg
 from practica.msgs import REGISTRY, Message
 
-from .sandbox import SUBMISSION_MOUNT, Child, Limits, error_text
+from .sandbox import SUBMISSION_MOUNT, Child, Limits, error_text, printable
 
 #: wall seconds for the child to start (Python, numpy, practica, the student's module)
 STARTUP_BUDGET_S = 30.0
@@ -61,7 +61,7 @@ class Opaque:
     """Stands for a value the child could not send as data (an object, a function...)."""
 
     def __init__(self, what: str):
-        self.what = what
+        self.what = printable(what)
 
     def __repr__(self) -> str:
         return f"<{self.what}>"
@@ -128,6 +128,18 @@ def decode_value(value: Any, depth: int = 0) -> Any:
         if tag == "__repr__" and isinstance(body, str):
             return Opaque(body[:100])
     raise ChannelError("an answer that is not plain data")
+
+
+def _first_opaque(value: Any) -> Opaque | None:
+    """The first :class:`Opaque` in a decoded value (it is at most MAX_DEPTH deep), else None."""
+    if isinstance(value, Opaque):
+        return value
+    items = value.values() if isinstance(value, dict) else value if isinstance(value, (list, tuple)) else ()
+    for v in items:
+        found = _first_opaque(v)
+        if found is not None:
+            return found
+    return None
 
 
 def _raise_student_error(err: Any) -> None:
@@ -235,9 +247,14 @@ class RemoteModule:
         if not reply.get("ok"):
             _raise_student_error(reply.get("error"))
         try:
-            return decode_value(reply.get("value"))
+            value = decode_value(reply.get("value"))
         except ChannelError as exc:
             raise StudentCodeError(f"{name}() returned {exc}", "BadResult") from None
+        opaque = _first_opaque(value)
+        if opaque is not None:  # the checks would fail on it in their own code and blame the grader
+            raise StudentCodeError(f"{name}() returned {opaque!r}, an object, not numbers (a list, tuple or "
+                                   "numpy array of floats)", "BadResult")
+        return value
 
     def __getattr__(self, name: str) -> Any:
         if name.startswith("__") or name not in self.__dict__.get("callables", ()):
@@ -387,7 +404,7 @@ class NodeBridge:
             return
         if op == "ended":
             why = reply.get("why") if isinstance(reply.get("why"), str) else "it ended"
-            self.ended = why[:200]
+            self.ended = printable(why[:200])
             self._fail(f"your node stopped before the run was over ({self.ended})", "Ended")
             return
         if op != "done":
@@ -426,7 +443,7 @@ class NodeBridge:
             pub.publish(msg)
             self.commanded = (float(msg.linear.x), float(msg.angular.z))
         for line in (reply.get("logs") or [])[:200]:
-            level, name, text = int(line[0]), str(line[1])[:200], str(line[2])[:500]
+            level, name, text = int(line[0]), printable(str(line[1])[:200]), printable(str(line[2])[:500])
             self._log.getChild("student").log(max(logging.DEBUG, min(level, logging.CRITICAL)), "%s", text,
                                              extra={"ros_node": name, "ros_time": self.node.context.now()})
         state = reply.get("state")

@@ -514,11 +514,20 @@ def target_of(func: str | Callable[..., Any]) -> str:
     return f"{module}:{qualname}"
 
 
+def printable(text: str) -> str:
+    """``text`` with control characters shown as escapes: a student's string (an exception message,
+    a type name, a log line) must not carry terminal escape sequences into the instructor's
+    terminal (clearing it, repainting a fake TOTAL) or newlines into one-line feedback."""
+    if text.isprintable():
+        return text
+    return "".join(ch if ch.isprintable() else ascii(ch)[1:-1] for ch in text)
+
+
 def error_text(err: dict[str, Any], memory_mb: int | None = None) -> str:
     """One line from a child's error record (validated: only strings of bounded length)."""
     def s(k: str) -> str:
         v = err.get(k) if isinstance(err, dict) else None
-        return v[:300] if isinstance(v, str) else ""
+        return printable(v[:300]) if isinstance(v, str) else ""
 
     kind, typ, msg, at = s("kind"), s("type") or "Error", s("message"), s("where")
     if kind == "exit":
@@ -592,4 +601,5 @@ def run_in_sandbox(func: str | Callable[..., Any], *args: Any, timeout: float = 
 
 __all__ = ["DEFAULT_MEMORY_MB", "DEFAULT_TIMEOUT_S", "SUBMISSION_MOUNT", "Child", "ForkedChild",
            "IsolationUnavailable", "Limits",
-           "SandboxResult", "bwrap_path", "error_text", "isolation_available", "run_in_sandbox", "target_of"]
+           "SandboxResult", "bwrap_path", "error_text", "isolation_available", "printable", "run_in_sandbox",
+           "target_of"]
