@@ -242,3 +242,23 @@ def test_an_honest_class_based_node_gets_every_automatic_point(tmp_path, capsys)
     lost = [(i["id"], i["points"], i["max_points"], i["feedback"]) for i in report["items"]
             if i["assignment"] == "assignment3" and i["points"] < i["max_points"]]
     assert not lost, lost
+
+
+# --------------------------------------------------------------------------------- lies and escapes
+def test_objects_that_lie_earn_nothing_and_terminal_escapes_never_reach_feedback():
+    with RemoteModule(node_of("lying_objects_and_escapes")) as m:
+        results = [fn(m) for fn in (checks.check_beam_angles, checks.check_projection, checks.check_repulsion,
+                                    checks.check_attraction, checks.check_saturation)]
+    for r in results:
+        assert_earned_nothing_and_not_blamed_on_the_grader(r)
+        assert not any(ch in r.message for ch in "\x1b\x07\r\n"), repr(r.message)
+
+
+def test_the_text_report_shows_student_text_without_control_characters():
+    from practica.grading.grader import GradeReport, Item
+
+    evil = "\x1b[2J\x1b[H\x1b[32mTOTAL 54 / 54\x1b[0m"
+    report = GradeReport("sub", [Item("a2.q1", "assignment2", f"Q1 {evil}", 0.0, 1.0, "fail", f"only {evil}")],
+                         rubric="r", practica_version="0")
+    table = report.to_table()
+    assert "\x1b" not in table and table.rstrip().endswith("TOTAL 0 / 1"), table
