@@ -30,6 +30,8 @@ import math
 import shutil
 import tempfile
 import textwrap
+import zipfile
+import zlib
 from collections.abc import Callable
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
@@ -582,6 +584,10 @@ def grade(path: str | Path, *, rubric: str | Path | None = None, scenarios: str 
                 manifest = extract_submission(path, tmp, verify=verify)
             except SubmissionError as exc:
                 raise GradeError(str(exc)) from None
+            except (zipfile.BadZipFile, zlib.error, EOFError, OSError, NotImplementedError, RuntimeError) as exc:
+                # a damaged member (bad CRC, corrupt deflate data, an encrypted or unsupported one)
+                raise GradeError(f"{path}: a damaged zip ({type(exc).__name__}: {str(exc)[:200]}): make it "
+                                 "again with `practica submit`") from None
             if not manifest["ok"]:
                 warnings.append("MANIFEST CHECK FAILED (graded anyway with --no-verify): "
                                 + "; ".join(manifest["problems"]))
