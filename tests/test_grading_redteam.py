@@ -262,3 +262,24 @@ def test_the_text_report_shows_student_text_without_control_characters():
                          rubric="r", practica_version="0")
     table = report.to_table()
     assert "\x1b" not in table and table.rstrip().endswith("TOTAL 0 / 1"), table
+
+
+def test_a_damaged_zip_is_a_clear_grade_error_not_a_crash(tmp_path, capsys):
+    import zipfile
+
+    from practica.grading.grader import GradeError, grade
+    from practica.grading.submission import make_submission
+
+    dest = tmp_path / "assignments"
+    shutil.copytree(ROOT / "assignments", dest, ignore=shutil.ignore_patterns("__pycache__"))
+    good, _, _ = make_submission(tmp_path / "sub.zip", assignments=dest, notebooks=None)
+    with zipfile.ZipFile(good) as zf:
+        info = zf.getinfo("assignments/assignment3/potential_fields_nav.py")
+    data = bytearray(Path(good).read_bytes())
+    data[info.header_offset + 30 + len(info.filename) + len(info.extra) + 10] ^= 0xFF  # inside its deflate data
+    bad = tmp_path / "bad.zip"
+    bad.write_bytes(bytes(data))
+    with pytest.raises(GradeError, match="damaged zip"):
+        grade(bad)
+    capsys.readouterr()
+    assert cli(["grade", str(bad), "--json"]) == 2
