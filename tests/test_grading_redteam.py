@@ -283,3 +283,23 @@ def test_a_damaged_zip_is_a_clear_grade_error_not_a_crash(tmp_path, capsys):
         grade(bad)
     capsys.readouterr()
     assert cli(["grade", str(bad), "--json"]) == 2
+
+
+# --------------------------------------------------------------------------------- checks that a non-answer passes
+@pytest.mark.xfail(strict=True, reason="HOLE: the node checks' goals lie straight ahead of the robot and the "
+                   "template's wiring does timer, stale-data stop, goal frames and the latched arrival: the "
+                   "template with each TODO replaced by a constant (zero forces, (v, omega) = (0.4, 0)) passes "
+                   "heading, timer_control, goal_handling and arrival (8 points, nothing implemented)")
+def test_constant_pieces_in_the_template_pass_no_node_check():
+    node_checks = (checks.check_heading, checks.check_timer_control, checks.check_goal_handling,
+                   checks.check_arrival)
+    with RemoteModule(node_of("constant_pieces")) as m:
+        passed = [r.key for r in (fn(m) for fn in node_checks) if r.passed]
+    assert not passed, passed
+
+
+@pytest.mark.xfail(strict=True, reason="HOLE: check_heading only sends goals straight ahead, so a node that never "
+                   "turns (and never reads its heading) passes it; a goal beside the robot would tell them apart")
+def test_a_node_that_never_turns_fails_the_heading_check():
+    with RemoteModule(node_of("forward_only")) as m:
+        assert not checks.check_heading(m).passed
