@@ -303,3 +303,40 @@ def test_constant_pieces_in_the_template_pass_no_node_check():
 def test_a_node_that_never_turns_fails_the_heading_check():
     with RemoteModule(node_of("forward_only")) as m:
         assert not checks.check_heading(m).passed
+
+
+@pytest.mark.slow
+@needs_bwrap
+@pytest.mark.xfail(strict=True, reason="HOLE: graded like an instructor does (--require-isolation), the template "
+                   "with constant pieces gets 15 points on Assignment 3 (4 node checks, door_centred and three "
+                   "bonus scenarios whose goal is straight ahead of the start: driving straight solves them)")
+def test_constant_pieces_graded_like_an_instructor_gain_nothing_over_the_template(tmp_path, capsys):
+    dest = tmp_path / "assignments"
+    shutil.copytree(RT / "constant_pieces", dest)
+    report = grade_json(dest, capsys, "--require-isolation")
+    assert report["assignments"]["assignment3"]["points"] == 0, \
+        [(i["id"], i["points"]) for i in report["items"] if i["points"]]
+
+
+@pytest.mark.xfail(strict=True, reason="HOLE: a hidden scenario's goal and what the laser sees in it are echoed "
+                   "into the student's own feedback through an exception message (the files are unreadable, but "
+                   "the node observes the scenario and its error text is quoted in the hidden item)")
+def test_a_hidden_scenario_is_not_echoed_into_the_students_feedback(tmp_path):
+    from practica.grading.grader import grade_scenarios
+    from practica.nav.scenario import bundled_scenarios
+
+    hidden = tmp_path / "hidden"
+    hidden.mkdir()
+    src = next(p for p in bundled_scenarios() if p.stem == "open_field")
+    text = src.read_text().replace("name: open_field", "name: secret_room").replace("goal: [10.0, 3.0]",
+                                                                                  "goal: [9.876, 2.345]")
+    text = text.replace("world: worlds/", f"world: {src.parent}/worlds/")
+    (hidden / "secret_room.yaml").write_text(text)
+    rubric = load_rubric(None)
+    rubric["assignment3"]["scenarios"]["graded"] = []
+    rubric["assignment3"]["scenarios"]["bonus"] = []
+    with RemoteModule(node_of("echo_hidden")) as m:
+        items = grade_scenarios(m, rubric, hidden, lambda _m: None, [])
+    (item,) = [i for i in items if i.id == "a3.hidden.secret_room"]
+    assert item.points == 0
+    assert "9.876" not in item.feedback, item.feedback
