@@ -12,7 +12,6 @@ from __future__ import annotations
 
 import json
 import math
-import os
 import shutil
 import socket
 import struct
@@ -36,9 +35,6 @@ RT = ROOT / "tests" / "data" / "redteam"
 
 needs_bwrap = pytest.mark.skipif(not sandbox.isolation_available(),
                                  reason="bubblewrap (bwrap) is not available here; `make setup-test` installs it")
-#: run as root, the sandbox drops to nobody only if nobody can read Python (not under /root):
-#: otherwise the child is root in its user namespace, and RLIMIT_NPROC does not bind root
-ROOT_WITHOUT_NPROC = os.geteuid() == 0 and not sandbox._nobody_can_run(())
 
 
 def node_of(case: str, tmp_path: Path | None = None, **placeholders: str) -> Path:
@@ -197,11 +193,9 @@ def test_the_sandbox_cannot_fill_host_memory_through_dev_shm_dev_or_its_root():
 
 
 @needs_bwrap
-@pytest.mark.xfail(ROOT_WITHOUT_NPROC, strict=True,
-                   reason="HOLE: graded as root with Python under /root, the child cannot drop to nobody and is "
-                   "root in its user namespace, where RLIMIT_NPROC does not apply: it forks without limit "
-                   "(a fork bomb takes the grading machine down)")
 def test_a_child_cannot_start_more_processes_than_its_limit():
+    """Run as root with Python under /root the child cannot drop to nobody, and RLIMIT_NPROC does not bind
+    root: the limit must come from elsewhere (i8core caps the sandbox's tasks with a pids cgroup)."""
     with RemoteModule(node_of("many_procs"), call_timeout=60.0) as m:
         started, _ = m.force_to_twist([1.0, 0.0], 0.0, 1.0, 1.0)
     assert started < sandbox.Limits().nproc, f"{started:.0f} processes started"
