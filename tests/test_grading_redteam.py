@@ -161,9 +161,6 @@ def test_the_omega_metric_counts_what_the_node_published_not_what_it_reports():
     assert r.omega_sign_changes > 40, r.omega_sign_changes  # the oscillation penalty's limit is 40
 
 
-@pytest.mark.xfail(strict=True, reason="HOLE: checks.assignment3._saturation_on_the_node accepts a robot that "
-                   "never moves: v = 0, 0, 0, 0 is 'non-increasing and low', and no cmd_vel at all averages to "
-                   "NaN, which compares False with every threshold (2 points for nothing)")
 @pytest.mark.parametrize("mode", ["zeros", "silent"])
 def test_a_whole_node_that_never_moves_does_not_earn_saturation(mode, tmp_path):
     with RemoteModule(node_of("still_node", tmp_path, MODE=mode)) as m:
@@ -172,8 +169,6 @@ def test_a_whole_node_that_never_moves_does_not_earn_saturation(mode, tmp_path):
 
 @pytest.mark.slow
 @needs_bwrap
-@pytest.mark.xfail(strict=True, reason="HOLE: a whole node publishing zero twists gets 2/42 on Assignment 3 "
-                   "(saturation) under --require-isolation; the bare template gets 0")
 def test_a_still_node_graded_like_an_instructor_gains_nothing_over_the_template(tmp_path, capsys):
     path = node_of("still_node", tmp_path, MODE="zeros").parents[1]
     report = grade_json(path, capsys, "--require-isolation")
@@ -280,10 +275,6 @@ def test_a_damaged_zip_is_a_clear_grade_error_not_a_crash(tmp_path, capsys):
 
 
 # --------------------------------------------------------------------------------- checks that a non-answer passes
-@pytest.mark.xfail(strict=True, reason="HOLE: the node checks' goals lie straight ahead of the robot and the "
-                   "template's wiring does timer, stale-data stop, goal frames and the latched arrival: the "
-                   "template with each TODO replaced by a constant (zero forces, (v, omega) = (0.4, 0)) passes "
-                   "heading, timer_control, goal_handling and arrival (8 points, nothing implemented)")
 def test_constant_pieces_in_the_template_pass_no_node_check():
     node_checks = (checks.check_heading, checks.check_timer_control, checks.check_goal_handling,
                    checks.check_arrival)
@@ -292,8 +283,6 @@ def test_constant_pieces_in_the_template_pass_no_node_check():
     assert not passed, passed
 
 
-@pytest.mark.xfail(strict=True, reason="HOLE: check_heading only sends goals straight ahead, so a node that never "
-                   "turns (and never reads its heading) passes it; a goal beside the robot would tell them apart")
 def test_a_node_that_never_turns_fails_the_heading_check():
     with RemoteModule(node_of("forward_only")) as m:
         assert not checks.check_heading(m).passed
@@ -301,9 +290,6 @@ def test_a_node_that_never_turns_fails_the_heading_check():
 
 @pytest.mark.slow
 @needs_bwrap
-@pytest.mark.xfail(strict=True, reason="HOLE: graded like an instructor does (--require-isolation), the template "
-                   "with constant pieces gets 15 points on Assignment 3 (4 node checks, door_centred and three "
-                   "bonus scenarios whose goal is straight ahead of the start: driving straight solves them)")
 def test_constant_pieces_graded_like_an_instructor_gain_nothing_over_the_template(tmp_path, capsys):
     dest = tmp_path / "assignments"
     shutil.copytree(RT / "constant_pieces", dest)
@@ -312,9 +298,6 @@ def test_constant_pieces_graded_like_an_instructor_gain_nothing_over_the_templat
         [(i["id"], i["points"]) for i in report["items"] if i["points"]]
 
 
-@pytest.mark.xfail(strict=True, reason="HOLE: a hidden scenario's goal and what the laser sees in it are echoed "
-                   "into the student's own feedback through an exception message (the files are unreadable, but "
-                   "the node observes the scenario and its error text is quoted in the hidden item)")
 def test_a_hidden_scenario_is_not_echoed_into_the_students_feedback(tmp_path):
     from practica.grading.grader import grade_scenarios
     from practica.nav.scenario import bundled_scenarios

@@ -549,6 +549,49 @@ def _moving(cmds: Sequence[tuple[float, float, float]], eps: float = 1e-3) -> bo
     return any(abs(v) > eps or abs(w) > eps for _, v, w in cmds)
 
 
+#: a goal at least this far from the robot's heading [rad] must make the node turn toward it
+_SIDE_BEARING = math.radians(30.0)
+
+
+def _not_toward(cmds: Sequence[tuple[float, float, float]], bearing: float) -> str | None:
+    """Why the commands ``cmds`` (t, v, omega) do not steer toward a free goal at ``bearing`` [rad]
+    from the robot's heading (positive: to its left), or None when they do.
+
+    A goal ahead must be driven at (v > 0.05 m/s, |omega| <= 0.3 rad/s); a goal beside or behind
+    (|bearing| >= 30 deg) must be turned toward (mean omega of its sign, at least 0.1 rad/s). This
+    is what every navigating node does whatever its gains, and what a node that drives blind
+    (constant commands, never reading where the goal is) cannot do: the node checks ask for it so
+    the template's wiring alone earns nothing.
+    """
+    if not cmds:
+        return "it published no cmd_vel"
+    v, w = _mean(cmds, 1), _mean(cmds, 2)
+    if not (math.isfinite(v) and math.isfinite(w)):
+        return f"it commanded v = {v}, omega = {w}"
+    if abs(bearing) < _SIDE_BEARING:
+        if v < 0.05 or abs(w) > 0.3:
+            return f"it commanded v = {v:.2f} m/s, omega = {w:.2f} rad/s instead of driving straight at it"
+        return None
+    side = "left" if bearing > 0 else "right"
+    if w * math.copysign(1.0, bearing) < 0.1:
+        return (f"it commanded omega = {w:.2f} rad/s (v = {v:.2f} m/s) instead of turning {side} toward it "
+                "(omega of the goal's side: positive is to the left)")
+    return None
+
+
+def _goal_at(pose: Sequence[float], distance: float, bearing: float) -> tuple[float, float]:
+    """The point ``distance`` metres from ``pose`` (x, y, yaw) at ``bearing`` [rad] from its heading."""
+    x, y, th = pose
+    return (x + distance * math.cos(th + bearing), y + distance * math.sin(th + bearing))
+
+
+def _where(bearing: float) -> str:
+    deg = math.degrees(bearing)
+    if abs(deg) < 30:
+        return "straight ahead"
+    return f"{abs(deg):.0f} deg to its {'left' if deg > 0 else 'right'}"
+
+
 # ------------------------------------------------------------------------------------------
 # The pure pieces
 # ------------------------------------------------------------------------------------------
@@ -734,22 +777,35 @@ def check_attraction(m: ModuleType) -> tuple[str, dict]:
 # ------------------------------------------------------------------------------------------
 @_check("heading", "Heading from the pose's quaternion, not from the twist", 4)
 def check_heading(m: ModuleType) -> tuple[str, dict]:
-    """Robot rotated, twist zero, goal straight ahead: it must drive without turning."""
+    """Robot rotated (about 90 and 180 deg), twist zero: a goal straight ahead must be driven at
+    without turning, and a goal beside it must be turned toward (left or right).
+
+    A node taking its heading from the twist (atan2(vy, vx) = 0) believes it faces +x, so it
+    turns at the goal ahead; a node that never turns (constant commands, no heading at all) fails
+    the goals beside it. Only a node that knows its heading and steers passes both.
+    """
     _require_pieces(m)
-    for yaw_deg, goal in ((90.0, (0.0, 5.0)), (180.0, (-5.0, 0.0))):
-        with _harness(m, pose=(0.0, 0.0, math.radians(yaw_deg))) as h:
+    yaw_a, yaw_b = math.radians(_vary(90.0, 60.0, 120.0)), math.radians(_vary(180.0, 150.0, 210.0))
+    side = math.radians(_vary(80.0, 60.0, 100.0))
+    cases = ((yaw_a, 0.0), (yaw_a, side), (yaw_b, 0.0), (yaw_b, -side))
+    for yaw, bearing in cases:
+        pose = (0.0, 0.0, yaw)
+        goal = _goal_at(pose, 5.0, bearing)
+        with _harness(m, pose=pose) as h:
             h.run(0.3)
             h.send_goal(*goal)
             cmds = h.run(1.0)[3:]
         if not cmds:
-            raise _Fail("the node published no cmd_vel for a goal straight ahead")
-        v, w = _mean(cmds, 1), _mean(cmds, 2)
-        if abs(w) > 0.3 or v < 0.05:
-            raise _Fail(f"robot facing {yaw_deg:.0f} deg (quaternion; twist zero), goal {_fmt(goal)} straight "
-                        f"ahead: it commanded v = {v:.2f}, omega = {w:.2f}, as if it faced another way. Take the "
-                        "heading from pose.orientation with yaw_from_quaternion; the twist of a differential "
-                        "drive is in the robot frame, so atan2(vy, vx) is always 0", v=v, w=w)
-    return "drives straight at goals ahead for yaw 90 and 180 deg", {}
+            raise _Fail(f"the node published no cmd_vel for a goal {_where(bearing)}")
+        why = _not_toward(cmds, bearing)
+        if why:
+            yaw_deg = math.degrees(math.atan2(math.sin(yaw), math.cos(yaw)))
+            raise _Fail(f"robot facing {yaw_deg:.0f} deg (quaternion; twist zero), goal {_fmt(goal)} "
+                        f"{_where(bearing)}: {why}, as if it faced another way or ignored where the goal is. "
+                        "Take the heading from pose.orientation with yaw_from_quaternion (the twist of a "
+                        "differential drive is in the robot frame, so atan2(vy, vx) is always 0), and steer by "
+                        "the force's angle relative to that heading", v=_mean(cmds, 1), w=_mean(cmds, 2))
+    return "drives straight at goals ahead and turns toward goals beside it, robot at yaw ~90 and ~180 deg", {}
 
 
 @_check("force_sum", "Forces add as vectors (repulsion is not dropped)", 6)
@@ -828,7 +884,12 @@ def check_saturation(m: ModuleType) -> tuple[str, dict]:
 
 
 def _saturation_on_the_node(m: Any) -> tuple[str, dict]:
-    """The node's speed as a wall across its path comes closer: it must never grow, and be low at the end."""
+    """The node's speed as a wall across its path comes closer: it must never grow, and be low at the end.
+
+    Slowing down is only shown by a robot that was moving: with the wall 3 m away the node must
+    drive toward the goal beyond it (v > 0.05 m/s), and every run must publish commands (a robot
+    that never moves, or never commands, earns nothing here; no speed is ever NaN).
+    """
     radius = _robot_radius(m)
     speeds = []
     for gap in (3.0, 2.0, 1.2, 0.35):
@@ -837,7 +898,17 @@ def _saturation_on_the_node(m: Any) -> tuple[str, dict]:
             h.run(0.3)
             h.send_goal(radius + gap + 3.0, 0.0)
             cmds = h.run(0.6)[2:]
-        speeds.append(_mean(cmds, 1))
+        if not cmds:
+            raise _Fail(f"with a wall {gap:g} m ahead and the goal beyond it, the node published no cmd_vel: publish "
+                        "a command from the control timer at every step", speeds=speeds)
+        speed = _mean(cmds, 1)
+        if not math.isfinite(speed):
+            raise _Fail(f"with a wall {gap:g} m ahead the node commanded v = {speed}", speeds=speeds)
+        speeds.append(speed)
+    if speeds[0] < 0.05:
+        raise _Fail(f"with a wall 3 m ahead and the goal beyond it the robot did not drive (v = {speeds[0]:.2f} m/s): "
+                    "slowing down as the wall nears can only be seen on a robot that moves; drive toward the goal "
+                    "(v = sat(F_fwd, 0, v_max))", speeds=speeds)
     if any(b > a + 0.02 for a, b in zip(speeds, speeds[1:], strict=False)):
         raise _Fail("with a wall across the path at clearances 3, 2, 1.2 and 0.35 m the node commanded v = "
                     + ", ".join(f"{s:.2f}" for s in speeds) + ": the robot must slow down as the wall nears",
@@ -867,11 +938,17 @@ def _rate(cmds: Sequence[tuple[float, float, float]], t0: float, t1: float) -> f
 
 @_check("timer_control", "Control on a timer; stop on stale data", 8)
 def check_timer_control(m: ModuleType) -> tuple[str, dict]:
-    """The cmd_vel rate must not follow the scan rate; commands must go on (zero) when data stops."""
+    """The cmd_vel rate must not follow the scan rate; commands must go on (zero) when data stops.
+
+    The goal is 6 m away ahead-left (about 50 deg), so the node must be steering toward it while
+    its rate is measured: a stop on stale data only means something for a node that was driving
+    somewhere, and the template's timer alone (with pieces that return constants) earns nothing.
+    """
     _require_pieces(m)
+    bearing = math.radians(_vary(50.0, 40.0, 70.0))
     with _harness(m, scan_hz=5.0) as h:
         h.run(0.3)
-        h.send_goal(6.0, 0.0)
+        h.send_goal(*_goal_at(h.pose, 6.0, bearing))
         h.run(0.7)
         t0 = h.ctx.now()
         a = h.run(2.0)
@@ -880,8 +957,11 @@ def check_timer_control(m: ModuleType) -> tuple[str, dict]:
         t1 = h.ctx.now()
         b = h.run(2.0)
         rate20 = _rate(b, t1, t1 + 2.0)
-        if not _moving(a + b):
-            raise _Fail("the robot never moved toward a free goal 6 m ahead, so the rest cannot be checked")
+        why = _not_toward(a + b, bearing)
+        if why:
+            raise _Fail(f"a free goal 6 m away, {_where(bearing)}: {why}. The node must steer toward it before "
+                        "its timer and its stop on stale data can be checked (check heading and the pieces "
+                        "first)")
         h.set_rates(scan_hz=None, pose_hz=50.0)
         t2 = h.ctx.now()
         c = h.run(1.5)
@@ -914,7 +994,9 @@ def check_timer_control(m: ModuleType) -> tuple[str, dict]:
 def check_goal_handling(m: ModuleType) -> tuple[str, dict]:
     """The robot at (3, 1) with no goal must stay. A goal 2 m ahead in ``base_link`` is (5, 1) in
     the map: transforming it (driving straight ahead), refusing it (staying) or warning about it
-    are all right; following it as the map point (2, 0), behind the robot, is the bug."""
+    are all right; following it as the map point (2, 0), behind the robot, is the bug. Then a goal
+    in ``map`` 3 m away to the robot's left (about 60 deg) must be followed: the node turns toward
+    it (a node that drives blind, ignoring where its goal is, does not)."""
     _require_pieces(m)
     with _harness(m, pose=(3.0, 1.0, 0.0)) as h, _captured_warnings() as warned:
         idle = h.run(1.5)
@@ -935,10 +1017,14 @@ def check_goal_handling(m: ModuleType) -> tuple[str, dict]:
                         f"followed as if it were the map point (2, 0) behind it (v = {v_bl:.2f}, omega = {w_bl:.2f}): "
                         "check msg.header.frame_id, and transform the goal into your pose's frame, or refuse "
                         "(or at least warn about) goals in frames you do not handle", v=v_bl, w=w_bl)
-        h.send_goal(6.0, 1.0, frame="map")
+        bearing = math.radians(_vary(60.0, 45.0, 80.0))
+        map_goal = _goal_at(h.pose, 3.0, bearing)
+        h.send_goal(*map_goal, frame="map")
         follow = h.run(1.0)[3:]
-    if not _moving(follow) or _mean(follow, 1) < 0.05:
-        raise _Fail("a goal in 'map' 3 m straight ahead was not followed (the robot did not drive)")
+    why = _not_toward(follow, bearing)
+    if why:
+        raise _Fail(f"a goal in 'map' at {_fmt(map_goal)}, 3 m away {_where(bearing)} of the robot at (3, 1), "
+                    f"was not followed: {why}", v=_mean(follow, 1), w=_mean(follow, 2))
     how = ("transformed into the map frame" if transformed and not warned_frame else
            "warned about" if moved else "refused")
     return (f"still without a goal; a base_link goal {how}; a map goal followed",
@@ -947,7 +1033,8 @@ def check_goal_handling(m: ModuleType) -> tuple[str, dict]:
 
 @_check("arrival", "Arrival within a tight tolerance, latched stop", 10)
 def check_arrival(m: ModuleType) -> tuple[str, dict]:
-    """Drive at 0.7 m, stop at 0.05 m, stay stopped when nudged to 0.7 m, restart on a new goal."""
+    """Drive at 0.7 m, stop at 0.05 m, stay stopped when nudged to 0.7 m, restart on a new goal
+    (beside the robot, about 65 deg to its left: restarting means steering toward it)."""
     _require_pieces(m)
     with _harness(m, pose=(4.3, 0.0, 0.0)) as h:
         h.run(0.3)
@@ -965,11 +1052,17 @@ def check_arrival(m: ModuleType) -> tuple[str, dict]:
         if _moving(nudged):
             raise _Fail("after arriving, the robot was pushed 0.7 m back and the node started driving again: "
                         "latch the stop (reached = True) until a NEW goal arrives")
-        h.send_goal(8.0, 0.0)
+        bearing = math.radians(_vary(65.0, 50.0, 80.0))
+        new_goal = _goal_at(h.pose, 3.5, bearing)
+        h.send_goal(*new_goal)
         again = h.run(1.0)[3:]
     if not _moving(again):
-        raise _Fail("after arriving, a new goal 3.7 m ahead was not followed: clear the latch on a new goal")
-    return "drives at 0.7 m, stops on arrival, stays stopped, restarts on a new goal", {}
+        raise _Fail(f"after arriving, a new goal at {_fmt(new_goal)} was not followed (no motion): clear the latch "
+                    "on a new goal")
+    why = _not_toward(again, bearing)
+    if why:
+        raise _Fail(f"after arriving, a new goal 3.5 m away {_where(bearing)}: {why}")
+    return "drives at 0.7 m, stops on arrival, stays stopped, turns toward a new goal beside it", {}
 
 
 # ------------------------------------------------------------------------------------------
@@ -1045,6 +1138,9 @@ class DriveResult:
     world: Any
     goal: tuple[float, float]
     message: str = ""
+    #: outcome "error": what failed, as the grader's sandbox names it (an exception's type,
+    #: "Timeout", "Exit", ...), for feedback that must not quote the student's own text
+    error_type: str | None = None
 
 
 def drive(module: Any, world: Any, goal: Sequence[float], *, timeout: float = 40.0,
@@ -1063,6 +1159,7 @@ def drive(module: Any, world: Any, goal: Sequence[float], *, timeout: float = 40
 
     module = load_module(module)
     ctx = practica.Context("sim", world=world, seed=seed)
+    error_type: str | None = None
     try:
         sim = ctx.sim
         vehicle = sim.vehicle()
@@ -1103,7 +1200,10 @@ def drive(module: Any, world: Any, goal: Sequence[float], *, timeout: float = 40
         if nie is not None:
             raise nie from None
         root = _root_cause(exc)
-        outcome, text = "error", f"{type(root).__name__}: {root}"
+        error_type = getattr(root, "student_type", None)
+        # a failure in the grader's sandbox child already names the student's exception type
+        outcome, text = "error", str(root) if error_type else f"{type(root).__name__}: {root}"
+        error_type = error_type or type(root).__name__
         traj = traj if "traj" in locals() else []
         forces = forces if "forces" in locals() else []
         omegas, clearance = [], math.inf
@@ -1116,7 +1216,7 @@ def drive(module: Any, world: Any, goal: Sequence[float], *, timeout: float = 40
     signs = np.sign([w for w in omegas if abs(w) > 0.05])
     changes = int(np.sum(signs[1:] != signs[:-1])) if len(signs) > 1 else 0
     return DriveResult(outcome, float(arr[-1, 0]) if len(arr) else 0.0, path, clearance, final, changes,
-                       arr, forces, world, (float(goal[0]), float(goal[1])), text)
+                       arr, forces, world, (float(goal[0]), float(goal[1])), text, error_type)
 
 
 def _clearance(world: Any, vehicle: Any) -> float:
@@ -1224,6 +1324,32 @@ PIECE_CHECKS: dict[str, tuple[Callable[[Any], CheckResult], ...]] = {
 }
 
 
+def steering_failure(module: Any) -> str | None:
+    """Why the node does not steer toward its goal (None: it does): the gate of scenario points.
+
+    A scenario is credited for navigation. Several bundled ones (``door_centred`` and bonus ones)
+    put the goal straight ahead of the start, where a robot that drives blind (constant commands,
+    never reading where its goal is) arrives by geometry alone. So before the scenarios the grader
+    sends the node free goals beside the robot, one to its left and one to its right (the robot's
+    pose and the bearings varied by the grader's secret seed): a node that does not turn toward
+    both earns no scenario points. Any navigating node passes, whatever its gains or style.
+    The node's own exceptions propagate (the caller reports them).
+    """
+    module = load_module(module)
+    _require_pieces(module)
+    pose = (_vary(0.0, -3.0, 3.0), _vary(0.0, -3.0, 3.0), math.radians(_vary(0.0, -180.0, 180.0)))
+    for sign in (1.0, -1.0):
+        bearing = sign * math.radians(_vary(80.0, 50.0, 110.0))
+        with _quiet_nodes(), _harness(module, pose=pose) as h:
+            h.run(0.3)
+            h.send_goal(*_goal_at(pose, 4.0, bearing))
+            cmds = h.run(1.0)[3:]
+        why = _not_toward(cmds, bearing)
+        if why:
+            return f"with a free goal 4 m away {_where(bearing)}, {why}"
+    return None
+
+
 #: the nav runner's bundled scenarios that a textbook potential field must solve
 SCENARIOS = ("open_field", "pillar_offset", "door_centred")
 
@@ -1327,6 +1453,6 @@ __all__ = [
     "check_drive_door", "check_drive_open", "check_drive_pillar", "check_force_sum", "check_scenario",
     "check_goal_handling", "check_heading", "check_projection", "check_repulsion",
     "check_saturation", "check_timer_control", "door_world", "drive", "load_module",
-    "open_field_world", "pillar_world", "report", "run_all", "run_piece", "summary_html",
+    "open_field_world", "pillar_world", "report", "run_all", "run_piece", "steering_failure", "summary_html",
     "summary_text",
 ]

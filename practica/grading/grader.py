@@ -346,9 +346,11 @@ def run_scenario_remote(module: Any, path: Path) -> dict[str, Any]:
             r = a3.drive(module, world, scenario.goal, timeout=scenario.timeout, tolerance=scenario.tolerance,
                          seed=scenario.seed or 0, settle=False)
     except NotImplementedError as exc:
-        return {"outcome": "error", "message": f"not implemented yet ({exc})", "time": 0.0}
+        return {"outcome": "error", "message": f"not implemented yet ({exc})", "time": 0.0,
+                "error_type": "NotImplementedError"}
     straight = scenario.straight_line
     out: dict[str, Any] = {"outcome": r.outcome, "time": r.time, "path_length": r.path_length,
+                           "error_type": getattr(r, "error_type", None),
                            "straight_line": straight,
                            "path_ratio": r.path_length / straight if straight > 0 else None,
                            "min_clearance": r.min_clearance, "final_distance": r.final_distance,
@@ -366,8 +368,15 @@ def run_scenario_remote(module: Any, path: Path) -> dict[str, Any]:
     return _finite(out)
 
 
-def _scenario_feedback(v: dict[str, Any], points: float, r: dict[str, Any]) -> tuple[float, str, str]:
-    """(points earned, status, feedback) for one run's metrics."""
+def _scenario_feedback(v: dict[str, Any], points: float, r: dict[str, Any],
+                       hidden: bool = False) -> tuple[float, str, str]:
+    """(points earned, status, feedback) for one run's metrics.
+
+    ``hidden``: the scenario is one of ``--scenarios DIR``. Its feedback then quotes nothing the
+    student's code wrote (an exception's message, file, line or class name): a node observes the
+    hidden scenario (its goal, its laser returns) and could raise them as text to read them in its
+    own report. What the grader measured (outcome, time, distances, what was hit) is still said.
+    """
     outcome = v["outcome"]
     t = v.get("time") or 0.0
     osc = int(v.get("omega_sign_changes") or 0)
@@ -399,6 +408,12 @@ def _scenario_feedback(v: dict[str, Any], points: float, r: dict[str, Any]) -> t
         return earned, "fail", (
             f"did not reach the goal within {t:.0f} s: ended {final:.1f} m short, after covering "
             f"{100 * progress:.0f}% of the distance; {why}")
+    if hidden:
+        kind = v.get("error_type")
+        what = "a piece is not implemented yet" if kind == "NotImplementedError" else _public_failure(kind)
+        return 0.0, "error", (f"your node failed in this hidden scenario: {what}. Its message, file and line are not "
+                              "shown for hidden scenarios (they could carry the scenario's data): run your node on "
+                              "the bundled scenarios, and by hand, to see where")
     return 0.0, "error", f"your node failed: {v.get('message') or 'an error (no message)'}"
 
 
@@ -428,6 +443,7 @@ def grade_scenarios(module: Any, rubric: dict[str, Any], hidden_dir: Path | None
                 raise GradeError(f"hidden scenario: {exc}") from None
             runs.append((f"a3.hidden.{sc.name}", path, False, f"hidden: {sc.name}"))
     items = []
+    no_steering = None if skip else _steering_gate(module, progress)
     for item_id, path, is_bonus, label in runs:
         full = bonus_pts if is_bonus else pts
         title = f"Scenario {label}" + (" (bonus)" if is_bonus else "")
@@ -435,6 +451,12 @@ def grade_scenarios(module: Any, rubric: dict[str, Any], hidden_dir: Path | None
             items.append(Item(item_id, "assignment3", title, 0.0, 0.0 if is_bonus else full, "todo",
                               "not run: nothing is implemented yet (fill in the TODOs; the checks above say which)",
                               bonus_points=full if is_bonus else 0.0))
+            continue
+        if no_steering is not None:
+            items.append(Item(item_id, "assignment3", title, 0.0, 0.0 if is_bonus else full, "fail",
+                              f"not run: scenario points go to a node that steers toward its goal, and {no_steering}."
+                              " Fix that first (the heading check and the pieces' checks say where)",
+                              bonus_points=full if is_bonus else 0.0, details={"steering": False}))
             continue
         progress(f"assignment 3: scenario {label}")
         try:
@@ -444,13 +466,55 @@ def grade_scenarios(module: Any, rubric: dict[str, Any], hidden_dir: Path | None
             fb = f"the grader could not run this scenario ({type(exc).__name__}: {exc}); tell your instructor"
             details: dict[str, Any] = {"grader_error": True}
         else:
-            earned, status, fb = _scenario_feedback(value, full, r)
+            earned, status, fb = _scenario_feedback(value, full, r, hidden=item_id.startswith("a3.hidden."))
             details = {k: value.get(k) for k in ("outcome", "time", "path_length", "path_ratio", "min_clearance",
                                                  "final_distance", "omega_sign_changes", "hit")}
         earned = round(earned, 2)
         items.append(Item(item_id, "assignment3", title, earned, 0.0 if is_bonus else full, status, fb,
                           bonus_points=full if is_bonus else 0.0, details=details))
     return items
+
+
+def _steering_gate(module: Any, progress: Callable[[str], None]) -> str | None:
+    """Why the node earns no scenario points (it does not steer toward a goal beside it), or None.
+
+    See :func:`practica.checks.assignment3.steering_failure`: scenarios whose goal lies straight
+    ahead of the start are solved by a robot that drives blind, so scenario points require the
+    node to turn toward free goals on either side first (poses and bearings from a secret seed).
+    The node's own failure there (an exception, a hang) is said without its text.
+    """
+    import secrets
+
+    from practica.checks import assignment3 as a3
+
+    progress("assignment 3: does the node steer toward its goal?")
+    try:
+        with a3.varied_inputs(secrets.randbits(63)), a3._quiet_nodes():
+            return a3.steering_failure(module)
+    except NotImplementedError:
+        return "your node still has a piece that is not implemented"
+    except Exception as exc:  # noqa: BLE001 - the student's node failed on a goal beside it
+        kind = getattr(a3._root_cause(exc), "student_type", None)
+        if kind is None:  # the grader's own side: no points either way, and the instructor is told
+            return (f"the grader could not send your node a goal beside the robot ({type(exc).__name__}); this is "
+                    "not your code's fault: tell your instructor")
+        return f"your node failed when sent a goal beside the robot ({_public_failure(kind)})"
+
+
+def _public_failure(kind: str | None) -> str:
+    """A failure described without anything the student's code chose (message, file, line, class)."""
+    import builtins
+
+    if kind == "Timeout":
+        return "it was too slow: a callback did not return within the step budget, or the run used its wall time"
+    if kind in ("Exit", "Ended"):
+        return "its process exited or its node stopped before the run was over"
+    if kind in ("ProtocolError", "BadResult"):
+        return "its process sent something that is not a valid answer"
+    builtin = getattr(builtins, kind or "", None)
+    if isinstance(builtin, type) and issubclass(builtin, BaseException):
+        return f"it raised {kind}"
+    return "it raised an exception"
 
 
 def _stage(folder: Path, dest: Path, max_bytes: int = 50 * 1024 * 1024) -> Path:
