@@ -317,3 +317,63 @@ def test_a_hidden_scenario_is_not_echoed_into_the_students_feedback(tmp_path):
     (item,) = [i for i in items if i.id == "a3.hidden.secret_room"]
     assert item.points == 0
     assert "9.876" not in item.feedback, item.feedback
+
+
+def test_a_hidden_scenario_is_not_echoed_even_by_a_node_that_passes_the_steering_gate(tmp_path, monkeypatch):
+    """The same node with the scenario gate out of the way: the hidden item's feedback names the
+    failure without quoting the node's text (its message, file, line) or the grader's class names."""
+    from practica.grading import grader
+    from practica.nav.scenario import bundled_scenarios
+
+    monkeypatch.setattr(grader, "_steering_gate", lambda _module, _progress: None)
+    hidden = tmp_path / "hidden"
+    hidden.mkdir()
+    src = next(p for p in bundled_scenarios() if p.stem == "open_field")
+    text = src.read_text().replace("name: open_field", "name: secret_room").replace("goal: [10.0, 3.0]",
+                                                                                  "goal: [9.876, 2.345]")
+    (hidden / "secret_room.yaml").write_text(text.replace("world: worlds/", f"world: {src.parent}/worlds/"))
+    rubric = load_rubric(None)
+    rubric["assignment3"]["scenarios"]["graded"] = ["open_field"]
+    rubric["assignment3"]["scenarios"]["bonus"] = []
+    with RemoteModule(node_of("echo_hidden")) as m:
+        items = {i.id: i for i in grader.grade_scenarios(m, rubric, hidden, lambda _m: None, [])}
+    secret, public = items["a3.hidden.secret_room"], items["a3.scenario.open_field"]
+    assert secret.points == 0 and secret.status == "error"
+    assert "raised RuntimeError" in secret.feedback, secret.feedback
+    for leak in ("9.876", "LEAK", "scan=", "potential_fields_nav.py", "on_goal", "StudentCodeError"):
+        assert leak not in secret.feedback, (leak, secret.feedback)
+    # a bundled scenario is public: there the node's own message helps the student, without internal names
+    assert "LEAK goal=(10.000,3.000)" in public.feedback and "StudentCodeError" not in public.feedback, \
+        public.feedback
+
+
+def test_a_node_slow_on_purpose_is_stopped_by_the_submissions_wall_budget():
+    """slow_steps sleeps 1.5 s per control step (under the 2 s step budget): once the module's total
+    budget is used, the run is stopped and every later item fails at once, saying why."""
+    with RemoteModule(node_of("slow_steps"), total_timeout=6.0) as m:
+        first = checks.check_heading(m)
+        used = m.wall_used
+        later = [checks.check_timer_control(m), checks.check_attraction(m), checks.check_drive_open(m)]
+        after = m.wall_used
+    assert first.status == checks.ERROR and "too slow" in first.message, first.message
+    # the budget is what it says (plus at most the step that was running when it ran out), not a threshold
+    assert 6.0 <= used < 6.0 + remote.STEP_BUDGET_S + 1.0, used
+    for r in later:
+        assert r.status in (checks.ERROR, checks.FAIL) and "too slow" in r.message, str(r)
+    assert after - used < 1.0, "items after the budget ran the student's code again"
+
+
+@pytest.mark.slow
+def test_a_slow_submission_is_graded_within_its_budget_with_clear_feedback(tmp_path, capsys):
+    rubric = tmp_path / "rubric.yaml"
+    rubric.write_text("sandbox:\n  submission_timeout: 8\n")
+    dest = tmp_path / "assignments"
+    shutil.copytree(RT / "slow_steps", dest)
+    report = grade_json(dest, capsys, "--rubric", str(rubric))
+    a3 = [i for i in report["items"] if i["assignment"] == "assignment3"]
+    first = next(n for n, i in enumerate(a3) if "too slow" in i["feedback"])  # the pure pieces before it are fast
+    assert a3[first]["id"] == "a3.check.heading", [(i["id"], i["feedback"][:80]) for i in a3]
+    rest = a3[first:]
+    assert all("too slow" in i["feedback"] and i["points"] == 0 for i in rest), \
+        [(i["id"], i["feedback"][:80]) for i in rest]
+    assert len(rest) == len(a3) - 3  # every node check, drive and scenario

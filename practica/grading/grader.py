@@ -19,7 +19,9 @@ name on inputs chosen here (the child answers plain data, validated here), and t
 runs in a child connected in lockstep to a simulator that runs here (:class:`~.remote.NodeBridge`):
 clock, collisions, metrics, points and feedback never leave the grader. So a submission that
 patches practica, forges results, exits or hangs changes nothing but its own items, and an
-endless loop in a callback costs seconds (a per-step wall budget), not the grade.
+endless loop in a callback costs seconds (a per-step wall budget), not the grade. Wall time is
+bounded per step, per run (``sandbox.timeout``) and per submission (``sandbox.submission_timeout``:
+after it, every remaining item fails at once with "your node was too slow").
 
 Assignments 1 and 2 are data (a YAML table, a Markdown file), read here with safe parsers.
 """
@@ -567,7 +569,7 @@ def grade_assignment3(root: Path, rubric: dict[str, Any], hidden_dir: Path | Non
         try:
             module = RemoteModule(stage / rel.name, files=stage, limits=limits, isolation=isolation,
                                   call_timeout=t.get("call", 10.0), step_timeout=t.get("step", 2.0),
-                                  run_timeout=t.get("run", 60.0))
+                                  run_timeout=t.get("run", 60.0), total_timeout=t.get("total", 240.0))
         except ImportError as exc:
             if used is not None:
                 used.append(getattr(exc, "isolation", "none"))
@@ -667,7 +669,8 @@ def grade(path: str | Path, *, rubric: str | Path | None = None, scenarios: str 
         limits = Limits(memory_mb=sb.get("memory_mb"), cpu_s=int(sb.get("cpu_seconds", 300)),
                         nproc=int(sb.get("processes", 64)), fsize_mb=int(sb.get("file_size_mb", 64)))
         timeouts = {"run": run_s, "step": float(sb.get("step_timeout", 2.0)),
-                    "call": float(sb.get("call_timeout", 10.0))}
+                    "call": float(sb.get("call_timeout", 10.0)),
+                    "total": float(sb.get("submission_timeout", 240.0))}
         items: list[Item] = []
         progress("assignment 1")
         items += grade_assignment1(root, rub)

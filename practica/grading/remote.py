@@ -15,6 +15,13 @@
 - ``remote.start_main(node)`` does the same for a whole-node submission (the lab's style: a
   ``main()`` that calls ``practica.connect()`` / ``create_node`` and spins).
 
+Wall time: each lockstep step has ``step_timeout``, each node run ``run_timeout`` and the whole
+module ``total_timeout`` wall seconds of the grader waiting for the student's code (pure calls and
+node steps; the grader's own simulation is not counted). A node that is slow on purpose, just
+under the step budget at every step, is stopped once the module's total is used up: every later
+call and node run fails at once with "too slow", so one submission cannot hold a grading worker
+for long (a normal submission uses about 20 s of its 240 s default).
+
 Nothing the child sends is executed or trusted beyond plain data.
 """
 
@@ -37,6 +44,8 @@ from .sandbox import SUBMISSION_MOUNT, Child, Limits, error_text, printable
 STARTUP_BUDGET_S = 30.0
 #: wall seconds one pure-piece call may take
 CALL_BUDGET_S = 10.0
+#: wall seconds of the student's code per module (every pure call and node step of one submission)
+TOTAL_BUDGET_S = 240.0
 #: wall seconds the child may take to answer one lockstep step (simulated-time independent)
 STEP_BUDGET_S = 2.0
 #: simulated seconds between lockstep steps
@@ -163,7 +172,7 @@ class RemoteModule:
 
     def __init__(self, path: str | Path, *, limits: Limits | None = None, isolation: str = "auto",
                  call_timeout: float = CALL_BUDGET_S, step_timeout: float = STEP_BUDGET_S,
-                 run_timeout: float = 60.0, files: Path | None = None):
+                 run_timeout: float = 60.0, total_timeout: float = TOTAL_BUDGET_S, files: Path | None = None):
         self.host_path = Path(path).resolve()
         self.files = Path(files).resolve() if files else self.host_path.parent
         rel = self.host_path.relative_to(self.files)
@@ -171,6 +180,9 @@ class RemoteModule:
         self.limits = limits or Limits()
         self.isolation_mode = isolation
         self.call_timeout, self.step_timeout, self.run_timeout = call_timeout, step_timeout, run_timeout
+        self.total_timeout = float(total_timeout)
+        #: wall seconds the student's code has used so far (finished calls and node runs)
+        self.wall_used = 0.0
         self._child: Child | None = None
         self._zygote: Child | None = None
         self.callables: set[str] = set()
@@ -227,21 +239,38 @@ class RemoteModule:
         self.params = {k: v for k, v in params.items() if isinstance(v, (int, float, str, tuple, list, type(None)))} \
             if isinstance(params, dict) else {}
 
+    def too_slow_message(self) -> str:
+        return (f"your node was too slow: your code used the whole wall-time budget of this submission "
+                f"({self.total_timeout:g} s; a normal submission needs about 20 s), so this item and the ones after "
+                "it were stopped or not run. Look for time.sleep, busy waits or heavy work in your callbacks and "
+                "pieces")
+
+    def too_slow(self) -> str | None:
+        """The "too slow" message once the module's total wall budget is used up, else None."""
+        return self.too_slow_message() if self.wall_used >= self.total_timeout else None
+
     def call(self, name: str, args: tuple[Any, ...], kwargs: dict[str, Any]) -> Any:
         """``name(*args, **kwargs)`` evaluated by the child; the answer as validated data."""
+        slow = self.too_slow()
+        if slow:
+            raise StudentCodeError(slow, "Timeout")
         if self._child is None:
             self._child, _ = self.spawn()
         child = self._child
+        budget = min(self.call_timeout, max(0.1, self.total_timeout - self.wall_used))
+        t0 = time.monotonic()
         try:
             reply = child.request({"op": "call", "name": name, "args": [encode_arg(a) for a in args],
-                                   "kwargs": {k: encode_arg(v) for k, v in kwargs.items()}}, self.call_timeout)
+                                   "kwargs": {k: encode_arg(v) for k, v in kwargs.items()}}, budget)
         except ChannelError:
             time.sleep(0.05)
-            why = child.exit_reason() or (f"{name}() did not return within {self.call_timeout:g} s (an endless "
+            why = child.exit_reason() or (f"{name}() did not return within {budget:g} s (an endless "
                                           "loop or a blocking call?); it was stopped")
             child.close()
             self._child = None
             raise StudentCodeError(why, "Timeout" if "did not return" in why else "Exit") from None
+        finally:
+            self.wall_used += time.monotonic() - t0
         if not isinstance(reply, dict):
             raise StudentCodeError(f"{name}() answered something that is not a result", "BadResult")
         if not reply.get("ok"):
@@ -329,6 +358,10 @@ class NodeBridge:
 
         self._qos = (QoSProfile, DurabilityPolicy, ReliabilityPolicy)
         self.node, self.mode = node, mode
+        self.module = module
+        slow = module.too_slow()
+        if slow:
+            raise StudentCodeError(slow, "Timeout")
         self.cmd_topic = kwargs.get("cmd_topic", "cmd_vel") if mode == "controller" else None
         self.step_timeout, self.run_timeout = module.step_timeout, module.run_timeout
         self.failure: str | None = None
@@ -476,6 +509,9 @@ class NodeBridge:
             # nothing the child could act on before its next timer: its messages wait for that step
             # (delivered in order, just before the timer fires), which saves most round trips
             return
+        if self.module.wall_used + self.wall > self.module.total_timeout:
+            self._fail(self.module.too_slow_message(), "Timeout")
+            return
         if self.wall > self.run_timeout:
             self._fail(f"your node used more than {self.run_timeout:g} s of wall time for this run (far too slow "
                        "per step); it was stopped", "Timeout")
@@ -493,6 +529,8 @@ class NodeBridge:
         if self._timer is not None:
             self._timer.cancel()
         self.child.close()
+        self.module.wall_used += self.wall  # once: the run's wall time joins the submission's total
+        self.wall = 0.0
 
 
 def _pair(v: Any) -> tuple[float, float] | None:

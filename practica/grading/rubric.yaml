@@ -48,6 +48,8 @@ sandbox:                      # student code runs only in sandboxed children (bu
   timeout: 60                 # wall seconds one node run (a drive, a scenario) may use (practica grade --timeout)
   step_timeout: 2             # wall seconds the node may take to answer one 10 ms simulated step (a hang costs this)
   call_timeout: 10            # wall seconds one call of a pure function may take
+  submission_timeout: 240     # wall seconds all of one submission's code may use (a normal one: ~20 s); then
+                              # every remaining item fails with "your node was too slow"
   memory_mb: 2048             # hard address-space limit of each child
   cpu_seconds: 300            # hard CPU-time limit of each child
   processes: 64               # hard limit on the processes/threads a child may add
