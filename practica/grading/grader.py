@@ -334,39 +334,38 @@ def _check_titles() -> dict[str, str]:
 
 
 def run_scenario_remote(module: Any, path: Path) -> dict[str, Any]:
-    """One scenario with the simulator, clock and metrics here and the student's node in its child."""
+    """One scenario on the one run loop (:func:`practica.nav.runner.run_scenario_with`): simulator,
+    clock and metrics here; the student's node in its sandboxed child, bridged in lockstep (or an
+    in-process module, for tests). A node that raises, hangs or exits ends the run as an error."""
     from practica.checks import assignment3 as a3
-    from practica.nav.runner import scenario_world
+    from practica.nav.runner import controller_topics, run_scenario_with
     from practica.nav.scenario import load_scenario
 
-    from .tasks import _obstacle_near
-
     scenario = load_scenario(path)
-    world = scenario_world(scenario)
+    held: dict[str, Any] = {}
+
+    def wire(ctx: Any) -> Any:
+        held["ctrl"] = a3._start_node(module, ctx.create_node("potential_fields_nav"), **controller_topics(ctx))
+        return held["ctrl"]
+
+    def on_step(_ctx: Any, _controller: Any, _t: float) -> None:
+        a3._raise_if_failed(held.get("ctrl"))
+
     try:
         with a3._quiet_nodes():  # the node's log lines are not the grader's output
-            r = a3.drive(module, world, scenario.goal, timeout=scenario.timeout, tolerance=scenario.tolerance,
-                         seed=scenario.seed or 0, settle=False)
-    except NotImplementedError as exc:
-        return {"outcome": "error", "message": f"not implemented yet ({exc})", "time": 0.0,
-                "error_type": "NotImplementedError"}
-    straight = scenario.straight_line
-    out: dict[str, Any] = {"outcome": r.outcome, "time": r.time, "path_length": r.path_length,
-                           "error_type": getattr(r, "error_type", None),
-                           "straight_line": straight,
-                           "path_ratio": r.path_length / straight if straight > 0 else None,
-                           "min_clearance": r.min_clearance, "final_distance": r.final_distance,
-                           "omega_sign_changes": r.omega_sign_changes, "message": r.message,
-                           "description": scenario.description}
+            r = run_scenario_with(scenario, wire, on_step=on_step)
+    finally:
+        a3._close_node(held.get("ctrl"))
+    out = r.to_json(trajectory=False)
+    root = getattr(r, "error", None)
+    root = a3._root_cause(root) if root is not None else None
+    if r.outcome == "error" and root is not None and hasattr(root, "student_type"):
+        out["message"] = str(root)
+    if r.outcome == "error":  # what failed, by kind only (a hidden scenario's feedback quotes no student text)
+        out["error_type"] = getattr(root, "student_type", None) or (type(root).__name__ if root is not None else None)
     if r.outcome == "timeout":
         out["why"] = a3.why_not_there(r, tolerance=scenario.tolerance)
-    traj = r.trajectory
-    hit = getattr(r, "hit", None)  # the run loop may already name what was hit
-    if isinstance(hit, dict) and hit.get("label"):
-        out["hit"] = {"label": str(hit["label"]), "point": list(hit.get("point") or [])[:2] or None}
-    elif r.outcome == "collision" and len(traj):
-        label, px, py = _obstacle_near(world, float(traj[-1, 1]), float(traj[-1, 2]))
-        out["hit"] = {"label": label, "point": [px, py]}
+    out["description"] = scenario.description
     return _finite(out)
 
 

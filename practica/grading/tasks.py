@@ -42,41 +42,18 @@ def _finite(value: Any) -> Any:
 
 # --- Assignment 3: what a robot hit ----------------------------------------------------------------
 def _obstacle_near(spec: Any, x: float, y: float) -> tuple[str, float, float]:
-    """(label, px, py): the static obstacle whose boundary is closest to (x, y), and that point."""
-    best = (math.inf, "an obstacle", x, y)
+    """(label, px, py): the obstacle whose boundary is closest to the point (x, y), and that point
+    (:class:`practica.nav.metrics.Obstacles`, the metrics' own obstacle set). A run's result
+    already carries this for its collision (``RunResult.hit``); this is for a bare world and point."""
+    import numpy as np
 
-    def consider(label: str, ax: float, ay: float, bx: float, by: float) -> None:
-        nonlocal best
-        dx, dy = bx - ax, by - ay
-        den = dx * dx + dy * dy
-        t = 0.0 if den <= 0 else max(0.0, min(1.0, ((x - ax) * dx + (y - ay) * dy) / den))
-        px, py = ax + t * dx, ay + t * dy
-        d = math.hypot(x - px, y - py)
-        if d < best[0]:
-            best = (d, label, px, py)
+    from practica.nav.metrics import Obstacles
+    from practica.sim.simulator import Simulator
 
-    for w in spec.walls:
-        consider("a wall", w.x0, w.y0, w.x1, w.y1)
-    for b in spec.blocks:
-        label = b.class_name or b.name or "block"
-        label = "the " + label.split("_")[0].replace("-", " ") if label else "a block"
-        c, s = math.cos(b.pose.yaw), math.sin(b.pose.yaw)
-        pts = [(b.pose.x + c * p[0] - s * p[1], b.pose.y + s * p[0] + c * p[1]) for p in b.footprint]
-        for (ax, ay), (bx, by) in zip(pts, pts[1:] + pts[:1], strict=False):
-            consider(label, ax, ay, bx, by)
-    for g in spec.grids:
-        occ = g.occupied()
-        if occ.any():
-            import numpy as np
-
-            rows, cols = np.nonzero(occ)
-            cx = g.x_min + (cols + 0.5) * g.resolution
-            cy = g.y_min + (rows + 0.5) * g.resolution
-            i = int(np.argmin(np.hypot(cx - x, cy - y)))
-            d = float(math.hypot(cx[i] - x, cy[i] - y)) - 0.5 * g.resolution
-            if d < best[0]:
-                best = (d, "a wall of the map", float(cx[i]), float(cy[i]))
-    return best[1], best[2], best[3]
+    sim = Simulator(spec)
+    dot = np.array([(x - 1e-3, y - 1e-3), (x + 1e-3, y - 1e-3), (x + 1e-3, y + 1e-3), (x - 1e-3, y + 1e-3)])
+    near = Obstacles(sim, next(iter(sim.vehicles), None), horizon=math.inf).nearest(dot)
+    return ("an obstacle", x, y) if near is None else (near.label, near.point[0], near.point[1])
 
 
 # --- Assignment 1 ---------------------------------------------------------------------------------
