@@ -18,24 +18,40 @@ bug   check                           how it is caught
 3     ``check_repulsion``             one wall scanned at 1 and 0.25 deg must push alike; the FIRAS
                                       magnitude along a unit vector; finite at d = 0 and inside
                                       the robot's radius; zero beyond the influence distance
-4     ``check_heading``               robot rotated 90 / 180 deg with a zero twist, goal ahead: it
-                                      must drive straight, not turn as if it faced +x
+4     ``check_heading``               robot rotated ~90 / ~180 deg with a zero twist: a goal ahead
+                                      must be driven at, not turned at as if it faced +x; a goal
+                                      beside it must be turned toward (left, then right)
 5     ``check_attraction``            finite zero force at the goal, weakening as it nears (quadratic),
                                       bounded far away (conic), continuous at d*
 6     ``check_force_sum``             forces are 2-vectors (arrays or tuples); a pillar 0.3 m beside
                                       the path must change the command (repulsion not dropped)
 7     ``check_saturation``            v <= v_max and \\|w\\| <= w_max for huge forces; no forward speed
                                       for a force pointing backwards; v never grows as a wall nears
-8     ``check_timer_control``         cmd_vel rate the same with 5 Hz and 20 Hz scans; commands go on
-                                      and fall to zero when scans (or poses) stop
+                                      (and the robot drives while it is far: a still one earns nothing)
+8     ``check_timer_control``         steering toward a goal ahead-left, cmd_vel at the same rate
+                                      with 5 Hz and 20 Hz scans; commands go on and fall to zero
+                                      when scans (or poses) stop
 9     ``check_goal_handling``         no goal: no motion; a goal in ``base_link`` is transformed,
-                                      refused or warned about; a goal in ``map`` is followed
+                                      refused or warned about; a goal in ``map`` to the robot's
+                                      left is followed (turned toward)
 10    ``check_arrival``               still driving 0.7 m from the goal; stopped on arrival and
-                                      latched when nudged away; a new goal restarts it
+                                      latched when nudged away; a new goal beside it restarts it
+                                      (turned toward)
 ====  ==============================  ============================================================
 
 and three drives on the built-in simulator (``check_drive_open``, ``check_drive_pillar``,
 ``check_drive_door``) that must reach the goal without touching anything.
+
+Why the node checks (4, 8, 9, 10) put goals beside the robot: the template's wiring already does
+the timer, the stop on stale data, the goal-frame check and the latched arrival, and a goal
+straight ahead is "reached" by a robot that drives blind. Pieces replaced by constants (zero
+forces, ``(v, omega) = (0.4, 0)``), or a node that never turns, would then earn those checks
+with nothing of the method implemented. So each node check judges its wiring on a node that
+steers: a goal at least 30 deg off the heading must be turned toward (mean omega of its sign,
+at least 0.1 rad/s), a goal ahead driven at (:func:`_not_toward`). Every correct node does this
+whatever its gains or style; each classic bug is still caught by its own check. For the same
+reason the grader credits scenarios only to a node that steers (:func:`steering_failure`:
+several scenarios put the goal straight ahead of the start).
 
 Use from a notebook::
 
