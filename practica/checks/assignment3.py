@@ -972,7 +972,7 @@ def check_timer_control(m: ModuleType) -> tuple[str, dict]:
         rate20 = _rate(b, t1, t1 + 2.0)
         why = _not_toward(a + b, bearing)
         if why:
-            raise _Fail(f"a free goal 6 m away, {_where(bearing)}: {why}. The node must steer toward it before "
+            raise _Fail(f"a free goal 6 m away and {_where(bearing)}: {why}. The node must steer toward it before "
                         "its timer and its stop on stale data can be checked (check heading and the pieces "
                         "first)")
         h.set_rates(scan_hz=None, pose_hz=50.0)
@@ -1036,8 +1036,8 @@ def check_goal_handling(m: ModuleType) -> tuple[str, dict]:
         follow = h.run(1.0)[3:]
     why = _not_toward(follow, bearing)
     if why:
-        raise _Fail(f"a goal in 'map' at {_fmt(map_goal)}, 3 m away {_where(bearing)} of the robot at (3, 1), "
-                    f"was not followed: {why}", v=_mean(follow, 1), w=_mean(follow, 2))
+        raise _Fail(f"a goal in 'map' at {_fmt(map_goal)}, 3 m from the robot at (3, 1) and {_where(bearing)}, was "
+                    f"not followed: {why}", v=_mean(follow, 1), w=_mean(follow, 2))
     how = ("transformed into the map frame" if transformed and not warned_frame else
            "warned about" if moved else "refused")
     return (f"still without a goal; a base_link goal {how}; a map goal followed",
@@ -1074,7 +1074,7 @@ def check_arrival(m: ModuleType) -> tuple[str, dict]:
                     "on a new goal")
     why = _not_toward(again, bearing)
     if why:
-        raise _Fail(f"after arriving, a new goal 3.5 m away {_where(bearing)}: {why}")
+        raise _Fail(f"after arriving, a new goal 3.5 m away and {_where(bearing)}: {why}")
     return "drives at 0.7 m, stops on arrival, stays stopped, turns toward a new goal beside it", {}
 
 
@@ -1303,7 +1303,7 @@ def steering_failure(module: Any) -> str | None:
             cmds = h.run(1.0)[3:]
         why = _not_toward(cmds, bearing)
         if why:
-            return f"with a free goal 4 m away {_where(bearing)}, {why}"
+            return f"with a free goal 4 m away and {_where(bearing)}, {why}"
     return None
 
 
