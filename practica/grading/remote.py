@@ -213,14 +213,18 @@ class RemoteModule:
     def spawn(self) -> tuple[Child, dict[str, Any]]:
         """A fresh child with the student's module loaded: (child, its load answer)."""
         child = self._fresh_child()
+        budget = max(0.5, min(STARTUP_BUDGET_S, self.total_timeout - self.wall_used))
+        t0 = time.monotonic()
         try:
-            reply = child.request({"op": "load", "path": child.path(self.inside_path)}, STARTUP_BUDGET_S)
+            reply = child.request({"op": "load", "path": child.path(self.inside_path)}, budget)
         except ChannelError:
             time.sleep(0.05)
-            why = child.exit_reason() or f"importing it did not finish within {STARTUP_BUDGET_S:g} s " \
+            why = child.exit_reason() or f"importing it did not finish within {budget:g} s " \
                                           "(an endless loop or a blocking call at import time?)"
             child.close()
             raise _import_error(why, child.isolation) from None
+        finally:  # importing the module again in each fresh child counts toward the submission's budget
+            self.wall_used += time.monotonic() - t0
         if not isinstance(reply, dict) or not reply.get("ok"):
             child.close()
             err = reply.get("error") if isinstance(reply, dict) else None
