@@ -415,13 +415,13 @@ except NotImplementedError as exc:
 # | 1 | beam angles from the index in a *filtered* list | NaN/inf/no-hit beams before two returns at +30° and +60° |
 # | 2 | points projected along the heading only, `cos(θ)` instead of `cos(θ + φᵢ)` | a rotated robot and an offset laser |
 # | 3 | repulsion summed over every beam, no unit vector, no guard at d → 0 | one wall at two resolutions; d = 0; inside the robot |
-# | 4 | heading from the twist instead of the quaternion | robot rotated, twist zero, goal ahead |
+# | 4 | heading from the twist instead of the quaternion | robot rotated, twist zero: a goal ahead is driven at, a goal beside it turned toward |
 # | 5 | constant-strength attraction | NaN at the goal; fading near it; bounded far away |
 # | 6 | `FAtt + FRep` on tuples (concatenation: repulsion lost) | numpy (2,) forces; a pillar must change the command |
-# | 7 | speed = force magnitude, angle used as ω, unsaturated | huge forces; a force pointing backwards; a nearing wall |
-# | 8 | control in the laser callback | cmd rate with 5 Hz vs 20 Hz scans; scans stop |
-# | 9 | default goal at the origin, frame not checked | no goal; a goal in `base_link` |
-# | 10 | coarse 1 m arrival threshold, no latched stop | still driving at 0.7 m; nudged after arrival |
+# | 7 | speed = force magnitude, angle used as ω, unsaturated | huge forces; a force pointing backwards; a nearing wall (the robot must drive while it is far) |
+# | 8 | control in the laser callback | steering toward a goal ahead-left: cmd rate with 5 Hz vs 20 Hz scans; scans stop |
+# | 9 | default goal at the origin, frame not checked | no goal; a goal in `base_link`; a goal in `map` to the left is turned toward |
+# | 10 | coarse 1 m arrival threshold, no latched stop | still driving at 0.7 m; nudged after arrival; a new goal beside it turned toward |
 #
 # plus three drives on the simulator (open room, pillar off the line, door). Grading runs the same
 # checks (see `assignments/assignment3/README.md`).
