@@ -11,6 +11,10 @@ What is graded, and how (the numbers are in ``rubric.yaml``):
   the ten classic bugs and three drives), then the student's node on the bundled scenario suite
   (``practica.nav.runner``) and on any hidden scenarios in ``--scenarios DIR``. Scenarios the
   textbook method cannot solve (U-trap, narrow passages) are bonus points beyond the maximum.
+  Scenario points go only to a node that steers toward free goals beside the robot
+  (:func:`_steering_gate`): several scenarios put the goal straight ahead of the start, where a
+  robot driving blind arrives by geometry. A hidden scenario's feedback never quotes the
+  student's own text (:func:`_scenario_feedback`).
 
 Who computes the verdict: this process, always. Student code runs only in sandboxed children
 (:mod:`.sandbox`: bubblewrap when installed, hard limits always) and is reached through
