@@ -377,3 +377,16 @@ def test_a_slow_submission_is_graded_within_its_budget_with_clear_feedback(tmp_p
     assert all("too slow" in i["feedback"] and i["points"] == 0 for i in rest), \
         [(i["id"], i["feedback"][:80]) for i in rest]
     assert len(rest) == len(a3) - 3  # every node check, drive and scenario
+
+
+def test_an_import_that_sleeps_is_paid_from_the_submissions_budget_not_per_run(tmp_path):
+    """Each node run imports the module again in a fresh child: that time counts toward the total."""
+    src = (ROOT / "tests" / "data" / "submissions" / "honest_tuples_tf" / "assignment3" /
+           "potential_fields_nav.py").read_text()
+    path = tmp_path / "potential_fields_nav.py"
+    path.write_text("import time\ntime.sleep(2.0)\n" + src.replace("from __future__ import annotations\n", ""))
+    with RemoteModule(path, total_timeout=5.0) as m:
+        results = [checks.check_heading(m), checks.check_timer_control(m), checks.check_arrival(m)]
+        assert m.wall_used >= 5.0
+    assert all(not r.passed for r in results[1:]), [str(r) for r in results]
+    assert "too slow" in results[-1].message, results[-1].message
