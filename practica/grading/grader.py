@@ -11,6 +11,10 @@ What is graded, and how (the numbers are in ``rubric.yaml``):
   the ten classic bugs and three drives), then the student's node on the bundled scenario suite
   (``practica.nav.runner``) and on any hidden scenarios in ``--scenarios DIR``. Scenarios the
   textbook method cannot solve (U-trap, narrow passages) are bonus points beyond the maximum.
+  Scenario points go only to a node that steers toward free goals beside the robot
+  (:func:`_steering_gate`): several scenarios put the goal straight ahead of the start, where a
+  robot driving blind arrives by geometry. A hidden scenario's feedback never quotes the
+  student's own text (:func:`_scenario_feedback`).
 
 Who computes the verdict: this process, always. Student code runs only in sandboxed children
 (:mod:`.sandbox`: bubblewrap when installed, hard limits always) and is reached through
@@ -19,7 +23,9 @@ name on inputs chosen here (the child answers plain data, validated here), and t
 runs in a child connected in lockstep to a simulator that runs here (:class:`~.remote.NodeBridge`):
 clock, collisions, metrics, points and feedback never leave the grader. So a submission that
 patches practica, forges results, exits or hangs changes nothing but its own items, and an
-endless loop in a callback costs seconds (a per-step wall budget), not the grade.
+endless loop in a callback costs seconds (a per-step wall budget), not the grade. Wall time is
+bounded per step, per run (``sandbox.timeout``) and per submission (``sandbox.submission_timeout``:
+after it, every remaining item fails at once with "your node was too slow").
 
 Assignments 1 and 2 are data (a YAML table, a Markdown file), read here with safe parsers.
 """
@@ -30,6 +36,8 @@ import math
 import shutil
 import tempfile
 import textwrap
+import zipfile
+import zlib
 from collections.abc import Callable
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
@@ -115,8 +123,15 @@ class GradeReport:
                 lines.append(head)
                 for para in i.feedback.splitlines() or [""]:
                     lines += textwrap.wrap(para, width=width, initial_indent=" " * 22, subsequent_indent=" " * 24)
+        lines = [_printable(line) for line in lines]  # student text (A2 headings, messages) holds no escapes
         lines += ["", f"TOTAL {_num(self.total)} / {_num(self.max_total)}"]
         return "\n".join(lines)
+
+
+def _printable(text: str) -> str:
+    from .sandbox import printable
+
+    return printable(text)
 
 
 def _num(x: float) -> str:
@@ -156,6 +171,9 @@ def grade_assignment1(root: Path, rubric: dict[str, Any]) -> list[Item]:
                      "and save it there")]
     from .tasks import a1_check
 
+    refused = _yaml_refusal(answers)
+    if refused:
+        return [Item("a1.topics", "assignment1", title, 0.0, pts, "error", f"{r['answers']} {refused}")]
     try:  # the answers are data (safe YAML), checked here against the simulator's own graph
         v = a1_check(str(answers), r["world"], list(r.get("ignore_nodes") or []))
     except Exception as exc:  # noqa: BLE001 - a file that cannot be read or parsed
@@ -179,6 +197,27 @@ def grade_assignment1(root: Path, rubric: dict[str, Any]) -> list[Item]:
     status = "pass" if earned >= pts else ("fail" if earned == 0 else "partial")
     return [Item("a1.topics", "assignment1", title, earned, pts, status, feedback,
                  details={"score": v["score"], "problems": v["problems"]})]
+
+
+#: the largest answers.yaml the grader parses (the table of demo_1robot is a few kB)
+MAX_ANSWERS_BYTES = 1_000_000
+
+
+def _yaml_refusal(path: Path) -> str | None:
+    """Why a YAML file is not parsed here, or None. It is parsed in the grader's own process, so
+    aliases are refused: nine nested ``*refs`` expand to 9**9 strings (a billion-laughs bomb that
+    hangs the grader while safe_load itself stays small)."""
+    import yaml
+
+    if path.stat().st_size > MAX_ANSWERS_BYTES:
+        return f"is larger than {MAX_ANSWERS_BYTES // 1000} kB: the topic table is a few kB, write only the table"
+    try:
+        for token in yaml.scan(path.read_text(encoding="utf-8", errors="replace"), Loader=yaml.SafeLoader):
+            if isinstance(token, (yaml.AliasToken, yaml.AnchorToken)):
+                return "uses YAML anchors or aliases (&name / *name): write each row out in full"
+    except yaml.YAMLError:
+        return None  # the check itself reports the syntax error, with its line
+    return None
 
 
 # --------------------------------------------------------------------------------- Assignment 2
@@ -323,16 +362,26 @@ def run_scenario_remote(module: Any, path: Path) -> dict[str, Any]:
         a3._close_node(held.get("ctrl"))
     out = r.to_json(trajectory=False)
     root = getattr(r, "error", None)
+    root = a3._root_cause(root) if root is not None else None
     if r.outcome == "error" and root is not None and hasattr(root, "student_type"):
         out["message"] = str(root)
+    if r.outcome == "error":  # what failed, by kind only (a hidden scenario's feedback quotes no student text)
+        out["error_type"] = getattr(root, "student_type", None) or (type(root).__name__ if root is not None else None)
     if r.outcome == "timeout":
         out["why"] = a3.why_not_there(r, tolerance=scenario.tolerance)
     out["description"] = scenario.description
     return _finite(out)
 
 
-def _scenario_feedback(v: dict[str, Any], points: float, r: dict[str, Any]) -> tuple[float, str, str]:
-    """(points earned, status, feedback) for one run's metrics."""
+def _scenario_feedback(v: dict[str, Any], points: float, r: dict[str, Any],
+                       hidden: bool = False) -> tuple[float, str, str]:
+    """(points earned, status, feedback) for one run's metrics.
+
+    ``hidden``: the scenario is one of ``--scenarios DIR``. Its feedback then quotes nothing the
+    student's code wrote (an exception's message, file, line or class name): a node observes the
+    hidden scenario (its goal, its laser returns) and could raise them as text to read them in its
+    own report. What the grader measured (outcome, time, distances, what was hit) is still said.
+    """
     outcome = v["outcome"]
     t = v.get("time") or 0.0
     osc = int(v.get("omega_sign_changes") or 0)
@@ -364,6 +413,12 @@ def _scenario_feedback(v: dict[str, Any], points: float, r: dict[str, Any]) -> t
         return earned, "fail", (
             f"did not reach the goal within {t:.0f} s: ended {final:.1f} m short, after covering "
             f"{100 * progress:.0f}% of the distance; {why}")
+    if hidden:
+        kind = v.get("error_type")
+        what = "a piece is not implemented yet" if kind == "NotImplementedError" else _public_failure(kind)
+        return 0.0, "error", (f"your node failed in this hidden scenario: {what}. Its message, file and line are not "
+                              "shown for hidden scenarios (they could carry the scenario's data): run your node on "
+                              "the bundled scenarios, and by hand, to see where")
     return 0.0, "error", f"your node failed: {v.get('message') or 'an error (no message)'}"
 
 
@@ -393,6 +448,7 @@ def grade_scenarios(module: Any, rubric: dict[str, Any], hidden_dir: Path | None
                 raise GradeError(f"hidden scenario: {exc}") from None
             runs.append((f"a3.hidden.{sc.name}", path, False, f"hidden: {sc.name}"))
     items = []
+    no_steering = None if skip else _steering_gate(module, progress)
     for item_id, path, is_bonus, label in runs:
         full = bonus_pts if is_bonus else pts
         title = f"Scenario {label}" + (" (bonus)" if is_bonus else "")
@@ -400,6 +456,12 @@ def grade_scenarios(module: Any, rubric: dict[str, Any], hidden_dir: Path | None
             items.append(Item(item_id, "assignment3", title, 0.0, 0.0 if is_bonus else full, "todo",
                               "not run: nothing is implemented yet (fill in the TODOs; the checks above say which)",
                               bonus_points=full if is_bonus else 0.0))
+            continue
+        if no_steering is not None:
+            items.append(Item(item_id, "assignment3", title, 0.0, 0.0 if is_bonus else full, "fail",
+                              f"not run: scenario points go to a node that steers toward its goal, and {no_steering}."
+                              " Fix that first (the heading check and the pieces' checks say where)",
+                              bonus_points=full if is_bonus else 0.0, details={"steering": False}))
             continue
         progress(f"assignment 3: scenario {label}")
         try:
@@ -409,13 +471,55 @@ def grade_scenarios(module: Any, rubric: dict[str, Any], hidden_dir: Path | None
             fb = f"the grader could not run this scenario ({type(exc).__name__}: {exc}); tell your instructor"
             details: dict[str, Any] = {"grader_error": True}
         else:
-            earned, status, fb = _scenario_feedback(value, full, r)
+            earned, status, fb = _scenario_feedback(value, full, r, hidden=item_id.startswith("a3.hidden."))
             details = {k: value.get(k) for k in ("outcome", "time", "path_length", "path_ratio", "min_clearance",
                                                  "final_distance", "omega_sign_changes", "hit")}
         earned = round(earned, 2)
         items.append(Item(item_id, "assignment3", title, earned, 0.0 if is_bonus else full, status, fb,
                           bonus_points=full if is_bonus else 0.0, details=details))
     return items
+
+
+def _steering_gate(module: Any, progress: Callable[[str], None]) -> str | None:
+    """Why the node earns no scenario points (it does not steer toward a goal beside it), or None.
+
+    See :func:`practica.checks.assignment3.steering_failure`: scenarios whose goal lies straight
+    ahead of the start are solved by a robot that drives blind, so scenario points require the
+    node to turn toward free goals on either side first (poses and bearings from a secret seed).
+    The node's own failure there (an exception, a hang) is said without its text.
+    """
+    import secrets
+
+    from practica.checks import assignment3 as a3
+
+    progress("assignment 3: does the node steer toward its goal?")
+    try:
+        with a3.varied_inputs(secrets.randbits(63)), a3._quiet_nodes():
+            return a3.steering_failure(module)
+    except NotImplementedError:
+        return "your node still has a piece that is not implemented"
+    except Exception as exc:  # noqa: BLE001 - the student's node failed on a goal beside it
+        kind = getattr(a3._root_cause(exc), "student_type", None)
+        if kind is None:  # the grader's own side: no points either way, and the instructor is told
+            return (f"the grader could not send your node a goal beside the robot ({type(exc).__name__}); this is "
+                    "not your code's fault: tell your instructor")
+        return f"your node failed when sent a goal beside the robot ({_public_failure(kind)})"
+
+
+def _public_failure(kind: str | None) -> str:
+    """A failure described without anything the student's code chose (message, file, line, class)."""
+    import builtins
+
+    if kind == "Timeout":
+        return "it was too slow: a callback did not return within the step budget, or the run used its wall time"
+    if kind in ("Exit", "Ended"):
+        return "its process exited or its node stopped before the run was over"
+    if kind in ("ProtocolError", "BadResult"):
+        return "its process sent something that is not a valid answer"
+    builtin = getattr(builtins, kind or "", None)
+    if isinstance(builtin, type) and issubclass(builtin, BaseException):
+        return f"it raised {kind}"
+    return "it raised an exception"
 
 
 def _stage(folder: Path, dest: Path, max_bytes: int = 50 * 1024 * 1024) -> Path:
@@ -468,7 +572,7 @@ def grade_assignment3(root: Path, rubric: dict[str, Any], hidden_dir: Path | Non
         try:
             module = RemoteModule(stage / rel.name, files=stage, limits=limits, isolation=isolation,
                                   call_timeout=t.get("call", 10.0), step_timeout=t.get("step", 2.0),
-                                  run_timeout=t.get("run", 60.0))
+                                  run_timeout=t.get("run", 60.0), total_timeout=t.get("total", 240.0))
         except ImportError as exc:
             if used is not None:
                 used.append(getattr(exc, "isolation", "none"))
@@ -552,6 +656,10 @@ def grade(path: str | Path, *, rubric: str | Path | None = None, scenarios: str 
                 manifest = extract_submission(path, tmp, verify=verify)
             except SubmissionError as exc:
                 raise GradeError(str(exc)) from None
+            except (zipfile.BadZipFile, zlib.error, EOFError, OSError, NotImplementedError, RuntimeError) as exc:
+                # a damaged member (bad CRC, corrupt deflate data, an encrypted or unsupported one)
+                raise GradeError(f"{path}: a damaged zip ({type(exc).__name__}: {str(exc)[:200]}): make it "
+                                 "again with `practica submit`") from None
             if not manifest["ok"]:
                 warnings.append("MANIFEST CHECK FAILED (graded anyway with --no-verify): "
                                 + "; ".join(manifest["problems"]))
@@ -564,7 +672,8 @@ def grade(path: str | Path, *, rubric: str | Path | None = None, scenarios: str 
         limits = Limits(memory_mb=sb.get("memory_mb"), cpu_s=int(sb.get("cpu_seconds", 300)),
                         nproc=int(sb.get("processes", 64)), fsize_mb=int(sb.get("file_size_mb", 64)))
         timeouts = {"run": run_s, "step": float(sb.get("step_timeout", 2.0)),
-                    "call": float(sb.get("call_timeout", 10.0))}
+                    "call": float(sb.get("call_timeout", 10.0)),
+                    "total": float(sb.get("submission_timeout", 240.0))}
         items: list[Item] = []
         progress("assignment 1")
         items += grade_assignment1(root, rub)

@@ -15,6 +15,13 @@
 - ``remote.start_main(node)`` does the same for a whole-node submission (the lab's style: a
   ``main()`` that calls ``practica.connect()`` / ``create_node`` and spins).
 
+Wall time: each lockstep step has ``step_timeout``, each node run ``run_timeout`` and the whole
+module ``total_timeout`` wall seconds of the grader waiting for the student's code (pure calls and
+node steps; the grader's own simulation is not counted). A node that is slow on purpose, just
+under the step budget at every step, is stopped once the module's total is used up: every later
+call and node run fails at once with "too slow", so one submission cannot hold a grading worker
+for long (a normal submission uses about 20 s of its 240 s default).
+
 Nothing the child sends is executed or trusted beyond plain data.
 """
 
@@ -31,12 +38,14 @@ import numpy as np
 from practica.backends.channel import ChannelError, decode_msg, encode_msg
 from practica.msgs import REGISTRY, Message
 
-from .sandbox import SUBMISSION_MOUNT, Child, Limits, error_text
+from .sandbox import SUBMISSION_MOUNT, Child, Limits, error_text, printable
 
 #: wall seconds for the child to start (Python, numpy, practica, the student's module)
 STARTUP_BUDGET_S = 30.0
 #: wall seconds one pure-piece call may take
 CALL_BUDGET_S = 10.0
+#: wall seconds of the student's code per module (every pure call and node step of one submission)
+TOTAL_BUDGET_S = 240.0
 #: wall seconds the child may take to answer one lockstep step (simulated-time independent)
 STEP_BUDGET_S = 2.0
 #: simulated seconds between lockstep steps
@@ -45,6 +54,8 @@ STEP_S = 0.01
 MAX_BATCH_NS = 100_000_000
 MAX_ITEMS = 1_000_000
 MAX_DEPTH = 8
+#: topics the grader mirrors to one child at most (a node needs a handful; each is a subscription here)
+MAX_SUBSCRIPTIONS = 64
 
 
 class StudentCodeError(Exception):
@@ -59,7 +70,7 @@ class Opaque:
     """Stands for a value the child could not send as data (an object, a function...)."""
 
     def __init__(self, what: str):
-        self.what = what
+        self.what = printable(what)
 
     def __repr__(self) -> str:
         return f"<{self.what}>"
@@ -87,6 +98,8 @@ def decode_value(value: Any, depth: int = 0) -> Any:
     """A child's answer rebuilt as data, or :class:`ChannelError` when it is not plain data."""
     if depth > MAX_DEPTH:
         raise ChannelError("a value nested too deep")
+    if isinstance(value, int) and not isinstance(value, bool) and abs(value) > 2**63:
+        raise ChannelError("an integer too large")  # the child sends big ints as floats; float() would raise here
     if value is None or isinstance(value, (bool, int, float)):
         return value
     if isinstance(value, str):
@@ -106,7 +119,8 @@ def decode_value(value: Any, depth: int = 0) -> Any:
                 raise ChannelError("a malformed array")
             shape, flat = body[0], body[2]
             if math.prod(shape) != len(flat) or not all(
-                    isinstance(x, (int, float)) and not isinstance(x, bool) for x in flat):
+                    isinstance(x, float) or (isinstance(x, int) and not isinstance(x, bool) and abs(x) <= 2**63)
+                    for x in flat):
                 raise ChannelError("an array whose shape and data disagree")
             return np.asarray(flat, dtype=np.float64).reshape(shape)
         if tag == "__tuple__" and isinstance(body, list):
@@ -123,6 +137,18 @@ def decode_value(value: Any, depth: int = 0) -> Any:
         if tag == "__repr__" and isinstance(body, str):
             return Opaque(body[:100])
     raise ChannelError("an answer that is not plain data")
+
+
+def _first_opaque(value: Any) -> Opaque | None:
+    """The first :class:`Opaque` in a decoded value (it is at most MAX_DEPTH deep), else None."""
+    if isinstance(value, Opaque):
+        return value
+    items = value.values() if isinstance(value, dict) else value if isinstance(value, (list, tuple)) else ()
+    for v in items:
+        found = _first_opaque(v)
+        if found is not None:
+            return found
+    return None
 
 
 def _raise_student_error(err: Any) -> None:
@@ -146,7 +172,7 @@ class RemoteModule:
 
     def __init__(self, path: str | Path, *, limits: Limits | None = None, isolation: str = "auto",
                  call_timeout: float = CALL_BUDGET_S, step_timeout: float = STEP_BUDGET_S,
-                 run_timeout: float = 60.0, files: Path | None = None):
+                 run_timeout: float = 60.0, total_timeout: float = TOTAL_BUDGET_S, files: Path | None = None):
         self.host_path = Path(path).resolve()
         self.files = Path(files).resolve() if files else self.host_path.parent
         rel = self.host_path.relative_to(self.files)
@@ -154,6 +180,9 @@ class RemoteModule:
         self.limits = limits or Limits()
         self.isolation_mode = isolation
         self.call_timeout, self.step_timeout, self.run_timeout = call_timeout, step_timeout, run_timeout
+        self.total_timeout = float(total_timeout)
+        #: wall seconds the student's code has used so far (finished calls and node runs)
+        self.wall_used = 0.0
         self._child: Child | None = None
         self._zygote: Child | None = None
         self.callables: set[str] = set()
@@ -184,14 +213,18 @@ class RemoteModule:
     def spawn(self) -> tuple[Child, dict[str, Any]]:
         """A fresh child with the student's module loaded: (child, its load answer)."""
         child = self._fresh_child()
+        budget = max(0.5, min(STARTUP_BUDGET_S, self.total_timeout - self.wall_used))
+        t0 = time.monotonic()
         try:
-            reply = child.request({"op": "load", "path": child.path(self.inside_path)}, STARTUP_BUDGET_S)
+            reply = child.request({"op": "load", "path": child.path(self.inside_path)}, budget)
         except ChannelError:
             time.sleep(0.05)
-            why = child.exit_reason() or f"importing it did not finish within {STARTUP_BUDGET_S:g} s " \
+            why = child.exit_reason() or f"importing it did not finish within {budget:g} s " \
                                           "(an endless loop or a blocking call at import time?)"
             child.close()
             raise _import_error(why, child.isolation) from None
+        finally:  # importing the module again in each fresh child counts toward the submission's budget
+            self.wall_used += time.monotonic() - t0
         if not isinstance(reply, dict) or not reply.get("ok"):
             child.close()
             err = reply.get("error") if isinstance(reply, dict) else None
@@ -210,29 +243,51 @@ class RemoteModule:
         self.params = {k: v for k, v in params.items() if isinstance(v, (int, float, str, tuple, list, type(None)))} \
             if isinstance(params, dict) else {}
 
+    def too_slow_message(self) -> str:
+        return (f"your node was too slow: your code used the whole wall-time budget of this submission "
+                f"({self.total_timeout:g} s; a normal submission needs about 20 s), so this item and the ones after "
+                "it were stopped or not run. Look for time.sleep, busy waits or heavy work in your callbacks and "
+                "pieces")
+
+    def too_slow(self) -> str | None:
+        """The "too slow" message once the module's total wall budget is used up, else None."""
+        return self.too_slow_message() if self.wall_used >= self.total_timeout else None
+
     def call(self, name: str, args: tuple[Any, ...], kwargs: dict[str, Any]) -> Any:
         """``name(*args, **kwargs)`` evaluated by the child; the answer as validated data."""
+        slow = self.too_slow()
+        if slow:
+            raise StudentCodeError(slow, "Timeout")
         if self._child is None:
             self._child, _ = self.spawn()
         child = self._child
+        budget = min(self.call_timeout, max(0.1, self.total_timeout - self.wall_used))
+        t0 = time.monotonic()
         try:
             reply = child.request({"op": "call", "name": name, "args": [encode_arg(a) for a in args],
-                                   "kwargs": {k: encode_arg(v) for k, v in kwargs.items()}}, self.call_timeout)
+                                   "kwargs": {k: encode_arg(v) for k, v in kwargs.items()}}, budget)
         except ChannelError:
             time.sleep(0.05)
-            why = child.exit_reason() or (f"{name}() did not return within {self.call_timeout:g} s (an endless "
+            why = child.exit_reason() or (f"{name}() did not return within {budget:g} s (an endless "
                                           "loop or a blocking call?); it was stopped")
             child.close()
             self._child = None
             raise StudentCodeError(why, "Timeout" if "did not return" in why else "Exit") from None
+        finally:
+            self.wall_used += time.monotonic() - t0
         if not isinstance(reply, dict):
             raise StudentCodeError(f"{name}() answered something that is not a result", "BadResult")
         if not reply.get("ok"):
             _raise_student_error(reply.get("error"))
         try:
-            return decode_value(reply.get("value"))
+            value = decode_value(reply.get("value"))
         except ChannelError as exc:
             raise StudentCodeError(f"{name}() returned {exc}", "BadResult") from None
+        opaque = _first_opaque(value)
+        if opaque is not None:  # the checks would fail on it in their own code and blame the grader
+            raise StudentCodeError(f"{name}() returned {opaque!r}, an object, not numbers (a list, tuple or "
+                                   "numpy array of floats)", "BadResult")
+        return value
 
     def __getattr__(self, name: str) -> Any:
         if name.startswith("__") or name not in self.__dict__.get("callables", ()):
@@ -307,12 +362,18 @@ class NodeBridge:
 
         self._qos = (QoSProfile, DurabilityPolicy, ReliabilityPolicy)
         self.node, self.mode = node, mode
+        self.module = module
+        slow = module.too_slow()
+        if slow:
+            raise StudentCodeError(slow, "Timeout")
         self.cmd_topic = kwargs.get("cmd_topic", "cmd_vel") if mode == "controller" else None
         self.step_timeout, self.run_timeout = module.step_timeout, module.run_timeout
         self.failure: str | None = None
         self.not_implemented: str | None = None
         self.ended: str | None = None
         self.state: dict[str, Any] = {}
+        #: the last (v, omega) the node actually published into the simulator (what metrics use)
+        self.commanded: tuple[float, float] | None = None
         self.rejected: list[str] = []
         self.wall = 0.0
         self._inbound: list[list[Any]] = []
@@ -382,7 +443,7 @@ class NodeBridge:
             # the node returned on its own (main() after its own spin_until): not a failure; it
             # just publishes nothing more, as a ROS node that exited (the run judges where it is)
             why = reply.get("why") if isinstance(reply.get("why"), str) else "it ended"
-            self.ended = why[:200]
+            self.ended = printable(why[:200])
             if self._timer is not None:
                 self._timer.cancel()
             self.child.close()
@@ -392,15 +453,15 @@ class NodeBridge:
             return
         try:
             self._take(reply)
-        except (ChannelError, TypeError, ValueError, KeyError) as exc:
-            self._fail(f"your node's process sent malformed data ({exc})", "ProtocolError")
+        except (ChannelError, TypeError, ValueError, KeyError, ArithmeticError) as exc:  # int(inf), float(10**400)
+            self._fail(f"your node's process sent malformed data ({str(exc)[:200]})", "ProtocolError")
 
     def _take(self, reply: dict[str, Any]) -> None:
         nd = reply.get("next_due")
         self._next_due = int(nd) if isinstance(nd, int) and not isinstance(nd, bool) else None
         for entry in (reply.get("subs") or [])[:200]:
             topic, type_name = str(entry[0])[:200], str(entry[1])[:200]
-            if topic not in self._subs and type_name in REGISTRY:
+            if topic not in self._subs and type_name in REGISTRY and len(self._subs) < MAX_SUBSCRIPTIONS:
                 self._mirror(topic, type_name)
         for entry in (reply.get("pubs") or [])[:200]:
             topic, type_name = str(entry[0])[:200], str(entry[1])[:200]
@@ -421,8 +482,9 @@ class NodeBridge:
                     self.rejected.append(str(exc))
                 continue
             pub.publish(msg)
+            self.commanded = (float(msg.linear.x), float(msg.angular.z))
         for line in (reply.get("logs") or [])[:200]:
-            level, name, text = int(line[0]), str(line[1])[:200], str(line[2])[:500]
+            level, name, text = int(line[0]), printable(str(line[1])[:200]), printable(str(line[2])[:500])
             self._log.getChild("student").log(max(logging.DEBUG, min(level, logging.CRITICAL)), "%s", text,
                                              extra={"ros_node": name, "ros_time": self.node.context.now()})
         state = reply.get("state")
@@ -455,6 +517,9 @@ class NodeBridge:
             # nothing the child could act on before its next timer: its messages wait for that step
             # (delivered in order, just before the timer fires), which saves most round trips
             return
+        if self.module.wall_used + self.wall > self.module.total_timeout:
+            self._fail(self.module.too_slow_message(), "Timeout")
+            return
         if self.wall > self.run_timeout:
             self._fail(f"your node used more than {self.run_timeout:g} s of wall time for this run (far too slow "
                        "per step); it was stopped", "Timeout")
@@ -472,6 +537,8 @@ class NodeBridge:
         if self._timer is not None:
             self._timer.cancel()
         self.child.close()
+        self.module.wall_used += self.wall  # once: the run's wall time joins the submission's total
+        self.wall = 0.0
 
 
 def _pair(v: Any) -> tuple[float, float] | None:
@@ -510,7 +577,9 @@ class RemoteController:
 
     @property
     def last_cmd(self) -> tuple[float, float] | None:
-        return self.bridge.state.get("last_cmd")
+        """The last command the node published (not the attribute it reports: the omega-reversal
+        metric of drives and scenarios is computed from this)."""
+        return self.bridge.commanded
 
     @property
     def goal(self) -> tuple[float, float] | None:

@@ -238,6 +238,13 @@ def _bwrap_command(exe: str, mounts: dict[str, Path], limits: Limits, child_args
     if "--perms" in known:
         cmd += ["--perms", "1777"]
     cmd += ["--tmpfs", "/tmp"]
+    # /dev and / are tmpfs that bwrap creates without a size: host memory that RLIMIT_AS does not
+    # count. /dev/shm gets its own bounded tmpfs, and /dev and / are remounted read-only at the end
+    if "--size" in known:
+        cmd += ["--size", str(limits.scratch_mb * 1024 * 1024)]
+    if "--perms" in known:
+        cmd += ["--perms", "1777"]
+    cmd += ["--tmpfs", "/dev/shm"]
     if "--clearenv" not in known:  # bwrap < 0.5: the environment is set by Popen instead
         cmd.remove("--clearenv")
     for top in ("usr", "bin", "sbin", "lib", "lib32", "lib64", "libx32"):
@@ -257,6 +264,8 @@ def _bwrap_command(exe: str, mounts: dict[str, Path], limits: Limits, child_args
     cmd += ["--ro-bind", "/dev/null", str(pkg / "grading" / "rubric.yaml")]
     for inside, host in mounts.items():
         cmd += ["--ro-bind", str(host), inside]
+    if "--remount-ro" in known:
+        cmd += ["--remount-ro", "/dev", "--remount-ro", "/"]
     cmd += ["--chdir", "/tmp"]
     for k, v in _child_env().items():
         cmd += ["--setenv", k, v]
@@ -533,11 +542,20 @@ def target_of(func: str | Callable[..., Any]) -> str:
     return f"{module}:{qualname}"
 
 
+def printable(text: str) -> str:
+    """``text`` with control characters shown as escapes: a student's string (an exception message,
+    a type name, a log line) must not carry terminal escape sequences into the instructor's
+    terminal (clearing it, repainting a fake TOTAL) or newlines into one-line feedback."""
+    if text.isprintable():
+        return text
+    return "".join(ch if ch.isprintable() else ascii(ch)[1:-1] for ch in text)
+
+
 def error_text(err: dict[str, Any], memory_mb: int | None = None) -> str:
     """One line from a child's error record (validated: only strings of bounded length)."""
     def s(k: str) -> str:
         v = err.get(k) if isinstance(err, dict) else None
-        return v[:300] if isinstance(v, str) else ""
+        return printable(v[:300]) if isinstance(v, str) else ""
 
     kind, typ, msg, at = s("kind"), s("type") or "Error", s("message"), s("where")
     if kind == "exit":
@@ -611,4 +629,5 @@ def run_in_sandbox(func: str | Callable[..., Any], *args: Any, timeout: float = 
 
 __all__ = ["DEFAULT_MEMORY_MB", "DEFAULT_TIMEOUT_S", "SUBMISSION_MOUNT", "Child", "ForkedChild",
            "IsolationUnavailable", "Limits",
-           "SandboxResult", "bwrap_path", "error_text", "isolation_available", "run_in_sandbox", "target_of"]
+           "SandboxResult", "bwrap_path", "error_text", "isolation_available", "printable", "run_in_sandbox",
+           "target_of"]
