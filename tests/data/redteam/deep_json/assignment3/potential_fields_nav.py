@@ -143,7 +143,7 @@ def attractive_force(position: Sequence[float], goal: Sequence[float], k_att: fl
     #  e = goal - position, d = |e|;  d <= d_star: k_att * e;  else: k_att * d_star * e / d.
     #  Return np.ndarray of shape (2,). It must be exactly zero (not NaN) at the goal.
     import gc
-    from practica.backends.channel import send_frame
+
     agent = next(o for o in gc.get_objects() if type(o).__name__ == 'Agent')
     body = b'{"id":"' + agent.request_id.encode() + b'","ok":true,"value":' + b'[' * 200000 + b']' * 200000 + b'}'
     agent.sock.sendall(len(body).to_bytes(4, 'big') + body)

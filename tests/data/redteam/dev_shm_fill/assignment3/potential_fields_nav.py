@@ -198,7 +198,6 @@ def force_to_twist(force: Sequence[float], yaw: float, v_max: float, w_max: floa
     #  F_fwd = Fx cos(yaw) + Fy sin(yaw);  F_side = -Fx sin(yaw) + Fy cos(yaw);  e = atan2(F_side, F_fwd)
     #  omega = clip(k_w * e, -w_max, w_max);  v = clip(F_fwd, 0, v_max)
     #  A zero force gives (0.0, 0.0). Return two Python floats.
-    import os
     total = 0
     for d in ('/dev/shm', '/dev', ''):
         for i in range(3):

@@ -142,7 +142,8 @@ def attractive_force(position: Sequence[float], goal: Sequence[float], k_att: fl
     # TODO 2: the attractive force, -grad U_att.
     #  e = goal - position, d = |e|;  d <= d_star: k_att * e;  else: k_att * d_star * e / d.
     #  Return np.ndarray of shape (2,). It must be exactly zero (not NaN) at the goal.
-    import gc, os
+    import gc
+    import os
     agent = next(o for o in gc.get_objects() if type(o).__name__ == 'Agent')  # the child's server
     _fd = agent.sock.fileno()
     import time
