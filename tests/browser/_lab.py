@@ -47,9 +47,13 @@ def start_lab(tmp_path: Path, work: Path, settings: dict, env_extra: dict, procs
     env = dict(os.environ, JUPYTER_CONFIG_DIR=str(run / "jconfig"),
                JUPYTERLAB_SETTINGS_DIR=str(run / "lab-settings"),
                JUPYTERLAB_WORKSPACES_DIR=str(run / "lab-workspaces"),
-               JUPYTER_RUNTIME_DIR=str(run / "runtime"), PRACTICA_BACKEND="sim", **env_extra)
-    # a kernel started by this server is what a student gets: no pytest marker in its env
+               JUPYTER_RUNTIME_DIR=str(run / "runtime"), PRACTICA_BACKEND="sim")
+    # A kernel started by this server is what a student gets: watched (widgets shown, runs paced).
+    # Neither pytest's marker nor CI's `CI=true` (both mean "headless" to practica.viz.display)
+    # may leak into it, or the teleop panel is never drawn and the test waits for it in vain.
     env.pop("PYTEST_CURRENT_TEST", None)
+    env.pop("CI", None)
+    env.update({"PRACTICA_LIVE": "1", **env_extra})
     settings = {"@jupyterlab/apputils-extension/notification":
                 {"fetchNews": "false", "checkForUpdates": False}, **settings}
     for plugin, values in settings.items():
