@@ -55,7 +55,12 @@ def test_simulator_and_client_recordings_over_ros1(ctx, tmp_path):
         recorder.stop()
     finally:
         os.killpg(sim.pid, signal.SIGINT)  # Ctrl-C: the CLI finishes the bag and exits
-        out, err = sim.communicate(timeout=30)
+        try:
+            out, err = sim.communicate(timeout=30)
+        except subprocess.TimeoutExpired:
+            os.killpg(sim.pid, signal.SIGKILL)  # never leave a /mvsim behind for the next tests
+            sim.communicate()
+            raise
     assert sim.returncode == 0, err[-3000:]
     assert "recorded" in out
 
