@@ -2,7 +2,7 @@
 
 Run on demand (never in the test suite)::
 
-    .venv/bin/python bench/sim_speed.py [--seconds 20] [--irsim-python /work/irsim-venv/bin/python]
+    .venv/bin/python bench/sim_speed.py [--seconds 20] [--irsim-python /path/to/irsim-venv/bin/python]
     .venv/bin/python bench/sim_speed.py --setup-irsim /tmp/irsim-venv   # makes that venv first
 
 It ends with the targets of issue 9, each measured in this same run and marked met or not:
