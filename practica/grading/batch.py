@@ -42,6 +42,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from .submission import sha256_file
+
 FIXED_COLUMNS = ("submission", "sha256", "total", "max_total")
 ASSIGNMENT_COLUMNS = ("assignment1", "assignment2", "assignment3")
 #: files and folders never packed from a submission folder (caches, environments, VCS)
@@ -89,14 +91,6 @@ def tree_sha256(folder: Path) -> str:
     return h.hexdigest()
 
 
-def file_sha256(path: Path) -> str:
-    h = hashlib.sha256()
-    with open(path, "rb") as f:
-        for chunk in iter(lambda: f.read(1 << 20), b""):
-            h.update(chunk)
-    return h.hexdigest()
-
-
 def _files(folder: Path) -> list[tuple[str, Path]]:
     out = []
     for root, dirs, files in os.walk(folder):
@@ -129,11 +123,11 @@ def find_submissions(paths: Iterable[str | Path]) -> list[Submission]:
         seen[base] = n
         name = base if n == 1 else f"{base}-{n}"
         if path.is_file() and path.suffix.lower() == ".zip":
-            subs.append(Submission(name, path, file_sha256(path)))
+            subs.append(Submission(name, path, sha256_file(path)))
         elif path.is_dir():
             subs.append(Submission(name, path, tree_sha256(path)))
         elif path.exists():
-            subs.append(Submission(name, path, file_sha256(path),
+            subs.append(Submission(name, path, sha256_file(path),
                                    problem=f"{path}: not a .zip made by `practica submit` nor a folder"))
         else:
             subs.append(Submission(name, path, "", problem=f"{path}: no such file or folder"))
