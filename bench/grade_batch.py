@@ -33,8 +33,8 @@ from practica.grading.batch import grade_batch  # noqa: E402
 
 ROOT = Path(__file__).resolve().parent.parent
 NODE = '''"""A complete node made of the library's textbook pieces (copy {n})."""
-from practica.nav.fields import attractive_force, force_to_twist, laser_to_world_points, repulsive_force  # noqa: F401
-from practica.nav.naive import create_controller  # noqa: F401
+from practica_instructor.fields import attractive_force, force_to_twist, laser_to_world_points, repulsive_force  # noqa: F401
+from practica_instructor.naive import create_controller  # noqa: F401
 '''
 TARGET_S_PER_SUBMISSION = 20.0
 TARGET_CLASS_S = 600.0

@@ -18,7 +18,6 @@ from practica import geometry
 from practica.checks import assignment3 as checks
 from practica.grading import tasks
 from practica.msgs import Twist
-from practica.nav import naive
 from practica.nav.metrics import Obstacles, stall_episodes
 from practica.nav.runner import controller_topics, run, run_scenario, scenario_world
 from practica.nav.scenario import load_scenario, resolve_scenario
@@ -26,13 +25,14 @@ from practica.node import context as node_context
 from practica.sim.sample_worlds import BlockSpec, LaserSpec, Pose2D, small_robot, world
 from practica.sim.simulator import Simulator
 from practica.sim.spec import GridMap, WallSegment
+from practica_instructor import naive
 
 
 @pytest.fixture
 def naive_file(tmp_path: Path) -> Path:
     """The textbook controller as a student's file (a path, as the grader gets it)."""
     p = tmp_path / "potential_fields_nav.py"
-    p.write_text("from practica.nav.naive import create_controller  # noqa: F401\n")
+    p.write_text("from practica_instructor.naive import create_controller  # noqa: F401\n")
     return p
 
 
@@ -130,7 +130,7 @@ def test_run_uses_the_callers_context_and_leaves_it_and_the_default_alive():
         assert ctx.ok() and [n.get_name() for n in ctx.nodes if n.get_name() == "nav_runner"] == []
         ctx.spin_for(0.5)  # still usable: run it again, or look at it
         ctx.shutdown()
-        r2 = run_scenario("practica.nav.naive", resolve_scenario("open_field"))
+        r2 = run_scenario("practica_instructor.naive", resolve_scenario("open_field"))
         assert r2.outcome == "success"
         assert node_context._default is notebook and notebook.ok() and view_node in notebook.nodes
         t = notebook.now()

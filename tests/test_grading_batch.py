@@ -22,8 +22,8 @@ from practica.grading.submission import make_submission
 
 ROOT = Path(__file__).resolve().parents[1]
 REFERENCE_LIKE = '''"""A node made of the library's textbook pieces (what a correct student node does)."""
-from practica.nav.fields import attractive_force, force_to_twist, laser_to_world_points, repulsive_force  # noqa: F401
-from practica.nav.naive import create_controller  # noqa: F401
+from practica_instructor.fields import attractive_force, force_to_twist, laser_to_world_points, repulsive_force  # noqa: F401
+from practica_instructor.naive import create_controller  # noqa: F401
 '''
 
 pytestmark = [pytest.mark.slow, pytest.mark.timeout(900)]  # three whole batches on a shared machine

@@ -18,7 +18,7 @@ def nav(*args: str) -> subprocess.CompletedProcess:
 
 def test_run_json_lists_one_object_per_scenario_with_the_contract_keys():
     files = [str(SCENARIOS_DIR / "open_field.yaml"), str(SCENARIOS_DIR / "goal_near_wall.yaml")]
-    out = nav("run", "--controller", "practica.nav.naive", "--scenario", *files, "--json")
+    out = nav("run", "--controller", "practica_instructor.naive", "--scenario", *files, "--json")
     assert out.returncode == 0, out.stderr
     data = json.loads(out.stdout)
     assert [d["scenario"] for d in data] == ["open_field", "goal_near_wall"]

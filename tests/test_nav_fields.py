@@ -1,4 +1,4 @@
-"""The potential-field maths of practica.nav.fields, against hand-computed values."""
+"""The potential-field maths (the reference pieces, practica_instructor.fields, and the library's machinery they re-export), against hand-computed values."""
 
 from __future__ import annotations
 
@@ -8,8 +8,8 @@ import numpy as np
 import pytest
 
 from practica.msgs import LaserScan
-from practica.nav import fields as F
 from practica.nav.metrics import path_length, polygon_clearance, sign_changes
+from practica_instructor import fields as F
 
 
 def numeric_grad(fn, q, h=1e-6):

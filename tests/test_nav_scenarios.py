@@ -79,19 +79,19 @@ def test_every_bundled_scenario_is_valid():
 
 @pytest.mark.parametrize("name", ["open_field", "pillar_offset", "door_centred"])
 def test_naive_succeeds_in_easy_scenarios(name):
-    r = run_scenario("practica.nav.naive", SUITE[name])
+    r = run_scenario("practica_instructor.naive", SUITE[name])
     assert r.outcome == "success", r
     assert r.final_distance <= 0.3 and r.min_clearance > 0.0
 
 
 def test_naive_fails_in_the_u_trap():
-    r = run_scenario("practica.nav.naive", SUITE["u_trap"])
+    r = run_scenario("practica_instructor.naive", SUITE["u_trap"])
     assert r.outcome != "success"
 
 
 @pytest.mark.parametrize("name", sorted(SUITE))
 def test_improved_succeeds_everywhere(name):
-    r = run_scenario("practica.nav.improved", SUITE[name])
+    r = run_scenario("practica_instructor.improved", SUITE[name])
     assert r.outcome == "success", (r.outcome, r.time, r.final_distance)
 
 

@@ -131,7 +131,7 @@ def test_goal_picker_attached_to_a_running_context_reaches_the_controller_at_onc
     """A click (set_goal) while a controller spins in the background changes its goal without
     re-running anything: the picker publishes on the running context's /goal_pose."""
     import practica
-    from practica.nav import improved
+    from practica_instructor import improved
 
     ctx = practica.Context("sim", world=pillar_world(), seed=0)
     try:

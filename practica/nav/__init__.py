@@ -1,7 +1,10 @@
-"""Reactive navigation with potential fields: the maths, two reference controllers, scenarios.
+"""Reactive navigation with potential fields: the machinery, scenarios, the run loop, the metrics.
 
-- :mod:`practica.nav.fields`: pure, vectorised forces and laser geometry (the notebook tests these);
-- :mod:`practica.nav.naive`: the textbook controller; :mod:`practica.nav.improved`: the fixes;
+- :mod:`practica.nav.fields`: pure, vectorised machinery (obstacle clusters, 360-degree profiles,
+  gap bridging, the goal weight); none of Assignment 3's graded pieces;
+- :mod:`practica.nav.improved`: the improvement machinery, run on a set of the four pieces handed
+  to it (the student's own, or in the instructor's edition the reference in
+  ``practica_instructor``, which also holds the textbook controller);
 - :mod:`practica.nav.scenario`: the scenario YAML format; the suite is ``practica/scenarios``;
 - :mod:`practica.nav.runner`: run a controller on a scenario and measure it;
   :mod:`practica.nav.metrics`: the measures; :mod:`practica.nav.cli`: ``practica nav``.

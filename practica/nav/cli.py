@@ -5,13 +5,16 @@
 - ``practica nav suite --controller NAME_OR_FILE [--plot PNG] [--json]``: the bundled suite with
   a progress bar on stderr, a table, and optionally one picture of every trajectory.
 
-``NAME_OR_FILE`` is a module (``practica.nav.naive``, ``practica.nav.improved``, or the short
-``naive`` / ``improved``) or a path to a ``.py`` file following docs/controller_contract.md.
+``NAME_OR_FILE`` is a module (the short ``naive`` / ``improved`` name the instructor's reference
+controllers ``practica_instructor.naive`` / ``.improved``, absent from the student release), a path
+to a ``.py`` file following docs/controller_contract.md, or ``improved:FILE``: the library's
+improvement machinery on the four pieces of FILE (e.g. the student's template).
 """
 
 from __future__ import annotations
 
 import argparse
+import importlib.util
 import json
 import logging
 import math
@@ -20,11 +23,23 @@ import time
 from collections.abc import Sequence
 from pathlib import Path
 
-SHORT_NAMES = {"naive": "practica.nav.naive", "improved": "practica.nav.improved"}
+SHORT_NAMES = {"naive": "practica_instructor.naive", "improved": "practica_instructor.improved"}
+STUDENT_FILE = "assignments/assignment3/potential_fields_nav.py"
 
 
 def controller_name(name: str) -> str:
-    return SHORT_NAMES.get(name, name)
+    """The module or file a ``--controller`` value names. The short names are the instructor's
+    reference controllers; in the student release (no ``practica_instructor``) they are a clear
+    error that says what to run instead."""
+    full = SHORT_NAMES.get(name)
+    if full is None:
+        return name
+    if importlib.util.find_spec("practica_instructor") is None:
+        hint = (f"your own file ({STUDENT_FILE})" if name == "naive"
+                else f"the improvement machinery on your pieces: --controller improved:{STUDENT_FILE}")
+        raise SystemExit(f"practica nav: --controller {name} is the instructor's reference controller, which "
+                         f"the student release does not include; run {hint}")
+    return full
 
 
 def _fmt(v: float, spec: str = ".2f") -> str:

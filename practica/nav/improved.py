@@ -1,8 +1,19 @@
 """Potential fields with the textbook failures fixed: GNRON, local minima, oscillation, blind spots.
 
-It keeps the naive controller's structure (:mod:`practica.nav.naive`: quadratic-then-conic
-attraction, FIRAS per obstacle, force -> unicycle command from a timer) and changes five things,
-each aimed at one failure of the suite (``practica nav suite``):
+This is the improvement *machinery*, without the answers: :class:`ImprovedController` runs on a
+set of the four graded pieces of Assignment 3 handed to it (``pieces``: any module or object with
+``laser_to_world_points``, ``attractive_force``, ``repulsive_force`` and ``force_to_twist``, the
+template's signatures). In the student release those are the student's own
+(``practica nav suite --controller improved:assignments/assignment3/potential_fields_nav.py``, or
+:func:`on_pieces`); in the instructor's edition ``practica_instructor.improved`` hands it the
+reference pieces. It keeps the textbook controller's structure (quadratic-then-conic attraction,
+FIRAS per obstacle, force -> unicycle command from a timer) and changes five things, each aimed
+at one failure of the suite (``practica nav suite``). How it uses the pieces: the laser points
+(current and remembered) come from ``laser_to_world_points``; the attraction from
+``attractive_force``; FIRAS from ``repulsive_force``, called once per obstacle of the 360-degree
+profile (so its own clustering cannot merge them), and each obstacle's potential, which the goal
+weighting needs, from that force: for FIRAS ``U_i = 1/2 (|F_i| D_i^2)^2 / k``; the heading error
+from ``force_to_twist`` with unit gain and no limits (``omega = e``).
 
 1. **Goal-distance-weighted repulsion** (Ge & Cui 2000). ``U_rep = U_FIRAS w`` with
    ``w = (min(d, s)/s)^n``, ``d`` the distance to the goal::
@@ -59,7 +70,8 @@ each aimed at one failure of the suite (``practica nav suite``):
    comes from the heading error and the attraction, never from the size of the total force (a
    big sideways push must turn the robot, not speed it up).
 
-Run standalone with ``python -m practica.nav.improved``.
+Run it with ``python -m practica_instructor.improved`` (the reference pieces) or through
+:func:`on_pieces` (any pieces).
 """
 
 from __future__ import annotations
@@ -67,27 +79,29 @@ from __future__ import annotations
 import math
 from collections import deque
 from dataclasses import dataclass
+from types import ModuleType
 from typing import Any, NamedTuple
 
 import numpy as np
 
 from practica.msgs import LaserScan
 
-from .base import BaseParams, FieldController, run_standalone
+from .base import BaseParams, FieldController
 from .fields import (
-    attractive_force,
+    MIN_CLEARANCE,
     bridge_gaps,
     cluster_argmin,
     cluster_beams,
-    firas_potential_values,
     goal_weight,
-    heading_error,
     range_profile,
-    repulsive_force_from_clearances,
     rotate,
     saturate,
-    scan_points_world,
 )
+
+#: the four graded pieces of Assignment 3 the machinery runs on (the template's names and signatures)
+PIECES = ("laser_to_world_points", "attractive_force", "repulsive_force", "force_to_twist")
+#: limits that never bind: ``force_to_twist(F, yaw, BIG, BIG, 1.0)`` gives omega = the heading error
+_BIG = 1e9
 
 FIELD, FOLLOW = "field", "follow"
 #: MVSim small_robot's chassis, used until ``chassis_polygon`` arrives
@@ -157,7 +171,12 @@ class ImprovedController(FieldController):
 
     Params = ImprovedParams
 
-    def __init__(self, node, **kwargs: Any):
+    def __init__(self, node, *, pieces: Any, **kwargs: Any):
+        missing = [n for n in PIECES if not callable(getattr(pieces, n, None))]
+        if missing:
+            raise AttributeError(f"the improved controller runs on the four pieces of Assignment 3; "
+                                 f"{getattr(pieces, '__name__', pieces)!r} lacks {', '.join(missing)}")
+        self.pieces = pieces
         super().__init__(node, **kwargs)
         self._memory: deque[tuple[float, np.ndarray]] = deque()
         self._w_filtered = 0.0
@@ -188,10 +207,9 @@ class ImprovedController(FieldController):
         """Remember the scan's points (world frame) every 0.1 s for ``memory_time`` seconds."""
         if self.pose is None:
             return
-        pts, valid = scan_points_world(msg, self.pose, self.sensor_pose)
         now = self._now()
         if not self._memory or now - self._memory[-1][0] >= 0.1:
-            self._memory.append((now, pts[valid]))
+            self._memory.append((now, self._world_points(msg)))
         while self._memory and now - self._memory[0][0] > self.p.memory_time:
             self._memory.popleft()
 
@@ -203,8 +221,7 @@ class ImprovedController(FieldController):
         scan = self.scan
         origin = np.array([x, y])
         p_local = self.p.local_range
-        pts_w, valid = scan_points_world(scan, self.pose, self.sensor_pose)
-        parts = [rotate(pts_w[valid] - origin, -yaw)]
+        parts = [rotate(self._world_points(scan) - origin, -yaw)]
         if self._memory:
             mem = rotate(np.vstack([m for _, m in self._memory]) - origin, -yaw)
             sx, sy, sth = self.sensor_pose
@@ -225,6 +242,40 @@ class ImprovedController(FieldController):
         d = np.maximum(dist[pick], 1e-9)
         return Surroundings(points=np.vstack((points, virtual)), profile=profile, labels=labels,
                             obstacles=obstacles, clearance=d - self.half_width, away=-obstacles / d[:, None])
+
+    # --- the pieces ------------------------------------------------------------------------------
+    def _world_points(self, scan: LaserScan) -> np.ndarray:
+        """(N, 2) world points of the scan's valid beams: the pieces' ``laser_to_world_points``."""
+        pts = np.asarray(self.pieces.laser_to_world_points(scan, self.pose, self.sensor_pose), dtype=float)
+        pts = pts.reshape(-1, 2)
+        return pts[np.all(np.isfinite(pts), axis=1)]
+
+    def _firas(self, env: Surroundings) -> tuple[np.ndarray, float]:
+        """FIRAS on the profile's obstacles (robot frame) and its potential, from the pieces.
+
+        ``repulsive_force`` is called with one obstacle point at a time (the robot at the origin,
+        the half-width as its radius), so each obstacle of the profile counts once whatever the
+        pieces' own clustering does. FIRAS has ``|F_i| = k (1/D - 1/Q*) / D^2`` and
+        ``U_i = 1/2 k (1/D - 1/Q*)^2``, so ``U_i = 1/2 (|F_i| D^2)^2 / k``.
+        """
+        p = self.p
+        total, potential = np.zeros(2), 0.0
+        for c, D in zip(env.obstacles, env.clearance, strict=True):
+            if D > p.influence:
+                continue
+            f = np.asarray(self.pieces.repulsive_force(np.zeros(2), c.reshape(1, 2), p.k_rep, p.influence,
+                                                       self.half_width), dtype=float).reshape(2)
+            if not np.all(np.isfinite(f)):
+                continue
+            total += f
+            d2 = max(float(D), MIN_CLEARANCE) ** 2
+            potential += 0.5 * (float(np.hypot(*f)) * d2) ** 2 / p.k_rep if p.k_rep > 0 else 0.0
+        return total, potential
+
+    def _heading_error(self, force: np.ndarray, yaw: float) -> float:
+        """Angle from the heading to the force: the pieces' ``force_to_twist`` with ``k_w = 1`` and
+        limits that never bind returns it as omega."""
+        return float(self.pieces.force_to_twist(force, yaw, _BIG, _BIG, 1.0)[1])
 
     def _free_ahead(self, points: np.ndarray) -> float:
         """Free distance (m) in the strip the chassis sweeps when driving straight on."""
@@ -254,10 +305,10 @@ class ImprovedController(FieldController):
         env = self._surroundings()
 
         # goal-weighted FIRAS (item 1) on the obstacles of the 360-degree profile (item 2)
-        f_att = attractive_force(q, goal, p.k_att, p.d_star)
+        f_att = np.asarray(self.pieces.attractive_force(q, goal, p.k_att, p.d_star), dtype=float).reshape(2)
         w, grad_w = goal_weight(q, goal, p.goal_n, p.goal_scale)
-        f_firas = repulsive_force_from_clearances(env.clearance, rotate(env.away, yaw), p.k_rep, p.influence)
-        f_rep = w * f_firas - firas_potential_values(env.clearance, p.k_rep, p.influence) * grad_w
+        f_local, u_firas = self._firas(env)
+        f_rep = w * rotate(f_local, yaw) - u_firas * grad_w
         # repulsion steers, the speed limit brakes (item 3)
         a_norm = float(np.hypot(*f_att))
         if a_norm > 1e-9:
@@ -385,7 +436,7 @@ class ImprovedController(FieldController):
         ``v = min(v_max, k_v |F_att|) cos^2 e`` (or ``v_follow cos^2 e``), capped by the free
         distance ahead: ``v <= (free - stop_margin) / t_brake``."""
         p = self.p
-        e = heading_error(force, yaw)
+        e = self._heading_error(force, yaw)
         if abs(e) > math.radians(150.0) and self._turn_sign != 0.0:
             e = self._turn_sign * abs(e)  # hysteresis: keep turning the way we started
         self._turn_sign = math.copysign(1.0, e) if abs(e) > math.radians(90.0) else 0.0
@@ -398,21 +449,20 @@ class ImprovedController(FieldController):
         return v, self._w_filtered
 
 
-def create_controller(node, *, laser_topic: str = "laser1", pose_topic: str = "base_pose_ground_truth",
-                      goal_topic: str = "goal_pose", cmd_topic: str = "cmd_vel",
-                      params: dict[str, Any] | None = None) -> ImprovedController:
-    """Wire the improved controller onto ``node`` (see docs/controller_contract.md)."""
-    return ImprovedController(node, laser_topic=laser_topic, pose_topic=pose_topic, goal_topic=goal_topic,
-                              cmd_topic=cmd_topic, params=params)
+def on_pieces(pieces: Any, name: str = "improved") -> ModuleType:
+    """A controller module (docs/controller_contract.md) of the machinery on ``pieces``: what
+    ``practica nav ... --controller improved:FILE`` and notebook 04 run on a student's file."""
+    module = ModuleType(name, f"the improved controller on {getattr(pieces, '__name__', 'given')} pieces")
+
+    def create_controller(node, *, laser_topic: str = "laser1", pose_topic: str = "base_pose_ground_truth",
+                          goal_topic: str = "goal_pose", cmd_topic: str = "cmd_vel",
+                          params: dict[str, Any] | None = None) -> ImprovedController:
+        return ImprovedController(node, pieces=pieces, laser_topic=laser_topic, pose_topic=pose_topic,
+                                  goal_topic=goal_topic, cmd_topic=cmd_topic, params=params)
+
+    module.create_controller = create_controller
+    module.pieces = pieces
+    return module
 
 
-def main() -> None:
-    """Standalone: connect to the default backend and navigate to goals sent on ``goal_pose``."""
-    run_standalone(create_controller)
-
-
-__all__ = ["ImprovedController", "ImprovedParams", "create_controller", "main"]
-
-
-if __name__ == "__main__":
-    main()
+__all__ = ["PIECES", "ImprovedController", "ImprovedParams", "on_pieces"]

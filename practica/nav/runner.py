@@ -148,9 +148,19 @@ class RunResult:
 
 
 # --------------------------------------------------------------------------- controllers
+#: ``improved:FILE``: the library's improvement machinery on the four pieces of FILE
+IMPROVED_ON = "improved:"
+
+
 def load_controller(name_or_file: str | Path) -> ModuleType:
-    """A controller module: a ``.py`` file path (a student's) or an importable module name."""
+    """A controller module: a ``.py`` file path (a student's), an importable module name, or
+    ``improved:FILE`` (:func:`practica.nav.improved.on_pieces` on the pieces of FILE: how the
+    student release runs the improvement machinery without the reference answers)."""
     s = str(name_or_file)
+    if s.startswith(IMPROVED_ON):
+        from .improved import on_pieces  # the machinery imports this module's neighbours: kept lazy
+
+        return on_pieces(load_controller(s[len(IMPROVED_ON):]), name=f"improved({Path(s[len(IMPROVED_ON):]).stem})")
     path = Path(s).expanduser()
     if s.endswith(".py") or path.is_file():
         if not path.is_file():
@@ -175,6 +185,8 @@ def load_controller(name_or_file: str | Path) -> ModuleType:
 
 def controller_label(name_or_file: str | Path) -> str:
     s = str(name_or_file)
+    if s.startswith(IMPROVED_ON):
+        return "improved"
     return Path(s).stem if s.endswith(".py") else s.rsplit(".", 1)[-1]
 
 

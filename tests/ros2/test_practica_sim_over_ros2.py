@@ -56,7 +56,7 @@ def test_practica_api_controller_runs_unchanged_on_ros2_against_the_simulator_pr
     import time
 
     from practica import msgs as M
-    from practica.nav import naive
+    from practica_instructor import naive
 
     nav_node = ctx.create_node("potential_fields_nav")
     controller = naive.create_controller(nav_node, params={"sensor_pose": (0.5, 0.0, 0.0)})

@@ -1,5 +1,9 @@
 """The textbook potential-fields controller (Khatib 1986), done correctly, failures included.
 
+INSTRUCTOR ONLY: this is the answer to Assignment 3 as a controller (the reference pieces of
+:mod:`practica_instructor.fields` in the library's ROS plumbing), so the student release does not
+carry it.
+
 At every tick (a 20 Hz timer, never the laser callback):
 
 1. Attraction, quadratic within ``d*`` of the goal and conic beyond (C1 at the switch)::
@@ -20,9 +24,9 @@ At every tick (a 20 Hz timer, never the laser callback):
 It reaches goals in open space, around an offset pillar and through a centred door. It fails, as
 the textbook method does, in a U-shaped trap (a local minimum where ``F = 0``), between obstacles
 closer than about ``2 (r + Q*)`` and at goals within ``Q*`` of an obstacle (GNRON). See
-:mod:`practica.nav.improved` for the fixes.
+:mod:`practica_instructor.improved` for the fixes.
 
-Run standalone with ``python -m practica.nav.naive`` (on the backend ``PRACTICA_BACKEND`` names).
+Run standalone with ``python -m practica_instructor.naive`` (on the backend ``PRACTICA_BACKEND`` names).
 """
 
 from __future__ import annotations
@@ -32,7 +36,8 @@ from typing import Any
 
 import numpy as np
 
-from .base import BaseParams, FieldController, run_standalone
+from practica.nav.base import BaseParams, FieldController, run_standalone
+
 from .fields import attractive_force, force_to_twist, obstacle_points_from_scan, repulsive_force
 
 
