@@ -231,6 +231,25 @@ def _cmd_demo(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_release(args: argparse.Namespace) -> int:
+    from practica.course.release import MarkerError, ReleaseError, build_release, write_templates
+
+    try:
+        if args.templates:
+            changed = write_templates(check=args.check)
+            verb = "stale" if args.check else "regenerated"
+            print("\n".join(f"{verb} {c}" for c in changed) or "every student file matches its source")
+            return 1 if args.check and changed else 0
+        if not args.out:
+            print("practica release: give the output folder (or --templates)", file=sys.stderr)
+            return 2
+        print(build_release(args.out, hints=args.hints, force=args.force))
+        return 0
+    except (ReleaseError, MarkerError, FileExistsError, ValueError) as exc:
+        print(f"practica release: {exc}", file=sys.stderr)
+        return 1
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="practica", description=__doc__.splitlines()[0])
     sub = p.add_subparsers(dest="command", required=True)
@@ -266,6 +285,16 @@ def build_parser() -> argparse.ArgumentParser:
     d.add_argument("--gif", action="store_true", help="also write an animated GIF")
     d.add_argument("--seed", type=int, default=0)
     d.set_defaults(func=_cmd_demo)
+
+    r = sub.add_parser("release", help="build the student release (no answers) of this repository into OUT")
+    r.add_argument("out", nargs="?", help="output folder (new or empty)")
+    r.add_argument("--hints", choices=("full", "formulas", "none"), default="full",
+                   help="TODO text in the student files: full (code steps), formulas (the maths), none")
+    r.add_argument("--force", action="store_true", help="replace OUT if it is not empty")
+    r.add_argument("--templates", action="store_true",
+                   help="instead: regenerate the committed student files (hints=full) from their sources")
+    r.add_argument("--check", action="store_true", help="with --templates: only say which are stale (exit 1)")
+    r.set_defaults(func=_cmd_release)
 
     from practica.export.cli import register as register_export
     from practica.grading.cli import register as register_grading

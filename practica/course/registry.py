@@ -39,6 +39,11 @@ class Assignment:
     release: tuple[str, ...] = ()
     code_files: tuple[str, ...] = ()
     extra: dict[str, Any] = field(default_factory=dict)
+    # --- the student release (practica.course.release) -------------------------------------
+    #: functions the student writes: in the release each must only raise NotImplementedError
+    graded_functions: tuple[str, ...] = ()
+    #: further instructor-only paths (globs, relative to the repository), e.g. hidden scenarios
+    instructor_only: tuple[str, ...] = ()
 
 
 _REGISTRY: dict[str, Assignment] = {}
@@ -97,6 +102,8 @@ register(Assignment(
     student_files=("assignment3/potential_fields_nav.py", "assignment3/README.md"),
     sources={"assignment3/potential_fields_nav.py": "instructor/solutions/assignment3/potential_fields_nav.py"},
     code_files=("assignment3/potential_fields_nav.py",),
+    graded_functions=("laser_to_world_points", "obstacle_points_from_scan", "attractive_force",
+                      "repulsive_force", "force_to_twist"),
 ))
 
 __all__ = ["Assignment", "assignments", "get", "item_id", "register", "unregister"]

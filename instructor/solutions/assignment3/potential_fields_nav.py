@@ -1,8 +1,39 @@
-"""Assignment 3: reactive navigation with potential fields (INSTRUCTOR REFERENCE SOLUTION).
+"""Assignment 3: reactive navigation with potential fields (student template).
 
-This is the student template ``assignments/assignment3/potential_fields_nav.py`` with every TODO
-filled in. Keep the two files in step: same functions, same signatures, same skeleton, same
-``PARAMS``. Strip the ``instructor/`` folder before handing the repository to students.
+The task
+--------
+Drive the robot to a goal given on ``goal_pose`` while avoiding the obstacles its laser sees, with
+the potential-fields method: the goal attracts, obstacles repel, and the robot follows the sum of
+the forces. The node wiring is written for you (subscriptions, publisher, a 10 Hz timer, stopping
+on stale data, goal handling with a frame check, a latched stop on arrival). You write the four
+pure functions marked ``TODO``:
+
+1. :func:`laser_to_world_points` - laser beams to obstacle points in the world frame;
+2. :func:`attractive_force` - the pull of the goal (quadratic near it, conic far away);
+3. :func:`repulsive_force` - the push of the obstacles (FIRAS, one term per obstacle);
+4. :func:`force_to_twist` - the total force to a saturated (v, omega) for a differential drive.
+
+Test each one in ``notebooks/03_potential_fields.ipynb`` (its check cells tell you what is wrong),
+then run the whole node there on the simulator. ``assignments/assignment3/README.md`` explains how
+it is graded. Do not change the signatures: the checks and the grader call these functions.
+
+From here to ROS 2
+------------------
+This file becomes the node of an ``ament_python`` package, exactly as the lab asks::
+
+    ros2 pkg create --build-type ament_python --node-name potential_fields_nav reactive_nav
+
+then copy this file over ``reactive_nav/reactive_nav/potential_fields_nav.py``. Everything maps
+one to one: ``practica.connect()`` / ``ctx.create_node`` is ``rclpy.init()`` /
+``rclpy.create_node``; ``node.create_subscription(LaserScan, "laser1", cb, 10)``,
+``create_publisher`` and ``create_timer`` are rclpy's calls; the messages are
+``sensor_msgs/LaserScan``, ``nav_msgs/Odometry`` (``base_pose_ground_truth``),
+``geometry_msgs/PoseStamped`` (``goal_pose``, RViz's "2D Goal Pose") and ``geometry_msgs/Twist``
+(``cmd_vel``). Either keep ``import practica`` and run with ``PRACTICA_BACKEND=ros2`` (practica
+talks to rclpy), or replace the imports with ``rclpy`` and the ROS message packages. Add
+``rclpy``, ``sensor_msgs``, ``nav_msgs``, ``geometry_msgs`` and ``tf2_msgs`` as ``<exec_depend>``
+in ``package.xml``; ``ros2 pkg create --node-name`` already put the ``console_scripts`` entry point
+``potential_fields_nav = reactive_nav.potential_fields_nav:main`` in ``setup.py``.
 
 The method (Khatib 1986; Choset et al. 2005, ch. 4; Latombe 1991, ch. 7)
 -------------------------------------------------------------------------
@@ -33,6 +64,15 @@ Force to a differential-drive command: with the heading ``th`` from the pose's q
 ``omega = sat(k_w e, +-w_max)`` and ``v = sat(F_fwd, 0, v_max)`` (the force is in m/s: the gains
 scale it). Never drive backwards into what you cannot see, and never exceed the limits.
 """
+# BEGIN SOLUTION
+# INSTRUCTOR SOURCE of the student template assignments/assignment3/potential_fields_nav.py: the
+# reference solution with its solution regions marked (BEGIN/END SOLUTION), each with the TODO
+# text for every hint level (BEGIN HINTS full|formulas ... END HINTS) and the stub the student
+# gets (BEGIN PROMPT ... END PROMPT). The template is generated from it:
+#     practica release --template assignment3            (writes the template, hints=full)
+#     practica release OUT [--hints full|formulas|none]  (the whole student release)
+# Marker syntax: instructor/README.md. This comment itself is a solution region.
+# END SOLUTION
 
 from __future__ import annotations
 
@@ -91,6 +131,28 @@ def laser_to_world_points(scan: LaserScan, robot_pose: Sequence[float],
     ``(x, y, th)``: ``p_world = (x, y) + R(th) ((sx, sy) + r (cos(a + syaw), sin(a + syaw)))``.
     Rows keep beam order, which is what :func:`repulsive_force` uses to find obstacles.
     """
+    # BEGIN HINTS full
+    # TODO 1: beams -> world points.
+    #  - angle of beam i: scan.angle_min + i * scan.angle_increment, with i the index in the
+    #    ORIGINAL scan.ranges (number the beams BEFORE you drop the invalid ones);
+    #  - keep finite ranges with scan.range_min <= r < scan.range_max
+    #    (practica.msgs.valid_ranges_mask);
+    #  - sensor frame -> robot frame with sensor_pose, robot frame -> world with robot_pose:
+    #    the world angle of a beam is th + syaw + phi_i, NOT th alone.
+    #  Return np.ndarray of shape (N, 2), rows in beam order.
+    # END HINTS
+    # BEGIN HINTS formulas
+    # TODO 1: beams -> world points.
+    #  beam i (its index in the original scan) has the angle phi_i = angle_min + i * angle_increment;
+    #  a beam is valid when its range r_i is finite and range_min <= r_i < range_max;
+    #  with the robot's pose (x, y, th) and the sensor's mounting pose (sx, sy, syaw):
+    #    p_i = (x, y) + R(th) [(sx, sy) + r_i (cos(syaw + phi_i), sin(syaw + phi_i))],
+    #    R(th) = [[cos th, -sin th], [sin th, cos th]];   one point per valid beam, in beam order.
+    # END HINTS
+    # BEGIN PROMPT
+    # raise NotImplementedError("TODO: laser_to_world_points (beams -> world points)")
+    # END PROMPT
+    # BEGIN SOLUTION
     x, y, th = (float(v) for v in robot_pose)
     sx, sy, syaw = (float(v) for v in sensor_pose)
     r = np.asarray(scan.ranges, dtype=np.float64).reshape(-1)
@@ -102,6 +164,7 @@ def laser_to_world_points(scan: LaserScan, robot_pose: Sequence[float],
     py = sy + r * np.sin(a)
     c, s = math.cos(th), math.sin(th)
     return np.column_stack((x + c * px - s * py, y + s * px + c * py))
+    # END SOLUTION
 
 
 def attractive_force(position: Sequence[float], goal: Sequence[float], k_att: float,
@@ -111,11 +174,26 @@ def attractive_force(position: Sequence[float], goal: Sequence[float], k_att: fl
     ``k (goal - q)`` for ``d <= d*`` and ``k d* (goal - q) / d`` beyond: the two agree at
     ``d = d*`` (U is C1), the pull never exceeds ``k d*`` and it is exactly zero at the goal.
     """
+    # BEGIN HINTS full
+    # TODO 2: the attractive force, -grad U_att.
+    #  e = goal - position, d = |e|;  d <= d_star: k_att * e;  else: k_att * d_star * e / d.
+    #  Return np.ndarray of shape (2,). It must be exactly zero (not NaN) at the goal.
+    # END HINTS
+    # BEGIN HINTS formulas
+    # TODO 2: the attractive force F_att = -grad U_att, with d = |q_goal - q|:
+    #    F_att = k_att (q_goal - q)             for d <= d*
+    #    F_att = k_att d* (q_goal - q) / d      for d >  d*      (F_att = 0 at the goal)
+    # END HINTS
+    # BEGIN PROMPT
+    # raise NotImplementedError("TODO: attractive_force (quadratic near the goal, conic far away)")
+    # END PROMPT
+    # BEGIN SOLUTION
     e = np.asarray(goal, dtype=np.float64)[:2] - np.asarray(position, dtype=np.float64)[:2]
     d = float(np.hypot(e[0], e[1]))
     if d <= d_star:
         return k_att * e
     return (k_att * d_star / d) * e
+    # END SOLUTION
 
 
 def obstacle_clusters(points: np.ndarray, gap: float = CLUSTER_GAP) -> list[np.ndarray]:
@@ -146,6 +224,25 @@ def repulsive_force(position: Sequence[float], obstacle_points: np.ndarray, k_re
     ``(q - c)/|q - c|``; clusters with ``D > Q*`` contribute nothing. Only points within the
     influence distance are clustered, so far walls cost nothing.
     """
+    # BEGIN HINTS full
+    # TODO 3: the repulsive force, -sum_i grad U_rep,i (FIRAS), ONE term per obstacle.
+    #  - keep the points within the influence distance: |q - p| - robot_radius <= influence;
+    #  - group them into obstacles with obstacle_clusters(points, cluster_gap) (given above);
+    #  - per cluster: c = its point closest to q, d = |q - c|, D = max(d - robot_radius, D_MIN),
+    #    F_i = k_rep * (1/D - 1/influence) / D**2 * (q - c) / d
+    #    (a UNIT vector times the magnitude);
+    #  - guard d == 0 (no division by zero: the result must stay finite).
+    #  Return np.ndarray of shape (2,), zeros when nothing is within the influence distance.
+    # END HINTS
+    # BEGIN HINTS formulas
+    # TODO 3: the repulsive force F_rep = sum_i -grad U_rep,i (FIRAS), one term per obstacle i:
+    #  c_i = the obstacle's point closest to q,  D_i = max(|q - c_i| - r_robot, D_MIN);
+    #    F_rep,i = k_rep (1/D_i - 1/Q*) (1/D_i^2) (q - c_i) / |q - c_i|    for D_i <= Q*, else 0
+    # END HINTS
+    # BEGIN PROMPT
+    # raise NotImplementedError("TODO: repulsive_force (FIRAS per obstacle cluster)")
+    # END PROMPT
+    # BEGIN SOLUTION
     q = np.asarray(position, dtype=np.float64)[:2]
     pts = np.asarray(obstacle_points, dtype=np.float64).reshape(-1, 2)
     force = np.zeros(2)
@@ -170,6 +267,7 @@ def repulsive_force(position: Sequence[float], obstacle_points: np.ndarray, k_re
             continue
         force += k_rep * (1.0 / clearance - 1.0 / influence) / clearance**2 * unit
     return force
+    # END SOLUTION
 
 
 def force_to_twist(force: Sequence[float], yaw: float, v_max: float, w_max: float,
@@ -183,6 +281,22 @@ def force_to_twist(force: Sequence[float], yaw: float, v_max: float, w_max: floa
     committed to the left, so a force flickering across "straight behind" does not make omega
     chatter between +w_max and -w_max. A zero force gives (0, 0).
     """
+    # BEGIN HINTS full
+    # TODO 4: world-frame force -> (v, omega) for a differential drive.
+    #  F_fwd = Fx cos(yaw) + Fy sin(yaw);  F_side = -Fx sin(yaw) + Fy cos(yaw);
+    #  e = atan2(F_side, F_fwd)
+    #  omega = clip(k_w * e, -w_max, w_max);  v = clip(F_fwd, 0, v_max)
+    #  A zero force gives (0.0, 0.0). Return two Python floats.
+    # END HINTS
+    # BEGIN HINTS formulas
+    # TODO 4: world-frame force -> unicycle command, th the robot's yaw:
+    #    F_fwd = Fx cos th + Fy sin th,   F_side = -Fx sin th + Fy cos th,   e = atan2(F_side, F_fwd)
+    #    omega = sat(k_w e, -w_max, w_max),   v = sat(F_fwd, 0, v_max)      (F = 0: v = omega = 0)
+    # END HINTS
+    # BEGIN PROMPT
+    # raise NotImplementedError("TODO: force_to_twist (heading error, saturated v and omega)")
+    # END PROMPT
+    # BEGIN SOLUTION
     fx, fy = float(force[0]), float(force[1])
     if not (math.isfinite(fx) and math.isfinite(fy)) or math.hypot(fx, fy) < 1e-9:
         return 0.0, 0.0
@@ -195,6 +309,7 @@ def force_to_twist(force: Sequence[float], yaw: float, v_max: float, w_max: floa
     w = min(max(k_w * e, -w_max), w_max)
     v = min(max(f_fwd, 0.0), v_max)
     return float(v), float(w)
+    # END SOLUTION
 
 
 # ------------------------------------------------------------------------------------------

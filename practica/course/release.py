@@ -1,0 +1,382 @@
+"""``practica release OUT``: from the instructor's edition (this repository), the tree students clone.
+
+One instructor source per student file (``registry.get(key).sources``) carries the solution and,
+next to each solution region, what the student gets instead at every hint level. The release is
+the repository's files (``git ls-files`` in a checkout, else a walk) minus what is instructor-only,
+with every student file generated from its source at the chosen hint level. Nothing is written
+until the staged tree has verified itself: a release that still holds a solution marker, an
+instructor file or a runnable implementation of a graded piece (any function named like one
+whose body does more than raise ``NotImplementedError``, in the library, the notebooks or the
+tests alike) is refused with the reasons, and OUT is left as it was.
+
+The marker syntax (the regions of nbgrader and otter-grader, plus one block per hint level; the
+markers are whole comment lines, indented like the code they replace):
+
+- ``BEGIN SOLUTION`` / ``END SOLUTION``: the instructor's code; dropped from the release;
+- ``BEGIN HINTS <level> [<level> ...]`` / ``END HINTS``: comment lines the student gets at those
+  hint levels only (``full``: the code steps, today's TODO text; ``formulas``: the maths, no code
+  steps; ``none`` gets no hints, only the signature and the docstring);
+- ``BEGIN PROMPT`` / ``END PROMPT``: commented-out lines the student gets uncommented at every
+  level (the stub: ``# raise NotImplementedError(...)``).
+
+instructor/README.md shows a marked function. ``render`` turns a marked source into the student's
+file; ``build_release`` writes a release; ``write_templates`` regenerates the committed student
+files (at ``full``) in place, which tests/test_release.py keeps equal to the sources.
+"""
+
+from __future__ import annotations
+
+import ast
+import fnmatch
+import json
+import re
+import shutil
+import subprocess
+import tempfile
+from collections.abc import Iterable, Iterator
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from . import registry
+
+HINT_LEVELS = ("full", "formulas", "none")
+_MARKER = re.compile(r"^(?P<indent>[ \t]*)#[ \t]*(?P<kind>BEGIN|END)[ \t]+(?P<what>SOLUTION|HINTS|PROMPT)\b(?P<rest>.*)$")
+
+#: instructor-only paths, whatever the registry adds: the instructor package and folder, the
+#: test data (student submissions: answers, right and wrong), hidden scenarios, course secrets
+INSTRUCTOR_ONLY = (
+    "instructor/*", "practica_instructor/*", "tests/data/*",
+    "*hidden_scenarios/*", "*/hidden/*", "*.key", "*course_secret*", "*rubric_secret*",
+)
+#: a test or bench script that mentions any of these needs instructor code (or the excluded test
+#: data, or the reference controllers by their short names): it stays out of the release
+NEEDS_INSTRUCTOR = re.compile(
+    r"practica_instructor|\binstructor\b|PRACTICA_USE_REFERENCE|\bnaive\b|\bimproved\b|tests/data|[\"']data[\"']")
+#: folders whose scripts are screened with NEEDS_INSTRUCTOR (conftest.py and __init__.py always stay)
+SCREENED = ("tests/", "bench/")
+#: never part of a release walked from a folder that is not a git checkout
+_WALK_SKIP = {".git", ".venv", "__pycache__", ".pytest_cache", ".ruff_cache", ".ipynb_checkpoints", "outputs",
+              "practica-demo", "build", "dist"}
+
+
+class MarkerError(ValueError):
+    """A marked source whose regions do not nest or close; the message names the file and line."""
+
+
+class ReleaseError(RuntimeError):
+    """The staged release failed its verification; ``problems`` lists every reason."""
+
+    def __init__(self, problems: list[str]):
+        self.problems = problems
+        super().__init__("refusing to write the release:\n  " + "\n  ".join(problems))
+
+
+# ------------------------------------------------------------------------------------ rendering
+def render(text: str, hints: str = "full", *, where: str = "<source>") -> str:
+    """The student's file from a marked instructor source, at hint level ``hints``."""
+    if hints not in HINT_LEVELS:
+        raise ValueError(f"hint level {hints!r}: choose one of {', '.join(HINT_LEVELS)}")
+    out: list[str] = []
+    region: tuple[str, int, tuple[str, ...]] | None = None  # (kind, line, levels)
+    for n, line in enumerate(text.splitlines(keepends=True), 1):
+        m = _MARKER.match(line.rstrip("\r\n"))
+        if m:
+            what, kind = m["what"], m["kind"]
+            if kind == "BEGIN":
+                if region is not None:
+                    raise MarkerError(f"{where}:{n}: BEGIN {what} inside the {region[0]} region of line {region[1]}")
+                levels = tuple(m["rest"].split()) if what == "HINTS" else ()
+                bad = [lv for lv in levels if lv not in HINT_LEVELS]
+                if what == "HINTS" and (not levels or bad):
+                    raise MarkerError(f"{where}:{n}: BEGIN HINTS needs hint levels out of {', '.join(HINT_LEVELS)}"
+                                      + (f" (not {', '.join(bad)})" if bad else ""))
+                region = (what, n, levels)
+            else:
+                if region is None or region[0] != what:
+                    raise MarkerError(f"{where}:{n}: END {what} without its BEGIN {what}")
+                region = None
+            continue
+        if region is None:
+            out.append(line)
+        elif region[0] == "HINTS" and hints in region[2]:
+            out.append(line)
+        elif region[0] == "PROMPT":
+            out.append(_uncomment(line, where, n))
+    if region is not None:
+        raise MarkerError(f"{where}:{region[1]}: BEGIN {region[0]} is never closed")
+    return "".join(out)
+
+
+def _uncomment(line: str, where: str, n: int) -> str:
+    body = line.rstrip("\r\n")
+    m = re.match(r"^([ \t]*)# ?(.*)$", body)
+    if not m and body.strip():
+        raise MarkerError(f"{where}:{n}: a PROMPT line must be commented out (it is code only in the release)")
+    return (m[1] + m[2] if m else body) + line[len(body):]
+
+
+def has_markers(text: str) -> int:
+    """The first line (1-based) that is a solution/hint/prompt marker, or 0."""
+    for n, line in enumerate(text.splitlines(), 1):
+        if _MARKER.match(line):
+            return n
+    return 0
+
+
+# ------------------------------------------------------------------------------------ what to check
+def graded_functions() -> set[str]:
+    """Every function name that is a graded piece of some registered assignment."""
+    names: set[str] = set()
+    for a in registry.assignments():
+        names.update(getattr(a, "graded_functions", ()) or ())
+    return names
+
+
+def _stub_only(fn: ast.FunctionDef | ast.AsyncFunctionDef) -> bool:
+    body = list(fn.body)
+    if body and isinstance(body[0], ast.Expr) and isinstance(body[0].value, ast.Constant) \
+            and isinstance(body[0].value.value, str):
+        body = body[1:]
+    if len(body) != 1 or not isinstance(body[0], ast.Raise) or body[0].exc is None:
+        return False
+    exc = body[0].exc
+    target = exc.func if isinstance(exc, ast.Call) else exc
+    return isinstance(target, ast.Name) and target.id == "NotImplementedError"
+
+
+def runnable_pieces(source: str, names: set[str]) -> Iterator[tuple[int, str]]:
+    """(line, name) of every function in ``source`` named like a graded piece whose body does more
+    than raise NotImplementedError (methods and nested functions included)."""
+    tree = ast.parse(source)
+    for node in ast.walk(tree):
+        if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef)) and node.name in names and not _stub_only(node):
+            yield node.lineno, node.name
+
+
+def _notebook_code(text: str) -> str:
+    """A notebook's code cells as one module (IPython magics and shell lines blanked)."""
+    cells = json.loads(text).get("cells", [])
+    lines: list[str] = []
+    for c in cells:
+        if c.get("cell_type") != "code":
+            continue
+        src = c.get("source", "")
+        src = "".join(src) if isinstance(src, list) else src
+        lines += ["" if ln.lstrip().startswith(("%", "!")) else ln for ln in src.splitlines()] + [""]
+    return "\n".join(lines)
+
+
+def _read_text(path: Path) -> str | None:
+    try:
+        if path.stat().st_size > 4_000_000:
+            return None
+        return path.read_text(encoding="utf-8")
+    except (UnicodeDecodeError, OSError):
+        return None
+
+
+def _matches(rel: str, patterns: Iterable[str]) -> bool:
+    return any(fnmatch.fnmatch(rel, p) or fnmatch.fnmatch("/" + rel, "*/" + p.lstrip("*/")) for p in patterns)
+
+
+def verify(root: Path, *, instructor_only: Iterable[str] = INSTRUCTOR_ONLY) -> list[str]:
+    """Every reason ``root`` (a built release) must not go to students; empty when it may."""
+    problems: list[str] = []
+    names = graded_functions()
+    patterns = tuple(instructor_only)
+    for path in sorted(p for p in root.rglob("*") if p.is_file()):
+        rel = path.relative_to(root).as_posix()
+        if _matches(rel, patterns):
+            problems.append(f"{rel}: an instructor-only file")
+            continue
+        text = _read_text(path)
+        if text is None:
+            continue
+        line = has_markers(text)
+        if line:
+            problems.append(f"{rel}:{line}: a solution marker")
+        code = text
+        if path.suffix == ".ipynb":
+            try:
+                code = _notebook_code(text)
+            except (json.JSONDecodeError, AttributeError):
+                problems.append(f"{rel}: not a readable notebook")
+                continue
+        elif path.suffix != ".py":
+            continue
+        try:
+            found = list(runnable_pieces(code, names))
+        except SyntaxError:
+            continue  # not Python this checker can read (a template fragment, a test's broken file)
+        problems += [f"{rel}:{n}: {name}() is a graded piece and does more than raise NotImplementedError"
+                     for n, name in found]
+    for d in ("practica_instructor", "instructor"):
+        if (root / d).exists():
+            problems.append(f"{d}/: an instructor-only folder")
+    return problems
+
+
+# ------------------------------------------------------------------------------------ building
+@dataclass
+class ReleaseReport:
+    """What a release holds and why files were left out (``practica release`` prints it)."""
+
+    out: Path
+    hints: str
+    files: int = 0
+    generated: list[str] = field(default_factory=list)
+    excluded: dict[str, list[str]] = field(default_factory=dict)
+
+    def exclude(self, rel: str, why: str) -> None:
+        self.excluded.setdefault(why, []).append(rel)
+
+    def __str__(self) -> str:
+        lines = [f"wrote the student release to {self.out} (hints: {self.hints}): {self.files} files"]
+        lines += [f"  generated {g}" for g in self.generated]
+        for why, rels in self.excluded.items():
+            shown = ", ".join(sorted(rels)[:6]) + (f", ... ({len(rels)} in all)" if len(rels) > 6 else "")
+            lines.append(f"  left out {len(rels)} {why}: {shown}")
+        lines.append("  verified: no instructor file, no solution marker, no runnable graded piece")
+        return "\n".join(lines)
+
+
+def repository_files(root: Path) -> list[str]:
+    """The files of the instructor's edition: tracked and new-but-not-ignored ones in a git
+    checkout (what ``git clone`` of the work would hold), else every file but caches and venvs."""
+    if (root / ".git").exists() and shutil.which("git"):
+        r = subprocess.run(["git", "-C", str(root), "ls-files", "-z", "--cached", "--others", "--exclude-standard"],
+                           capture_output=True, check=False)
+        if r.returncode == 0:
+            rels = sorted({p for p in r.stdout.decode("utf-8", "surrogateescape").split("\0") if p})
+            return [p for p in rels if (root / p).is_file()]
+    out = []
+    for p in root.rglob("*"):
+        parts = p.relative_to(root).parts
+        if p.is_file() and not any(part in _WALK_SKIP or part.startswith(".venv") or part.endswith(".egg-info")
+                                   for part in parts):
+            out.append(p.relative_to(root).as_posix())
+    return sorted(out)
+
+
+def student_sources() -> dict[str, str]:
+    """Repository path of each student file -> the repository path of its marked source."""
+    return {f"assignments/{student}": source for a in registry.assignments() for student, source in a.sources.items()}
+
+
+def _local_imports(text: str) -> set[str]:
+    """Top-level names a test module imports (to find helpers of tests/ it depends on)."""
+    try:
+        tree = ast.parse(text)
+    except SyntaxError:
+        return set()
+    names: set[str] = set()
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Import):
+            names.update(a.name for a in node.names)
+        elif isinstance(node, ast.ImportFrom) and node.module:
+            names.add(node.module)
+            names.update(f"{node.module}.{a.name}" for a in node.names)
+    return names
+
+
+def _screen(files: list[str], root: Path, report: ReleaseReport) -> list[str]:
+    """Drop the tests and bench scripts that need instructor code, then those importing a dropped one."""
+    keep = []
+    dropped: set[str] = set()
+    texts: dict[str, str] = {}
+    for rel in files:
+        name = rel.rsplit("/", 1)[-1]
+        if rel.startswith(SCREENED) and rel.endswith(".py") and name not in ("conftest.py", "__init__.py"):
+            text = _read_text(root / rel) or ""
+            texts[rel] = text
+            if NEEDS_INSTRUCTOR.search(text):
+                dropped.add(rel)
+                report.exclude(rel, "tests/benches that need instructor code")
+                continue
+        keep.append(rel)
+    changed = True
+    while changed:  # a kept test importing a dropped helper (tests/x.py as tests.x or x) goes too
+        changed = False
+        gone = {d[:-3].replace("/", ".") for d in dropped} | {d.rsplit("/", 1)[-1][:-3] for d in dropped}
+        for rel in list(keep):
+            if rel in texts and _local_imports(texts[rel]) & gone:
+                keep.remove(rel)
+                dropped.add(rel)
+                report.exclude(rel, "tests/benches that need instructor code")
+                changed = True
+    return keep
+
+
+def build_release(out: str | Path, *, hints: str = "full", root: str | Path | None = None,
+                  force: bool = False) -> ReleaseReport:
+    """Build the student release of ``root`` (this repository) into ``out``; verify it; say what it wrote.
+
+    ``out`` must not exist or be empty (``force``: replace it). The tree is staged beside ``out`` and
+    moved there only after :func:`verify` found nothing; otherwise :class:`ReleaseError`.
+    """
+    if hints not in HINT_LEVELS:
+        raise ValueError(f"hint level {hints!r}: choose one of {', '.join(HINT_LEVELS)}")
+    root = Path(root) if root is not None else Path(__file__).resolve().parents[2]
+    out = Path(out).expanduser().resolve()
+    if out == root.resolve():
+        raise ValueError("the release cannot replace the repository it is built from")
+    if out.exists() and any(out.iterdir()) and not force:
+        raise FileExistsError(f"{out} exists and is not empty: choose a new folder (or --force to replace it)")
+    report = ReleaseReport(out=out, hints=hints)
+    sources = student_sources()
+    force_in = {p for a in registry.assignments() for p in a.release}
+    extra_only = tuple(p for a in registry.assignments() for p in getattr(a, "instructor_only", ()) or ())
+    patterns = INSTRUCTOR_ONLY + extra_only
+    files = []
+    for rel in repository_files(root):
+        if _matches(rel, patterns) and not (rel in force_in and not rel.startswith(("instructor/", "practica_instructor/"))):
+            report.exclude(rel, "instructor-only files")
+            continue
+        files.append(rel)
+    files = _screen(files, root, report)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    stage = Path(tempfile.mkdtemp(prefix=f".{out.name}-staging-", dir=out.parent))
+    try:
+        for rel in files:
+            dest = stage / rel
+            dest.parent.mkdir(parents=True, exist_ok=True)
+            if rel in sources:
+                continue  # generated below
+            shutil.copy2(root / rel, dest)
+        for student, source in sources.items():
+            text = (root / source).read_text(encoding="utf-8")
+            dest = stage / student
+            dest.parent.mkdir(parents=True, exist_ok=True)
+            dest.write_text(render(text, hints, where=source), encoding="utf-8")
+            report.generated.append(f"{student} from {source}")
+        report.files = sum(1 for p in stage.rglob("*") if p.is_file())
+        problems = verify(stage, instructor_only=patterns)
+        if problems:
+            raise ReleaseError(problems)
+        if out.exists():
+            shutil.rmtree(out)
+        stage.rename(out)
+    finally:
+        if stage.exists():
+            shutil.rmtree(stage, ignore_errors=True)
+    return report
+
+
+def write_templates(root: str | Path | None = None, *, check: bool = False) -> list[str]:
+    """Regenerate every committed student file from its source at ``full`` (``check``: only list
+    the ones that differ). Returns the student files written (or stale)."""
+    root = Path(root) if root is not None else Path(__file__).resolve().parents[2]
+    changed = []
+    for student, source in student_sources().items():
+        text = render((root / source).read_text(encoding="utf-8"), "full", where=source)
+        dest = root / student
+        if not dest.is_file() or dest.read_text(encoding="utf-8") != text:
+            changed.append(student)
+            if not check:
+                dest.write_text(text, encoding="utf-8")
+    return changed
+
+
+__all__ = ["HINT_LEVELS", "INSTRUCTOR_ONLY", "MarkerError", "ReleaseError", "ReleaseReport", "build_release",
+           "graded_functions", "has_markers", "render", "repository_files", "runnable_pieces", "verify",
+           "write_templates"]
