@@ -2,17 +2,24 @@
 saved as pictures.
 
 On ``mvsim_slam`` (the default) it tours waypoints with the improved potential-fields
-controller of ``practica.nav``, goals sent on ``/goal_pose`` exactly as RViz's "2D Goal Pose"
-would; on other worlds a simple wanderer explores. Both are written like student code: a node
+controller, goals sent on ``/goal_pose`` exactly as RViz's "2D Goal Pose" would: in the
+instructor's edition the reference one (``practica_instructor.improved``); in the student release
+the improvement machinery on the student's own four pieces once they are implemented
+(``assignments/assignment3/potential_fields_nav.py``), and until then the wanderer. On other
+worlds the wanderer explores: a scripted reactive drive (steer away from the nearest return), no
+potential field, so it gives nothing of Assignment 3 away. Both are written like student code: a node
 subscribes to the laser and the ground truth and publishes Twist on a timer, through the API
 that also runs on ROS. It shows the whole stack working on a machine with no display and no ROS.
 """
 
 from __future__ import annotations
 
+import importlib
+import importlib.util
 import math
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -59,6 +66,33 @@ class Wanderer:
                 cmd.linear.x = self.speed * min(1.0, (nearest - 1.0) / 3.0 + 0.3)
                 cmd.angular.z = 0.6 * turn * max(0.0, 1.0 - (nearest - 1.2) / 4.0)
         self.pub.publish(cmd)
+
+
+#: the student's Assignment 3 file, relative to the repository (or the working folder)
+STUDENT_FILE = Path("assignments/assignment3/potential_fields_nav.py")
+
+
+def tour_controller() -> tuple[Any, str] | None:
+    """The controller module that drives the tour and what to call it: the instructor's improved
+    reference, else the improvement machinery on the student's pieces when they run, else None."""
+    if importlib.util.find_spec("practica_instructor") is not None:
+        return importlib.import_module("practica_instructor.improved"), "the improved reference controller"
+    from practica.nav.improved import on_pieces
+    from practica.nav.runner import load_controller
+
+    for base in (Path.cwd(), Path(__file__).resolve().parents[1]):
+        path = base / STUDENT_FILE
+        if not path.is_file():
+            continue
+        try:
+            pieces = load_controller(path)
+            pieces.attractive_force(np.zeros(2), np.array([1.0, 0.0]), 1.0, 1.0)
+            pieces.repulsive_force(np.zeros(2), np.array([[1.0, 0.0]]), 1.0, 2.0)
+            pieces.force_to_twist(np.array([1.0, 0.0]), 0.0, 1.0, 1.0)
+        except Exception:  # noqa: BLE001 - not implemented yet (or broken): the wanderer drives instead
+            return None
+        return on_pieces(pieces), "the improvement machinery on your pieces"
+    return None
 
 
 #: Waypoints around mvsim_slam's room (world frame, m), visited in order by the tour.
@@ -134,13 +168,13 @@ def run_demo(*, world: str = "mvsim_slam", duration: float = 120.0, output: Path
         node = ctx.create_node("demo_wanderer")
         bot = Wanderer(node, scan_topic, gt_topic, sim.topic(vehicle.name, "cmd_vel"))
         tour = controller = None
-        if Path(str(world)).name.split(".")[0] == "mvsim_slam":
-            from practica.nav import improved
-
+        driver = tour_controller() if Path(str(world)).name.split(".")[0] == "mvsim_slam" else None
+        driver_name = driver[1] if driver else ""
+        if driver is not None:
             node.destroy_timer(node.timers[0])  # the wanderer only records; the controller drives
             nav = ctx.create_node("potential_fields_nav")
-            controller = improved.create_controller(nav, laser_topic=scan_topic, pose_topic=gt_topic,
-                                                    cmd_topic=sim.topic(vehicle.name, "cmd_vel"))
+            controller = driver[0].create_controller(nav, laser_topic=scan_topic, pose_topic=gt_topic,
+                                                     cmd_topic=sim.topic(vehicle.name, "cmd_vel"))
             tour = Tour(nav, ctx, SLAM_TOUR, goal_topic="/goal_pose")
         frames: list[DemoFrame] = []
         collided = False
@@ -167,7 +201,7 @@ def run_demo(*, world: str = "mvsim_slam", duration: float = 120.0, output: Path
         if tour is not None:
             visited = SLAM_TOUR[: tour.index + 1]
             ax.plot(*zip(*visited, strict=True), "*", color="gold", markersize=14, markeredgecolor="k", zorder=7)
-            what = f"{tour.reached}/{len(SLAM_TOUR)} waypoints reached by practica.nav.improved"
+            what = f"{tour.reached}/{len(SLAM_TOUR)} waypoints reached by {driver_name}"
         else:
             what = "wandering"
         ax.set_title(f"practica demo: {world}, {ctx.now():.0f} s simulated, path {length:.1f} m, {what}"

@@ -13,12 +13,16 @@
 # 3. **Oscillation in narrow passages**: walls on both sides within the influence distance
 #    (`funnel_corridor`).
 #
-# Then we read how `practica.nav.improved` fixes each one, and compare the textbook controller
-# (`practica.nav.naive`), the improved one, and **yours**, on the whole suite.
+# Then we read how the improvement machinery `practica.nav.improved` fixes each one, and compare
+# the textbook controller, the improved one, and **yours**, on the whole suite. The textbook
+# controller is *your* file (the instructor's reference in the instructor's edition), and the
+# improved one is the machinery running on your four pieces (on the reference pieces there): so
+# implement the four pieces in notebook 03 first; until then the cells below say so and go on.
 #
 # Every run is on the built-in simulator, in simulated time, so each takes a second or two.
 
 # %%
+import importlib.util
 import logging
 import math
 import os
@@ -93,7 +97,17 @@ def show(ax, scenario: str, results: dict, title: str = ""):
     ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.13), ncol=2, fontsize=11, frameon=False)
 
 
-NAIVE, IMPROVED = "practica.nav.naive", "practica.nav.improved"
+# The instructor's edition has the reference controllers (practica_instructor); the student release
+# has your file and the improvement machinery on your pieces ("improved:FILE")
+INSTRUCTOR = importlib.util.find_spec("practica_instructor") is not None
+if INSTRUCTOR:
+    NAIVE, IMPROVED = "practica_instructor.naive", "practica_instructor.improved"
+elif STUDENT:
+    NAIVE, IMPROVED = str(STUDENT_FILE), f"improved:{STUDENT_FILE}"
+else:
+    NAIVE = IMPROVED = None
+TODO = "implement the four pieces of Assignment 3 first (notebook 03): this cell needs them"
+print("textbook controller:", NAIVE or "none yet", "| improved:", IMPROVED or "none yet")
 print("scenarios in the suite:", ", ".join(p.stem for p in bundled_scenarios()))
 
 # %% [markdown]
@@ -105,11 +119,16 @@ print("scenarios in the suite:", ", ".join(p.stem for p in bundled_scenarios()))
 # nothing moves it: the robot parks (or, with a slightly different gain, grinds against the wall).
 
 # %%
-naive_u = run(NAIVE, "u_trap")
-print(f"naive on u_trap: {naive_u.outcome} at t = {naive_u.time:.1f} s, {naive_u.final_distance:.1f} m from the goal")
-fig, ax = plt.subplots(figsize=(6, 4.5))
-show(ax, "u_trap", {"naive": naive_u})
-assert naive_u.outcome != "success"     # the textbook field does not get out
+naive_u = None
+if NAIVE is None:
+    print(TODO)
+else:
+    naive_u = run(NAIVE, "u_trap")
+    print(f"naive on u_trap: {naive_u.outcome} at t = {naive_u.time:.1f} s, {naive_u.final_distance:.1f} m from the goal")
+    fig, ax = plt.subplots(figsize=(6, 4.5))
+    show(ax, "u_trap", {"naive": naive_u})
+    if INSTRUCTOR:
+        assert naive_u.outcome != "success"     # the textbook field does not get out
 
 # %% [markdown]
 # ## 2 · Failure: a goal next to an obstacle (GNRON)
@@ -121,33 +140,53 @@ assert naive_u.outcome != "success"     # the textbook field does not get out
 # goal-distance-weighted repulsion (`w = (min(d, s)/s)^n`), which fades as the goal nears.
 
 # %%
-from practica.nav import fields
+from practica.nav.fields import goal_weight
 
+# the pieces: the instructor's reference, else yours
+pieces = importlib.import_module("practica_instructor.fields") if INSTRUCTOR else (
+    load_controller(STUDENT_FILE) if STUDENT else None)
 goal, pillar = np.array([8.0, 0.0]), np.array([[8.85, 0.0]])   # the pillar's near face, 0.85 m beyond the goal
 k_att, d_star, k_rep, Q, r = 1.0, 2.0, 0.5, 1.2, 0.55
-xs = np.linspace(5.0, 8.0, 301)
-plain = [fields.attractive_force((x, 0), goal, k_att, d_star)[0] + fields.repulsive_force((x, 0), pillar, k_rep, Q, r)[0]
-         for x in xs]
-weighted = [fields.attractive_force((x, 0), goal, k_att, d_star)[0]
-            + fields.goal_weighted_repulsive_force((x, 0), pillar, goal, k_rep, Q, r, n=2.0, goal_scale=1.5)[0]
-            for x in xs]
-stall = xs[np.argmax(np.array(plain) <= 0)]
-fig, ax = plt.subplots(figsize=(7, 3.5))
-ax.plot(xs, plain, label="attraction + FIRAS")
-ax.plot(xs, weighted, label="attraction + goal-weighted FIRAS")
-ax.axhline(0, color="k", lw=0.8)
-ax.axvline(goal[0], color="gold", ls="--", label="goal")
-ax.axvline(stall, color="tab:red", ls=":", label=f"textbook field stops here ({goal[0] - stall:.2f} m short)")
-ax.set_xlabel("x along the line to the goal [m]")
-ax.set_ylabel("force along x")
-ax.legend(fontsize=8)
-assert 0 < goal[0] - stall < 1.0 and min(weighted[:-1]) > 0   # weighted: it pushes all the way to the goal
+
+
+def weighted_repulsion(q):
+    """Ge & Cui: w F_FIRAS - U_FIRAS grad w, with U_FIRAS = 1/2 (|F| D^2)^2 / k for one obstacle."""
+    f = np.asarray(pieces.repulsive_force(q, pillar, k_rep, Q, r), dtype=float)
+    w, grad_w = goal_weight(q, goal, 2.0, 1.5)
+    D = max(float(np.hypot(*(np.asarray(q) - pillar[0]))) - r, 0.05)
+    return w * f - 0.5 * (float(np.hypot(*f)) * D * D) ** 2 / k_rep * grad_w
+
+
+if pieces is None:
+    print(TODO)
+else:
+    xs = np.linspace(5.0, 8.0, 301)
+    att = [np.asarray(pieces.attractive_force((x, 0.0), goal, k_att, d_star), dtype=float)[0] for x in xs]
+    plain = [a + np.asarray(pieces.repulsive_force((x, 0.0), pillar, k_rep, Q, r), dtype=float)[0]
+             for a, x in zip(att, xs, strict=True)]
+    weighted = [a + weighted_repulsion(np.array([x, 0.0]))[0] for a, x in zip(att, xs, strict=True)]
+    stall = xs[np.argmax(np.array(plain) <= 0)]
+    fig, ax = plt.subplots(figsize=(7, 3.5))
+    ax.plot(xs, plain, label="attraction + FIRAS")
+    ax.plot(xs, weighted, label="attraction + goal-weighted FIRAS")
+    ax.axhline(0, color="k", lw=0.8)
+    ax.axvline(goal[0], color="gold", ls="--", label="goal")
+    ax.axvline(stall, color="tab:red", ls=":", label=f"textbook field stops here ({goal[0] - stall:.2f} m short)")
+    ax.set_xlabel("x along the line to the goal [m]")
+    ax.set_ylabel("force along x")
+    ax.legend(fontsize=8)
+    if INSTRUCTOR:
+        assert 0 < goal[0] - stall < 1.0 and min(weighted[:-1]) > 0   # weighted: it pushes all the way to the goal
 
 # %%
-naive_g = run(NAIVE, "goal_near_pillar")
-print(f"naive on goal_near_pillar: {naive_g.outcome}, {naive_g.final_distance:.2f} m from the goal "
-      f"(tolerance {load_scenario(next(p for p in bundled_scenarios() if p.stem == 'goal_near_pillar')).tolerance} m), "
-      f"{naive_g.omega_sign_changes} omega sign changes")
+naive_g = None
+if NAIVE is None:
+    print(TODO)
+else:
+    naive_g = run(NAIVE, "goal_near_pillar")
+    print(f"naive on goal_near_pillar: {naive_g.outcome}, {naive_g.final_distance:.2f} m from the goal "
+          f"(tolerance {load_scenario(next(p for p in bundled_scenarios() if p.stem == 'goal_near_pillar')).tolerance} m), "
+          f"{naive_g.omega_sign_changes} omega sign changes")
 
 # %% [markdown]
 # ## 3 · Failure: oscillation in a narrow corridor (`funnel_corridor`)
@@ -158,18 +197,23 @@ print(f"naive on goal_near_pillar: {naive_g.outcome}, {naive_g.final_distance:.2
 # shows it too.
 
 # %%
-naive_f = run(NAIVE, "funnel_corridor")
-print(f"naive on funnel_corridor: {naive_f.outcome}, {naive_f.omega_sign_changes} omega sign changes")
-fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(12, 4))
-show(ax1, "funnel_corridor", {"naive": naive_f})
-ax2.plot(naive_f.trajectory[:, 0], np.degrees(naive_f.trajectory[:, 3]), label="naive")
-ax2.set_xlabel("t [s]")
-ax2.set_ylabel("heading [deg]")
-ax2.legend()
-assert naive_f.omega_sign_changes > 40
+naive_f = None
+if NAIVE is None:
+    print(TODO)
+else:
+    naive_f = run(NAIVE, "funnel_corridor")
+    print(f"naive on funnel_corridor: {naive_f.outcome}, {naive_f.omega_sign_changes} omega sign changes")
+    fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(12, 4))
+    show(ax1, "funnel_corridor", {"naive": naive_f})
+    ax2.plot(naive_f.trajectory[:, 0], np.degrees(naive_f.trajectory[:, 3]), label="naive")
+    ax2.set_xlabel("t [s]")
+    ax2.set_ylabel("heading [deg]")
+    ax2.legend()
+    if INSTRUCTOR:
+        assert naive_f.omega_sign_changes > 40
 
 # %% [markdown]
-# ## 4 · The improvements (`practica/nav/improved.py`; read its docstring for the maths)
+# ## 4 · The improvements (`practica/nav/improved.py`: the machinery, run on a set of the four pieces; read its docstring for the maths)
 #
 # | failure | fix | idea |
 # |---|---|---|
@@ -184,14 +228,17 @@ assert naive_f.omega_sign_changes > 40
 # The same three scenarios with the improved controller:
 
 # %%
-fig, axs = plt.subplots(1, 3, figsize=(13, 5.2))   # fits a notebook column unscaled-ish
-for ax, (sc, naive_r) in zip(axs, [("u_trap", naive_u), ("goal_near_pillar", naive_g), ("funnel_corridor", naive_f)], strict=True):
-    show(ax, sc, {"naive": naive_r, "improved": run(IMPROVED, sc)})
-plt.tight_layout()
-for sc in ("u_trap", "goal_near_pillar", "funnel_corridor"):
-    r = run(IMPROVED, sc)
-    print(f"improved on {sc:17s}: {r.outcome:8s} t = {r.time:5.1f} s, {r.omega_sign_changes:3d} omega sign changes, "
-          f"stalls detected: {r.stalls}")
+if IMPROVED is None:
+    print(TODO)
+else:
+    fig, axs = plt.subplots(1, 3, figsize=(13, 5.2))   # fits a notebook column unscaled-ish
+    for ax, (sc, naive_r) in zip(axs, [("u_trap", naive_u), ("goal_near_pillar", naive_g), ("funnel_corridor", naive_f)], strict=True):
+        show(ax, sc, {"naive": naive_r, "improved": run(IMPROVED, sc)})
+    plt.tight_layout()
+    for sc in ("u_trap", "goal_near_pillar", "funnel_corridor"):
+        r = run(IMPROVED, sc)
+        print(f"improved on {sc:17s}: {r.outcome:8s} t = {r.time:5.1f} s, {r.omega_sign_changes:3d} omega sign changes, "
+              f"stalls detected: {r.stalls}")
 
 # %% [markdown]
 # ## 5 · The whole suite: textbook vs improved vs yours
@@ -206,8 +253,8 @@ for sc in ("u_trap", "goal_near_pillar", "funnel_corridor"):
 # run on the `mvsim_slam` map): `practica nav suite` runs them all from a terminal.
 
 # %%
-controllers = {"naive": NAIVE, "improved": IMPROVED}
-if STUDENT:
+controllers = {"naive": NAIVE, "improved": IMPROVED} if NAIVE else {}
+if STUDENT and str(STUDENT_FILE) != NAIVE:
     controllers["yours"] = str(STUDENT_FILE)
 
 
@@ -232,7 +279,10 @@ for sc, label, outcome, t, ratio, clear, osc, score in rows:
 print(f"\n({time.perf_counter() - t0:.1f} s of wall time for the runs not already done above)")
 success = {label: sum(1 for row in rows if row[1] == label and row[2] == "success") for label in controllers}
 print("successes:", success, "of", len(TABLE))
-assert success["improved"] > success["naive"]
+if INSTRUCTOR:
+    assert success["improved"] > success["naive"]
+elif not controllers:
+    print(TODO)
 
 # %% [markdown]
 # ## 6 · Your turn

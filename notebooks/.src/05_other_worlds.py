@@ -6,10 +6,12 @@
 # and then on **two robots at once** in `demo_2robots`, where each robot's topics live under its
 # name (`/r1/laser1`, `/r2/cmd_vel`, ...) and each robot is an obstacle for the other.
 #
-# The controller is yours once it is implemented (notebook 03), else the textbook one
-# (`practica.nav.naive`), which yours should behave like.
+# The controller is yours once it is implemented (notebook 03). Until then the instructor's
+# edition runs the textbook reference (`practica_instructor.naive`), which yours should behave
+# like; the student release has no reference, so its cells say "implement the four pieces first".
 
 # %%
+import importlib.util
 import logging
 import os
 import time
@@ -58,8 +60,10 @@ from practica.sim.loader import load_world
 from practica.viz.mapview import draw_run
 from practica.worlds import list_worlds, resolve_world
 
-CONTROLLER = str(STUDENT_FILE) if STUDENT else "practica.nav.naive"
-print("controller:", CONTROLLER)
+INSTRUCTOR = importlib.util.find_spec("practica_instructor") is not None
+CONTROLLER = str(STUDENT_FILE) if STUDENT else ("practica_instructor.naive" if INSTRUCTOR else None)
+TODO = "implement the four pieces of Assignment 3 first (notebook 03): this cell drives your controller"
+print("controller:", CONTROLLER or TODO)
 print("bundled worlds:", ", ".join(list_worlds()))
 
 
@@ -89,15 +93,15 @@ runs = {
 }
 results = {}
 t0 = time.perf_counter()
-for label, sc in runs.items():
+for label, sc in runs.items() if CONTROLLER else ():
     results[label] = r = run_scenario(CONTROLLER, sc)
     print(f"{label:26s} {r.outcome:9s} t = {r.time:5.1f} s  final distance {r.final_distance:5.2f} m  "
           f"omega sign changes {r.omega_sign_changes:3d}  ({r.wall_time:.1f} s wall)")
-print(f"{time.perf_counter() - t0:.1f} s")
+print(f"{time.perf_counter() - t0:.1f} s" if CONTROLLER else TODO)
 
 # %%
 fig, axs = plt.subplots(1, 3, figsize=(17, 5))
-views = [(-12, 24, -8, 8), (8, 34, 6, 28), (8, 38, 4, 28)]
+views = [(-12, 24, -8, 8), (8, 34, 6, 28), (8, 38, 4, 28)][:len(results)]
 for ax, (label, r), view in zip(axs, results.items(), views, strict=True):
     sc = runs[label]
     draw_world(ax, scenario_world(sc), vehicles=False)
@@ -109,15 +113,16 @@ for ax, (label, r), view in zip(axs, results.items(), views, strict=True):
     ax.set_ylim(view[2:])
     ax.set_title(f"{label}: {r.outcome}")
 plt.tight_layout()
-assert results["demo_1robot: corridor"].outcome == "success"
+if results:
+    assert results["demo_1robot: corridor"].outcome == "success"
 
 
 # %% [markdown]
 # The bay is the U-trap again, drawn by a real map: the goal sits between two bends of the wall,
 # within the influence distance of both, and the textbook field weaves in front of it until the
-# timeout. `practica.nav.improved` (notebook 04) gets in; it is slower to *compute* in grid worlds
-# (it bridges gaps between many small clusters), so it is not run here. Try it:
-# `run_scenario("practica.nav.improved", runs["mvsim_slam: the bay"])`.
+# timeout. The improved controller (notebook 04) gets in; it is slower to *compute* in grid worlds
+# (it bridges gaps between many small clusters), so it is not run here. Try it on your pieces:
+# `run_scenario(f"improved:{STUDENT_FILE}", runs["mvsim_slam: the bay"])`.
 #
 # ## 2 · Two robots at once (`demo_2robots`)
 #
@@ -162,20 +167,26 @@ def plot_two(result, goals, title):
 
 
 crossing = {"r1": (5.0, -2.0), "r2": (10.0, 2.0)}
-t0 = time.perf_counter()
-res_cross = two_robots(crossing)
-print(f"{time.perf_counter() - t0:.1f} s wall")
-plot_two(res_cross, crossing, "paths that cross")
+if CONTROLLER is None:
+    print(TODO)
+else:
+    t0 = time.perf_counter()
+    res_cross = two_robots(crossing)
+    print(f"{time.perf_counter() - t0:.1f} s wall")
+    plot_two(res_cross, crossing, "paths that cross")
 
 # %% [markdown]
 # Now a **head-on swap**: each robot's goal is just past the other's start, on the same line.
 
 # %%
 swap = {"r1": (0.0, 0.0), "r2": (12.0, 0.0)}
-t0 = time.perf_counter()
-res_swap = two_robots(swap)
-print(f"{time.perf_counter() - t0:.1f} s wall")
-plot_two(res_swap, swap, "head-on swap")
+if CONTROLLER is None:
+    print(TODO)
+else:
+    t0 = time.perf_counter()
+    res_swap = two_robots(swap)
+    print(f"{time.perf_counter() - t0:.1f} s wall")
+    plot_two(res_swap, swap, "head-on swap")
 
 # %% [markdown]
 # ## 3 · Discussion
