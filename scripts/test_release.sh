@@ -26,6 +26,7 @@ deps=$("$venv/bin/python" -c 'import sysconfig; print(sysconfig.get_paths()["pur
 site=$("$work/py/bin/python" -c 'import sysconfig; print(sysconfig.get_paths()["purelib"])')
 printf '%s\n%s\n' "$release" "$deps" > "$site/practica_release.pth"
 py="$work/py/bin/python"
+cd "$release"   # from here on nothing of this repository is on the path
 "$py" - "$release" <<'EOF'
 import importlib.util, sys
 from pathlib import Path
@@ -36,5 +37,4 @@ import practica.nav.fields as fields
 assert not hasattr(fields, "attractive_force"), "the library still ships the answer"
 print("test_release: practica from", Path(practica.__file__).parent, "- practica_instructor: absent")
 EOF
-cd "$release"
 "$py" -m pytest -q -p no:cacheprovider --nbval-lax --nbval-current-env notebooks/0[0-5]_*.ipynb

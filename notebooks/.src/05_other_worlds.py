@@ -100,20 +100,22 @@ for label, sc in runs.items() if CONTROLLER else ():
 print(f"{time.perf_counter() - t0:.1f} s" if CONTROLLER else TODO)
 
 # %%
-fig, axs = plt.subplots(1, 3, figsize=(17, 5))
-views = [(-12, 24, -8, 8), (8, 34, 6, 28), (8, 38, 4, 28)][:len(results)]
-for ax, (label, r), view in zip(axs, results.items(), views, strict=True):
-    sc = runs[label]
-    draw_world(ax, scenario_world(sc), vehicles=False)
-    ax.plot(r.trajectory[:, 1], r.trajectory[:, 2], lw=2, color="tab:blue")
-    ax.plot(*sc.start[:2], "o", color="tab:green", ms=8, mec="k", label="start")
-    ax.plot(*sc.goal, "*", color="gold", ms=16, mec="k", label="goal")
-    ax.legend(loc="upper right", fontsize=9)
-    ax.set_xlim(view[:2])
-    ax.set_ylim(view[2:])
-    ax.set_title(f"{label}: {r.outcome}")
-plt.tight_layout()
-if results:
+if not results:
+    print(TODO)
+else:
+    fig, axs = plt.subplots(1, 3, figsize=(17, 5))
+    views = [(-12, 24, -8, 8), (8, 34, 6, 28), (8, 38, 4, 28)]
+    for ax, (label, r), view in zip(axs, results.items(), views, strict=True):
+        sc = runs[label]
+        draw_world(ax, scenario_world(sc), vehicles=False)
+        ax.plot(r.trajectory[:, 1], r.trajectory[:, 2], lw=2, color="tab:blue")
+        ax.plot(*sc.start[:2], "o", color="tab:green", ms=8, mec="k", label="start")
+        ax.plot(*sc.goal, "*", color="gold", ms=16, mec="k", label="goal")
+        ax.legend(loc="upper right", fontsize=9)
+        ax.set_xlim(view[:2])
+        ax.set_ylim(view[2:])
+        ax.set_title(f"{label}: {r.outcome}")
+    plt.tight_layout()
     assert results["demo_1robot: corridor"].outcome == "success"
 
 
