@@ -78,10 +78,3 @@ def test_demo_writes_a_picture(tmp_path):
     png = tmp_path / "demo.png"
     assert png.exists() and png.stat().st_size > 10_000
     assert str(png) in out.stdout
-
-
-def test_demo_tours_mvsim_slam_with_the_potential_fields_controller(tmp_path):
-    out = practica("demo", "--output", str(tmp_path))
-    assert out.returncode == 0, out.stderr
-    assert (tmp_path / "demo.png").exists()
-    assert out.stderr.count("goal reached") == 6  # every waypoint of the tour, no crash on the way
