@@ -95,6 +95,29 @@ def test_improved_succeeds_everywhere(name):
     assert r.outcome == "success", (r.outcome, r.time, r.final_distance)
 
 
+#: a student's file with the four pieces done right (the instructor's source, runnable as it is)
+STUDENT_LIKE = Path(__file__).resolve().parents[1] / "instructor/solutions/assignment3/potential_fields_nav.py"
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", ["u_trap", "goal_near_pillar"])
+def test_the_improvement_machinery_on_a_students_pieces_escapes_where_the_file_alone_fails(name):
+    """What the release ships: the machinery of practica.nav.improved, on the student's own pieces
+    (``improved:FILE``), solves the hard scenarios that the textbook node itself does not."""
+    alone = run_scenario(str(STUDENT_LIKE), SUITE[name])
+    improved = run_scenario(f"improved:{STUDENT_LIKE}", SUITE[name])
+    assert alone.outcome != "success"
+    assert improved.outcome == "success", (improved.outcome, improved.message)
+    assert improved.controller == "improved"
+
+
+def test_improved_on_a_file_without_the_pieces_is_a_clear_error(tmp_path):
+    f = tmp_path / "nav.py"
+    f.write_text("def create_controller(node, **kw):\n    return None\n")
+    r = run_scenario(f"improved:{f}", SUITE["open_field"])
+    assert r.outcome == "error" and "lacks laser_to_world_points" in r.message
+
+
 def test_a_controller_that_raises_is_an_error_with_the_message(tmp_path):
     bad = tmp_path / "bad_controller.py"
     bad.write_text(textwrap.dedent("""\

@@ -24,8 +24,11 @@ class Assignment:
     the student fills in, relative to ``assignments/``. ``sources`` maps a student file to the
     instructor source it is generated from (solution regions marked ``# BEGIN SOLUTION`` /
     ``# END SOLUTION``), relative to the repository root; a student file not in ``sources`` is
-    released as it is. ``release`` lists further repository paths the student release needs for
-    this assignment (beyond the library and notebooks every release carries). ``code_files`` are
+    released as it is. ``release`` lists repository paths the student release carries for this
+    assignment even where a course-wide exclusion would leave them out (every release carries
+    the tracked files minus the instructor-only ones: ``practica.course.release``);
+    ``graded_functions`` are the functions the student writes (in a release each may only raise
+    NotImplementedError) and ``instructor_only`` further paths (globs) that never ship. ``code_files`` are
     the student files that hold code (compared by the similarity pass; answers in prose and
     tables are not). ``extra`` is free for what one assignment alone needs (items, checks,
     scenarios: see the grader).
