@@ -221,6 +221,12 @@ def running_simulators(ctx, spec, *, discovery_sec: float = 2.0) -> list[str]:
     return found
 
 
+def _cmd_setup(args: argparse.Namespace) -> int:
+    from practica.setup_ros2 import setup_tf2_msgs
+
+    return setup_tf2_msgs(force=args.force)
+
+
 def _cmd_demo(args: argparse.Namespace) -> int:
     from practica.demo import run_demo
 
@@ -266,6 +272,11 @@ def build_parser() -> argparse.ArgumentParser:
     d.add_argument("--gif", action="store_true", help="also write an animated GIF")
     d.add_argument("--seed", type=int, default=0)
     d.set_defaults(func=_cmd_demo)
+
+    st = sub.add_parser("setup", help="one-off set-up steps (ros2: build tf2_msgs for the PyPI ROS 2 install)")
+    st.add_argument("what", choices=["ros2"], help="ros2: build and install tf2_msgs (/tf, /tf_static) into this venv")
+    st.add_argument("--force", action="store_true", help="rebuild even when cached or already importable")
+    st.set_defaults(func=_cmd_setup)
 
     from practica.export.cli import register as register_export
     from practica.grading.cli import register as register_grading

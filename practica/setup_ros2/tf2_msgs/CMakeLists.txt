@@ -1,0 +1,27 @@
+# tf2_msgs/msg/TFMessage built against the ROS 2 Jazzy wheels of a Python venv (practica setup ros2).
+cmake_minimum_required(VERSION 3.16)
+project(tf2_msgs)
+# the libraries and the Python extension find the venv's ROS libraries (prefix/lib) by themselves
+set(CMAKE_INSTALL_RPATH "$ORIGIN:$ORIGIN/../../..")
+find_package(ament_cmake REQUIRED)
+find_package(geometry_msgs REQUIRED)
+find_package(rosidl_default_generators REQUIRED)
+find_package(Python3 REQUIRED COMPONENTS Interpreter Development.Module NumPy)
+# The wheels' CMake exports name the include directories of the Python (and numpy) they were
+# built with, which do not exist here: point those imported targets at this Python's instead.
+foreach(dep geometry_msgs std_msgs builtin_interfaces)
+  set(target ${dep}::${dep}__rosidl_generator_py)
+  if(TARGET ${target})
+    get_target_property(dirs ${target} INTERFACE_INCLUDE_DIRECTORIES)
+    set(fixed ${Python3_INCLUDE_DIRS} ${Python3_NumPy_INCLUDE_DIRS})
+    foreach(d ${dirs})
+      if(EXISTS "${d}" OR d MATCHES "^\\$<")
+        list(APPEND fixed "${d}")
+      endif()
+    endforeach()
+    set_target_properties(${target} PROPERTIES INTERFACE_INCLUDE_DIRECTORIES "${fixed}")
+  endif()
+endforeach()
+rosidl_generate_interfaces(${PROJECT_NAME} "msg/TFMessage.msg" DEPENDENCIES geometry_msgs)
+ament_export_dependencies(rosidl_default_runtime)
+ament_package()
