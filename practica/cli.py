@@ -88,8 +88,15 @@ def run_headless(world: str, *, duration: float, cmd_vel: tuple[float, float] = 
 def _cmd_sim(args: argparse.Namespace) -> int:
     if args.ros2 or args.ros1:
         return _run_as_ros_node(args)
+    if args.foxglove is not None:
+        return _run_with_foxglove(args)
+    if args.controller:
+        print("error: --controller needs --foxglove, --ros2 or --ros1 (something must send it goals)",
+              file=sys.stderr)
+        return 2
     if args.duration is None:
-        print("error: give --duration SECONDS (or --ros2 / --ros1 to run as a ROS node)", file=sys.stderr)
+        print("error: give --duration SECONDS (or --ros2 / --ros1 to run as a ROS node, or --foxglove "
+              "PORT to watch it in Foxglove)", file=sys.stderr)
         return 2
     if args.record:
         return _record_headless(args)
@@ -128,6 +135,72 @@ def _start_recording(args: argparse.Namespace, ctx, sim):
         return ctx.record(args.record, topics, clock_ns=sim.sim_time_ns)
     except ImportError as exc:  # the record extra is missing: say how to get it, in one line
         raise SystemExit(f"error: {exc}") from None
+
+
+def _start_foxglove(args: argparse.Namespace, ctx, sim):
+    """The Foxglove server of ``--foxglove PORT`` (None without it); prints where it listens."""
+    if args.foxglove is None:
+        return None
+    from practica.viewer import LAYOUT, FoxgloveBridge
+
+    try:
+        bridge = FoxgloveBridge(ctx, args.foxglove, host=args.foxglove_host, sim=sim)
+    except ImportError as exc:
+        raise SystemExit(f"error: {exc}") from None
+    except Exception as exc:  # the port is taken, a bad host: one line
+        raise SystemExit(f"error: --foxglove {args.foxglove}: cannot listen on "
+                         f"{args.foxglove_host}:{args.foxglove}: {exc}") from None
+    print(f"practica: Foxglove view at {bridge.url} (Foxglove: Open connection -> Foxglove WebSocket; "
+          f"layout: {LAYOUT})", flush=True)
+    return bridge
+
+
+def _start_controller(args: argparse.Namespace, ctx, sim) -> None:
+    """``--controller NAME_OR_FILE``: a potential-fields controller on the first vehicle, driving
+    to goals sent on its ``goal_pose`` (Foxglove's pose tool, RViz's 2D Goal Pose)."""
+    if not args.controller:
+        return
+    from practica.nav.runner import load_controller
+
+    vehicle = next(iter(sim.simulator.vehicles.values()))
+    laser = next(iter(vehicle.lasers), "laser1")
+
+    def topic(base: str) -> str:
+        return sim.topic(vehicle.name, base).lstrip("/")
+
+    module = load_controller({"naive": "practica.nav.naive", "improved": "practica.nav.improved"}
+                             .get(args.controller, args.controller))
+    module.create_controller(ctx.create_node("potential_fields_nav"), laser_topic=topic(laser),
+                             pose_topic=topic("base_pose_ground_truth"), goal_topic=topic("goal_pose"),
+                             cmd_topic=topic("cmd_vel"))
+    print(f"practica: {args.controller} drives {vehicle.name} to goals on /{topic('goal_pose')}", flush=True)
+
+
+def _run_with_foxglove(args: argparse.Namespace) -> int:
+    """``practica sim W --foxglove PORT``: the built-in simulator on its in-process bus, paced at
+    ``--realtime-factor``, served to Foxglove until Ctrl-C (or ``--duration`` simulated s)."""
+    import practica
+
+    if not (args.realtime_factor > 0 and math.isfinite(args.realtime_factor)):
+        print(f"error: --realtime-factor must be positive, got {args.realtime_factor}", file=sys.stderr)
+        return 2
+    spec = _load(args.world, args.seed, args.allow_shell)
+    signal.signal(signal.SIGTERM, _exit_on_sigterm)
+    with practica.Context("sim", world=spec, seed=args.seed, realtime_factor=args.realtime_factor) as ctx:
+        recorder = _start_recording(args, ctx, ctx.sim) if args.record else None
+        _start_controller(args, ctx, ctx.sim)
+        _start_foxglove(args, ctx, ctx.sim)
+        print(f"practica: simulating {args.world} on the built-in simulator at {args.realtime_factor:g}x "
+              "real time. Ctrl-C to stop.", flush=True)
+        try:
+            if args.duration is not None:
+                ctx.spin_for(args.duration)
+            else:
+                ctx.spin()
+        finally:
+            if recorder is not None:
+                recorder.stop()
+    return 0
 
 
 def _record_headless(args: argparse.Namespace) -> int:
@@ -174,6 +247,8 @@ def _run_as_ros_node(args: argparse.Namespace) -> int:
         sim = SimNode(spec, context=ctx, seed=args.seed, node_name="mvsim",
                       realtime_factor=args.realtime_factor)
         recorder = _start_recording(args, ctx, sim) if args.record else None
+        _start_controller(args, ctx, sim)
+        _start_foxglove(args, ctx, sim)
         print(f"practica: simulating {args.world} as node /mvsim on {backend} "
               f"({len(sim.simulator.vehicles)} vehicles). Ctrl-C to stop.", flush=True)
         try:
@@ -257,12 +332,21 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--ros2", action="store_true", help="publish on ROS 2 as node /mvsim (paced to wall time)")
     s.add_argument("--ros1", action="store_true", help="publish on ROS 1 as node /mvsim (paced to wall time)")
     s.add_argument("--start-master", action="store_true", help="with --ros1: start a rosmaster if none answers")
-    s.add_argument("--realtime-factor", type=float, default=1.0, help="with --ros2/--ros1: sim speed vs wall")
+    s.add_argument("--realtime-factor", type=float, default=1.0, help="with --ros2/--ros1/--foxglove: sim speed vs wall")
     s.add_argument("--record", metavar="RUN.mcap", default=None,
                    help="record the run as a rosbag2 MCAP file (ros2 bag info, Foxglove); needs the "
                         "`record` extra")
     s.add_argument("--record-topics", nargs="+", metavar="TOPIC", default=None,
                    help="with --record: only these topics (default: all the simulator's and /cmd_vel)")
+    s.add_argument("--foxglove", type=int, metavar="PORT", default=None,
+                   help="serve the run to Foxglove on ws://127.0.0.1:PORT (8765 is Foxglove's default; "
+                        "0: any free port); without --ros2/--ros1 the built-in simulator runs paced at "
+                        "--realtime-factor until Ctrl-C; needs the `viewer` extra")
+    s.add_argument("--foxglove-host", default="127.0.0.1",
+                   help="with --foxglove: the address to listen on (0.0.0.0: other machines too)")
+    s.add_argument("--controller", metavar="NAME_OR_FILE", default=None,
+                   help="also run a potential-fields controller (naive, improved, or a .py file) that "
+                        "drives to goals on /goal_pose (Foxglove's pose tool, RViz's 2D Goal Pose)")
     s.set_defaults(func=_cmd_sim)
 
     d = sub.add_parser("demo", help="headless demo: a robot drives itself through a world; writes pictures")

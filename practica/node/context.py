@@ -251,6 +251,15 @@ class Context:
         self._check_open()
         return Recorder(self, path, topics, **options)
 
+    def foxglove(self, port: int = 8765, **options: Any):
+        """Serve this context's topics to Foxglove on ``ws://127.0.0.1:port`` until the returned
+        bridge's ``stop()`` or this context's shutdown (see ``practica.viewer``; needs the
+        ``viewer`` extra). The context must spin (``ctx.start()``) for messages to flow."""
+        from practica.viewer import FoxgloveBridge
+
+        self._check_open()
+        return FoxgloveBridge(self, port, **options)
+
     def add_on_shutdown(self, callback: Callable[[], Any]) -> None:
         """Run ``callback()`` at ``shutdown()``, before the nodes are destroyed (a recorder
         finishing its file, say)."""

@@ -21,18 +21,18 @@ from .rosbag2_mcap import Rosbag2McapWriter
 if TYPE_CHECKING:
     from practica.node.context import Context
 
-__all__ = ["Recorder"]
+__all__ = ["Recorder", "subscription_qos"]
 
 RECORDER_NODE = "_practica_recorder"  # "_": hidden, like the other helper nodes
 
 
-def _subscription_qos(offered: list[QoSProfile | None]) -> QoSProfile:
+def subscription_qos(offered: list[QoSProfile | None], depth: int = 100) -> QoSProfile:
     """A QoS that connects to every publisher and receives their latched messages: transient-
-    local if any publisher is, best-effort if any publisher is."""
+    local if any publisher is, best-effort if any publisher is (the Foxglove bridge's too)."""
     known = [q for q in offered if q is not None]
     latched = any(q.durability == DurabilityPolicy.TRANSIENT_LOCAL for q in known)
     best_effort = any(q.reliability == ReliabilityPolicy.BEST_EFFORT for q in known)
-    return QoSProfile(depth=100,
+    return QoSProfile(depth=depth,
                       durability=DurabilityPolicy.TRANSIENT_LOCAL if latched else DurabilityPolicy.VOLATILE,
                       reliability=ReliabilityPolicy.BEST_EFFORT if best_effort else ReliabilityPolicy.RELIABLE)
 
@@ -57,7 +57,7 @@ class Recorder:
         self._node = ctx.create_node(RECORDER_NODE)
         for topic, msg_type in typed.items():
             offered = [ep.qos_profile for ep in ctx.backend.get_endpoints_info_by_topic(topic, "PUBLISHER")]
-            sub_qos = _subscription_qos(offered)
+            sub_qos = subscription_qos(offered)
             self._writer.add_topic(topic, msg_type, next((q for q in offered if q is not None), sub_qos))
             self._node.create_subscription(msg_type, topic, self._on_message(topic), sub_qos)
         self._stopped = False
