@@ -286,3 +286,20 @@ def test_a_goal_pose_from_the_client_makes_the_reference_controller_drive_there(
     finally:
         c.close()
         sim.stop()
+
+
+def test_the_layout_has_the_labs_panels_wired_to_practicas_topics():
+    import json
+
+    from practica.viewer import LAYOUT
+
+    layout = json.loads(LAYOUT.read_text())
+    panels = {key.split("!")[0]: cfg for key, cfg in layout["configById"].items()}
+    assert {"3D", "Teleop", "Publish", "TopicGraph", "Plot"} <= set(panels)
+    assert panels["Teleop"]["topic"] == "/cmd_vel"
+    assert panels["Publish"]["topicName"] == "/goal_pose"
+    assert panels["3D"]["publish"]["poseTopic"] == "/goal_pose"
+    plotted = {p["value"] for p in panels["Plot"]["paths"]}
+    assert {"/base_pose_ground_truth.twist.twist.linear.x", "/base_pose_ground_truth.twist.twist.angular.z"} <= plotted
+    placed = json.dumps(layout["layout"])
+    assert all(key in placed for key in layout["configById"])

@@ -126,6 +126,10 @@ class FoxgloveBridge:
     :param host: the address to listen on; the default, loopback, keeps the robot to this
         machine (``0.0.0.0`` to let other machines connect).
     :param sim: the ``SimNode`` whose clock and parameters to serve (default ``ctx.sim``).
+    :param max_rate_hz: at most this many messages per wall second per topic go to Foxglove
+        (latched topics: all). A view is for watching: at real time every message of the
+        simulator (50 Hz state, 20 Hz laser) passes; a simulator running at 50x real time would
+        otherwise send 2500 odometry messages a second that no screen shows. None: no limit.
     :param clock_ns: where Time comes from (default: the simulator's clock; on a ROS context
         without a simulator in this process, the latest ``/clock``, else the ROS clock).
     :raises ImportError: without the ``viewer`` extra (the message says how to install it).
@@ -133,13 +137,15 @@ class FoxgloveBridge:
     """
 
     def __init__(self, ctx: Context, port: int = DEFAULT_PORT, *, host: str = "127.0.0.1", sim: Any = None,
-                 clock_ns: Callable[[], int] | None = None, name: str = "practica"):
+                 clock_ns: Callable[[], int] | None = None, name: str = "practica",
+                 max_rate_hz: float | None = 100.0):
         try:
             import foxglove
             from foxglove.websocket import Capability
         except ImportError as exc:
             raise ImportError(f"{INSTALL_HINT} ({exc})") from exc
         self.ctx = ctx
+        self.max_rate_hz = max_rate_hz
         self._fg = foxglove
         self.codec = CdrCodec()
         self._events: deque = deque(maxlen=MAX_EVENTS)
@@ -245,8 +251,16 @@ class FoxgloveBridge:
     # --- bus side ----------------------------------------------------------------------------
     def _subscribe_bus(self, topic: _Topic) -> None:
         codec, channel, clock = self.codec, topic.channel, self.clock_ns
+        period = 0.0 if topic.latched or not self.max_rate_hz else 1.0 / self.max_rate_hz
+        next_ok = [0.0]
+        monotonic = time.monotonic
 
         def forward(msg: Any) -> None:
+            if period:
+                now = monotonic()
+                if now < next_ok[0]:
+                    return  # faster than anyone can watch (a sim far above real time): skipped
+                next_ok[0] = max(next_ok[0] + period, now - period)
             channel.log(codec.serialize(msg), log_time=clock())
 
         topic.subscription = self._node.create_subscription(topic.msg_type, topic.name, forward, topic.qos)
