@@ -34,6 +34,25 @@ def rtf(ctx, seconds: float) -> float:
     return n * CHUNK / (CLOCK() - t0)
 
 
+def watched_rtf(ctx, url: str, seconds: float) -> tuple[int, float]:
+    """The real-time factor while one client process is subscribed to every channel of ``url``."""
+    client = subprocess.Popen([sys.executable, str(ROOT / "tests" / "foxglove_client.py"), url,
+                               "--subscribe-all", "--seconds", "3600"], stdout=subprocess.PIPE, text=True)
+    try:
+        os.set_blocking(client.stdout.fileno(), False)
+        deadline, line = time.monotonic() + 60, ""
+        while not line.startswith("subscribed") and time.monotonic() < deadline:
+            ctx.spin_for(0.05)  # the bus runs while the client connects and subscribes
+            line = client.stdout.readline() or line
+        if not line.startswith("subscribed"):
+            raise RuntimeError("the client did not subscribe within 60 s")
+        ctx.spin_for(1.0)
+        return int(line.split()[1]), rtf(ctx, seconds)
+    finally:
+        client.terminate()
+        client.wait(timeout=10)
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--seconds", type=float, default=20.0, help="simulated seconds per figure")
@@ -48,28 +67,17 @@ def main() -> int:
         bare = rtf(ctx, args.seconds)
         bridge = ctx.foxglove(port=0)
         idle = rtf(ctx, args.seconds)
-        client = subprocess.Popen(
-            [sys.executable, str(ROOT / "tests" / "foxglove_client.py"), bridge.url, "--subscribe-all",
-             "--seconds", "3600"], stdout=subprocess.PIPE, text=True)
-        try:
-            deadline = time.monotonic() + 60
-            while True:  # spin (paced like a live view) until the client has subscribed
-                ctx.spin_for(0.05)
-                line = client.stdout.readline() if client.poll() is None else ""
-                if line.startswith("subscribed") or time.monotonic() > deadline:
-                    break
-            channels = int(line.split()[1]) if line.startswith("subscribed") else 0
-            ctx.spin_for(1.0)
-            watched = rtf(ctx, args.seconds)
-        finally:
-            client.terminate()
-            client.wait(timeout=10)
+        channels, watched = watched_rtf(ctx, bridge.url, args.seconds)
+        bridge.stop()
+        uncapped = ctx.foxglove(port=0, max_rate_hz=None)
+        _n, every = watched_rtf(ctx, uncapped.url, args.seconds)
     finally:
         ctx.shutdown()
     print("\nmvsim_slam, real-time factor (simulated s / CPU s of the simulator's process)")
     print(f"  no Foxglove server                      {bare:8.1f}x")
     print(f"  server, no client                       {idle:8.1f}x")
-    print(f"  one client subscribed to all {channels:2d} channels {watched:8.1f}x")
+    print(f"  one client subscribed to all {channels:2d} channels {watched:8.1f}x   (at most 100 msgs/s per topic)")
+    print(f"  the same, every message (max_rate_hz=None) {every:5.1f}x")
     print(f"\n  target: >= 50x with one client subscribed to everything: {'MET' if watched >= 50 else 'NOT MET'}")
     return 0
 

@@ -51,6 +51,7 @@ TICK_SEC = 0.02                   # the bridge's timer (bus time): client messag
 GRAPH_EVERY_SEC = 0.5             # wall seconds between looks at the graph (new topics, Topic Graph)
 TIME_EVERY_SEC = 0.02             # wall seconds between Time messages
 MAX_EVENTS = 10_000               # queued SDK events; a flood drops the oldest, never grows memory
+BURST = 10                        # messages a topic may send at once (latched ones on subscribing)
 QOS_CLOCK = QoSProfile(depth=10, reliability=ReliabilityPolicy.BEST_EFFORT)
 
 
@@ -127,7 +128,7 @@ class FoxgloveBridge:
         machine (``0.0.0.0`` to let other machines connect).
     :param sim: the ``SimNode`` whose clock and parameters to serve (default ``ctx.sim``).
     :param max_rate_hz: at most this many messages per wall second per topic go to Foxglove
-        (latched topics: all). A view is for watching: at real time every message of the
+        (with bursts of up to ``BURST``: a subscription's latched messages all arrive). A view is for watching: at real time every message of the
         simulator (50 Hz state, 20 Hz laser) passes; a simulator running at 50x real time would
         otherwise send 2500 odometry messages a second that no screen shows. None: no limit.
     :param clock_ns: where Time comes from (default: the simulator's clock; on a ROS context
@@ -250,17 +251,19 @@ class FoxgloveBridge:
 
     # --- bus side ----------------------------------------------------------------------------
     def _subscribe_bus(self, topic: _Topic) -> None:
-        codec, channel, clock = self.codec, topic.channel, self.clock_ns
-        period = 0.0 if topic.latched or not self.max_rate_hz else 1.0 / self.max_rate_hz
-        next_ok = [0.0]
-        monotonic = time.monotonic
+        codec, channel, clock, monotonic = self.codec, topic.channel, self.clock_ns, time.monotonic
+        rate = self.max_rate_hz
+        bucket = [float(BURST), monotonic()]  # tokens, when last refilled
 
         def forward(msg: Any) -> None:
-            if period:
+            if rate:
                 now = monotonic()
-                if now < next_ok[0]:
+                tokens = min(float(BURST), bucket[0] + (now - bucket[1]) * rate)
+                bucket[1] = now
+                if tokens < 1.0:
+                    bucket[0] = tokens
                     return  # faster than anyone can watch (a sim far above real time): skipped
-                next_ok[0] = max(next_ok[0] + period, now - period)
+                bucket[0] = tokens - 1.0
             channel.log(codec.serialize(msg), log_time=clock())
 
         topic.subscription = self._node.create_subscription(topic.msg_type, topic.name, forward, topic.qos)
