@@ -14,6 +14,11 @@ from practica import msgs as M
 pytestmark = pytest.mark.ros2
 
 conv = pytest.importorskip("practica.backends.ros2.conversions", exc_type=Exception)
+try:
+    import tf2_msgs.msg  # noqa: F401
+    HAVE_TF2_MSGS = True
+except ImportError:
+    HAVE_TF2_MSGS = False
 
 
 def _hdr(frame: str = "f") -> M.Header:
@@ -81,13 +86,19 @@ def samples() -> dict[str, M.Message]:
         "visualization_msgs/msg/MarkerArray": M.MarkerArray(markers=[marker, M.Marker(id=4)]),
         "rosgraph_msgs/msg/Clock": M.Clock(clock=M.Time(sec=12, nanosec=34)),
     }
+    if HAVE_TF2_MSGS:  # built by `practica setup ros2` (there is no PyPI wheel)
+        tx = M.TransformStamped(header=M.Header(stamp=M.Time(sec=5, nanosec=6), frame_id="odom"),
+                                child_frame_id="base_link")
+        tx.transform.translation.x, tx.transform.rotation.z, tx.transform.rotation.w = 1.5, 0.6, 0.8
+        out["tf2_msgs/msg/TFMessage"] = M.TFMessage(transforms=[tx, M.TransformStamped(child_frame_id="laser1")])
     return out
 
 
 def test_every_type_with_a_wheel_has_a_sample_and_a_converter():
     support = conv.supported_types()
     missing = sorted(t for t, ok in support.items() if not ok)
-    assert missing == ["tf2_msgs/msg/TFMessage"]  # no PyPI wheel for tf2_msgs
+    # tf2_msgs has no PyPI wheel: `practica setup ros2` builds it (make setup-test runs it)
+    assert missing == ([] if HAVE_TF2_MSGS else ["tf2_msgs/msg/TFMessage"])
     assert sorted(samples()) == sorted(t for t, ok in support.items() if ok)
 
 
@@ -148,6 +159,7 @@ def test_big_arrays_convert_through_buffers_not_loops():
     assert np.shares_memory(np.asarray(ros.data), grid.data)
 
 
+@pytest.mark.skipif(HAVE_TF2_MSGS, reason="tf2_msgs is installed (practica setup ros2): /tf is not skipped")
 def test_tf_publisher_is_skipped_with_one_warning(ctx, caplog):
     node = ctx.create_node("tf_user")
     with caplog.at_level(logging.WARNING, logger="practica.backends.ros2"):
