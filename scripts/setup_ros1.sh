@@ -47,7 +47,7 @@ if [[ ! -x "$VENV/bin/python" ]]; then
     echo "creating $VENV from $PY"
     "$PY" -m venv --system-site-packages "$VENV"
 fi
-"$VENV/bin/python" -m pip install -q --disable-pip-version-check -e "$ROOT[test,record]"
+"$VENV/bin/python" -m pip install -q --disable-pip-version-check -e "$ROOT[test,record,viewer]"
 "$VENV/bin/python" -m practica.sim.warmup  # numba kernels compiled now, not in the first test
 
 "$VENV/bin/python" - <<'EOF'

@@ -197,6 +197,17 @@ plt.show()
 assert len(local) > 10, "the laser should see the corridor walls"
 
 # %% [markdown]
+# ### Watching it in Foxglove (RViz's place in the lab)
+#
+# The lab watches the robot in RViz. Its modern counterpart, [Foxglove](https://foxglove.dev)
+# (desktop app or browser), works here on every backend: run `ctx.foxglove()` after `ctx.start()`
+# in a notebook, or `practica sim demo_1robot --foxglove 8765` in a terminal (add `--ros2` for live
+# ROS 2). In Foxglove choose *Open connection* -> *Foxglove WebSocket* -> `ws://localhost:8765`,
+# and import the layout `practica/viewer/layouts/practica_1robot.json` (*Layouts* -> *Import from
+# file*): the map, the laser, the robot and its TF frames in 3D, a teleop pad, the topic graph and
+# a plot of v and omega.
+
+# %% [markdown]
 # ## What next
 #
 # * **01_topics**: Assignment 1, every topic of `demo_1robot`, who publishes and who subscribes,

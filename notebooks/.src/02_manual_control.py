@@ -274,6 +274,13 @@ if SIM:
 teleop.save_screenshot(OUTPUTS / "02_teleop.png")
 
 # %% [markdown]
+# **Driving from Foxglove.** Foxglove's *Teleop* panel publishes `geometry_msgs/Twist` on
+# `/cmd_vel` like `teleop_twist_keyboard`: start `ctx.foxglove()` (this notebook's context) or
+# `practica sim demo_1robot --foxglove 8765`, connect Foxglove to `ws://localhost:8765`, import
+# `practica/viewer/layouts/practica_1robot.json`, and drive with the pad while the plot shows v and
+# omega. Its commands reach the simulator exactly as a ROS node's would (the 1 s watchdog too).
+
+# %% [markdown]
 # ## Record this drive (rosbag2)
 #
 # `ros2 bag record`, from the notebook: `ctx.record` writes everything the chosen topics carry to

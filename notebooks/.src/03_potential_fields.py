@@ -385,6 +385,13 @@ else:
     print("implement the four pieces, then re-run this section")
 
 # %% [markdown]
+# **Goals from Foxglove**, as the lab sends them from RViz: `live_ctx.foxglove()` serves this
+# context on `ws://localhost:8765`; in Foxglove (layout `practica/viewer/layouts/practica_1robot.json`)
+# the 3D panel's pose tool publishes a `geometry_msgs/PoseStamped` on `/goal_pose`, RViz's "2D Goal
+# Pose", and your node drives there. From a terminal, `practica sim mvsim_slam --foxglove 8765
+# --controller improved` does the same with the reference controller.
+
+# %% [markdown]
 # ### A local minimum
 #
 # Put the pillar **exactly** on the line to the goal. Attraction and repulsion now cancel on the
