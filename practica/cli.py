@@ -186,10 +186,15 @@ def _run_with_foxglove(args: argparse.Namespace) -> int:
         return 2
     spec = _load(args.world, args.seed, args.allow_shell)
     signal.signal(signal.SIGTERM, _exit_on_sigterm)
-    with practica.Context("sim", world=spec, seed=args.seed, realtime_factor=args.realtime_factor) as ctx:
-        recorder = _start_recording(args, ctx, ctx.sim) if args.record else None
-        _start_controller(args, ctx, ctx.sim)
-        _start_foxglove(args, ctx, ctx.sim)
+    from practica.sim.node import SimNode
+
+    with practica.Context("sim", realtime_factor=args.realtime_factor) as ctx:
+        # the simulator made here rather than by world=, so that its read-only realtime_factor
+        # parameter (what Foxglove's Parameters panel shows) is the pace the bus really keeps
+        sim = SimNode(spec, context=ctx, seed=args.seed, realtime_factor=args.realtime_factor)
+        recorder = _start_recording(args, ctx, sim) if args.record else None
+        _start_controller(args, ctx, sim)
+        _start_foxglove(args, ctx, sim)
         print(f"practica: simulating {args.world} on the built-in simulator at {args.realtime_factor:g}x "
               "real time. Ctrl-C to stop.", flush=True)
         try:

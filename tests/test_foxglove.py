@@ -251,6 +251,7 @@ def test_parameters_are_mvsims_and_the_connection_graph_is_the_backends(sim):
         values = {p["name"]: p["value"] for p in next(p for p in c.parameters if p.get("id") == "all")["parameters"]}
         assert values["/mvsim.world_file"].endswith("mvsim_slam.world.xml")
         assert values["/mvsim.period_ms_publish_tf"] == 20
+        assert values["/mvsim.realtime_factor"] == 2.0  # the pace the bus keeps (--realtime-factor 2)
         c.send({"op": "setParameters", "id": "ro", "parameters": [{"name": "/mvsim.headless", "value": False}]})
         c.wait_for(lambda: any(p.get("id") == "ro" for p in c.parameters), 10, "setParameters answer")
         answer = next(p for p in c.parameters if p.get("id") == "ro")["parameters"]

@@ -58,6 +58,13 @@ def test_practica_sim_ros2_with_foxglove_serves_the_ros_topics_and_takes_cmd_vel
             time.sleep(0.05)
         moved = c.latest("/base_pose_ground_truth").pose.pose.position
         assert moved.x - start.x > 0.3
+        # Parameters: realtime_factor is settable on ROS, through the simulator's own check
+        c.send({"op": "setParameters", "id": "rtf", "parameters": [{"name": "/mvsim.realtime_factor", "value": 3.0}]})
+        c.send({"op": "setParameters", "id": "bad", "parameters": [{"name": "/mvsim.realtime_factor", "value": -1.0}]})
+        c.wait_for(lambda: {p.get("id") for p in c.parameters} >= {"rtf", "bad"}, 10, "setParameters answers")
+        answers = {p["id"]: p["parameters"] for p in c.parameters}
+        assert answers["rtf"] == [{"name": "/mvsim.realtime_factor", "type": "float64", "value": 3.0}]
+        assert answers["bad"] == answers["rtf"]  # refused: unchanged
     finally:
         c.close()
 
