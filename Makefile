@@ -50,6 +50,7 @@ test-fast: setup-test
 
 bench: setup-test
 	$(VENV)/bin/python bench/sim_speed.py
+	$(VENV)/bin/python bench/foxglove_cost.py
 
 clean:
 	rm -rf $(VENV) .venv-ros1 practica-demo .pytest_cache

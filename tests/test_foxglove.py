@@ -304,3 +304,11 @@ def test_the_layout_has_the_labs_panels_wired_to_practicas_topics():
     assert {"/base_pose_ground_truth.twist.twist.linear.x", "/base_pose_ground_truth.twist.twist.angular.z"} <= plotted
     placed = json.dumps(layout["layout"])
     assert all(key in placed for key in layout["configById"])
+
+
+def test_a_port_in_use_is_one_clear_line(sim):
+    done = subprocess.run([sys.executable, "-m", "practica.cli", "sim", WORLD, "--foxglove", str(sim.port),
+                           "--duration", "1"], capture_output=True, text=True, timeout=120)
+    assert done.returncode != 0
+    assert f"--foxglove {sim.port}: cannot listen on 127.0.0.1:{sim.port}" in done.stderr
+    assert "Traceback" not in done.stderr

@@ -46,3 +46,12 @@ def test_assignment1_on_ros2_expects_the_same_topics_as_on_the_simulator(ctx, sp
         return reports[-1].ok
 
     assert ctx.spin_until(same, 20.0), str(reports[-1])
+
+
+def test_practica_setup_ros2_is_idempotent():
+    import subprocess
+
+    done = subprocess.run([sys.executable, "-m", "practica.cli", "setup", "ros2"], capture_output=True,
+                          text=True, timeout=300)
+    assert done.returncode == 0, done.stderr
+    assert "already importable; nothing to do" in done.stdout
