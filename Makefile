@@ -13,7 +13,8 @@ LIVE_NOTEBOOKS = notebooks/00_getting_started.ipynb notebooks/01_topics.ipynb \
 
 setup:            ## the venv with the notebooks' dependencies
 	@scripts/bootstrap_venv.sh $(VENV) lab,record,viewer
-	@if $(VENV)/bin/python -c "import rclpy" 2>/dev/null; then $(VENV)/bin/practica setup ros2; fi
+	@if $(VENV)/bin/python -c "import rclpy" 2>/dev/null; then $(VENV)/bin/practica setup ros2 \
+	    || echo "practica: tf2_msgs could not be built; /tf is skipped on ROS 2 (see above)" >&2; fi
 
 setup-test:
 	@scripts/bootstrap_venv.sh $(VENV) test,ros2,lab,record,viewer,ament-lint,cluster
