@@ -254,6 +254,7 @@ class FoxgloveBridge:
         codec, channel, clock, monotonic = self.codec, topic.channel, self.clock_ns, time.monotonic
         rate = self.max_rate_hz
         bucket = [float(BURST), monotonic()]  # tokens, when last refilled
+        latched, last = topic.latched, [None, b""]
 
         def forward(msg: Any) -> None:
             if rate:
@@ -264,7 +265,16 @@ class FoxgloveBridge:
                     bucket[0] = tokens
                     return  # faster than anyone can watch (a sim far above real time): skipped
                 bucket[0] = tokens - 1.0
-            channel.log(codec.serialize(msg), log_time=clock())
+            if latched:
+                # A latched message is kept by reference (the bus hands that object to every late
+                # subscriber, so it never changes after publishing): the simulator re-publishing
+                # the same MarkerArray 50 times a second is serialised once.
+                if msg is not last[0]:
+                    last[:] = [msg, codec.serialize(msg)]
+                data = last[1]
+            else:
+                data = codec.serialize(msg)
+            channel.log(data, log_time=clock())
 
         topic.subscription = self._node.create_subscription(topic.msg_type, topic.name, forward, topic.qos)
 
