@@ -65,167 +65,56 @@ never an exception.
 The same checks grade submissions: ``practica grade`` runs them in its own process on a
 :class:`practica.grading.remote.RemoteModule` (the student's pieces evaluated in a sandboxed child,
 its node driven over a lockstep channel), with the crafted inputs varied by a secret seed
-(:func:`varied_inputs`), so a verdict never depends on code the student controls. A whole-node
-submission (a ``main()``, no pieces) gets its node checks and drives, and each piece check names
-the function it needs.
+(:func:`varied_inputs`, seeded from the course key and the submission), so a verdict never
+depends on code the student controls. A whole-node submission (a ``main()``, no pieces) gets its
+node checks and drives, and each piece check names the function it needs.
+
+This module holds only Assignment 3's checks. What every assignment's checks share (the result
+type, the harness, input variation, starting and stopping a node, the report) is
+:mod:`practica.checks.framework`; the fake robot of the node checks is :mod:`.rig`; the worlds and
+drives on the built-in simulator are :mod:`.drives`. Their names are re-exported here, as the
+notebooks use them (``checks.drive``, ``checks.pillar_world``, ``checks.report``).
 """
 
 from __future__ import annotations
 
-import contextlib
-import html
-import importlib
-import importlib.util
-import logging
 import math
-import sys
 import time
-import warnings
-from collections.abc import Callable, Iterator, Sequence
-from dataclasses import dataclass, field
-from pathlib import Path
+from collections.abc import Callable, Sequence
 from types import ModuleType
 from typing import Any
 
 import numpy as np
 
 from practica.geometry import box_segments
-from practica.nav.runner import RunResult as DriveResult  # a drive's result is the one run loop's
+from practica.nav.runner import run_scenario
+from practica.nav.scenario import resolve_scenario
 
-PASS, FAIL, TODO, ERROR = "pass", "fail", "todo", "error"
+from .drives import DriveResult, door_world, drive, open_field_world, pillar_world, why_not_there
+from .framework import (
+    ERROR,
+    FAIL,
+    PASS,
+    TODO,
+    CheckResult,
+    Fail,
+    Report,
+    captured_warnings,
+    check,
+    load_module,
+    params_of,
+    quiet_nodes,
+    report,
+    summary_html,
+    summary_text,
+    varied_inputs,
+    vary,
+    vary_int,
+    whole_node,
+)
+from .rig import LASER_MOUNT, Harness, cast_scan, harness, scan_from_ranges
+
 PIECES = ("laser_to_world_points", "attractive_force", "repulsive_force", "force_to_twist")
-
-
-# ------------------------------------------------------------------------------------------
-# Results
-# ------------------------------------------------------------------------------------------
-@dataclass
-class CheckResult:
-    """The outcome of one check.
-
-    ``status`` is ``"pass"``, ``"fail"``, ``"todo"`` (a piece raises NotImplementedError) or
-    ``"error"`` (the student's code raised something else); ``message`` says what to do next.
-    """
-
-    key: str
-    title: str
-    bug: int | None
-    status: str
-    message: str
-    details: dict[str, Any] = field(default_factory=dict)
-    seconds: float = 0.0
-
-    @property
-    def passed(self) -> bool:
-        return self.status == PASS
-
-    def __bool__(self) -> bool:
-        return self.passed
-
-    def __str__(self) -> str:
-        tag = {PASS: "PASS", FAIL: "FAIL", TODO: "TODO", ERROR: "ERROR"}[self.status]
-        bug = f" (bug {self.bug})" if self.bug else ""
-        return f"[{tag}] {self.title}{bug}: {self.message}"
-
-    def _repr_html_(self) -> str:
-        return Report([self])._repr_html_()
-
-
-class _Fail(Exception):
-    """Raised inside a check to end it with status "fail" and this message."""
-
-    def __init__(self, message: str, **details: Any):
-        super().__init__(message)
-        self.details = details
-
-
-def _not_implemented(exc: BaseException | None) -> NotImplementedError | None:
-    """The NotImplementedError behind ``exc`` (callback errors wrap the student's exception)."""
-    seen = 0
-    while exc is not None and seen < 10:
-        if isinstance(exc, NotImplementedError):
-            return exc
-        exc = exc.__cause__ or exc.__context__
-        seen += 1
-    return None
-
-
-def _root_cause(exc: BaseException) -> BaseException:
-    seen = 0
-    while exc.__cause__ is not None and seen < 10:
-        exc = exc.__cause__
-        seen += 1
-    return exc
-
-
-def _check(key: str, title: str, bug: int | None):
-    """Register a check body ``body(module) -> (message, details)`` that raises _Fail on failure."""
-
-    def wrap(body: Callable[[ModuleType], tuple[str, dict]]) -> Callable[[Any], CheckResult]:
-        def run(module: Any) -> CheckResult:
-            module = load_module(module)
-            t0 = time.perf_counter()
-            try:
-                with warnings.catch_warnings(), _quiet_nodes():
-                    warnings.simplefilter("ignore", RuntimeWarning)
-                    message, details = body(module)
-                status = PASS
-            except _Fail as exc:
-                status, message, details = FAIL, str(exc), exc.details
-            except Exception as exc:  # noqa: BLE001 - the student's code: report, don't crash
-                nie = _not_implemented(exc)
-                if nie is not None:
-                    status, details = TODO, {}
-                    message = f"not implemented yet ({nie})" if str(nie) else "not implemented yet"
-                else:
-                    root = _root_cause(exc)
-                    status, details = ERROR, {"exception": repr(root)}
-                    if type(module).__name__ == "RemoteModule" and not hasattr(root, "student_type"):
-                        # the student's code runs in the grader's child: this one is the grader's own
-                        message = (f"the grader could not run this check ({type(root).__name__}: {root}); this "
-                                   "is not your code's fault: tell your instructor")
-                        details["grader_error"] = True
-                    elif hasattr(root, "student_type"):  # it ran in the grader's sandbox child
-                        message = (f"your code failed: {root}" if root.student_type in ("Timeout", "Exit", "Ended",
-                                                                                          "BadResult", "ProtocolError")
-                                   else f"your code raised {root}. Run it by hand on the same input to see where.")
-                    else:
-                        message = (f"your code raised {type(root).__name__}: {root}. Run the piece by "
-                                   "hand on the same input to see where.")
-            return CheckResult(key, title, bug, status, message, details, time.perf_counter() - t0)
-
-        run.__name__ = f"check_{key}"
-        run.__doc__ = body.__doc__
-        return run
-
-    return wrap
-
-
-def load_module(module: Any) -> ModuleType:
-    """A module object from a module, a dotted name or a path to a ``.py`` file."""
-    if isinstance(module, ModuleType) or not isinstance(module, (str, Path)):
-        return module  # a module, or a module-like object (the grader's proxy to a sandboxed child)
-    text = str(module)
-    if text.endswith(".py") or "/" in text or "\\" in text:
-        path = Path(text).resolve()
-        # the module's own name (it shows in error messages); a clash with an installed module
-        # of that name gets a suffix
-        name = path.stem
-        existing = sys.modules.get(name)
-        if existing is not None and getattr(existing, "__file__", None) != str(path):
-            name = f"{path.stem}_checked"
-        spec = importlib.util.spec_from_file_location(name, path)
-        if spec is None or spec.loader is None:
-            raise ImportError(f"cannot import {path}")
-        mod = importlib.util.module_from_spec(spec)
-        sys.modules[name] = mod
-        spec.loader.exec_module(mod)
-        return mod
-    return importlib.import_module(text)
-
-
-def _params(module: ModuleType) -> dict[str, Any]:
-    return dict(getattr(module, "PARAMS", {}) or {})
 
 
 #: what each pure piece does, in the words of the assignment (for feedback on a missing piece)
@@ -243,19 +132,13 @@ PIECE_SIGNATURES = {
 }
 
 
-def _whole_node(module: Any) -> bool:
-    """A node written in the lab's own style (a ``main()``, no ``create_controller``) that the
-    grader can run as it is (only over its sandbox channel: in-process it would take over the
-    notebook's connection)."""
-    return not callable(getattr(module, "create_controller", None)) and bool(getattr(module, "has_main", False))
-
 
 def _require_piece(module: Any, name: str) -> None:
     """A pure-piece check on a file without that function: a failure that says what it tests."""
     if not callable(getattr(module, name, None)):
         node_note = (" Your node itself is still graded by driving it (the node checks, drives and scenarios)."
-                     if _whole_node(module) else "")
-        raise _Fail(f"there is no function {PIECE_SIGNATURES[name]} in your file. This check tests "
+                     if whole_node(module) else "")
+        raise Fail(f"there is no function {PIECE_SIGNATURES[name]} in your file. This check tests "
                     f"{PIECE_WORDS[name]} on its own, with inputs chosen to expose one classic bug; write that step "
                     f"as this separate function (same name and arguments as in the template) to get its points."
                     + node_note, missing=name)
@@ -267,14 +150,14 @@ def _require_pieces(module: Any) -> None:
     A whole-node submission (no pure pieces, a ``main()``) runs as it is. Otherwise each pure
     piece is called once on a trivial input: NotImplementedError marks the check "todo".
     """
-    if _whole_node(module):
+    if whole_node(module):
         return
     if not callable(getattr(module, "create_controller", None)):
-        raise _Fail("your file has no create_controller(node, ...) and no main(), so there is no node to run. Keep "
+        raise Fail("your file has no create_controller(node, ...) and no main(), so there is no node to run. Keep "
                     "the template's create_controller, or write a main() that calls practica.connect(), creates "
                     "the node and spins (see docs/controller_contract.md)")
     present = [p for p in PIECES if callable(getattr(module, p, None))]
-    scan = _scan_from_ranges(np.full(5, 10.0), fov=math.radians(40), range_max=10.0)
+    scan = scan_from_ranges(np.full(5, 10.0), fov=math.radians(40), range_max=10.0)
     calls = {
         "laser_to_world_points": lambda: module.laser_to_world_points(scan, (0.0, 0.0, 0.0)),
         "attractive_force": lambda: module.attractive_force(np.zeros(2), np.array([1.0, 0.0]), 1.0, 1.0),
@@ -293,38 +176,14 @@ def _require_pieces(module: Any) -> None:
         raise NotImplementedError("this check runs the whole node, which needs "
                                   + ", ".join(todo))
 
-
-def _start_node(module: Any, node: Any, *, params: dict[str, Any] | None = None, **topics: Any) -> Any:
-    """The student's node on ``node``: ``create_controller`` (the contract) or, for a whole-node
-    submission, its own ``main()`` (only over the grader's channel)."""
-    create = getattr(module, "create_controller", None)
-    if callable(create):
-        return create(node, params=params, **topics)
-    if _whole_node(module):
-        return module.start_main(node)
-    raise _Fail("your file has no create_controller(node, ...) and no main(): there is no node to run")
-
-
-def _raise_if_failed(ctrl: Any) -> None:
-    """A node in the grader's sandbox that failed (raised, hung, exited) ends the check with its reason."""
-    check = getattr(ctrl, "raise_if_failed", None)
-    if callable(check) and type(ctrl).__name__ == "RemoteController":
-        check()
-
-
-def _close_node(ctrl: Any) -> None:
-    if type(ctrl).__name__ == "RemoteController":
-        ctrl.close()
-
-
 def _vec(value: Any, what: str) -> np.ndarray:
-    """``value`` as a float (2,) array, or a _Fail that says what shape came back."""
+    """``value`` as a float (2,) array, or a Fail that says what shape came back."""
     try:
         arr = np.asarray(value, dtype=np.float64)
     except (TypeError, ValueError) as exc:
-        raise _Fail(f"{what} returned {value!r}, which is not a 2-vector ({exc})") from None
+        raise Fail(f"{what} returned {value!r}, which is not a 2-vector ({exc})") from None
     if arr.shape != (2,):
-        raise _Fail(f"{what} returned shape {arr.shape}; expected a numpy array of shape (2,)",
+        raise Fail(f"{what} returned shape {arr.shape}; expected a numpy array of shape (2,)",
                     value=repr(value))
     return arr
 
@@ -333,225 +192,10 @@ def _fmt(v: Sequence[float]) -> str:
     return "(" + ", ".join(f"{float(x):.3g}" for x in v) + ")"
 
 
-# ------------------------------------------------------------------------------------------
-# Crafted inputs
-# ------------------------------------------------------------------------------------------
-#: the random source of the varied inputs (None: the fixed inputs the docstrings describe)
-_variation: np.random.Generator | None = None
-
-
-@contextlib.contextmanager
-def varied_inputs(seed: int | None) -> Iterator[None]:
-    """Run the checks with their crafted inputs varied by ``seed`` (the same bugs are exposed, the
-    numbers differ), so answers cannot be looked up from the public checks. The grader uses a
-    secret seed per submission; ``seed=None`` keeps the fixed inputs (a notebook's self-check)."""
-    global _variation
-    saved = _variation
-    _variation = None if seed is None else np.random.default_rng(seed)
-    try:
-        yield
-    finally:
-        _variation = saved
-
-
-def _vary(default: float, low: float, high: float) -> float:
-    return default if _variation is None else float(_variation.uniform(low, high))
-
-
-def _vary_int(default: int, low: int, high: int) -> int:
-    return default if _variation is None else int(_variation.integers(low, high + 1))
-
-
 def _division_by_zero(exc: BaseException) -> bool:
     """The student's code divided by zero (here, or in the grader's sandbox child)."""
     kind = getattr(exc, "student_type", type(exc).__name__)
     return kind in ("ZeroDivisionError", "FloatingPointError")
-
-
-def _scan_from_ranges(ranges: Sequence[float], *, fov: float = math.pi, range_min: float = 0.05,
-                      range_max: float = 10.0, frame: str = "laser1"):
-    from practica.msgs import LaserScan
-
-    r = np.asarray(ranges, dtype=np.float32)
-    n = len(r)
-    scan = LaserScan(angle_min=-fov / 2, angle_max=fov / 2,
-                     angle_increment=fov / (n - 1) if n > 1 else 0.0,
-                     range_min=range_min, range_max=range_max, scan_time=0.1, ranges=r)
-    scan.header.frame_id = frame
-    return scan
-
-
-def cast_scan(pose: Sequence[float], segments: np.ndarray, *, nrays: int = 181,
-              fov: float = math.pi, range_max: float = 10.0) -> np.ndarray:
-    """Ranges a laser at ``pose`` (x, y, yaw) would read off segments (M, 4); no hit = range_max."""
-    x, y, th = pose
-    a = th - fov / 2 + fov / (nrays - 1) * np.arange(nrays)
-    dx, dy = np.cos(a)[:, None], np.sin(a)[:, None]
-    seg = np.asarray(segments, dtype=np.float64).reshape(-1, 4)
-    if len(seg) == 0:
-        return np.full(nrays, range_max)
-    x0, y0, x1, y1 = (seg[:, i][None, :] for i in range(4))
-    ex, ey = x1 - x0, y1 - y0
-    denom = dx * ey - dy * ex
-    with np.errstate(divide="ignore", invalid="ignore"):
-        t = ((x0 - x) * ey - (y0 - y) * ex) / denom
-        u = ((x0 - x) * dy - (y0 - y) * dx) / denom
-    hit = (np.abs(denom) > 1e-12) & (t > 0) & (u >= 0) & (u <= 1)
-    t = np.where(hit, t, np.inf).min(axis=1)
-    return np.where(t < range_max, t, range_max)
-
-
-#: where the lab's robot carries its laser (``lab_robot.xml``: 0.5 m ahead of base_link); the harness
-#: casts its scans from there and publishes it on TF, so a node that reads the mount is right
-LASER_MOUNT = (0.5, 0.0, 0.0)
-
-
-class Harness:
-    """A bare in-process bus where the check plays the robot and the simulator.
-
-    It publishes ``base_pose_ground_truth`` (50 Hz) and ``laser1`` scans (``scan_hz``) for a pose
-    the check sets, ray-cast off ``segments``; it records every ``cmd_vel`` the controller
-    publishes. Time is simulated, so a few seconds of "driving" cost milliseconds.
-    """
-
-    def __init__(self, module: ModuleType, *, pose: Sequence[float] = (0.0, 0.0, 0.0),
-                 segments: np.ndarray | None = None, scan_hz: float | None = 10.0,
-                 pose_hz: float | None = 50.0, params: dict[str, Any] | None = None,
-                 mount: Sequence[float] = LASER_MOUNT):
-        import practica
-        from practica.msgs import LaserScan, Odometry, PoseStamped, TFMessage, Twist
-        from practica.node.qos import qos_profile_latched
-
-        self.ctx = practica.Context("sim")
-        self.rig = self.ctx.create_node("check_rig")
-        self.node = self.ctx.create_node("potential_fields_nav")
-        self.pose = tuple(float(v) for v in pose)
-        self.segments = np.zeros((0, 4)) if segments is None else np.asarray(segments, float)
-        self.cmds: list[tuple[float, float, float]] = []
-        self._pose_pub = self.rig.create_publisher(Odometry, "base_pose_ground_truth", 10)
-        self._scan_pub = self.rig.create_publisher(LaserScan, "laser1", 10)
-        self._goal_pub = self.rig.create_publisher(PoseStamped, "goal_pose", 10)
-        self.rig.create_subscription(Twist, "cmd_vel", self._on_cmd, 100)
-        # the laser's mounting pose on TF, as MVSim publishes it (base_link -> laser1)
-        self.mount = tuple(float(v) for v in mount)
-        tf = self._mount_tf()
-        self.rig.create_publisher(TFMessage, "tf_static", qos_profile_latched).publish(tf)
-        tf_pub = self.rig.create_publisher(TFMessage, "tf", 10)
-        self.rig.create_timer(0.1, lambda: tf_pub.publish(self._mount_tf()))
-        self._scan_timer = None
-        self._pose_timer = None
-        try:
-            self.ctrl = _start_node(module, self.node, params=params)
-        except BaseException:
-            self.ctx.shutdown()
-            raise
-        self.set_rates(scan_hz=scan_hz, pose_hz=pose_hz)
-
-    def _mount_tf(self):
-        from practica.msgs import TFMessage, TransformStamped, quaternion_from_yaw
-
-        t = TransformStamped(child_frame_id="laser1")
-        t.header.frame_id = "base_link"
-        t.header.stamp = self.rig.get_clock().now().to_msg()
-        t.transform.translation.x, t.transform.translation.y = self.mount[0], self.mount[1]
-        t.transform.rotation = quaternion_from_yaw(self.mount[2])
-        return TFMessage(transforms=[t])
-
-    def _on_cmd(self, msg) -> None:
-        self.cmds.append((self.ctx.now(), float(msg.linear.x), float(msg.angular.z)))
-
-    def set_rates(self, *, scan_hz: float | None, pose_hz: float | None) -> None:
-        """(Re)start the scan and pose publishers; None stops one (data goes stale)."""
-        for timer in (self._scan_timer, self._pose_timer):
-            if timer is not None:
-                self.rig.destroy_timer(timer)
-        self._scan_timer = self.rig.create_timer(1.0 / scan_hz, self._publish_scan) if scan_hz else None
-        self._pose_timer = self.rig.create_timer(1.0 / pose_hz, self._publish_pose) if pose_hz else None
-
-    def _publish_pose(self) -> None:
-        from practica.msgs import Odometry, quaternion_from_yaw
-
-        msg = Odometry(child_frame_id="base_link")
-        msg.header.frame_id = "odom"
-        msg.header.stamp = self.rig.get_clock().now().to_msg()
-        msg.pose.pose.position.x, msg.pose.pose.position.y = self.pose[0], self.pose[1]
-        msg.pose.pose.orientation = quaternion_from_yaw(self.pose[2])
-        self._pose_pub.publish(msg)  # twist left at zero: the heading must come from the quaternion
-
-    def sensor_pose_world(self) -> tuple[float, float, float]:
-        """Where the laser is in the world: the robot's pose composed with the mount."""
-        x, y, th = self.pose
-        mx, my, myaw = self.mount
-        return (x + mx * math.cos(th) - my * math.sin(th), y + mx * math.sin(th) + my * math.cos(th), th + myaw)
-
-    def scan(self):
-        return _scan_from_ranges(cast_scan(self.sensor_pose_world(), self.segments), range_max=10.0, range_min=0.02)
-
-    def _publish_scan(self) -> None:
-        msg = self.scan()
-        msg.header.stamp = self.rig.get_clock().now().to_msg()
-        self._scan_pub.publish(msg)
-
-    def send_goal(self, x: float, y: float, frame: str = "map") -> None:
-        from practica.msgs import PoseStamped
-
-        msg = PoseStamped()
-        msg.header.frame_id = frame
-        msg.header.stamp = self.rig.get_clock().now().to_msg()
-        msg.pose.position.x, msg.pose.position.y = float(x), float(y)
-        self._goal_pub.publish(msg)
-
-    def run(self, seconds: float) -> list[tuple[float, float, float]]:
-        """Spin ``seconds`` of simulated time; the commands published meanwhile (t, v, w)."""
-        n = len(self.cmds)
-        self.ctx.spin_for(seconds)
-        _raise_if_failed(self.ctrl)
-        return self.cmds[n:]
-
-    def close(self) -> None:
-        _close_node(getattr(self, "ctrl", None))
-        self.ctx.shutdown()
-
-
-@contextlib.contextmanager
-def _harness(module: ModuleType, **kw: Any) -> Iterator[Harness]:
-    h = Harness(module, **kw)
-    try:
-        yield h
-    finally:
-        h.close()
-
-
-@contextlib.contextmanager
-def _quiet_nodes() -> Iterator[None]:
-    """Mute the nodes' console output while a check runs (its messages are the report)."""
-    root = logging.getLogger("practica.node")
-    saved = [(h, h.level) for h in root.handlers]
-    for h, _ in saved:
-        h.setLevel(logging.CRITICAL + 1)
-    try:
-        yield
-    finally:
-        for h, level in saved:
-            h.setLevel(level)
-
-
-@contextlib.contextmanager
-def _captured_warnings() -> Iterator[list[logging.LogRecord]]:
-    """Records of WARNING and above logged through any node's get_logger()."""
-    records: list[logging.LogRecord] = []
-
-    class _Keep(logging.Handler):
-        def emit(self, record: logging.LogRecord) -> None:
-            records.append(record)
-
-    handler = _Keep(level=logging.WARNING)
-    root = logging.getLogger("practica.node")
-    root.addHandler(handler)
-    try:
-        yield records
-    finally:
-        root.removeHandler(handler)
 
 
 def _mean(cmds: Sequence[tuple[float, float, float]], idx: int) -> float:
@@ -608,25 +252,25 @@ def _where(bearing: float) -> str:
 # ------------------------------------------------------------------------------------------
 # The pure pieces
 # ------------------------------------------------------------------------------------------
-@_check("beam_angles", "Laser beams to points: angles from the original index", 1)
+@check("beam_angles", "Laser beams to points: angles from the original index", 1)
 def check_beam_angles(m: ModuleType) -> tuple[str, dict]:
     """Invalid beams (NaN, inf, below range_min, no-hit = range_max) come before two real returns
     at +30 and +60 deg; their points must come out at those bearings, and only they."""
     _require_piece(m, "laser_to_world_points")
     # beam i of 181 over 180 deg is at (i - 90) deg: defaults +30 and +60 deg at 2 and 3 m
-    (i1, r1), (i2, r2) = (_vary_int(120, 95, 135), _vary(2.0, 1.5, 4.0)), (_vary_int(150, 140, 178),
-                                                                           _vary(3.0, 2.0, 6.0))
+    (i1, r1), (i2, r2) = (vary_int(120, 95, 135), vary(2.0, 1.5, 4.0)), (vary_int(150, 140, 178),
+                                                                           vary(3.0, 2.0, 6.0))
     ranges = np.full(181, 10.0)  # range_max: "no hit" in MVSim
     ranges[0:30] = np.nan
     ranges[30:60] = np.inf
     ranges[60:90] = 0.01  # below range_min
     ranges[i1], ranges[i2] = r1, r2
-    scan = _scan_from_ranges(ranges, range_min=0.05, range_max=10.0)
+    scan = scan_from_ranges(ranges, range_min=0.05, range_max=10.0)
     pts = np.asarray(m.laser_to_world_points(scan, (0.0, 0.0, 0.0)), dtype=float)
     if pts.ndim != 2 or pts.shape[1:] != (2,):
-        raise _Fail(f"laser_to_world_points returned shape {pts.shape}; expected (N, 2)")
+        raise Fail(f"laser_to_world_points returned shape {pts.shape}; expected (N, 2)")
     if len(pts) != 2:
-        raise _Fail(f"got {len(pts)} points from a scan with 2 valid beams: keep only beams whose range is "
+        raise Fail(f"got {len(pts)} points from a scan with 2 valid beams: keep only beams whose range is "
                     "finite and in [range_min, range_max) (range_max itself means 'no hit')",
                     n_points=len(pts))
     a1, a2 = math.radians(i1 - 90), math.radians(i2 - 90)
@@ -634,23 +278,23 @@ def check_beam_angles(m: ModuleType) -> tuple[str, dict]:
     got_deg = np.degrees(np.arctan2(pts[:, 1], pts[:, 0]))
     want = f"{i1 - 90:+d} and {i2 - 90:+d} deg"
     if not np.allclose(pts, expected, atol=1e-3):
-        raise _Fail(f"the returns at {want} came out at {got_deg[0]:.1f} and {got_deg[1]:.1f} deg: "
+        raise Fail(f"the returns at {want} came out at {got_deg[0]:.1f} and {got_deg[1]:.1f} deg: "
                     "compute each beam's angle as angle_min + i*angle_increment with i its index in the "
                     "ORIGINAL ranges, before dropping invalid beams", bearings_deg=got_deg.tolist())
     return f"invalid beams dropped, bearings kept ({want})", {"bearings_deg": got_deg.tolist()}
 
 
-@_check("projection", "Laser points in the world frame: rotate by heading + beam angle", 2)
+@check("projection", "Laser points in the world frame: rotate by heading + beam angle", 2)
 def check_projection(m: ModuleType) -> tuple[str, dict]:
     """A rotated robot, then a sensor mounted ahead of the robot's centre."""
     _require_piece(m, "laser_to_world_points")
-    beam, r = _vary_int(135, 100, 170), _vary(2.0, 1.0, 4.0)  # default: +45 deg, 2 m
+    beam, r = vary_int(135, 100, 170), vary(2.0, 1.0, 4.0)  # default: +45 deg, 2 m
     phi = math.radians(beam - 90)
     ranges = np.full(181, 10.0)
     ranges[beam] = r
-    scan = _scan_from_ranges(ranges)
-    x, y, yaw = _vary(1.0, -3.0, 3.0), _vary(2.0, -3.0, 3.0), _vary(math.pi / 2, 0.6, 2.5)
-    sx = _vary(0.5, 0.2, 0.6)
+    scan = scan_from_ranges(ranges)
+    x, y, yaw = vary(1.0, -3.0, 3.0), vary(2.0, -3.0, 3.0), vary(math.pi / 2, 0.6, 2.5)
+    sx = vary(0.5, 0.2, 0.6)
 
     def world(pose: tuple[float, float, float], sensor: tuple[float, float, float]) -> tuple[float, float]:
         px, py, th = pose
@@ -666,14 +310,14 @@ def check_projection(m: ModuleType) -> tuple[str, dict]:
     for label, pose, sensor, want in cases:
         pts = np.asarray(m.laser_to_world_points(scan, pose, sensor), dtype=float).reshape(-1, 2)
         if len(pts) != 1:
-            raise _Fail(f"{label}: got {len(pts)} points from a scan with one valid beam")
+            raise Fail(f"{label}: got {len(pts)} points from a scan with one valid beam")
         if not np.allclose(pts[0], want, atol=1e-3):
             hint = ("rotate the sensor-frame point by the robot's yaw: the world angle is th + phi_i, not th "
                     "(x + r cos(th + phi), y + r sin(th + phi))")
             if sensor != (0.0, 0.0, 0.0):
                 hint = ("add the sensor's mounting pose (sensor_pose) in the robot frame before rotating by "
                         "the robot's yaw")
-            raise _Fail(f"{label}: a return at {beam - 90:+d} deg, {r:.3g} m should be at {_fmt(want)}, got "
+            raise Fail(f"{label}: a return at {beam - 90:+d} deg, {r:.3g} m should be at {_fmt(want)}, got "
                         f"{_fmt(pts[0])}: {hint}",
                         got=pts[0].tolist(), expected=list(want))
     return "points rotated by th + phi_i and offset by the sensor pose", {}
@@ -687,35 +331,35 @@ def _wall_points(nrays: int) -> np.ndarray:
     return np.column_stack((ranges * np.cos(a), ranges * np.sin(a)))[keep]
 
 
-@_check("repulsion", "Repulsion: FIRAS per obstacle, unit direction, guarded at d -> 0", 3)
+@check("repulsion", "Repulsion: FIRAS per obstacle, unit direction, guarded at d -> 0", 3)
 def check_repulsion(m: ModuleType) -> tuple[str, dict]:
     """Resolution independence, the FIRAS magnitude and direction, d -> 0, and the influence limit."""
     _require_piece(m, "repulsive_force")
     q = np.zeros(2)
     rep = m.repulsive_force
     # FIRAS magnitude and a unit direction, one point 0.5 m away at 53 deg
-    bearing = _vary(math.atan2(0.4, 0.3), -math.pi, math.pi)
+    bearing = vary(math.atan2(0.4, 0.3), -math.pi, math.pi)
     c = 0.5 * np.array([[math.cos(bearing), math.sin(bearing)]])
     f = _vec(rep(q, c, 1.0, 2.0, 0.0), "repulsive_force")
     want = (1 / 0.5 - 1 / 2.0) / 0.5**2 * -c[0] / 0.5
     if np.dot(f, want) <= 0:
-        raise _Fail(f"an obstacle at {_fmt(c[0])} pushed the robot at the origin along {_fmt(f)}: the "
+        raise Fail(f"an obstacle at {_fmt(c[0])} pushed the robot at the origin along {_fmt(f)}: the "
                     "force must point from the obstacle to the robot, q - c", force=f.tolist())
     if not np.allclose(f, want, rtol=0.05, atol=1e-6):
-        raise _Fail(f"one obstacle 0.5 m away (k_rep=1, influence=2): FIRAS gives {_fmt(want)}, got {_fmt(f)}. "
+        raise Fail(f"one obstacle 0.5 m away (k_rep=1, influence=2): FIRAS gives {_fmt(want)}, got {_fmt(f)}. "
                     "Use k_rep (1/D - 1/Q*) / D^2 times the UNIT vector (q - c)/|q - c|",
                     force=f.tolist(), expected=want.tolist())
     # beyond the influence distance: nothing
     f_far = _vec(rep(q, np.array([[3.0, 0.0]]), 1.0, 2.0, 0.0), "repulsive_force")
     if np.hypot(*f_far) > 1e-9:
-        raise _Fail(f"an obstacle 3 m away with influence 2 m pushed with {_fmt(f_far)}; it must be ignored")
+        raise Fail(f"an obstacle 3 m away with influence 2 m pushed with {_fmt(f_far)}; it must be ignored")
     # the same wall at 1 deg and at 0.25 deg
     f1 = _vec(rep(q, _wall_points(181), 1.0, 2.0, 0.0), "repulsive_force")
     f4 = _vec(rep(q, _wall_points(721), 1.0, 2.0, 0.0), "repulsive_force")
     n1, n4 = float(np.hypot(*f1)), float(np.hypot(*f4))
     ratio = n4 / n1 if n1 > 0 else math.inf
     if not (0.67 <= ratio <= 1.5):
-        raise _Fail(f"the same wall 1 m ahead pushed with |F| = {n1:.3g} scanned at 1 deg and {n4:.3g} at "
+        raise Fail(f"the same wall 1 m ahead pushed with |F| = {n1:.3g} scanned at 1 deg and {n4:.3g} at "
                     f"0.25 deg (x{ratio:.2f}): you are summing over every beam, so the gain depends on the "
                     "laser's resolution and the wall's length. Group adjacent points into obstacles and "
                     "use each obstacle's closest point", ratio=ratio)
@@ -730,24 +374,24 @@ def check_repulsion(m: ModuleType) -> tuple[str, dict]:
         except Exception as exc:  # noqa: BLE001 - an unguarded 1/d is the bug this check is about
             if not _division_by_zero(exc):
                 raise
-            raise _Fail(f"{label} made repulsive_force raise {exc}: guard the clearance (e.g. D = max(d - r, "
+            raise Fail(f"{label} made repulsive_force raise {exc}: guard the clearance (e.g. D = max(d - r, "
                         "0.05)) and skip d == 0 so the force stays finite") from None
         if f0.shape != (2,) or not np.all(np.isfinite(f0)):
-            raise _Fail(f"{label} gave {f0!r}: guard the clearance (e.g. D = max(d - r, 0.05)) so the force "
+            raise Fail(f"{label} gave {f0!r}: guard the clearance (e.g. D = max(d - r, 0.05)) so the force "
                         "stays finite", force=repr(f0))
         if radius > 0 and f0[0] >= 0:
-            raise _Fail(f"{label} gave {_fmt(f0)}: with a negative clearance FIRAS flips sign and PULLS the "
+            raise Fail(f"{label} gave {_fmt(f0)}: with a negative clearance FIRAS flips sign and PULLS the "
                         "robot in; floor the clearance at a small positive value")
     return (f"FIRAS along a unit vector; same wall: x{ratio:.2f} at 4x the beams; finite at d = 0",
             {"ratio": ratio})
 
 
-@_check("attraction", "Attraction: quadratic near the goal, conic far away", 5)
+@check("attraction", "Attraction: quadratic near the goal, conic far away", 5)
 def check_attraction(m: ModuleType) -> tuple[str, dict]:
     """Zero at the goal, linear near it, bounded and continuous beyond d*."""
     _require_piece(m, "attractive_force")
     att = m.attractive_force
-    g = np.array([_vary(2.0, -5.0, 5.0), _vary(1.0, -5.0, 5.0)])
+    g = np.array([vary(2.0, -5.0, 5.0), vary(1.0, -5.0, 5.0)])
     try:
         with np.errstate(all="ignore"):
             f0 = np.asarray(att(g.copy(), g, 1.0, 1.0), dtype=float)
@@ -756,31 +400,31 @@ def check_attraction(m: ModuleType) -> tuple[str, dict]:
     except Exception as exc:  # noqa: BLE001 - dividing by |e| = 0 is the bug this check is about
         if not _division_by_zero(exc):
             raise
-        raise _Fail(f"at the goal attractive_force raised {exc}: a constant-strength pull k e/|e| divides by "
+        raise Fail(f"at the goal attractive_force raised {exc}: a constant-strength pull k e/|e| divides by "
                     "zero there. Use the quadratic potential near the goal: F = k (q_goal - q)") from None
     if f0.shape != (2,) or not np.all(np.isfinite(f0)):
-        raise _Fail(f"at the goal attractive_force gave {f0!r}: a constant-strength pull k e/|e| divides by "
+        raise Fail(f"at the goal attractive_force gave {f0!r}: a constant-strength pull k e/|e| divides by "
                     "zero there. Use the quadratic potential near the goal: F = k (q_goal - q)")
     if np.hypot(*f0) > 1e-9:
-        raise _Fail(f"at the goal the pull is {_fmt(f0)}; it must be zero there")
-    heading = _vary(math.atan2(-0.8, 0.6), -math.pi, math.pi)
+        raise Fail(f"at the goal the pull is {_fmt(f0)}; it must be zero there")
+    heading = vary(math.atan2(-0.8, 0.6), -math.pi, math.pi)
     u = np.array([math.cos(heading), math.sin(heading)])
     mag = {d: float(np.hypot(*_vec(att(g + d * u, g, 1.0, 1.0), "attractive_force")))
            for d in (0.1, 0.2, 0.9, 1.1, 20.0, 50.0)}
     f = _vec(att(g + 0.2 * u, g, 1.0, 1.0), "attractive_force")
     if np.dot(f, -u) < 0.99 * np.hypot(*f):
-        raise _Fail(f"from {_fmt(g + 0.2 * u)} toward the goal {_fmt(g)} the pull is {_fmt(f)}: it must point "
+        raise Fail(f"from {_fmt(g + 0.2 * u)} toward the goal {_fmt(g)} the pull is {_fmt(f)}: it must point "
                     "at the goal, k (q_goal - q)")
     if not mag[0.1] < 0.75 * mag[0.2]:
-        raise _Fail(f"the pull is {mag[0.1]:.3g} at 0.1 m and {mag[0.2]:.3g} at 0.2 m: a constant-strength "
+        raise Fail(f"the pull is {mag[0.1]:.3g} at 0.1 m and {mag[0.2]:.3g} at 0.2 m: a constant-strength "
                     "pull makes the robot chatter around the goal. Within d* use F = k (q_goal - q), which "
                     "fades as the robot arrives", magnitudes=mag)
     if mag[50.0] > 1.2 * mag[20.0]:
-        raise _Fail(f"the pull grows from {mag[20.0]:.3g} at 20 m to {mag[50.0]:.3g} at 50 m: a pure quadratic "
+        raise Fail(f"the pull grows from {mag[20.0]:.3g} at 20 m to {mag[50.0]:.3g} at 50 m: a pure quadratic "
                     "is unbounded far away. Beyond d* switch to the conic F = k d* (q_goal - q)/d",
                     magnitudes=mag)
     if abs(mag[1.1] - mag[0.9]) > 0.3 * mag[0.9]:
-        raise _Fail(f"the pull jumps from {mag[0.9]:.3g} at 0.9 m to {mag[1.1]:.3g} at 1.1 m (d* = 1): the "
+        raise Fail(f"the pull jumps from {mag[0.9]:.3g} at 0.9 m to {mag[1.1]:.3g} at 1.1 m (d* = 1): the "
                     "conic part must be k d* (q_goal - q)/d so the two agree at d = d*", magnitudes=mag)
     return "zero at the goal, fading near it, bounded beyond d*", {"magnitudes": mag}
 
@@ -788,7 +432,7 @@ def check_attraction(m: ModuleType) -> tuple[str, dict]:
 # ------------------------------------------------------------------------------------------
 # The node (run on the harness bus)
 # ------------------------------------------------------------------------------------------
-@_check("heading", "Heading from the pose's quaternion, not from the twist", 4)
+@check("heading", "Heading from the pose's quaternion, not from the twist", 4)
 def check_heading(m: ModuleType) -> tuple[str, dict]:
     """Robot rotated (about 90 and 180 deg), twist zero: a goal straight ahead must be driven at
     without turning, and a goal beside it must be turned toward (left or right).
@@ -798,22 +442,22 @@ def check_heading(m: ModuleType) -> tuple[str, dict]:
     the goals beside it. Only a node that knows its heading and steers passes both.
     """
     _require_pieces(m)
-    yaw_a, yaw_b = math.radians(_vary(90.0, 60.0, 120.0)), math.radians(_vary(180.0, 150.0, 210.0))
-    side = math.radians(_vary(80.0, 60.0, 100.0))
+    yaw_a, yaw_b = math.radians(vary(90.0, 60.0, 120.0)), math.radians(vary(180.0, 150.0, 210.0))
+    side = math.radians(vary(80.0, 60.0, 100.0))
     cases = ((yaw_a, 0.0), (yaw_a, side), (yaw_b, 0.0), (yaw_b, -side))
     for yaw, bearing in cases:
         pose = (0.0, 0.0, yaw)
         goal = _goal_at(pose, 5.0, bearing)
-        with _harness(m, pose=pose) as h:
+        with harness(m, pose=pose) as h:
             h.run(0.3)
             h.send_goal(*goal)
             cmds = h.run(1.0)[3:]
         if not cmds:
-            raise _Fail(f"the node published no cmd_vel for a goal {_where(bearing)}")
+            raise Fail(f"the node published no cmd_vel for a goal {_where(bearing)}")
         why = _not_toward(cmds, bearing)
         if why:
             yaw_deg = math.degrees(math.atan2(math.sin(yaw), math.cos(yaw)))
-            raise _Fail(f"robot facing {yaw_deg:.0f} deg (quaternion; twist zero), goal {_fmt(goal)} "
+            raise Fail(f"robot facing {yaw_deg:.0f} deg (quaternion; twist zero), goal {_fmt(goal)} "
                         f"{_where(bearing)}: {why}, as if it faced another way or ignored where the goal is. "
                         "Take the heading from pose.orientation with yaw_from_quaternion (the twist of a "
                         "differential drive is in the robot frame, so atan2(vy, vx) is always 0), and steer by "
@@ -821,13 +465,13 @@ def check_heading(m: ModuleType) -> tuple[str, dict]:
     return "drives straight at goals ahead and turns toward goals beside it, robot at yaw ~90 and ~180 deg", {}
 
 
-@_check("force_sum", "Forces add as vectors (repulsion is not dropped)", 6)
+@check("force_sum", "Forces add as vectors (repulsion is not dropped)", 6)
 def check_force_sum(m: ModuleType) -> tuple[str, dict]:
     """2-vector forces; an obstacle beside the path, well within any sensible influence distance,
     must change the node's command (tuples are fine as long as the node adds them as vectors)."""
     _require_pieces(m)
     q = np.zeros(2)
-    if not _whole_node(m):
+    if not whole_node(m):
         for name in ("attractive_force", "repulsive_force"):
             _require_piece(m, name)
         _vec(m.attractive_force(q, np.array([3.0, 0.0]), 1.0, 1.0), "attractive_force")
@@ -840,25 +484,25 @@ def check_force_sum(m: ModuleType) -> tuple[str, dict]:
     pillar = box_segments(float(corner[0]) + half, float(corner[1]) + half, half)
     out = {}
     for label, segs in (("free", None), ("pillar", pillar)):
-        with _harness(m, segments=segs) as h:
+        with harness(m, segments=segs) as h:
             h.run(0.3)
             h.send_goal(5.0, 0.0)
             cmds = h.run(1.0)[3:]
             forces = getattr(h.ctrl, "last_forces", None)
         if not cmds:
-            raise _Fail("the node published no cmd_vel for a free goal ahead")
+            raise Fail("the node published no cmd_vel for a free goal ahead")
         out[label] = (_mean(cmds, 1), _mean(cmds, 2))
         if label == "pillar" and isinstance(forces, dict) and "total" in forces:
             tot = np.asarray(forces["total"], dtype=float)
             if tot.shape != (2,):
-                raise _Fail(f"last_forces['total'] has shape {tot.shape}: adding two tuples concatenates them. "
+                raise Fail(f"last_forces['total'] has shape {tot.shape}: adding two tuples concatenates them. "
                             "Add numpy arrays: np.asarray(f_att) + np.asarray(f_rep)")
             parts = np.asarray(forces.get("attractive", tot), float) + np.asarray(forces.get("repulsive", 0), float)
             if parts.shape == (2,) and not np.allclose(tot, parts, rtol=1e-6, atol=1e-9):
-                raise _Fail(f"last_forces['total'] = {_fmt(tot)} is not attractive + repulsive = {_fmt(parts)}")
+                raise Fail(f"last_forces['total'] = {_fmt(tot)} is not attractive + repulsive = {_fmt(parts)}")
     (v0, w0), (v1, w1) = out["free"], out["pillar"]
     if not (w1 < w0 - 0.05 or v1 < v0 - 0.05):
-        raise _Fail(f"a pillar ahead-left of the robot, {PILLAR_CLEARANCE:.1f} m from its side, did not change the "
+        raise Fail(f"a pillar ahead-left of the robot, {PILLAR_CLEARANCE:.1f} m from its side, did not change the "
                     f"command: (v, omega) = ({v0:.2f}, {w0:.2f}) without it and ({v1:.2f}, {w1:.2f}) with it. The "
                     "repulsion is not reaching the command: is it added to the attraction as a vector (tuples "
                     "concatenate), and is the influence distance at least a few tenths of a metre?",
@@ -866,25 +510,25 @@ def check_force_sum(m: ModuleType) -> tuple[str, dict]:
     return f"pillar ahead-left: omega {w0:.2f} -> {w1:.2f}, v {v0:.2f} -> {v1:.2f}", {"commands": out}
 
 
-@_check("saturation", "Speed from the force's forward part, saturated", 7)
+@check("saturation", "Speed from the force's forward part, saturated", 7)
 def check_saturation(m: ModuleType) -> tuple[str, dict]:
     """Limits for huge forces, no forward speed for a backward force, v non-increasing near a wall."""
-    if _whole_node(m) and not callable(getattr(m, "force_to_twist", None)):
+    if whole_node(m) and not callable(getattr(m, "force_to_twist", None)):
         return _saturation_on_the_node(m)
     _require_piece(m, "force_to_twist")
     ftt = m.force_to_twist
     for force, yaw in (((1e6, 0.0), 0.0), ((0.0, 1e6), 0.0), ((1e6, 1e6), 2.0), ((-1e6, 3.0), 0.0)):
         v, w = (float(x) for x in ftt(np.array(force), yaw, 0.5, 1.0, 1.5))
         if not (math.isfinite(v) and math.isfinite(w)):
-            raise _Fail(f"force_to_twist({force}, yaw={yaw}) gave ({v}, {w}): it must always be finite")
+            raise Fail(f"force_to_twist({force}, yaw={yaw}) gave ({v}, {w}): it must always be finite")
         if v > 0.5 + 1e-9 or abs(w) > 1.0 + 1e-9:
-            raise _Fail(f"force_to_twist({_fmt(force)}, yaw={yaw}, v_max=0.5, w_max=1.0) gave v = {v:.3g}, "
+            raise Fail(f"force_to_twist({_fmt(force)}, yaw={yaw}, v_max=0.5, w_max=1.0) gave v = {v:.3g}, "
                         f"omega = {w:.3g}: saturate both (clip v to [0, v_max], omega to [-w_max, w_max]); "
                         "the force magnitude is not a speed and an angle is not an angular rate",
                         v=v, w=w)
     v, w = (float(x) for x in ftt(np.array([-2.0, 0.2]), 0.0, 0.5, 1.0, 1.5))
     if v > 0.05:
-        raise _Fail(f"a force pointing behind the robot, (-2, 0.2), gave v = {v:.2f} forward: an obstacle ahead "
+        raise Fail(f"a force pointing behind the robot, (-2, 0.2), gave v = {v:.2f} forward: an obstacle ahead "
                     "would be rammed. Use the force's forward component, v = sat(F_fwd, 0, v_max)", v=v)
     # on the node: a wall across the path at decreasing distances
     try:
@@ -907,27 +551,27 @@ def _saturation_on_the_node(m: Any) -> tuple[str, dict]:
     speeds = []
     for gap in (3.0, 2.0, 1.2, 0.35):
         wall = np.array([[radius + gap, -5.0, radius + gap, 5.0]])
-        with _harness(m, segments=wall) as h:
+        with harness(m, segments=wall) as h:
             h.run(0.3)
             h.send_goal(radius + gap + 3.0, 0.0)
             cmds = h.run(0.6)[2:]
         if not cmds:
-            raise _Fail(f"with a wall {gap:g} m ahead and the goal beyond it, the node published no cmd_vel: publish "
+            raise Fail(f"with a wall {gap:g} m ahead and the goal beyond it, the node published no cmd_vel: publish "
                         "a command from the control timer at every step", speeds=speeds)
         speed = _mean(cmds, 1)
         if not math.isfinite(speed):
-            raise _Fail(f"with a wall {gap:g} m ahead the node commanded v = {speed}", speeds=speeds)
+            raise Fail(f"with a wall {gap:g} m ahead the node commanded v = {speed}", speeds=speeds)
         speeds.append(speed)
     if speeds[0] < 0.05:
-        raise _Fail(f"with a wall 3 m ahead and the goal beyond it the robot did not drive (v = {speeds[0]:.2f} m/s): "
+        raise Fail(f"with a wall 3 m ahead and the goal beyond it the robot did not drive (v = {speeds[0]:.2f} m/s): "
                     "slowing down as the wall nears can only be seen on a robot that moves; drive toward the goal "
                     "(v = sat(F_fwd, 0, v_max))", speeds=speeds)
     if any(b > a + 0.02 for a, b in zip(speeds, speeds[1:], strict=False)):
-        raise _Fail("with a wall across the path at clearances 3, 2, 1.2 and 0.35 m the node commanded v = "
+        raise Fail("with a wall across the path at clearances 3, 2, 1.2 and 0.35 m the node commanded v = "
                     + ", ".join(f"{s:.2f}" for s in speeds) + ": the robot must slow down as the wall nears",
                     speeds=speeds)
     if speeds[-1] > 0.3:
-        raise _Fail(f"0.35 m from a wall blocking the way the robot still drives at {speeds[-1]:.2f} m/s toward it",
+        raise Fail(f"0.35 m from a wall blocking the way the robot still drives at {speeds[-1]:.2f} m/s toward it",
                     speeds=speeds)
     return "v = " + ", ".join(f"{s:.2f}" for s in speeds) + " as a wall nears", {"speeds": speeds}
 
@@ -939,7 +583,7 @@ PILLAR_CLEARANCE = 0.3
 def _robot_radius(m: Any) -> float:
     """The student's robot radius (it places the checks' obstacles), within what the robot can be."""
     try:
-        r = float(_params(m).get("robot_radius", 0.65))
+        r = float(params_of(m).get("robot_radius", 0.65))
     except (TypeError, ValueError):
         r = 0.65
     return min(max(r, 0.3), 0.9) if math.isfinite(r) else 0.65
@@ -949,7 +593,7 @@ def _rate(cmds: Sequence[tuple[float, float, float]], t0: float, t1: float) -> f
     return sum(1 for t, _, _ in cmds if t0 < t <= t1) / (t1 - t0)
 
 
-@_check("timer_control", "Control on a timer; stop on stale data", 8)
+@check("timer_control", "Control on a timer; stop on stale data", 8)
 def check_timer_control(m: ModuleType) -> tuple[str, dict]:
     """The cmd_vel rate must not follow the scan rate; commands must go on (zero) when data stops.
 
@@ -958,8 +602,8 @@ def check_timer_control(m: ModuleType) -> tuple[str, dict]:
     somewhere, and the template's timer alone (with pieces that return constants) earns nothing.
     """
     _require_pieces(m)
-    bearing = math.radians(_vary(50.0, 40.0, 70.0))
-    with _harness(m, scan_hz=5.0) as h:
+    bearing = math.radians(vary(50.0, 40.0, 70.0))
+    with harness(m, scan_hz=5.0) as h:
         h.run(0.3)
         h.send_goal(*_goal_at(h.pose, 6.0, bearing))
         h.run(0.7)
@@ -972,7 +616,7 @@ def check_timer_control(m: ModuleType) -> tuple[str, dict]:
         rate20 = _rate(b, t1, t1 + 2.0)
         why = _not_toward(a + b, bearing)
         if why:
-            raise _Fail(f"a free goal 6 m away and {_where(bearing)}: {why}. The node must steer toward it before "
+            raise Fail(f"a free goal 6 m away and {_where(bearing)}: {why}. The node must steer toward it before "
                         "its timer and its stop on stale data can be checked (check heading and the pieces "
                         "first)")
         h.set_rates(scan_hz=None, pose_hz=50.0)
@@ -985,25 +629,25 @@ def check_timer_control(m: ModuleType) -> tuple[str, dict]:
         d = h.run(1.5)
     details = {"rate_5hz_scans": rate5, "rate_20hz_scans": rate20}
     if min(rate5, rate20) < 4.0 or max(rate5, rate20) > 1.3 * min(rate5, rate20):
-        raise _Fail(f"cmd_vel came at {rate5:.1f} Hz with 5 Hz scans and {rate20:.1f} Hz with 20 Hz scans: the "
+        raise Fail(f"cmd_vel came at {rate5:.1f} Hz with 5 Hz scans and {rate20:.1f} Hz with 20 Hz scans: the "
                     "control law runs in the laser callback. Store the scan in the callback and compute and "
                     "publish the command from a timer (node.create_timer(0.1, ...))", **details)
     late_c = [x for x in c if x[0] > t2 + 0.7]
     if _rate(c, t2 + 0.5, t2 + 1.5) < 4.0:
-        raise _Fail(f"when the scans stopped, cmd_vel stopped too ({_rate(c, t2 + 0.5, t2 + 1.5):.1f} Hz): MVSim "
+        raise Fail(f"when the scans stopped, cmd_vel stopped too ({_rate(c, t2 + 0.5, t2 + 1.5):.1f} Hz): MVSim "
                     "then keeps the last command for 1 s and the robot drives blind. Publish from a timer",
                     **details)
     if _moving(late_c):
-        raise _Fail("scans stopped for 1.5 s and the node kept commanding motion: stop (publish zero) when the "
+        raise Fail("scans stopped for 1.5 s and the node kept commanding motion: stop (publish zero) when the "
                     "newest scan is older than ~0.5 s", **details)
     late_d = [x for x in d if x[0] > t3 + 0.7]
     if _moving(late_d):
-        raise _Fail("the pose stopped arriving for 1.5 s and the node kept commanding motion: stop when the "
+        raise Fail("the pose stopped arriving for 1.5 s and the node kept commanding motion: stop when the "
                     "newest pose is older than ~0.5 s", **details)
     return f"{rate5:.1f} Hz with 5 Hz scans, {rate20:.1f} Hz with 20 Hz; stops on stale scans and poses", details
 
 
-@_check("goal_handling", "No goal, no motion; goals in a wrong frame refused", 9)
+@check("goal_handling", "No goal, no motion; goals in a wrong frame refused", 9)
 def check_goal_handling(m: ModuleType) -> tuple[str, dict]:
     """The robot at (3, 1) with no goal must stay. A goal 2 m ahead in ``base_link`` is (5, 1) in
     the map: transforming it (driving straight ahead), refusing it (staying) or warning about it
@@ -1011,11 +655,11 @@ def check_goal_handling(m: ModuleType) -> tuple[str, dict]:
     in ``map`` 3 m away to the robot's left (about 60 deg) must be followed: the node turns toward
     it (a node that drives blind, ignoring where its goal is, does not)."""
     _require_pieces(m)
-    with _harness(m, pose=(3.0, 1.0, 0.0)) as h, _captured_warnings() as warned:
+    with harness(m, pose=(3.0, 1.0, 0.0)) as h, captured_warnings() as warned:
         idle = h.run(1.5)
         if _moving(idle):
             v, w = _mean(idle, 1), _mean(idle, 2)
-            raise _Fail(f"with no goal yet the robot at (3, 1) was commanded to move (mean v = {v:.2f}, omega = "
+            raise Fail(f"with no goal yet the robot at (3, 1) was commanded to move (mean v = {v:.2f}, omega = "
                         f"{w:.2f}): a default goal (Pose() at the origin?) is not a goal. Publish zero until "
                         "the first goal arrives")
         n_warn = len(warned)
@@ -1026,17 +670,17 @@ def check_goal_handling(m: ModuleType) -> tuple[str, dict]:
         v_bl, w_bl = _mean(wrong[3:], 1), _mean(wrong[3:], 2)
         transformed = moved and v_bl > 0.05 and abs(w_bl) < 0.3
         if moved and not warned_frame and not transformed:
-            raise _Fail("a goal with frame_id 'base_link' 2 m ahead of the robot (that is (5, 1) in the map) was "
+            raise Fail("a goal with frame_id 'base_link' 2 m ahead of the robot (that is (5, 1) in the map) was "
                         f"followed as if it were the map point (2, 0) behind it (v = {v_bl:.2f}, omega = {w_bl:.2f}): "
                         "check msg.header.frame_id, and transform the goal into your pose's frame, or refuse "
                         "(or at least warn about) goals in frames you do not handle", v=v_bl, w=w_bl)
-        bearing = math.radians(_vary(60.0, 45.0, 80.0))
+        bearing = math.radians(vary(60.0, 45.0, 80.0))
         map_goal = _goal_at(h.pose, 3.0, bearing)
         h.send_goal(*map_goal, frame="map")
         follow = h.run(1.0)[3:]
     why = _not_toward(follow, bearing)
     if why:
-        raise _Fail(f"a goal in 'map' at {_fmt(map_goal)}, 3 m from the robot at (3, 1) and {_where(bearing)}, was "
+        raise Fail(f"a goal in 'map' at {_fmt(map_goal)}, 3 m from the robot at (3, 1) and {_where(bearing)}, was "
                     f"not followed: {why}", v=_mean(follow, 1), w=_mean(follow, 2))
     how = ("transformed into the map frame" if transformed and not warned_frame else
            "warned about" if moved else "refused")
@@ -1044,169 +688,49 @@ def check_goal_handling(m: ModuleType) -> tuple[str, dict]:
             {"warned": warned_frame, "transformed": transformed})
 
 
-@_check("arrival", "Arrival within a tight tolerance, latched stop", 10)
+@check("arrival", "Arrival within a tight tolerance, latched stop", 10)
 def check_arrival(m: ModuleType) -> tuple[str, dict]:
     """Drive at 0.7 m, stop at 0.05 m, stay stopped when nudged to 0.7 m, restart on a new goal
     (beside the robot, about 65 deg to its left: restarting means steering toward it)."""
     _require_pieces(m)
-    with _harness(m, pose=(4.3, 0.0, 0.0)) as h:
+    with harness(m, pose=(4.3, 0.0, 0.0)) as h:
         h.run(0.3)
         h.send_goal(5.0, 0.0)
         near = h.run(1.0)[3:]
         if not near or _mean(near, 1) < 0.05:
-            raise _Fail("0.7 m from the goal, facing it, the robot did not drive: the arrival threshold is too "
+            raise Fail("0.7 m from the goal, facing it, the robot did not drive: the arrival threshold is too "
                         "coarse (the lab's 1 m). Use ~0.25 m (PARAMS['goal_tolerance'])")
         h.pose = (4.97, 0.0, 0.0)
         at = h.run(1.0)
         if _moving([x for x in at if x[0] > at[0][0] + 0.35] if at else []):
-            raise _Fail("0.03 m from the goal the robot keeps being commanded to move: stop on arrival")
+            raise Fail("0.03 m from the goal the robot keeps being commanded to move: stop on arrival")
         h.pose = (4.3, 0.0, 0.0)
         nudged = h.run(1.0)
         if _moving(nudged):
-            raise _Fail("after arriving, the robot was pushed 0.7 m back and the node started driving again: "
+            raise Fail("after arriving, the robot was pushed 0.7 m back and the node started driving again: "
                         "latch the stop (reached = True) until a NEW goal arrives")
-        bearing = math.radians(_vary(65.0, 50.0, 80.0))
+        bearing = math.radians(vary(65.0, 50.0, 80.0))
         new_goal = _goal_at(h.pose, 3.5, bearing)
         h.send_goal(*new_goal)
         again = h.run(1.0)[3:]
     if not _moving(again):
-        raise _Fail(f"after arriving, a new goal at {_fmt(new_goal)} was not followed (no motion): clear the latch "
+        raise Fail(f"after arriving, a new goal at {_fmt(new_goal)} was not followed (no motion): clear the latch "
                     "on a new goal")
     why = _not_toward(again, bearing)
     if why:
-        raise _Fail(f"after arriving, a new goal 3.5 m away and {_where(bearing)}: {why}")
+        raise Fail(f"after arriving, a new goal 3.5 m away and {_where(bearing)}: {why}")
     return "drives at 0.7 m, stops on arrival, stays stopped, turns toward a new goal beside it", {}
 
 
 # ------------------------------------------------------------------------------------------
-# Drives on the built-in simulator
+# Drives on the built-in simulator (worlds and the run: .drives)
 # ------------------------------------------------------------------------------------------
-def _robot(x: float, y: float, yaw_deg: float = 0.0):
-    from practica.sim.sample_worlds import LaserSpec, small_robot
-    from practica.sim.spec import Pose2D
-
-    laser = LaserSpec(name="laser1", pose=Pose2D(0.5, 0.0, 0.0), fov=math.pi, nrays=181,
-                      max_range=30.0, period=0.05)
-    return small_robot("r1", x, y, math.radians(yaw_deg), lasers=[laser])
-
-
-def _room(x0: float, y0: float, x1: float, y1: float):
-    from practica.sim.spec import WallSegment
-
-    return [WallSegment(x0, y0, x1, y0), WallSegment(x1, y0, x1, y1), WallSegment(x1, y1, x0, y1),
-            WallSegment(x0, y1, x0, y0)]
-
-
-def _pillar(name: str, cx: float, cy: float, half: float):
-    from practica.sim.spec import BlockSpec, Pose2D
-
-    return BlockSpec(name, Pose2D(cx, cy, 0.0), [(-half, -half), (half, -half), (half, half), (-half, half)],
-                     static=True)
-
-
-def open_field_world():
-    """A 20 m x 12 m walled room, the robot at (0, 0) facing +x. Goal: (8, 3)."""
-    from practica.sim.sample_worlds import world
-
-    return world(_robot(0.0, 0.0), walls=_room(-4.0, -6.0, 16.0, 6.0))
-
-
-def pillar_world(x: float = 5.0, y: float = 0.9, half: float = 0.5):
-    """The room with a square pillar (side ``2 half``) at (x, y); by default just off the straight
-    line (0, 0) -> (10, 0). ``y=0`` puts it exactly on the line: the classic local minimum."""
-    from practica.sim.sample_worlds import world
-
-    return world(_robot(0.0, 0.0), walls=_room(-4.0, -6.0, 16.0, 6.0), blocks=[_pillar("pillar", x, y, half)])
-
-
-def door_world():
-    """The room split by a wall at x = 5 with a 2.6 m door between y = -0.8 and y = 1.8."""
-    from practica.sim.sample_worlds import world
-    from practica.sim.spec import WallSegment
-
-    walls = _room(-4.0, -6.0, 16.0, 6.0) + [WallSegment(5.0, -6.0, 5.0, -0.8), WallSegment(5.0, 1.8, 5.0, 6.0)]
-    return world(_robot(0.0, -1.0), walls=walls)
-
-
 #: name -> (world builder, goal, timeout in simulated seconds)
 DRIVES: dict[str, tuple[Callable[[], Any], tuple[float, float], float]] = {
     "open": (open_field_world, (8.0, 3.0), 30.0),
     "pillar": (pillar_world, (10.0, 0.0), 40.0),
     "door": (door_world, (10.0, 1.0), 45.0),
 }
-
-
-def drive(module: Any, world: Any, goal: Sequence[float], *, timeout: float = 40.0,
-          tolerance: float = 0.3, params: dict[str, Any] | None = None, seed: int = 0,
-          on_step: Callable[[Any, Any, float], None] | None = None, step: float = 0.1,
-          settle: bool = True, warmup: float = 0.2) -> DriveResult:
-    """Run ``module``'s controller on ``world`` (a WorldSpec or bundled world name) toward ``goal``.
-
-    The run is :func:`practica.nav.runner.run` (the one run loop, the same metrics as the grader's
-    scenarios) in a private simulator context: success is being within ``tolerance`` of the goal
-    (and, with ``settle``, nearly stopped there) without a collision; a collision ends the run.
-    Every ``step`` simulated seconds the pose and the controller's ``last_forces`` are recorded and
-    ``on_step(ctx, controller, t)`` is called (live views hook in there; an exception it raises ends
-    the run as an error). ``warmup`` simulated seconds pass before the goal is sent.
-    """
-    import practica
-    from practica.nav.runner import failed_run, run
-
-    module = load_module(module)
-    ctx = practica.Context("sim", world=world, seed=seed)
-    try:
-        vehicle = ctx.sim.vehicle()
-        p = vehicle.pose
-        start = (p.x, p.y, p.yaw)
-        try:
-            ctrl = _start_node(module, ctx.create_node("potential_fields_nav"), params=params)
-        except Exception as exc:  # noqa: BLE001 - the student's code
-            nie = _not_implemented(exc)
-            if nie is not None:
-                raise nie from None
-            root = _root_cause(exc)
-            return failed_run(f"{type(root).__name__}: {root}", root, goal=goal, start=start, world=ctx.sim.world)
-        def step_hook(c: Any, controller: Any, t: float) -> None:
-            _raise_if_failed(ctrl)  # a sandboxed node that raised, hung or exited ends the run
-            if on_step is not None:
-                on_step(c, controller, t)
-
-        r = run(ctx, goal, timeout=timeout, tolerance=tolerance, controller=ctrl, warmup=warmup,
-                require_stop=settle, sample_period=step, on_step=step_hook, start=start)
-    finally:
-        _close_node(locals().get("ctrl"))
-        ctx.shutdown()
-    if r.outcome == "error":
-        nie = _not_implemented(r.error)
-        if nie is not None:
-            raise nie from None
-        root = _root_cause(r.error) if r.error is not None else None
-        if root is not None and hasattr(root, "student_type"):  # from the grader's sandbox: its own words
-            r.message = str(root)
-        else:
-            r.message = f"{type(root).__name__}: {root}" if root is not None else r.message
-    elif r.outcome == "timeout":
-        r.message = f"not within {tolerance} m of the goal after {timeout:.0f} s"
-    else:
-        r.message = r.summary
-    r.world = world
-    return r
-
-
-def _distance_to_obstacles(world: Any, x: float, y: float) -> float:
-    """Distance from the point (x, y) to the nearest wall or block side [m]."""
-    segs = [(w.x0, w.y0, w.x1, w.y1) for w in world.walls]
-    for b in world.blocks:
-        c, s = math.cos(b.pose.yaw), math.sin(b.pose.yaw)
-        pts = [(b.pose.x + c * px - s * py, b.pose.y + s * px + c * py) for px, py in b.footprint]
-        segs += [(*pts[i], *pts[(i + 1) % len(pts)]) for i in range(len(pts))]
-    best = math.inf
-    for x0, y0, x1, y1 in segs:
-        dx, dy = x1 - x0, y1 - y0
-        den = dx * dx + dy * dy or 1e-12
-        t = min(1.0, max(0.0, ((x - x0) * dx + (y - y0) * dy) / den))
-        best = min(best, math.hypot(x - x0 - t * dx, y - y0 - t * dy))
-    return best
 
 
 def _drive_failure(r: DriveResult) -> str:
@@ -1219,31 +743,6 @@ def _drive_failure(r: DriveResult) -> str:
     return f"{head}; {why_not_there(r, tolerance=0.3)}"
 
 
-def why_not_there(r: Any, *, tolerance: float) -> str:
-    """Why a run that timed out did not reach the goal, judged from its trajectory and the world
-    (``r``: a :class:`DriveResult`-like object with trajectory, world, final_distance and
-    omega_sign_changes)."""
-    traj = r.trajectory
-    last = traj[traj[:, 0] >= traj[-1, 0] - 2.0] if len(traj) else traj
-    stopped = len(last) > 1 and float(np.ptp(last[:, 1])) + float(np.ptp(last[:, 2])) < 0.05
-    if r.omega_sign_changes > 40:
-        return (f"it oscillated ({r.omega_sign_changes} reversals of its turn): a lower k_w or a smoother "
-                "force near obstacles helps")
-    if not stopped:
-        return "it was still driving when time ran out: too slow (v_max?) or going round the goal"
-    x, y = (float(traj[-1, 1]), float(traj[-1, 2])) if len(traj) else (0.0, 0.0)
-    world = getattr(r, "world", None)
-    free = world is None or not hasattr(world, "walls") or _distance_to_obstacles(world, x, y) > 1.5
-    if r.final_distance <= 1.5 and free:
-        return (f"it stopped {r.final_distance:.2f} m from the goal with nothing in its way: the run asks for "
-                f"{tolerance:g} m, so your arrival threshold (goal_tolerance) is too large")
-    if free:
-        return (f"it stopped {r.final_distance:.2f} m from the goal with nothing in its way: did the node stop "
-                "publishing commands, or treat the goal as reached?")
-    return ("it stopped next to an obstacle, where the pull of the goal and the push of the obstacle cancel "
-            "(a local minimum): look at the run's force arrows")
-
-
 def _drive_check(name: str) -> Callable[[ModuleType], tuple[str, dict]]:
     def body(m: ModuleType) -> tuple[str, dict]:
         _require_pieces(m)
@@ -1253,7 +752,7 @@ def _drive_check(name: str) -> Callable[[ModuleType], tuple[str, dict]]:
                    "min_clearance": r.min_clearance, "final_distance": r.final_distance,
                    "omega_sign_changes": r.omega_sign_changes}
         if r.outcome != "success":
-            raise _Fail(_drive_failure(r), **details)
+            raise Fail(_drive_failure(r), **details)
         return (f"reached in {r.time:.1f} s, path {r.path_length:.1f} m, min clearance {r.min_clearance:.2f} m",
                 details)
 
@@ -1261,9 +760,9 @@ def _drive_check(name: str) -> Callable[[ModuleType], tuple[str, dict]]:
     return body
 
 
-check_drive_open = _check("drive_open", "Drive: open room", None)(_drive_check("open"))
-check_drive_pillar = _check("drive_pillar", "Drive: pillar just off the line", None)(_drive_check("pillar"))
-check_drive_door = _check("drive_door", "Drive: through a door", None)(_drive_check("door"))
+check_drive_open = check("drive_open", "Drive: open room", None)(_drive_check("open"))
+check_drive_pillar = check("drive_pillar", "Drive: pillar just off the line", None)(_drive_check("pillar"))
+check_drive_door = check("drive_door", "Drive: through a door", None)(_drive_check("door"))
 
 #: bug number -> check
 BUG_CHECKS: dict[int, Callable[[Any], CheckResult]] = {
@@ -1294,10 +793,10 @@ def steering_failure(module: Any) -> str | None:
     """
     module = load_module(module)
     _require_pieces(module)
-    pose = (_vary(0.0, -3.0, 3.0), _vary(0.0, -3.0, 3.0), math.radians(_vary(0.0, -180.0, 180.0)))
+    pose = (vary(0.0, -3.0, 3.0), vary(0.0, -3.0, 3.0), math.radians(vary(0.0, -180.0, 180.0)))
     for sign in (1.0, -1.0):
-        bearing = sign * math.radians(_vary(80.0, 50.0, 110.0))
-        with _quiet_nodes(), _harness(module, pose=pose) as h:
+        bearing = sign * math.radians(vary(80.0, 50.0, 110.0))
+        with quiet_nodes(), harness(module, pose=pose) as h:
             h.run(0.3)
             h.send_goal(*_goal_at(pose, 4.0, bearing))
             cmds = h.run(1.0)[3:]
@@ -1320,11 +819,8 @@ def check_scenario(module: Any, scenario: str) -> CheckResult:
         _require_pieces(load_module(module))
     except NotImplementedError as exc:
         return CheckResult(f"scenario_{scenario}", title, None, TODO, f"not implemented yet ({exc})")
-    from practica.nav.runner import run_scenario
-    from practica.nav.scenario import resolve_scenario
-
     path = module.__file__ if isinstance(module, ModuleType) else str(module)
-    with _quiet_nodes():
+    with quiet_nodes():
         r = run_scenario(path, resolve_scenario(scenario))
     details = {k: getattr(r, k, None) for k in ("outcome", "time", "path_length", "min_clearance",
                                                  "final_distance", "omega_sign_changes")}
@@ -1337,9 +833,9 @@ def check_scenario(module: Any, scenario: str) -> CheckResult:
 def run_all(module: Any, *, drives: bool = True) -> list[CheckResult]:
     """Every bug check (1-10), then the three drives on the simulator unless ``drives=False``."""
     module = load_module(module)
-    results = [check(module) for check in BUG_CHECKS.values()]
+    results = [fn(module) for fn in BUG_CHECKS.values()]
     if drives:
-        results += [check(module) for check in DRIVE_CHECKS]
+        results += [fn(module) for fn in DRIVE_CHECKS]
     return results
 
 
@@ -1348,66 +844,15 @@ def run_piece(module: Any, piece: str) -> list[CheckResult]:
     if piece not in PIECE_CHECKS:
         raise KeyError(f"unknown piece {piece!r}; choose one of {sorted(PIECE_CHECKS)}")
     module = load_module(module)
-    return [check(module) for check in PIECE_CHECKS[piece]]
-
-
-# ------------------------------------------------------------------------------------------
-# Reports
-# ------------------------------------------------------------------------------------------
-_COLOURS = {PASS: "#1a7f37", FAIL: "#cf222e", TODO: "#9a6700", ERROR: "#8250df"}
-_LABELS = {PASS: "pass", FAIL: "FAIL", TODO: "not implemented yet", ERROR: "error"}
-
-
-class Report(list):
-    """A list of CheckResult that shows as an HTML table in Jupyter and as text elsewhere."""
-
-    def counts(self) -> dict[str, int]:
-        return {s: sum(1 for r in self if r.status == s) for s in (PASS, FAIL, TODO, ERROR)}
-
-    def score(self) -> float:
-        """Fraction of checks passed (0..1)."""
-        return self.counts()[PASS] / len(self) if self else 0.0
-
-    def summary_line(self) -> str:
-        c = self.counts()
-        return (f"{c[PASS]}/{len(self)} passed, {c[FAIL]} failed, {c[TODO]} not implemented yet, "
-                f"{c[ERROR]} errors")
-
-    def __str__(self) -> str:
-        return "\n".join([*(str(r) for r in self), self.summary_line()])
-
-    def _repr_html_(self) -> str:
-        rows = []
-        for r in self:
-            colour = _COLOURS[r.status]
-            bug = str(r.bug) if r.bug else ""
-            rows.append(
-                f"<tr><td style='color:{colour};font-weight:bold;white-space:nowrap'>{_LABELS[r.status]}</td>"
-                f"<td>{bug}</td><td>{html.escape(r.title)}</td>"
-                f"<td style='text-align:left'>{html.escape(r.message)}</td></tr>")
-        return ("<table><thead><tr><th>result</th><th>bug</th><th>check</th><th>message</th></tr></thead>"
-                f"<tbody>{''.join(rows)}</tbody></table><p><b>{html.escape(self.summary_line())}</b></p>")
-
-
-def report(results: Sequence[CheckResult]) -> Report:
-    """Wrap results for display (the notebook shows the returned object)."""
-    return Report(results)
-
-
-def summary_text(results: Sequence[CheckResult]) -> str:
-    return str(Report(results))
-
-
-def summary_html(results: Sequence[CheckResult]) -> str:
-    return Report(results)._repr_html_()
+    return [fn(module) for fn in PIECE_CHECKS[piece]]
 
 
 __all__ = [
-    "BUG_CHECKS", "DRIVES", "DRIVE_CHECKS", "PIECE_CHECKS", "SCENARIOS", "CheckResult", "DriveResult", "Harness",
-    "Report", "box_segments", "cast_scan", "check_arrival", "check_attraction", "check_beam_angles",
-    "check_drive_door", "check_drive_open", "check_drive_pillar", "check_force_sum", "check_scenario",
-    "check_goal_handling", "check_heading", "check_projection", "check_repulsion",
-    "check_saturation", "check_timer_control", "door_world", "drive", "load_module",
-    "open_field_world", "pillar_world", "report", "run_all", "run_piece", "steering_failure", "summary_html",
-    "summary_text",
+    "BUG_CHECKS", "DRIVES", "DRIVE_CHECKS", "ERROR", "FAIL", "LASER_MOUNT", "PASS", "PIECES", "PIECE_CHECKS",
+    "SCENARIOS", "TODO", "CheckResult", "DriveResult", "Harness", "Report", "box_segments", "cast_scan",
+    "check_arrival", "check_attraction", "check_beam_angles", "check_drive_door", "check_drive_open",
+    "check_drive_pillar", "check_force_sum", "check_goal_handling", "check_heading", "check_projection",
+    "check_repulsion", "check_saturation", "check_scenario", "check_timer_control", "door_world", "drive",
+    "load_module", "open_field_world", "pillar_world", "report", "run_all", "run_piece", "steering_failure",
+    "summary_html", "summary_text", "varied_inputs", "why_not_there",
 ]
