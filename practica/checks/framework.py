@@ -232,15 +232,17 @@ def whole_node(module: Any) -> bool:
     return not callable(getattr(module, "create_controller", None)) and bool(getattr(module, "has_main", False))
 
 
-def start_node(module: Any, node: Any, *, params: dict[str, Any] | None = None, **topics: Any) -> Any:
-    """The student's node on ``node``: ``create_controller`` (the contract) or, for a whole-node
-    submission, its own ``main()`` (only over the grader's channel)."""
-    create = getattr(module, "create_controller", None)
+def start_node(module: Any, node: Any, *, params: dict[str, Any] | None = None, factory: str = "create_controller",
+               **topics: Any) -> Any:
+    """The student's node on ``node``: ``factory(node, params=..., **topics)`` (the contract's
+    ``create_controller``) or, for a whole-node submission, its own ``main()`` (only over the
+    grader's channel)."""
+    create = getattr(module, factory, None)
     if callable(create):
         return create(node, params=params, **topics)
     if whole_node(module):
         return module.start_main(node)
-    raise Fail("your file has no create_controller(node, ...) and no main(): there is no node to run")
+    raise Fail(f"your file has no {factory}(node, ...) and no main(): there is no node to run")
 
 
 def raise_if_failed(ctrl: Any) -> None:

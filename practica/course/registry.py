@@ -1,18 +1,63 @@
 """The one registry of assignments: each assignment of the course declared once, as data.
 
 Everything that needs to know "which assignments are there, what does a student hand in for each,
-what is it generated from, what does the student release carry" reads it here, never from its own
-list: the grader and its rubric validation, the batch gradebook's columns, ``practica release``,
-the similarity pass and the feedback files. Adding an assignment is one :func:`register` call.
+what is graded and for how many points, what is it generated from, what does the student release
+carry" reads it here, never from its own list: the grader and its rubric validation, the batch
+gradebook's columns, ``practica release``, the similarity pass and the feedback files. Adding an
+assignment is one :func:`register` call, in this file or in a course plugin
+(``practica grade --course FILE.py``, :func:`course`).
 
-This module holds only declarations (no grading code), so that every layer may import it.
+This module holds only declarations (no grading code), so that every layer may import it: code is
+named by reference (``"practica.grading.assignment3:grade"``) and imported only by the layer that
+runs it (:func:`resolve`).
 """
 
 from __future__ import annotations
 
-from collections.abc import Iterator
+import contextlib
+import hashlib
+import importlib
+import importlib.util
+import sys
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Any
+
+
+@dataclass(frozen=True)
+class ItemSpec:
+    """One declared item of an assignment: one gradebook column.
+
+    ``points`` is what it is worth toward the maximum (0 for a bonus item), ``bonus`` what a bonus
+    item can earn beyond the maximum. ``check`` is what grades it, for the assignment's grade
+    function (a check function, a scenario's path, a question number); the grader itself only
+    needs the id, the title and the points (a submission whose code cannot even be imported gets
+    every declared item, at 0, in the same columns as one that can).
+    """
+
+    id: str
+    title: str
+    points: float
+    bonus: float = 0.0
+    check: Any = None
+
+
+@dataclass(frozen=True)
+class NodeSpec:
+    """How the grader runs an assignment's node in its sandbox.
+
+    ``name`` is the node's name, ``factory`` the function of the student's module that builds it
+    (``factory(node, params=..., **topics)``). ``state`` names the node's public attributes the
+    grader reads while it runs, each with the kind it is validated as on the grader's side
+    (``pair``: two numbers; ``bool``; ``number``; ``vectors``: a mapping of names to up to eight
+    numbers; ``data``: any plain data): the sandboxed child reports exactly these, and nothing the
+    grader did not ask for.
+    """
+
+    name: str = "potential_fields_nav"
+    factory: str = "create_controller"
+    state: dict[str, str] = field(default_factory=dict)
 
 
 @dataclass(frozen=True)
@@ -27,8 +72,24 @@ class Assignment:
     released as it is. ``release`` lists further repository paths the student release needs for
     this assignment (beyond the library and notebooks every release carries). ``code_files`` are
     the student files that hold code (compared by the similarity pass; answers in prose and
-    tables are not). ``extra`` is free for what one assignment alone needs (items, checks,
-    scenarios: see the grader).
+    tables are not). ``extra`` is free for what one assignment alone needs.
+
+    How it is graded:
+
+    - ``grade``: ``grade(ctx) -> list[Item]`` (:class:`practica.grading.items.GradeContext`), a
+      callable or a ``"module:function"`` reference;
+    - ``items``: ``items(section, scenarios) -> list[ItemSpec]``, the declared items given the
+      rubric's section of this assignment and its node scenarios (a callable or a reference).
+      Their ids are the gradebook's columns, made by :func:`item_id`;
+    - ``module``: the student's code file (relative to ``assignments/``; the rubric's
+      ``module`` key overrides it), loaded only in the grader's sandbox; None for answers that
+      are data (a YAML table, a Markdown file), read by the grader with safe parsers;
+    - ``node``: how its node is run and what state the grader reads from it (:class:`NodeSpec`);
+    - ``scenarios``: the node scenarios it is graded on: names of bundled scenarios
+      (``practica/scenarios/*.yaml``), or ``("*",)`` for the whole suite; ``hidden_scenarios``:
+      whether ``practica grade --scenarios DIR`` adds its hidden ones;
+    - ``rubric``: the defaults of its rubric section (the lab's three keep theirs in
+      ``rubric.yaml``); an instructor's ``--rubric`` file is merged over them.
     """
 
     key: str
@@ -39,6 +100,19 @@ class Assignment:
     release: tuple[str, ...] = ()
     code_files: tuple[str, ...] = ()
     extra: dict[str, Any] = field(default_factory=dict)
+    grade: Callable[..., Any] | str | None = None
+    items: Callable[..., Any] | str | None = None
+    module: str | None = None
+    node: NodeSpec | None = None
+    scenarios: tuple[str, ...] = ()
+    hidden_scenarios: bool = False
+    rubric: dict[str, Any] = field(default_factory=dict)
+
+    @property
+    def label(self) -> str:
+        """``Assignment 3`` for ``assignment3`` (the report's heading), else the title."""
+        n = self.key.removeprefix("assignment")
+        return f"Assignment {n}" if n.isdigit() else self.title
 
 
 _REGISTRY: dict[str, Assignment] = {}
@@ -50,6 +124,8 @@ def register(assignment: Assignment, *, replace: bool = False) -> Assignment:
         raise ValueError(f"assignment {assignment.key!r} is registered already")
     if any(a.prefix == assignment.prefix and a.key != assignment.key for a in _REGISTRY.values()):
         raise ValueError(f"item prefix {assignment.prefix!r} is used by another assignment")
+    if not assignment.prefix or "." in assignment.prefix:
+        raise ValueError(f"item prefix {assignment.prefix!r}: give a short name without dots (a3)")
     _REGISTRY[assignment.key] = assignment
     return assignment
 
@@ -83,20 +159,83 @@ def item_id(assignment: Assignment | str, *parts: str) -> str:
     return ".".join([a.prefix, *clean])
 
 
+def resolve(ref: Callable[..., Any] | str) -> Callable[..., Any]:
+    """The callable a declaration names: itself, or ``"package.module:function"`` imported."""
+    if callable(ref):
+        return ref
+    module_name, _, attr = str(ref).partition(":")
+    if not module_name or not attr:
+        raise ValueError(f"{ref!r} is not 'module:function'")
+    obj: Any = importlib.import_module(module_name)
+    for part in attr.split("."):
+        obj = getattr(obj, part)
+    return obj
+
+
+# ------------------------------------------------------------------------------- course plugins
+class CourseError(ValueError):
+    """A course plugin file that cannot be loaded (the message names the file)."""
+
+
+@contextlib.contextmanager
+def course(plugin: str | Path | None = None, *, source: str | None = None) -> Iterator[list[Assignment]]:
+    """The registry with a course plugin's assignments added, for the ``with`` block only.
+
+    A plugin is a Python file that calls :func:`register` (``practica grade --course FILE.py``;
+    the batch ships its *text* to every worker as ``source``, so a worker needs no copy of the
+    file). On exit the registry is what it was, so a worker that grades for several courses, or
+    a test, never keeps another course's assignments. Yields the assignments it added.
+    """
+    if plugin is None and source is None:
+        yield []
+        return
+    name = Path(plugin).name if plugin is not None else "course.py"
+    if source is None:
+        path = Path(plugin)  # type: ignore[arg-type]
+        if not path.is_file():
+            raise CourseError(f"--course {path}: no such file")
+        source = path.read_text(encoding="utf-8")
+    saved = dict(_REGISTRY)
+    digest = hashlib.sha256(source.encode("utf-8")).hexdigest()[:12]
+    mod_name = f"practica_course_{digest}"
+    try:
+        try:
+            code = compile(source, str(plugin or name), "exec")
+            module = importlib.util.module_from_spec(importlib.util.spec_from_loader(mod_name, loader=None))
+            module.__file__ = str(plugin or name)
+            sys.modules[mod_name] = module  # its functions must be importable by name (pickling, dataclasses)
+            exec(code, module.__dict__)  # noqa: S102 - the instructor's own course file
+        except Exception as exc:  # noqa: BLE001 - any error in the plugin is the instructor's to fix
+            raise CourseError(f"--course {name}: {type(exc).__name__}: {exc}") from exc
+        yield [a for k, a in _REGISTRY.items() if saved.get(k) is not a]
+    finally:
+        _REGISTRY.clear()
+        _REGISTRY.update(saved)
+        sys.modules.pop(mod_name, None)
+
+
 # ------------------------------------------------------------------------------- the lab's three
 register(Assignment(
     key="assignment1", prefix="a1", title="Analysing topics",
     student_files=("assignment1/answers.yaml",),
+    grade="practica.grading.assignment1:grade", items="practica.grading.assignment1:items",
 ))
 register(Assignment(
     key="assignment2", prefix="a2", title="Commanding the robot by hand",
     student_files=("assignment2/answers.md",),
+    grade="practica.grading.assignment2:grade", items="practica.grading.assignment2:items",
 ))
 register(Assignment(
     key="assignment3", prefix="a3", title="Potential-fields reactive navigation",
     student_files=("assignment3/potential_fields_nav.py", "assignment3/README.md"),
     sources={"assignment3/potential_fields_nav.py": "instructor/solutions/assignment3/potential_fields_nav.py"},
     code_files=("assignment3/potential_fields_nav.py",),
+    grade="practica.grading.assignment3:grade", items="practica.grading.assignment3:items",
+    module="assignment3/potential_fields_nav.py",
+    node=NodeSpec(name="potential_fields_nav", factory="create_controller",
+                  state={"last_forces": "vectors", "goal": "pair", "reached": "bool"}),
+    scenarios=("*",), hidden_scenarios=True,
 ))
 
-__all__ = ["Assignment", "assignments", "get", "item_id", "register", "unregister"]
+__all__ = ["Assignment", "CourseError", "ItemSpec", "NodeSpec", "assignments", "course", "get", "item_id",
+           "register", "resolve", "unregister"]

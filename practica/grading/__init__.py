@@ -1,7 +1,9 @@
 """Grading and submissions: ``practica grade`` and ``practica submit``.
 
-- :mod:`.grader`: the items, their points and feedback (rubric in ``rubric.yaml``), all computed
-  in the grader's process;
+- :mod:`.grader`: every registered assignment (:mod:`practica.course.registry`) graded the same
+  way: its declared items (:mod:`.items`), its grade function (:mod:`.assignment1`,
+  :mod:`.assignment2`, :mod:`.assignment3`), the rubric (``rubric.yaml``), all computed in the
+  grader's process; varied inputs seeded from the course key (:mod:`.secret`);
 - :mod:`.remote`: the student's module as the grader sees it: pure functions called by name in a
   sandboxed child, the node run there in lockstep with the grader's simulator (the grader's side of
   :mod:`practica.backends.channel`);
@@ -16,7 +18,7 @@ from __future__ import annotations
 
 from typing import Any
 
-__all__ = ["grade", "make_submission", "run_in_sandbox"]
+__all__ = ["grade", "make_submission"]
 
 
 def __getattr__(name: str) -> Any:
@@ -28,8 +30,4 @@ def __getattr__(name: str) -> Any:
         from .submission import make_submission
 
         return make_submission
-    if name == "run_in_sandbox":
-        from .sandbox import run_in_sandbox
-
-        return run_in_sandbox
     raise AttributeError(name)

@@ -11,34 +11,52 @@ Requests (one JSON object each) and answers:
 - ``{"op": "load", "path": FILE}`` -> ``{"ok": true, "callables": [...], "params": {...}}``
 - ``{"op": "call", "name": F, "args": [...], "kwargs": {...}}`` -> ``{"ok": true, "value": V}``
   or ``{"ok": false, "error": {...}}`` (values encoded by :func:`encode_value`)
-- ``{"op": "call_target", "target": "mod:func", ...}`` -> the same, for :func:`run_in_sandbox`
-- ``{"op": "node", "mode": "controller" | "main", "node_name": N, "kwargs": {...}}`` -> the
-  lockstep steps of :class:`~practica.backends.channel.ChannelBackend` until the grader stops,
-  or ``{"op": "error", ...}`` / ``{"op": "ended", ...}`` when the node fails or ``main`` returns.
+- ``{"op": "node", "mode": "controller" | "main", "node_name": N, "factory": F, "state": [A...],
+  "kwargs": {...}}`` -> the lockstep steps of :class:`~practica.backends.channel.ChannelBackend`
+  until the grader stops, or ``{"op": "error", ...}`` / ``{"op": "ended", ...}`` when the node
+  fails or ``main`` returns. ``controller`` builds the node with the module's function ``F``
+  (``create_controller`` by default); each step reports the controller's attributes ``A...``,
+  those the grader asked for (an assignment declares them: :class:`practica.course.registry.NodeSpec`)
+  and no others, as plain data (:func:`state_value`).
 """
 
 from __future__ import annotations
 
-import importlib
 import importlib.util
-import math
+import json
 import os
+import signal
 import socket
 import sys
 import traceback
 from pathlib import Path
 from typing import Any
 
+import numpy as np  # imported before any student code; forks of the zygote share it copy-on-write
+
+from practica.backends.channel import (
+    ChannelBackend,
+    ChannelClosed,
+    ChannelError,
+    decode_msg,
+    recv_frame,
+    send_frame,
+)
+from practica.msgs import Message
+from practica.node import context as node_context
+
 #: how deep and how big an encoded value may be (the grader checks again on its side)
 MAX_DEPTH = 8
 MAX_ITEMS = 1_000_000
+#: the largest encoded state attribute sent with each step (the grader asks for a few numbers)
+MAX_STATE_BYTES = 4096
+#: the most attributes one node run may report
+MAX_STATE_NAMES = 32
 
 
 # ----------------------------------------------------------------------------------- values
 def encode_value(value: Any, depth: int = 0) -> Any:
     """Plain JSON data for a return value: arrays, tuples, messages and numpy scalars tagged."""
-    import numpy as np
-
     if depth > MAX_DEPTH:
         return {"__repr__": "nested too deep"}
     if value is None or isinstance(value, (bool, str)):
@@ -60,8 +78,6 @@ def encode_value(value: Any, depth: int = 0) -> Any:
         return [encode_value(v, depth + 1) for v in value[:MAX_ITEMS]]
     if isinstance(value, dict):
         return {"__dict__": [[str(k)[:200], encode_value(v, depth + 1)] for k, v in list(value.items())[:1000]]}
-    from practica.msgs import Message
-
     if isinstance(value, Message):
         return {"__msg__": [value.ros2_type(), value.to_dict()]}
     return {"__repr__": type(value).__name__[:100]}
@@ -69,8 +85,6 @@ def encode_value(value: Any, depth: int = 0) -> Any:
 
 def decode_args(value: Any) -> Any:
     """The grader's arguments back into numpy arrays, tuples and messages (trusted input)."""
-    import numpy as np
-
     if isinstance(value, list):
         return [decode_args(v) for v in value]
     if isinstance(value, dict):
@@ -81,8 +95,6 @@ def decode_args(value: Any) -> Any:
         if "__tuple__" in value:
             return tuple(decode_args(v) for v in value["__tuple__"])
         if "__msg__" in value:
-            from practica.backends.channel import decode_msg
-
             type_name, fields = value["__msg__"]
             return decode_msg(type_name, fields, strict=False)
         if "__dict__" in value:
@@ -136,8 +148,6 @@ class Agent:
 
     def send(self, obj: Any) -> None:
         """Answer the latest request (its id echoed: the grader accepts nothing else)."""
-        from practica.backends.channel import send_frame
-
         obj["id"] = self.backend.reply_id if self.backend is not None else self.request_id
         send_frame(self.sock, obj)
 
@@ -162,10 +172,8 @@ class Agent:
         return {"ok": True, "value": encode_value(value)}
 
     # --- the node -----------------------------------------------------------------------------
-    def run_node(self, mode: str, node_name: str, kwargs: dict[str, Any]) -> None:
-        from practica.backends.channel import ChannelBackend, ChannelClosed
-        from practica.node import context as node_context
-
+    def run_node(self, mode: str, node_name: str, kwargs: dict[str, Any], factory: str = "create_controller",
+                 state: list[str] | None = None) -> None:
         backend = ChannelBackend(self.sock, reply_id=self.request_id)
         self.backend = backend
         node_context.force_backend(backend)
@@ -173,8 +181,9 @@ class Agent:
             if mode == "controller":
                 ctx = node_context.Context("channel")
                 node = ctx.create_node(node_name)
-                ctrl = self.module.create_controller(node, **decode_args(kwargs))
-                backend.state_of = lambda: controller_state(ctrl)
+                ctrl = getattr(self.module, factory)(node, **decode_args(kwargs))
+                names = [n for n in (state or []) if isinstance(n, str) and not n.startswith("_")][:MAX_STATE_NAMES]
+                backend.state_of = lambda: controller_state(ctrl, names)
                 ctx.spin()
                 self.send({"op": "ended", "why": "the node stopped spinning"})
             else:
@@ -187,8 +196,6 @@ class Agent:
             self.send({"op": "error", "error": describe(exc)})
 
     def serve(self) -> None:
-        from practica.backends.channel import ChannelError, recv_frame
-
         while True:
             try:
                 req = recv_frame(self.sock)
@@ -209,17 +216,9 @@ class Agent:
                                                         "not_implemented": None}}
                     else:
                         reply = self.call(func, req.get("args", []), req.get("kwargs", {}))
-                elif op == "call_target":
-                    reply = self.call(load_target(req["target"]), req.get("args", []), req.get("kwargs", {}))
-                    if reply["ok"]:
-                        try:
-                            reply["value"] = _json_only(reply["value"])
-                        except (TypeError, ValueError) as exc:
-                            reply = {"ok": False, "error": {"type": "BadResult", "kind": "bad-result", "where": "",
-                                                            "message": f"returned a value that is not JSON: {exc}",
-                                                            "not_implemented": None}}
                 elif op == "node":
-                    self.run_node(req["mode"], req.get("node_name", "potential_fields_nav"), req.get("kwargs", {}))
+                    self.run_node(req["mode"], req.get("node_name", "node"), req.get("kwargs", {}),
+                                  factory=str(req.get("factory") or "create_controller"), state=req.get("state"))
                     return  # one run per child: a node's globals must not leak into the next run
                 else:
                     reply = {"ok": False, "error": {"type": "ProtocolError", "message": f"unknown op {op!r}",
@@ -234,71 +233,28 @@ class Agent:
                                                   "not_implemented": None}})
 
 
-def controller_state(ctrl: Any) -> dict[str, Any]:
-    """The controller's public attributes the live views and checks read, as plain numbers."""
+def state_value(value: Any) -> Any:
+    """One state attribute as plain data (:func:`encode_value`), or a tag when it is too large: the
+    grader asked for a few numbers, not for whatever the student stored there."""
+    try:
+        encoded = encode_value(value)
+        if len(json.dumps(encoded)) > MAX_STATE_BYTES:
+            return {"__repr__": "too large"}
+    except Exception:  # noqa: BLE001 - whatever the student stored there
+        return {"__repr__": "not data"}
+    return encoded
+
+
+def controller_state(ctrl: Any, names: list[str]) -> dict[str, Any]:
+    """The controller's attributes ``names`` (what the grader asked for), as plain data."""
     out: dict[str, Any] = {}
-
-    def pair(v: Any) -> list[float] | None:
+    for name in names:
         try:
-            a, b = (float(x) for x in list(v)[:2])
-        except Exception:  # noqa: BLE001 - whatever the student stored there
-            return None
-        return [a, b]
-
-    forces = getattr(ctrl, "last_forces", None)
-    if isinstance(forces, dict):
-        fs = {}
-        for k in ("attractive", "repulsive", "total"):
-            if k in forces:
-                v = forces[k]
-                try:
-                    arr = [float(x) for x in list(v)[:8]]
-                except Exception:  # noqa: BLE001
-                    arr = None
-                fs[k] = arr
-        out["last_forces"] = fs
-    for k in ("last_cmd", "goal"):
-        v = getattr(ctrl, k, None)
-        out[k] = None if v is None else pair(v)
-    r = getattr(ctrl, "reached", None)
-    out["reached"] = bool(r) if isinstance(r, (bool, int)) else None
+            value = getattr(ctrl, name, None)
+        except Exception:  # noqa: BLE001 - a property of the student's that raises
+            value = None
+        out[name] = state_value(value)
     return out
-
-
-def _json_only(value: Any) -> Any:
-    """For ``call_target``: a tagged value is not plain JSON (the legacy API returns JSON only)."""
-    if isinstance(value, list):
-        return [_json_only(v) for v in value]
-    if isinstance(value, dict):
-        if set(value) & {"__nd__", "__tuple__", "__msg__", "__repr__"}:
-            raise TypeError("a value that is not JSON (numpy array, tuple, message or object)")
-        if "__dict__" in value:
-            return {k: _json_only(v) for k, v in value["__dict__"]}
-    if isinstance(value, float) and not math.isfinite(value):
-        raise ValueError("NaN or infinity is not JSON")
-    return value
-
-
-def load_target(target: str) -> Any:
-    """``"pkg.mod:func"`` or ``"/path/file.py:func"`` -> the function object."""
-    module_name, _, func_name = target.rpartition(":")
-    if not module_name or not func_name:
-        raise ValueError(f"target {target!r} is not 'module:function' or 'file.py:function'")
-    if module_name.endswith(".py"):
-        path = Path(module_name).resolve()
-        sys.path.insert(0, str(path.parent))
-        spec = importlib.util.spec_from_file_location(path.stem, path)
-        if spec is None or spec.loader is None:
-            raise ImportError(f"cannot import {path.name}")
-        module = importlib.util.module_from_spec(spec)
-        sys.modules[spec.name] = module
-        spec.loader.exec_module(module)
-    else:
-        module = importlib.import_module(module_name)
-    obj: Any = module
-    for part in func_name.split("."):
-        obj = getattr(obj, part)
-    return obj
 
 
 def zygote(fd: int) -> None:
@@ -306,15 +262,6 @@ def zygote(fd: int) -> None:
     practica (a node run then starts in milliseconds instead of half a second). Requests arrive on
     a SOCK_SEQPACKET socket: ``fork`` (with the new agent's socket attached), ``kill`` and
     ``status`` of a pid it forked. Student code never runs in this process."""
-    import json
-    import signal
-
-    import numpy  # noqa: F401 - warm imports, shared copy-on-write by every fork
-
-    import practica.backends.channel  # noqa: F401
-    import practica.msgs  # noqa: F401
-    import practica.node.context  # noqa: F401
-
     ctrl = socket.socket(fileno=fd)
     statuses: dict[int, int] = {}
 

@@ -18,6 +18,12 @@ from __future__ import annotations
 import re
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
+
+from practica.course import registry
+from practica.course.registry import ItemSpec
+
+from .items import GradeContext, Item, all_at_zero, item_of
 
 HEADING = re.compile(r"^(#{2,4})\s+(.*?)\s*#*\s*$")
 IMAGE_MD = re.compile(r"!\[[^\]]*\]\(\s*<?([^)\s>]+)>?(?:\s+\"[^\"]*\")?\s*\)")
@@ -106,4 +112,82 @@ def image_exists(ref: str, base: Path) -> bool:
     return path.is_file()
 
 
-__all__ = ["DEFAULT_TEMPLATE", "Question", "image_exists", "parse_answers"]
+# --------------------------------------------------------------------------------- grading
+def _template_text(section: dict[str, Any], root: Path | None = None) -> str | None:
+    """The blank answers file: the rubric's ``template`` (relative to the graded folder), else the
+    bundled copy."""
+    given = section.get("template")
+    path = Path(given) if given else DEFAULT_TEMPLATE
+    if given and not path.is_absolute():
+        if root is None:
+            path = DEFAULT_TEMPLATE  # declaring the columns, before any folder: the bundled prompt
+        else:
+            path = root / path
+    return path.read_text(encoding="utf-8") if path.is_file() else None
+
+
+def _question_items(questions: list[Question], section: dict[str, Any]) -> list[ItemSpec]:
+    per, shot = float(section["points_per_answer"]), float(section["screenshot_points"])
+    out = []
+    for n, q in enumerate(questions, start=1):
+        out.append(ItemSpec(registry.item_id("assignment2", f"q{n}"), f"Q{n} {q.heading}"[:70], per, check=n))
+        if q.asks_image and shot > 0:
+            out.append(ItemSpec(registry.item_id("assignment2", f"q{n}", "screenshot"), f"Q{n} screenshot(s)", shot,
+                                check=n))
+    return out
+
+
+def items(section: dict[str, Any], _scenarios: list[Any]) -> list[ItemSpec]:
+    """One item per question of the template (and one per screenshot it asks for)."""
+    template = _template_text(section)
+    return _question_items(parse_answers(template, template) if template else [], section)
+
+
+def grade(ctx: GradeContext) -> list[Item]:
+    """Each question answered (enough words that are not the prompt's), each screenshot asked for attached."""
+    r = ctx.section
+    key = ctx.assignment.key
+    shot_pts, min_words = float(r["screenshot_points"]), int(r["min_words"])
+    answers = ctx.root / r["answers"]
+    if not answers.is_file():
+        return all_at_zero(ctx.assignment, ctx.items, "missing",
+                           f"{r['answers']} not found: write your answers (and link your screenshots) there")
+    questions = parse_answers(answers.read_text(encoding="utf-8", errors="replace"), _template_text(r, ctx.root))
+    if not questions:
+        return all_at_zero(ctx.assignment, ctx.items, "fail",
+                           f"{r['answers']} has no '## ...' question headings: keep the template's headings and "
+                           "write each answer under its question")
+    specs = {s.id: s for s in _question_items(questions, r)}  # the student's own headings (titles)
+    out = []
+    exts = tuple(e.lower() for e in r["image_extensions"])
+    for n, q in enumerate(questions, start=1):
+        words = q.words
+        ok = words >= min_words
+        spec = specs[registry.item_id(key, f"q{n}")]
+        out.append(item_of(spec, key, spec.points if ok else 0.0, "pass" if ok else ("todo" if words == 0 else "fail"),
+                           f"answered ({words} words)" if ok else
+                           (f"not answered yet (line {q.line} of {r['answers']}): write your answer under the heading"
+                            if words == 0 else
+                            f"only {words} words: explain what you did and what you saw in at least {min_words} "
+                            "words")))
+        if q.asks_image and shot_pts > 0:
+            local = [i for i in q.images if image_exists(i, answers.parent)]
+            bad_ext = [i for i in local if not i.lower().endswith(exts)]
+            missing = [i for i in q.images if i not in local]
+            good = [i for i in local if i not in bad_ext]
+            if good:
+                fb, st = f"{len(good)} image(s) attached: {', '.join(good)}", "pass"
+            elif missing:
+                fb, st = (f"image link(s) {', '.join(missing)} point to no file next to {r['answers']}: "
+                          "put the files in assignments/assignment2/ and link them with a relative path"), "fail"
+            elif bad_ext:
+                fb, st = f"{', '.join(bad_ext)}: not an image ({', '.join(exts)})", "fail"
+            else:
+                fb, st = ("this question asks for screenshots: link them under your answer, e.g. "
+                          "![the crash](../../outputs/02_crash.png), or copy them next to answers.md"), "todo"
+            shot = specs[registry.item_id(key, f"q{n}", "screenshot")]
+            out.append(item_of(shot, key, shot_pts if good else 0.0, st, fb))
+    return out
+
+
+__all__ = ["DEFAULT_TEMPLATE", "Question", "grade", "image_exists", "items", "parse_answers"]

@@ -9,12 +9,20 @@ scenarios and the rubric, never a path, so the same task runs unchanged in a loc
 (``--dask tcp://HOST:PORT``; a worker needs only ``pip install practica[cluster]``): the results
 are the same either way.
 
+Same submission, same grade: the batch reads the course key once (``--course-key FILE``, else
+``PRACTICA_COURSE_KEY``, else ``~/.config/practica/course.key``, created on first use:
+:mod:`.secret`) and puts the key's bytes into each task, so every worker derives the same varied
+inputs from it and the submission's hash. A course plugin (``--course FILE.py``) travels the same
+way, as its text.
+
 What comes out, beside ``FILE.csv``:
 
 - ``FILE.csv``: one row per submission: ``submission`` (its name), ``sha256`` (of the zip, or of a
   folder's files and their relative paths), ``total``, ``max_total``, one column per assignment
   (its points) and one per item id (its points), and ``error`` (empty unless the submission could
   not be graded at all: a broken zip, a folder without assignments, a grader worker that died).
+  The columns are the ones the registry declares (:func:`practica.grading.items.columns`), so a
+  submission whose module cannot be imported fills the same columns as one that runs.
   It is rewritten after every submission, so an interrupted batch loses nothing;
 - ``FILE_reports/NAME.json``: each submission's full report (items, feedback, details).
 
@@ -26,10 +34,10 @@ row; it never stops the batch.
 from __future__ import annotations
 
 import csv
-import hashlib
 import inspect
 import io
 import json
+import multiprocessing as mp
 import os
 import re
 import shutil
@@ -38,17 +46,23 @@ import tempfile
 import time
 import zipfile
 from collections.abc import Callable, Iterable, Iterator, Sequence
+from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from .submission import sha256_file
+from tqdm import tqdm
+
+from practica.course import registry
+
+from .grader import GradeError, grade
+from .items import columns
+from .rubric import RubricError, load_rubric
+from .secret import CourseKeyError, read_key
+from .submission import folder_files, sha256_file, tree_sha256
 
 FIXED_COLUMNS = ("submission", "sha256", "total", "max_total")
-ASSIGNMENT_COLUMNS = ("assignment1", "assignment2", "assignment3")
-#: files and folders never packed from a submission folder (caches, environments, VCS)
-SKIP_NAMES = {"__pycache__", ".git", ".venv", ".venv-ros1", "node_modules", ".ipynb_checkpoints",
-              ".pytest_cache", ".mypy_cache", ".ruff_cache"}
 #: a submission folder larger than this is refused (an accidental dataset or venv), bytes
 MAX_FOLDER_BYTES = 200 * 1024 * 1024
 
@@ -81,27 +95,6 @@ class BatchResult:
 
 
 # --------------------------------------------------------------------------------- submissions
-def tree_sha256(folder: Path) -> str:
-    """SHA-256 of a folder's files: their relative paths and contents, in sorted order (what a
-    student handed in, independent of timestamps and of where it was copied)."""
-    h = hashlib.sha256()
-    for rel, path in _files(folder):
-        h.update(rel.encode("utf-8") + b"\0")
-        h.update(hashlib.sha256(path.read_bytes()).digest())
-    return h.hexdigest()
-
-
-def _files(folder: Path) -> list[tuple[str, Path]]:
-    out = []
-    for root, dirs, files in os.walk(folder):
-        dirs[:] = sorted(d for d in dirs if d not in SKIP_NAMES)
-        for f in sorted(files):
-            p = Path(root) / f
-            if p.is_file() and not p.is_symlink():
-                out.append((p.relative_to(folder).as_posix(), p))
-    return sorted(out)
-
-
 def _base_name(path: Path) -> str:
     """``alice`` for ``alice.zip``, ``alice/`` and ``alice/assignments/``."""
     p = path.resolve() if path.exists() else path
@@ -139,7 +132,7 @@ def zip_folder(folder: Path, *, limit: int = MAX_FOLDER_BYTES) -> bytes:
     buf = io.BytesIO()
     total = 0
     with zipfile.ZipFile(buf, "w", zipfile.ZIP_DEFLATED) as zf:
-        for rel, path in _files(folder):
+        for rel, path in folder_files(folder):
             total += path.stat().st_size
             if total > limit:
                 raise BatchError(f"{folder}: more than {limit // 2**20} MB of files; is a dataset or a "
@@ -160,8 +153,6 @@ def make_task(sub: Submission, options: dict[str, Any], shared: dict[str, Any]) 
 
 
 def _grade_accepts(name: str) -> bool:
-    from .grader import grade
-
     return name in inspect.signature(grade).parameters
 
 
@@ -185,8 +176,6 @@ def grade_task(task: dict[str, Any]) -> dict[str, Any]:
     t0 = time.perf_counter()
     tmp = Path(tempfile.mkdtemp(prefix="practica-batch-"))
     try:
-        from .grader import grade
-
         opts = dict(task.get("options") or {})
         if task["kind"] == "zip":
             path = tmp / f"{task['name']}.zip"
@@ -206,13 +195,12 @@ def grade_task(task: dict[str, Any]) -> dict[str, Any]:
             if not _grade_accepts("require_isolation"):
                 raise BatchError("--require-isolation: this practica's grader cannot enforce isolation")
             opts["require_isolation"] = True
-        report = grade(path, **opts).to_json()
+        report = grade(path, course_key=task.get("course_key"), sha256=task["sha256"] or None,
+                       course_source=task.get("course"), **opts).to_json()
         report["source"] = task["source"]
         report["rubric"] = task.get("rubric_name") or report.get("rubric")
         return {"ok": True, "report": report, "seconds": time.perf_counter() - t0}
     except Exception as exc:  # noqa: BLE001 - any grader-side failure is this submission's error row
-        from .grader import GradeError
-
         msg = str(exc).strip().splitlines()[0] if str(exc).strip() else ""
         for tmp_path in (str(tmp / f"{task['name']}.zip"), str(tmp / task["name"]), str(tmp)):
             msg = msg.replace(tmp_path, task["source"])  # the batch's name for it, not the worker's
@@ -229,10 +217,6 @@ def _run_local(tasks: Sequence[Callable[[], dict[str, Any]]], workers: int,
     """(index, result) as tasks finish, on a pool of ``workers`` processes (at most 2 tasks per
     worker in flight: tasks carry bytes). A worker that dies takes only its task's row with it:
     the tasks its death interrupted are retried one by one in fresh processes."""
-    import multiprocessing as mp
-    from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
-    from concurrent.futures.process import BrokenProcessPool
-
     fn = fn or grade_task
     ctx = mp.get_context("spawn")  # the parent has threads (progress bar); never fork them
     broken: list[int] = []
@@ -315,31 +299,32 @@ def _row(sub: Submission, result: dict[str, Any]) -> dict[str, Any]:
         return row
     rep = result["report"]
     row["total"], row["max_total"] = rep["total"], rep["max_total"]
-    for a in ASSIGNMENT_COLUMNS:
-        if a in rep.get("assignments", {}):
-            row[a] = rep["assignments"][a]["points"]
+    for a, sub in (rep.get("assignments") or {}).items():
+        row[a] = sub["points"]
     for item in rep["items"]:
         row[item["id"]] = item["points"]
     row["error"] = ""
     return row
 
 
-def _columns(rows: Iterable[dict[str, Any]]) -> list[str]:
-    items: list[str] = []
-    seen = set(FIXED_COLUMNS) | set(ASSIGNMENT_COLUMNS) | {"error"}
+def _columns(rows: Iterable[dict[str, Any]], declared: Sequence[str] = ()) -> list[str]:
+    """The fixed columns, the declared ones (assignments, then items), then any item a row has
+    beyond them (Assignment 2's questions follow the student's own headings), then ``error``."""
+    extra: list[str] = []
+    seen = set(FIXED_COLUMNS) | set(declared) | {"error"}
     for r in rows:
         for k in r:
             if k not in seen:
                 seen.add(k)
-                items.append(k)
-    return [*FIXED_COLUMNS, *ASSIGNMENT_COLUMNS, *items, "error"]
+                extra.append(k)
+    return [*FIXED_COLUMNS, *declared, *extra, "error"]
 
 
-def write_gradebook(path: Path, rows: Sequence[dict[str, Any]]) -> None:
+def write_gradebook(path: Path, rows: Sequence[dict[str, Any]], declared: Sequence[str] = ()) -> None:
     """Write the CSV atomically (a reader never sees half a file; an interrupted run keeps the last)."""
     tmp = path.with_name(path.name + ".tmp")
     with open(tmp, "w", newline="", encoding="utf-8") as f:
-        w = csv.DictWriter(f, fieldnames=_columns(rows), restval="", extrasaction="ignore")
+        w = csv.DictWriter(f, fieldnames=_columns(rows, declared), restval="", extrasaction="ignore")
         w.writeheader()
         for r in rows:
             w.writerow({k: _cell(v) for k, v in r.items()})
@@ -372,11 +357,15 @@ def reports_dir(gradebook: Path) -> Path:
 def grade_batch(paths: Sequence[str | Path], gradebook: str | Path, *, workers: int | None = None,
                 dask: str | None = None, scenarios: str | Path | None = None, rubric: str | Path | None = None,
                 timeout: float | None = None, verify: bool = True, resume: bool = False,
-                require_isolation: bool = False, progress: bool = True) -> BatchResult:
+                require_isolation: bool = False, progress: bool = True,
+                course_key: str | Path | bytes | None = None, course: str | Path | None = None) -> BatchResult:
     """Grade every submission in ``paths`` into ``gradebook`` (CSV) and its reports folder.
 
     ``workers``: local processes (default ``os.cpu_count()``); ``dask``: a scheduler address
-    instead. The other options are :func:`practica.grading.grade`'s, the same for every submission.
+    instead. ``course_key``: the key file (or the key's bytes); None: ``PRACTICA_COURSE_KEY`` or
+    the default file, created on first use. ``course``: a course plugin file (its assignments are
+    graded too). The other options are :func:`practica.grading.grade`'s, the same for every
+    submission.
     """
     t0 = time.perf_counter()
     book = Path(gradebook)
@@ -399,6 +388,21 @@ def grade_batch(paths: Sequence[str | Path], gradebook: str | Path, *, workers: 
         if not rpath.is_file():
             raise BatchError(f"--rubric {rpath}: no such file")
         shared["rubric"] = rpath.read_text(encoding="utf-8")
+    try:
+        key = bytes(course_key) if isinstance(course_key, (bytes, bytearray)) else read_key(course_key)
+    except CourseKeyError as exc:
+        raise BatchError(str(exc)) from None
+    shared["course_key"] = key  # bytes inside each task: never a command line or an environment variable
+    if course is not None:
+        cpath = Path(course)
+        if not cpath.is_file():
+            raise BatchError(f"--course {cpath}: no such file")
+        shared["course"] = cpath.read_text(encoding="utf-8")
+    try:
+        with registry.course(course):
+            declared = columns(load_rubric(rubric), Path(scenarios) if scenarios is not None else None)
+    except (registry.CourseError, RubricError, GradeError) as exc:
+        raise BatchError(str(exc)) from None
     options: dict[str, Any] = {"timeout": timeout, "verify": verify}
     if require_isolation:
         options["require_isolation"] = True
@@ -426,7 +430,7 @@ def grade_batch(paths: Sequence[str | Path], gradebook: str | Path, *, workers: 
         else:
             rows[s.name] = {"submission": s.name, "sha256": s.sha256, "error": "not graded yet"}
             todo.append(s)
-    write_gradebook(book, list(rows.values()))
+    write_gradebook(book, list(rows.values()), declared)
 
     def task_of(s: Submission) -> Callable[[], dict[str, Any]]:
         return lambda: make_task(s, options, shared)
@@ -436,8 +440,6 @@ def grade_batch(paths: Sequence[str | Path], gradebook: str | Path, *, workers: 
         stream = _run_dask(tasks, dask)
     else:
         stream = _run_local(tasks, max(1, int(workers or os.cpu_count() or 1)))
-    from tqdm import tqdm
-
     bar = tqdm(total=len(todo), file=sys.stderr, disable=not progress, unit="submission", dynamic_ncols=True,
                desc="grading")
     try:
@@ -449,7 +451,7 @@ def grade_batch(paths: Sequence[str | Path], gradebook: str | Path, *, workers: 
                 result.graded += 1
             else:
                 result.errors.append(f"{s.name}: {res.get('error')}")
-            write_gradebook(book, list(rows.values()))
+            write_gradebook(book, list(rows.values()), declared)
             bar.set_postfix_str(s.name, refresh=False)
             bar.update(1)
     finally:

@@ -8,13 +8,26 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import sys
 from pathlib import Path
 
+#: the environment variable naming a course plugin file (``--course`` wins)
+COURSE_ENV = "PRACTICA_COURSE"
+
+
+def _course(args: argparse.Namespace) -> str | None:
+    return args.course or os.environ.get(COURSE_ENV) or None
+
 
 def _cmd_grade(args: argparse.Namespace) -> int:
+    # imported here, not at the top: every `practica` command builds this parser, and only
+    # `practica grade` needs the grader (the simulator, the checks, numba)
+    from practica.course.registry import CourseError
+
     from .grader import GradeError, grade
     from .rubric import RubricError
+    from .secret import CourseKeyError, read_key
 
     if args.gradebook:
         return _cmd_grade_batch(args)
@@ -33,9 +46,11 @@ def _cmd_grade(args: argparse.Namespace) -> int:
             print(f"grading: {msg}", file=sys.stderr, flush=True)
 
     try:
+        key = read_key(args.course_key)  # created on first use; never printed, only its fingerprint
         report = grade(args.path, rubric=args.rubric, scenarios=args.scenarios, timeout=args.timeout,
-                       progress=progress, verify=not args.no_verify, require_isolation=args.require_isolation)
-    except (GradeError, RubricError) as exc:
+                       progress=progress, verify=not args.no_verify, require_isolation=args.require_isolation,
+                       course_key=key, course=_course(args))
+    except (GradeError, RubricError, CourseKeyError, CourseError) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
     if args.json:
@@ -63,7 +78,8 @@ def _cmd_grade_batch(args: argparse.Namespace) -> int:
         res = grade_batch(args.path, args.gradebook, workers=args.workers, dask=args.dask,
                           scenarios=args.scenarios, rubric=args.rubric, timeout=args.timeout,
                           verify=not args.no_verify, resume=args.resume,
-                          require_isolation=getattr(args, "require_isolation", False), progress=not args.quiet)
+                          require_isolation=getattr(args, "require_isolation", False), progress=not args.quiet,
+                          course_key=args.course_key, course=_course(args))
     except BatchError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
@@ -106,7 +122,8 @@ def _cmd_submit(args: argparse.Namespace) -> int:
 def register(sub: argparse._SubParsersAction) -> None:
     """Add ``grade`` and ``submit`` to the ``practica`` parser."""
     g = sub.add_parser("grade", help="grade an assignments/ folder or a submission zip: points and feedback",
-                       description="Grade Assignments 1-3: a table (or --json) of items with points and feedback.")
+                       description="Grade every registered assignment (the lab's 1-3, and a --course plugin's): a table (or "
+                                   "--json) of items with points and feedback.")
     g.add_argument("path", nargs="+", metavar="SUB",
                    help="an assignments/ folder, a repository containing one, or a zip from `practica submit` "
                         "(several with --gradebook)")
@@ -120,6 +137,13 @@ def register(sub: argparse._SubParsersAction) -> None:
     g.add_argument("--require-isolation", action="store_true",
                    help="refuse to grade unless student code can run under bubblewrap (bwrap); without this, a "
                         "machine without bwrap grades with hard limits only and the report says isolation: none")
+    g.add_argument("--course", metavar="FILE.py",
+                   help=f"a course plugin: a Python file that registers more assignments "
+                        f"(practica.course.registry.register); default: ${COURSE_ENV}")
+    g.add_argument("--course-key", metavar="FILE",
+                   help="the course key the varied inputs are derived from (with each submission's hash: the same "
+                        "submission gets the same grade); default: $PRACTICA_COURSE_KEY, else "
+                        "~/.config/practica/course.key, created on first use (mode 0600)")
     g.add_argument("-q", "--quiet", action="store_true", help="no progress lines on stderr")
     b = g.add_argument_group("a whole class (practica.grading.batch)")
     b.add_argument("--gradebook", metavar="FILE.csv",

@@ -8,10 +8,13 @@
   validated here (kinds, sizes, depth) and rebuilt as numbers, tuples and numpy arrays. The
   check, in the grader, judges it. A call that does not answer within ``call_timeout`` wall
   seconds costs that check, and the next call gets a fresh child.
-- ``remote.create_controller(node, ...)`` starts the student's node in a fresh child on the
-  channel backend and connects it to ``node``'s context (the grader's simulator) with a
-  :class:`NodeBridge`; the returned :class:`RemoteController` exposes the controller's public
-  state (``last_forces``, ``last_cmd``, ``goal``, ``reached``) as validated numbers.
+- ``remote.create_controller(node, ...)`` (the factory the assignment's
+  :class:`~practica.course.registry.NodeSpec` names) starts the student's node in a fresh child
+  on the channel backend and connects it to ``node``'s context (the grader's simulator) with a
+  :class:`NodeBridge`. The child reports, with every step, exactly the public attributes the
+  NodeSpec asks for (Assignment 3: ``last_forces``, ``goal``, ``reached``), and the returned
+  :class:`RemoteController` exposes them validated as the kinds declared there (numbers, pairs,
+  booleans), plus ``last_cmd``: what the node actually published.
 - ``remote.start_main(node)`` does the same for a whole-node submission (the lab's style: a
   ``main()`` that calls ``practica.connect()`` / ``create_node`` and spins).
 
@@ -36,7 +39,9 @@ from typing import Any
 import numpy as np
 
 from practica.backends.channel import ChannelError, decode_msg, encode_msg
+from practica.course.registry import NodeSpec
 from practica.msgs import REGISTRY, Message
+from practica.node.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 
 from .sandbox import SUBMISSION_MOUNT, Child, Limits, error_text, printable
 
@@ -172,7 +177,10 @@ class RemoteModule:
 
     def __init__(self, path: str | Path, *, limits: Limits | None = None, isolation: str = "auto",
                  call_timeout: float = CALL_BUDGET_S, step_timeout: float = STEP_BUDGET_S,
-                 run_timeout: float = 60.0, total_timeout: float = TOTAL_BUDGET_S, files: Path | None = None):
+                 run_timeout: float = 60.0, total_timeout: float = TOTAL_BUDGET_S, files: Path | None = None,
+                 node: NodeSpec | None = None):
+        #: how the node is built and what state the grader reads from it (the assignment's declaration)
+        self.node = node or NodeSpec()
         self.host_path = Path(path).resolve()
         self.files = Path(files).resolve() if files else self.host_path.parent
         rel = self.host_path.relative_to(self.files)
@@ -294,7 +302,7 @@ class RemoteModule:
             if name == "PARAMS" and "params" in self.__dict__:
                 return dict(self.params)
             raise AttributeError(name)
-        if name == "create_controller":
+        if name == self.__dict__["node"].factory:
             return self._create_controller
         if name == "main":
             return self.start_main
@@ -358,10 +366,9 @@ class NodeBridge:
     OUTPUT_TYPE = "geometry_msgs/msg/Twist"
 
     def __init__(self, module: RemoteModule, node: Any, mode: str, kwargs: dict[str, Any]):
-        from practica.node.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
-
-        self._qos = (QoSProfile, DurabilityPolicy, ReliabilityPolicy)
         self.node, self.mode = node, mode
+        #: the node's public attributes the grader asked for, and the kind each is validated as
+        self.state_kinds = dict(module.node.state)
         self.module = module
         slow = module.too_slow()
         if slow:
@@ -387,6 +394,7 @@ class NodeBridge:
         self._timer = None
         try:
             self.child.send({"op": "node", "mode": mode, "node_name": node.get_name(),
+                             "factory": module.node.factory, "state": sorted(self.state_kinds),
                              "kwargs": {k: encode_arg(v) for k, v in kwargs.items()}})
             self._handle(self._receive(STARTUP_BUDGET_S, startup=True))
         except BaseException:
@@ -489,16 +497,15 @@ class NodeBridge:
                                              extra={"ros_node": name, "ros_time": self.node.context.now()})
         state = reply.get("state")
         if isinstance(state, dict):
-            self.state = _validated_state(state)
+            self.state = validated_state(state, self.state_kinds)
 
     def _mirror(self, topic: str, type_name: str) -> None:
         """Forward what the grader's graph carries on ``topic`` to the child (latched topics too)."""
-        QoSProfile, Durability, Reliability = self._qos
         backend = self.node.context.backend
-        latched = any(ep.qos_profile is not None and ep.qos_profile.durability == Durability.TRANSIENT_LOCAL
+        latched = any(ep.qos_profile is not None and ep.qos_profile.durability == DurabilityPolicy.TRANSIENT_LOCAL
                       for ep in backend.get_endpoints_info_by_topic(topic, "PUBLISHER"))
-        qos = QoSProfile(depth=50, reliability=Reliability.BEST_EFFORT,
-                         durability=Durability.TRANSIENT_LOCAL if latched else Durability.VOLATILE)
+        qos = QoSProfile(depth=50, reliability=ReliabilityPolicy.BEST_EFFORT,
+                         durability=DurabilityPolicy.TRANSIENT_LOCAL if latched else DurabilityPolicy.VOLATILE)
         inbound = self._inbound
 
         def forward(msg: Any, _topic: str = topic, _type: str = type_name) -> None:
@@ -541,53 +548,83 @@ class NodeBridge:
         self.wall = 0.0
 
 
-def _pair(v: Any) -> tuple[float, float] | None:
-    if isinstance(v, list) and len(v) >= 2 and all(isinstance(x, (int, float)) and not isinstance(x, bool)
-                                                  for x in v[:2]):
-        return (float(v[0]), float(v[1]))
+def _number(v: Any) -> float | None:
+    if isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(float(v)):
+        return float(v)
     return None
 
 
-def _validated_state(state: dict[str, Any]) -> dict[str, Any]:
+def _numbers(v: Any, n_max: int = 8) -> tuple[float, ...] | None:
+    """A short sequence of finite numbers (a list, tuple or array from the child) as a tuple."""
+    if isinstance(v, np.ndarray):
+        v = v.ravel().tolist()
+    if not isinstance(v, (list, tuple)) or len(v) > n_max:
+        return None
+    out = tuple(_number(x) for x in v)
+    return None if any(x is None for x in out) else out  # type: ignore[return-value]
+
+
+def _pair(v: Any) -> tuple[float, float] | None:
+    nums = _numbers(v, n_max=1_000)
+    return (nums[0], nums[1]) if nums is not None and len(nums) >= 2 else None
+
+
+def _vectors(v: Any) -> dict[str, tuple[float, ...]] | None:
+    if not isinstance(v, dict):
+        return None
+    out = {}
+    for k, x in list(v.items())[:32]:
+        nums = _numbers(x)
+        if nums is not None:
+            out[str(k)[:100]] = nums
+    return out
+
+
+def _bool(v: Any) -> bool | None:
+    return v if isinstance(v, bool) else None
+
+
+def _data(v: Any) -> Any:
+    return None if _first_opaque(v) is not None else v
+
+
+#: how a declared state attribute is validated (NodeSpec.state kinds); anything else is None
+STATE_KINDS: dict[str, Any] = {"pair": _pair, "number": _number, "bool": _bool, "vectors": _vectors, "data": _data}
+
+
+def validated_state(state: dict[str, Any], kinds: dict[str, str]) -> dict[str, Any]:
+    """The declared attributes of a step's ``state``, each as its kind or None (never a value the
+    grader did not ask for, nor one of another shape)."""
     out: dict[str, Any] = {}
-    forces = state.get("last_forces")
-    if isinstance(forces, dict):
-        out["last_forces"] = {}
-        for k in ("attractive", "repulsive", "total"):
-            v = forces.get(k)
-            if isinstance(v, list) and len(v) <= 8 and all(isinstance(x, (int, float)) and not isinstance(x, bool)
-                                                           for x in v):
-                out["last_forces"][k] = tuple(float(x) for x in v)
-    for k in ("last_cmd", "goal"):
-        out[k] = _pair(state.get(k))
-    r = state.get("reached")
-    out["reached"] = r if isinstance(r, bool) else None
+    for name, kind in kinds.items():
+        try:
+            value = decode_value(state.get(name))
+        except ChannelError:
+            value = None
+        out[name] = None if value is None else STATE_KINDS.get(kind, _data)(value)
     return out
 
 
 class RemoteController:
-    """What the checks and views read from a student's controller running in a child."""
+    """What the checks and views read from a student's controller running in a child: the
+    attributes the assignment's NodeSpec declares (``ctrl.goal``...), validated, and
+    ``last_cmd``."""
 
     def __init__(self, bridge: NodeBridge):
         self.bridge = bridge
 
-    @property
-    def last_forces(self) -> dict[str, tuple[float, ...]]:
-        return dict(self.bridge.state.get("last_forces") or {})
+    def __getattr__(self, name: str) -> Any:
+        bridge = self.__dict__.get("bridge")
+        if bridge is None or name.startswith("__") or name not in bridge.state_kinds:
+            raise AttributeError(name)
+        value = bridge.state.get(name)
+        return dict(value) if isinstance(value, dict) else value
 
     @property
     def last_cmd(self) -> tuple[float, float] | None:
         """The last command the node published (not the attribute it reports: the omega-reversal
         metric of drives and scenarios is computed from this)."""
         return self.bridge.commanded
-
-    @property
-    def goal(self) -> tuple[float, float] | None:
-        return self.bridge.state.get("goal")
-
-    @property
-    def reached(self) -> bool | None:
-        return self.bridge.state.get("reached")
 
     @property
     def failure(self) -> str | None:
@@ -606,5 +643,5 @@ class RemoteController:
         self.bridge.close()
 
 
-__all__ = ["NodeBridge", "Opaque", "RemoteController", "RemoteModule", "StudentCodeError", "decode_value",
-           "encode_arg"]
+__all__ = ["STATE_KINDS", "NodeBridge", "Opaque", "RemoteController", "RemoteModule", "StudentCodeError",
+           "decode_value", "encode_arg", "validated_state"]

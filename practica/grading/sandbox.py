@@ -19,8 +19,8 @@ that child:
 Without bwrap (a student's laptop) the child still runs with the limits, in its own session,
 and :attr:`Child.isolation` says ``"none"``; ``practica grade --require-isolation`` refuses that.
 
-:func:`run_in_sandbox` is the one-shot form (call one ``module:function`` with JSON arguments and
-get its JSON value back), kept for tools and tests.
+The grader reaches the child through :class:`practica.grading.remote.RemoteModule` (the
+student's module: pure calls and node runs); there is no other way in.
 """
 
 from __future__ import annotations
@@ -35,7 +35,7 @@ import sys
 import threading
 import time
 from collections.abc import Callable
-from dataclasses import asdict, dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -506,42 +506,7 @@ class ForkedChild(Child):
             pass
 
 
-# ----------------------------------------------------------------------------------- one-shot calls
-@dataclass
-class SandboxResult:
-    """What one sandboxed call produced. ``value`` is the function's (JSON) return value when ok."""
-
-    ok: bool
-    kind: str = "ok"
-    value: Any = None
-    error: str = ""
-    traceback: str = ""
-    stdout: str = ""
-    stderr: str = ""
-    wall_time: float = 0.0
-    returncode: int | None = None
-    isolation: str = "none"
-    extra: dict[str, Any] = field(default_factory=dict)
-
-    def to_dict(self) -> dict[str, Any]:
-        return asdict(self)
-
-
-def target_of(func: str | Callable[..., Any]) -> str:
-    """``"module:function"`` for a module-level function (or pass the string through)."""
-    if isinstance(func, str):
-        return func
-    module, qualname = getattr(func, "__module__", None), getattr(func, "__qualname__", "")
-    if not module or "<" in qualname or "." in qualname:
-        raise ValueError(f"{func!r} is not a module-level function; pass 'module:function' or 'file.py:function'")
-    if module == "__main__":
-        main_file = getattr(sys.modules["__main__"], "__file__", None)
-        if not main_file:
-            raise ValueError("a function defined in an interactive __main__ cannot be sent to a child process")
-        module = str(Path(main_file).resolve())
-    return f"{module}:{qualname}"
-
-
+# ----------------------------------------------------------------------------------- child text
 def printable(text: str) -> str:
     """``text`` with control characters shown as escapes: a student's string (an exception message,
     a type name, a log line) must not carry terminal escape sequences into the instructor's
@@ -568,66 +533,6 @@ def error_text(err: dict[str, Any], memory_mb: int | None = None) -> str:
     return f"{typ}{': ' + msg if msg else ''}" + (f" (at {at})" if at else "")
 
 
-def run_in_sandbox(func: str | Callable[..., Any], *args: Any, timeout: float = DEFAULT_TIMEOUT_S,
-                   memory_mb: int | None = DEFAULT_MEMORY_MB, cwd: str | Path | None = None,
-                   env: dict[str, str] | None = None, isolation: str = "auto", **kwargs: Any) -> SandboxResult:
-    """Call ``func(*args, **kwargs)`` in a sandboxed child; never raises for anything the child does.
-
-    ``func`` is ``"module:function"`` or ``"/path/file.py:function"``; a file's folder is shown to
-    the child read-only (``cwd`` too, if given). ``args``/``kwargs`` and the value are JSON.
-    """
-    target = target_of(func)
-    mounts: dict[str, Path] = {}
-    module_name, _, fname = target.rpartition(":")
-    if module_name.endswith(".py"):
-        host = Path(module_name).resolve()
-        mounts[SUBMISSION_MOUNT] = host.parent
-        target_inside = f"{SUBMISSION_MOUNT}/{host.name}:{fname}"
-    else:
-        target_inside = target
-    t0 = time.monotonic()
-    child = Child(mounts, limits=Limits(memory_mb=memory_mb, cpu_s=max(1, int(timeout * 2) + 5)),
-                  isolation=isolation)
-    try:
-        if child.isolation == "none":
-            target_inside = target_inside.replace(SUBMISSION_MOUNT, str(mounts.get(SUBMISSION_MOUNT, "")), 1) \
-                if mounts else target_inside
-        try:
-            reply = child.request({"op": "call_target", "target": target_inside, "args": list(args),
-                                   "kwargs": kwargs}, timeout)
-        except ChannelError:
-            child.proc.poll()
-            time.sleep(0.05)
-            wall = time.monotonic() - t0
-            if child.proc.poll() is None:
-                child.close()
-                return SandboxResult(False, "timeout", error=(
-                    f"did not finish within {timeout:g} s of wall time (an infinite loop, a blocking wait that "
-                    "never ends, or far too slow); it was stopped"), stdout=child.output, wall_time=wall,
-                    isolation=child.isolation)
-            child.proc.wait()
-            reason = child.exit_reason()
-            rc = child.proc.returncode
-            kind = "memory" if "memory" in reason else ("crash" if "crashed" in reason else "exit")
-            return SandboxResult(False, kind, error=reason, stdout=child.output, wall_time=wall, returncode=rc,
-                                 isolation=child.isolation)
-        wall = time.monotonic() - t0
-        if not isinstance(reply, dict):
-            return SandboxResult(False, "bad-result", error="the child answered something that is not a result",
-                                 wall_time=wall, isolation=child.isolation)
-        if reply.get("ok"):
-            return SandboxResult(True, "ok", value=reply.get("value"), stdout=child.output, wall_time=wall,
-                                 isolation=child.isolation)
-        err = reply.get("error") if isinstance(reply.get("error"), dict) else {}
-        kind = err.get("kind") if err.get("kind") in ("exit", "memory", "bad-result") else "exception"
-        tb = err.get("traceback")
-        return SandboxResult(False, kind, error=error_text(err, memory_mb), traceback=tb[-4000:] if isinstance(tb, str) else "",
-                             stdout=child.output, wall_time=wall, isolation=child.isolation)
-    finally:
-        child.close()
-
-
 __all__ = ["DEFAULT_MEMORY_MB", "DEFAULT_TIMEOUT_S", "SUBMISSION_MOUNT", "Child", "ForkedChild",
            "IsolationUnavailable", "Limits",
-           "SandboxResult", "bwrap_path", "error_text", "isolation_available", "printable", "run_in_sandbox",
-           "target_of"]
+           "bwrap_path", "error_text", "isolation_available", "printable"]

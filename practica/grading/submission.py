@@ -15,6 +15,7 @@ from __future__ import annotations
 import hashlib
 import io
 import json
+import os
 import stat
 import sys
 import time
@@ -54,6 +55,39 @@ def sha256_file(path: Path) -> str:
         for chunk in iter(lambda: f.read(1 << 20), b""):
             h.update(chunk)
     return h.hexdigest()
+
+
+#: files and folders never hashed or packed from a submission folder (caches, environments, VCS)
+FOLDER_SKIP = {"__pycache__", ".git", ".venv", ".venv-ros1", "node_modules", ".ipynb_checkpoints",
+               ".pytest_cache", ".mypy_cache", ".ruff_cache"}
+
+
+def folder_files(folder: Path) -> list[tuple[str, Path]]:
+    """(relative POSIX path, path) of a submission folder's files, sorted, less caches and
+    environments (:data:`FOLDER_SKIP`) and symlinks."""
+    out = []
+    for root, dirs, files in os.walk(folder):
+        dirs[:] = sorted(d for d in dirs if d not in FOLDER_SKIP)
+        for f in sorted(files):
+            p = Path(root) / f
+            if p.is_file() and not p.is_symlink():
+                out.append((p.relative_to(folder).as_posix(), p))
+    return sorted(out)
+
+
+def tree_sha256(folder: Path) -> str:
+    """SHA-256 of a folder's files: their relative paths and contents, in sorted order (what a
+    student handed in, independent of timestamps and of where it was copied)."""
+    h = hashlib.sha256()
+    for rel, path in folder_files(folder):
+        h.update(rel.encode("utf-8") + b"\0")
+        h.update(hashlib.sha256(path.read_bytes()).digest())
+    return h.hexdigest()
+
+
+def submission_sha256(path: Path) -> str:
+    """The hash a submission is known by: of the zip's bytes, or of a folder's files (:func:`tree_sha256`)."""
+    return tree_sha256(path) if Path(path).is_dir() else sha256_file(Path(path))
 
 
 def _walk(folder: Path, prefix: str) -> Iterable[Entry]:
@@ -220,5 +254,6 @@ def read_manifest(zip_path: str | Path) -> dict[str, Any]:
         return json.loads(io.TextIOWrapper(zf.open(MANIFEST), encoding="utf-8").read())
 
 
-__all__ = ["DEFAULT_MAX_FILE_MB", "MANIFEST", "SubmissionError", "extract_submission", "make_submission",
+__all__ = ["FOLDER_SKIP", "folder_files", "submission_sha256", "tree_sha256",
+           "DEFAULT_MAX_FILE_MB", "MANIFEST", "SubmissionError", "extract_submission", "make_submission",
            "read_manifest", "verify_zip"]

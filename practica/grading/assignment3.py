@@ -1,0 +1,193 @@
+"""Assignment 3 (potential fields): the behavioural checks, then the node on the scenario suite.
+
+Every check of :mod:`practica.checks.assignment3` (the ten classic bugs and three drives) runs in
+the grader's process on the proxy of the student's module (:class:`~.remote.RemoteModule`), its
+crafted inputs varied by a seed derived from the course key and the submission (each check its
+own: :meth:`~.items.GradeContext.seed`). Then the student's node drives the bundled scenario suite
+and any hidden scenarios of ``--scenarios DIR`` (:mod:`.scenarios`). Scenarios the textbook method
+cannot solve (U-trap, narrow passages) are bonus points beyond the maximum.
+
+Scenario points go only to a node that steers toward free goals beside the robot
+(:func:`steering_gate`): several scenarios put the goal straight ahead of the start, where a robot
+driving blind arrives by geometry. A hidden scenario's feedback never quotes the student's own
+text (:func:`scenario_feedback`).
+"""
+
+from __future__ import annotations
+
+import builtins
+from typing import Any
+
+from practica.checks import assignment3 as a3
+from practica.checks.framework import CheckResult, quiet_nodes, root_cause, varied_inputs
+from practica.course import registry
+from practica.course.registry import ItemSpec
+
+from .items import GradeContext, Item, ScenarioRef, finite, item_of, scenario_items
+from .scenarios import run_scenario_remote
+
+#: every check, in the order they run (and their columns appear): bugs 1-10, then the drives
+CHECKS = (*a3.BUG_CHECKS.values(), *a3.DRIVE_CHECKS)
+
+
+def items(section: dict[str, Any], scenarios: list[ScenarioRef]) -> list[ItemSpec]:
+    """One item per check (``checks.points_each``, or its ``checks.points`` override), then one
+    per scenario."""
+    c = section["checks"]
+    out = []
+    for fn in CHECKS:
+        pts = float((c.get("points") or {}).get(fn.key, c["points_each"]))
+        bug = f" (bug {fn.bug})" if fn.bug else ""
+        out.append(ItemSpec(registry.item_id("assignment3", "check", fn.key), f"{fn.title}{bug}", pts, check=fn))
+    return out + scenario_items(scenarios, section)
+
+
+def grade(ctx: GradeContext) -> list[Item]:
+    """The checks, then the scenarios (not run while nothing is implemented)."""
+    checks = grade_checks(ctx)
+    return checks + grade_scenarios(ctx, skip=all(c.status == "todo" for c in checks))
+
+
+# --------------------------------------------------------------------------------- the checks
+def _check_item(ctx: GradeContext, spec: ItemSpec, c: CheckResult) -> Item:
+    status = {"pass": "pass", "fail": "fail", "todo": "todo", "error": "error"}.get(c.status, "error")
+    return item_of(spec, ctx.assignment.key, spec.points if status == "pass" else 0.0, status, c.message,
+                   details=finite(c.details or {}))
+
+
+def grade_checks(ctx: GradeContext) -> list[Item]:
+    """Every behavioural check, run here on the proxy of the student's module, each on inputs
+    varied by its own seed (the same submission meets the same inputs at every grading)."""
+    out = []
+    for spec in ctx.items:
+        if isinstance(spec.check, ScenarioRef) or not callable(spec.check):
+            continue
+        ctx.progress(f"assignment 3: check {spec.check.key}")
+        with varied_inputs(ctx.seed(spec.id)):  # inputs the submission cannot have looked up
+            out.append(_check_item(ctx, spec, spec.check(ctx.module)))
+    return out
+
+
+# --------------------------------------------------------------------------------- the scenarios
+def grade_scenarios(ctx: GradeContext, skip: bool = False) -> list[Item]:
+    """One item per scenario; ``skip`` (nothing implemented yet) scores them without running."""
+    r = ctx.section["scenarios"]
+    key = ctx.assignment.key
+    specs = [s for s in ctx.items if isinstance(s.check, ScenarioRef)]
+    out = []
+    no_steering = None if skip or not specs else steering_gate(ctx)
+    for spec in specs:
+        ref: ScenarioRef = spec.check
+        full = spec.bonus or spec.points
+        if skip:
+            out.append(item_of(spec, key, 0.0, "todo", "not run: nothing is implemented yet (fill in the TODOs; the "
+                                                       "checks above say which)"))
+            continue
+        if no_steering is not None:
+            out.append(item_of(spec, key, 0.0, "fail",
+                               f"not run: scenario points go to a node that steers toward its goal, and {no_steering}."
+                               " Fix that first (the heading check and the pieces' checks say where)",
+                               details={"steering": False}))
+            continue
+        ctx.progress(f"assignment 3: scenario {ref.label}")
+        try:
+            value = run_scenario_remote(ctx.module, ref.path, ctx.assignment.node)
+        except Exception as exc:  # noqa: BLE001 - the grader's own side failed on this scenario
+            earned, status = 0.0, "error"
+            fb = f"the grader could not run this scenario ({type(exc).__name__}: {exc}); tell your instructor"
+            details: dict[str, Any] = {"grader_error": True}
+        else:
+            earned, status, fb = scenario_feedback(value, full, r, hidden=ref.hidden)
+            details = {k: value.get(k) for k in ("outcome", "time", "path_length", "path_ratio", "min_clearance",
+                                                 "final_distance", "omega_sign_changes", "hit")}
+        out.append(item_of(spec, key, earned, status, fb, details=details))
+    return out
+
+
+def steering_gate(ctx: GradeContext) -> str | None:
+    """Why the node earns no scenario points (it does not steer toward a goal beside it), or None.
+
+    See :func:`practica.checks.assignment3.steering_failure`: scenarios whose goal lies straight
+    ahead of the start are solved by a robot that drives blind, so scenario points require the
+    node to turn toward free goals on either side first (poses and bearings from the
+    submission's seed). The node's own failure there (an exception, a hang) is said without its text.
+    """
+    ctx.progress("assignment 3: does the node steer toward its goal?")
+    try:
+        with varied_inputs(ctx.seed(registry.item_id(ctx.assignment, "steering"))), quiet_nodes():
+            return a3.steering_failure(ctx.module)
+    except NotImplementedError:
+        return "your node still has a piece that is not implemented"
+    except Exception as exc:  # noqa: BLE001 - the student's node failed on a goal beside it
+        kind = getattr(root_cause(exc), "student_type", None)
+        if kind is None:  # the grader's own side: no points either way, and the instructor is told
+            return (f"the grader could not send your node a goal beside the robot ({type(exc).__name__}); this is "
+                    "not your code's fault: tell your instructor")
+        return f"your node failed when sent a goal beside the robot ({public_failure(kind)})"
+
+
+def public_failure(kind: str | None) -> str:
+    """A failure described without anything the student's code chose (message, file, line, class)."""
+    if kind == "Timeout":
+        return "it was too slow: a callback did not return within the step budget, or the run used its wall time"
+    if kind in ("Exit", "Ended"):
+        return "its process exited or its node stopped before the run was over"
+    if kind in ("ProtocolError", "BadResult"):
+        return "its process sent something that is not a valid answer"
+    builtin = getattr(builtins, kind or "", None)
+    if isinstance(builtin, type) and issubclass(builtin, BaseException):
+        return f"it raised {kind}"
+    return "it raised an exception"
+
+
+def scenario_feedback(v: dict[str, Any], points: float, r: dict[str, Any],
+                      hidden: bool = False) -> tuple[float, str, str]:
+    """(points earned, status, feedback) for one run's metrics.
+
+    ``hidden``: the scenario is one of ``--scenarios DIR``. Its feedback then quotes nothing the
+    student's code wrote (an exception's message, file, line or class name): a node observes the
+    hidden scenario (its goal, its laser returns) and could raise them as text to read them in its
+    own report. What the grader measured (outcome, time, distances, what was hit) is still said.
+    """
+    outcome = v["outcome"]
+    t = v.get("time") or 0.0
+    osc = int(v.get("omega_sign_changes") or 0)
+    limit = int(r["oscillation_limit"])
+    clear = v.get("min_clearance")
+    clear_txt = "n/a (nothing in range)" if clear is None else f"{clear:.2f} m"
+    if outcome == "success":
+        ratio = v.get("path_ratio")
+        summary = (f"path {ratio:.2f}x the straight line, " if ratio else "") + f"min clearance {clear_txt}"
+        if osc > limit:
+            earned = points * (1.0 - float(r["oscillation_penalty"]))
+            return earned, "partial", (
+                f"reached the goal in {t:.1f} s but oscillated: {osc} omega sign changes (more than {limit}); "
+                f"damp the heading (lower k_w, a dead-band on omega, or smooth the repulsion); {summary}")
+        return points, "pass", f"reached the goal in {t:.1f} s; {osc} omega sign changes; {summary}"
+    if outcome == "collision":
+        hit = v.get("hit") or {}
+        what = hit.get("label", "an obstacle")
+        where = f" at ({hit['point'][0]:.1f}, {hit['point'][1]:.1f})" if hit.get("point") else ""
+        return 0.0, "fail", (
+            f"collided with {what}{where} at t={t:.1f} s: raise k_rep or the influence distance, check "
+            "robot_radius, and slow down when an obstacle is ahead")
+    if outcome == "timeout":
+        straight = v.get("straight_line") or 0.0
+        final = v.get("final_distance") or 0.0
+        progress = max(0.0, 1.0 - final / straight) if straight > 0 else 0.0
+        earned = points * float(r["timeout_progress_credit"]) * progress
+        why = v.get("why") or "it did not get there"
+        return earned, "fail", (
+            f"did not reach the goal within {t:.0f} s: ended {final:.1f} m short, after covering "
+            f"{100 * progress:.0f}% of the distance; {why}")
+    if hidden:
+        kind = v.get("error_type")
+        what = "a piece is not implemented yet" if kind == "NotImplementedError" else public_failure(kind)
+        return 0.0, "error", (f"your node failed in this hidden scenario: {what}. Its message, file and line are not "
+                              "shown for hidden scenarios (they could carry the scenario's data): run your node on "
+                              "the bundled scenarios, and by hand, to see where")
+    return 0.0, "error", f"your node failed: {v.get('message') or 'an error (no message)'}"
+
+
+__all__ = ["CHECKS", "grade", "grade_checks", "grade_scenarios", "items", "public_failure", "scenario_feedback",
+           "steering_gate"]
