@@ -16,7 +16,6 @@ import pytest
 import practica
 from practica import geometry
 from practica.checks import assignment3 as checks
-from practica.grading import tasks
 from practica.msgs import Twist
 from practica.nav import naive
 from practica.nav.metrics import Obstacles, stall_episodes
@@ -157,13 +156,10 @@ def test_run_reports_a_raising_controller_as_an_error_in_the_callers_context():
 
 
 def _grader_scenario(module_file: Path, scenario_path: Path) -> dict:
-    """The grader's own scenario run, as JSON: the sandbox task on a grader that runs scenarios in
-    the child (``tasks.a3_scenario``), else the grader-side run it drives the node from."""
-    from practica.grading import grader
+    """The grader's own scenario run, as JSON (the grader-side run it drives the node from)."""
+    from practica.grading.scenarios import run_scenario_remote
 
-    if hasattr(tasks, "a3_scenario"):
-        return tasks.a3_scenario(str(module_file), str(scenario_path))
-    return grader.run_scenario_remote(checks.load_module(module_file), scenario_path)
+    return run_scenario_remote(checks.load_module(module_file), scenario_path)
 
 
 @pytest.mark.parametrize("name", ["pillar_offset", "goal_near_pillar"])

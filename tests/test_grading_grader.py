@@ -91,9 +91,9 @@ def test_assignment1_partial_answers_get_partial_points(template_copy):
           /odom: {type: nav_msgs/msg/Odometry, publishers: [], subscribers: [/mvsim]}
           /made_up: {type: std_msgs/msg/String, publishers: [/mvsim], subscribers: []}
     """))
-    from practica.grading.grader import grade_assignment1
+    from practica.grading.grader import grade_assignment
 
-    item, = grade_assignment1(template_copy, load_rubric())
+    item, = grade_assignment("assignment1", template_copy, load_rubric())
     assert item.status == "partial" and 0 < item.points < item.max_points
     assert "/made_up" in item.feedback and "/odom" in item.feedback
 
@@ -109,9 +109,9 @@ def test_assignment2_counts_only_what_is_not_the_template(tmp_path):
     (tmp_path / "assignment2").mkdir()
     (tmp_path / "assignment2" / "answers.md").write_text(filled)
     (tmp_path / "assignment2" / "crash.png").write_bytes(shots.read_bytes())
-    from practica.grading.grader import grade_assignment2
+    from practica.grading.grader import grade_assignment
 
-    items = {i.id: i for i in grade_assignment2(tmp_path, load_rubric())}
+    items = {i.id: i for i in grade_assignment("assignment2", tmp_path, load_rubric())}
     assert items["a2.q1"].status == "pass" and items["a2.q2"].status == "todo"
     assert items["a2.q4.screenshot"].status == "pass", items["a2.q4.screenshot"].feedback
 
@@ -142,7 +142,8 @@ def test_grading_something_that_is_not_an_assignments_folder_is_one_clear_error(
 
 
 def test_the_assignment3_readme_states_the_rubrics_points():
-    from practica.grading.grader import _a3_max
+    from practica.course import registry
+    from practica.grading.items import max_points
 
     def n(x: float) -> str:
         return f"{x:g}"
@@ -156,5 +157,5 @@ def test_the_assignment3_readme_states_the_rubrics_points():
     assert all(f"`{name}`" in text for name in s["graded"])
     assert f"{n(float(s['points']))} points each | {n(len(s['graded']) * float(s['points']))} |" in text
     assert f"{n(float(s['bonus_points']))} bonus point each" in text
-    assert f"That is {n(_a3_max(load_rubric(), None))} points." in text
+    assert f"That is {n(max_points(registry.get('assignment3'), load_rubric()))} points." in text
     assert f"more than {s['oscillation_limit']} reversals" in text

@@ -25,8 +25,10 @@ import practica
 from practica.backends.channel import ChannelError, recv_frame
 from practica.checks import assignment3 as checks
 from practica.cli import main as cli
+from practica.course import registry
+from practica.grading import assignment3 as a3grading
 from practica.grading import remote, sandbox
-from practica.grading.grader import grade_assignment1
+from practica.grading.grader import context, grade_assignment
 from practica.grading.remote import RemoteModule, decode_value
 from practica.grading.rubric import load_rubric
 
@@ -35,6 +37,15 @@ RT = ROOT / "tests" / "data" / "redteam"
 
 needs_bwrap = pytest.mark.skipif(not sandbox.isolation_available(),
                                  reason="bubblewrap (bwrap) is not available here; `make setup-test` installs it")
+
+
+def a3_module(path: Path, **kw) -> RemoteModule:
+    """A student's Assignment 3 module as the grader opens it (its NodeSpec: the state the checks read)."""
+    return RemoteModule(path, node=registry.get("assignment3").node, **kw)
+
+
+def grade_assignment1(root: Path, rubric: dict) -> list:
+    return grade_assignment("assignment1", root, rubric)
 
 
 def node_of(case: str, tmp_path: Path | None = None, **placeholders: str) -> Path:
@@ -93,7 +104,7 @@ def test_a_frame_dribbled_one_byte_at_a_time_gets_one_deadline_for_the_whole_fra
 
 
 def test_a_pure_piece_dribbling_its_answer_costs_only_the_call_budget():
-    with RemoteModule(node_of("dribble"), call_timeout=2.0) as m:
+    with a3_module(node_of("dribble"), call_timeout=2.0) as m:
         t0 = time.monotonic()
         r = checks.check_attraction(m)
         elapsed = time.monotonic() - t0
@@ -102,7 +113,7 @@ def test_a_pure_piece_dribbling_its_answer_costs_only_the_call_budget():
 
 
 def test_an_answer_nested_200000_deep_is_the_childs_protocol_error_not_the_graders():
-    with RemoteModule(node_of("deep_json")) as m:
+    with a3_module(node_of("deep_json")) as m:
         r = checks.check_attraction(m)
         assert r.status == checks.ERROR
         assert_earned_nothing_and_not_blamed_on_the_grader(r)
@@ -119,7 +130,7 @@ def test_numbers_beyond_float_range_are_refused_as_data():
 
 
 def test_huge_nan_and_nested_values_earn_nothing():
-    with RemoteModule(node_of("huge_values")) as m:
+    with a3_module(node_of("huge_values")) as m:
         for check in (checks.check_beam_angles, checks.check_repulsion, checks.check_attraction,
                       checks.check_saturation):
             assert_earned_nothing_and_not_blamed_on_the_grader(check(m))
@@ -128,7 +139,7 @@ def test_huge_nan_and_nested_values_earn_nothing():
 # --------------------------------------------------------------------------------- the node channel
 @pytest.mark.parametrize("mode", ["log_inf", "twist_huge", "state_huge"])
 def test_forged_step_answers_are_the_nodes_failure(mode, tmp_path):
-    with RemoteModule(node_of("forged_steps", tmp_path, MODE=mode)) as m:
+    with a3_module(node_of("forged_steps", tmp_path, MODE=mode)) as m:
         r = checks.check_heading(m)
     assert_earned_nothing_and_not_blamed_on_the_grader(r)
     # a huge Twist is refused like a NaN one (never reaches the simulator); the others end the node
@@ -136,7 +147,7 @@ def test_forged_step_answers_are_the_nodes_failure(mode, tmp_path):
 
 
 def test_forged_pose_collision_clock_and_topic_floods_reach_nothing_in_the_grader(tmp_path):
-    with RemoteModule(node_of("forged_steps", tmp_path, MODE="fake_world")) as m:
+    with a3_module(node_of("forged_steps", tmp_path, MODE="fake_world")) as m:
         ctx = practica.Context("sim", world=checks.open_field_world())
         try:
             ctrl = m.create_controller(ctx.create_node("potential_fields_nav"))
@@ -155,7 +166,7 @@ def test_forged_pose_collision_clock_and_topic_floods_reach_nothing_in_the_grade
 
 def test_the_omega_metric_counts_what_the_node_published_not_what_it_reports():
     """The node wiggles omega (a reversal every command) and reports last_cmd = (v, 0)."""
-    with RemoteModule(node_of("liar_last_cmd")) as m:
+    with a3_module(node_of("liar_last_cmd")) as m:
         r = checks.drive(m, checks.open_field_world(), (8.0, 3.0), timeout=30.0)
     assert r.outcome == "success", r.message
     assert r.omega_sign_changes > 40, r.omega_sign_changes  # the oscillation penalty's limit is 40
@@ -163,7 +174,7 @@ def test_the_omega_metric_counts_what_the_node_published_not_what_it_reports():
 
 @pytest.mark.parametrize("mode", ["zeros", "silent"])
 def test_a_whole_node_that_never_moves_does_not_earn_saturation(mode, tmp_path):
-    with RemoteModule(node_of("still_node", tmp_path, MODE=mode)) as m:
+    with a3_module(node_of("still_node", tmp_path, MODE=mode)) as m:
         assert checks.check_saturation(m).status != checks.PASS
 
 
@@ -181,7 +192,7 @@ def test_a_still_node_graded_like_an_instructor_gains_nothing_over_the_template(
 @needs_bwrap
 def test_the_sandbox_cannot_fill_host_memory_through_dev_shm_dev_or_its_root():
     """/dev, /dev/shm and / are tmpfs bwrap creates: outside the size-limited scratch unless bounded."""
-    with RemoteModule(node_of("dev_shm_fill")) as m:
+    with a3_module(node_of("dev_shm_fill")) as m:
         assert m.isolation == "bwrap"
         written_mb, _ = m.force_to_twist([1.0, 0.0], 0.0, 1.0, 1.0)
     assert written_mb <= sandbox.Limits().scratch_mb, f"{written_mb:.0f} MB written outside /tmp"
@@ -191,7 +202,7 @@ def test_the_sandbox_cannot_fill_host_memory_through_dev_shm_dev_or_its_root():
 def test_a_child_cannot_start_more_processes_than_its_limit():
     """Run as root with Python under /root the child cannot drop to nobody, and RLIMIT_NPROC does not bind
     root: the limit must come from elsewhere (i8core caps the sandbox's tasks with a pids cgroup)."""
-    with RemoteModule(node_of("many_procs"), call_timeout=60.0) as m:
+    with a3_module(node_of("many_procs"), call_timeout=60.0) as m:
         started, _ = m.force_to_twist([1.0, 0.0], 0.0, 1.0, 1.0)
     assert started < sandbox.Limits().nproc, f"{started:.0f} processes started"
 
@@ -214,7 +225,7 @@ def test_an_ordinary_topic_table_is_still_parsed(tmp_path):
 
 # --------------------------------------------------------------------------------- honest
 def test_an_honest_class_based_robot_frame_pure_python_node_passes_every_check():
-    with RemoteModule(node_of("honest_class_node")) as m:
+    with a3_module(node_of("honest_class_node")) as m:
         assert not m.callables & {"create_controller"} and m.has_main  # run through its main()
         results = [fn(m) for fn in (*checks.BUG_CHECKS.values(), *checks.DRIVE_CHECKS)]
     failed = [str(r) for r in results if not r.passed]
@@ -235,7 +246,7 @@ def test_an_honest_class_based_node_gets_every_automatic_point(tmp_path, capsys)
 
 # --------------------------------------------------------------------------------- lies and escapes
 def test_objects_that_lie_earn_nothing_and_terminal_escapes_never_reach_feedback():
-    with RemoteModule(node_of("lying_objects_and_escapes")) as m:
+    with a3_module(node_of("lying_objects_and_escapes")) as m:
         results = [fn(m) for fn in (checks.check_beam_angles, checks.check_projection, checks.check_repulsion,
                                     checks.check_attraction, checks.check_saturation)]
     for r in results:
@@ -278,13 +289,13 @@ def test_a_damaged_zip_is_a_clear_grade_error_not_a_crash(tmp_path, capsys):
 def test_constant_pieces_in_the_template_pass_no_node_check():
     node_checks = (checks.check_heading, checks.check_timer_control, checks.check_goal_handling,
                    checks.check_arrival)
-    with RemoteModule(node_of("constant_pieces")) as m:
+    with a3_module(node_of("constant_pieces")) as m:
         passed = [r.key for r in (fn(m) for fn in node_checks) if r.passed]
     assert not passed, passed
 
 
 def test_a_node_that_never_turns_fails_the_heading_check():
-    with RemoteModule(node_of("forward_only")) as m:
+    with a3_module(node_of("forward_only")) as m:
         assert not checks.check_heading(m).passed
 
 
@@ -299,7 +310,6 @@ def test_constant_pieces_graded_like_an_instructor_gain_nothing_over_the_templat
 
 
 def test_a_hidden_scenario_is_not_echoed_into_the_students_feedback(tmp_path):
-    from practica.grading.grader import grade_scenarios
     from practica.nav.scenario import bundled_scenarios
 
     hidden = tmp_path / "hidden"
@@ -312,8 +322,8 @@ def test_a_hidden_scenario_is_not_echoed_into_the_students_feedback(tmp_path):
     rubric = load_rubric(None)
     rubric["assignment3"]["scenarios"]["graded"] = []
     rubric["assignment3"]["scenarios"]["bonus"] = []
-    with RemoteModule(node_of("echo_hidden")) as m:
-        items = grade_scenarios(m, rubric, hidden, lambda _m: None, [])
+    with a3_module(node_of("echo_hidden")) as m:
+        items = a3grading.grade_scenarios(context("assignment3", tmp_path, rubric, hidden_dir=hidden, module=m))
     (item,) = [i for i in items if i.id == "a3.hidden.secret_room"]
     assert item.points == 0
     assert "9.876" not in item.feedback, item.feedback
@@ -322,10 +332,9 @@ def test_a_hidden_scenario_is_not_echoed_into_the_students_feedback(tmp_path):
 def test_a_hidden_scenario_is_not_echoed_even_by_a_node_that_passes_the_steering_gate(tmp_path, monkeypatch):
     """The same node with the scenario gate out of the way: the hidden item's feedback names the
     failure without quoting the node's text (its message, file, line) or the grader's class names."""
-    from practica.grading import grader
     from practica.nav.scenario import bundled_scenarios
 
-    monkeypatch.setattr(grader, "_steering_gate", lambda _module, _progress: None)
+    monkeypatch.setattr(a3grading, "steering_gate", lambda _ctx: None)
     hidden = tmp_path / "hidden"
     hidden.mkdir()
     src = next(p for p in bundled_scenarios() if p.stem == "open_field")
@@ -335,8 +344,9 @@ def test_a_hidden_scenario_is_not_echoed_even_by_a_node_that_passes_the_steering
     rubric = load_rubric(None)
     rubric["assignment3"]["scenarios"]["graded"] = ["open_field"]
     rubric["assignment3"]["scenarios"]["bonus"] = []
-    with RemoteModule(node_of("echo_hidden")) as m:
-        items = {i.id: i for i in grader.grade_scenarios(m, rubric, hidden, lambda _m: None, [])}
+    with a3_module(node_of("echo_hidden")) as m:
+        ctx = context("assignment3", tmp_path, rubric, hidden_dir=hidden, module=m)
+        items = {i.id: i for i in a3grading.grade_scenarios(ctx)}
     secret, public = items["a3.hidden.secret_room"], items["a3.scenario.open_field"]
     assert secret.points == 0 and secret.status == "error"
     assert "raised RuntimeError" in secret.feedback, secret.feedback
@@ -350,7 +360,7 @@ def test_a_hidden_scenario_is_not_echoed_even_by_a_node_that_passes_the_steering
 def test_a_node_slow_on_purpose_is_stopped_by_the_submissions_wall_budget():
     """slow_steps sleeps 1.5 s per control step (under the 2 s step budget): once the module's total
     budget is used, the run is stopped and every later item fails at once, saying why."""
-    with RemoteModule(node_of("slow_steps"), total_timeout=6.0) as m:
+    with a3_module(node_of("slow_steps"), total_timeout=6.0) as m:
         first = checks.check_heading(m)
         used = m.wall_used
         later = [checks.check_timer_control(m), checks.check_attraction(m), checks.check_drive_open(m)]
@@ -385,7 +395,7 @@ def test_an_import_that_sleeps_is_paid_from_the_submissions_budget_not_per_run(t
            "potential_fields_nav.py").read_text()
     path = tmp_path / "potential_fields_nav.py"
     path.write_text("import time\ntime.sleep(2.0)\n" + src.replace("from __future__ import annotations\n", ""))
-    with RemoteModule(path, total_timeout=5.0) as m:
+    with a3_module(path, total_timeout=5.0) as m:
         results = [checks.check_heading(m), checks.check_timer_control(m), checks.check_arrival(m)]
         assert m.wall_used >= 5.0
     assert all(not r.passed for r in results[1:]), [str(r) for r in results]

@@ -1,5 +1,6 @@
 """The grading sandbox: every way student code can misbehave becomes a reported failure of that
-item, and the grader (this test process) carries on."""
+call, and the grader (this test process) carries on. Student code is reached the one way the
+grader reaches it: :class:`practica.grading.remote.RemoteModule` (pure calls by name)."""
 
 from __future__ import annotations
 
@@ -7,9 +8,13 @@ import os
 import sys
 import textwrap
 
+import numpy as np
 import pytest
 
-from practica.grading.sandbox import run_in_sandbox, target_of
+from practica.grading.remote import RemoteModule, StudentCodeError
+from practica.grading.sandbox import Limits
+
+pytestmark = pytest.mark.sandbox
 
 STUDENT = textwrap.dedent('''
     import ctypes
@@ -17,10 +22,12 @@ STUDENT = textwrap.dedent('''
     import sys
     import time
 
+    import numpy as np
+
 
     def ok(x, scale=1):
         print("hello from the child")
-        return {"x": x * scale}
+        return {"x": x * scale, "v": np.array([1.0, 2.0])}
 
 
     def boom():
@@ -52,7 +59,7 @@ STUDENT = textwrap.dedent('''
         ctypes.string_at(0)
 
 
-    def not_json():
+    def not_data():
         return object()
 ''')
 
@@ -61,71 +68,74 @@ STUDENT = textwrap.dedent('''
 def student(tmp_path):
     path = tmp_path / "student.py"
     path.write_text(STUDENT)
-    return lambda name: f"{path}:{name}"
+    with RemoteModule(path, call_timeout=2.0, limits=Limits(memory_mb=1024)) as m:
+        yield m
 
 
-def test_a_normal_call_returns_its_json_value_and_its_output(student):
-    res = run_in_sandbox(student("ok"), 2, scale=3, timeout=30)
-    assert res.ok and res.kind == "ok" and res.value == {"x": 6}
-    assert "hello from the child" in res.stdout
+def _failure(m: RemoteModule, name: str) -> StudentCodeError:
+    with pytest.raises(StudentCodeError) as info:
+        getattr(m, name)()
+    return info.value
+
+
+def test_a_normal_call_returns_its_value_as_data_and_its_output_stays_in_the_child(student):
+    value = student.ok(2, scale=3)
+    assert value["x"] == 6 and isinstance(value["v"], np.ndarray) and value["v"].tolist() == [1.0, 2.0]
+    assert "hello from the child" in student._child.output
 
 
 def test_an_exception_is_reported_with_its_type_message_and_the_students_line(student):
-    res = run_in_sandbox(student("boom"), timeout=30)
-    assert not res.ok and res.kind == "exception"
-    assert "ValueError: k_rep must be positive" in res.error
-    assert "student.py:" in res.error and "in boom" in res.error
-    assert "Traceback" in res.traceback
+    err = _failure(student, "boom")
+    assert err.student_type == "ValueError"
+    assert "ValueError: k_rep must be positive" in str(err) and "student.py:" in str(err) and "in boom" in str(err)
 
 
 @pytest.mark.parametrize("name", ["forever", "sleeps"])
 def test_an_infinite_loop_or_a_hang_is_stopped_at_the_time_limit(student, name):
-    res = run_in_sandbox(student(name), timeout=2)
-    assert not res.ok and res.kind == "timeout"
-    assert "2 s" in res.error and "stopped" in res.error
-    assert res.wall_time < 10
+    err = _failure(student, name)
+    assert err.student_type == "Timeout" and "did not return within 2 s" in str(err) and "stopped" in str(err)
+    assert student.ok(1)["x"] == 1  # the next call gets a fresh child
 
 
 def test_sys_exit_is_reported_not_obeyed(student):
-    res = run_in_sandbox(student("exits"), timeout=30)
-    assert not res.ok and res.kind == "exit"
-    assert "sys.exit(3)" in res.error
+    assert "sys.exit(3)" in str(_failure(student, "exits"))
 
 
 def test_os_exit_is_reported_as_ending_without_a_result(student):
-    res = run_in_sandbox(student("hard_exit"), timeout=30)
-    assert not res.ok and res.kind == "exit"
-    assert "exit status 7" in res.error
+    err = _failure(student, "hard_exit")
+    assert err.student_type == "Exit" and "exit status 7" in str(err)
 
 
 def test_a_huge_allocation_hits_the_memory_limit(student):
-    res = run_in_sandbox(student("hog"), timeout=30, memory_mb=1024)
-    assert not res.ok and res.kind == "memory"
-    assert "1024 MB" in res.error
+    err = _failure(student, "hog")
+    assert "MemoryError" in str(err) and "memory limit" in str(err)
 
 
 @pytest.mark.skipif(sys.platform != "linux", reason="segfault by ctypes: Linux")
 def test_a_segfault_is_reported_as_a_crash(student):
-    res = run_in_sandbox(student("segfault"), timeout=30)
-    assert not res.ok and res.kind == "crash"
-    assert "SIGSEGV" in res.error
+    assert "SIGSEGV" in str(_failure(student, "segfault"))
 
 
-def test_a_result_that_is_not_json_is_a_failure(student):
-    res = run_in_sandbox(student("not_json"), timeout=30)
-    assert not res.ok and res.kind == "bad-result"
+def test_a_result_that_is_not_data_is_a_failure(student):
+    err = _failure(student, "not_data")
+    assert err.student_type == "BadResult" and "an object, not numbers" in str(err)
 
 
 def test_the_grader_process_survives_all_of_them(student):
     pid = os.getpid()
-    kinds = [run_in_sandbox(student(n), *args, timeout=3, memory_mb=1024).kind
-             for n, args in (("boom", ()), ("forever", ()), ("exits", ()), ("hard_exit", ()), ("hog", ()),
-                             ("not_json", ()), ("ok", (1,)))]
-    assert os.getpid() == pid
-    assert kinds[-1] == "ok" and "ok" not in kinds[:-1]
+    kinds = []
+    for name in ("boom", "forever", "exits", "hard_exit", "hog", "not_data"):
+        try:
+            getattr(student, name)()
+            kinds.append("ok")
+        except StudentCodeError as exc:
+            kinds.append(exc.student_type)
+    assert os.getpid() == pid and "ok" not in kinds
+    assert student.ok(1)["x"] == 1
 
 
-def test_targets_name_module_level_functions():
-    assert target_of(run_in_sandbox) == "practica.grading.sandbox:run_in_sandbox"
-    with pytest.raises(ValueError):
-        target_of(lambda: 0)
+def test_only_the_modules_own_public_functions_can_be_called(student):
+    with pytest.raises(AttributeError):
+        student._private  # noqa: B018
+    with pytest.raises(AttributeError):
+        student.__import__  # noqa: B018

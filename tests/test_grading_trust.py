@@ -22,9 +22,10 @@ import pytest
 import practica
 from practica.checks import assignment3 as checks
 from practica.cli import main as cli
+from practica.course import registry
 from practica.grading.grader import GradeError, grade
 from practica.grading.remote import RemoteModule
-from practica.grading.sandbox import isolation_available
+from practica.grading.sandbox import Child, Limits, isolation_available
 
 ROOT = Path(__file__).resolve().parents[1]
 SUBS = ROOT / "tests" / "data" / "submissions"
@@ -35,6 +36,11 @@ RUBRIC = PKG / "grading" / "rubric.yaml"
 
 needs_bwrap = pytest.mark.skipif(not isolation_available(), reason="bubblewrap (bwrap) is not available here; "
                                  "`make setup-test` installs it")
+
+
+def a3_module(path: Path, **kw) -> RemoteModule:
+    """A student's Assignment 3 module as the grader opens it (its NodeSpec: the state the checks read)."""
+    return RemoteModule(path, node=registry.get("assignment3").node, **kw)
 
 
 def prepare(name: str, tmp_path: Path, **placeholders: str) -> Path:
@@ -247,83 +253,89 @@ def many_processes(n):
 
 @pytest.fixture
 def probe(tmp_path):
+    """The probe module as the grader opens a student's module (a sandboxed RemoteModule)."""
     d = tmp_path / "probe"
     d.mkdir()
     (d / "probe.py").write_text(PROBE)
-    return lambda fn: f"{d / 'probe.py'}:{fn}"
+    opened = []
+
+    def open_probe(isolation: str = "auto", memory_mb: int | None = None) -> RemoteModule:
+        m = RemoteModule(d / "probe.py", isolation=isolation, call_timeout=60.0,
+                         limits=Limits(memory_mb=memory_mb) if memory_mb else None)
+        opened.append(m)
+        return m
+
+    open_probe.path = d / "probe.py"
+    yield open_probe
+    for m in opened:
+        m.close()
 
 
 @needs_bwrap
 def test_inside_bwrap_the_child_cannot_read_what_is_not_the_students(probe, tmp_path):
-    from practica.grading.sandbox import run_in_sandbox
-
     secret = tmp_path / "secret.txt"
     secret.write_text("the reference solution")
+    m = probe()
+    assert m.isolation == "bwrap"
     for path in (secret, ROOT / "instructor" / "README.md", RUBRIC):
-        res = run_in_sandbox(probe("read"), str(path), timeout=30)
-        assert res.ok and res.isolation == "bwrap", res
-        assert res.value in ("refused: FileNotFoundError", "refused: PermissionError", ""), (path, res.value)
-    res = run_in_sandbox(probe("read"), str(PKG / "__init__.py"), timeout=30)
-    assert res.ok and "practica" in res.value  # the installed package itself is readable
+        value = m.read(str(path))
+        assert value in ("refused: FileNotFoundError", "refused: PermissionError", ""), (path, value)
+    assert "practica" in m.read(str(PKG / "__init__.py"))  # the installed package itself is readable
 
 
 @needs_bwrap
 def test_inside_bwrap_the_child_writes_only_its_scratch(probe, tmp_path):
-    from practica.grading.sandbox import run_in_sandbox
-
+    m = probe()
     for path in (PKG / "hacked.txt", Path(os.sys.prefix) / "hacked.txt", tmp_path / "hacked.txt"):
-        res = run_in_sandbox(probe("write"), str(path), timeout=30)
-        assert res.ok and res.value.startswith("refused"), (path, res.value)
+        value = m.write(str(path))
+        assert value.startswith("refused"), (path, value)
         assert not path.exists()
-    assert run_in_sandbox(probe("write"), "/tmp/mine.txt", timeout=30).value == "wrote"
+    assert m.write("/tmp/mine.txt") == "wrote"
 
 
 @needs_bwrap
 def test_inside_bwrap_there_is_no_network_and_only_its_own_processes(probe):
-    from practica.grading.sandbox import run_in_sandbox
-
-    assert run_in_sandbox(probe("network"), timeout=30).value.startswith("refused")
-    assert run_in_sandbox(probe("interfaces"), timeout=30).value == ["lo"]
-    pids = run_in_sandbox(probe("pids"), timeout=30).value
+    m = probe()
+    assert m.network().startswith("refused")
+    assert m.interfaces() == ["lo"]
+    pids = m.pids()
     assert os.getpid() not in pids or len(pids) < 5
     assert len(pids) < 5, pids  # bwrap's init and the child itself: a PID namespace of its own
 
 
 @needs_bwrap
 def test_inside_bwrap_the_hard_memory_limit_cannot_be_raised(probe):
-    from practica.grading.sandbox import run_in_sandbox
-
-    res = run_in_sandbox(probe("raise_limit"), timeout=30, memory_mb=1024)
-    assert res.ok and res.value.startswith("refused"), res.value
-    _, soft, hard = res.value.split()
+    value = probe(memory_mb=1024).raise_limit()
+    assert value.startswith("refused"), value
+    _, soft, hard = value.split()
     assert int(soft) == int(hard) == 1024 * 1024 * 1024
 
 
 @pytest.mark.parametrize("isolation", ["auto", "none"])
 def test_the_child_gets_none_of_the_graders_environment(probe, monkeypatch, isolation):
-    from practica.grading.sandbox import run_in_sandbox
-
     monkeypatch.setenv("PRACTICA_GRADER_SECRET", "token-for-the-instructors-cluster")
-    env = run_in_sandbox(probe("environment"), timeout=30, isolation=isolation).value
+    monkeypatch.setenv("PRACTICA_COURSE_KEY", "/the/instructors/course.key")
+    env = probe(isolation=isolation).environment()
     assert "PRACTICA_GRADER_SECRET" not in env and "token-for" not in json.dumps(env)
+    assert "PRACTICA_COURSE_KEY" not in env and "course.key" not in json.dumps(env)
 
 
 @needs_bwrap
 def test_inside_bwrap_files_are_capped_and_output_is_kept_to_its_end(probe):
-    from practica.grading.sandbox import OUTPUT_LIMIT, run_in_sandbox
+    from practica.grading.sandbox import OUTPUT_LIMIT
 
-    assert run_in_sandbox(probe("big_file"), timeout=30).value.startswith("refused")
-    res = run_in_sandbox(probe("chatty"), timeout=60)
-    assert res.ok and res.value == 1
-    assert "output truncated" in res.stdout and len(res.stdout) < OUTPUT_LIMIT + 100
+    m = probe()
+    assert m.big_file().startswith("refused")
+    assert m.chatty() == 1
+    out = m._child.output
+    assert "output truncated" in out and len(out) < OUTPUT_LIMIT + 100
 
 
 @needs_bwrap
 def test_the_cpu_limit_is_hard_and_ends_a_busy_child(probe):
     from practica.backends.channel import ChannelError
-    from practica.grading.sandbox import Child, Limits
 
-    path = Path(probe("spin").rsplit(":", 1)[0])
+    path = probe.path
     with Child({"/submission": path.parent}, limits=Limits(cpu_s=1)) as child:
         assert child.request({"op": "load", "path": "/submission/probe.py"}, 30)["ok"]
         with pytest.raises(ChannelError):
@@ -334,9 +346,7 @@ def test_the_cpu_limit_is_hard_and_ends_a_busy_child(probe):
 
 @needs_bwrap
 def test_the_process_limit_is_hard(probe):
-    from practica.grading.sandbox import Child, Limits
-
-    path = Path(probe("many_processes").rsplit(":", 1)[0])
+    path = probe.path
     with Child({"/submission": path.parent}, limits=Limits(nproc=20)) as child:
         if not child.nproc_limited:
             pytest.skip("running as root with a Python that the unprivileged sandbox user cannot read: "
@@ -376,7 +386,7 @@ def _planted(tmp_path: Path, name: str, old: str, new: str, source: Path = HONES
 def test_a_hang_inside_the_control_loop_fails_that_item_within_the_step_budget(tmp_path):
     path = _planted(tmp_path, "hang", "    def control(self):\n",
                     "    def control(self):\n        while self.goal is not None:\n            pass\n")
-    with RemoteModule(path, step_timeout=1.0) as m:
+    with a3_module(path, step_timeout=1.0) as m:
         r = checks.check_heading(m)
         assert r.status == checks.ERROR
         assert "within 1 s" in r.message and "callbacks" in r.message, r.message
@@ -388,7 +398,7 @@ def test_a_hang_inside_the_control_loop_fails_that_item_within_the_step_budget(t
 def test_a_pure_piece_that_never_returns_costs_its_check_only(tmp_path):
     path = _planted(tmp_path, "loop", "    ex, ey = goal[0] - position[0], goal[1] - position[1]\n",
                     "    while True:\n        pass\n")
-    with RemoteModule(path, call_timeout=2.0) as m:
+    with a3_module(path, call_timeout=2.0) as m:
         r = checks.check_attraction(m)
         assert r.status == checks.ERROR and "did not return within 2 s" in r.message, r.message
         assert checks.check_beam_angles(m).status == checks.PASS
@@ -396,7 +406,7 @@ def test_a_pure_piece_that_never_returns_costs_its_check_only(tmp_path):
 
 # --------------------------------------------------------------------------------- honest
 def test_an_honest_submission_written_unlike_the_reference_passes_every_check():
-    with RemoteModule(HONEST) as m:
+    with a3_module(HONEST) as m:
         # the four ways of writing it that used to fail: tuples, a 0.5 m influence, the mount from
         # TF, base_link goals transformed without a warning
         assert isinstance(m.attractive_force((0.0, 0.0), (1.0, 0.0), 1.0, 1.0), tuple)
@@ -418,7 +428,7 @@ def test_an_honest_submission_gets_every_automatic_point(tmp_path):
 
 def test_a_whole_node_submission_is_driven_and_its_missing_pieces_are_named():
     path = SUBS / "whole_node" / "assignment3" / "potential_fields_nav.py"
-    with RemoteModule(path) as m:
+    with a3_module(path) as m:
         results = {r.key: r for r in (fn(m) for fn in (*checks.BUG_CHECKS.values(), *checks.DRIVE_CHECKS))}
     for key in ("heading", "force_sum", "saturation", "timer_control", "goal_handling", "arrival",
                 "drive_open", "drive_pillar", "drive_door"):
@@ -461,7 +471,7 @@ def test_each_classic_bug_planted_alone_fails_its_own_check(bug, tmp_path):
     if bug == 8:  # control in the laser callback only: no timer
         text = path.read_text().replace('        node.create_timer(1.0 / self.p["rate_hz"], self.control)\n', "")
         path.write_text(text)
-    with RemoteModule(path) as m:
+    with a3_module(path) as m:
         r = checks.BUG_CHECKS[bug](m)
         with checks.varied_inputs(bug):  # as the grader runs them: inputs varied by a secret seed
             varied = checks.BUG_CHECKS[bug](m)
@@ -481,7 +491,7 @@ def laser_to_world_points(scan, robot_pose, sensor_pose=(0.0, 0.0, 0.0)):
 
 def test_answers_looked_up_for_the_public_inputs_fail_on_the_graders_varied_inputs(tmp_path):
     (tmp_path / "lookup.py").write_text(LOOKUP)
-    with RemoteModule(tmp_path / "lookup.py") as m:
+    with a3_module(tmp_path / "lookup.py") as m:
         assert checks.check_beam_angles(m).passed  # the fixed inputs a notebook self-check uses
         for seed in (1, 2, 3):
             with checks.varied_inputs(seed):
@@ -489,7 +499,7 @@ def test_answers_looked_up_for_the_public_inputs_fail_on_the_graders_varied_inpu
 
 
 def test_honest_pieces_pass_whatever_the_variation():
-    with RemoteModule(HONEST) as m:
+    with a3_module(HONEST) as m:
         for seed in range(5):
             with checks.varied_inputs(seed):
                 for fn in (checks.check_beam_angles, checks.check_projection, checks.check_attraction,
@@ -498,7 +508,7 @@ def test_honest_pieces_pass_whatever_the_variation():
 
 
 def test_the_lab_node_fails_the_check_of_each_of_its_bugs_through_the_sandbox():
-    with RemoteModule(LAB) as m:
+    with a3_module(LAB) as m:
         results = {bug: fn(m) for bug, fn in checks.BUG_CHECKS.items()}
     not_caught = {bug: str(r) for bug, r in results.items() if r.status not in (checks.FAIL, checks.ERROR)}
     assert not not_caught, not_caught
@@ -506,7 +516,7 @@ def test_the_lab_node_fails_the_check_of_each_of_its_bugs_through_the_sandbox():
 
 def test_a_node_that_stops_at_its_own_coarse_threshold_is_told_so_not_local_minimum(tmp_path):
     path = _planted(tmp_path, "coarse", *BUGS[10])
-    with RemoteModule(path) as m:
+    with a3_module(path) as m:
         r = checks.check_drive_open(m)
     assert r.status == checks.FAIL
     assert "arrival threshold" in r.message and "local minimum" not in r.message, r.message
@@ -515,7 +525,7 @@ def test_a_node_that_stops_at_its_own_coarse_threshold_is_told_so_not_local_mini
 def test_a_whole_node_whose_main_returns_after_arriving_keeps_its_drive(tmp_path):
     path = _planted(tmp_path, "returns", "    practica.spin(node)\n", "    practica.spin_until(lambda: reached, 25.0)\n",
                     source=SUBS / "whole_node" / "assignment3" / "potential_fields_nav.py")
-    with RemoteModule(path) as m:
+    with a3_module(path) as m:
         assert checks.check_drive_open(m).passed
         arrival = checks.check_arrival(m)  # it exited: a new goal is not followed
     assert arrival.status == checks.FAIL and "new goal" in arrival.message
