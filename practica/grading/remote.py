@@ -594,13 +594,12 @@ STATE_KINDS: dict[str, Any] = {"pair": _pair, "number": _number, "bool": _bool, 
 
 def validated_state(state: dict[str, Any], kinds: dict[str, str]) -> dict[str, Any]:
     """The declared attributes of a step's ``state``, each as its kind or None (never a value the
-    grader did not ask for, nor one of another shape)."""
+    grader did not ask for, nor one of another shape). A value that is not even plain data (an
+    integer beyond 64 bits, a malformed array: what the child never sends) is a forged answer:
+    :class:`ChannelError`, and the node's run ends as "malformed data"."""
     out: dict[str, Any] = {}
     for name, kind in kinds.items():
-        try:
-            value = decode_value(state.get(name))
-        except ChannelError:
-            value = None
+        value = decode_value(state.get(name))
         out[name] = None if value is None else STATE_KINDS.get(kind, _data)(value)
     return out
 
