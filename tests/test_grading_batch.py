@@ -2,9 +2,11 @@
 2 workers and a real Dask cluster; ``--resume`` skips what is unchanged; a broken submission is an
 error row, never the end of the batch.
 
-The class: the unfilled template (a folder), a reference-like node handed in as a ``practica
-submit`` zip (the library's textbook pieces, so the test needs no ``instructor/``), and a zip that
-is not a zip.
+The class: the unfilled template (a folder), an honest node written unlike the reference handed in
+as a ``practica submit`` zip (so the test needs no ``instructor/``), a zip that is not a zip, and
+a node with a bug that only some of the varied inputs expose (a yaw wrapped to a quarter turn):
+with the course key, every worker derives the same inputs for it, so its row is the same
+everywhere (with inputs drawn at random it was not).
 """
 
 from __future__ import annotations
@@ -18,13 +20,13 @@ import pytest
 
 from practica.cli import main as cli
 from practica.grading.batch import grade_batch, tree_sha256
+from practica.grading.secret import fingerprint, read_key
 from practica.grading.submission import make_submission
 
 ROOT = Path(__file__).resolve().parents[1]
-REFERENCE_LIKE = '''"""A node made of the library's textbook pieces (what a correct student node does)."""
-from practica.nav.fields import attractive_force, force_to_twist, laser_to_world_points, repulsive_force  # noqa: F401
-from practica.nav.naive import create_controller  # noqa: F401
-'''
+HONEST = ROOT / "tests" / "data" / "submissions" / "honest_tuples_tf" / "assignment3" / "potential_fields_nav.py"
+QUARTER_TURN = ("    x, y, th = robot_pose\n",
+                "    x, y, th = robot_pose\n    th = math.fmod(th, math.pi / 2)  # wrong: wraps to a quarter turn\n")
 
 pytestmark = [pytest.mark.slow, pytest.mark.timeout(900)]  # three whole batches on a shared machine
 
@@ -36,11 +38,20 @@ def klass(tmp_path_factory) -> list[Path]:
     shutil.copytree(ROOT / "assignments", template, ignore=shutil.ignore_patterns("__pycache__"))
     work = d / "work" / "assignments"
     shutil.copytree(ROOT / "assignments", work, ignore=shutil.ignore_patterns("__pycache__"))
-    (work / "assignment3" / "potential_fields_nav.py").write_text(REFERENCE_LIKE)
+    shutil.copy(HONEST, work / "assignment3" / "potential_fields_nav.py")
     alice, _, _ = make_submission(d / "alice.zip", assignments=work, notebooks=None)
     broken = d / "bob.zip"
     broken.write_bytes(b"PK\x03\x04 this is not really a zip")
-    return [template, alice, broken]
+    carl = d / "carl" / "assignments"
+    shutil.copytree(ROOT / "assignments", carl, ignore=shutil.ignore_patterns("__pycache__"))
+    (carl / "assignment3" / "potential_fields_nav.py").write_text(HONEST.read_text().replace(*QUARTER_TURN))
+    return [template, alice, broken, carl]
+
+
+@pytest.fixture(scope="module")
+def key(tmp_path_factory) -> Path:
+    """The course key file every batch of this module uses."""
+    return tmp_path_factory.mktemp("key") / "course.key"
 
 
 @pytest.fixture(scope="module")
@@ -60,23 +71,28 @@ def hidden(tmp_path_factory) -> dict:
     return {"scenarios": d}
 
 
+@pytest.fixture(scope="module")
+def options(hidden, key) -> dict:
+    return {**hidden, "course_key": key}
+
+
 def _rows(book: Path) -> dict[str, dict[str, str]]:
     with open(book, newline="") as f:
         return {r["submission"]: r for r in csv.DictReader(f)}
 
 
 @pytest.fixture(scope="module")
-def one_worker(klass, hidden, tmp_path_factory):
+def one_worker(klass, options, tmp_path_factory):
     book = tmp_path_factory.mktemp("w1") / "grades.csv"
-    res = grade_batch(klass, book, workers=1, progress=False, **hidden)
+    res = grade_batch(klass, book, workers=1, progress=False, **options)
     return book, res
 
 
 def test_a_class_grades_into_a_gradebook_with_reports_and_an_error_row(klass, one_worker):
     book, res = one_worker
     rows = _rows(book)
-    assert list(rows) == ["tom", "alice", "bob"]
-    assert res.graded == 2 and len(res.errors) == 1
+    assert list(rows) == ["tom", "alice", "bob", "carl"]
+    assert res.graded == 3 and len(res.errors) == 1
     tom, alice, bob = rows["tom"], rows["alice"], rows["bob"]
     assert float(tom["total"]) == 0 and float(tom["max_total"]) > 0 and tom["error"] == ""
     assert float(alice["assignment3"]) >= 30 and float(alice["a3.scenario.open_field"]) > 0
@@ -91,44 +107,64 @@ def test_a_class_grades_into_a_gradebook_with_reports_and_an_error_row(klass, on
     assert sum(i["points"] for i in report["items"]) == pytest.approx(report["total"])
     assert not (res.reports / "bob.json").exists()
     assert tom["sha256"] == tree_sha256(klass[0]) and len(alice["sha256"]) == 64
+    assert report["course_key"] == fingerprint(read_key(options["course_key"], create=False))
 
 
-def test_two_workers_and_a_dask_cluster_give_the_same_gradebook(klass, hidden, one_worker, tmp_path):
+def test_the_gradebook_columns_are_the_declared_ones_for_every_row(one_worker, hidden):
+    from practica.grading.items import columns
+    from practica.grading.rubric import load_rubric
+
+    book, _ = one_worker
+    declared = columns(load_rubric(), hidden["scenarios"])
+    assert next(csv.reader(open(book))) == ["submission", "sha256", "total", "max_total", *declared, "error"]
+    rows = _rows(book)
+    for name in ("tom", "alice", "carl"):
+        assert all(rows[name][c] != "" for c in declared), name  # every graded row fills every column
+
+
+def _items(report_file: Path) -> list[tuple]:
+    report = json.loads(report_file.read_text())
+    return [(i["id"], i["points"], i["status"], i["feedback"]) for i in report["items"]]
+
+
+def test_two_workers_and_a_dask_cluster_give_the_same_gradebook(klass, options, one_worker, tmp_path):
     distributed = pytest.importorskip("distributed")
     book1, _ = one_worker
     book2 = tmp_path / "two.csv"
-    grade_batch(klass, book2, workers=2, progress=False, **hidden)
+    grade_batch(klass, book2, workers=2, progress=False, **options)
     assert _rows(book2) == _rows(book1)
     with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
                                   dashboard_address=None) as cluster:
         book3 = tmp_path / "dask.csv"
-        res = grade_batch(klass, book3, dask=cluster.scheduler_address, progress=False, **hidden)
-    assert _rows(book3) == _rows(book1) and res.graded == 2
-    a1 = json.loads((book1.parent / "grades_reports" / "alice.json").read_text())
-    a3 = json.loads((tmp_path / "dask_reports" / "alice.json").read_text())
-    assert [(i["id"], i["points"], i["status"]) for i in a3["items"]] == \
-        [(i["id"], i["points"], i["status"]) for i in a1["items"]]
+        res = grade_batch(klass, book3, dask=cluster.scheduler_address, progress=False, **options)
+    assert _rows(book3) == _rows(book1) and res.graded == 3
+    for name in ("alice", "carl"):  # points, statuses and every line of feedback
+        first = _items(book1.parent / "grades_reports" / f"{name}.json")
+        assert _items(tmp_path / "two_reports" / f"{name}.json") == first
+        assert _items(tmp_path / "dask_reports" / f"{name}.json") == first
 
 
-def test_resume_skips_unchanged_submissions_and_regrades_changed_ones(klass, hidden, one_worker, tmp_path):
+def test_resume_skips_unchanged_submissions_and_regrades_changed_ones(klass, options, one_worker, tmp_path):
     book1, _ = one_worker
     book = tmp_path / "grades.csv"
     shutil.copy(book1, book)
     shutil.copytree(book1.parent / "grades_reports", tmp_path / "grades_reports")
-    res = grade_batch(klass, book, workers=1, resume=True, progress=False, **hidden)
-    assert res.skipped == 2 and res.graded == 0 and _rows(book) == _rows(book1)  # bob (an error) is retried
+    res = grade_batch(klass, book, workers=1, resume=True, progress=False, **options)
+    assert res.skipped == 3 and res.graded == 0 and _rows(book) == _rows(book1)  # bob (an error) is retried
     template = klass[0]
     answers = template / "assignment2" / "answers.md"
     answers.write_text(answers.read_text() + "\n")  # tom hands in a changed file
     try:
-        res = grade_batch(klass, book, workers=1, resume=True, progress=False, **hidden)
-        assert res.skipped == 1 and res.graded == 1
+        res = grade_batch(klass, book, workers=1, resume=True, progress=False, **options)
+        assert res.skipped == 2 and res.graded == 1
         assert _rows(book)["tom"]["sha256"] == tree_sha256(template) != _rows(book1)["tom"]["sha256"]
     finally:
         answers.write_text(answers.read_text()[:-1])
 
 
-def test_the_cli_grades_a_batch_and_refuses_several_submissions_without_a_gradebook(klass, tmp_path, capsys):
+def test_the_cli_grades_a_batch_and_refuses_several_submissions_without_a_gradebook(klass, key, tmp_path, capsys,
+                                                                                      monkeypatch):
+    monkeypatch.setenv("PRACTICA_COURSE_KEY", str(key))
     assert cli(["grade", str(klass[0]), str(klass[2]), "-q"]) == 2
     assert "--gradebook" in capsys.readouterr().err
     assert cli(["grade", str(klass[0]), "--workers", "2", "-q"]) == 2

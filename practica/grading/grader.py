@@ -75,6 +75,9 @@ class GradeReport:
     course_key: str | None = None
     #: the submission's hash (of the zip, or of a folder's files) the seeds were derived from
     sha256: str = ""
+    #: each assignment's heading (``Assignment 3``), as registered when it was graded (a course
+    #: plugin's assignments are registered only while grading)
+    labels: dict[str, str] = field(default_factory=dict)
 
     @property
     def total(self) -> float:
@@ -107,12 +110,11 @@ class GradeReport:
         lines = [f"practica grade: {self.source}", f"isolation: {self.isolation}",
                  f"course key: {self.course_key or 'none (varied inputs drawn at random: a regrade may differ)'}"]
         lines += [f"warning: {w}" for w in self.warnings]
-        known = {a.key: a for a in registry.assignments()}
-        order = list(dict.fromkeys([*(k for k in known if self.items_of(k)), *(i.assignment for i in self.items)]))
-        for key in order:
+        labels = self.labels or {a.key: a.label for a in registry.assignments()}
+        for key in dict.fromkeys(i.assignment for i in self.items):
             items = self.items_of(key)
             sub = self.subtotals()[key]
-            label = known[key].label if key in known else key
+            label = labels.get(key, key)
             lines += ["", f"{label}: {_num(sub['points'])} / {_num(sub['max_points'])}", "-" * width]
             for i in items:
                 pts = f"{_num(i.points)}/{_num(i.max_points)}" if not i.bonus_points else \
@@ -320,7 +322,8 @@ def _grade(path: Path, *, rubric: str | Path | None, scenarios: str | Path | Non
                             "resource limits but could read and write what this user can")
         return GradeReport(source=str(path), items=items, rubric=str(rubric or DEFAULT_RUBRIC),
                            practica_version=practica.__version__, manifest=manifest, warnings=warnings,
-                           isolation=isolation, course_key=key.fingerprint if key else None, sha256=digest)
+                           isolation=isolation, course_key=key.fingerprint if key else None, sha256=digest,
+                           labels={a.key: a.label for a in registry.assignments()})
     finally:
         if tmp is not None:
             shutil.rmtree(tmp, ignore_errors=True)
