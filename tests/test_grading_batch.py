@@ -88,7 +88,7 @@ def one_worker(klass, options, tmp_path_factory):
     return book, res
 
 
-def test_a_class_grades_into_a_gradebook_with_reports_and_an_error_row(klass, one_worker):
+def test_a_class_grades_into_a_gradebook_with_reports_and_an_error_row(klass, key, one_worker):
     book, res = one_worker
     rows = _rows(book)
     assert list(rows) == ["tom", "alice", "bob", "carl"]
@@ -107,7 +107,7 @@ def test_a_class_grades_into_a_gradebook_with_reports_and_an_error_row(klass, on
     assert sum(i["points"] for i in report["items"]) == pytest.approx(report["total"])
     assert not (res.reports / "bob.json").exists()
     assert tom["sha256"] == tree_sha256(klass[0]) and len(alice["sha256"]) == 64
-    assert report["course_key"] == fingerprint(read_key(options["course_key"], create=False))
+    assert report["course_key"] == fingerprint(read_key(key, create=False))
 
 
 def test_the_gradebook_columns_are_the_declared_ones_for_every_row(one_worker, hidden):
