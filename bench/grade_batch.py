@@ -60,7 +60,8 @@ def measure(subs: list[Path], book: Path, **kw) -> tuple[float, float, dict[str,
     """(wall s, CPU s, totals by submission) of one batch (the pool's workers are reaped at its end,
     so their CPU time and their sandbox children's is counted)."""
     t0, c0 = time.perf_counter(), _cpu()
-    res = grade_batch(subs, book, progress=False, **kw)
+    # a fixed key of its own: the bench never creates the instructor's ~/.config/practica/course.key
+    res = grade_batch(subs, book, progress=False, course_key=b"bench course key" * 2, **kw)
     wall, cpu = time.perf_counter() - t0, _cpu() - c0
     if res.errors:
         raise SystemExit(f"grading failed: {res.errors}")
