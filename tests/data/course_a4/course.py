@@ -14,7 +14,7 @@ from __future__ import annotations
 import math
 from typing import Any
 
-from practica.checks.framework import Fail, check, vary, varied_inputs
+from practica.checks.framework import Fail, check, varied_inputs, vary
 from practica.course.registry import Assignment, ItemSpec, NodeSpec, item_id, register
 from practica.grading.items import GradeContext, Item, ScenarioRef, finite, item_of, scenario_items
 from practica.grading.scenarios import run_scenario_remote

@@ -1,4 +1,3 @@
-"""A toy Assignment 4 that cannot even be imported."""
+"""A toy Assignment 4 that cannot even be imported: it needs a file its author forgot to hand in."""
 
-def clamp(x, lo, hi:
-    return x
+from toy_helpers import clamp, create_controller  # noqa: F401
