@@ -69,8 +69,11 @@ class Assignment:
     the student fills in, relative to ``assignments/``. ``sources`` maps a student file to the
     instructor source it is generated from (solution regions marked ``# BEGIN SOLUTION`` /
     ``# END SOLUTION``), relative to the repository root; a student file not in ``sources`` is
-    released as it is. ``release`` lists further repository paths the student release needs for
-    this assignment (beyond the library and notebooks every release carries). ``code_files`` are
+    released as it is. ``release`` lists repository paths the student release carries for this
+    assignment even where a course-wide exclusion would leave them out (every release carries
+    the tracked files minus the instructor-only ones: ``practica.course.release``);
+    ``graded_functions`` are the functions the student writes (in a release each may only raise
+    NotImplementedError) and ``instructor_only`` further paths (globs) that never ship. ``code_files`` are
     the student files that hold code (compared by the similarity pass; answers in prose and
     tables are not). ``extra`` is free for what one assignment alone needs.
 
@@ -100,6 +103,12 @@ class Assignment:
     release: tuple[str, ...] = ()
     code_files: tuple[str, ...] = ()
     extra: dict[str, Any] = field(default_factory=dict)
+    # --- the student release (practica.course.release) -------------------------------------
+    #: functions the student writes: in the release each must only raise NotImplementedError
+    graded_functions: tuple[str, ...] = ()
+    #: further instructor-only paths (globs, relative to the repository), e.g. hidden scenarios
+    instructor_only: tuple[str, ...] = ()
+    # --- grading (practica.grading) ----------------------------------------------------------
     grade: Callable[..., Any] | str | None = None
     items: Callable[..., Any] | str | None = None
     module: str | None = None
@@ -230,6 +239,8 @@ register(Assignment(
     student_files=("assignment3/potential_fields_nav.py", "assignment3/README.md"),
     sources={"assignment3/potential_fields_nav.py": "instructor/solutions/assignment3/potential_fields_nav.py"},
     code_files=("assignment3/potential_fields_nav.py",),
+    graded_functions=("laser_to_world_points", "obstacle_points_from_scan", "attractive_force",
+                      "repulsive_force", "force_to_twist"),
     grade="practica.grading.assignment3:grade", items="practica.grading.assignment3:items",
     module="assignment3/potential_fields_nav.py",
     node=NodeSpec(name="potential_fields_nav", factory="create_controller",
