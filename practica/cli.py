@@ -160,6 +160,7 @@ def _start_controller(args: argparse.Namespace, ctx, sim) -> None:
     to goals sent on its ``goal_pose`` (Foxglove's pose tool, RViz's 2D Goal Pose)."""
     if not args.controller:
         return
+    from practica.nav.cli import controller_name
     from practica.nav.runner import load_controller
 
     vehicle = next(iter(sim.simulator.vehicles.values()))
@@ -168,8 +169,7 @@ def _start_controller(args: argparse.Namespace, ctx, sim) -> None:
     def topic(base: str) -> str:
         return sim.topic(vehicle.name, base).lstrip("/")
 
-    module = load_controller({"naive": "practica.nav.naive", "improved": "practica.nav.improved"}
-                             .get(args.controller, args.controller))
+    module = load_controller(controller_name(args.controller))
     module.create_controller(ctx.create_node("potential_fields_nav"), laser_topic=topic(laser),
                              pose_topic=topic("base_pose_ground_truth"), goal_topic=topic("goal_pose"),
                              cmd_topic=topic("cmd_vel"))
