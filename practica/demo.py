@@ -24,7 +24,8 @@ from typing import Any
 import numpy as np
 
 import practica
-from practica.msgs import LaserScan, Odometry, Twist, scan_to_points
+from practica.msgs import LaserScan, Odometry, Twist
+from practica.viz.scan_points import scan_points_on_map
 
 
 class Wanderer:
@@ -223,9 +224,7 @@ def run_demo(*, world: str = "mvsim_slam", duration: float = 120.0, output: Path
 def _world_points(scan: LaserScan, vehicle, laser: str) -> np.ndarray:
     p = vehicle.pose
     sp = vehicle.lasers[laser].spec.pose
-    c, s = math.cos(p.yaw), math.sin(p.yaw)
-    sensor = (p.x + c * sp.x - s * sp.y, p.y + s * sp.x + c * sp.y, p.yaw + sp.yaw)
-    return scan_to_points(scan, sensor_pose=sensor)
+    return scan_points_on_map(scan, (p.x, p.y, p.yaw), (sp.x, sp.y, sp.yaw))
 
 
 def write_gif(path: Path, world, footprint, frames: list[DemoFrame], *, title: str = "",

@@ -14,10 +14,10 @@ from practica.msgs import (
     Twist,
     quaternion_from_yaw,
     scan_angles,
-    scan_to_points,
     wrap_angle,
     yaw_from_quaternion,
 )
+from practica.viz.scan_points import scan_points_on_map
 
 
 def test_defaults_follow_ros():
@@ -77,7 +77,7 @@ def _scan(ranges):
 def test_scan_points_keep_each_beam_at_its_own_angle_after_filtering():
     # the middle beam is "no hit" (= range_max): dropping it must not shift the last beam's bearing
     scan = _scan([1.0, 10.0, 2.0])
-    pts = scan_to_points(scan)
+    pts = scan_points_on_map(scan)
     assert pts.shape == (2, 2)
     assert np.allclose(pts[0], [0.0, -1.0], atol=1e-7)
     assert np.allclose(pts[1], [0.0, 2.0], atol=1e-7)
@@ -86,7 +86,7 @@ def test_scan_points_keep_each_beam_at_its_own_angle_after_filtering():
 
 def test_scan_points_in_world_frame_and_nan_for_invalid():
     scan = _scan([1.0, float("inf"), 0.01])
-    pts = scan_to_points(scan, sensor_pose=(2.0, 3.0, math.pi / 2), keep_invalid=True)
+    pts = scan_points_on_map(scan, (2.0, 3.0, math.pi / 2), keep_invalid=True)
     assert np.allclose(pts[0], [3.0, 3.0])
     assert np.isnan(pts[1]).all() and np.isnan(pts[2]).all()
 
@@ -94,3 +94,10 @@ def test_scan_points_in_world_frame_and_nan_for_invalid():
 def test_to_dict_is_plain_python():
     d = _scan([1.0, 2.0, 3.0]).to_dict()
     assert d["ranges"] == [1.0, 2.0, 3.0] and d["header"]["frame_id"] == ""
+
+
+def test_no_message_helper_answers_a_graded_piece_in_one_call():
+    # Assignment 3's laser_to_world_points is the student's: the message helpers a node imports
+    # keep only the LaserScan contract (beam angles, which ranges are returns), not the projection
+    assert not hasattr(msgs, "scan_to_points")
+    assert {"scan_angles", "valid_ranges_mask"} <= set(msgs.__all__)

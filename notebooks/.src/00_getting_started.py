@@ -167,17 +167,18 @@ assert n >= 2 and abs(scan.angle_min + (n - 1) * scan.angle_increment - scan.ang
 # sensor's mounting position on the car (right): the dots outline the corridor walls and pillars.
 
 # %%
-from practica.msgs import scan_to_points, yaw_from_quaternion
+from practica.msgs import yaw_from_quaternion
+from practica.viz.scan_points import scan_points_on_map
 
 gt = tools.topic_echo(ctx, "/base_pose_ground_truth")[0]          # where the robot really is
 p = gt.pose.pose
 robot = (p.position.x, p.position.y, yaw_from_quaternion(p.orientation))
 mount = next(laser.pose for laser in car.lasers if laser.name == "laser1")       # laser1 sits 1.7 m ahead of base_link
-c, s = np.cos(robot[2]), np.sin(robot[2])
-sensor = (robot[0] + c * mount.x - s * mount.y, robot[1] + s * mount.x + c * mount.y, robot[2] + mount.yaw)
 
-local = scan_to_points(scan)                         # sensor frame
-world_pts = scan_to_points(scan, sensor_pose=sensor)  # world frame
+# Drawing helpers do the placing here; turning beams into points on the map is exactly what you
+# write yourself in Assignment 3 (laser_to_world_points), so the notebook does not show the code.
+local = scan_points_on_map(scan)                                           # the laser's own frame
+world_pts = scan_points_on_map(scan, robot, (mount.x, mount.y, mount.yaw))  # on the map
 
 fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(12, 5))
 ax1.plot(local[:, 0], local[:, 1], ".", ms=3, color="tab:red")

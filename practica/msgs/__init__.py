@@ -29,7 +29,6 @@ from .geometry_msgs import (
 from .helpers import (
     quaternion_from_yaw,
     scan_angles,
-    scan_to_points,
     valid_ranges_mask,
     wrap_angle,
     yaw_from_pose,
@@ -60,6 +59,6 @@ __all__ = [
     "PolygonStamped", "Pose", "Pose2D", "PoseArray", "PoseStamped", "PoseWithCovariance",
     "PoseWithCovarianceStamped", "Quaternion", "String", "TFMessage", "Time", "Transform",
     "TransformStamped", "Twist", "TwistStamped", "TwistWithCovariance", "Vector3",
-    "message_type", "quaternion_from_yaw", "scan_angles", "scan_to_points", "valid_ranges_mask",
+    "message_type", "quaternion_from_yaw", "scan_angles", "valid_ranges_mask",
     "wrap_angle", "yaw_from_pose", "yaw_from_quaternion",
 ]

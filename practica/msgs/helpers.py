@@ -46,28 +46,3 @@ def valid_ranges_mask(scan: LaserScan) -> np.ndarray:
     r = np.asarray(scan.ranges, dtype=np.float64)
     with np.errstate(invalid="ignore"):
         return np.isfinite(r) & (r >= scan.range_min) & (r < scan.range_max)
-
-
-def scan_to_points(
-    scan: LaserScan,
-    *,
-    sensor_pose: tuple[float, float, float] = (0.0, 0.0, 0.0),
-    keep_invalid: bool = False,
-) -> np.ndarray:
-    """Beam end points as an (N, 2) array.
-
-    Points are in the scan's frame, or in the frame where the sensor sits at
-    ``sensor_pose = (x, y, yaw)`` (for example the robot's pose in the world frame composed with
-    the sensor's mounting pose). Invalid beams are dropped unless ``keep_invalid``, in which case
-    they are NaN, so row i always belongs to beam i.
-    """
-    r = np.asarray(scan.ranges, dtype=np.float64)
-    a = scan_angles(scan) + sensor_pose[2]
-    pts = np.empty((r.size, 2), dtype=np.float64)
-    pts[:, 0] = sensor_pose[0] + r * np.cos(a)
-    pts[:, 1] = sensor_pose[1] + r * np.sin(a)
-    valid = valid_ranges_mask(scan)
-    if keep_invalid:
-        pts[~valid] = np.nan
-        return pts
-    return pts[valid]

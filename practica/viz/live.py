@@ -41,10 +41,10 @@ from practica.msgs import (
     OccupancyGrid,
     Odometry,
     Polygon,
-    scan_to_points,
     yaw_from_quaternion,
 )
 from practica.node.qos import QoSProfile, ReliabilityPolicy, qos_profile_latched
+from practica.viz.scan_points import scan_points_on_map
 
 from .display import Picture, current_speed, is_live, playback_speed, speed_label, speed_widget
 from .mapview import FREE, OCCUPIED, UNKNOWN, draw_world, footprint_patch, world_bounds
@@ -177,10 +177,7 @@ class RobotTracker:
             pose = self._pose
         if pose is None:
             return
-        mx, my, myaw = self.sensor_mounts.get(name, (0.0, 0.0, 0.0))
-        c, s = math.cos(pose[2]), math.sin(pose[2])
-        sensor = (pose[0] + c * mx - s * my, pose[1] + s * mx + c * my, pose[2] + myaw)
-        pts = scan_to_points(msg, sensor_pose=sensor)
+        pts = scan_points_on_map(msg, pose, self.sensor_mounts.get(name, (0.0, 0.0, 0.0)))
         with self._lock:
             self._scans[name] = pts
             self._version += 1
