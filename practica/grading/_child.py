@@ -29,6 +29,8 @@ import traceback
 from pathlib import Path
 from typing import Any
 
+from practica.grading import guard
+
 #: how deep and how big an encoded value may be (the grader checks again on its side)
 MAX_DEPTH = 8
 MAX_ITEMS = 1_000_000
@@ -379,6 +381,7 @@ def zygote(fd: int) -> None:
 
 
 def main(argv: list[str]) -> None:
+    guard.install()  # before any student code: practica.nav and the instructor package are not offered
     if argv[1] == "--zygote":
         zygote(int(argv[2]))
         return

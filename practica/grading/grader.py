@@ -43,6 +43,11 @@ from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
 
+from practica.course import registry
+
+from .guard import ERROR_NAME as OWN_WORK_ERROR
+from .guard import PUBLIC_REASON as OWN_WORK_REASON
+from .guard import own_work_items, prescan_all
 from .rubric import DEFAULT_RUBRIC, load_rubric
 
 ASSIGNMENTS = ("assignment1", "assignment2", "assignment3")
@@ -510,6 +515,8 @@ def _public_failure(kind: str | None) -> str:
     """A failure described without anything the student's code chose (message, file, line, class)."""
     import builtins
 
+    if kind == OWN_WORK_ERROR:
+        return OWN_WORK_REASON
     if kind == "Timeout":
         return "it was too slow: a callback did not return within the step budget, or the run used its wall time"
     if kind in ("Exit", "Ended"):
@@ -680,9 +687,10 @@ def grade(path: str | Path, *, rubric: str | Path | None = None, scenarios: str 
         progress("assignment 2")
         items += grade_assignment2(root, rub)
         used: list[str] = []
-        items += grade_assignment3(root, rub, hidden_dir, progress, warnings,
-                                   isolation="bwrap" if require_isolation else "auto", limits=limits,
-                                   timeouts=timeouts, used=used)
+        items += own_work_items(grade_assignment3(root, rub, hidden_dir, progress, warnings,
+                                                  isolation="bwrap" if require_isolation else "auto", limits=limits,
+                                                  timeouts=timeouts, used=used))
+        warnings += prescan_all(root, (f for a in registry.assignments() for f in a.code_files))
         isolation = used[0] if used else "n/a"
         if isolation == "none":
             warnings.append("isolation: none (bubblewrap is not available here): student code ran with hard "

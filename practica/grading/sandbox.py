@@ -11,7 +11,8 @@ that child:
   ``--die-with-parent``: every process the child starts (a double-forked daemon too) dies with
   the sandbox (root: it also runs as ``nobody`` when that user can read Python, or else in a
   ``pids`` cgroup, because RLIMIT_NPROC does not apply to root). Not visible: ``instructor/``,
-  hidden scenarios, the rubric, the report, the grader's command line.
+  hidden scenarios, the rubric, the report, the grader's command line, nor practica's navigation
+  code and the instructor package (empty folders over them; :mod:`.guard` answers their names).
 - **hard limits** (soft = hard, so the child cannot raise them; CPU: SIGXCPU at the soft limit, the
   hard one a second later): address space, CPU seconds, processes, file size, open files, no core
   dumps; output is captured with a cap.
@@ -262,6 +263,7 @@ def _bwrap_command(exe: str, mounts: dict[str, Path], limits: Limits, child_args
     pkg = Path(practica.__file__).resolve().parent
     # the default rubric is not the child's business either
     cmd += ["--ro-bind", "/dev/null", str(pkg / "grading" / "rubric.yaml")]
+    cmd += _hide_guarded(known, _python_roots())
     for inside, host in mounts.items():
         cmd += ["--ro-bind", str(host), inside]
     if "--remount-ro" in known:
@@ -270,6 +272,24 @@ def _bwrap_command(exe: str, mounts: dict[str, Path], limits: Limits, child_args
     for k, v in _child_env().items():
         cmd += ["--setenv", k, v]
     return cmd + ["--", sys.executable, "-m", "practica.grading._child", *child_args]
+
+
+def _hide_guarded(known: frozenset[str], roots: list[Path]) -> list[str]:
+    """bwrap options that put an empty read-only folder over practica's navigation code and the
+    instructor package (:func:`.guard.hidden_dirs`), wherever the sandbox would show them: student
+    code cannot load those files by path either (the import guard answers their names)."""
+    from .guard import hidden_dirs
+
+    out: list[str] = []
+    for d in hidden_dirs():
+        if not any(d == r or d.is_relative_to(r) for r in roots):
+            continue  # not mounted in the sandbox at all
+        if "--size" in known:
+            out += ["--size", "4096"]
+        out += ["--tmpfs", str(d)]
+        if "--remount-ro" in known:
+            out += ["--remount-ro", str(d)]
+    return out
 
 
 class _Tail(threading.Thread):
