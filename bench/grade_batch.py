@@ -2,10 +2,10 @@
 
     .venv/bin/python bench/grade_batch.py [--submissions 8] [--max-workers N] [--dask]
 
-Makes a class of ``--submissions`` copies of one complete submission (the library's textbook
-pieces and controller: every check and every scenario runs, the slowest kind of submission; each
-copy differs by a comment so each has its own sha256), grades it with ``grade_batch`` on 1, 2, ...
-``--max-workers`` local workers (default: the number of cores) and, with ``--dask``, on a local
+Makes a class of ``--submissions`` copies of one complete submission (the honest node of
+``tests/data/submissions/honest_tuples_tf``: every check and every scenario runs, the slowest
+kind of submission; each copy differs by a comment so each has its own sha256), grades it with
+``grade_batch`` on 1, 2, ... ``--max-workers`` local workers (default: the number of cores) and, with ``--dask``, on a local
 Dask cluster of that many single-thread workers, and prints per run: wall time, seconds per
 submission, speedup over 1 worker and parallel efficiency. Every run must give the same totals.
 
@@ -32,10 +32,8 @@ sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 from practica.grading.batch import grade_batch  # noqa: E402
 
 ROOT = Path(__file__).resolve().parent.parent
-NODE = '''"""A complete node made of the library's textbook pieces (copy {n})."""
-from practica.nav.fields import attractive_force, force_to_twist, laser_to_world_points, repulsive_force  # noqa: F401
-from practica.nav.naive import create_controller  # noqa: F401
-'''
+#: a complete honest node (the library's own pieces earn nothing, and would make the bench fast)
+HONEST = ROOT / "tests" / "data" / "submissions" / "honest_tuples_tf" / "assignment3" / "potential_fields_nav.py"
 TARGET_S_PER_SUBMISSION = 20.0
 TARGET_CLASS_S = 600.0
 
@@ -45,7 +43,7 @@ def make_class(folder: Path, n: int) -> list[Path]:
     for i in range(n):
         dest = folder / f"student{i:03d}" / "assignments"
         shutil.copytree(ROOT / "assignments", dest, ignore=shutil.ignore_patterns("__pycache__"))
-        (dest / "assignment3" / "potential_fields_nav.py").write_text(NODE.format(n=i))
+        (dest / "assignment3" / "potential_fields_nav.py").write_text(HONEST.read_text() + f"# copy {i}\n")
         subs.append(dest)
     return subs
 

@@ -2,9 +2,9 @@
 2 workers and a real Dask cluster; ``--resume`` skips what is unchanged; a broken submission is an
 error row, never the end of the batch.
 
-The class: the unfilled template (a folder), a reference-like node handed in as a ``practica
-submit`` zip (the library's textbook pieces, so the test needs no ``instructor/``), and a zip that
-is not a zip.
+The class: the unfilled template (a folder), a correct node handed in as a ``practica submit``
+zip (``tests/data/submissions/honest_tuples_tf``, so the test needs no ``instructor/``), and a zip
+that is not a zip.
 """
 
 from __future__ import annotations
@@ -21,10 +21,9 @@ from practica.grading.batch import grade_batch, tree_sha256
 from practica.grading.submission import make_submission
 
 ROOT = Path(__file__).resolve().parents[1]
-REFERENCE_LIKE = '''"""A node made of the library's textbook pieces (what a correct student node does)."""
-from practica.nav.fields import attractive_force, force_to_twist, laser_to_world_points, repulsive_force  # noqa: F401
-from practica.nav.naive import create_controller  # noqa: F401
-'''
+#: a correct node of the student's own (the library's pieces earn nothing: tests/test_own_work.py)
+REFERENCE_LIKE = (ROOT / "tests" / "data" / "submissions" / "honest_tuples_tf" / "assignment3"
+                  / "potential_fields_nav.py").read_text()
 
 pytestmark = [pytest.mark.slow, pytest.mark.timeout(900)]  # three whole batches on a shared machine
 

@@ -1,0 +1,191 @@
+"""Own work, checked: a graded piece that reaches practica's navigation code earns nothing.
+
+Before the guard, a submission whose four pieces call ``practica.nav.fields`` scored 47/42 on
+Assignment 3 (``tests/data/own_work/delegate_import``), and the ``importlib`` spelling did the
+same. Now each spelling (``from practica.nav import fields``, ``importlib.import_module``,
+``__import__`` and ``getattr`` chains, ``import practica.nav`` in a function body) is answered in
+the sandbox by stand-ins whose use raises ``OwnWorkError``: every item that used it gets 0 points
+and one line that says why, the import line itself does not sink the module (a piece of the
+student's own still earns its check), the folders are not even visible under bubblewrap, and the
+guard holds without bubblewrap too. The honest submission's points are asserted by the batch test
+(``tests/test_feedback.py``) and ``tests/test_grading_trust.py``.
+"""
+
+from __future__ import annotations
+
+import shutil
+import subprocess
+import sys
+import textwrap
+from pathlib import Path
+
+import pytest
+
+from practica.checks import assignment3 as checks
+from practica.grading import guard
+from practica.grading.grader import Item, _check_item, grade
+from practica.grading.remote import RemoteModule
+from practica.grading.sandbox import isolation_available
+
+ROOT = Path(__file__).resolve().parents[1]
+OWN = ROOT / "tests" / "data" / "own_work"
+HONEST = ROOT / "tests" / "data" / "submissions" / "honest_tuples_tf" / "assignment3" / "potential_fields_nav.py"
+SPELLINGS = ["delegate_import", "delegate_importlib", "delegate_dunder_getattr"]
+PIECE_CHECKS = {"beam_angles": "laser_to_world_points", "projection": "laser_to_world_points",
+                "repulsion": "repulsive_force", "attraction": "attractive_force"}
+
+needs_bwrap = pytest.mark.skipif(not isolation_available(), reason="bubblewrap (bwrap) is not available here")
+pytestmark = [pytest.mark.sandbox, pytest.mark.timeout(600)]
+
+
+def _line(piece: str) -> str:
+    return (f"{piece} uses practica's own navigation code (practica.nav.fields): a graded piece must be "
+            "your own work")
+
+
+@pytest.mark.parametrize("name", SPELLINGS)
+def test_pieces_that_delegate_to_practica_nav_earn_nothing_in_any_spelling(name, tmp_path):
+    dest = tmp_path / name
+    shutil.copytree(OWN / name, dest)
+    report = grade(dest)
+    a3 = report.items_of("assignment3")
+    assert a3 and not [(i.id, i.points) for i in a3 if i.points], "a delegating submission earned points"
+    by_id = {i.id: i for i in a3}
+    for key, piece in PIECE_CHECKS.items():
+        assert by_id[f"a3.check.{key}"].feedback == _line(piece)
+    for i in a3:  # every item says why, in one line, and quotes nothing else the child sent
+        assert "\n" not in i.feedback and i.feedback.endswith("a graded piece must be your own work"), i
+        assert i.status == "fail" and i.details.get("own_work") is False
+    assert any("names practica's own navigation code" in w for w in report.warnings), report.warnings
+
+
+def _one_piece_delegating(tmp_path: Path) -> Path:
+    text = HONEST.read_text()
+    old = "    ex, ey = goal[0] - position[0], goal[1] - position[1]\n"
+    assert old in text
+    text = text.replace(old, "    from practica.nav.fields import attractive_force as lib\n\n"
+                             "    return lib(position, goal, k_att, d_star)\n" + old)
+    path = tmp_path / "potential_fields_nav.py"
+    path.write_text(text)
+    return path
+
+
+@pytest.mark.parametrize("isolation", ["auto", "none"])
+def test_only_the_checks_that_use_the_delegating_piece_fail(tmp_path, isolation):
+    """The honest submission with attractive_force alone delegating: its own pieces still pass
+    (the guard holds without bubblewrap too: ``isolation="none"``)."""
+    path = _one_piece_delegating(tmp_path)
+    with RemoteModule(path, isolation=isolation) as m:
+        results = {key: getattr(checks, f"check_{key}")(m) for key in PIECE_CHECKS}
+    if isolation == "none":
+        assert m.isolation == "none"
+    for key in ("beam_angles", "projection", "repulsion"):
+        assert results[key].passed, str(results[key])
+    items = guard.own_work_items([_check_item(results["attraction"], 3.0), _check_item(results["repulsion"], 3.0)])
+    assert (items[0].points, items[0].status, items[0].feedback) == (0.0, "fail", _line("attractive_force"))
+    assert items[1].points == 3.0 and items[1].status == "pass"
+
+
+@needs_bwrap
+def test_the_sandbox_shows_no_navigation_code_to_load_by_path(tmp_path):
+    (tmp_path / "potential_fields_nav.py").write_text(textwrap.dedent('''
+        import importlib.util
+        import os
+
+        import practica
+
+
+        def listing():
+            return sorted(os.listdir(os.path.join(os.path.dirname(practica.__file__), "nav")))
+
+
+        def load_by_path():
+            path = os.path.join(os.path.dirname(practica.__file__), "nav", "fields.py")
+            spec = importlib.util.spec_from_file_location("stolen_fields", path)
+            module = importlib.util.module_from_spec(spec)
+            spec.loader.exec_module(module)
+            return module.attractive_force((0.0, 0.0), (1.0, 0.0), 1.0, 1.0).tolist()
+        '''))
+    with RemoteModule(tmp_path / "potential_fields_nav.py", isolation="bwrap") as m:
+        assert m.listing() == []
+        with pytest.raises(Exception, match="FileNotFoundError|No such file"):
+            m.load_by_path()
+    assert (Path(guard.__file__).parent.parent / "nav" / "fields.py").is_file()  # the grader keeps it
+
+
+GUARDED_USES = '''
+from practica.grading import guard
+
+guard.install()
+import practica
+from practica.nav.fields import attractive_force            # the import itself is fine
+from practica.nav.naive import NaiveController
+import practica_instructor.fields as ref                     # guarded by name, installed or not
+
+
+class Mine(NaiveController):                                 # so is a class built on a stand-in
+    pass
+
+
+def call(fn):
+    try:
+        fn()
+    except guard.OwnWorkError as exc:
+        return str(exc)
+    return "no error"
+
+
+def piece():
+    return attractive_force((0, 0), (1, 0), 1.0, 1.0)
+
+
+print(call(piece))
+print(call(lambda: Mine()))
+print(call(lambda: ref.K_ATT * 2))
+print(call(lambda: practica.nav.fields.D_MIN + 1))
+print(call(lambda: float(practica.nav.metrics.D_MIN)))
+print(call(lambda: [x for x in practica.nav.scenario.bundled_scenarios]))
+'''
+
+
+def test_every_use_of_a_stand_in_raises_own_work_error_naming_the_piece(tmp_path):
+    script = tmp_path / "student.py"
+    script.write_text(GUARDED_USES)
+    out = subprocess.run([sys.executable, str(script)], capture_output=True, text=True, timeout=120, cwd=tmp_path)
+    assert out.returncode == 0, out.stderr
+    lines = out.stdout.splitlines()
+    assert lines[0] == _line("piece")
+    assert lines[1].startswith("your code uses practica's own navigation code (practica.nav.naive)")
+    assert lines[2].startswith("your code uses practica's own navigation code (practica_instructor.fields)")
+    assert "(practica.nav.fields)" in lines[3] and "(practica.nav.metrics)" in lines[4]
+    assert "(practica.nav.scenario)" in lines[5]
+
+
+def test_the_grader_repeats_only_a_name_and_a_module_never_other_child_text():
+    forged = ("your code raised OwnWorkError: goal (9.0, -2.0) uses practica's own navigation code "
+              "(practica.nav.fields): a graded piece must be your own work")
+    assert guard.own_work_line(forged) is None  # not an identifier before "uses": left as it was
+    named = "your code raised OwnWorkError: control uses practica's own navigation code (practica.nav.naive.x)"
+    assert guard.own_work_line(named) == ("control uses practica's own navigation code (practica.nav.naive.x): "
+                                          "a graded piece must be your own work")
+    assert guard.own_work_line("attractive_force uses practica's own navigation code (practica.nav)") is None
+    hidden = Item("a3.hidden.secret_field", "assignment3", "Scenario hidden: secret_field", 4.0, 4.0, "error",
+                  f"your node failed in this hidden scenario: {guard.PUBLIC_REASON}. Its message ...")
+    check = Item("a3.check.attraction", "assignment3", "Attraction", 0.0, 3.0, "error",
+                 "your code raised OwnWorkError: attractive_force uses practica's own navigation code "
+                 "(practica.nav.fields): a graded piece must be your own work (at x.py:3 in attractive_force)")
+    gate = Item("a3.scenario.open_field", "assignment3", "Scenario open_field", 0.0, 4.0, "fail",
+                f"not run: ... ({guard.PUBLIC_REASON}). Fix that first")
+    hidden, check, gate = guard.own_work_items([hidden, check, gate])
+    assert hidden.points == 0 and hidden.feedback == ("your node uses practica's own navigation code: a graded "
+                                                      "piece must be your own work")
+    assert check.feedback == gate.feedback == _line("attractive_force")
+
+
+def test_the_prescan_names_the_lines_and_ignores_honest_code(tmp_path):
+    warnings = guard.prescan(OWN / "delegate_importlib" / "assignment3" / "potential_fields_nav.py", "a3.py")
+    assert len(warnings) == 1 and "practica.nav.fields (line 72)" in warnings[0] and warnings[0].startswith("a3.py")
+    assert guard.prescan(HONEST) == []
+    bad = tmp_path / "x.py"
+    bad.write_text("def f(:\n")
+    assert guard.prescan(bad) == []  # a syntax error is the import's to report
