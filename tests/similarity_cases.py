@@ -99,3 +99,53 @@ def reference_copies() -> dict[str, str]:
         assert old in text, name
         out[f"reference_{name}"] = text.replace(old, new)
     return out
+
+
+def library_paste() -> tuple[str, str] | None:
+    """(known source's name, a submission whose four pieces are that source's own, pasted in), or
+    None when no known source defines the four pieces (the library's answers moved elsewhere)."""
+    from practica.grading import similarity
+
+    for doc in similarity.known_documents():
+        if "reference" in doc.name or "solutions" in doc.name:
+            continue
+        (text,) = doc.files.values()
+        tree = ast.parse(text)
+        found = {n.name: n for n in tree.body if isinstance(n, ast.FunctionDef) and n.name in PIECES}
+        if len(found) == len(PIECES):
+            lines = text.splitlines()
+            pieces = "\n\n\n".join("\n".join(lines[n.lineno - 1:n.end_lineno]) for n in found.values())
+            return doc.name, as_submission(pieces)
+    return None
+
+
+def separation() -> tuple[dict[tuple[str, str], float], dict[tuple[str, str], float]]:
+    """(every honest pair's score, every copy's score against what it copies), on this data."""
+    from practica.grading import similarity
+
+    known = similarity.known_documents()
+    template = similarity.template_texts()
+    honest = [similarity.Document(n, "submission", {CODE_FILE: t}) for n, t in honest_submissions().items()]
+    result = similarity.compare(honest, known, template)
+    docs = result.documents
+    honest_scores = {}
+    for i, a in enumerate(honest):
+        for b in [*honest[i + 1:], *(docs[k.name] for k in known)]:
+            honest_scores[(a.name, b.name)] = similarity.similarity(a, b)
+    copies: list[tuple[similarity.Document, similarity.Document]] = []
+    classmate = docs["honest_loops"]
+    copies.append((similarity.Document("copy_of_loops", "submission", {CODE_FILE: (DATA / "copy_of_loops.py")
+                                                                      .read_text()}), classmate))
+    ref_name = f"known:{registry.get('assignment3').sources[CODE_FILE]}"
+    if ref_name in docs:
+        for name, text in reference_copies().items():
+            copies.append((similarity.Document(name, "submission", {CODE_FILE: text}), docs[ref_name]))
+    paste = library_paste()
+    if paste is not None:
+        copies.append((similarity.Document("library_paste", "submission", {CODE_FILE: paste[1]}), docs[paste[0]]))
+    exclude = similarity.template_hashes(template)
+    copy_scores = {}
+    for copy, original in copies:
+        similarity.prepare(copy, exclude)
+        copy_scores[(copy.name, original.name)] = similarity.similarity(copy, original)
+    return honest_scores, copy_scores

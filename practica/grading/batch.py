@@ -16,7 +16,11 @@ What comes out, beside ``FILE.csv``:
   (its points) and one per item id (its points), and ``error`` (empty unless the submission could
   not be graded at all: a broken zip, a folder without assignments, a grader worker that died).
   It is rewritten after every submission, so an interrupted batch loses nothing;
-- ``FILE_reports/NAME.json``: each submission's full report (items, feedback, details).
+- ``FILE_reports/NAME.json``: each submission's full report (items, feedback, details);
+- once every submission is graded (:func:`practica.grading.feedback.batch_pass`, text only):
+  ``similarity.csv`` and ``similarity.html`` (each submission against the others, the known
+  sources and ``--against DIR``), the gradebook's ``closest_match`` and ``similarity`` columns, and
+  ``FILE_feedback/NAME.md``, the feedback to hand back to each student.
 
 ``--resume`` keeps the rows of submissions already graded with the same sha256 (and a report on
 disk) and grades only the rest. A submission that breaks the grader's own side becomes an error
@@ -45,6 +49,8 @@ from typing import Any
 from .submission import sha256_file
 
 FIXED_COLUMNS = ("submission", "sha256", "total", "max_total")
+#: written by the similarity pass after the grading (:func:`practica.grading.feedback.batch_pass`)
+SIMILARITY_COLUMNS = ("closest_match", "similarity")
 ASSIGNMENT_COLUMNS = ("assignment1", "assignment2", "assignment3")
 #: files and folders never packed from a submission folder (caches, environments, VCS)
 SKIP_NAMES = {"__pycache__", ".git", ".venv", ".venv-ros1", "node_modules", ".ipynb_checkpoints",
@@ -78,6 +84,9 @@ class BatchResult:
     skipped: int = 0
     errors: list[str] = field(default_factory=list)
     seconds: float = 0.0
+    #: the similarity pass (None when it was not run) and its wall seconds (feedback files included)
+    similarity: Any = None
+    similarity_seconds: float = 0.0
 
 
 # --------------------------------------------------------------------------------- submissions
@@ -326,13 +335,13 @@ def _row(sub: Submission, result: dict[str, Any]) -> dict[str, Any]:
 
 def _columns(rows: Iterable[dict[str, Any]]) -> list[str]:
     items: list[str] = []
-    seen = set(FIXED_COLUMNS) | set(ASSIGNMENT_COLUMNS) | {"error"}
+    seen = set(FIXED_COLUMNS) | set(ASSIGNMENT_COLUMNS) | set(SIMILARITY_COLUMNS) | {"error"}
     for r in rows:
         for k in r:
             if k not in seen:
                 seen.add(k)
                 items.append(k)
-    return [*FIXED_COLUMNS, *ASSIGNMENT_COLUMNS, *items, "error"]
+    return [*FIXED_COLUMNS, *ASSIGNMENT_COLUMNS, *items, *SIMILARITY_COLUMNS, "error"]
 
 
 def write_gradebook(path: Path, rows: Sequence[dict[str, Any]]) -> None:
@@ -372,11 +381,14 @@ def reports_dir(gradebook: Path) -> Path:
 def grade_batch(paths: Sequence[str | Path], gradebook: str | Path, *, workers: int | None = None,
                 dask: str | None = None, scenarios: str | Path | None = None, rubric: str | Path | None = None,
                 timeout: float | None = None, verify: bool = True, resume: bool = False,
-                require_isolation: bool = False, progress: bool = True) -> BatchResult:
+                require_isolation: bool = False, progress: bool = True, against: str | Path | None = None,
+                hand_back: bool = True) -> BatchResult:
     """Grade every submission in ``paths`` into ``gradebook`` (CSV) and its reports folder.
 
     ``workers``: local processes (default ``os.cpu_count()``); ``dask``: a scheduler address
     instead. The other options are :func:`practica.grading.grade`'s, the same for every submission.
+    ``hand_back``: then compare the submissions (also with the known sources and the earlier
+    years' files in ``against``) and write one feedback file each (:func:`.feedback.batch_pass`).
     """
     t0 = time.perf_counter()
     book = Path(gradebook)
@@ -388,6 +400,8 @@ def grade_batch(paths: Sequence[str | Path], gradebook: str | Path, *, workers: 
         raise BatchError("--require-isolation: this practica's grader cannot enforce isolation yet")
     if book.parent and not book.parent.is_dir():
         raise BatchError(f"--gradebook {book}: folder {book.parent} does not exist")
+    if against is not None and not Path(against).is_dir():
+        raise BatchError(f"--against {against}: not a folder")
     shared: dict[str, Any] = {"scenarios": None, "rubric": None, "rubric_name": str(rubric) if rubric else None}
     if scenarios is not None:
         sdir = Path(scenarios)
@@ -454,6 +468,13 @@ def grade_batch(paths: Sequence[str | Path], gradebook: str | Path, *, workers: 
             bar.update(1)
     finally:
         bar.close()
+    if hand_back:  # the similarity report and the feedback files: text only, no student code runs
+        from .feedback import batch_pass
+
+        t1 = time.perf_counter()
+        result.similarity = batch_pass(book, subs, rows, reports, Path(against) if against else None)
+        write_gradebook(book, list(rows.values()))
+        result.similarity_seconds = time.perf_counter() - t1
     result.rows = list(rows.values())
     result.seconds = time.perf_counter() - t0
     return result

@@ -18,7 +18,8 @@ def _cmd_grade(args: argparse.Namespace) -> int:
 
     if args.gradebook:
         return _cmd_grade_batch(args)
-    for flag, given in (("--workers", args.workers is not None), ("--dask", args.dask), ("--resume", args.resume)):
+    for flag, given in (("--workers", args.workers is not None), ("--dask", args.dask), ("--resume", args.resume),
+                        ("--against", args.against)):
         if given:
             print(f"error: {flag} grades a batch: give --gradebook FILE.csv", file=sys.stderr)
             return 2
@@ -63,13 +64,20 @@ def _cmd_grade_batch(args: argparse.Namespace) -> int:
         res = grade_batch(args.path, args.gradebook, workers=args.workers, dask=args.dask,
                           scenarios=args.scenarios, rubric=args.rubric, timeout=args.timeout,
                           verify=not args.no_verify, resume=args.resume,
-                          require_isolation=getattr(args, "require_isolation", False), progress=not args.quiet)
+                          require_isolation=getattr(args, "require_isolation", False), progress=not args.quiet,
+                          against=args.against)
     except BatchError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
     print(f"wrote {res.gradebook} ({len(res.rows)} rows) and {len(res.rows) - len(res.errors)} reports in "
           f"{res.reports}: {res.graded} graded, {res.skipped} unchanged (--resume), {len(res.errors)} could not be "
           f"graded, in {res.seconds:.0f} s")
+    sim = res.similarity
+    if sim is not None:
+        flagged = sum(p.flagged for p in sim.pairs)
+        print(f"similarity: {flagged} flagged pair(s) of {len(sim.pairs)} listed in "
+              f"{res.gradebook.with_name('similarity.csv')} and similarity.html; feedback for each submission "
+              f"in {res.gradebook.stem}_feedback/ ({res.similarity_seconds:.1f} s)")
     for e in res.errors:
         print(f"error row: {e}", file=sys.stderr)
     return 0
@@ -130,6 +138,9 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="with --gradebook: send the submissions to this Dask scheduler (pip install 'practica[cluster]')")
     b.add_argument("--resume", action="store_true",
                    help="with --gradebook: skip submissions already in it with the same sha256")
+    b.add_argument("--against", metavar="DIR",
+                   help="with --gradebook: also compare every submission with earlier years' files in DIR (zips, "
+                        "assignments/ folders, .py files); the reference and practica's own code always are")
     g.set_defaults(func=_cmd_grade)
 
     s = sub.add_parser("submit", help="bundle notebooks and assignments/ into a zip with a MANIFEST.json",

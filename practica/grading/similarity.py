@@ -55,8 +55,8 @@ FLAG = 0.5
 #: pairs below this are left out of similarity.csv and similarity.html
 FLOOR = 0.15
 #: what tests/test_similarity.py measures on practica's test data (the report quotes them)
-MEASURED_HONEST_MAX = 0.0
-MEASURED_COPY_MIN = 1.0
+MEASURED_HONEST_MAX = 0.19
+MEASURED_COPY_MIN = 0.87
 #: code files larger than this are read only up to it (a submission is a few hundred lines)
 MAX_FILE_BYTES = 1_000_000
 

@@ -1,0 +1,204 @@
+"""Feedback to hand back, and the batch's similarity pass, on a real batch.
+
+The class: ``ana`` hands in the honest node of ``tests/data/submissions/honest_tuples_tf``, ``ben``
+the same file with its names changed and a function moved (a flagged pair), ``cat`` the pieces
+that call ``practica.nav.fields`` (``tests/data/own_work/delegate_import``), and ``dan`` a zip
+that is not a zip; the batch runs one hidden scenario. Beside the gradebook come
+``similarity.csv``, ``similarity.html`` and ``grades_feedback/<name>.md``, which must be safe to
+give each student: items, points and feedback lines; no hidden scenario text, no other student's
+name or code, no path of the grader's machine, "referred to the instructor" for a flagged pair.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import re
+import shutil
+import tokenize
+from pathlib import Path
+
+import pytest
+
+from practica.cli import main as cli
+from practica.grading import feedback
+from practica.grading.batch import grade_batch
+from practica.grading.submission import make_submission
+
+ROOT = Path(__file__).resolve().parents[1]
+HONEST = ROOT / "tests" / "data" / "submissions" / "honest_tuples_tf" / "assignment3" / "potential_fields_nav.py"
+DELEGATE = ROOT / "tests" / "data" / "own_work" / "delegate_import" / "assignment3" / "potential_fields_nav.py"
+HIDDEN_NAME = "secret_field"
+HIDDEN_GOAL = "[9.0, -2.0]"
+
+
+def renamed_copy(text: str) -> str:
+    """``text`` with local names changed (tokens only) and ``force_to_twist`` moved to the end."""
+    names = {"out": "pts", "cx": "mx", "cy": "my", "groups": "runs", "current": "run", "near": "close",
+             "fx": "sum_x", "fy": "sum_y", "clearance": "margin", "mag": "strength", "ahead": "fwd",
+             "side": "lat", "err": "heading", "Navigator": "PFNode"}
+    toks = [t._replace(string=names.get(t.string, t.string)) if t.type == tokenize.NAME else t
+            for t in tokenize.generate_tokens(io.StringIO(text).readline)]
+    text = tokenize.untokenize(toks)
+    start = text.index("def force_to_twist(")
+    end = text.index("\nclass ", start)
+    moved = text[start:end]
+    return text[:start] + text[end:].replace('\nif __name__ == "__main__":', "\n" + moved + '\nif __name__ == "__main__":')
+
+
+def _student(d: Path, name: str, node_text: str) -> Path:
+    work = d / name / "assignments"
+    shutil.copytree(ROOT / "assignments", work, ignore=shutil.ignore_patterns("__pycache__"))
+    (work / "assignment3" / "potential_fields_nav.py").write_text(node_text)
+    return work
+
+
+@pytest.fixture(scope="module")
+def hidden(tmp_path_factory) -> Path:
+    """One hidden scenario (its world inside the folder), with its own name and goal."""
+    d = tmp_path_factory.mktemp("hidden")
+    src = ROOT / "practica" / "scenarios"
+    (d / "worlds" / "defs").mkdir(parents=True)
+    shutil.copy(src / "worlds" / "open_field.world.xml", d / "worlds")
+    for f in ("small_robot.vehicle.xml", "lidar2d.sensor.xml"):
+        shutil.copy(ROOT / "practica" / "worlds" / "mvsim" / "definitions" / f, d / "worlds" / "defs")
+    robot = (src / "worlds" / "lab_robot.xml").read_text().replace("../../worlds/mvsim/definitions/", "defs/")
+    (d / "worlds" / "lab_robot.xml").write_text(robot)
+    text = (src / "open_field.yaml").read_text()
+    assert "name: open_field" in text and "goal: [10.0, 3.0]" in text
+    (d / f"{HIDDEN_NAME}.yaml").write_text(text.replace("name: open_field", f"name: {HIDDEN_NAME}")
+                                           .replace("goal: [10.0, 3.0]", f"goal: {HIDDEN_GOAL}"))
+    return d
+
+
+@pytest.fixture(scope="module")
+def batch(tmp_path_factory, hidden):
+    d = tmp_path_factory.mktemp("class")
+    ana, _, _ = make_submission(d / "ana.zip", assignments=_student(d, "ana", HONEST.read_text()), notebooks=None)
+    ben, _, _ = make_submission(d / "ben.zip", assignments=_student(d, "ben", renamed_copy(HONEST.read_text())),
+                                notebooks=None)
+    cat = _student(d, "cat", DELEGATE.read_text()).parent
+    dan = d / "dan.zip"
+    dan.write_bytes(b"PK\x03\x04 not a zip")
+    book = tmp_path_factory.mktemp("out") / "grades.csv"
+    res = grade_batch([ana, ben, cat, dan], book, workers=2, scenarios=hidden, progress=False)
+    return book, res, d
+
+
+pytestmark = [pytest.mark.sandbox]
+
+
+def _rows(path: Path) -> dict[str, dict[str, str]]:
+    with open(path, newline="") as f:
+        return {r["submission"]: r for r in csv.DictReader(f)}
+
+
+@pytest.mark.slow
+@pytest.mark.timeout(900)
+def test_the_batch_writes_similarity_and_the_gradebook_names_the_closest_match(batch):
+    book, res, _ = batch
+    header = next(csv.reader(open(book)))
+    assert header[-3:] == ["closest_match", "similarity", "error"]
+    rows = _rows(book)
+    assert rows["ana"]["closest_match"] == "ben" and rows["ben"]["closest_match"] == "ana"
+    assert float(rows["ana"]["similarity"]) >= 0.5
+    assert float(rows["cat"]["similarity"]) < 0.5 and rows["dan"]["closest_match"] == ""
+    with open(book.with_name("similarity.csv"), newline="") as f:
+        pairs = list(csv.DictReader(f))
+    assert pairs and list(pairs[0]) == ["a", "b", "similarity", "flagged"]
+    flagged = {frozenset((p["a"], p["b"])) for p in pairs if p["flagged"] == "yes"}
+    assert flagged == {frozenset(("ana", "ben"))}, pairs
+    page = book.with_name("similarity.html").read_text()
+    assert "ana" in page and "ben" in page and "<script" not in page and "lines " in page
+    assert res.similarity_seconds > 0 and len(res.similarity.pairs) == len(pairs)
+
+
+@pytest.mark.slow
+@pytest.mark.timeout(900)
+def test_the_honest_submission_still_gets_every_automatic_point(batch):
+    book, res, _ = batch
+    import json
+
+    report = json.loads((res.reports / "ana.json").read_text())
+    lost = [(i["id"], i["points"], i["feedback"]) for i in report["items"]
+            if i["assignment"] == "assignment3" and i["points"] < i["max_points"]]
+    assert not lost, lost
+    cat = _rows(book)["cat"]
+    assert float(cat["assignment3"]) == 0 and cat["a3.hidden.secret_field"] == "0"
+
+
+@pytest.mark.slow
+@pytest.mark.timeout(900)
+def test_each_feedback_file_is_safe_to_hand_back(batch, hidden):
+    book, res, klass = batch
+    folder = feedback.feedback_dir(book)
+    files = {p.stem: p.read_text() for p in folder.glob("*.md")}
+    assert set(files) == {"ana", "ben", "cat", "dan"}
+    machine = [str(klass), str(book.parent), str(hidden), str(ROOT), "/tmp", "/submission", "practica-"]
+    others = {"ana": ("ben", "cat", "dan"), "ben": ("ana", "cat", "dan"), "cat": ("ana", "ben", "dan"),
+              "dan": ("ana", "ben", "cat")}
+    for name, text in files.items():
+        assert text.startswith(f"# Feedback: {name}\n")
+        assert HIDDEN_NAME not in text and "(9.0, -2.0)" not in text and "known:" not in text, name
+        assert not [m for m in machine if m in text], (name, [m for m in machine if m in text])
+        assert not [o for o in others[name] if re.search(rf"\b{o}\b", text)], name
+        assert "def " not in text and "import " not in text  # nobody's code
+    for name in ("ana", "ben"):
+        assert "Similarity: referred to the instructor\n" in files[name]
+    assert "Similarity: nothing to report" in files["cat"]
+    ana = files["ana"]
+    assert "**Total: " in ana and "## Assignment 3 (Potential-fields reactive navigation): " in ana
+    assert re.search(r"- \*\*hidden scenario 1\*\*: 4 / 4, reached the goal\n", ana), ana
+    assert re.search(r"\(bug 1\)\*\*: (\d+) / \1, pass\n  - ", ana), ana
+    cat = files["cat"]
+    assert "attractive\\_force uses practica's own navigation code (practica.nav.fields)" in cat
+    assert re.search(r"- \*\*hidden scenario 1\*\*: 0 / 4, not ", cat), cat
+    assert "could not be graded" in files["dan"] and "dan.zip" in files["dan"]
+
+
+def test_feedback_lines_are_escaped_and_carry_no_paths_or_hidden_text():
+    report = {"total": 3.0, "max_total": 8.0, "assignments": {"assignment3": {"points": 3.0, "max_points": 8.0}},
+              "items": [
+                  {"id": "a3.check.attraction", "assignment": "assignment3", "title": "Attraction [x](http://e)",
+                   "points": 3.0, "max_points": 4.0, "status": "partial", "bonus_points": 0.0, "details": {},
+                   "feedback": "your code raised ValueError: <img src=x onerror=1> *boom* "
+                               "(at /tmp/practica-stage-1a2b/files/potential_fields_nav.py:12)\nsecond line"},
+                  {"id": "a3.hidden.secret_field", "assignment": "assignment3", "title": "Scenario hidden: secret_field",
+                   "points": 0.0, "max_points": 4.0, "status": "fail", "bonus_points": 0.0,
+                   "details": {"outcome": "collision"},
+                   "feedback": "collided with the crate at (9.0, -2.0) at t=3.0 s"}]}
+    text = feedback.render("eve", report, titles={"assignment3": "Assignment 3"})
+    assert "<img" not in text and "&lt;img src=x onerror=1&gt; \\*boom\\*" in text
+    assert "\\[x\\](http://e)" in text and "/tmp" not in text and "potential\\_fields\\_nav.py:12" in text
+    assert "  - second line" in text
+    assert "secret" not in text and "crate" not in text and "9.0" not in text
+    assert "- **hidden scenario 1**: 0 / 4, collided" in text
+    assert text.rstrip().endswith("Similarity: nothing to report")
+    flagged = feedback.render("eve", report, flagged=True)
+    assert flagged.rstrip().endswith("Similarity: referred to the instructor")
+    assert feedback.scrub_paths("C:\\Users\\bob\\x.py and /home/x/y.py but 1/D^2 and m/s") == \
+        "x.py and y.py but 1/D^2 and m/s"
+
+
+def test_the_pass_reads_text_and_never_runs_student_code(tmp_path):
+    marker = tmp_path / "ran.txt"
+    node = HONEST.read_text() + f"\nopen({str(marker)!r}, 'w').write('ran')\n"
+    work = _student(tmp_path, "eve", node)
+    book = tmp_path / "grades.csv"
+
+    class Sub:
+        name, path = "eve", work.parent
+
+    rows = {"eve": {"submission": "eve", "error": "not graded"}}
+    result = feedback.batch_pass(book, [Sub], rows, tmp_path / "reports")
+    assert not marker.exists()
+    assert rows["eve"]["similarity"] < 0.5 and not result.flagged("eve")  # honest: nothing flagged
+    assert "could not be graded" in (tmp_path / "grades_feedback" / "eve.md").read_text()
+
+
+def test_against_needs_a_gradebook_and_a_folder(tmp_path, capsys):
+    assert cli(["grade", str(tmp_path), "--against", str(tmp_path)]) == 2
+    assert "--against" in capsys.readouterr().err
+    assert cli(["grade", str(tmp_path), "--gradebook", str(tmp_path / "g.csv"), "--against",
+                str(tmp_path / "nope")]) == 2
+    assert "not a folder" in capsys.readouterr().err
