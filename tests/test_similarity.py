@@ -11,7 +11,6 @@ stay wide, with the flag threshold between; ``similarity.MEASURED_*`` quote it i
 from __future__ import annotations
 
 import zipfile
-from pathlib import Path
 
 import pytest
 from similarity_cases import (

@@ -35,12 +35,13 @@ reordered / reformatted copies and one-bug copies of the reference at least
 
 from __future__ import annotations
 
-import hashlib
+import functools
 import html
 import io
 import keyword
 import tokenize
 import zipfile
+import zlib
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -56,7 +57,7 @@ FLAG = 0.5
 FLOOR = 0.15
 #: what tests/test_similarity.py measures on practica's test data (the report quotes them)
 MEASURED_HONEST_MAX = 0.19
-MEASURED_COPY_MIN = 0.87
+MEASURED_COPY_MIN = 0.85
 #: code files larger than this are read only up to it (a submission is a few hundred lines)
 MAX_FILE_BYTES = 1_000_000
 
@@ -130,14 +131,17 @@ def tokens(text: str) -> list[Token]:
     return out
 
 
-def _hash(run: Sequence[Token]) -> int:
-    data = "\x1f".join(t.text for t in run).encode()
-    return int.from_bytes(hashlib.blake2b(data, digest_size=8).digest(), "big")
+@functools.lru_cache(maxsize=4096)
+def _token_id(text: str) -> int:
+    """A token's number, the same in every process (a tuple of ints hashes alike everywhere,
+    unlike strings, whose hash Python salts per process)."""
+    return zlib.crc32(text.encode())
 
 
 def kgram_hashes(toks: Sequence[Token]) -> list[int]:
     """The hash of every run of :data:`K` consecutive tokens."""
-    return [_hash(toks[i:i + K]) for i in range(len(toks) - K + 1)]
+    ids = [_token_id(t.text) for t in toks]
+    return [hash(tuple(ids[i:i + K])) for i in range(len(ids) - K + 1)]
 
 
 def fingerprints(text: str, name: str = "") -> dict[int, list[tuple[str, int, int]]]:
@@ -150,7 +154,7 @@ def fingerprints(text: str, name: str = "") -> dict[int, list[tuple[str, int, in
         if not window:
             break
         low = min(window)
-        at = start + max(i for i, h in enumerate(window) if h == low)  # the rightmost minimum
+        at = start + len(window) - 1 - window[::-1].index(low)  # the rightmost minimum
         chosen[at] = low
     out: dict[int, list[tuple[str, int, int]]] = {}
     for i, h in sorted(chosen.items()):
