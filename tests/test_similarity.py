@@ -78,7 +78,8 @@ def test_the_template_never_counts():
     docs = [doc("tom", template), doc("tim", template), doc("ted", template + "\nX = 1\n")]
     result = sim.compare(docs, sim.known_documents(), sim.template_texts())
     assert result.pairs == [] and all(score == 0 for _, score in result.closest.values())
-    assert all(d.size == 0 for d in result.documents.values() if d.kind == "submission")
+    sizes = {d.name: d.size for d in result.documents.values() if d.kind == "submission"}
+    assert sizes["tom"] == sizes["tim"] == 0 and sizes["ted"] < sim.MIN_FINGERPRINTS  # a line is too little
     # the same submission with the template taken away is smaller, never larger
     honest = honest_submissions()["honest_loops"]
     alone = sim.prepare(doc("a", honest), set())
