@@ -87,6 +87,7 @@ class BatchResult:
     #: the similarity pass (None when it was not run) and its wall seconds (feedback files included)
     similarity: Any = None
     similarity_seconds: float = 0.0
+    similarity_error: str = ""
 
 
 # --------------------------------------------------------------------------------- submissions
@@ -472,7 +473,10 @@ def grade_batch(paths: Sequence[str | Path], gradebook: str | Path, *, workers: 
         from .feedback import batch_pass
 
         t1 = time.perf_counter()
-        result.similarity = batch_pass(book, subs, rows, reports, Path(against) if against else None)
+        try:
+            result.similarity = batch_pass(book, subs, rows, reports, Path(against) if against else None)
+        except Exception as exc:  # noqa: BLE001 - the grades are written already; say so, lose nothing
+            result.similarity_error = f"{type(exc).__name__}: {exc}"
         write_gradebook(book, list(rows.values()))
         result.similarity_seconds = time.perf_counter() - t1
     result.rows = list(rows.values())

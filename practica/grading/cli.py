@@ -78,6 +78,9 @@ def _cmd_grade_batch(args: argparse.Namespace) -> int:
         print(f"similarity: {flagged} flagged pair(s) of {len(sim.pairs)} listed in "
               f"{res.gradebook.with_name('similarity.csv')} and similarity.html; feedback for each submission "
               f"in {res.gradebook.stem}_feedback/ ({res.similarity_seconds:.1f} s)")
+    if res.similarity_error:
+        print(f"warning: the similarity and feedback pass failed ({res.similarity_error}); the gradebook and the "
+              "reports are complete", file=sys.stderr)
     for e in res.errors:
         print(f"error row: {e}", file=sys.stderr)
     return 0

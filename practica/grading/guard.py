@@ -59,8 +59,8 @@ def is_guarded(name: str) -> bool:
 def _python_dirs() -> tuple[str, ...]:
     import practica
 
-    stdlib = os.path.dirname(os.__file__)
-    return (stdlib, str(Path(practica.__file__).resolve().parent), os.path.dirname(__file__))
+    dirs = (os.path.dirname(os.__file__), str(Path(practica.__file__).resolve().parent), os.path.dirname(__file__))
+    return tuple(os.path.join(d, "") for d in dirs)  # a folder, not a prefix ("practica_instructor" is not in it)
 
 
 def _user_function(frame: FrameType | None) -> str:

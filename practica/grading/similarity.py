@@ -307,7 +307,7 @@ def code_files() -> list[str]:
 def template_texts(root: Path | None = None) -> list[str]:
     """The code given to every student: each code file as the template has it (``assignments/``)."""
     root = root or repository_root()
-    return [(root / "assignments" / f).read_text(encoding="utf-8") for f in code_files()
+    return [(root / "assignments" / f).read_text(encoding="utf-8", errors="replace") for f in code_files()
             if (root / "assignments" / f).is_file()]
 
 
@@ -325,13 +325,13 @@ def known_documents(root: Path | None = None) -> list[Document]:
         for f in a.code_files:
             src = a.sources.get(f)
             if src and (root / src).is_file():
-                docs.append(Document(f"known:{src}", "known", {src: (root / src).read_text(encoding="utf-8")}))
+                docs.append(Document(f"known:{src}", "known", {src: (root / src).read_text(encoding="utf-8", errors="replace")}))
     import practica
 
     pkg = Path(practica.__file__).resolve().parent
     for p in sorted((pkg / "nav").glob("*.py")):
         rel = f"practica/nav/{p.name}"
-        docs.append(Document(f"known:{rel}", "known", {rel: p.read_text(encoding="utf-8")}))
+        docs.append(Document(f"known:{rel}", "known", {rel: p.read_text(encoding="utf-8", errors="replace")}))
     try:
         spec = importlib.util.find_spec("practica_instructor")
     except (ImportError, ValueError):
@@ -341,7 +341,7 @@ def known_documents(root: Path | None = None) -> list[Document]:
         for p in sorted(base.rglob("*.py")):
             if "__pycache__" not in p.parts:
                 rel = f"practica_instructor/{p.relative_to(base).as_posix()}"
-                docs.append(Document(f"known:{rel}", "known", {rel: p.read_text(encoding="utf-8")}))
+                docs.append(Document(f"known:{rel}", "known", {rel: p.read_text(encoding="utf-8", errors="replace")}))
     seen: set[str] = set()
     return [d for d in docs if not (d.name in seen or seen.add(d.name))]
 
