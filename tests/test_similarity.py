@@ -135,3 +135,10 @@ def test_the_csv_and_the_html_show_pairs_and_regions_escaped(tmp_path):
     assert "<script" not in page and "&lt;/pre&gt;&lt;script&gt;" in page and "ana &lt;b&gt;" in page
     assert page.count("<table class=pair>") >= 2 and "while i &lt; n:" in page
     assert "lowest flagged" in page and f"at most {sim.MEASURED_HONEST_MAX:.2f}" in page
+
+
+def test_without_a_template_the_report_says_given_code_counts(tmp_path):
+    result = sim.compare([doc("a", TEMPLATE.read_text()), doc("b", TEMPLATE.read_text())], [], [])
+    assert not result.template_excluded and result.flagged("a")  # the shared template alone matches
+    sim.write_html(tmp_path / "s.html", result)
+    assert "No template was found" in (tmp_path / "s.html").read_text()

@@ -207,6 +207,8 @@ class Result:
     closest: dict[str, tuple[str, float]]
     documents: dict[str, Document]
     known: list[str]
+    #: whether the template's code was excluded (False: none was found, so given code counts too)
+    template_excluded: bool = True
 
     def flagged(self, name: str) -> bool:
         return any(p.flagged and name in (p.a, p.b) for p in self.pairs)
@@ -215,6 +217,7 @@ class Result:
 def compare(submissions: Sequence[Document], others: Sequence[Document], template: Iterable[str]) -> Result:
     """Score every submission against every other one and against ``others`` (known sources and
     earlier years; never against each other), the template's code excluded everywhere."""
+    template = list(template)
     exclude = template_hashes(template)
     subs = [prepare(d, exclude) for d in submissions]
     rest = [prepare(d, exclude) for d in others]
@@ -235,7 +238,7 @@ def compare(submissions: Sequence[Document], others: Sequence[Document], templat
         for y in rest:
             score(x, y)
     pairs.sort(key=lambda p: (-p.similarity, p.a, p.b))
-    return Result(pairs, closest, {d.name: d for d in (*subs, *rest)}, [d.name for d in rest])
+    return Result(pairs, closest, {d.name: d for d in (*subs, *rest)}, [d.name for d in rest], bool(template))
 
 
 # ----------------------------------------------------------------------------------- reading
@@ -399,6 +402,9 @@ def write_html(path: Path, result: Result, *, max_regions: int = 30) -> None:
             f"{len(result.known)} known or earlier sources; the template's code never counts. "
             f"Flagged at similarity &ge; {FLAG:.2f}. In this batch: nothing flagged")
     head += (f", highest not flagged {max(unflagged):.2f}" if unflagged else "") + ".</p>"
+    if not result.template_excluded:
+        head += ("<p class=flag>No template was found (assignments/ of this repository): the code given to every "
+                 "student counts too, so every pair scores high. Grade from the instructor's repository.</p>")
     head += (f"<p>Separation measured on practica's test data: independent honest solutions at most "
              f"{MEASURED_HONEST_MAX:.2f}, copies (renamed, reordered, reformatted, one bug planted) at least "
              f"{MEASURED_COPY_MIN:.2f}.</p>")
