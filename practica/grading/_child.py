@@ -42,6 +42,7 @@ from practica.backends.channel import (
     recv_frame,
     send_frame,
 )
+from practica.grading import guard
 from practica.msgs import Message
 from practica.node import context as node_context
 
@@ -326,6 +327,7 @@ def zygote(fd: int) -> None:
 
 
 def main(argv: list[str]) -> None:
+    guard.install()  # before any student code: practica.nav and the instructor package are not offered
     if argv[1] == "--zygote":
         zygote(int(argv[2]))
         return

@@ -23,6 +23,8 @@ from practica.checks.framework import CheckResult, quiet_nodes, root_cause, vari
 from practica.course import registry
 from practica.course.registry import ItemSpec
 
+from .guard import ERROR_NAME as OWN_WORK_ERROR
+from .guard import PUBLIC_REASON as OWN_WORK_REASON
 from .items import GradeContext, Item, ScenarioRef, finite, item_of, scenario_items
 from .scenarios import run_scenario_remote
 
@@ -128,6 +130,8 @@ def steering_gate(ctx: GradeContext) -> str | None:
 
 def public_failure(kind: str | None) -> str:
     """A failure described without anything the student's code chose (message, file, line, class)."""
+    if kind == OWN_WORK_ERROR:
+        return OWN_WORK_REASON
     if kind == "Timeout":
         return "it was too slow: a callback did not return within the step budget, or the run used its wall time"
     if kind in ("Exit", "Ended"):

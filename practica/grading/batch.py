@@ -24,7 +24,11 @@ What comes out, beside ``FILE.csv``:
   The columns are the ones the registry declares (:func:`practica.grading.items.columns`), so a
   submission whose module cannot be imported fills the same columns as one that runs.
   It is rewritten after every submission, so an interrupted batch loses nothing;
-- ``FILE_reports/NAME.json``: each submission's full report (items, feedback, details).
+- ``FILE_reports/NAME.json``: each submission's full report (items, feedback, details);
+- once every submission is graded (:func:`practica.grading.feedback.batch_pass`, text only):
+  ``similarity.csv`` and ``similarity.html`` (each submission against the others, the known
+  sources and ``--against DIR``), the gradebook's ``closest_match`` and ``similarity`` columns, and
+  ``FILE_feedback/NAME.md``, the feedback to hand back to each student.
 
 ``--resume`` keeps the rows of submissions already graded with the same sha256 (and a report on
 disk) and grades only the rest. A submission that breaks the grader's own side becomes an error
@@ -63,6 +67,8 @@ from .secret import CourseKeyError, read_key
 from .submission import folder_files, sha256_file, tree_sha256
 
 FIXED_COLUMNS = ("submission", "sha256", "total", "max_total")
+#: written by the similarity pass after the grading (:func:`practica.grading.feedback.batch_pass`)
+SIMILARITY_COLUMNS = ("closest_match", "similarity")
 #: a submission folder larger than this is refused (an accidental dataset or venv), bytes
 MAX_FOLDER_BYTES = 200 * 1024 * 1024
 
@@ -92,6 +98,10 @@ class BatchResult:
     skipped: int = 0
     errors: list[str] = field(default_factory=list)
     seconds: float = 0.0
+    #: the similarity pass (None when it was not run) and its wall seconds (feedback files included)
+    similarity: Any = None
+    similarity_seconds: float = 0.0
+    similarity_error: str = ""
 
 
 # --------------------------------------------------------------------------------- submissions
@@ -309,15 +319,16 @@ def _row(sub: Submission, result: dict[str, Any]) -> dict[str, Any]:
 
 def _columns(rows: Iterable[dict[str, Any]], declared: Sequence[str] = ()) -> list[str]:
     """The fixed columns, the declared ones (assignments, then items), then any item a row has
-    beyond them (Assignment 2's questions follow the student's own headings), then ``error``."""
+    beyond them (Assignment 2's questions follow the student's own headings), then the
+    similarity pass's columns and ``error``."""
     extra: list[str] = []
-    seen = set(FIXED_COLUMNS) | set(declared) | {"error"}
+    seen = set(FIXED_COLUMNS) | set(declared) | set(SIMILARITY_COLUMNS) | {"error"}
     for r in rows:
         for k in r:
             if k not in seen:
                 seen.add(k)
                 extra.append(k)
-    return [*FIXED_COLUMNS, *declared, *extra, "error"]
+    return [*FIXED_COLUMNS, *declared, *extra, *SIMILARITY_COLUMNS, "error"]
 
 
 def write_gradebook(path: Path, rows: Sequence[dict[str, Any]], declared: Sequence[str] = ()) -> None:
@@ -358,14 +369,17 @@ def grade_batch(paths: Sequence[str | Path], gradebook: str | Path, *, workers: 
                 dask: str | None = None, scenarios: str | Path | None = None, rubric: str | Path | None = None,
                 timeout: float | None = None, verify: bool = True, resume: bool = False,
                 require_isolation: bool = False, progress: bool = True,
-                course_key: str | Path | bytes | None = None, course: str | Path | None = None) -> BatchResult:
+                course_key: str | Path | bytes | None = None, course: str | Path | None = None,
+                against: str | Path | None = None, hand_back: bool = True) -> BatchResult:
     """Grade every submission in ``paths`` into ``gradebook`` (CSV) and its reports folder.
 
     ``workers``: local processes (default ``os.cpu_count()``); ``dask``: a scheduler address
     instead. ``course_key``: the key file (or the key's bytes); None: ``PRACTICA_COURSE_KEY`` or
     the default file, created on first use. ``course``: a course plugin file (its assignments are
     graded too). The other options are :func:`practica.grading.grade`'s, the same for every
-    submission.
+    submission. ``hand_back``: then compare the submissions (also with the known sources and the
+    earlier years' files in ``against``) and write one feedback file each
+    (:func:`.feedback.batch_pass`).
     """
     t0 = time.perf_counter()
     book = Path(gradebook)
@@ -377,6 +391,8 @@ def grade_batch(paths: Sequence[str | Path], gradebook: str | Path, *, workers: 
         raise BatchError("--require-isolation: this practica's grader cannot enforce isolation yet")
     if book.parent and not book.parent.is_dir():
         raise BatchError(f"--gradebook {book}: folder {book.parent} does not exist")
+    if against is not None and not Path(against).is_dir():
+        raise BatchError(f"--against {against}: not a folder")
     shared: dict[str, Any] = {"scenarios": None, "rubric": None, "rubric_name": str(rubric) if rubric else None}
     if scenarios is not None:
         sdir = Path(scenarios)
@@ -456,6 +472,16 @@ def grade_batch(paths: Sequence[str | Path], gradebook: str | Path, *, workers: 
             bar.update(1)
     finally:
         bar.close()
+    if hand_back:  # the similarity report and the feedback files: text only, no student code runs
+        from .feedback import batch_pass
+
+        t1 = time.perf_counter()
+        try:
+            result.similarity = batch_pass(book, subs, rows, reports, Path(against) if against else None)
+        except Exception as exc:  # noqa: BLE001 - the grades are written already; say so, lose nothing
+            result.similarity_error = f"{type(exc).__name__}: {exc}"
+        write_gradebook(book, list(rows.values()), declared)
+        result.similarity_seconds = time.perf_counter() - t1
     result.rows = list(rows.values())
     result.seconds = time.perf_counter() - t0
     return result

@@ -43,6 +43,7 @@ import practica
 from practica.course import registry
 from practica.course.registry import Assignment
 
+from .guard import own_work_items, prescan_all
 from .items import (
     GradeContext,
     GradeError,
@@ -316,6 +317,8 @@ def _grade(path: Path, *, rubric: str | Path | None, scenarios: str | Path | Non
             progress(a.label.lower())
             items += grade_assignment(a, root, rub, hidden_dir=hidden_dir, progress=progress, warnings=warnings,
                                       key=key, sha256=digest, sandbox=options)
+        items = own_work_items(items)  # a piece that used practica's navigation code earns nothing
+        warnings += prescan_all(root, (f for a in registry.assignments() for f in a.code_files))
         isolation = options.used[0] if options.used else "n/a"
         if isolation == "none":
             warnings.append("isolation: none (bubblewrap is not available here): student code ran with hard "
