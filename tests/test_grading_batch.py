@@ -19,7 +19,7 @@ from pathlib import Path
 import pytest
 
 from practica.cli import main as cli
-from practica.grading.batch import grade_batch, tree_sha256
+from practica.grading.batch import SIMILARITY_COLUMNS, grade_batch, tree_sha256
 from practica.grading.secret import fingerprint, read_key
 from practica.grading.submission import make_submission
 
@@ -116,7 +116,7 @@ def test_the_gradebook_columns_are_the_declared_ones_for_every_row(one_worker, h
 
     book, _ = one_worker
     declared = columns(load_rubric(), hidden["scenarios"])
-    assert next(csv.reader(open(book))) == ["submission", "sha256", "total", "max_total", *declared, "error"]
+    assert next(csv.reader(open(book))) == ["submission", "sha256", "total", "max_total", *declared, *SIMILARITY_COLUMNS, "error"]
     rows = _rows(book)
     for name in ("tom", "alice", "carl"):
         assert all(rows[name][c] != "" for c in declared), name  # every graded row fills every column
