@@ -269,8 +269,10 @@ def build_parser() -> argparse.ArgumentParser:
 
     from practica.export.cli import register as register_export
     from practica.grading.cli import register as register_grading
+    from practica.grading.cluster.cli import register as register_cluster
 
     register_grading(sub)  # grade, submit
+    register_cluster(sub)  # cluster init, cluster scheduler, cluster worker
     register_export(sub)  # export ros2-package
 
     from practica.nav.cli import add_parser as add_nav_parser

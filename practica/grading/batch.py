@@ -6,14 +6,18 @@ independent task: :func:`grade_task` runs :func:`practica.grading.grade` on it a
 JSON report. Tasks carry the submission's *bytes* (a folder is zipped in memory), the hidden
 scenarios and the rubric, never a path, so the same task runs unchanged in a local process pool
 (``--workers N``, default: the number of cores) or on any worker of a Dask distributed cluster
-(``--dask tcp://HOST:PORT``; a worker needs only ``pip install practica[cluster]``): the results
-are the same either way.
+(``--dask tls://HOST:PORT --cluster DIR``, the course's mutual-TLS cluster of
+:mod:`practica.grading.cluster`; a worker needs only ``pip install practica[cluster]``): the results
+are the same either way. An open ``tcp://`` cluster is refused unless it is on this machine
+(loopback) or ``--insecure-cluster`` says so, and then every row it grades is marked
+(``insecure_cluster`` column, and in its report).
 
 What comes out, beside ``FILE.csv``:
 
 - ``FILE.csv``: one row per submission: ``submission`` (its name), ``sha256`` (of the zip, or of a
   folder's files and their relative paths), ``total``, ``max_total``, one column per assignment
-  (its points) and one per item id (its points), and ``error`` (empty unless the submission could
+  (its points) and one per item id (its points), ``insecure_cluster`` (only when graded with
+  ``--insecure-cluster``: the open cluster's address), and ``error`` (empty unless the submission could
   not be graded at all: a broken zip, a folder without assignments, a grader worker that died).
   It is rewritten after every submission, so an interrupted batch loses nothing;
 - ``FILE_reports/NAME.json``: each submission's full report (items, feedback, details).
@@ -46,6 +50,8 @@ from .submission import sha256_file
 
 FIXED_COLUMNS = ("submission", "sha256", "total", "max_total")
 ASSIGNMENT_COLUMNS = ("assignment1", "assignment2", "assignment3")
+#: a row graded on an open cluster (``--insecure-cluster``) has its address here
+INSECURE_COLUMN = "insecure_cluster"
 #: files and folders never packed from a submission folder (caches, environments, VCS)
 SKIP_NAMES = {"__pycache__", ".git", ".venv", ".venv-ros1", "node_modules", ".ipynb_checkpoints",
               ".pytest_cache", ".mypy_cache", ".ruff_cache"}
@@ -78,6 +84,7 @@ class BatchResult:
     skipped: int = 0
     errors: list[str] = field(default_factory=list)
     seconds: float = 0.0
+    insecure_cluster: str = ""  # the open cluster this batch was graded on (--insecure-cluster), if any
 
 
 # --------------------------------------------------------------------------------- submissions
@@ -265,14 +272,25 @@ def _run_local(tasks: Sequence[Callable[[], dict[str, Any]]], workers: int,
                                                 "(killed for memory, or a crash in the grader itself)"}
 
 
-def _run_dask(tasks: Sequence[Callable[[], dict[str, Any]]], address: str) -> Iterator[tuple[int, dict[str, Any]]]:
-    """(index, result) as tasks finish on the Dask distributed cluster at ``address``."""
+def _run_dask(tasks: Sequence[Callable[[], dict[str, Any]]], address: str,
+              security: Any = None) -> Iterator[tuple[int, dict[str, Any]]]:
+    """(index, result) as tasks finish on the Dask distributed cluster at ``address``; with
+    ``security`` (the course's mutual TLS, :func:`practica.grading.cluster.course_security`) the
+    tasks, and the course secrets inside them, travel only over that encrypted link."""
     try:
         from distributed import Client, as_completed
     except ImportError:
         raise BatchError("--dask needs the cluster extra: pip install 'practica[cluster]'") from None
+    if security is not None:  # a refused certificate in one clear line, not Dask's retries until a timeout
+        from .cluster import ClusterError
+        from .cluster.serve import probe
+
+        try:
+            probe(address, security, "client", timeout=20)
+        except ClusterError as exc:
+            raise BatchError(f"--dask {exc}") from None
     try:
-        client = Client(address, timeout="20s")
+        client = Client(address, timeout="20s", security=security)
     except (OSError, TimeoutError) as exc:
         raise BatchError(f"--dask {address}: cannot reach the scheduler ({exc})") from None
     try:
@@ -332,7 +350,9 @@ def _columns(rows: Iterable[dict[str, Any]]) -> list[str]:
             if k not in seen:
                 seen.add(k)
                 items.append(k)
-    return [*FIXED_COLUMNS, *ASSIGNMENT_COLUMNS, *items, "error"]
+    marker = [INSECURE_COLUMN] if INSECURE_COLUMN in items else []
+    items = [k for k in items if k != INSECURE_COLUMN]
+    return [*FIXED_COLUMNS, *ASSIGNMENT_COLUMNS, *items, *marker, "error"]
 
 
 def write_gradebook(path: Path, rows: Sequence[dict[str, Any]]) -> None:
@@ -369,16 +389,36 @@ def reports_dir(gradebook: Path) -> Path:
 
 
 # --------------------------------------------------------------------------------- the batch
+def _dask_connection(dask: str | None, cluster: str | Path | None, insecure: bool) -> Any:
+    """The checked ``--dask`` connection (:func:`practica.grading.cluster.dask_connection`), or None."""
+    if not dask:
+        if cluster is not None or insecure:
+            flag = "--cluster" if cluster is not None else "--insecure-cluster"
+            raise BatchError(f"{flag} goes with --dask ADDRESS (the scheduler to grade on)")
+        return None
+    from .cluster import ClusterError, dask_connection
+
+    try:
+        return dask_connection(dask, cluster, insecure=insecure,
+                               warn=lambda msg: print(f"warning: {msg}", file=sys.stderr))
+    except ClusterError as exc:
+        raise BatchError(str(exc)) from None
+
+
 def grade_batch(paths: Sequence[str | Path], gradebook: str | Path, *, workers: int | None = None,
-                dask: str | None = None, scenarios: str | Path | None = None, rubric: str | Path | None = None,
+                dask: str | None = None, cluster: str | Path | None = None, insecure_cluster: bool = False,
+                scenarios: str | Path | None = None, rubric: str | Path | None = None,
                 timeout: float | None = None, verify: bool = True, resume: bool = False,
                 require_isolation: bool = False, progress: bool = True) -> BatchResult:
     """Grade every submission in ``paths`` into ``gradebook`` (CSV) and its reports folder.
 
     ``workers``: local processes (default ``os.cpu_count()``); ``dask``: a scheduler address
-    instead. The other options are :func:`practica.grading.grade`'s, the same for every submission.
+    instead, ``tls://`` with ``cluster`` (the course folder of ``practica cluster init``), or
+    ``tcp://`` on this machine, or anywhere with ``insecure_cluster`` (every row is marked). The
+    other options are :func:`practica.grading.grade`'s, the same for every submission.
     """
     t0 = time.perf_counter()
+    connection = _dask_connection(dask, cluster, insecure_cluster)  # refused before anything is written
     book = Path(gradebook)
     if book.suffix.lower() != ".csv":
         raise BatchError(f"--gradebook {book}: give a .csv file name")
@@ -412,7 +452,7 @@ def grade_batch(paths: Sequence[str | Path], gradebook: str | Path, *, workers: 
     if resume:  # rows of submissions not in this batch are kept, in their order
         names = {s.name for s in subs}
         rows.update({k: v for k, v in old.items() if k not in names})
-    result = BatchResult(book, reports, [])
+    result = BatchResult(book, reports, [], insecure_cluster=connection.insecure if connection else "")
     todo: list[Submission] = []
     for s in subs:
         prev = old.get(s.name)
@@ -432,8 +472,8 @@ def grade_batch(paths: Sequence[str | Path], gradebook: str | Path, *, workers: 
         return lambda: make_task(s, options, shared)
 
     tasks = [task_of(s) for s in todo]
-    if dask:
-        stream = _run_dask(tasks, dask)
+    if connection is not None:
+        stream = _run_dask(tasks, connection.address, connection.security)
     else:
         stream = _run_local(tasks, max(1, int(workers or os.cpu_count() or 1)))
     from tqdm import tqdm
@@ -444,6 +484,10 @@ def grade_batch(paths: Sequence[str | Path], gradebook: str | Path, *, workers: 
         for i, res in stream:
             s = todo[i]
             rows[s.name] = _row(s, res)
+            if result.insecure_cluster:
+                rows[s.name][INSECURE_COLUMN] = result.insecure_cluster
+                if res.get("ok"):
+                    res["report"][INSECURE_COLUMN] = result.insecure_cluster
             if res.get("ok"):
                 (reports / f"{s.name}.json").write_text(json.dumps(res["report"], indent=2), encoding="utf-8")
                 result.graded += 1

@@ -18,7 +18,8 @@ def _cmd_grade(args: argparse.Namespace) -> int:
 
     if args.gradebook:
         return _cmd_grade_batch(args)
-    for flag, given in (("--workers", args.workers is not None), ("--dask", args.dask), ("--resume", args.resume)):
+    for flag, given in (("--workers", args.workers is not None), ("--dask", args.dask), ("--resume", args.resume),
+                        ("--cluster", args.cluster), ("--insecure-cluster", args.insecure_cluster)):
         if given:
             print(f"error: {flag} grades a batch: give --gradebook FILE.csv", file=sys.stderr)
             return 2
@@ -60,7 +61,8 @@ def _cmd_grade_batch(args: argparse.Namespace) -> int:
         print("error: --workers must be at least 1", file=sys.stderr)
         return 2
     try:
-        res = grade_batch(args.path, args.gradebook, workers=args.workers, dask=args.dask,
+        res = grade_batch(args.path, args.gradebook, workers=args.workers, dask=args.dask, cluster=args.cluster,
+                          insecure_cluster=args.insecure_cluster,
                           scenarios=args.scenarios, rubric=args.rubric, timeout=args.timeout,
                           verify=not args.no_verify, resume=args.resume,
                           require_isolation=getattr(args, "require_isolation", False), progress=not args.quiet)
@@ -72,6 +74,10 @@ def _cmd_grade_batch(args: argparse.Namespace) -> int:
           f"graded, in {res.seconds:.0f} s")
     for e in res.errors:
         print(f"error row: {e}", file=sys.stderr)
+    if res.insecure_cluster:
+        print(f"warning: graded on the open cluster {res.insecure_cluster} (--insecure-cluster): whoever could reach "
+              "it could have changed these grades or read the hidden scenarios; every row it graded says so in the "
+              "gradebook's insecure_cluster column and its report", file=sys.stderr)
     return 0
 
 
@@ -126,8 +132,16 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="grade every SUB into this CSV (one row each), reports in FILE_reports/")
     b.add_argument("--workers", type=int, default=None, metavar="N",
                    help="with --gradebook: local worker processes (default: the number of cores)")
-    b.add_argument("--dask", metavar="tcp://HOST:PORT",
-                   help="with --gradebook: send the submissions to this Dask scheduler (pip install 'practica[cluster]')")
+    b.add_argument("--dask", metavar="tls://HOST:PORT",
+                   help="with --gradebook: send the submissions to this Dask scheduler: the course's cluster "
+                        "(tls://, with --cluster; see `practica cluster`), or tcp:// on this machine "
+                        "(pip install 'practica[cluster]')")
+    b.add_argument("--cluster", metavar="DIR",
+                   help="with --dask tls://...: the course folder of `practica cluster init DIR` (or its client/ "
+                        "folder): the grader's certificate")
+    b.add_argument("--insecure-cluster", action="store_true",
+                   help="with --dask tcp://...: grade on an open cluster on the network anyway (anyone who reaches "
+                        "it can change grades and read hidden scenarios); every row it grades is marked")
     b.add_argument("--resume", action="store_true",
                    help="with --gradebook: skip submissions already in it with the same sha256")
     g.set_defaults(func=_cmd_grade)
