@@ -94,9 +94,11 @@ def _write_private(path: Path, data: bytes) -> None:
     os.chmod(path, 0o600)  # whatever the umask did
 
 
-def init_course(folder: str | Path, *, days: int = DEFAULT_DAYS, course: str | None = None) -> dict[str, RoleFiles]:
+def init_course(folder: str | Path, *, days: int = DEFAULT_DAYS, course: str | None = None,
+                now: dt.datetime | None = None) -> dict[str, RoleFiles]:
     """Make a course CA and the scheduler's, the workers' and the client's certificates and keys
-    in ``folder`` (new, or empty). Returns each role's files."""
+    in ``folder`` (new, or empty), valid from ``now`` (default: now) for ``days``. Returns each
+    role's files."""
     x509, hashes, serialization, ec = _crypto()
     from cryptography.x509.oid import ExtendedKeyUsageOID
 
@@ -107,7 +109,7 @@ def init_course(folder: str | Path, *, days: int = DEFAULT_DAYS, course: str | N
         raise ClusterError(f"{root}: already exists and is not an empty folder; a course's keys are never "
                            "overwritten: remove it or give another folder")
     course = course or f"course-{secrets.token_hex(4)}"
-    now = dt.datetime.now(dt.timezone.utc).replace(microsecond=0)
+    now = (now or dt.datetime.now(dt.timezone.utc)).replace(microsecond=0)
     start, end = now - CLOCK_SKEW, now + dt.timedelta(days=days)
     ca_key = ec.generate_private_key(ec.SECP256R1())
     ca_name = _name(f"practica CA {course}")
