@@ -26,6 +26,8 @@ import subprocess
 import sys
 import threading
 import time
+import urllib.error
+import urllib.request
 from collections.abc import Iterator
 from pathlib import Path
 
@@ -277,6 +279,17 @@ def test_a_client_without_the_course_certificate_reaches_neither_the_scheduler_n
             _tls_without_certificate(address, course / "client" / "ca.pem")
     with pytest.raises(TypeError, match="ssl_context"):  # Dask's client cannot even try TLS without one
         distributed.Client(scheduler, timeout="3s")
+    # Dask's HTTP servers (no certificate needed there) serve a health check and nothing else
+    info = client.scheduler_info()
+    for port in [info["services"]["dashboard"], *(w["services"]["dashboard"] for w in info["workers"].values())]:
+        with urllib.request.urlopen(f"http://127.0.0.1:{port}/health", timeout=10) as r:
+            assert r.status == 200
+        with urllib.request.urlopen(f"http://127.0.0.1:{port}/sitemap.json", timeout=10) as r:
+            assert set(json.loads(r.read())["paths"]) == {"/health", "/sitemap.json"}
+        for page in ("/info/main/workers.html", "/json/counts.json", "/metrics", "/status", "/statics/css/base.css"):
+            with pytest.raises(urllib.error.HTTPError) as err:
+                urllib.request.urlopen(f"http://127.0.0.1:{port}{page}", timeout=10)
+            assert err.value.code == 404, page
 
 
 def test_a_client_with_another_courses_certificate_is_refused(course, other, scheduler, worker, klass, tmp_path,
