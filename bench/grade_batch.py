@@ -131,11 +131,12 @@ def main(argv: list[str] | None = None) -> int:
         subs = make_class(Path(tmp) / "class", n)
         runs: list[tuple[str, int, float, float]] = []
         totals = None
+        differ: list[str] = []  # runs whose totals differ from the first one's (reported, then exit 1)
         for w in range(1, args.max_workers + 1):
             wall, cpu, t = measure(subs, Path(tmp) / f"w{w}.csv", workers=w)
             totals = totals or t
             if t != totals:
-                raise SystemExit(f"{w} workers gave different totals: {t} vs {totals}")
+                differ.append(f"{w} workers gave different totals: {t} vs {totals}")
             runs.append((f"{w} worker(s)", w, wall, cpu))
         links: dict[str, tuple[float, float]] = {}
         if args.dask or args.tls:
@@ -148,7 +149,7 @@ def main(argv: list[str] | None = None) -> int:
             for label, c in [("dask", None)] + ([("dask tls", course)] if args.tls else []):
                 wall, cpu, t = _dask_run(subs, Path(tmp) / f"{label.replace(' ', '-')}.csv", args.max_workers, c)
                 if t != totals:
-                    raise SystemExit(f"{label} gave different totals: {t} vs {totals}")
+                    differ.append(f"{label} gave different totals: {t} vs {totals}")
                 runs.append((f"{label} x{args.max_workers}", args.max_workers, wall, cpu))
                 if args.tls:
                     links[label] = _link_costs(subs, c)
@@ -170,7 +171,8 @@ def main(argv: list[str] | None = None) -> int:
     print(f"load average at the end: {load:.1f} on {cores} cores (other work on the machine slows the wall "
           f"times; CPU s per submission is what one idle core would take, {cpu1:.1f} s)")
     flag = "" if base <= TARGET_S_PER_SUBMISSION else f"  (over the {TARGET_S_PER_SUBMISSION:.0f} s target)"
-    print(f"one worker: {base:.1f} s per submission{flag}; all runs gave the same totals")
+    print(f"one worker: {base:.1f} s per submission{flag}; "
+          + ("all runs gave the same totals" if not differ else "NOT ALL RUNS GAVE THE SAME TOTALS (below)"))
     eff = best_eff or 1.0
     class_s = 300 * base / (16 * eff)
     flag = "" if class_s <= TARGET_CLASS_S else f"  (over the {TARGET_CLASS_S / 60:.0f} min target)"
@@ -192,7 +194,9 @@ def main(argv: list[str] | None = None) -> int:
               f"({t_tls / t_tcp:.2f}x, {t_tls - t_tcp:+.1f} ms per submission)")
     if cores < args.max_workers:
         print(f"note: {args.max_workers} workers on {cores} cores: efficiency is bounded by the cores")
-    return 0
+    for d in differ:  # a loaded machine can push a run past the grader's wall budgets: "too slow" items
+        print(f"FAIL: {d}")
+    return 1 if differ else 0
 
 
 if __name__ == "__main__":

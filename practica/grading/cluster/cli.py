@@ -57,7 +57,10 @@ def _cmd_scheduler(args: argparse.Namespace) -> int:
         _say(f"scheduler listening on {address}, {where}; mutual TLS, encryption required")
         print(f"workers join with: practica cluster worker {address} WORKER_DIR", flush=True)
 
-    serve_scheduler(security, host=args.host, port=args.port, ready=ready)
+    try:
+        serve_scheduler(security, host=args.host, port=args.port, ready=ready)
+    except OSError as exc:  # the port is taken, the address is not this machine's
+        raise ClusterError(f"cannot listen on {args.host or 'every interface'}, port {args.port}: {exc}") from None
     _say("scheduler stopped")
     return 0
 
@@ -74,8 +77,11 @@ def _cmd_worker(args: argparse.Namespace) -> int:
                            "workers would run student code without isolation. Install it (sudo apt-get install "
                            "bubblewrap, or make setup-sandbox) before joining the course cluster")
     probe(args.address, security, "worker")
-    serve_workers(args.address, security, nworkers=args.nworkers, host=args.host,
-                  ready=lambda addrs: _say(f"{len(addrs)} worker(s) joined {args.address}: {', '.join(addrs)}"))
+    try:
+        serve_workers(args.address, security, nworkers=args.nworkers, host=args.host,
+                      ready=lambda addrs: _say(f"{len(addrs)} worker(s) joined {args.address}: {', '.join(addrs)}"))
+    except (OSError, TimeoutError) as exc:  # the scheduler went away between the check and the join
+        raise ClusterError(f"the workers could not join {args.address}: {exc}") from None
     _say("workers stopped")
     return 0
 
