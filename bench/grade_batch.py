@@ -76,14 +76,15 @@ def measure(subs: list[Path], book: Path, **kw) -> tuple[float, float, dict[str,
 def _dask_run(subs: list[Path], book: Path, workers: int,
               course: Path | None = None) -> tuple[float, float, dict[str, str]]:
     """(wall s, CPU s, totals) of the class on a local Dask cluster: plain tcp, or with ``course``
-    the course's mutual TLS (scheduler, workers and the grader's client each with their certificate)."""
+    the course's mutual TLS (the scheduler, the workers, and the client LocalCluster itself uses
+    to talk to its scheduler, each with its certificate)."""
     from distributed import LocalCluster
 
     from practica.grading.cluster import course_security
 
     kw: dict = {}
     if course is not None:
-        kw = {"protocol": "tls://", "security": course_security(course, "scheduler", "worker")}
+        kw = {"protocol": "tls://", "security": course_security(course, "scheduler", "worker", "client")}
     with LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None,
                       **kw) as cluster:
         return measure(subs, book, dask=cluster.scheduler_address, cluster=course)
@@ -100,7 +101,7 @@ def _link_costs(subs: list[Path], course: Path | None, repeats: int = 20) -> tup
     kw: dict = {}
     client_security = None
     if course is not None:
-        kw = {"protocol": "tls://", "security": course_security(course, "scheduler", "worker")}
+        kw = {"protocol": "tls://", "security": course_security(course, "scheduler", "worker", "client")}
         client_security = course_security(course, "client")
     with LocalCluster(n_workers=1, threads_per_worker=1, processes=True, dashboard_address=None, **kw) as cluster:
         t0 = time.perf_counter()

@@ -334,7 +334,7 @@ def test_a_worker_of_another_course_cannot_join(course, other, scheduler, client
                                   tls_worker_key=str(other / "worker" / "worker-key.pem")), "worker", timeout=5)
 
 
-def test_refusals_hold_against_a_running_cluster(scheduler, worker, klass, tmp_path, capsys):
+def test_refusals_hold_against_a_running_cluster(course, scheduler, worker, klass, tmp_path, capsys):
     book = tmp_path / "g.csv"
     assert cli(["grade", str(klass[0]), "--gradebook", str(book), "--dask", scheduler, "-q"]) == 2
     assert "--cluster DIR" in capsys.readouterr().err and not book.exists()
@@ -342,6 +342,11 @@ def test_refusals_hold_against_a_running_cluster(scheduler, worker, klass, tmp_p
     assert cli(["grade", str(klass[0]), "--gradebook", str(book), "--dask", scheduler.replace("tls", "tcp"),
                 "-q"]) == 2
     assert "cannot reach the scheduler" in capsys.readouterr().err
+    # a second scheduler on the same port: one line, no traceback
+    res = subprocess.run([sys.executable, "-m", "practica.cli", "cluster", "scheduler", str(course / "scheduler"),
+                          "--host", "127.0.0.1", "--port", scheduler.rsplit(":", 1)[1]],
+                         capture_output=True, text=True, timeout=120, cwd=ROOT)
+    assert res.returncode == 2 and "cannot listen on 127.0.0.1" in res.stderr and "Traceback" not in res.stderr
 
 
 # ------------------------------------------------------------------------------ grading over it

@@ -59,8 +59,9 @@ def _cmd_scheduler(args: argparse.Namespace) -> int:
 
     try:
         serve_scheduler(security, host=args.host, port=args.port, ready=ready)
-    except OSError as exc:  # the port is taken, the address is not this machine's
-        raise ClusterError(f"cannot listen on {args.host or 'every interface'}, port {args.port}: {exc}") from None
+    except (OSError, RuntimeError) as exc:  # the port is taken, the address is not this machine's
+        raise ClusterError(f"cannot listen on {args.host or 'every interface'}, port {args.port}: "
+                           f"{exc.__cause__ or exc}") from None
     _say("scheduler stopped")
     return 0
 
@@ -80,8 +81,8 @@ def _cmd_worker(args: argparse.Namespace) -> int:
     try:
         serve_workers(args.address, security, nworkers=args.nworkers, host=args.host,
                       ready=lambda addrs: _say(f"{len(addrs)} worker(s) joined {args.address}: {', '.join(addrs)}"))
-    except (OSError, TimeoutError) as exc:  # the scheduler went away between the check and the join
-        raise ClusterError(f"the workers could not join {args.address}: {exc}") from None
+    except (OSError, TimeoutError, RuntimeError) as exc:  # the scheduler went away between the check and the join
+        raise ClusterError(f"the workers could not join {args.address}: {exc.__cause__ or exc}") from None
     _say("workers stopped")
     return 0
 
