@@ -6,8 +6,11 @@ independent task: :func:`grade_task` runs :func:`practica.grading.grade` on it a
 JSON report. Tasks carry the submission's *bytes* (a folder is zipped in memory), the hidden
 scenarios and the rubric, never a path, so the same task runs unchanged in a local process pool
 (``--workers N``, default: the number of cores) or on any worker of a Dask distributed cluster
-(``--dask tcp://HOST:PORT``; a worker needs only ``pip install practica[cluster]``): the results
-are the same either way.
+(``--dask tls://HOST:PORT --cluster DIR``, the course's mutual-TLS cluster of
+:mod:`practica.grading.cluster`; a worker needs only ``pip install practica[cluster]``): the results
+are the same either way. An open ``tcp://`` cluster is refused unless it is on this machine
+(loopback) or ``--insecure-cluster`` says so, and then every row it grades is marked
+(``insecure_cluster`` column, and in its report).
 
 Same submission, same grade: the batch reads the course key once (``--course-key FILE``, else
 ``PRACTICA_COURSE_KEY``, else ``~/.config/practica/course.key``, created on first use:
@@ -19,7 +22,8 @@ What comes out, beside ``FILE.csv``:
 
 - ``FILE.csv``: one row per submission: ``submission`` (its name), ``sha256`` (of the zip, or of a
   folder's files and their relative paths), ``total``, ``max_total``, one column per assignment
-  (its points) and one per item id (its points), and ``error`` (empty unless the submission could
+  (its points) and one per item id (its points), ``insecure_cluster`` (only when graded with
+  ``--insecure-cluster``: the open cluster's address), and ``error`` (empty unless the submission could
   not be graded at all: a broken zip, a folder without assignments, a grader worker that died).
   The columns are the ones the registry declares (:func:`practica.grading.items.columns`), so a
   submission whose module cannot be imported fills the same columns as one that runs.
@@ -69,6 +73,8 @@ from .submission import folder_files, sha256_file, tree_sha256
 FIXED_COLUMNS = ("submission", "sha256", "total", "max_total")
 #: written by the similarity pass after the grading (:func:`practica.grading.feedback.batch_pass`)
 SIMILARITY_COLUMNS = ("closest_match", "similarity")
+#: a row graded on an open cluster (``--insecure-cluster``) has its address here
+INSECURE_COLUMN = "insecure_cluster"
 #: a submission folder larger than this is refused (an accidental dataset or venv), bytes
 MAX_FOLDER_BYTES = 200 * 1024 * 1024
 
@@ -102,6 +108,7 @@ class BatchResult:
     similarity: Any = None
     similarity_seconds: float = 0.0
     similarity_error: str = ""
+    insecure_cluster: str = ""  # the open cluster this batch was graded on (--insecure-cluster), if any
 
 
 # --------------------------------------------------------------------------------- submissions
@@ -259,14 +266,25 @@ def _run_local(tasks: Sequence[Callable[[], dict[str, Any]]], workers: int,
                                                 "(killed for memory, or a crash in the grader itself)"}
 
 
-def _run_dask(tasks: Sequence[Callable[[], dict[str, Any]]], address: str) -> Iterator[tuple[int, dict[str, Any]]]:
-    """(index, result) as tasks finish on the Dask distributed cluster at ``address``."""
+def _run_dask(tasks: Sequence[Callable[[], dict[str, Any]]], address: str,
+              security: Any = None) -> Iterator[tuple[int, dict[str, Any]]]:
+    """(index, result) as tasks finish on the Dask distributed cluster at ``address``; with
+    ``security`` (the course's mutual TLS, :func:`practica.grading.cluster.course_security`) the
+    tasks, and the course secrets inside them, travel only over that encrypted link."""
     try:
         from distributed import Client, as_completed
     except ImportError:
         raise BatchError("--dask needs the cluster extra: pip install 'practica[cluster]'") from None
+    if security is not None:  # a refused certificate in one clear line, not Dask's retries until a timeout
+        from .cluster import ClusterError
+        from .cluster.serve import probe
+
+        try:
+            probe(address, security, "client", timeout=20)
+        except ClusterError as exc:
+            raise BatchError(f"--dask {exc}") from None
     try:
-        client = Client(address, timeout="20s")
+        client = Client(address, timeout="20s", security=security)
     except (OSError, TimeoutError) as exc:
         raise BatchError(f"--dask {address}: cannot reach the scheduler ({exc})") from None
     try:
@@ -328,7 +346,9 @@ def _columns(rows: Iterable[dict[str, Any]], declared: Sequence[str] = ()) -> li
             if k not in seen:
                 seen.add(k)
                 extra.append(k)
-    return [*FIXED_COLUMNS, *declared, *extra, *SIMILARITY_COLUMNS, "error"]
+    marker = [INSECURE_COLUMN] if INSECURE_COLUMN in extra else []
+    extra = [k for k in extra if k != INSECURE_COLUMN]
+    return [*FIXED_COLUMNS, *declared, *extra, *SIMILARITY_COLUMNS, *marker, "error"]
 
 
 def write_gradebook(path: Path, rows: Sequence[dict[str, Any]], declared: Sequence[str] = ()) -> None:
@@ -365,8 +385,25 @@ def reports_dir(gradebook: Path) -> Path:
 
 
 # --------------------------------------------------------------------------------- the batch
+def _dask_connection(dask: str | None, cluster: str | Path | None, insecure: bool) -> Any:
+    """The checked ``--dask`` connection (:func:`practica.grading.cluster.dask_connection`), or None."""
+    if not dask:
+        if cluster is not None or insecure:
+            flag = "--cluster" if cluster is not None else "--insecure-cluster"
+            raise BatchError(f"{flag} goes with --dask ADDRESS (the scheduler to grade on)")
+        return None
+    from .cluster import ClusterError, dask_connection
+
+    try:
+        return dask_connection(dask, cluster, insecure=insecure,
+                               warn=lambda msg: print(f"warning: {msg}", file=sys.stderr))
+    except ClusterError as exc:
+        raise BatchError(str(exc)) from None
+
+
 def grade_batch(paths: Sequence[str | Path], gradebook: str | Path, *, workers: int | None = None,
-                dask: str | None = None, scenarios: str | Path | None = None, rubric: str | Path | None = None,
+                dask: str | None = None, cluster: str | Path | None = None, insecure_cluster: bool = False,
+                scenarios: str | Path | None = None, rubric: str | Path | None = None,
                 timeout: float | None = None, verify: bool = True, resume: bool = False,
                 require_isolation: bool = False, progress: bool = True,
                 course_key: str | Path | bytes | None = None, course: str | Path | None = None,
@@ -374,14 +411,17 @@ def grade_batch(paths: Sequence[str | Path], gradebook: str | Path, *, workers: 
     """Grade every submission in ``paths`` into ``gradebook`` (CSV) and its reports folder.
 
     ``workers``: local processes (default ``os.cpu_count()``); ``dask``: a scheduler address
-    instead. ``course_key``: the key file (or the key's bytes); None: ``PRACTICA_COURSE_KEY`` or
-    the default file, created on first use. ``course``: a course plugin file (its assignments are
+    instead, ``tls://`` with ``cluster`` (the course folder of ``practica cluster init``), or
+    ``tcp://`` on this machine, or anywhere with ``insecure_cluster`` (every row is marked).
+    ``course_key``: the key file (or the key's bytes); None: ``PRACTICA_COURSE_KEY`` or the
+    default file, created on first use. ``course``: a course plugin file (its assignments are
     graded too). The other options are :func:`practica.grading.grade`'s, the same for every
     submission. ``hand_back``: then compare the submissions (also with the known sources and the
     earlier years' files in ``against``) and write one feedback file each
     (:func:`.feedback.batch_pass`).
     """
     t0 = time.perf_counter()
+    connection = _dask_connection(dask, cluster, insecure_cluster)  # refused before anything is written
     book = Path(gradebook)
     if book.suffix.lower() != ".csv":
         raise BatchError(f"--gradebook {book}: give a .csv file name")
@@ -432,7 +472,7 @@ def grade_batch(paths: Sequence[str | Path], gradebook: str | Path, *, workers: 
     if resume:  # rows of submissions not in this batch are kept, in their order
         names = {s.name for s in subs}
         rows.update({k: v for k, v in old.items() if k not in names})
-    result = BatchResult(book, reports, [])
+    result = BatchResult(book, reports, [], insecure_cluster=connection.insecure if connection else "")
     todo: list[Submission] = []
     for s in subs:
         prev = old.get(s.name)
@@ -452,8 +492,8 @@ def grade_batch(paths: Sequence[str | Path], gradebook: str | Path, *, workers: 
         return lambda: make_task(s, options, shared)
 
     tasks = [task_of(s) for s in todo]
-    if dask:
-        stream = _run_dask(tasks, dask)
+    if connection is not None:
+        stream = _run_dask(tasks, connection.address, connection.security)
     else:
         stream = _run_local(tasks, max(1, int(workers or os.cpu_count() or 1)))
     bar = tqdm(total=len(todo), file=sys.stderr, disable=not progress, unit="submission", dynamic_ncols=True,
@@ -462,6 +502,10 @@ def grade_batch(paths: Sequence[str | Path], gradebook: str | Path, *, workers: 
         for i, res in stream:
             s = todo[i]
             rows[s.name] = _row(s, res)
+            if result.insecure_cluster:
+                rows[s.name][INSECURE_COLUMN] = result.insecure_cluster
+                if res.get("ok"):
+                    res["report"][INSECURE_COLUMN] = result.insecure_cluster
             if res.get("ok"):
                 (reports / f"{s.name}.json").write_text(json.dumps(res["report"], indent=2), encoding="utf-8")
                 result.graded += 1
