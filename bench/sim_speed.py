@@ -148,7 +148,7 @@ def obstacle_world(n_obstacles: int, n_beams: int, *, seed: int = 1) -> WorldSpe
                               wheels=[WheelSpec(0.0, 0.25), WheelSpec(0.0, -0.25)],
                               chassis=ChassisSpec(mass=15.0, footprint=[(-0.3, -0.2), (0.3, -0.2), (0.3, 0.2), (-0.3, 0.2)]),
                               controller=ControllerSpec("twist_ideal")),
-        lasers=[laser])
+        sensors=[laser])
     return WorldSpec(path=None, simul_timestep=dt, walls=walls, blocks=blocks, vehicles=[robot])
 
 
@@ -177,7 +177,7 @@ def peers_world() -> WorldSpec:
     robot = w.vehicles[0]
     laser = dataclasses.replace(robot.lasers[0], period=PEERS_STEP)
     return dataclasses.replace(w, simul_timestep=PEERS_STEP,
-                               vehicles=[dataclasses.replace(robot, lasers=[laser])])
+                               vehicles=[dataclasses.replace(robot, sensors=[laser])])
 
 
 def peers_ms_per_step(simulated: float = 200.0) -> float:
@@ -274,7 +274,7 @@ def main() -> int:
     spec = load_world(resolve_world("demo_many_robots"), seed=0)
     n_many = len(spec.vehicles)
     # The physics step (dynamics, friction, odometry, controllers, contacts): the fleet's job.
-    bare = dataclasses.replace(spec, vehicles=[dataclasses.replace(v, lasers=[])
+    bare = dataclasses.replace(spec, vehicles=[dataclasses.replace(v, sensors=[])
                                                for v in spec.vehicles])
     c1 = cost_per_sim_second(dataclasses.replace(bare, vehicles=bare.vehicles[:1]), args.seconds)
     c25 = cost_per_sim_second(bare, args.seconds / 2)

@@ -9,6 +9,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from practica.sim.imu import ImuEvent
 from practica.sim.sample_worlds import (
     LaserSpec,
     OdometryNoiseSpec,
@@ -126,7 +127,8 @@ def test_tutorial_worlds_step_without_nan(name):
     sim = Simulator(spec, seed=3)
     for i, v in enumerate(sim.vehicles.values()):
         v.set_twist(0.5, 0.3 if i % 2 else -0.3)
-    scans = sim.run(2.0)
+    events = sim.run(2.0)
+    scans = [e for e in events if isinstance(e, ScanEvent)]
     n_lasers = sum(len(v.lasers) for v in sim.vehicles.values())
     assert len(scans) >= n_lasers
     for v in sim.vehicles.values():
@@ -135,6 +137,9 @@ def test_tutorial_worlds_step_without_nan(name):
         assert v.twist[0] > 0.05 or v.collided or v.controller.kind == "raw"
     for e in scans:
         assert np.all(np.isfinite(e.ranges))
+    for e in events:
+        if isinstance(e, ImuEvent):  # the IMUs of demo_turtlebot_world
+            assert all(math.isfinite(q) for q in (*e.angular_velocity, *e.linear_acceleration))
 
 
 def test_set_pose_teleports_at_rest_and_the_robot_drives_on_from_there():

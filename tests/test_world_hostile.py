@@ -20,13 +20,14 @@ import warnings
 from pathlib import Path
 
 import pytest
-from hostile_world_cases import ANY_LINE, CASES, LIDAR, HostileCase
 
 from practica.sim import WorldFileError, WorldWarning, load_world
 from practica.sim.loader.includes import condition_is_true
 from practica.sim.loader.limits import LOAD_LIMITS, MAX_LASER_RAYS, MAX_WARNINGS, Budget
 from practica.sim.loader.substitution import expand_variables
 from practica.worlds import list_worlds
+
+from .hostile_world_cases import ANY_LINE, CASES, LIDAR, HostileCase
 
 PEAK_MEMORY_BYTES = 64 * 1024 * 1024  # hostile cases peak at about 15 MB (bench/hostile_worlds.py)
 

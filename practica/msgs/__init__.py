@@ -37,7 +37,7 @@ from .helpers import (
 )
 from .nav_msgs import MapMetaData, OccupancyGrid, Odometry
 from .rosgraph_msgs import Clock
-from .sensor_msgs import LaserScan
+from .sensor_msgs import Imu, LaserScan
 from .std_msgs import Bool, ColorRGBA, Float64, Header, String
 from .tf2_msgs import TFMessage
 from .visualization_msgs import Marker, MarkerArray
@@ -55,7 +55,8 @@ def message_type(name: str) -> type[Message]:
 
 
 __all__ = [
-    "Bool", "Clock", "ColorRGBA", "Duration", "Float64", "Header", "LaserScan", "MapMetaData", "Marker",
+    "Bool", "Clock", "ColorRGBA", "Duration", "Float64", "Header", "Imu", "LaserScan", "MapMetaData",
+    "Marker",
     "MarkerArray", "Message", "OccupancyGrid", "Odometry", "Point", "Point32", "Polygon",
     "PolygonStamped", "Pose", "Pose2D", "PoseArray", "PoseStamped", "PoseWithCovariance",
     "PoseWithCovarianceStamped", "Quaternion", "String", "TFMessage", "Time", "Transform",

@@ -11,7 +11,8 @@ It is an ordinary practica node, so the same class serves every backend:
 
 Per vehicle (prefixed ``<name>/`` when the world has several): ``cmd_vel`` (sub), ``odom``,
 ``base_pose_ground_truth``, ``collision``, ``chassis_markers``, ``chassis_polygon``, ``tf``,
-``tf_static``, one LaserScan per laser (topic and frame id = sensor name), and with fake
+``tf_static``, one publisher per sensor (topic and frame id = sensor name: a LaserScan per
+laser, an Imu per IMU, plus its mounting transform on ``tf``), and with fake
 localisation ``amcl_pose`` and ``particlecloud``. World-wide: ``simul_map``,
 ``simul_map_metadata`` (never prefixed), and ``/tf`` / ``/tf_static``.
 """
@@ -30,6 +31,7 @@ from practica.msgs import (
     Clock,
     ColorRGBA,
     Header,
+    Imu,
     LaserScan,
     MapMetaData,
     Marker,
@@ -43,6 +45,7 @@ from practica.msgs import (
     PoseArray,
     PoseWithCovariance,
     PoseWithCovarianceStamped,
+    Quaternion,
     TFMessage,
     TransformStamped,
     Twist,
@@ -55,13 +58,14 @@ from practica.node.options import strict_options
 from practica.node.parameters import Parameter, ParameterDescriptor, SetParametersResult
 from practica.node.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 
-from .spec import Pose2D, WorldSpec
+from .spec import ImuSpec, LaserSpec, Pose2D, WorldSpec
 
 if TYPE_CHECKING:
     from practica.node.context import Context
     from practica.node.node import Node, Publisher
 
-    from .simulator import ScanEvent, Simulator, Vehicle
+    from .imu import ImuEvent
+    from .simulator import ScanEvent, SensorEvent, Simulator, Vehicle
 
 log = logging.getLogger("practica.sim.node")
 
@@ -96,7 +100,7 @@ class _VehicleIO:
     polygon: Publisher
     tf: Publisher | None
     tf_static: Publisher | None
-    lasers: dict[str, Publisher]
+    sensors: dict[str, Publisher]  # one per sensor of any kind, by sensor name
     amcl_pose: Publisher | None = None
     particlecloud: Publisher | None = None
     last_cmd_time: float = -math.inf
@@ -242,7 +246,9 @@ class SimNode:
             tf=n.create_publisher(TFMessage, prefix + "tf", QOS_TF) if self.publish_tf else None,
             tf_static=(n.create_publisher(TFMessage, prefix + "tf_static", QOS_TF_STATIC)
                        if self.publish_tf else None),
-            lasers={s: n.create_publisher(LaserScan, prefix + s, self._qos_history) for s in vehicle.lasers},
+            sensors={s.name: n.create_publisher(SENSOR_MESSAGES[s.kind], prefix + s.name,
+                                                self._qos_history)
+                     for s in vehicle.spec.sensors},
         )
         if self.do_fake_localization:
             io.amcl_pose = n.create_publisher(PoseWithCovarianceStamped, prefix + "amcl_pose", QOS_LATCHED_1)
@@ -341,7 +347,7 @@ class SimNode:
         events = sim.step()
         if events:
             for event in events:
-                self._publish_scan(event)
+                self._publish_sensor(event)
         if sim.step_count % self._state_every == 0:
             self._publish_state()
 
@@ -353,19 +359,28 @@ class SimNode:
                 self._commanded -= 1
                 io.vehicle.set_twist(0.0, 0.0)
 
-    def _publish_scan(self, event: ScanEvent) -> None:
+    def _publish_sensor(self, event: SensorEvent) -> None:
+        """A measurement on its sensor's topic, and the sensor's mounting transform on ``tf``
+        (as mvsim_node does with every observation)."""
         io = self.io[event.vehicle]
-        pub = io.lasers[event.sensor]
-        scanner = io.vehicle.lasers[event.sensor]
+        pub = io.sensors[event.sensor]
+        is_scan = hasattr(event, "ranges")
+        model = (io.vehicle.lasers if is_scan else io.vehicle.imus)[event.sensor]
         if io.tf is not None and io.tf.get_subscription_count():
-            sp = scanner.spec.pose
+            sp = model.spec.pose
             tx = TransformStamped(header=self._header("base_link"), child_frame_id=event.sensor)
             tx.transform.translation.x, tx.transform.translation.y = sp.x, sp.y
-            tx.transform.translation.z = scanner.spec.z
+            tx.transform.translation.z = model.spec.z
             tx.transform.rotation = quaternion_from_yaw(sp.yaw)
             io.tf.publish(TFMessage(transforms=[tx]))
         if not pub.get_subscription_count():
             return
+        if is_scan:
+            self._publish_scan(pub, model, event)
+        else:
+            pub.publish(imu_message(event, model.spec, self._header(event.sensor)))
+
+    def _publish_scan(self, pub: Publisher, scanner, event: ScanEvent) -> None:
         pub.publish(LaserScan(
             header=self._header(event.sensor),
             angle_min=scanner.angle_min, angle_max=scanner.angle_max,
@@ -474,6 +489,31 @@ def ground_truth_message(pose: Pose2D, twist: tuple[float, float, float], header
     )
 
 
+def imu_message(event: ImuEvent, spec: ImuSpec, header: Header) -> Imu:
+    """sensor_msgs/Imu from a sample: covariances are the white-noise variances on the
+    diagonal; without ``measure_orientation``, ``orientation_covariance[0] = -1`` (no estimate)."""
+    msg = Imu(header=header)
+    wx, wy, wz = event.angular_velocity
+    msg.angular_velocity = Vector3(x=wx, y=wy, z=wz)
+    ax, ay, az = event.linear_acceleration
+    msg.linear_acceleration = Vector3(x=ax, y=ay, z=az)
+    gyro_var = spec.angular_velocity_white_noise_std_noise ** 2
+    accel_var = spec.linear_acceleration_white_noise_std_noise ** 2
+    msg.angular_velocity_covariance[[0, 4, 8]] = gyro_var
+    msg.linear_acceleration_covariance[[0, 4, 8]] = accel_var
+    if event.orientation is None:
+        msg.orientation_covariance[0] = -1.0
+    else:
+        x, y, z, w = event.orientation
+        msg.orientation = Quaternion(x=x, y=y, z=z, w=w)
+        msg.orientation_covariance[[0, 4, 8]] = spec.orientation_std_noise ** 2
+    return msg
+
+
+#: Sensor kind -> the message type its topic carries.
+SENSOR_MESSAGES: dict[str, type] = {LaserSpec.kind: LaserScan, ImuSpec.kind: Imu}
+
+
 def transform_message(pose: Pose2D, header: Header, child: str) -> TransformStamped:
     tx = TransformStamped(header=header, child_frame_id=child)
     tx.transform.translation.x, tx.transform.translation.y = float(pose.x), float(pose.y)
@@ -481,5 +521,5 @@ def transform_message(pose: Pose2D, header: Header, child: str) -> TransformStam
     return tx
 
 
-__all__ = ["CMD_VEL_TIMEOUT", "STATE_PERIOD", "SimNode", "ground_truth_message", "load_world_spec",
-           "pose_message"]
+__all__ = ["CMD_VEL_TIMEOUT", "SENSOR_MESSAGES", "STATE_PERIOD", "SimNode", "ground_truth_message",
+           "imu_message", "load_world_spec", "pose_message"]

@@ -27,13 +27,15 @@ SMALL_ROBOT_PID = {"KP": 4.1543, "KI": 1.9118, "KD": 0.0, "max_torque": 14.44}
 
 
 def small_robot(name: str = "r1", x: float = 0.0, y: float = 0.0, yaw: float = 0.0, *,
-                ctrl: str = "twist_pid", params: dict | None = None, lasers=(),
+                ctrl: str = "twist_pid", params: dict | None = None, lasers=(), sensors=(),
                 odometry: OdometryNoiseSpec | None = None) -> VehicleSpec:
-    """MVSim's small_robot: 2 wheels at y = +-0.5, 15 kg chassis, default hexagon footprint."""
+    """MVSim's small_robot: 2 wheels at y = +-0.5, 15 kg chassis, default hexagon footprint.
+
+    ``lasers`` then ``sensors`` (any kind) become the vehicle's sensors, in that order."""
     wheels = [WheelSpec(0.0, 0.5, mass=4.0), WheelSpec(0.0, -0.5, mass=4.0)]
     dyn = DynamicsSpec("differential", wheels, ChassisSpec(mass=15.0),
                        ControllerSpec(ctrl, dict(SMALL_ROBOT_PID if params is None else params)))
-    return VehicleSpec(name, Pose2D(x, y, yaw), dyn, lasers=list(lasers),
+    return VehicleSpec(name, Pose2D(x, y, yaw), dyn, sensors=[*lasers, *sensors],
                        friction=FrictionSpec(mu=0.7, C_damping=0.1, C_rr=0.01),
                        odometry=odometry or OdometryNoiseSpec())
 

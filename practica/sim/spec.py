@@ -13,6 +13,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import ClassVar
 
 import numpy as np
 
@@ -190,17 +191,32 @@ class OdometryNoiseSpec:
 
 
 @dataclass(slots=True)
-class LaserSpec:
-    """A 2D laser scanner as MVSim models it (``<sensor class="laser">``)."""
+class SensorSpec:
+    """What every simulated sensor has, whatever it measures (MVSim's ``SensorBase``).
 
-    name: str = "laser1"
+    A sensor kind is a subclass with a ``kind`` class attribute equal to MVSim's ``class``
+    attribute; the loader dispatches on it (:mod:`practica.sim.loader.sensors`), the simulator
+    gives each sensor one scheduling slot and one random stream, and the sim node one publisher on
+    the topic ``<vehicle prefix><name>`` with frame id ``name``.
+    """
+
+    kind: ClassVar[str] = ""
+    name: str = ""
     pose: Pose2D = field(default_factory=Pose2D)  # on the vehicle
     z: float = 0.0
+    period: float = 0.1  # s between measurements (MVSim's sensor_period)
+
+
+@dataclass(slots=True)
+class LaserSpec(SensorSpec):
+    """A 2D laser scanner as MVSim models it (``<sensor class="laser">``)."""
+
+    kind: ClassVar[str] = "laser"
+    name: str = "laser1"
     fov: float = math.pi  # radians
     nrays: int = 181
     max_range: float = 80.0
     range_min: float = 0.02
-    period: float = 0.1
     range_std_noise: float = 0.01
     angle_std_noise: float = math.radians(0.01)
     raytrace_3d: bool = False
@@ -215,6 +231,26 @@ class LaserSpec:
 
 
 @dataclass(slots=True)
+class ImuSpec(SensorSpec):
+    """An IMU as MVSim models it (``<sensor class="imu">``, ``Sensors/IMU.cpp``).
+
+    Noise as MVSim names it: white noise (std per sample, rad/s and m/s^2) and bias random walk
+    (rad/s/sqrt(s), m/s^2/sqrt(s); 0 disables drift). ``measure_orientation`` false leaves
+    ``orientation`` unset (covariance[0] = -1, the sensor_msgs/Imu convention).
+    """
+
+    kind: ClassVar[str] = "imu"
+    name: str = "imu1"
+    period: float = 0.05
+    angular_velocity_white_noise_std_noise: float = 2e-4
+    linear_acceleration_white_noise_std_noise: float = 0.017
+    angular_velocity_random_walk_std_noise: float = 0.0
+    linear_acceleration_random_walk_std_noise: float = 0.0
+    orientation_std_noise: float = 0.0
+    measure_orientation: bool = False
+
+
+@dataclass(slots=True)
 class VehicleSpec:
     name: str
     init_pose: Pose2D
@@ -222,9 +258,19 @@ class VehicleSpec:
     init_vel: tuple[float, float, float] = (0.0, 0.0, 0.0)  # vx, vy (vehicle frame, m/s), omega rad/s
     friction: FrictionSpec = field(default_factory=FrictionSpec)
     odometry: OdometryNoiseSpec = field(default_factory=OdometryNoiseSpec)
-    lasers: list[LaserSpec] = field(default_factory=list)
+    sensors: list[SensorSpec] = field(default_factory=list)  # every kind, in world-file order
     class_name: str = ""
     source_line: int | None = None
+
+    @property
+    def lasers(self) -> list[LaserSpec]:
+        """The 2D lasers among ``sensors``, in order (the only sensors that see the world)."""
+        return [s for s in self.sensors if isinstance(s, LaserSpec)]
+
+    @property
+    def imus(self) -> list[ImuSpec]:
+        """The IMUs among ``sensors``, in order."""
+        return [s for s in self.sensors if isinstance(s, ImuSpec)]
 
 
 @dataclass(slots=True)
@@ -245,7 +291,7 @@ class WorldSpec:
         """MVSim's rule: the given step, or min(5 ms, the shortest sensor period) when 0."""
         if self.simul_timestep > 0:
             return self.simul_timestep
-        periods = [s.period for v in self.vehicles for s in v.lasers if s.period > 0]
+        periods = [s.period for v in self.vehicles for s in v.sensors if s.period > 0]
         return min([0.005, *periods])
 
     def map_bounds(self) -> tuple[float, float, float, float] | None:

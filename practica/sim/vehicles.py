@@ -93,8 +93,10 @@ class Vehicle:
         self.index = index
         self.dt = float(dt)
         self.gravity = float(gravity)
-        self.lasers: dict = {}
-        self.last_scans: dict = {}
+        self.lasers: dict = {}  # name -> LaserScanner, built by the simulator
+        self.imus: dict = {}  # name -> ImuSensor, built by the simulator
+        self.last_scans: dict = {}  # name -> the laser's latest ScanEvent
+        self.last_imu: dict = {}  # name -> the IMU's latest ImuEvent
         self._warned: set[str] = set()
         dyn = spec.dynamics
         self.kind = dyn.kind
@@ -411,6 +413,14 @@ class Vehicle:
         ly = c * vy - s * vx
         cgx, cgy = self.cog
         return (lx + w * cgy, ly - w * cgx, w)
+
+    def origin_velocity_world(self) -> tuple[float, float]:
+        """(vx, vy) of the vehicle origin in the world frame (m/s): what an IMU differentiates."""
+        _, _, th, vx, vy, w = self._st[:6].tolist()
+        c, s = math.cos(th), math.sin(th)
+        cgx, cgy = self.cog
+        rx, ry = -(c * cgx - s * cgy), -(s * cgx + c * cgy)  # origin - centre of gravity, world
+        return (vx - w * ry, vy + w * rx)
 
     @property
     def odom_pose(self) -> Pose2D:

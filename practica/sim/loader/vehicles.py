@@ -21,9 +21,9 @@ from ..spec import (
     ControllerSpec,
     DynamicsSpec,
     FrictionSpec,
-    LaserSpec,
     OdometryNoiseSpec,
     Point2,
+    SensorSpec,
     VehicleSpec,
     WheelSpec,
 )
@@ -327,20 +327,20 @@ def build_vehicle(node: Node, ctx: LoadContext) -> VehicleSpec:
 
     friction = _friction(first(sources, "friction"), ctx)
 
-    lasers: list[LaserSpec] = []
-    laser_names: set[str] = set()  # a set: thousands of sensors must not cost n^2 comparisons
+    sensors: list[SensorSpec] = []
+    sensor_names: set[str] = set()  # a set: thousands of sensors must not cost n^2 comparisons
     n_sensors = 0
     for src in sources:
         for child in src.children:
             if child.tag != "sensor":
                 continue
-            laser = parse_sensor(child, ctx, name, n_sensors)
+            sensor = parse_sensor(child, ctx, name, n_sensors)
             n_sensors += 1
-            if laser is not None:
-                if laser.name in laser_names:
-                    raise child.error(f"duplicated sensor name '{laser.name}' in vehicle {name}")
-                laser_names.add(laser.name)
-                lasers.append(laser)
+            if sensor is not None:
+                if sensor.name in sensor_names:
+                    raise child.error(f"duplicated sensor name '{sensor.name}' in vehicle {name}")
+                sensor_names.add(sensor.name)
+                sensors.append(sensor)
 
     return VehicleSpec(
         name=name,
@@ -349,7 +349,7 @@ def build_vehicle(node: Node, ctx: LoadContext) -> VehicleSpec:
         init_vel=init_vel,
         friction=friction,
         odometry=odometry,
-        lasers=lasers,
+        sensors=sensors,
         class_name=class_name,
         source_line=node.line,
     )

@@ -1,0 +1,252 @@
+"""What every test module shares: repository paths, contexts named for what they are, the
+grading tests' helpers, and the watchdog that keeps the test tiers honest.
+
+Paths: ``REPO_ROOT``, ``PACKAGE_DIR`` (practica/), ``TESTS_DIR``, ``DATA_DIR`` (tests/data),
+``NOTEBOOKS_DIR``, ``SUBMISSIONS_DIR`` and ``REDTEAM_DIR`` (kept student submissions).
+
+Fixtures: ``sim_context`` (the in-process bus, no world), ``slam_sim_context`` (the bus with
+``mvsim_slam`` simulated, seed 0). The ROS ones live beside their tests: ``ros2_context``
+(tests/ros2/conftest.py), ``ros1_context`` (tests/ros1/conftest.py).
+
+The marker watchdog: a test that starts a grading sandbox, a browser or a ROS graph must carry
+the marker (``sandbox``, ``browser``, ``ros2``, ``ros1``) that ``make test-fast`` deselects, or
+it fails and says which marker it lacks. What it started is noticed while it runs, not guessed
+from names (see :class:`MachineryWatch`); tests/test_markers.py proves the watchdog notices.
+
+Nothing here imports rclpy or rospy, so this file loads in every venv (.venv, .venv-ros1).
+"""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import threading
+from collections.abc import Iterator, Sequence
+from pathlib import Path
+
+import pytest
+
+import practica
+from practica.grading.sandbox import isolation_available
+from practica.node.context import Context
+
+REPO_ROOT = Path(__file__).resolve().parents[1]
+PACKAGE_DIR = REPO_ROOT / "practica"
+TESTS_DIR = REPO_ROOT / "tests"
+DATA_DIR = TESTS_DIR / "data"
+NOTEBOOKS_DIR = REPO_ROOT / "notebooks"
+SUBMISSIONS_DIR = DATA_DIR / "submissions"
+REDTEAM_DIR = DATA_DIR / "redteam"
+
+#: Skip a sandbox test where bubblewrap cannot create namespaces (it needs the Debian package).
+needs_bwrap = pytest.mark.skipif(not isolation_available(),
+                                 reason="bubblewrap (bwrap) is not available here; "
+                                        "`make setup-sandbox` installs it")
+
+#: The markers of machinery a test starts, as the tiers name them.
+MACHINERY_MARKERS = ("sandbox", "browser", "ros2", "ros1")
+
+
+def fill_placeholders(text: str, **placeholders: str) -> str:
+    """``text`` with each ``__KEY__`` replaced by its value; a key the text lacks is a test bug."""
+    for key, value in placeholders.items():
+        assert f"__{key}__" in text, f"no __{key}__ placeholder to fill"
+        text = text.replace(f"__{key}__", value)
+    return text
+
+
+# --------------------------------------------------------------------------- contexts
+@pytest.fixture
+def sim_context() -> Iterator[Context]:
+    """The in-process simulator bus with no world: nodes, topics, timers and simulated time."""
+    with practica.Context("sim") as ctx:
+        yield ctx
+
+
+@pytest.fixture
+def slam_sim_context() -> Iterator[Context]:
+    """The simulator bus with MVSim's ``mvsim_slam`` world running as node /mvsim (seed 0)."""
+    ctx = practica.connect("sim", world="mvsim_slam", seed=0)
+    yield ctx
+    ctx.shutdown()
+
+
+# --------------------------------------------------------------------------- marker watchdog
+def classify_command(argv: Sequence[str] | str) -> set[str]:
+    """Which machinery a process with this command line is: a subset of MACHINERY_MARKERS.
+
+    The signatures: the grader's child (``practica.grading._child``, under bwrap or not);
+    chromium/chrome or Playwright's driver; ``--ros2``/rclpy peers; rosmaster/roscore,
+    ``--ros1`` and rospy peers. bwrap's own availability probe (``bwrap ... true``,
+    ``bwrap --help``) runs no student code and is no sandbox.
+    """
+    if isinstance(argv, str):
+        argv = argv.split()
+    words = [str(a) for a in argv]
+    names = {os.path.basename(w) for w in words}
+    line = " ".join(words)
+    kinds: set[str] = set()
+    if "practica.grading._child" in line or "practica/grading/_child.py" in line:
+        kinds.add("sandbox")
+    if names & {"chromium", "chromium-browser", "chrome", "headless_shell"} or "run-driver" in words:
+        kinds.add("browser")
+    if "--ros2" in words or names & {"rclpy_peer.py", "rclpy_param_client.py",
+                                     "rclpy_clock_probe.py", "rclpy_mvsim_driver.py", "ros2"}:
+        kinds.add("ros2")
+    if ("--ros1" in words or names & {"rosmaster", "roscore", "rospy_clock_probe.py"}
+            or any(w.endswith("tests/ros1/peer.py") for w in words)):
+        kinds.add("ros1")
+    return kinds
+
+
+def _descendant_commands(root: int) -> list[list[str]]:
+    """Command lines of every live descendant of process ``root`` (Linux /proc; else none)."""
+    children: dict[int, list[int]] = {}
+    try:
+        entries = [e for e in os.listdir("/proc") if e.isdigit()]
+    except OSError:
+        return []
+    for entry in entries:
+        try:
+            with open(f"/proc/{entry}/stat", "rb") as f:
+                stat = f.read()
+            ppid = int(stat[stat.rindex(b")") + 2:].split()[1])
+        except (OSError, ValueError, IndexError):
+            continue
+        children.setdefault(ppid, []).append(int(entry))
+    out, todo = [], list(children.get(root, []))
+    while todo:
+        pid = todo.pop()
+        todo.extend(children.get(pid, []))
+        try:
+            with open(f"/proc/{pid}/cmdline", "rb") as f:
+                out.append([a.decode(errors="replace") for a in f.read().split(b"\0") if a])
+        except OSError:
+            continue
+    return out
+
+
+class MachineryWatch:
+    """Notices sandboxes, browsers and ROS graphs started by the running test.
+
+    Three witnesses, because the machinery starts in different ways: every ``subprocess.Popen``
+    of this process (its argv); the test process's descendants, sampled from /proc every 50 ms
+    (grandchildren: a ``practica grade`` subprocess's sandboxes, a launcher's browser); and
+    practica contexts on the ros2/ros1 backends created in this process.
+    """
+
+    SAMPLE_S = 0.05
+
+    def __init__(self) -> None:
+        self.seen: set[str] = set()
+        self._lock = threading.Lock()
+        self._stop = threading.Event()
+        self._thread: threading.Thread | None = None
+        self._installed = False
+
+    def install(self) -> None:
+        if self._installed:
+            return
+        self._installed = True
+        watch = self
+        popen_init = subprocess.Popen.__init__
+        context_init = Context.__init__
+
+        def watched_popen_init(self, args, *a, **kw):
+            watch.note(classify_command([args] if isinstance(args, (str, bytes, os.PathLike))
+                                        else list(args)))
+            popen_init(self, args, *a, **kw)
+
+        def watched_context_init(self, backend=None, *a, **kw):
+            context_init(self, backend, *a, **kw)
+            if getattr(self, "backend_name", None) in ("ros2", "ros1"):
+                watch.note({self.backend_name})
+
+        subprocess.Popen.__init__ = watched_popen_init
+        Context.__init__ = watched_context_init
+
+    def note(self, kinds: set[str]) -> None:
+        if kinds:
+            with self._lock:
+                self.seen |= kinds
+
+    def start(self) -> None:
+        self.seen = set()
+        self._stop.clear()
+        self._thread = threading.Thread(target=self._sample, name="marker-watch", daemon=True)
+        self._thread.start()
+
+    def stop(self) -> set[str]:
+        self._stop.set()
+        if self._thread is not None:
+            self._thread.join()
+        self._sample_once()  # whatever is still running at the end counts too
+        return set(self.seen)
+
+    def _sample_once(self) -> None:
+        for argv in _descendant_commands(os.getpid()):
+            self.note(classify_command(argv))
+
+    def _sample(self) -> None:
+        while not self._stop.wait(self.SAMPLE_S):
+            self._sample_once()
+
+
+WATCH = MachineryWatch()
+#: fixture name -> machinery its set-up started (a module fixture running grade() starts a
+#: sandbox once, for every test that uses it)
+_FIXTURE_MACHINERY: dict[str, set[str]] = {}
+
+
+def pytest_configure(config: pytest.Config) -> None:
+    if os.environ.get("PRACTICA_MARKER_WATCH", "1") != "0":
+        WATCH.install()
+
+
+def _missing_markers(item: pytest.Item, seen: set[str]) -> list[str]:
+    return sorted(k for k in seen if k in MACHINERY_MARKERS and item.get_closest_marker(k) is None)
+
+
+def _check(item: pytest.Item, seen: set[str]) -> None:
+    missing = _missing_markers(item, seen)
+    if missing:
+        pytest.fail(f"{item.nodeid} starts machinery without its marker: add "
+                    + ", ".join(f"@pytest.mark.{m}" for m in missing)
+                    + " (make test-fast deselects these tiers; see CONTRIBUTING.md)",
+                    pytrace=False)
+
+
+@pytest.hookimpl(wrapper=True)
+def pytest_fixture_setup(fixturedef, request):
+    if not WATCH._installed or fixturedef.scope == "function":
+        return (yield)
+    before = set(WATCH.seen)
+    result = yield
+    started = WATCH.seen - before
+    if started:
+        _FIXTURE_MACHINERY.setdefault(fixturedef.argname, set()).update(started)
+    return result
+
+
+def _watched_phase(item: pytest.Item):
+    if not WATCH._installed:
+        return (yield)
+    WATCH.start()
+    try:
+        result = yield
+    finally:
+        seen = WATCH.stop()
+    for name in getattr(item, "fixturenames", ()):
+        seen |= _FIXTURE_MACHINERY.get(name, set())
+    _check(item, seen)
+    return result
+
+
+@pytest.hookimpl(wrapper=True)
+def pytest_runtest_setup(item: pytest.Item):
+    return (yield from _watched_phase(item))
+
+
+@pytest.hookimpl(wrapper=True)
+def pytest_runtest_call(item: pytest.Item):
+    return (yield from _watched_phase(item))
