@@ -77,6 +77,12 @@ def samples() -> dict[str, M.Message]:
             scan_time=0.0625, range_min=0.125, range_max=30.0,
             ranges=(np.arange(1440) % 64 * 0.25).astype(np.float32),
             intensities=np.ones(1440, dtype=np.float32)),
+        "sensor_msgs/msg/Imu": M.Imu(
+            header=_hdr("imu"), orientation=M.Quaternion(z=0.6, w=0.8),
+            orientation_covariance=np.arange(9, dtype=np.float64) * 0.25,
+            angular_velocity=M.Vector3(z=0.5), angular_velocity_covariance=np.full(9, 1e-6),
+            linear_acceleration=M.Vector3(x=0.25, z=9.81),
+            linear_acceleration_covariance=np.full(9, 4e-4)),
         "visualization_msgs/msg/Marker": marker,
         "visualization_msgs/msg/MarkerArray": M.MarkerArray(markers=[marker, M.Marker(id=4)]),
         "rosgraph_msgs/msg/Clock": M.Clock(clock=M.Time(sec=12, nanosec=34)),
