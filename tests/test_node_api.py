@@ -35,14 +35,15 @@ def test_message_reaches_subscriber_during_spin_not_during_publish(ctx):
     assert [m.data for m in got] == ["hi"]
 
 
-def test_timers_fire_on_simulated_time_in_creation_order(ctx):
+def test_timers_fire_on_simulated_time_in_creation_order(ctx, monkeypatch):
     node = ctx.create_node("timers")
     log = []
     node.create_timer(0.5, lambda: log.append(("a", ctx.now())))
     node.create_timer(0.25, lambda: log.append(("b", ctx.now())))
-    t0 = time.perf_counter()
+    waits = []  # every pacing wait of the bus would land here
+    monkeypatch.setattr(ctx.backend._cond, "wait", lambda timeout=None: waits.append(timeout))
     ctx.spin_for(1.0)
-    assert time.perf_counter() - t0 < 0.5  # simulated time: no sleeping
+    assert waits == []  # simulated time: no sleeping
     assert log == [("b", 0.25), ("a", 0.5), ("b", 0.5), ("b", 0.75), ("a", 1.0), ("b", 1.0)]
 
 
@@ -180,15 +181,23 @@ def test_background_spinner_is_single_and_restartable(ctx):
     assert threading.active_count() == before
 
 
-def test_background_paced_to_wall_clock(ctx):
+def test_pacing_waits_simulated_time_over_the_realtime_factor(ctx, monkeypatch):
+    """At realtime factor K the bus waits 1/K wall second per simulated second. The wall clock is
+    a fake one here that only the bus's waits advance, so the check is exact and load-free; the
+    real pacing on a real clock is a figure: bench/realtime_pacing.py."""
+    from practica.backends import inprocess
+
+    wall = [100.0]
+    monkeypatch.setattr(inprocess.time, "perf_counter", lambda: wall[0])
+    monkeypatch.setattr(ctx.backend._cond, "wait",
+                        lambda timeout=None: wall.__setitem__(0, wall[0] + (timeout or 0.0)))
     node = ctx.create_node("bg")
-    node.create_timer(0.01, lambda: None)
-    ctx.start(realtime_factor=1.0)
-    t0, s0 = time.perf_counter(), ctx.now()
-    time.sleep(0.3)
-    ratio = (ctx.now() - s0) / (time.perf_counter() - t0)
-    ctx.stop()
-    assert 0.6 < ratio < 1.3
+    ticks = []
+    node.create_timer(0.01, lambda: ticks.append(ctx.now()))
+    ctx.backend.realtime_factor = 2.0
+    ctx.spin_for(1.0)
+    assert len(ticks) == 100
+    assert wall[0] - 100.0 == pytest.approx(0.5, abs=1e-9)  # 1 simulated second at 2x
 
 
 def test_publishing_from_another_thread_while_spinning_in_background(ctx):

@@ -157,9 +157,9 @@ def test_killed_publisher_makes_spin_until_time_out_cleanly(ctx, peer):
     p.kill()
     ctx.spin_for(0.3)  # drain what was in flight
     n = len(got)
-    t0 = time.monotonic()
+    t0 = ctx.now()
     assert ctx.spin_until(lambda: len(got) > n, 1.0) is False
-    assert 0.9 <= time.monotonic() - t0 < 2.0
+    assert ctx.now() - t0 >= 1.0  # it waited its whole timeout on the context's (ROS) clock
 
 
 def test_timers_run_on_the_ros_clock_in_the_executor(ctx):

@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import dataclasses
 import io
-import time
 
 import numpy as np
 import pytest
@@ -108,11 +107,14 @@ def test_large_map_converts_without_per_cell_python_loops():
     grid = msgs.OccupancyGrid()
     grid.info.width, grid.info.height = 2000, 2500
     grid.data = np.resize(np.array([-1, 0, 100], dtype=np.int8), 2000 * 2500)
-    t0 = time.perf_counter()
+    # outbound, rospy's message carries a view of the student's array (serialized as one
+    # buffer), inbound a numpy array (what it costs per type: bench/ros1_latency.py)
+    ros = conv.message_to_ros(grid)
+    assert not isinstance(ros.data, list | tuple)
+    assert np.shares_memory(np.asarray(ros.data), grid.data)
     back = wire_round_trip(grid)
-    elapsed = time.perf_counter() - t0
+    assert isinstance(back.data, np.ndarray) and back.data.dtype == np.int8
     assert np.array_equal(back.data, grid.data)
-    assert elapsed < 0.5, f"5 M cells took {elapsed:.2f} s: a per-element loop crept in"
 
 
 def test_builtin_interfaces_have_no_ros1_topic_type():

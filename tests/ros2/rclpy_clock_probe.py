@@ -38,7 +38,8 @@ def main() -> None:
     while time.monotonic() - wall0 < wall_seconds:
         rclpy.spin_once(node, timeout_sec=0.05)
     sim1, wall1 = clock.now().nanoseconds * 1e-9, time.monotonic()
-    print(json.dumps({"use_sim_time": use_sim_time, "sim": [sim0, sim1], "wall": [wall0, wall1],
+    print(json.dumps({"use_sim_time": use_sim_time, "ros_time_active": clock.ros_time_is_active,
+                      "sim": [sim0, sim1], "wall": [wall0, wall1],
                       "wall_epoch": time.time(), "stamp_minus_clock": lags}), flush=True)
     node.destroy_node()
     rclpy.shutdown()

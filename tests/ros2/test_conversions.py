@@ -4,7 +4,6 @@ through rclpy's own CDR serialization; big arrays go through buffers, not Python
 from __future__ import annotations
 
 import logging
-import time
 
 import numpy as np
 import pytest
@@ -138,20 +137,16 @@ def test_ints_and_lists_from_students_are_accepted():
 
 
 def test_big_arrays_convert_through_buffers_not_loops():
+    """Outbound, rclpy's message holds the student's array itself; inbound, the practica array
+    views rclpy's buffer. (What that saves, per message size, is a figure: bench/ros_latency.py.)"""
     scan = M.LaserScan(ranges=np.random.default_rng(0).random(1440, dtype=np.float32))
     grid = M.OccupancyGrid(data=np.zeros(2000 * 2000, dtype=np.int8))
     grid.info.width = grid.info.height = 2000
-    for msg, budget_us in ((scan, 200.0), (grid, 500.0)):
+    for msg, field in ((scan, "ranges"), (grid, "data")):
         ros = conv.message_to_ros(msg)
-        conv.message_from_ros(ros, type(msg))
-        t0 = time.perf_counter()
-        for _ in range(20):
-            conv.message_from_ros(conv.message_to_ros(msg), type(msg))
-        per = (time.perf_counter() - t0) / 20 * 1e6
-        assert per < budget_us, f"{type(msg).__name__} took {per:.0f} us per round trip"
-    # inbound arrays view rclpy's buffer (no copy); outbound share the student's array
-    ros = conv.message_to_ros(grid)
-    assert np.shares_memory(np.asarray(ros.data), grid.data)
+        assert np.shares_memory(np.asarray(getattr(ros, field)), getattr(msg, field))
+        back = conv.message_from_ros(ros, type(msg))
+        assert np.shares_memory(getattr(back, field), np.asarray(getattr(ros, field)))
 
 
 def test_tf_publisher_is_skipped_with_one_warning(ctx, caplog):

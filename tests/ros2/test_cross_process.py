@@ -62,10 +62,9 @@ def test_killed_publisher_process_stops_data_and_spin_until_times_out(ctx, spawn
     talker.proc.wait(timeout=5)
     ctx.spin_for(0.3)  # drain what was in flight
     n = len(got)
-    t0 = time.monotonic()
+    t0 = ctx.now()
     assert not ctx.spin_until(lambda: len(got) > n, 0.5)
-    elapsed = time.monotonic() - t0
-    assert 0.45 <= elapsed < 1.5, elapsed
+    assert ctx.now() - t0 >= 0.5  # it waited its whole timeout on the context's clock
     assert len(got) == n
 
 

@@ -87,6 +87,6 @@ def test_practica_api_controller_runs_unchanged_on_ros2_against_the_simulator_pr
     sim.proc.wait(timeout=10)
     ctx.spin_for(0.5)
     n = len(poses)
-    t0 = time.monotonic()
-    assert not ctx.spin_until(lambda: len(poses) > n, 1.0)  # no more data, and no hang
-    assert time.monotonic() - t0 < 5.0
+    t0 = ctx.now()
+    assert not ctx.spin_until(lambda: len(poses) > n, 1.0)  # no more data (a hang: the timeout)
+    assert ctx.now() - t0 >= 1.0

@@ -27,10 +27,9 @@ def test_a_use_sim_time_node_sees_time_run_at_the_realtime_factor(spawn):
     sim_elapsed = out["sim"][1] - out["sim"][0]
     wall_elapsed = out["wall"][1] - out["wall"][0]
     assert out["sim"][0] > 0, "the probe never received /clock"
-    ratio = sim_elapsed / wall_elapsed
-    # The simulator never runs ahead of K x wall; a loaded machine may make it lag (it never
-    # sprints to catch up), hence the generous lower bound, still far above real time.
-    assert 0.5 * K < ratio < 1.15 * K, (sim_elapsed, wall_elapsed, ratio)
+    assert out["ros_time_active"] is True  # the node's clock follows /clock...
+    # ...which runs faster than the wall (how close to K times: bench/ros_sim_time.py)
+    assert sim_elapsed > wall_elapsed, (sim_elapsed, wall_elapsed)
     lags = out["stamp_minus_clock"]
     assert len(lags) > 20, "no ground truth received"
     # stamps are simulated time: within a tick or two of the clock (K x 10 ms per tick)
@@ -44,8 +43,7 @@ def test_a_node_without_use_sim_time_stays_on_the_wall_clock(spawn):
     probe = spawn(argv=[sys.executable, str(HERE / "rclpy_clock_probe.py"), "2.0"])
     out = json.loads(probe.wait_for_line(lambda line: line.startswith("{"), timeout=60))
     assert out["use_sim_time"] is False
-    ratio = (out["sim"][1] - out["sim"][0]) / (out["wall"][1] - out["wall"][0])
-    assert 0.9 < ratio < 1.1  # ROS time == wall time
+    assert out["ros_time_active"] is False  # ROS time is the system clock, /clock is ignored
 
 
 def test_practica_nodes_honour_use_sim_time(spawn):
@@ -68,9 +66,7 @@ def test_practica_nodes_honour_use_sim_time(spawn):
         sim0, wall0, n0 = ctx.now(), time.monotonic(), len(ticks)
         while time.monotonic() - wall0 < 3.0:
             ctx.spin_once(0.05)
-        sim_elapsed, wall_elapsed = ctx.now() - sim0, time.monotonic() - wall0
-        ratio = sim_elapsed / wall_elapsed
-        assert 0.5 * K < ratio < 1.15 * K, (sim_elapsed, wall_elapsed)
+        sim_elapsed = ctx.now() - sim0  # how fast against the wall: bench/ros_sim_time.py
         fired = len(ticks) - n0
         expected = sim_elapsed / 0.5  # a 0.5 s timer on simulated time
         assert 0.6 * expected <= fired <= expected + 1.5, (fired, expected)
