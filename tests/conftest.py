@@ -18,6 +18,7 @@ Nothing here imports rclpy or rospy, so this file loads in every venv (.venv, .v
 
 from __future__ import annotations
 
+import importlib.util
 import os
 import subprocess
 import threading
@@ -58,9 +59,11 @@ def fill_placeholders(text: str, **placeholders: str) -> str:
 # --------------------------------------------------------------------------- contexts
 @pytest.fixture
 def sim_context() -> Iterator[Context]:
-    """The in-process simulator bus with no world: nodes, topics, timers and simulated time."""
-    with practica.Context("sim") as ctx:
-        yield ctx
+    """The in-process simulator bus with no world (nodes, topics, timers, simulated time), as
+    the default context (what ``practica.create_node`` and ``practica.spin`` use)."""
+    ctx = practica.connect("sim")
+    yield ctx
+    ctx.shutdown()
 
 
 @pytest.fixture
@@ -166,6 +169,8 @@ class MachineryWatch:
         Context.__init__ = watched_context_init
 
     def note(self, kinds: set[str]) -> None:
+        if "ros2" in kinds and not _RCLPY_INSTALLED:  # (.venv-ros1): no ROS 2 graph can start,
+            kinds = kinds - {"ros2"}  # a `--ros2` process there only prints the install hint
         if kinds:
             with self._lock:
                 self.seen |= kinds
@@ -192,6 +197,7 @@ class MachineryWatch:
             self._sample_once()
 
 
+_RCLPY_INSTALLED = importlib.util.find_spec("rclpy") is not None
 WATCH = MachineryWatch()
 #: fixture name -> machinery its set-up started (a module fixture running grade() starts a
 #: sandbox once, for every test that uses it)

@@ -17,61 +17,54 @@ from practica.node import (
 from practica.node.names import InvalidNameError, resolve_topic_name
 
 
-@pytest.fixture
-def ctx():
-    c = practica.connect("sim")
-    yield c
-    c.shutdown()
-
-
-def test_message_reaches_subscriber_during_spin_not_during_publish(ctx):
-    a, b = ctx.create_node("talker"), ctx.create_node("listener")
+def test_message_reaches_subscriber_during_spin_not_during_publish(sim_context):
+    a, b = sim_context.create_node("talker"), sim_context.create_node("listener")
     got = []
     pub = a.create_publisher(String, "chatter", 10)
     b.create_subscription(String, "chatter", got.append, 10)
     pub.publish(String(data="hi"))
     assert got == []
-    assert ctx.spin_once(0.0)
+    assert sim_context.spin_once(0.0)
     assert [m.data for m in got] == ["hi"]
 
 
-def test_timers_fire_on_simulated_time_in_creation_order(ctx, monkeypatch):
-    node = ctx.create_node("timers")
+def test_timers_fire_on_simulated_time_in_creation_order(sim_context, monkeypatch):
+    node = sim_context.create_node("timers")
     log = []
-    node.create_timer(0.5, lambda: log.append(("a", ctx.now())))
-    node.create_timer(0.25, lambda: log.append(("b", ctx.now())))
+    node.create_timer(0.5, lambda: log.append(("a", sim_context.now())))
+    node.create_timer(0.25, lambda: log.append(("b", sim_context.now())))
     waits = []  # every pacing wait of the bus would land here
-    monkeypatch.setattr(ctx.backend._cond, "wait", lambda timeout=None: waits.append(timeout))
-    ctx.spin_for(1.0)
+    monkeypatch.setattr(sim_context.backend._cond, "wait", lambda timeout=None: waits.append(timeout))
+    sim_context.spin_for(1.0)
     assert waits == []  # simulated time: no sleeping
     assert log == [("b", 0.25), ("a", 0.5), ("b", 0.5), ("b", 0.75), ("a", 1.0), ("b", 1.0)]
 
 
-def test_spin_until_returns_false_on_timeout_and_true_on_predicate(ctx):
-    node = ctx.create_node("n")
+def test_spin_until_returns_false_on_timeout_and_true_on_predicate(sim_context):
+    node = sim_context.create_node("n")
     ticks = []
     node.create_timer(0.1, lambda: ticks.append(1))
-    assert ctx.spin_until(lambda: len(ticks) >= 3, 10.0)
-    assert abs(ctx.now() - 0.3) < 1e-9
-    assert not ctx.spin_until(lambda: False, 0.5)
-    assert abs(ctx.now() - 0.8) < 1e-9
+    assert sim_context.spin_until(lambda: len(ticks) >= 3, 10.0)
+    assert abs(sim_context.now() - 0.3) < 1e-9
+    assert not sim_context.spin_until(lambda: False, 0.5)
+    assert abs(sim_context.now() - 0.8) < 1e-9
 
 
-def test_keep_last_depth_drops_oldest(ctx):
-    a, b = ctx.create_node("a"), ctx.create_node("b")
+def test_keep_last_depth_drops_oldest(sim_context):
+    a, b = sim_context.create_node("a"), sim_context.create_node("b")
     got = []
     pub = a.create_publisher(String, "t", 10)
     b.create_subscription(String, "t", lambda m: got.append(m.data), 2)
     for i in range(5):
         pub.publish(String(data=str(i)))
-    ctx.spin_for(0.0)
-    while ctx.spin_once(0.0):
+    sim_context.spin_for(0.0)
+    while sim_context.spin_once(0.0):
         pass
     assert got == ["3", "4"]
 
 
-def test_transient_local_late_joiner_gets_last_message(ctx):
-    a, b = ctx.create_node("map_server"), ctx.create_node("late")
+def test_transient_local_late_joiner_gets_last_message(sim_context):
+    a, b = sim_context.create_node("map_server"), sim_context.create_node("late")
     latched = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL)
     pub = a.create_publisher(String, "map", latched)
     pub.publish(String(data="old"))
@@ -79,38 +72,38 @@ def test_transient_local_late_joiner_gets_last_message(ctx):
     got, volatile_got = [], []
     b.create_subscription(String, "map", got.append, latched)
     b.create_subscription(String, "map", volatile_got.append, 10)
-    while ctx.spin_once(0.0):
+    while sim_context.spin_once(0.0):
         pass
     assert [m.data for m in got] == ["map"]
     assert volatile_got == []  # a volatile subscription joining late gets nothing, as in ROS 2
 
 
-def test_reliable_subscription_does_not_connect_to_best_effort_publisher(ctx):
-    a, b = ctx.create_node("a"), ctx.create_node("b")
+def test_reliable_subscription_does_not_connect_to_best_effort_publisher(sim_context):
+    a, b = sim_context.create_node("a"), sim_context.create_node("b")
     pub = a.create_publisher(LaserScan, "scan", qos_profile_sensor_data)
     strict, lenient = [], []
     b.create_subscription(LaserScan, "scan", strict.append, QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE))
     b.create_subscription(LaserScan, "scan", lenient.append, qos_profile_sensor_data)
     pub.publish(LaserScan())
-    while ctx.spin_once(0.0):
+    while sim_context.spin_once(0.0):
         pass
     assert strict == [] and len(lenient) == 1
 
 
-def test_relative_names_resolve_against_namespace(ctx):
-    node = ctx.create_node("driver", namespace="r1")
+def test_relative_names_resolve_against_namespace(sim_context):
+    node = sim_context.create_node("driver", namespace="r1")
     pub = node.create_publisher(Twist, "cmd_vel", 10)
     assert pub.topic_name == "/r1/cmd_vel"
     assert node.get_fully_qualified_name() == "/r1/driver"
     assert resolve_topic_name("~/status", "/r1", "driver") == "/r1/driver/status"
     with pytest.raises(InvalidNameError):
-        ctx.create_node("bad-name")
+        sim_context.create_node("bad-name")
     with pytest.raises(InvalidNameError):
         node.create_publisher(Twist, "cmd vel", 10)
 
 
-def test_publishing_wrong_type_or_non_message_is_a_clear_error(ctx):
-    node = ctx.create_node("n")
+def test_publishing_wrong_type_or_non_message_is_a_clear_error(sim_context):
+    node = sim_context.create_node("n")
     pub = node.create_publisher(Twist, "cmd_vel", 10)
     with pytest.raises(TypeError, match="publishes Twist"):
         pub.publish(String(data="x"))
@@ -118,12 +111,12 @@ def test_publishing_wrong_type_or_non_message_is_a_clear_error(ctx):
         node.create_publisher(dict, "x", 10)
 
 
-def test_graph_lists_nodes_topics_types_and_endpoints(ctx):
-    a, b = ctx.create_node("talker"), ctx.create_node("listener")
+def test_graph_lists_nodes_topics_types_and_endpoints(sim_context):
+    a, b = sim_context.create_node("talker"), sim_context.create_node("listener")
     a.create_publisher(Twist, "cmd_vel", 10)
     b.create_subscription(Twist, "cmd_vel", lambda m: None, 10)
     b.create_publisher(String, "status", 10)
-    g = ctx.graph()
+    g = sim_context.graph()
     assert set(g.nodes) == {"/talker", "/listener"}
     assert g.topic("/cmd_vel").types == ["geometry_msgs/msg/Twist"]
     assert g.topic("cmd_vel").publishers == ["/talker"] and g.topic("cmd_vel").subscribers == ["/listener"]
@@ -135,15 +128,15 @@ def test_graph_lists_nodes_topics_types_and_endpoints(ctx):
     assert ("/cmd_vel", ["geometry_msgs/msg/Twist"]) in a.get_topic_names_and_types()
 
 
-def test_destroyed_node_leaves_the_graph(ctx):
-    n = ctx.create_node("temp")
+def test_destroyed_node_leaves_the_graph(sim_context):
+    n = sim_context.create_node("temp")
     n.create_publisher(Twist, "x", 10)
     n.destroy_node()
-    assert "/temp" not in ctx.graph().nodes and "/x" not in ctx.graph().topics
+    assert "/temp" not in sim_context.graph().nodes and "/x" not in sim_context.graph().topics
 
 
-def test_callback_exception_is_reported_and_spinning_can_resume(ctx):
-    a, b = ctx.create_node("a"), ctx.create_node("b")
+def test_callback_exception_is_reported_and_spinning_can_resume(sim_context):
+    a, b = sim_context.create_node("a"), sim_context.create_node("b")
     pub = a.create_publisher(String, "t", 10)
     got = []
 
@@ -156,32 +149,32 @@ def test_callback_exception_is_reported_and_spinning_can_resume(ctx):
     pub.publish(String(data="boom"))
     pub.publish(String(data="fine"))
     with pytest.raises(CallbackError, match="ZeroDivisionError: student bug") as info:
-        ctx.spin_for(0.1)
+        sim_context.spin_for(0.1)
     assert isinstance(info.value.__cause__, ZeroDivisionError)
-    ctx.spin_for(0.1)
+    sim_context.spin_for(0.1)
     assert got == ["fine"]
 
 
-def test_background_spinner_is_single_and_restartable(ctx):
-    node = ctx.create_node("bg")
+def test_background_spinner_is_single_and_restartable(sim_context):
+    node = sim_context.create_node("bg")
     ticks = []
-    node.create_timer(0.01, lambda: ticks.append(ctx.now()))
+    node.create_timer(0.01, lambda: ticks.append(sim_context.now()))
     before = threading.active_count()
-    ctx.start(realtime_factor=1.0)
-    ctx.start(realtime_factor=1.0)  # re-running the cell: still one spinner
+    sim_context.start(realtime_factor=1.0)
+    sim_context.start(realtime_factor=1.0)  # re-running the cell: still one spinner
     assert threading.active_count() == before + 1
-    assert ctx.spin_until(lambda: len(ticks) >= 5, 5.0)
-    ctx.stop()
+    assert sim_context.spin_until(lambda: len(ticks) >= 5, 5.0)
+    sim_context.stop()
     n = len(ticks)
     time.sleep(0.05)
     assert len(ticks) == n
-    ctx.start()
-    assert ctx.spin_until(lambda: len(ticks) >= n + 3, 5.0)
-    ctx.stop()
+    sim_context.start()
+    assert sim_context.spin_until(lambda: len(ticks) >= n + 3, 5.0)
+    sim_context.stop()
     assert threading.active_count() == before
 
 
-def test_pacing_waits_simulated_time_over_the_realtime_factor(ctx, monkeypatch):
+def test_pacing_waits_simulated_time_over_the_realtime_factor(sim_context, monkeypatch):
     """At realtime factor K the bus waits 1/K wall second per simulated second. The wall clock is
     a fake one here that only the bus's waits advance, so the check is exact and load-free; the
     real pacing on a real clock is a figure: bench/realtime_pacing.py."""
@@ -189,28 +182,28 @@ def test_pacing_waits_simulated_time_over_the_realtime_factor(ctx, monkeypatch):
 
     wall = [100.0]
     monkeypatch.setattr(inprocess.time, "perf_counter", lambda: wall[0])
-    monkeypatch.setattr(ctx.backend._cond, "wait",
+    monkeypatch.setattr(sim_context.backend._cond, "wait",
                         lambda timeout=None: wall.__setitem__(0, wall[0] + (timeout or 0.0)))
-    node = ctx.create_node("bg")
+    node = sim_context.create_node("bg")
     ticks = []
-    node.create_timer(0.01, lambda: ticks.append(ctx.now()))
-    ctx.backend.realtime_factor = 2.0
-    ctx.spin_for(1.0)
+    node.create_timer(0.01, lambda: ticks.append(sim_context.now()))
+    sim_context.backend.realtime_factor = 2.0
+    sim_context.spin_for(1.0)
     assert len(ticks) == 100
     assert wall[0] - 100.0 == pytest.approx(0.5, abs=1e-9)  # 1 simulated second at 2x
 
 
-def test_publishing_from_another_thread_while_spinning_in_background(ctx):
-    a, b = ctx.create_node("a"), ctx.create_node("b")
+def test_publishing_from_another_thread_while_spinning_in_background(sim_context):
+    a, b = sim_context.create_node("a"), sim_context.create_node("b")
     got = []
     pub = a.create_publisher(String, "t", 100)
     b.create_subscription(String, "t", got.append, 100)
     a.create_timer(0.01, lambda: None)
-    ctx.start()
+    sim_context.start()
     for i in range(20):
         pub.publish(String(data=str(i)))
-    assert ctx.spin_until(lambda: len(got) == 20, 2.0)
-    ctx.stop()
+    assert sim_context.spin_until(lambda: len(got) == 20, 2.0)
+    sim_context.stop()
 
 
 def test_connect_replaces_previous_default_context():
@@ -230,16 +223,16 @@ def test_unknown_backend_is_rejected_not_guessed(monkeypatch):
         practica.connect()
 
 
-def test_timer_period_must_be_positive(ctx):
-    node = ctx.create_node("n")
+def test_timer_period_must_be_positive(sim_context):
+    node = sim_context.create_node("n")
     for bad in (0, -1, float("nan"), float("inf")):
         with pytest.raises(ValueError):
             node.create_timer(bad, lambda: None)
 
 
-def test_logger_prints_ros_style_with_sim_time(ctx, capsys):
-    node = ctx.create_node("chatty")
-    ctx.spin_for(1.5)
+def test_logger_prints_ros_style_with_sim_time(sim_context, capsys):
+    node = sim_context.create_node("chatty")
+    sim_context.spin_for(1.5)
     node.get_logger().info("hello")
     node.get_logger().warn("once only", once=True)
     node.get_logger().warn("once only", once=True)
@@ -248,16 +241,16 @@ def test_logger_prints_ros_style_with_sim_time(ctx, capsys):
     assert err.count("once only") == 1
 
 
-def test_a_node_nobody_keeps_a_reference_to_lives_until_shutdown(ctx):
+def test_a_node_nobody_keeps_a_reference_to_lives_until_shutdown(sim_context):
     import gc
 
     got = []
-    ctx.create_node("fire_and_forget").create_subscription(String, "t", got.append, 10)
+    sim_context.create_node("fire_and_forget").create_subscription(String, "t", got.append, 10)
     gc.collect()
-    pub = ctx.create_node("talker").create_publisher(String, "t", 10)
+    pub = sim_context.create_node("talker").create_publisher(String, "t", 10)
     pub.publish(String(data="still there"))
-    ctx.spin_for(0.0)
-    while ctx.spin_once(0.0):
+    sim_context.spin_for(0.0)
+    while sim_context.spin_once(0.0):
         pass
     assert [m.data for m in got] == ["still there"]
-    assert "/fire_and_forget" in ctx.graph().nodes
+    assert "/fire_and_forget" in sim_context.graph().nodes

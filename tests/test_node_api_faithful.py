@@ -23,15 +23,8 @@ from practica.node.backend import register_backend, registered_backends
 NODE_DIR = Path(practica.__file__).parent / "node"
 
 
-@pytest.fixture
-def ctx():
-    c = practica.Context("sim")
-    yield c
-    c.shutdown()
-
-
-def test_qos_profile_is_required_as_in_rclpy(ctx):
-    node = ctx.create_node("n")
+def test_qos_profile_is_required_as_in_rclpy(sim_context):
+    node = sim_context.create_node("n")
     with pytest.raises(TypeError, match="qos_profile"):
         node.create_publisher(Twist, "cmd_vel")
     with pytest.raises(TypeError, match="qos_profile"):
@@ -120,7 +113,7 @@ def test_backends_are_registered_and_a_new_one_plugs_in_without_the_node_layer()
         practica.Context("loopback")
 
 
-def test_graph_after_shutdown_says_so(ctx):
-    ctx.shutdown()
+def test_graph_after_shutdown_says_so(sim_context):
+    sim_context.shutdown()
     with pytest.raises(practica.node.ShutdownError):
-        ctx.graph()
+        sim_context.graph()

@@ -6,7 +6,6 @@ from __future__ import annotations
 
 import pytest
 
-import practica
 from practica import Parameter, SetParametersResult
 from practica.node.parameters import (
     InvalidParameterTypeException,
@@ -17,14 +16,8 @@ from practica.node.parameters import (
 )
 
 
-@pytest.fixture
-def ctx():
-    with practica.Context("sim") as c:
-        yield c
-
-
-def test_declare_get_set_with_rclpy_semantics(ctx):
-    node = ctx.create_node("tuned", parameter_overrides=[Parameter("gain", value=3.0)])
+def test_declare_get_set_with_rclpy_semantics(sim_context):
+    node = sim_context.create_node("tuned", parameter_overrides=[Parameter("gain", value=3.0)])
     assert node.declare_parameter("gain", 1.0).value == 3.0  # the override wins
     assert node.declare_parameter("gain_raw", 1.0, ignore_override=True).value == 1.0
     assert node.declare_parameter("mode", "auto").type_ == Parameter.Type.STRING
@@ -46,8 +39,8 @@ def test_declare_get_set_with_rclpy_semantics(ctx):
     assert {k: p.value for k, p in node.get_parameters_by_prefix("pid").items()} == {"kp": 1.0, "ki": 0.1}
 
 
-def test_read_only_dynamic_typing_and_callbacks(ctx):
-    node = ctx.create_node("n")
+def test_read_only_dynamic_typing_and_callbacks(sim_context):
+    node = sim_context.create_node("n")
     node.declare_parameter("fixed", 1, ParameterDescriptor(read_only=True))
     node.declare_parameter("anything", 1, ParameterDescriptor(dynamic_typing=True))
     (r,) = node.set_parameters([Parameter("fixed", value=2)])
@@ -75,17 +68,17 @@ def test_command_line_overrides_are_read_as_yaml():
     assert overrides_from_args(["prog", "-p", "outside:=1"]) == {}
 
 
-def test_command_line_override_of_the_wrong_type_is_refused(ctx, monkeypatch):
+def test_command_line_override_of_the_wrong_type_is_refused(sim_context, monkeypatch):
     monkeypatch.setattr("sys.argv", ["prog", "--ros-args", "-p", "realtime_factor:=2"])
-    node = ctx.create_node("n")
+    node = sim_context.create_node("n")
     with pytest.raises(InvalidParameterTypeException, match="2.0"):
         node.declare_parameter("realtime_factor", 1.0)
 
 
-def test_mvsim_declares_mvsim_node_parameters(ctx):
+def test_mvsim_declares_mvsim_node_parameters(sim_context):
     from practica.sim.node import SimNode
 
-    sim = SimNode("demo_1robot", context=ctx, parameter_overrides={"publisher_history_len": 7})
+    sim = SimNode("demo_1robot", context=sim_context, parameter_overrides={"publisher_history_len": 7})
     values = {n: sim.node.get_parameter(n).value for n in sim.node.list_parameter_names()}
     assert values["world_file"].endswith("demo_1robot.world.xml")
     assert values["publisher_history_len"] == 7 == sim._qos_history.depth

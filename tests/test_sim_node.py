@@ -39,21 +39,14 @@ MVSIM_SINGLE_VEHICLE_TOPICS = {
 LATCHED = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL)
 
 
-@pytest.fixture
-def slam():
-    ctx = practica.connect("sim", world="mvsim_slam", seed=0)
-    yield ctx
-    ctx.shutdown()
-
-
 def collect(ctx, node, msg_type, topic, qos=10):
     box = []
     node.create_subscription(msg_type, topic, box.append, qos)
     return box
 
 
-def test_mvsim_node_publishes_mvsim_topics_with_types(slam):
-    g = slam.graph()
+def test_mvsim_node_publishes_mvsim_topics_with_types(slam_sim_context):
+    g = slam_sim_context.graph()
     mvsim = g.node("/mvsim")
     published = {t: ts[0] for t, ts in mvsim.publishers.items()}
     subscribed = {t: ts[0] for t, ts in mvsim.subscribers.items()}
@@ -62,12 +55,12 @@ def test_mvsim_node_publishes_mvsim_topics_with_types(slam):
     assert published == expected
 
 
-def test_rates_and_frame_ids_follow_mvsim(slam):
-    client = slam.create_node("client")
-    scans = collect(slam, client, LaserScan, "laser1")
-    gt = collect(slam, client, Odometry, "base_pose_ground_truth")
-    odom = collect(slam, client, Odometry, "odom")
-    slam.spin_for(2.0)
+def test_rates_and_frame_ids_follow_mvsim(slam_sim_context):
+    client = slam_sim_context.create_node("client")
+    scans = collect(slam_sim_context, client, LaserScan, "laser1")
+    gt = collect(slam_sim_context, client, Odometry, "base_pose_ground_truth")
+    odom = collect(slam_sim_context, client, Odometry, "odom")
+    slam_sim_context.spin_for(2.0)
     assert abs(len(scans) - 40) <= 1  # lidar2d.sensor.xml: 0.05 s period
     assert abs(len(gt) - 100) <= 1 and abs(len(odom) - 100) <= 1  # period_ms_publish_tf = 20
     s = scans[-1]
@@ -79,31 +72,31 @@ def test_rates_and_frame_ids_follow_mvsim(slam):
     assert np.allclose(np.diff(stamps), 0.02)
 
 
-def test_ground_truth_moves_as_commanded_and_watchdog_stops_after_one_second(slam):
-    client = slam.create_node("driver")
-    gt = collect(slam, client, Odometry, "base_pose_ground_truth")
+def test_ground_truth_moves_as_commanded_and_watchdog_stops_after_one_second(slam_sim_context):
+    client = slam_sim_context.create_node("driver")
+    gt = collect(slam_sim_context, client, Odometry, "base_pose_ground_truth")
     cmd = client.create_publisher(Twist, "cmd_vel", 10)
     twist = Twist()
     twist.linear.x = 0.5
-    client.create_timer(0.1, lambda: cmd.publish(twist) if slam.now() < 5.0 else None)
-    slam.spin_for(5.0)
+    client.create_timer(0.1, lambda: cmd.publish(twist) if slam_sim_context.now() < 5.0 else None)
+    slam_sim_context.spin_for(5.0)
     x_at_5 = gt[-1].pose.pose.position.x
     assert x_at_5 > 22.0 + 1.2  # moved forward along +x (yaw 0)
     assert gt[-1].twist.twist.linear.x > 0.3  # twist in the vehicle frame
-    slam.spin_for(4.0)  # no commands: MVSim's 1 s watchdog zeroes the command
+    slam_sim_context.spin_for(4.0)  # no commands: MVSim's 1 s watchdog zeroes the command
     moving = gt[-1].twist.twist.linear.x
     assert abs(moving) < 0.05
     assert gt[-1].pose.pose.position.x - x_at_5 < 1.2
 
 
-def test_latched_map_and_polygon_reach_late_subscribers(slam):
-    slam.spin_for(1.0)
-    late = slam.create_node("late")
-    maps = collect(slam, late, OccupancyGrid, "simul_map", LATCHED)
-    meta = collect(slam, late, MapMetaData, "simul_map_metadata", LATCHED)
-    poly = collect(slam, late, Polygon, "chassis_polygon", LATCHED)
-    statics = collect(slam, late, TFMessage, "tf_static", LATCHED)
-    slam.spin_for(0.01)
+def test_latched_map_and_polygon_reach_late_subscribers(slam_sim_context):
+    slam_sim_context.spin_for(1.0)
+    late = slam_sim_context.create_node("late")
+    maps = collect(slam_sim_context, late, OccupancyGrid, "simul_map", LATCHED)
+    meta = collect(slam_sim_context, late, MapMetaData, "simul_map_metadata", LATCHED)
+    poly = collect(slam_sim_context, late, Polygon, "chassis_polygon", LATCHED)
+    statics = collect(slam_sim_context, late, TFMessage, "tf_static", LATCHED)
+    slam_sim_context.spin_for(0.01)
     assert len(maps) == 1 and len(meta) == 1 and len(poly) == 1 and len(statics) == 1
     m = maps[0]
     assert m.header.frame_id == "map"
@@ -115,11 +108,11 @@ def test_latched_map_and_polygon_reach_late_subscribers(slam):
     assert statics[0].transforms[0].child_frame_id == "base_footprint"
 
 
-def test_fake_localization_amcl_pose_matches_ground_truth(slam):
-    client = slam.create_node("loc")
-    amcl = collect(slam, client, PoseWithCovarianceStamped, "amcl_pose", LATCHED)
-    gt = collect(slam, client, Odometry, "base_pose_ground_truth")
-    slam.spin_for(0.1)
+def test_fake_localization_amcl_pose_matches_ground_truth(slam_sim_context):
+    client = slam_sim_context.create_node("loc")
+    amcl = collect(slam_sim_context, client, PoseWithCovarianceStamped, "amcl_pose", LATCHED)
+    gt = collect(slam_sim_context, client, Odometry, "base_pose_ground_truth")
+    slam_sim_context.spin_for(0.1)
     assert amcl and gt
     assert amcl[-1].pose.pose == gt[-1].pose.pose
 
@@ -180,46 +173,46 @@ def test_same_seed_same_run_through_the_node_api():
     assert np.array_equal(scan_a, scan_b)
 
 
-def test_heading_comes_from_the_quaternion(slam):
-    client = slam.create_node("h")
-    gt = collect(slam, client, Odometry, "base_pose_ground_truth")
+def test_heading_comes_from_the_quaternion(slam_sim_context):
+    client = slam_sim_context.create_node("h")
+    gt = collect(slam_sim_context, client, Odometry, "base_pose_ground_truth")
     cmd = client.create_publisher(Twist, "cmd_vel", 10)
     t = Twist()
     t.angular.z = 0.5
     client.create_timer(0.1, lambda: cmd.publish(t))
-    slam.spin_for(2.0)
+    slam_sim_context.spin_for(2.0)
     yaw = yaw_from_quaternion(gt[-1].pose.pose.orientation)
-    assert math.isclose(yaw, slam.sim.vehicle().pose.yaw, abs_tol=1e-9)
+    assert math.isclose(yaw, slam_sim_context.sim.vehicle().pose.yaw, abs_tol=1e-9)
     assert yaw > 0.3
     assert abs(gt[-1].twist.twist.linear.y) < 0.05  # differential drive: no sideways twist
 
 
 @pytest.mark.parametrize("v,w", [(float("nan"), 0.0), (float("inf"), 1.0), (1e12, -1e12), (0.5, float("-inf"))])
-def test_nan_or_absurd_cmd_vel_never_corrupts_the_physics(slam, v, w):
-    client = slam.create_node("fuzzer")
+def test_nan_or_absurd_cmd_vel_never_corrupts_the_physics(slam_sim_context, v, w):
+    client = slam_sim_context.create_node("fuzzer")
     cmd = client.create_publisher(Twist, "cmd_vel", 10)
     bad = Twist()
     bad.linear.x, bad.angular.z = v, w
     with pytest.warns(RuntimeWarning):
         cmd.publish(bad)
-        slam.spin_for(0.5)
-    p = slam.sim.vehicle().pose
+        slam_sim_context.spin_for(0.5)
+    p = slam_sim_context.sim.vehicle().pose
     assert all(math.isfinite(c) for c in (p.x, p.y, p.yaw))
     fine = Twist()
     fine.linear.x = 0.5
     cmd.publish(fine)
-    slam.spin_for(1.0)
-    p2 = slam.sim.vehicle().pose
+    slam_sim_context.spin_for(1.0)
+    p2 = slam_sim_context.sim.vehicle().pose
     assert all(math.isfinite(c) for c in (p2.x, p2.y, p2.yaw))
     # the map boundary is a wall: whatever was commanded, the robot is still inside it
     assert 0.25 <= p2.x <= 80.25 and 0.25 <= p2.y <= 50.25
 
 
-def test_state_topics_follow_listeners_that_come_and_go_mid_run(slam):
+def test_state_topics_follow_listeners_that_come_and_go_mid_run(slam_sim_context):
     """The simulator builds state messages only for topics somebody hears, and learns who hears
     from the graph: a subscriber that joins mid-run gets the next publish, and one that joins,
     leaves and joins again on another node is served each time."""
-    ctx = slam
+    ctx = slam_sim_context
     ctx.spin_for(0.5)  # nobody listens to /odom yet
     watcher = ctx.create_node("late_watcher")
     got: list[Odometry] = []

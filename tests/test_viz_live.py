@@ -14,71 +14,64 @@ from practica.msgs import Twist  # noqa: E402
 from practica.viz.live import LiveView, RobotTracker, plot_trajectory, widgets_available  # noqa: E402
 
 
-@pytest.fixture()
-def ctx():
-    c = practica.connect("sim", world="mvsim_slam", seed=0)
-    yield c
-    c.shutdown()
-
-
-def drive(ctx, v, w, seconds):
-    pub = ctx.create_node("drv").create_publisher(Twist, "/cmd_vel", 10)
+def drive(slam_sim_context, v, w, seconds):
+    pub = slam_sim_context.create_node("drv").create_publisher(Twist, "/cmd_vel", 10)
     msg = Twist()
     msg.linear.x, msg.angular.z = v, w
     for _ in range(int(seconds / 0.1)):
         pub.publish(msg)
-        ctx.spin_for(0.1)
+        slam_sim_context.spin_for(0.1)
 
 
-def test_tracker_follows_pose_trail_and_scans(ctx):
-    tr = RobotTracker(ctx)
-    drive(ctx, 1.0, 0.0, 2.0)
+def test_tracker_follows_pose_trail_and_scans(slam_sim_context):
+    tr = RobotTracker(slam_sim_context)
+    drive(slam_sim_context, 1.0, 0.0, 2.0)
     st = tr.state()
     assert st.pose[0] > 22.5 and len(st.trail) > 10 and len(st.scan_points) > 50
     assert tr.footprint and "laser1" in tr.sensor_mounts
 
 
-def test_tracker_records_collisions(ctx):
-    tr = RobotTracker(ctx)
-    drive(ctx, -1.5, 0.0, 20.0)  # backwards into the wall of mvsim_slam (x = 10 m)
+def test_tracker_records_collisions(slam_sim_context):
+    tr = RobotTracker(slam_sim_context)
+    drive(slam_sim_context, -1.5, 0.0, 20.0)  # backwards into the wall of mvsim_slam (x = 10 m)
     assert tr.collisions and tr.state().in_collision
 
 
-def test_render_gives_png_and_window_follows_robot(ctx):
-    view = LiveView(ctx, view_size=20.0, figsize=(4, 4), dpi=50)
+def test_render_gives_png_and_window_follows_robot(slam_sim_context):
+    view = LiveView(slam_sim_context, view_size=20.0, figsize=(4, 4), dpi=50)
     png = view.render()
     assert Image.open(io.BytesIO(png)).size == (200, 200)
     lim0 = view._limits
-    drive(ctx, 2.0, 0.0, 6.0)
+    drive(slam_sim_context, 2.0, 0.0, 6.0)
     view.render()
     assert view._limits != lim0 and view.frames == 2
-    whole = LiveView(ctx, view_size=None, figsize=(4, 3), dpi=50)
+    whole = LiveView(slam_sim_context, view_size=None, figsize=(4, 3), dpi=50)
     whole.render()
     assert whole._limits[1] - whole._limits[0] > 70  # the whole 80 m map
 
 
-def test_save_and_trajectory(ctx, tmp_path):
-    view = LiveView(ctx, figsize=(3, 3), dpi=40)
-    drive(ctx, 1.0, 0.3, 2.0)
+def test_save_and_trajectory(slam_sim_context, tmp_path):
+    view = LiveView(slam_sim_context, figsize=(3, 3), dpi=40)
+    drive(slam_sim_context, 1.0, 0.3, 2.0)
     assert view.save(tmp_path / "a" / "shot.png").stat().st_size > 1000
     import matplotlib.pyplot as plt
 
     fig, ax = plt.subplots()
-    plot_trajectory(ax, view.tracker, world=ctx.sim.world, title="t")
+    plot_trajectory(ax, view.tracker, world=slam_sim_context.sim.world, title="t")
     plt.close(fig)
 
 
-def test_background_thread_is_bounded_and_stops_with_the_context(ctx):
+def test_background_thread_is_bounded_and_stops_with_the_context(slam_sim_context):
     pytest.importorskip("ipywidgets")
-    view = LiveView(ctx, figsize=(3, 3), dpi=40, hz=20, max_seconds=0.5)
-    ctx.start(realtime_factor=1.0)
+    view = LiveView(slam_sim_context, figsize=(3, 3), dpi=40, hz=20, max_seconds=0.5)
+    slam_sim_context.start(realtime_factor=1.0)
     view.start()
     time.sleep(0.3)
     assert view.running and view.frames >= 1
     time.sleep(0.6)
     assert not view.running  # max_seconds reached
     view.start()
-    ctx.shutdown()
+    slam_sim_context.shutdown()
     time.sleep(0.3)
     assert not view.running
 
@@ -96,16 +89,16 @@ def test_a_world_without_a_chassis_polygon_still_draws_the_robot():
         assert len(RobotTracker(c).footprint) >= 3
 
 
-def test_a_new_speed_choice_re_paces_a_running_context_from_now(ctx):
+def test_a_new_speed_choice_re_paces_a_running_context_from_now(slam_sim_context):
     """The live view's speed buttons call ctx.start(realtime_factor=...) on a spinning context:
     the pace must restart from the current instant (no multi-second stall after 5x -> 1x)."""
-    ctx.start(realtime_factor=5.0)
+    slam_sim_context.start(realtime_factor=5.0)
     try:
-        ctx.spin_until(lambda: ctx.now() > 0.5, timeout_sec=5.0)
-        backend = ctx.backend
-        ctx.start(realtime_factor=1.0)
+        slam_sim_context.spin_until(lambda: slam_sim_context.now() > 0.5, timeout_sec=5.0)
+        backend = slam_sim_context.backend
+        slam_sim_context.start(realtime_factor=1.0)
         anchor = backend._anchor
         assert backend.realtime_factor == 1.0
         assert anchor is None or anchor[1] >= int(0.5e9)  # re-anchored at (or after) the change
     finally:
-        ctx.stop()
+        slam_sim_context.stop()

@@ -99,7 +99,7 @@ def ros_master(ros_home: str) -> Iterator[str]:
 
 
 @pytest.fixture
-def ctx(ros_master: str):
+def ros1_context(ros_master: str):
     import practica
 
     context = practica.connect("ros1", node_name=NODE_NAME)

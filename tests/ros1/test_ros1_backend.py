@@ -24,15 +24,15 @@ from .conftest import NODE_NAME
 pytestmark = pytest.mark.ros1
 
 
-def wait_connected(ctx, pub, timeout: float = 10.0) -> None:
-    assert ctx.spin_until(lambda: pub.get_subscription_count() > 0, timeout), "peer never connected"
+def wait_connected(ros1_context, pub, timeout: float = 10.0) -> None:
+    assert ros1_context.spin_until(lambda: pub.get_subscription_count() > 0, timeout), "peer never connected"
 
 
-def test_practica_publishes_to_a_plain_rospy_subscriber(ctx, peer):
+def test_practica_publishes_to_a_plain_rospy_subscriber(ros1_context, peer):
     p = peer("listen", "/cmd_vel")
-    node = ctx.create_node("driver")
+    node = ros1_context.create_node("driver")
     pub = node.create_publisher(Twist, "cmd_vel", 10)
-    wait_connected(ctx, pub)
+    wait_connected(ros1_context, pub)
     for i in range(3):
         msg = Twist()
         msg.linear.x, msg.angular.z = 0.1 * (i + 1), -0.5
@@ -41,8 +41,8 @@ def test_practica_publishes_to_a_plain_rospy_subscriber(ctx, peer):
     assert lines == ["twist 0.1 -0.5", "twist 0.2 -0.5", "twist 0.30000000000000004 -0.5"]
 
 
-def test_plain_rospy_publisher_reaches_practica_callbacks_in_spin(ctx, peer):
-    node = ctx.create_node("listener")
+def test_plain_rospy_publisher_reaches_practica_callbacks_in_spin(ros1_context, peer):
+    node = ros1_context.create_node("listener")
     scans: list[LaserScan] = []
     odoms: list[Odometry] = []
     node.create_subscription(LaserScan, "/scan_in", scans.append, 10)
@@ -50,7 +50,7 @@ def test_plain_rospy_publisher_reaches_practica_callbacks_in_spin(ctx, peer):
     peer("talk", "5")
     time.sleep(0.5)
     assert scans == [] and odoms == []  # rospy threads only enqueue: callbacks run in spin
-    assert ctx.spin_until(lambda: len(scans) >= 5 and len(odoms) >= 5, 10)
+    assert ros1_context.spin_until(lambda: len(scans) >= 5 and len(odoms) >= 5, 10)
     scan = scans[-1]
     assert scan.header.frame_id == "laser1" and scan.header.stamp.sec == 104
     assert scan.header.stamp.nanosec == 250_000_000
@@ -62,8 +62,8 @@ def test_plain_rospy_publisher_reaches_practica_callbacks_in_spin(ctx, peer):
     assert odom.pose.covariance[35] == pytest.approx(3.5)
 
 
-def test_latched_publisher_reaches_a_late_rospy_subscriber(ctx, peer):
-    node = ctx.create_node("mapper")
+def test_latched_publisher_reaches_a_late_rospy_subscriber(ros1_context, peer):
+    node = ros1_context.create_node("mapper")
     pub = node.create_publisher(OccupancyGrid, "/map", qos_profile_latched)
     grid = OccupancyGrid()
     grid.header.frame_id = "map"
@@ -75,18 +75,18 @@ def test_latched_publisher_reaches_a_late_rospy_subscriber(ctx, peer):
     assert p.wait_for("map", 10) == "map 400 300 -1 100 map"
 
 
-def test_late_practica_subscriber_gets_a_rospy_latched_message(ctx, peer):
+def test_late_practica_subscriber_gets_a_rospy_latched_message(ros1_context, peer):
     peer("latched_pub")
-    node = ctx.create_node("greeter")
+    node = ros1_context.create_node("greeter")
     got: list[String] = []
     node.create_subscription(String, "/greeting", got.append, qos_profile_latched)
-    assert ctx.spin_until(lambda: got, 10)
+    assert ros1_context.spin_until(lambda: got, 10)
     assert got[0].data == "hello latched"
 
 
-def test_graph_has_the_same_structure_as_the_sim_backend(ctx, peer):
+def test_graph_has_the_same_structure_as_the_sim_backend(ros1_context, peer):
     peer("graph")  # rospy node /peer: publishes /laser1, subscribes /cmd_vel
-    node = ctx.create_node(NODE_NAME)
+    node = ros1_context.create_node(NODE_NAME)
     node.create_publisher(Twist, "cmd_vel", 10)
     node.create_subscription(LaserScan, "laser1", lambda m: None, 10)
 
@@ -102,112 +102,112 @@ def test_graph_has_the_same_structure_as_the_sim_backend(ctx, peer):
     finally:
         sim.shutdown()
 
-    assert ctx.spin_until(lambda: ctx.graph().to_dict() == expected, 5), ctx.graph().to_dict()
-    snap = ctx.graph()
+    assert ros1_context.spin_until(lambda: ros1_context.graph().to_dict() == expected, 5), ros1_context.graph().to_dict()
+    snap = ros1_context.graph()
     assert snap.topic("/cmd_vel").types == ["geometry_msgs/msg/Twist"]  # ROS 2 spelling
     assert node.count_subscribers("/cmd_vel") == 1 and node.count_publishers("/laser1") == 1
     assert node.get_publishers_info_by_topic("/laser1")[0].qos_profile is None  # the master has no QoS
 
 
-def test_practica_nodes_share_the_process_rospy_node(ctx):
-    first = ctx.create_node("first")
-    second = ctx.create_node("second", namespace="r2")
+def test_practica_nodes_share_the_process_rospy_node(ros1_context):
+    first = ros1_context.create_node("first")
+    second = ros1_context.create_node("second", namespace="r2")
     first.create_publisher(Twist, "/shared_a", 1)
     second.create_publisher(Twist, "/shared_b", 1)
-    names = {f"{ns.rstrip('/')}/{n}" for n, ns in ctx.backend.get_node_names_and_namespaces()}
+    names = {f"{ns.rstrip('/')}/{n}" for n, ns in ros1_context.backend.get_node_names_and_namespaces()}
     assert "/" + NODE_NAME in names  # what rosnode list shows: one node per process
     assert not names & {"/first", "/r2/second"}
-    pubs = ctx.graph().node(NODE_NAME).publishers
+    pubs = ros1_context.graph().node(NODE_NAME).publishers
     assert {"/shared_a", "/shared_b"} <= set(pubs)
 
 
-def test_background_spinner_runs_stops_and_restarts(ctx, peer):
+def test_background_spinner_runs_stops_and_restarts(ros1_context, peer):
     peer("stream")
-    node = ctx.create_node("bg")
+    node = ros1_context.create_node("bg")
     got: list[float] = []
     node.create_subscription(Twist, "/stream", lambda m: got.append(m.linear.x), 10)
-    ctx.start()
-    ctx.start()  # idempotent
+    ros1_context.start()
+    ros1_context.start()  # idempotent
     assert sum(t.name == "practica-ros1-spin" for t in threading.enumerate()) == 1
     deadline = time.monotonic() + 10
     while len(got) < 5 and time.monotonic() < deadline:
         time.sleep(0.02)
     assert len(got) >= 5  # callbacks ran without the caller spinning
-    ctx.stop()
-    assert not ctx.spinning
+    ros1_context.stop()
+    assert not ros1_context.spinning
     time.sleep(0.1)
     n = len(got)
     time.sleep(0.3)
     assert len(got) == n  # stopped: messages wait in the queue
-    ctx.start()
+    ros1_context.start()
     deadline = time.monotonic() + 5
     while len(got) < n + 5 and time.monotonic() < deadline:
         time.sleep(0.02)
-    assert len(got) >= n + 5 and ctx.spinning
-    ctx.stop()
+    assert len(got) >= n + 5 and ros1_context.spinning
+    ros1_context.stop()
     assert sum(t.name == "practica-ros1-spin" for t in threading.enumerate()) == 0
 
 
-def test_killed_publisher_makes_spin_until_time_out_cleanly(ctx, peer):
+def test_killed_publisher_makes_spin_until_time_out_cleanly(ros1_context, peer):
     p = peer("stream")
-    node = ctx.create_node("watcher")
+    node = ros1_context.create_node("watcher")
     got: list[float] = []
     node.create_subscription(Twist, "/stream", lambda m: got.append(m.linear.x), 10)
-    assert ctx.spin_until(lambda: len(got) >= 3, 10)
+    assert ros1_context.spin_until(lambda: len(got) >= 3, 10)
     p.kill()
-    ctx.spin_for(0.3)  # drain what was in flight
+    ros1_context.spin_for(0.3)  # drain what was in flight
     n = len(got)
-    t0 = ctx.now()
-    assert ctx.spin_until(lambda: len(got) > n, 1.0) is False
-    assert ctx.now() - t0 >= 1.0  # it waited its whole timeout on the context's (ROS) clock
+    t0 = ros1_context.now()
+    assert ros1_context.spin_until(lambda: len(got) > n, 1.0) is False
+    assert ros1_context.now() - t0 >= 1.0  # it waited its whole timeout on the context's (ROS) clock
 
 
-def test_timers_run_on_the_ros_clock_in_the_executor(ctx):
-    node = ctx.create_node("ticker")
+def test_timers_run_on_the_ros_clock_in_the_executor(ros1_context):
+    node = ros1_context.create_node("ticker")
     ticks: list[tuple[float, str]] = []
-    timer = node.create_timer(0.05, lambda: ticks.append((ctx.now(), threading.current_thread().name)))
+    timer = node.create_timer(0.05, lambda: ticks.append((ros1_context.now(), threading.current_thread().name)))
     time.sleep(0.2)
     assert ticks == []  # nothing runs outside spin
-    ctx.spin_for(0.5)
+    ros1_context.spin_for(0.5)
     assert 8 <= len(ticks) <= 11
     assert all(name == threading.current_thread().name for _, name in ticks)
     gaps = np.diff([t for t, _ in ticks])
     assert np.all(gaps > 0.03) and np.all(gaps < 0.15)
     timer.cancel()
     n = len(ticks)
-    ctx.spin_for(0.2)
+    ros1_context.spin_for(0.2)
     assert len(ticks) == n and timer.is_canceled()
     timer.reset()
-    ctx.spin_for(0.2)
+    ros1_context.spin_for(0.2)
     assert len(ticks) > n
-    assert abs(ctx.now() - time.time()) < 1.0  # ROS time without /use_sim_time: wall time
+    assert abs(ros1_context.now() - time.time()) < 1.0  # ROS time without /use_sim_time: wall time
 
 
-def test_callback_errors_raise_in_spin_and_are_recorded_in_background(ctx, peer):
+def test_callback_errors_raise_in_spin_and_are_recorded_in_background(ros1_context, peer):
     peer("stream")
-    node = ctx.create_node("faulty")
+    node = ros1_context.create_node("faulty")
 
     def bad(msg: Twist) -> None:
         raise ValueError(f"bad value {msg.linear.x}")
 
     node.create_subscription(Twist, "/stream", bad, 10)
     with pytest.raises(CallbackError, match="subscription callback of /faulty on /stream raised ValueError") as info:
-        ctx.spin_until(lambda: False, 10)
+        ros1_context.spin_until(lambda: False, 10)
     assert isinstance(info.value.__cause__, ValueError)
-    ctx.start()
+    ros1_context.start()
     deadline = time.monotonic() + 5
-    while len(ctx.backend.errors) < 3 and time.monotonic() < deadline:
+    while len(ros1_context.backend.errors) < 3 and time.monotonic() < deadline:
         time.sleep(0.02)
-    ctx.stop()
-    assert len(ctx.backend.errors) >= 3  # the spinner goes on after a failing callback
+    ros1_context.stop()
+    assert len(ros1_context.backend.errors) >= 3  # the spinner goes on after a failing callback
 
 
 def test_shutdown_unregisters_from_the_master_and_connect_again_works(ros_master):
-    ctx = practica.connect("ros1", node_name=NODE_NAME)
-    node = ctx.create_node("temp")
+    ros1_context = practica.connect("ros1", node_name=NODE_NAME)
+    node = ros1_context.create_node("temp")
     node.create_publisher(Twist, "/temporary", 1)
-    assert "/temporary" in ctx.graph().topics
-    ctx.shutdown()
+    assert "/temporary" in ros1_context.graph().topics
+    ros1_context.shutdown()
     ctx2 = practica.connect("ros1", node_name=NODE_NAME)  # same kernel: rospy node reused
     try:
         assert "/temporary" not in ctx2.graph().topics

@@ -56,13 +56,13 @@ def test_a_rospy_client_reads_mvsim_private_parameters(ros_master):
     assert params["/mvsim/publisher_history_len"] == 50 and params["/mvsim/use_sim_time"] is False
 
 
-def test_practica_parameters_live_on_the_parameter_server(ctx):
+def test_practica_parameters_live_on_the_parameter_server(ros1_context):
     import rospy
 
     from practica import Parameter
 
     rospy.set_param("/tuned/gain", 4.0)  # as a launch file's <param> would
-    node = ctx.create_node("tuned", parameter_overrides=[Parameter("mode", value="manual")])
+    node = ros1_context.create_node("tuned", parameter_overrides=[Parameter("mode", value="manual")])
     assert node.declare_parameter("gain", 1.0).value == 4.0  # the server's value wins over the default
     assert node.declare_parameter("mode", "auto").value == "manual"  # an explicit override wins
     assert node.declare_parameter("pid.kp", 0.5).value == 0.5

@@ -33,7 +33,7 @@ def _by_topic(path):
     return out
 
 
-def test_simulator_and_client_recordings_over_ros1(ctx, tmp_path):
+def test_simulator_and_client_recordings_over_ros1(ros1_context, tmp_path):
     from practica import msgs as M
 
     sim_bag, client_bag = tmp_path / "sim.mcap", tmp_path / "client.mcap"
@@ -44,14 +44,14 @@ def test_simulator_and_client_recordings_over_ros1(ctx, tmp_path):
     try:
         line = sim.stdout.readline()
         assert "simulating demo_1robot as node /mvsim on ros1" in line, sim.stderr.read()[-3000:]
-        node = ctx.create_node("driver")
+        node = ros1_context.create_node("driver")
         cmd = node.create_publisher(M.Twist, "/cmd_vel", 10)
-        recorder = ctx.record(client_bag, topics=["/base_pose_ground_truth", "/laser1"])
-        assert ctx.spin_until(lambda: recorder.message_counts["/base_pose_ground_truth"] > 0, 15.0)
+        recorder = ros1_context.record(client_bag, topics=["/base_pose_ground_truth", "/laser1"])
+        assert ros1_context.spin_until(lambda: recorder.message_counts["/base_pose_ground_truth"] > 0, 15.0)
         end = time.monotonic() + 2.0
         while time.monotonic() < end:
             cmd.publish(M.Twist(linear=M.Vector3(x=0.5)))
-            ctx.spin_for(0.1)
+            ros1_context.spin_for(0.1)
         recorder.stop()
     finally:
         os.killpg(sim.pid, signal.SIGINT)  # Ctrl-C: the CLI finishes the bag and exits

@@ -7,6 +7,7 @@ cannot be imported; where it can (CI), they run.
 
 from __future__ import annotations
 
+import hashlib
 import os
 import subprocess
 import sys
@@ -17,9 +18,23 @@ from pathlib import Path
 
 import pytest
 
-# A private domain per test session (1..100) on loopback only, set before rclpy is imported so
-# that this process and every peer process it starts share it and see nobody else.
-DOMAIN_ID = 1 + os.getpid() % 100
+
+def _private_domain() -> int:
+    """A domain (1..100) for this test process, set before rclpy is imported so that it and every
+    peer it starts share it and see nobody else. Under pytest-xdist each worker gets its own:
+    the run's id picks a block of domains, the worker's number one domain in it (distinct for
+    the workers of one run, whatever their pids)."""
+    worker = os.environ.get("PYTEST_XDIST_WORKER", "")
+    if not worker.startswith("gw"):
+        return 1 + os.getpid() % 100
+    count = max(1, int(os.environ.get("PYTEST_XDIST_WORKER_COUNT", "1")))
+    blocks = max(1, 100 // count)
+    run = int(hashlib.sha256(os.environ.get("PYTEST_XDIST_TESTRUNUID", "").encode()).hexdigest(), 16)
+    return 1 + (run % blocks) * count + int(worker[2:]) % count
+
+
+# Loopback only: other machines never see the test graph.
+DOMAIN_ID = _private_domain()
 os.environ["ROS_DOMAIN_ID"] = str(DOMAIN_ID)
 os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
 os.environ.pop("ROS_LOCALHOST_ONLY", None)  # deprecated in Jazzy; the range above replaces it
@@ -43,7 +58,7 @@ def pytest_collection_modifyitems(config, items) -> None:
 
 
 @pytest.fixture
-def ctx():
+def ros2_context():
     """A fresh practica context on the ros2 backend, shut down after the test."""
     import practica.node as pn
 

@@ -149,8 +149,8 @@ def test_big_arrays_convert_through_buffers_not_loops():
         assert np.shares_memory(getattr(back, field), np.asarray(getattr(ros, field)))
 
 
-def test_tf_publisher_is_skipped_with_one_warning(ctx, caplog):
-    node = ctx.create_node("tf_user")
+def test_tf_publisher_is_skipped_with_one_warning(ros2_context, caplog):
+    node = ros2_context.create_node("tf_user")
     with caplog.at_level(logging.WARNING, logger="practica.backends.ros2"):
         from practica.backends.ros2 import backend as b
 

@@ -38,11 +38,11 @@ def test_a_plain_rclpy_client_lists_gets_and_sets_mvsim_parameters(spawn):
     assert any(line.startswith("mvsim: realtime_factor set to 2") for line in out["rosout"]), out["rosout"]
 
 
-def test_practica_node_parameters_follow_rclpy(ctx):
+def test_practica_node_parameters_follow_rclpy(ros2_context):
     from practica import Parameter
     from practica.node import ParameterAlreadyDeclaredException, ParameterNotDeclaredException
 
-    node = ctx.create_node("tuned", parameter_overrides=[Parameter("gain", value=3.0)])
+    node = ros2_context.create_node("tuned", parameter_overrides=[Parameter("gain", value=3.0)])
     assert node.declare_parameter("gain", 1.0).value == 3.0  # the override wins
     assert node.declare_parameter("mode", "auto").value == "auto"
     assert node.has_parameter("use_sim_time") and not node.has_parameter("nope")

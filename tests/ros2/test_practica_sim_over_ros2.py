@@ -47,7 +47,7 @@ def test_a_second_simulator_on_the_same_domain_is_detected_and_refused(spawn):
     assert first.proc.poll() is None  # the first one is untouched
 
 
-def test_practica_api_controller_runs_unchanged_on_ros2_against_the_simulator_process(ctx, spawn):
+def test_practica_api_controller_runs_unchanged_on_ros2_against_the_simulator_process(ros2_context, spawn):
     """The reverse direction: code written on the practica API (the textbook controller, exactly
     what the sim-backend tests run) drives ``practica sim --ros2`` in another process. The client
     starts first and connects when the simulator appears; killing the simulator mid-run leaves it
@@ -58,17 +58,17 @@ def test_practica_api_controller_runs_unchanged_on_ros2_against_the_simulator_pr
     from practica import msgs as M
     from practica.nav import naive
 
-    nav_node = ctx.create_node("potential_fields_nav")
+    nav_node = ros2_context.create_node("potential_fields_nav")
     controller = naive.create_controller(nav_node, params={"sensor_pose": (0.5, 0.0, 0.0)})
     poses: list[M.Odometry] = []
-    watcher = ctx.create_node("watcher")
+    watcher = ros2_context.create_node("watcher")
     watcher.create_subscription(M.Odometry, "/base_pose_ground_truth", poses.append, 10)
     goal_pub = watcher.create_publisher(M.PoseStamped, "/goal_pose", 10)
-    assert not ctx.spin_until(lambda: poses, 0.5)  # no simulator yet
+    assert not ros2_context.spin_until(lambda: poses, 0.5)  # no simulator yet
 
     sim = spawn(argv=[sys.executable, "-m", "practica.cli", "sim", "mvsim_slam", "--ros2"])
     sim.wait_for_line(lambda line: "simulating mvsim_slam" in line, timeout=30)
-    assert ctx.spin_until(lambda: poses and goal_pub.get_subscription_count() > 0, 15.0)
+    assert ros2_context.spin_until(lambda: poses and goal_pub.get_subscription_count() > 0, 15.0)
     goal = M.PoseStamped()
     goal.header.frame_id = "map"
     goal.pose.position.x, goal.pose.position.y = 26.0, 22.0  # 4 m ahead of r1 at (22, 22)
@@ -80,13 +80,13 @@ def test_practica_api_controller_runs_unchanged_on_ros2_against_the_simulator_pr
     deadline = time.monotonic() + 40.0
     while time.monotonic() < deadline and not controller.reached:
         goal_pub.publish(goal)  # re-sent, like RViz users do, until the controller has it
-        ctx.spin_until(lambda: controller.reached, 1.0)
+        ros2_context.spin_until(lambda: controller.reached, 1.0)
     assert controller.reached and distance() < 0.5, distance()
 
     sim.proc.send_signal(signal.SIGKILL)
     sim.proc.wait(timeout=10)
-    ctx.spin_for(0.5)
+    ros2_context.spin_for(0.5)
     n = len(poses)
-    t0 = ctx.now()
-    assert not ctx.spin_until(lambda: len(poses) > n, 1.0)  # no more data (a hang: the timeout)
-    assert ctx.now() - t0 >= 1.0
+    t0 = ros2_context.now()
+    assert not ros2_context.spin_until(lambda: len(poses) > n, 1.0)  # no more data (a hang: the timeout)
+    assert ros2_context.now() - t0 >= 1.0

@@ -27,21 +27,21 @@ def _stamp_ns(msg) -> int:
     return msg.header.stamp.sec * 10**9 + msg.header.stamp.nanosec
 
 
-def test_simulator_and_client_recordings_over_ros2(ctx, spawn, tmp_path):
+def test_simulator_and_client_recordings_over_ros2(ros2_context, spawn, tmp_path):
     from practica import msgs as M
 
     sim_bag, client_bag = tmp_path / "sim.mcap", tmp_path / "client.mcap"
     sim = spawn(argv=[sys.executable, "-m", "practica.cli", "sim", "demo_1robot", "--ros2",
                       "--duration", "8", "--realtime-factor", "2", "--record", str(sim_bag)])
     sim.wait_for_line(lambda line: "simulating demo_1robot" in line, timeout=30)
-    node = ctx.create_node("driver")
+    node = ros2_context.create_node("driver")
     cmd = node.create_publisher(M.Twist, "/cmd_vel", 10)
-    recorder = ctx.record(client_bag, topics=["/base_pose_ground_truth", "/clock"], discovery_sec=15.0)
-    assert ctx.spin_until(lambda: recorder.message_counts["/base_pose_ground_truth"] > 0, 15.0)
+    recorder = ros2_context.record(client_bag, topics=["/base_pose_ground_truth", "/clock"], discovery_sec=15.0)
+    assert ros2_context.spin_until(lambda: recorder.message_counts["/base_pose_ground_truth"] > 0, 15.0)
     end = time.monotonic() + 2.0
     while time.monotonic() < end:
         cmd.publish(M.Twist(linear=M.Vector3(x=0.5)))
-        ctx.spin_for(0.1)
+        ros2_context.spin_for(0.1)
     recorder.stop()
     done = sim.wait_for_line(lambda line: line.startswith("recorded"), timeout=40)
     assert sim.proc.wait(timeout=20) == 0, done

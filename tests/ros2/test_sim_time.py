@@ -56,19 +56,19 @@ def test_practica_nodes_honour_use_sim_time(spawn):
     sim = spawn(argv=[sys.executable, "-m", "practica.cli", "sim", "demo_1robot", "--ros2",
                       "--realtime-factor", str(K)])
     sim.wait_for_line(lambda line: "simulating demo_1robot" in line, timeout=30)
-    ctx = pn.Context("ros2", use_sim_time=True)
+    ros2_context = pn.Context("ros2", use_sim_time=True)
     try:
-        node = ctx.create_node("sim_timed")
+        node = ros2_context.create_node("sim_timed")
         assert node.get_parameter("use_sim_time").value is True
         ticks: list[int] = []
         node.create_timer(0.5, lambda: ticks.append(node.get_clock().now().nanoseconds))
-        assert ctx.spin_until(lambda: len(ticks) >= 2, 30.0), "no /clock, or the timer ignores it"
-        sim0, wall0, n0 = ctx.now(), time.monotonic(), len(ticks)
+        assert ros2_context.spin_until(lambda: len(ticks) >= 2, 30.0), "no /clock, or the timer ignores it"
+        sim0, wall0, n0 = ros2_context.now(), time.monotonic(), len(ticks)
         while time.monotonic() - wall0 < 3.0:
-            ctx.spin_once(0.05)
-        sim_elapsed = ctx.now() - sim0  # how fast against the wall: bench/ros_sim_time.py
+            ros2_context.spin_once(0.05)
+        sim_elapsed = ros2_context.now() - sim0  # how fast against the wall: bench/ros_sim_time.py
         fired = len(ticks) - n0
         expected = sim_elapsed / 0.5  # a 0.5 s timer on simulated time
         assert 0.6 * expected <= fired <= expected + 1.5, (fired, expected)
     finally:
-        ctx.shutdown()
+        ros2_context.shutdown()
