@@ -9,10 +9,22 @@ export PYTHON
 LIVE_NOTEBOOKS = notebooks/00_getting_started.ipynb notebooks/01_topics.ipynb \
                  notebooks/02_manual_control.ipynb notebooks/03_potential_fields.ipynb
 
-.PHONY: lab demo notebooks test test-fast test-ros1 bench setup setup-test setup-ros1 setup-browser setup-sandbox clean
+# The test tiers (CONTRIBUTING.md). test-fast: no sandbox, browser, ROS or slow test, in the base
+# venv plus the test tools. test: everything; its main suite runs test modules in parallel, one
+# module (and one notebook kernel) per worker at a time, so module fixtures run once
+# (TEST_WORKERS=1 runs it serially).
+FAST_MARKERS = not sandbox and not browser and not ros2 and not ros1 and not slow
+FAST_WORKERS ?= 2
+TEST_WORKERS ?= 4
+XDIST = $(if $(filter-out 0 1,$(TEST_WORKERS)),-n $(TEST_WORKERS) --dist loadscope)
+
+.PHONY: lab demo notebooks test test-fast test-ros1 bench setup setup-fast setup-test setup-ros1 setup-browser setup-sandbox clean
 
 setup:            ## the venv with the notebooks' dependencies
 	@scripts/bootstrap_venv.sh $(VENV) lab,record
+
+setup-fast:       ## the base venv plus the test tools: all `make test-fast` needs
+	@scripts/bootstrap_venv.sh $(VENV) test,lab,record
 
 setup-test:
 	@scripts/bootstrap_venv.sh $(VENV) test,ros2,lab,record,ament-lint,cluster
@@ -37,14 +49,15 @@ notebooks: setup-test  ## regenerate notebooks/*.ipynb from their sources notebo
 	$(VENV)/bin/python scripts/build_notebooks.py
 
 test: setup-test setup-ros1 setup-browser setup-sandbox   ## every test: unit, simulator, ROS 2, ROS 1, notebooks, browser, sandbox
-	$(VENV)/bin/python -m pytest -q tests notebooks --nbval-lax
+	$(VENV)/bin/python -m pytest -q $(XDIST) tests notebooks --nbval-lax
 	PRACTICA_USE_REFERENCE=1 $(VENV)/bin/python -m pytest -q --nbval-lax notebooks/03_potential_fields.ipynb
 	PRACTICA_BACKEND=ros2 $(VENV)/bin/python -m pytest -q -p tests.live_notebooks --nbval-lax $(LIVE_NOTEBOOKS)
 	PRACTICA_BACKEND=ros1 .venv-ros1/bin/python -m pytest -q -p no:cacheprovider -p tests.live_notebooks --nbval-lax $(LIVE_NOTEBOOKS)
-	.venv-ros1/bin/python -m pytest -q -p no:cacheprovider tests/ros1
+	.venv-ros1/bin/python -m pytest -q -p no:cacheprovider $(if $(filter-out 0 1,$(TEST_WORKERS)),-n 2 --dist loadscope) tests/ros1
 
-test-fast: setup-test
-	$(VENV)/bin/python -m pytest -q -m "not ros2 and not ros1 and not slow"
+test-fast: setup-fast  ## units, simulator, worlds, the checks' pure parts: under 2 min
+	$(VENV)/bin/python -m pytest -q -n $(FAST_WORKERS) --dist loadscope -m "$(FAST_MARKERS)" \
+	    --ignore=tests/ros2 --ignore=tests/ros1 --ignore=tests/browser tests
 
 bench: setup-test
 	$(VENV)/bin/python bench/sim_speed.py

@@ -10,7 +10,8 @@ Fixtures: ``sim_context`` (the in-process bus, no world), ``slam_sim_context`` (
 
 The marker watchdog: a test that starts a grading sandbox, a browser or a ROS graph must carry
 the marker (``sandbox``, ``browser``, ``ros2``, ``ros1``) that ``make test-fast`` deselects, or
-it fails and says which marker it lacks. What it started is noticed while it runs, not guessed
+it fails and says which marker it lacks (``PRACTICA_MARKER_REPORT=FILE`` lists them in FILE
+instead, to audit a suite; ``PRACTICA_MARKER_WATCH=0`` turns the watchdog off). What it started is noticed while it runs, not guessed
 from names (see :class:`MachineryWatch`); tests/test_markers.py proves the watchdog notices.
 
 Nothing here imports rclpy or rospy, so this file loads in every venv (.venv, .venv-ros1).
@@ -215,6 +216,11 @@ def _missing_markers(item: pytest.Item, seen: set[str]) -> list[str]:
 
 def _check(item: pytest.Item, seen: set[str]) -> None:
     missing = _missing_markers(item, seen)
+    report = os.environ.get("PRACTICA_MARKER_REPORT")
+    if missing and report:  # audit mode: list what each test lacks instead of failing it
+        with open(report, "a", encoding="utf-8") as f:
+            f.write(f"{item.nodeid}\t{','.join(missing)}\n")
+        return
     if missing:
         pytest.fail(f"{item.nodeid} starts machinery without its marker: add "
                     + ", ".join(f"@pytest.mark.{m}" for m in missing)

@@ -17,8 +17,9 @@ import pytest
 from practica.export import export_ros2_package
 from practica.export.ament_style import linters_available, restyle
 
-ROOT = Path(__file__).resolve().parents[1]
-REFERENCE = ROOT / "instructor" / "solutions" / "assignment3" / "potential_fields_nav.py"
+from .conftest import REPO_ROOT
+
+REFERENCE = REPO_ROOT / "instructor" / "solutions" / "assignment3" / "potential_fields_nav.py"
 
 needs_linters = pytest.mark.skipif(not linters_available(),
                                    reason="ament linters not installed: pip install -e '.[ament-lint]'")

@@ -13,14 +13,14 @@ The notebooks run for real with nbclient (the engine of ``jupyter nbconvert --ex
 from __future__ import annotations
 
 import re
-from pathlib import Path
 
 import pytest
+
+from .conftest import REPO_ROOT
 
 nbformat = pytest.importorskip("nbformat")
 nbclient = pytest.importorskip("nbclient")
 
-ROOT = Path(__file__).resolve().parents[1]
 WIDGET = "application/vnd.jupyter.widget-view+json"
 #: cells that show a view: LiveView/Teleop ``.show()``, a GoalPicker as the cell's value,
 #: ForceView ``.show(speed=...)``
@@ -31,9 +31,9 @@ pytestmark = pytest.mark.slow
 
 def _execute(name: str) -> nbformat.NotebookNode:
     """Run a notebook with the reference solution (so 03's runs happen, as for a finished student)."""
-    nb = nbformat.read(ROOT / "notebooks" / name, as_version=4)
+    nb = nbformat.read(REPO_ROOT / "notebooks" / name, as_version=4)
     client = nbclient.NotebookClient(nb, timeout=600, kernel_name="python3",
-                                     resources={"metadata": {"path": str(ROOT / "notebooks")}})
+                                     resources={"metadata": {"path": str(REPO_ROOT / "notebooks")}})
     client.execute()
     return nb
 

@@ -14,11 +14,11 @@ from pathlib import Path
 
 import pytest
 
-ROOT = Path(__file__).resolve().parents[1]
+from .conftest import REPO_ROOT
 
 
 def _builder():
-    spec = importlib.util.spec_from_file_location("build_notebooks", ROOT / "scripts/build_notebooks.py")
+    spec = importlib.util.spec_from_file_location("build_notebooks", REPO_ROOT / "scripts/build_notebooks.py")
     module = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(module)
     return module
@@ -29,7 +29,7 @@ SOURCES = build.sources()
 
 
 def test_every_notebook_has_a_source_and_every_source_a_notebook():
-    notebooks = sorted(p.stem for p in (ROOT / "notebooks").glob("*.ipynb"))
+    notebooks = sorted(p.stem for p in (REPO_ROOT / "notebooks").glob("*.ipynb"))
     assert notebooks, "no notebooks found"
     assert notebooks == [s.stem for s in SOURCES]
 
@@ -82,6 +82,6 @@ def test_check_mode_reports_a_stale_notebook(tmp_path: Path, monkeypatch):
 
 def test_ruff_is_clean_over_the_notebook_sources():
     """The notebooks' code is linted like the package (pyproject's ruff config)."""
-    done = subprocess.run([sys.executable, "-m", "ruff", "check", "notebooks/.src"], cwd=ROOT,
+    done = subprocess.run([sys.executable, "-m", "ruff", "check", "notebooks/.src"], cwd=REPO_ROOT,
                           capture_output=True, text=True)
     assert done.returncode == 0, done.stdout + done.stderr

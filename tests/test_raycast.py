@@ -23,7 +23,9 @@ from practica.sim.raycast import (
 )
 from practica.sim.spec import BlockSpec, GridMap, Pose2D, WallSegment, WorldSpec
 
-WORLDS = Path(__file__).resolve().parents[1] / "practica" / "worlds" / "mvsim"
+from .conftest import PACKAGE_DIR
+
+WORLDS = PACKAGE_DIR / "worlds" / "mvsim"
 DEMO_WORLD1 = WORLDS / "mvsim_tutorial" / "demo_world1.png"
 
 

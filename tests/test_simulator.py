@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import math
 import warnings
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -19,7 +18,9 @@ from practica.sim.sample_worlds import (
 )
 from practica.sim.simulator import ScanEvent, Simulator
 
-WORLDS = Path(__file__).resolve().parents[1] / "practica" / "worlds" / "mvsim" / "mvsim_tutorial"
+from .conftest import PACKAGE_DIR
+
+WORLDS = PACKAGE_DIR / "worlds" / "mvsim" / "mvsim_tutorial"
 
 
 def _noisy_world(seed=0):

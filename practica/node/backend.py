@@ -26,47 +26,95 @@ from .qos import QoSProfile
 
 
 class PublisherImpl(abc.ABC):
-    @abc.abstractmethod
-    def publish(self, msg: Any) -> None: ...
+    """A backend's publisher, behind ``practica.node.Publisher`` (which validated topic and QoS).
+
+    Thread-safety: every method may be called from any thread, concurrently with spinning
+    (student code publishes from timers, callbacks and background threads).
+    """
 
     @abc.abstractmethod
-    def get_subscription_count(self) -> int: ...
+    def publish(self, msg: Any) -> None:
+        """Send ``msg`` (an instance of the publisher's practica message type) to every matched
+        subscription, without running any callback here: delivery happens when the receiving
+        side spins, as in rclpy. Must not keep a reference the sender could mutate into an
+        already-sent message (copy or convert). May raise what the conversion raises on a field
+        of the wrong type (``TypeError``/``ValueError``, naming the field); never blocks on a
+        slow subscriber (queues drop their oldest message at ``qos.depth``)."""
 
     @abc.abstractmethod
-    def destroy(self) -> None: ...
+    def get_subscription_count(self) -> int:
+        """Matched subscriptions right now, in every process (ROS: as discovery knows them, so
+        it may lag a join or a leave by the discovery delay). Never raises; 0 once destroyed."""
+
+    @abc.abstractmethod
+    def destroy(self) -> None:
+        """Unregister from the graph. Idempotent; after it ``publish`` does nothing or raises
+        ``RuntimeError``, never corrupts the graph."""
 
 
 class SubscriptionImpl(abc.ABC):
+    """A backend's subscription. Its callback (given to ``Backend.create_subscription``) runs only
+    inside a spin of this backend (foreground or the background thread), one callback at a time."""
+
     @abc.abstractmethod
-    def destroy(self) -> None: ...
+    def destroy(self) -> None:
+        """Unregister; no callback of it starts afterwards (one already running may finish).
+        Idempotent, any thread."""
 
 
 class TimerImpl(abc.ABC):
-    @abc.abstractmethod
-    def cancel(self) -> None: ...
+    """A backend's periodic timer on the backend's clock (simulated time on ``sim``, ROS time on
+    ROS, which is simulated time under ``use_sim_time``). Its callback runs only inside a spin.
+    All methods: any thread, never raise on a destroyed timer."""
 
     @abc.abstractmethod
-    def reset(self) -> None: ...
+    def cancel(self) -> None:
+        """Stop firing until :meth:`reset` (rclpy's ``Timer.cancel``)."""
 
     @abc.abstractmethod
-    def is_canceled(self) -> bool: ...
+    def reset(self) -> None:
+        """Un-cancel and restart the period from now (rclpy's ``Timer.reset``)."""
 
     @abc.abstractmethod
-    def destroy(self) -> None: ...
+    def is_canceled(self) -> bool:
+        """True after :meth:`cancel` and before :meth:`reset`."""
+
+    @abc.abstractmethod
+    def destroy(self) -> None:
+        """Remove the timer for good (idempotent)."""
 
 
 class Backend(abc.ABC):
-    """One connection to one graph (a bus, a ROS 2 domain, a ROS 1 master)."""
+    """One connection to one graph (a bus, a ROS 2 domain, a ROS 1 master): the contract a new
+    backend implements. ``Context`` owns exactly one and calls it; student code never does.
+
+    Threads: a backend must accept entity creation, ``publish``, graph queries and ``now_ns``
+    from any thread at any time. Callbacks (subscriptions, timers) run only inside
+    :meth:`spin_once` / :meth:`spin_until` or on the one background thread of
+    :meth:`start_background`, never two at once. While the background thread spins, a
+    foreground ``spin_once``/``spin_until`` must not run callbacks too: it only waits (and
+    watches the predicate), so a notebook's ``ctx.spin_for`` and a running teleop panel do not
+    race. A callback that raises is reported (``practica.node.errors``), never propagated into
+    the spin loop and never stops the backend.
+
+    Errors: a missing library is ``BackendUnavailableError`` from the registry's ``load`` (not
+    from these methods); after :meth:`shutdown`, creating entities or spinning may raise
+    ``RuntimeError``, and queries return empty results.
+    """
 
     name: str = "?"
 
     # --- entities -------------------------------------------------------------------------
     @abc.abstractmethod
     def add_node(self, node: Any) -> None:
-        """Register ``node`` (a practica Node) on the graph."""
+        """Register ``node`` (a practica Node whose name and namespace are already validated) on
+        the graph, so other processes list it. Called once per node, before any entity of it.
+        May raise when the transport refuses the node (the error names the node)."""
 
     @abc.abstractmethod
-    def remove_node(self, node: Any) -> None: ...
+    def remove_node(self, node: Any) -> None:
+        """Take ``node`` off the graph with everything it created (its endpoints and timers are
+        destroyed by then or with it). Idempotent; never raises for an unknown node."""
 
     def graph_version(self) -> int | None:
         """A number that changes whenever a publisher or subscription comes or goes, or None
@@ -76,15 +124,27 @@ class Backend(abc.ABC):
         return None
 
     @abc.abstractmethod
-    def create_publisher(self, node: Any, msg_type: type, topic: str, qos: QoSProfile) -> PublisherImpl: ...
+    def create_publisher(self, node: Any, msg_type: type, topic: str, qos: QoSProfile) -> PublisherImpl:
+        """A publisher of ``msg_type`` (a practica message class) on ``topic`` (fully qualified,
+        already resolved by the Node). Honours ``qos`` (depth, reliability, durability:
+        transient-local ones replay their last ``depth`` messages to late joiners). A type the
+        transport has no definition for may be skipped with one warning (ROS 2 without
+        tf2_msgs) by returning a publisher that drops everything. (The Node has checked that
+        ``msg_type`` is a practica message class and ``qos`` a QoSProfile.)"""
 
     @abc.abstractmethod
     def create_subscription(
         self, node: Any, msg_type: type, topic: str, callback: Callable[[Any], None], qos: QoSProfile
-    ) -> SubscriptionImpl: ...
+    ) -> SubscriptionImpl:
+        """A subscription delivering practica ``msg_type`` instances to ``callback`` during spins,
+        in publication order per publisher, dropping the oldest beyond ``qos.depth``. QoS
+        matching follows ROS 2 (a reliable subscription does not hear a best-effort publisher).
+        The message handed over is the subscriber's own: it may mutate it."""
 
     @abc.abstractmethod
-    def create_timer(self, node: Any, period_ns: int, callback: Callable[[], None]) -> TimerImpl: ...
+    def create_timer(self, node: Any, period_ns: int, callback: Callable[[], None]) -> TimerImpl:
+        """A timer firing every ``period_ns`` (> 0, checked by the Node) of the backend's clock,
+        first one period from now, without drift (due times are multiples, not "last + period")."""
 
     def create_parameters(self, node: Any, overrides: dict[str, Any]) -> ParameterStore:
         """The node's parameters (after ``add_node``): kept in this process unless the backend
@@ -102,40 +162,64 @@ class Backend(abc.ABC):
 
     # --- time and execution ----------------------------------------------------------------
     @abc.abstractmethod
-    def now_ns(self) -> int: ...
+    def now_ns(self) -> int:
+        """The graph's clock in nanoseconds: simulated time on ``sim`` (it only moves while
+        spinning), ROS time on ROS (``/clock`` under ``use_sim_time``, else the system clock).
+        Any thread; never raises."""
 
     @abc.abstractmethod
     def spin_once(self, timeout_sec: float | None = None) -> bool:
-        """Run at most one ready callback, waiting up to ``timeout_sec``; True if one ran."""
+        """Run at most one ready callback, waiting up to ``timeout_sec`` of the backend's clock
+        (None: until one is ready; 0: don't wait); True if one ran. With nothing that could
+        ever become ready (no timers, no subscriptions with data on ``sim``) it returns False
+        at once rather than blocking forever. While the background thread spins it runs
+        nothing: it waits a little and returns False."""
 
     @abc.abstractmethod
     def spin_until(self, predicate: Callable[[], bool], timeout_sec: float | None) -> bool:
-        """Run callbacks until ``predicate()`` is true (returns True) or the timeout (False)."""
+        """Run callbacks until ``predicate()`` is true (returns True) or ``timeout_sec`` of the
+        backend's clock has passed (returns False; None: no timeout). The predicate is checked
+        before the first callback and after each one; an exception in it propagates to the
+        caller (it is the caller's code, not a callback). With the background thread spinning,
+        only watches the predicate."""
 
     @abc.abstractmethod
     def start_background(self, **options: Any) -> None:
-        """Spin on one background thread (idempotent: a second call never adds a second one)."""
+        """Spin on one daemon thread until :meth:`stop_background` (idempotent: a second call
+        never adds a second thread; on ``sim`` it may change ``realtime_factor``). Raises
+        ``RuntimeError`` after :meth:`shutdown`."""
 
     @abc.abstractmethod
-    def stop_background(self) -> None: ...
+    def stop_background(self) -> None:
+        """Stop and join the background thread (idempotent; a callback running finishes first).
+        Safe from inside a callback of that thread (then it does not join itself)."""
 
     @property
     @abc.abstractmethod
-    def spinning_in_background(self) -> bool: ...
+    def spinning_in_background(self) -> bool:
+        """True while the background thread of :meth:`start_background` is alive."""
 
     @abc.abstractmethod
-    def shutdown(self) -> None: ...
+    def shutdown(self) -> None:
+        """Stop spinning, destroy every node and endpoint, release the transport (threads,
+        sockets, the ROS context). Idempotent; never raises for a graph already gone (a killed
+        ROS 1 master)."""
 
     # --- graph -----------------------------------------------------------------------------
     @abc.abstractmethod
-    def get_node_names_and_namespaces(self) -> list[tuple[str, str]]: ...
+    def get_node_names_and_namespaces(self) -> list[tuple[str, str]]:
+        """(name, namespace) of every node on the graph, this process's included, as
+        ``rclpy.Node.get_node_names_and_namespaces``. Any thread; ROS: as discovery knows it."""
 
     @abc.abstractmethod
-    def get_topic_names_and_types(self) -> list[tuple[str, list[str]]]: ...
+    def get_topic_names_and_types(self) -> list[tuple[str, list[str]]]:
+        """(topic, [ROS 2 type names ``pkg/msg/Type``]) of every topic with an endpoint, ROS's
+        own housekeeping topics (``/rosout``, ``/parameter_events``) left out."""
 
     @abc.abstractmethod
     def get_endpoints_info_by_topic(self, topic: str, endpoint_type: str) -> list[TopicEndpointInfo]:
-        """``endpoint_type`` is "PUBLISHER" or "SUBSCRIPTION"."""
+        """The publishers (``endpoint_type`` "PUBLISHER") or subscriptions ("SUBSCRIPTION") of
+        ``topic``: node, type and QoS of each. Raises ``ValueError`` for another endpoint type."""
 
     def node_is_alive(self, fully_qualified_name: str) -> bool:
         """False when the graph lists a node whose process is gone. A ROS 1 master keeps a killed
@@ -144,6 +228,8 @@ class Backend(abc.ABC):
         return True
 
     def graph(self) -> GraphSnapshot:
+        """One consistent-enough picture of the graph (nodes, topics, endpoints), built from the
+        three queries above; backends with a cheaper way may override it."""
         topics = self.get_topic_names_and_types()
         endpoints: list[tuple[str, TopicEndpointInfo]] = []
         for topic, _types in topics:

@@ -11,6 +11,24 @@ default one down first (re-running a notebook's connect cell replaces its nodes,
 a second set); and every context still open when the interpreter exits (a script that never
 called ``shutdown()``, a notebook kernel being restarted) is shut down at exit, so background
 spinners stop before the ROS libraries are torn down instead of aborting the process.
+
+Spinning, against rclpy. A practica context has one executor holding *all* its nodes, so:
+
+- ``practica.spin(node)`` spins the node's whole context: every node of it runs its callbacks,
+  not only ``node``. ``rclpy.spin(node)`` adds just that node to a fresh executor. The lab's
+  programs have one node per process, where the two are the same; with several nodes in one
+  context, spinning one of them spins them all (there is no per-node executor to forget).
+- ``spin_once(node, timeout_sec=)`` runs at most one callback of the context (rclpy: of the
+  node), and returns whether one ran (rclpy returns None).
+- ``spin_until(predicate, timeout_sec)`` has no rclpy counterpart (rclpy has
+  ``spin_until_future_complete``); ``Context.spin_for(seconds)`` neither.
+- On the ``sim`` backend every timeout is simulated time: ``spin_for(30)`` takes as long as the
+  CPU needs, not 30 s. On ROS it is the ROS clock (wall time, or /clock under use_sim_time).
+- With ``ctx.start()`` running the background spinner, these calls run no callback themselves:
+  they wait and watch, as rclpy forbids two executors on one node.
+- Ctrl-C ends ``spin`` cleanly (rclpy raises ``KeyboardInterrupt`` out of it); a callback
+  that raises is reported with the node and callback named, and spinning goes on (rclpy's
+  executor re-raises it and stops).
 """
 
 from __future__ import annotations
@@ -201,7 +219,8 @@ class Context:
         self.spin_until(lambda: False, seconds)
 
     def spin(self) -> None:
-        """Spin until shutdown or Ctrl-C (KeyboardInterrupt stops it cleanly)."""
+        """Spin every node of this context until shutdown or Ctrl-C (KeyboardInterrupt stops it
+        cleanly, where rclpy re-raises it)."""
         try:
             while not self._closed:
                 self.backend.spin_until(lambda: self._closed, 1.0)
@@ -325,6 +344,10 @@ def default_context() -> Context:
 
 def create_node(node_name: str, *, namespace: str | None = None, context: Context | None = None,
                 parameter_overrides: Any = None):
+    """A node on ``context`` (the default one if omitted, opened on demand): ``rclpy.create_node``.
+
+    :raises ValueError: for a node name ROS would reject.
+    """
     return (context or default_context()).create_node(node_name, namespace=namespace,
                                                       parameter_overrides=parameter_overrides)
 
@@ -334,24 +357,39 @@ def _ctx_of(node) -> Context:
 
 
 def spin(node=None) -> None:
+    """Run callbacks of ``node``'s context (the default one without a node) until it is shut
+    down or Ctrl-C. Unlike ``rclpy.spin(node)``, every node of that context spins, not only
+    ``node`` (one executor per context; see the module docstring)."""
     _ctx_of(node).spin()
 
 
 def spin_once(node=None, *, timeout_sec: float | None = None) -> bool:
+    """Run at most one ready callback of ``node``'s context (rclpy: of ``node``), waiting up to
+    ``timeout_sec`` (simulated seconds on ``sim``); True if one ran (rclpy returns None).
+
+    :raises ShutdownError: after the context's ``shutdown()``.
+    """
     return _ctx_of(node).spin_once(timeout_sec)
 
 
 def spin_until(predicate: Callable[[], bool], timeout_sec: float | None = None, node=None) -> bool:
+    """Run callbacks of ``node``'s context until ``predicate()`` is true (True) or ``timeout_sec``
+    passes (False; simulated seconds on ``sim``). practica's own: rclpy has only
+    ``spin_until_future_complete``. Exceptions of ``predicate`` propagate."""
     return _ctx_of(node).spin_until(predicate, timeout_sec)
 
 
 def shutdown() -> None:
+    """Shut the default context down (what ``rclpy.shutdown()`` does to rclpy's); idempotent.
+    Other contexts stay open until their own ``shutdown()`` or interpreter exit."""
     with _default_lock:
         if _default is not None:
             _default.shutdown()
 
 
 def ok() -> bool:
+    """True while a default context is open (``rclpy.ok()``): the loop condition of a node's
+    ``while practica.ok(): practica.spin_once(node)``."""
     return _default is not None and _default.ok()
 
 

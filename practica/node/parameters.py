@@ -308,20 +308,35 @@ class ParameterStore:
 
 class NodeParameters:
     """rclpy's parameter methods, mixed into ``practica.Node``; ``self._parameters`` is the
-    backend's store (``ParameterStore`` or a subclass/peer with the same methods)."""
+    backend's store (``ParameterStore`` or a subclass/peer with the same methods).
+
+    Every method behaves as the rclpy ``Node`` method of the same name, on every backend (on
+    ``ros2`` they *are* rclpy's, on ``ros1`` they read and write the parameter server). They
+    may be called from any thread; on-set callbacks run in the thread that sets.
+    """
 
     _parameters: ParameterStore
 
     def declare_parameter(self, name: str, value: Any = None,
                           descriptor: ParameterDescriptor | None = None,
                           ignore_override: bool = False) -> Parameter:
-        """Declare ``name`` with a default ``value`` (or a ``Parameter.Type``); an override from
-        ``--ros-args -p`` or ``parameter_overrides=`` wins. Returns the parameter."""
+        """Declare ``name`` with a default ``value`` (or a ``Parameter.Type``: declared, no
+        value yet); an override from ``--ros-args -p`` or ``parameter_overrides=`` wins unless
+        ``ignore_override``. The value's type becomes the parameter's type.
+
+        :return: the declared parameter (with the override's value if one applied).
+        :raises ParameterAlreadyDeclaredException: if ``name`` is declared already.
+        :raises InvalidParameterTypeException: if the override's type differs from the default's
+            (``-p gain:=2`` for a double: write ``2.0``), unless ``descriptor.dynamic_typing``.
+        :raises ValueError: for an empty or non-string name.
+        """
         return self._parameters.declare(name, value, descriptor, ignore_override)
 
     def declare_parameters(self, namespace: str, parameters: Iterable[tuple],
                            ignore_override: bool = False) -> list[Parameter]:
-        """``[(name, value[, descriptor]), ...]``, each name prefixed ``namespace.`` if given."""
+        """Declare ``[(name, value[, descriptor]), ...]``, each name prefixed ``namespace.`` if
+        ``namespace`` is not empty; the parameters in the same order. Raises as
+        :meth:`declare_parameter`, at the first one that fails (those before stay declared)."""
         out = []
         for item in parameters:
             name, value, descriptor = (tuple(item) + (None, None))[:3]
@@ -330,42 +345,75 @@ class NodeParameters:
         return out
 
     def undeclare_parameter(self, name: str) -> None:
+        """Forget ``name`` (it may be declared again afterwards).
+
+        :raises ParameterNotDeclaredException: if it is not declared.
+        :raises RuntimeError: if its descriptor is ``read_only``.
+        """
         self._parameters.undeclare(name)
 
     def has_parameter(self, name: str) -> bool:
+        """Whether ``name`` is declared (never raises)."""
         return self._parameters.has(name)
 
     def get_parameter(self, name: str) -> Parameter:
+        """The declared parameter ``name`` (``.value`` is its value, ``.type_`` its type).
+
+        :raises ParameterNotDeclaredException: if it is not declared (the message lists those
+            that are).
+        """
         return self._parameters.get(name)
 
     def get_parameter_or(self, name: str, alternative_value: Parameter | None = None) -> Parameter:
+        """The parameter ``name`` if declared, else ``alternative_value`` (else an unset
+        ``Parameter(name)``). Never raises, declares nothing."""
         if not self._parameters.has(name):
             return alternative_value if alternative_value is not None else Parameter(name)
         return self._parameters.get(name)
 
     def get_parameters(self, names: Iterable[str]) -> list[Parameter]:
+        """The parameters ``names``, in order; raises as :meth:`get_parameter` at the first
+        undeclared one."""
         return [self._parameters.get(n) for n in names]
 
     def get_parameters_by_prefix(self, prefix: str) -> dict[str, Parameter]:
-        """Parameters named ``prefix.<rest>``, keyed by ``<rest>`` (as rclpy)."""
+        """Parameters named ``prefix.<rest>``, keyed by ``<rest>`` (as rclpy); every parameter
+        for an empty prefix. Never raises."""
         head = prefix + "." if prefix else ""
         return {n[len(head):]: self._parameters.get(n) for n in self._parameters.names()
                 if n.startswith(head)}
 
     def set_parameters(self, parameter_list: Iterable[Parameter]) -> list[SetParametersResult]:
+        """Set each parameter in turn, one result per parameter: a refused one (read-only, a
+        different type, an on-set callback's veto) keeps its old value and its result says why;
+        the others still apply (rclpy's non-atomic ``set_parameters``).
+
+        :raises ParameterNotDeclaredException: for a name that is not declared (as rclpy).
+        :raises TypeError: for an item that is not a ``Parameter``.
+        """
         return self._parameters.set(list(parameter_list))
 
     def describe_parameter(self, name: str) -> ParameterDescriptor:
+        """The descriptor ``name`` was declared with (a default one if none was given).
+
+        :raises ParameterNotDeclaredException: if it is not declared.
+        """
         return self._parameters.describe(name)
 
     def list_parameter_names(self) -> list[str]:
-        """Every declared name (what ``ros2 param list`` prints for this node)."""
+        """Every declared name, sorted (what ``ros2 param list`` prints for this node)."""
         return self._parameters.names()
 
     def add_on_set_parameters_callback(self, callback: SetCallback) -> None:
-        """``callback(list[Parameter]) -> SetParametersResult`` runs before a set takes effect;
-        an unsuccessful result refuses it."""
+        """``callback(list[Parameter]) -> SetParametersResult`` runs before a set takes effect,
+        newest callback first (as rclpy); an unsuccessful result refuses the set, with its
+        reason, and later callbacks are not asked. Callbacks run in the setting thread (on
+        ``ros2``, a ``ros2 param set`` from outside: the spinning thread)."""
         self._parameters.add_on_set_parameters_callback(callback)
 
     def remove_on_set_parameters_callback(self, callback: SetCallback) -> None:
+        """Remove a callback added before.
+
+        :raises ValueError: if it was never added.
+        """
         self._parameters.remove_on_set_parameters_callback(callback)

@@ -8,7 +8,8 @@ import subprocess
 from pathlib import Path
 
 import pytest
-from _lab import start_lab
+
+from ._lab import start_lab
 
 
 @pytest.fixture()

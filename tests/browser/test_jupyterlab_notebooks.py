@@ -21,9 +21,10 @@ import urllib.request
 from pathlib import Path
 
 import pytest
-from _lab import ARTIFACTS, CHROMIUM, CHROMIUM_ARGS, ROOT, wait_idle
 
-NOTEBOOKS = sorted(p.name for p in (ROOT / "notebooks").glob("*.ipynb"))
+from ._lab import ARTIFACTS, CHROMIUM, CHROMIUM_ARGS, REPO_ROOT, wait_idle
+
+NOTEBOOKS = sorted(p.name for p in (REPO_ROOT / "notebooks").glob("*.ipynb"))
 SHOTS = ARTIFACTS / "notebooks"
 #: how long "run all" may take per notebook (s of wall time on a loaded 2-core machine)
 RUN_TIMEOUT_S = 900
@@ -43,12 +44,12 @@ pytestmark = [
 def _project(tmp_path: Path, name: str) -> Path:
     work = tmp_path / "project"
     (work / "notebooks").mkdir(parents=True)
-    shutil.copy(ROOT / "notebooks" / name, work / "notebooks" / name)
+    shutil.copy(REPO_ROOT / "notebooks" / name, work / "notebooks" / name)
     for linked in ("assignments", "instructor", "pyproject.toml"):  # how notebooks find the root
-        if (ROOT / linked).exists():
-            (work / linked).symlink_to(ROOT / linked)
+        if (REPO_ROOT / linked).exists():
+            (work / linked).symlink_to(REPO_ROOT / linked)
     (work / "tests").mkdir()
-    (work / "tests" / "data").symlink_to(ROOT / "tests" / "data")
+    (work / "tests" / "data").symlink_to(REPO_ROOT / "tests" / "data")
     return work
 
 

@@ -14,9 +14,10 @@ import shutil
 import time
 
 import pytest
-from _lab import ARTIFACTS, CHROMIUM, CHROMIUM_ARGS, ROOT, kernels_idle
 
-NOTEBOOK = ROOT / "notebooks" / "02_manual_control.ipynb"
+from ._lab import ARTIFACTS, CHROMIUM, CHROMIUM_ARGS, REPO_ROOT, kernels_idle
+
+NOTEBOOK = REPO_ROOT / "notebooks" / "02_manual_control.ipynb"
 
 pytestmark = [
     pytest.mark.browser,
