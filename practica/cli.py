@@ -16,7 +16,7 @@ import time
 import warnings
 from pathlib import Path
 
-from practica.sim.spec import WorldFileError
+from practica.worlds.errors import WorldFileError
 
 
 def _cmd_worlds(args: argparse.Namespace) -> int:

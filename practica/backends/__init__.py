@@ -10,15 +10,15 @@ from __future__ import annotations
 
 from practica.node.backend import Backend, register_backend
 
+from .inprocess import InProcessBackend
+
 
 def _load_inprocess() -> type[Backend]:
-    from .inprocess import InProcessBackend
-
     return InProcessBackend
 
 
 def _load_sim_node() -> type:
-    from practica.sim.node import SimNode
+    from practica.sim.node import SimNode  # numba and pymunk: only when a world is simulated
 
     return SimNode
 

@@ -40,6 +40,7 @@ import numpy as np
 
 from practica.backends.inprocess import InProcessBackend, _Publisher
 from practica.msgs import REGISTRY, Message
+from practica.node.qos import QoSProfile
 
 #: the largest frame either side accepts (bytes); a bigger length prefix is a protocol error
 MAX_FRAME = 8 * 1024 * 1024
@@ -295,8 +296,6 @@ class ChannelBackend(InProcessBackend):
     # --- lockstep ------------------------------------------------------------------------------
     def _deliver(self, msgs: list[Any]) -> None:
         """Publish the grader's messages on the local bus (a hidden publisher per topic)."""
-        from practica.node.qos import QoSProfile
-
         for topic, type_name, fields in msgs:
             cls = REGISTRY[type_name]
             pub = self._inject.get((topic, type_name))

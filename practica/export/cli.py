@@ -5,10 +5,11 @@ from __future__ import annotations
 import argparse
 import sys
 
+from .ament_style import lint
+from .ros2_package import ExportError, export_ros2_package
+
 
 def _cmd_export_ros2(args: argparse.Namespace) -> int:
-    from .ros2_package import ExportError, export_ros2_package
-
     try:
         path = export_ros2_package(args.source, args.output, name=args.name, node=args.node, force=args.force,
                                    maintainer=args.maintainer, maintainer_email=args.maintainer_email,
@@ -20,8 +21,6 @@ def _cmd_export_ros2(args: argparse.Namespace) -> int:
           f"  put it in your workspace's src/, then: colcon build --packages-select {args.name}\n"
           f"  source install/setup.bash && ros2 run {args.name} {args.node}\n"
           f"  (it needs practica importable next to ROS 2: see {path / 'README.md'})")
-    from .ament_style import lint
-
     report = lint(path)
     if not report:
         print("  (ament_flake8/ament_pep257 not installed here: pip install -e '.[ament-lint]' to "

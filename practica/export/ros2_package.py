@@ -46,6 +46,8 @@ import shutil
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from practica.msgs import REGISTRY
+
 from .ament_style import restyle
 
 DEPENDENCIES = ("rclpy", "geometry_msgs", "sensor_msgs", "nav_msgs")
@@ -115,8 +117,6 @@ def runtime_dependencies(controller_source: str) -> tuple[tuple[str, ...], tuple
     """(``<depend>`` ROS packages, ``<exec_depend>`` rosdep keys) the controller needs at run time,
     from its imports: the ROS package of every practica message it imports (the ros2 backend
     converts to that package's types) and the rosdep key of every third-party module."""
-    from practica.msgs import REGISTRY
-
     tree = ast.parse(controller_source)
     ros, exe = list(DEPENDENCIES), list(ALWAYS_EXEC)
     by_name = {cls.__name__: t.split("/")[0] for t, cls in REGISTRY.items()}

@@ -44,6 +44,7 @@ from typing import Any
 from .backend import Backend, backend_entry, registered_backends
 from .errors import BackendUnavailableError, ShutdownError
 from .graph import GraphSnapshot
+from .node import Node
 from .options import unknown_option_error
 
 log = logging.getLogger("practica.node")
@@ -174,8 +175,6 @@ class Context:
             ``declare_parameter`` calls, as rclpy's.
         :raises ShutdownError: after ``shutdown()``.
         """
-        from .node import Node
-
         self._check_open()
         return Node(node_name, namespace=namespace, context=self, parameter_overrides=parameter_overrides)
 
@@ -265,7 +264,7 @@ class Context:
         """Record ``topics`` into the rosbag2 MCAP file ``path`` until the returned Recorder's
         ``stop()`` or this context's shutdown (see ``practica.record``; needs the ``record``
         extra)."""
-        from practica.record import Recorder
+        from practica.record import Recorder  # a layer above this one (it records a Context)
 
         self._check_open()
         return Recorder(self, path, topics, **options)

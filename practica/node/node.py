@@ -169,7 +169,7 @@ class Node(NodeParameters):
         :raises ValueError: if the name or namespace is not a valid ROS name.
         :raises ShutdownError: if the context has been shut down.
         """
-        from .context import default_context
+        from .context import default_context  # context.py imports this module: a cycle
 
         self._name = validate_node_name(node_name)
         self._namespace = normalize_namespace(namespace)

@@ -22,7 +22,7 @@ from typing import Any
 import numpy as np
 import yaml
 
-from practica.msgs import Message
+from practica.msgs import REGISTRY, Message
 from practica.node.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 __all__ = ["INSTALL_HINT", "Rosbag2McapWriter", "offered_qos_yaml"]
@@ -115,9 +115,7 @@ class _Types:
         """How to view ``cls`` as ``ros_type``: None when it has every field (the fast path)."""
         if ros_type in self._plans:
             return self._plans[ros_type]
-        from rosbags.interfaces import Nodetype
-
-        from practica.msgs import REGISTRY  # noqa: PLC0415
+        from rosbags.interfaces import Nodetype  # the record extra: imported when recording
 
         self._plans[ros_type] = None  # recursion guard
         have = {f.name: f for f in dataclass_fields(cls)}

@@ -57,15 +57,17 @@ from practica.msgs.builtin_interfaces import Time as TimeMsg
 from practica.node.options import strict_options
 from practica.node.parameters import Parameter, ParameterDescriptor, SetParametersResult
 from practica.node.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+from practica.worlds import resolve_world
 
+from .imu import ImuEvent
+from .loader import load_world
+from .simulator import ScanEvent, SensorEvent, Simulator, Vehicle
 from .spec import ImuSpec, LaserSpec, Pose2D, WorldSpec
 
 if TYPE_CHECKING:
     from practica.node.context import Context
     from practica.node.node import Node, Publisher
 
-    from .imu import ImuEvent
-    from .simulator import ScanEvent, SensorEvent, Simulator, Vehicle
 
 log = logging.getLogger("practica.sim.node")
 
@@ -113,9 +115,6 @@ def load_world_spec(world: str | Path | WorldSpec, *, seed: int | None = None,
     """A WorldSpec from a spec, a path or a bundled world's name."""
     if isinstance(world, WorldSpec):
         return world
-    from practica.sim.loader import load_world
-    from practica.worlds import resolve_world
-
     return load_world(resolve_world(world), seed=0 if seed is None else seed, variables=variables)
 
 
@@ -128,8 +127,6 @@ class SimNode:
                  do_fake_localization: bool = True, publish_tf: bool = True,
                  force_vehicle_namespace: bool = False, realtime_factor: float = 1.0,
                  headless: bool = True, parameter_overrides: list[Parameter] | dict | None = None):
-        from .simulator import Simulator
-
         self.world = load_world_spec(world, seed=seed, variables=variables)
         self.simulator: Simulator = Simulator(self.world, seed=seed)
         self.context = context

@@ -7,6 +7,8 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
+
 from .spec import (
     BlockSpec,
     ChassisSpec,
@@ -60,8 +62,6 @@ def world(*vehicles: VehicleSpec, walls=(), blocks=(), grids=(), timestep: float
 
 def grid_with_wall(x_wall: float = 5.0, res: float = 0.1) -> GridMap:
     """A 20 m x 20 m free grid centred on the origin with a 0.2 m thick wall at x = x_wall."""
-    import numpy as np
-
     n = int(round(20.0 / res))
     p = np.ones((n, n), dtype=np.float32)
     col = int(round((x_wall + 10.0) / res))

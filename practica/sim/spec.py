@@ -17,27 +17,11 @@ from typing import ClassVar
 
 import numpy as np
 
+# Defined in the leaf practica.worlds.errors (so listing worlds loads no simulator); imported
+# here as well, where the loader's modules and users have always found them.
+from practica.worlds.errors import WorldFileError, WorldWarning  # noqa: F401
+
 Point2 = tuple[float, float]
-
-
-class WorldFileError(Exception):
-    """A world file (or a file it includes or references) that cannot be used.
-
-    Always names the file, the line and the element, so a user can go straight to the problem.
-    """
-
-    def __init__(self, file: str | Path, line: int | None, element: str | None, message: str):
-        self.file = str(file)
-        self.line = line
-        self.element = element
-        self.message = message
-        where = self.file if line is None else f"{self.file}:{line}"
-        what = f" <{element}>" if element else ""
-        super().__init__(f"{where}:{what} {message}")
-
-
-class WorldWarning(UserWarning):
-    """Something in a world file that practica ignores or approximates (unsupported element, ...)."""
 
 
 @dataclass(frozen=True, slots=True)

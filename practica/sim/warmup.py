@@ -16,6 +16,19 @@ import math
 import sys
 import time
 
+from practica.sim.loader import load_world
+from practica.sim.sample_worlds import (
+    BlockSpec,
+    LaserSpec,
+    Pose2D,
+    WallSegment,
+    car,
+    small_robot,
+    world,
+)
+from practica.sim.simulator import Simulator
+from practica.worlds import resolve_world
+
 
 def warm_up() -> float:
     """Run a few tiny worlds that reach every compiled kernel; returns the seconds spent.
@@ -24,19 +37,6 @@ def warm_up() -> float:
     worlds: a differential robot on an occupancy grid (mvsim_slam), an Ackermann car with two
     lasers on a gridmap (demo_1robot), and hand-built walls and blocks (polygon segments).
     """
-    from practica.sim.loader import load_world
-    from practica.sim.sample_worlds import (
-        BlockSpec,
-        LaserSpec,
-        Pose2D,
-        WallSegment,
-        car,
-        small_robot,
-        world,
-    )
-    from practica.sim.simulator import Simulator
-    from practica.worlds import resolve_world
-
     started = time.perf_counter()
     laser = LaserSpec(name="laser1", pose=Pose2D(0.2, 0.0, 0.0), nrays=91, fov=math.pi, max_range=10.0)
     specs = [

@@ -8,7 +8,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from ..sim.spec import WorldFileError
+from .errors import WorldFileError, WorldWarning
 
 BUNDLED_DIR = Path(__file__).resolve().parent / "mvsim"
 TUTORIAL_DIR = BUNDLED_DIR / "mvsim_tutorial"
@@ -46,4 +46,5 @@ def resolve_world(name_or_path: str | Path) -> Path:
     )
 
 
-__all__ = ["BUNDLED_DIR", "TUTORIAL_DIR", "WorldNotFoundError", "list_worlds", "resolve_world"]
+__all__ = ["BUNDLED_DIR", "TUTORIAL_DIR", "WorldFileError", "WorldNotFoundError", "WorldWarning",
+           "list_worlds", "resolve_world"]

@@ -285,7 +285,7 @@ def duration_from_ros(d: Any) -> PDuration:
 
 def qos_to_ros(qos: QoSProfile) -> Any:
     """practica QoS -> rclpy QoS (same four policies, mapped by name; KEEP_LAST depth >= 1)."""
-    import rclpy.qos as rqos
+    import rclpy.qos as rqos  # optional: this module loads (supported_types) without rclpy
 
     history = rqos.HistoryPolicy[qos.history.name]
     depth = max(int(qos.depth), 1) if history == rqos.HistoryPolicy.KEEP_LAST else int(qos.depth)

@@ -28,6 +28,7 @@ from pathlib import Path
 
 import numpy as np
 import yaml
+from PIL import Image, UnidentifiedImageError
 
 from ..spec import GridMap, WorldFileError, WorldWarning
 from .limits import MAX_GRID_CELLS, MAX_MAP_FILE_BYTES, MAX_YAML_FILE_BYTES, read_at_most
@@ -97,8 +98,6 @@ def _open_image(path: Path, what: str = "image"):
     PIL's own decompression-bomb guard (a warning, then an error, at 89 M / 179 M pixels) is
     replaced by this lower limit, reported as a GridMapError like any other bad map.
     """
-    from PIL import Image
-
     _check_regular_file(path, what)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", Image.DecompressionBombWarning)
@@ -174,8 +173,6 @@ def _image_p_free(path: Path) -> np.ndarray:
     """p_free of every pixel of an image, row 0 = bottom (y_min): the grey level is the
     probability of being free; colour uses 0.3 R + 0.59 G + 0.11 B; 16-bit images are scaled by
     65535."""
-    from PIL import UnidentifiedImageError
-
     try:
         with _open_image(path) as im:
             im.load()
@@ -335,8 +332,6 @@ def grid_from_ros_yaml(path: Path) -> GridMap:
     unknown). ``origin`` is the pose of the lower-left pixel; a non-zero yaw is not supported
     (warned and ignored).
     """
-    from PIL import UnidentifiedImageError
-
     raw = _read_capped(path, "map yaml", MAX_YAML_FILE_BYTES)
     try:
         meta = yaml.safe_load(raw.decode("utf-8", errors="replace"))

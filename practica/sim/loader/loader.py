@@ -18,6 +18,8 @@ from pathlib import Path
 
 import numpy as np
 
+from practica.worlds import resolve_world
+
 from ..spec import WorldFileError, WorldSpec
 from .bodies import build_block, build_vertical_plane, build_walls
 from .context import LoadContext
@@ -278,8 +280,6 @@ def load_world(
     :mod:`practica.sim.loader.limits` (hostile files end quickly, with no traceback);
     approximations and skipped features are reported as WorldWarning and in ``.warnings``.
     """
-    from ...worlds import resolve_world
-
     world_path = resolve_world(path)
     spec = WorldSpec(path=world_path, seed=seed)
     ctx = LoadContext(
