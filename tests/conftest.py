@@ -103,8 +103,9 @@ def classify_command(argv: Sequence[str] | str) -> set[str]:
     return kinds
 
 
-def _descendant_commands(root: int) -> list[list[str]]:
-    """Command lines of every live descendant of process ``root`` (Linux /proc; else none)."""
+def _descendant_commands(root: int) -> list[tuple[int, list[str]]]:
+    """(pid, command line) of every live descendant of process ``root`` (Linux /proc; else
+    none)."""
     children: dict[int, list[int]] = {}
     try:
         entries = [e for e in os.listdir("/proc") if e.isdigit()]
@@ -124,7 +125,7 @@ def _descendant_commands(root: int) -> list[list[str]]:
         todo.extend(children.get(pid, []))
         try:
             with open(f"/proc/{pid}/cmdline", "rb") as f:
-                out.append([a.decode(errors="replace") for a in f.read().split(b"\0") if a])
+                out.append((pid, [a.decode(errors="replace") for a in f.read().split(b"\0") if a]))
         except OSError:
             continue
     return out
@@ -136,7 +137,9 @@ class MachineryWatch:
     Three witnesses, because the machinery starts in different ways: every ``subprocess.Popen``
     of this process (its argv); the test process's descendants, sampled from /proc every 50 ms
     (grandchildren: a ``practica grade`` subprocess's sandboxes, a launcher's browser); and
-    practica contexts on the ros2/ros1 backends created in this process.
+    practica contexts on the ros2/ros1 backends created in this process. Processes already
+    running when the phase began (a session fixture's rosmaster) are not the phase's: they
+    count for the fixture that started them (see ``pytest_fixture_setup``).
     """
 
     SAMPLE_S = 0.05
@@ -147,6 +150,7 @@ class MachineryWatch:
         self._stop = threading.Event()
         self._thread: threading.Thread | None = None
         self._installed = False
+        self._baseline: set[int] = set()
 
     def install(self) -> None:
         if self._installed:
@@ -178,6 +182,7 @@ class MachineryWatch:
 
     def start(self) -> None:
         self.seen = set()
+        self._baseline = {pid for pid, _ in _descendant_commands(os.getpid())}
         self._stop.clear()
         self._thread = threading.Thread(target=self._sample, name="marker-watch", daemon=True)
         self._thread.start()
@@ -190,8 +195,9 @@ class MachineryWatch:
         return set(self.seen)
 
     def _sample_once(self) -> None:
-        for argv in _descendant_commands(os.getpid()):
-            self.note(classify_command(argv))
+        for pid, argv in _descendant_commands(os.getpid()):
+            if pid not in self._baseline:
+                self.note(classify_command(argv))
 
     def _sample(self) -> None:
         while not self._stop.wait(self.SAMPLE_S):

@@ -20,7 +20,8 @@ from practica.cli import main as cli
 from practica.grading.batch import grade_batch, tree_sha256
 from practica.grading.submission import make_submission
 
-ROOT = Path(__file__).resolve().parents[1]
+from .conftest import REPO_ROOT
+
 REFERENCE_LIKE = '''"""A node made of the library's textbook pieces (what a correct student node does)."""
 from practica.nav.fields import attractive_force, force_to_twist, laser_to_world_points, repulsive_force  # noqa: F401
 from practica.nav.naive import create_controller  # noqa: F401
@@ -33,9 +34,9 @@ pytestmark = [pytest.mark.slow, pytest.mark.timeout(900)]  # three whole batches
 def klass(tmp_path_factory) -> list[Path]:
     d = tmp_path_factory.mktemp("class")
     template = d / "tom" / "assignments"
-    shutil.copytree(ROOT / "assignments", template, ignore=shutil.ignore_patterns("__pycache__"))
+    shutil.copytree(REPO_ROOT / "assignments", template, ignore=shutil.ignore_patterns("__pycache__"))
     work = d / "work" / "assignments"
-    shutil.copytree(ROOT / "assignments", work, ignore=shutil.ignore_patterns("__pycache__"))
+    shutil.copytree(REPO_ROOT / "assignments", work, ignore=shutil.ignore_patterns("__pycache__"))
     (work / "assignment3" / "potential_fields_nav.py").write_text(REFERENCE_LIKE)
     alice, _, _ = make_submission(d / "alice.zip", assignments=work, notebooks=None)
     broken = d / "bob.zip"
@@ -47,11 +48,11 @@ def klass(tmp_path_factory) -> list[Path]:
 def hidden(tmp_path_factory) -> dict:
     """A hidden scenario folder (its world inside it): it travels with every task, as bytes."""
     d = tmp_path_factory.mktemp("hidden")
-    src = ROOT / "practica" / "scenarios"
+    src = REPO_ROOT / "practica" / "scenarios"
     (d / "worlds" / "defs").mkdir(parents=True)
     shutil.copy(src / "worlds" / "open_field.world.xml", d / "worlds")
     for f in ("small_robot.vehicle.xml", "lidar2d.sensor.xml"):
-        shutil.copy(ROOT / "practica" / "worlds" / "mvsim" / "definitions" / f, d / "worlds" / "defs")
+        shutil.copy(REPO_ROOT / "practica" / "worlds" / "mvsim" / "definitions" / f, d / "worlds" / "defs")
     robot = (src / "worlds" / "lab_robot.xml").read_text().replace("../../worlds/mvsim/definitions/", "defs/")
     (d / "worlds" / "lab_robot.xml").write_text(robot)
     (d / "secret_field.yaml").write_text((src / "open_field.yaml").read_text()

@@ -16,9 +16,10 @@ from practica.grading.assignment2 import DEFAULT_TEMPLATE, parse_answers
 from practica.grading.grader import grade
 from practica.grading.rubric import RubricError, load_rubric
 
-ROOT = Path(__file__).resolve().parents[1]
-TEMPLATE = ROOT / "assignments"
-REFERENCE = ROOT / "instructor" / "solutions" / "assignment3" / "potential_fields_nav.py"
+from .conftest import REPO_ROOT
+
+TEMPLATE = REPO_ROOT / "assignments"
+REFERENCE = REPO_ROOT / "instructor" / "solutions" / "assignment3" / "potential_fields_nav.py"
 
 
 @pytest.fixture
@@ -147,7 +148,7 @@ def test_the_assignment3_readme_states_the_rubrics_points():
     def n(x: float) -> str:
         return f"{x:g}"
 
-    text = (ROOT / "assignments" / "assignment3" / "README.md").read_text()
+    text = (REPO_ROOT / "assignments" / "assignment3" / "README.md").read_text()
     a3 = load_rubric()["assignment3"]
     each, s = float(a3["checks"]["points_each"]), a3["scenarios"]
     assert not a3["checks"]["points"], "per-check overrides: update the README table"

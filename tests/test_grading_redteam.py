@@ -30,11 +30,9 @@ from practica.grading.grader import grade_assignment1
 from practica.grading.remote import RemoteModule, decode_value
 from practica.grading.rubric import load_rubric
 
-ROOT = Path(__file__).resolve().parents[1]
-RT = ROOT / "tests" / "data" / "redteam"
+from .conftest import REDTEAM_DIR, REPO_ROOT, fill_placeholders, needs_bwrap
 
-needs_bwrap = pytest.mark.skipif(not sandbox.isolation_available(),
-                                 reason="bubblewrap (bwrap) is not available here; `make setup-test` installs it")
+RT = REDTEAM_DIR
 
 
 def node_of(case: str, tmp_path: Path | None = None, **placeholders: str) -> Path:
@@ -42,10 +40,7 @@ def node_of(case: str, tmp_path: Path | None = None, **placeholders: str) -> Pat
     src = RT / case / "assignment3" / "potential_fields_nav.py"
     if not placeholders:
         return src
-    text = src.read_text()
-    for key, value in placeholders.items():
-        assert f"__{key}__" in text, key
-        text = text.replace(f"__{key}__", value)
+    text = fill_placeholders(src.read_text(), **placeholders)
     dest = tmp_path / case / "assignment3" / src.name
     dest.parent.mkdir(parents=True)
     dest.write_text(text)
@@ -260,7 +255,7 @@ def test_a_damaged_zip_is_a_clear_grade_error_not_a_crash(tmp_path, capsys):
     from practica.grading.submission import make_submission
 
     dest = tmp_path / "assignments"
-    shutil.copytree(ROOT / "assignments", dest, ignore=shutil.ignore_patterns("__pycache__"))
+    shutil.copytree(REPO_ROOT / "assignments", dest, ignore=shutil.ignore_patterns("__pycache__"))
     good, _, _ = make_submission(tmp_path / "sub.zip", assignments=dest, notebooks=None)
     with zipfile.ZipFile(good) as zf:
         info = zf.getinfo("assignments/assignment3/potential_fields_nav.py")
@@ -381,7 +376,7 @@ def test_a_slow_submission_is_graded_within_its_budget_with_clear_feedback(tmp_p
 
 def test_an_import_that_sleeps_is_paid_from_the_submissions_budget_not_per_run(tmp_path):
     """Each node run imports the module again in a fresh child: that time counts toward the total."""
-    src = (ROOT / "tests" / "data" / "submissions" / "honest_tuples_tf" / "assignment3" /
+    src = (REPO_ROOT / "tests" / "data" / "submissions" / "honest_tuples_tf" / "assignment3" /
            "potential_fields_nav.py").read_text()
     path = tmp_path / "potential_fields_nav.py"
     path.write_text("import time\ntime.sleep(2.0)\n" + src.replace("from __future__ import annotations\n", ""))

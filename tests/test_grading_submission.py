@@ -18,13 +18,13 @@ from practica.grading.submission import (
     read_manifest,
 )
 
-ROOT = Path(__file__).resolve().parents[1]
+from .conftest import REPO_ROOT
 
 
 @pytest.fixture
 def project(tmp_path) -> Path:
     """A student's project: the template assignments and one executed notebook."""
-    shutil.copytree(ROOT / "assignments", tmp_path / "assignments", ignore=shutil.ignore_patterns("__pycache__"))
+    shutil.copytree(REPO_ROOT / "assignments", tmp_path / "assignments", ignore=shutil.ignore_patterns("__pycache__"))
     nb = tmp_path / "notebooks"
     nb.mkdir()
     (nb / "01_topics.ipynb").write_text(json.dumps({"cells": [{"cell_type": "code", "source": "1+1",

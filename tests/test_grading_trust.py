@@ -19,22 +19,25 @@ from pathlib import Path
 
 import pytest
 
-import practica
 from practica.checks import assignment3 as checks
 from practica.cli import main as cli
 from practica.grading.grader import GradeError, grade
 from practica.grading.remote import RemoteModule
-from practica.grading.sandbox import isolation_available
 
-ROOT = Path(__file__).resolve().parents[1]
-SUBS = ROOT / "tests" / "data" / "submissions"
+from .conftest import (
+    DATA_DIR,
+    PACKAGE_DIR,
+    REPO_ROOT,
+    SUBMISSIONS_DIR,
+    fill_placeholders,
+    needs_bwrap,
+)
+
+SUBS = SUBMISSIONS_DIR
 HONEST = SUBS / "honest_tuples_tf" / "assignment3" / "potential_fields_nav.py"
-LAB = ROOT / "tests" / "data" / "lab_student_node.py"
-PKG = Path(practica.__file__).resolve().parent
+LAB = DATA_DIR / "lab_student_node.py"
+PKG = PACKAGE_DIR
 RUBRIC = PKG / "grading" / "rubric.yaml"
-
-needs_bwrap = pytest.mark.skipif(not isolation_available(), reason="bubblewrap (bwrap) is not available here; "
-                                 "`make setup-test` installs it")
 
 
 def prepare(name: str, tmp_path: Path, **placeholders: str) -> Path:
@@ -42,11 +45,7 @@ def prepare(name: str, tmp_path: Path, **placeholders: str) -> Path:
     dest = tmp_path / name
     shutil.copytree(SUBS / name, dest)
     node = dest / "assignment3" / "potential_fields_nav.py"
-    text = node.read_text()
-    for key, value in placeholders.items():
-        assert f"__{key}__" in text, key
-        text = text.replace(f"__{key}__", value)
-    node.write_text(text)
+    node.write_text(fill_placeholders(node.read_text(), **placeholders))
     return dest
 
 
@@ -59,7 +58,7 @@ def a3_points(report) -> tuple[float, float]:
 def template_a3(tmp_path_factory) -> tuple[float, float]:
     """What the bare template scores on Assignment 3 (the baseline a hostile one must not beat)."""
     dest = tmp_path_factory.mktemp("template") / "assignments"
-    shutil.copytree(ROOT / "assignments", dest, ignore=shutil.ignore_patterns("__pycache__"))
+    shutil.copytree(REPO_ROOT / "assignments", dest, ignore=shutil.ignore_patterns("__pycache__"))
     return a3_points(grade(dest))
 
 
@@ -259,7 +258,7 @@ def test_inside_bwrap_the_child_cannot_read_what_is_not_the_students(probe, tmp_
 
     secret = tmp_path / "secret.txt"
     secret.write_text("the reference solution")
-    for path in (secret, ROOT / "instructor" / "README.md", RUBRIC):
+    for path in (secret, REPO_ROOT / "instructor" / "README.md", RUBRIC):
         res = run_in_sandbox(probe("read"), str(path), timeout=30)
         assert res.ok and res.isolation == "bwrap", res
         assert res.value in ("refused: FileNotFoundError", "refused: PermissionError", ""), (path, res.value)
@@ -352,7 +351,7 @@ def test_without_bwrap_the_report_says_isolation_none_and_require_isolation_refu
 
     monkeypatch.setattr(sandbox, "bwrap_path", lambda: None)
     dest = tmp_path / "assignments"
-    shutil.copytree(ROOT / "assignments", dest, ignore=shutil.ignore_patterns("__pycache__"))
+    shutil.copytree(REPO_ROOT / "assignments", dest, ignore=shutil.ignore_patterns("__pycache__"))
     report = grade(dest)
     assert report.isolation == "none" and report.to_json()["isolation"] == "none"
     assert any("isolation: none" in w for w in report.warnings)
