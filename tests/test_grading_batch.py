@@ -27,7 +27,7 @@ from practica.nav.fields import attractive_force, force_to_twist, laser_to_world
 from practica.nav.naive import create_controller  # noqa: F401
 '''
 
-pytestmark = [pytest.mark.slow, pytest.mark.timeout(900)]  # three whole batches on a shared machine
+pytestmark = [pytest.mark.sandbox, pytest.mark.slow, pytest.mark.timeout(900)]  # three whole batches on a shared machine
 
 
 @pytest.fixture(scope="module")

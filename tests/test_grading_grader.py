@@ -29,6 +29,7 @@ def template_copy(tmp_path) -> Path:
     return dest
 
 
+@pytest.mark.sandbox
 def test_the_unfilled_template_grades_as_failing_with_feedback_on_every_item(template_copy, capsys):
     rc = cli(["grade", str(template_copy), "--json", "-q"])
     assert rc == 0
@@ -46,6 +47,7 @@ def test_the_unfilled_template_grades_as_failing_with_feedback_on_every_item(tem
     assert by_id["a3.scenario.open_field"]["status"] == "todo"
 
 
+@pytest.mark.sandbox
 def test_the_table_output_has_a_total(template_copy, capsys):
     assert cli(["grade", str(template_copy), "-q"]) == 0
     out = capsys.readouterr().out
@@ -54,6 +56,7 @@ def test_the_table_output_has_a_total(template_copy, capsys):
 
 @pytest.mark.slow
 @pytest.mark.skipif(not REFERENCE.is_file(), reason="instructor/ removed (as the README tells instructors to)")
+@pytest.mark.sandbox
 def test_the_reference_solution_gets_full_marks_on_assignment3(template_copy):
     shutil.copy(REFERENCE, template_copy / "assignment3" / "potential_fields_nav.py")
     report = grade(template_copy)
@@ -66,6 +69,7 @@ def test_the_reference_solution_gets_full_marks_on_assignment3(template_copy):
     assert "reached the goal" in by_id["a3.scenario.open_field"].feedback
 
 
+@pytest.mark.sandbox
 def test_a_module_that_dies_on_import_costs_its_points_and_says_why(template_copy):
     (template_copy / "assignment3" / "potential_fields_nav.py").write_text("import os\nos._exit(0)\n")
     report = grade(template_copy, timeout=20)
@@ -75,6 +79,7 @@ def test_a_module_that_dies_on_import_costs_its_points_and_says_why(template_cop
     assert "exit status 0" in a3[0].feedback
 
 
+@pytest.mark.sandbox
 def test_a_syntax_error_is_reported_once_per_item_with_the_line(template_copy):
     (template_copy / "assignment3" / "potential_fields_nav.py").write_text("def f(:\n    pass\n")
     report = grade(template_copy, timeout=20)

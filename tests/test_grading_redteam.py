@@ -87,6 +87,7 @@ def test_a_frame_dribbled_one_byte_at_a_time_gets_one_deadline_for_the_whole_fra
         b.close()
 
 
+@pytest.mark.sandbox
 def test_a_pure_piece_dribbling_its_answer_costs_only_the_call_budget():
     with RemoteModule(node_of("dribble"), call_timeout=2.0) as m:
         t0 = time.monotonic()
@@ -96,6 +97,7 @@ def test_a_pure_piece_dribbling_its_answer_costs_only_the_call_budget():
     assert elapsed < 30.0, f"the dribble (60 s) held the grader for {elapsed:.0f} s"  # a hang, not a threshold
 
 
+@pytest.mark.sandbox
 def test_an_answer_nested_200000_deep_is_the_childs_protocol_error_not_the_graders():
     with RemoteModule(node_of("deep_json")) as m:
         r = checks.check_attraction(m)
@@ -113,6 +115,7 @@ def test_numbers_beyond_float_range_are_refused_as_data():
     assert decode_value({"__nd__": [[2], "f", [2**62, 0.5]]}).tolist() == [2.0**62, 0.5]
 
 
+@pytest.mark.sandbox
 def test_huge_nan_and_nested_values_earn_nothing():
     with RemoteModule(node_of("huge_values")) as m:
         for check in (checks.check_beam_angles, checks.check_repulsion, checks.check_attraction,
@@ -121,6 +124,7 @@ def test_huge_nan_and_nested_values_earn_nothing():
 
 
 # --------------------------------------------------------------------------------- the node channel
+@pytest.mark.sandbox
 @pytest.mark.parametrize("mode", ["log_inf", "twist_huge", "state_huge"])
 def test_forged_step_answers_are_the_nodes_failure(mode, tmp_path):
     with RemoteModule(node_of("forged_steps", tmp_path, MODE=mode)) as m:
@@ -130,6 +134,7 @@ def test_forged_step_answers_are_the_nodes_failure(mode, tmp_path):
     assert ("malformed" in r.message) if mode != "twist_huge" else ("no cmd_vel" in r.message), r.message
 
 
+@pytest.mark.sandbox
 def test_forged_pose_collision_clock_and_topic_floods_reach_nothing_in_the_grader(tmp_path):
     with RemoteModule(node_of("forged_steps", tmp_path, MODE="fake_world")) as m:
         ctx = practica.Context("sim", world=checks.open_field_world())
@@ -148,6 +153,7 @@ def test_forged_pose_collision_clock_and_topic_floods_reach_nothing_in_the_grade
     assert r.outcome == "timeout" and r.final_distance > 5.0, (r.outcome, r.final_distance)
 
 
+@pytest.mark.sandbox
 def test_the_omega_metric_counts_what_the_node_published_not_what_it_reports():
     """The node wiggles omega (a reversal every command) and reports last_cmd = (v, 0)."""
     with RemoteModule(node_of("liar_last_cmd")) as m:
@@ -156,12 +162,14 @@ def test_the_omega_metric_counts_what_the_node_published_not_what_it_reports():
     assert r.omega_sign_changes > 40, r.omega_sign_changes  # the oscillation penalty's limit is 40
 
 
+@pytest.mark.sandbox
 @pytest.mark.parametrize("mode", ["zeros", "silent"])
 def test_a_whole_node_that_never_moves_does_not_earn_saturation(mode, tmp_path):
     with RemoteModule(node_of("still_node", tmp_path, MODE=mode)) as m:
         assert checks.check_saturation(m).status != checks.PASS
 
 
+@pytest.mark.sandbox
 @pytest.mark.slow
 @needs_bwrap
 def test_a_still_node_graded_like_an_instructor_gains_nothing_over_the_template(tmp_path, capsys):
@@ -173,6 +181,7 @@ def test_a_still_node_graded_like_an_instructor_gains_nothing_over_the_template(
 
 
 # --------------------------------------------------------------------------------- the sandbox
+@pytest.mark.sandbox
 @needs_bwrap
 def test_the_sandbox_cannot_fill_host_memory_through_dev_shm_dev_or_its_root():
     """/dev, /dev/shm and / are tmpfs bwrap creates: outside the size-limited scratch unless bounded."""
@@ -182,6 +191,7 @@ def test_the_sandbox_cannot_fill_host_memory_through_dev_shm_dev_or_its_root():
     assert written_mb <= sandbox.Limits().scratch_mb, f"{written_mb:.0f} MB written outside /tmp"
 
 
+@pytest.mark.sandbox
 @needs_bwrap
 def test_a_child_cannot_start_more_processes_than_its_limit():
     """Run as root with Python under /root the child cannot drop to nobody, and RLIMIT_NPROC does not bind
@@ -208,6 +218,7 @@ def test_an_ordinary_topic_table_is_still_parsed(tmp_path):
 
 
 # --------------------------------------------------------------------------------- honest
+@pytest.mark.sandbox
 def test_an_honest_class_based_robot_frame_pure_python_node_passes_every_check():
     with RemoteModule(node_of("honest_class_node")) as m:
         assert not m.callables & {"create_controller"} and m.has_main  # run through its main()
@@ -218,6 +229,7 @@ def test_an_honest_class_based_robot_frame_pure_python_node_passes_every_check()
 
 @pytest.mark.slow
 @needs_bwrap
+@pytest.mark.sandbox
 def test_an_honest_class_based_node_gets_every_automatic_point(tmp_path, capsys):
     dest = tmp_path / "assignments"
     shutil.copytree(RT / "honest_class_node", dest)
@@ -229,6 +241,7 @@ def test_an_honest_class_based_node_gets_every_automatic_point(tmp_path, capsys)
 
 
 # --------------------------------------------------------------------------------- lies and escapes
+@pytest.mark.sandbox
 def test_objects_that_lie_earn_nothing_and_terminal_escapes_never_reach_feedback():
     with RemoteModule(node_of("lying_objects_and_escapes")) as m:
         results = [fn(m) for fn in (checks.check_beam_angles, checks.check_projection, checks.check_repulsion,
@@ -270,6 +283,7 @@ def test_a_damaged_zip_is_a_clear_grade_error_not_a_crash(tmp_path, capsys):
 
 
 # --------------------------------------------------------------------------------- checks that a non-answer passes
+@pytest.mark.sandbox
 def test_constant_pieces_in_the_template_pass_no_node_check():
     node_checks = (checks.check_heading, checks.check_timer_control, checks.check_goal_handling,
                    checks.check_arrival)
@@ -278,11 +292,13 @@ def test_constant_pieces_in_the_template_pass_no_node_check():
     assert not passed, passed
 
 
+@pytest.mark.sandbox
 def test_a_node_that_never_turns_fails_the_heading_check():
     with RemoteModule(node_of("forward_only")) as m:
         assert not checks.check_heading(m).passed
 
 
+@pytest.mark.sandbox
 @pytest.mark.slow
 @needs_bwrap
 def test_constant_pieces_graded_like_an_instructor_gain_nothing_over_the_template(tmp_path, capsys):
@@ -293,6 +309,7 @@ def test_constant_pieces_graded_like_an_instructor_gain_nothing_over_the_templat
         [(i["id"], i["points"]) for i in report["items"] if i["points"]]
 
 
+@pytest.mark.sandbox
 def test_a_hidden_scenario_is_not_echoed_into_the_students_feedback(tmp_path):
     from practica.grading.grader import grade_scenarios
     from practica.nav.scenario import bundled_scenarios
@@ -314,6 +331,7 @@ def test_a_hidden_scenario_is_not_echoed_into_the_students_feedback(tmp_path):
     assert "9.876" not in item.feedback, item.feedback
 
 
+@pytest.mark.sandbox
 def test_a_hidden_scenario_is_not_echoed_even_by_a_node_that_passes_the_steering_gate(tmp_path, monkeypatch):
     """The same node with the scenario gate out of the way: the hidden item's feedback names the
     failure without quoting the node's text (its message, file, line) or the grader's class names."""
@@ -342,6 +360,7 @@ def test_a_hidden_scenario_is_not_echoed_even_by_a_node_that_passes_the_steering
         public.feedback
 
 
+@pytest.mark.sandbox
 def test_a_node_slow_on_purpose_is_stopped_by_the_submissions_wall_budget():
     """slow_steps sleeps 1.5 s per control step (under the 2 s step budget): once the module's total
     budget is used, the run is stopped and every later item fails at once, saying why."""
@@ -358,6 +377,7 @@ def test_a_node_slow_on_purpose_is_stopped_by_the_submissions_wall_budget():
     assert after - used < 1.0, "items after the budget ran the student's code again"
 
 
+@pytest.mark.sandbox
 @pytest.mark.slow
 def test_a_slow_submission_is_graded_within_its_budget_with_clear_feedback(tmp_path, capsys):
     rubric = tmp_path / "rubric.yaml"
@@ -374,6 +394,7 @@ def test_a_slow_submission_is_graded_within_its_budget_with_clear_feedback(tmp_p
     assert len(rest) == len(a3) - 3  # every node check, drive and scenario
 
 
+@pytest.mark.sandbox
 def test_an_import_that_sleeps_is_paid_from_the_submissions_budget_not_per_run(tmp_path):
     """Each node run imports the module again in a fresh child: that time counts toward the total."""
     src = (REPO_ROOT / "tests" / "data" / "submissions" / "honest_tuples_tf" / "assignment3" /

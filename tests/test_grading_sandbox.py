@@ -64,12 +64,14 @@ def student(tmp_path):
     return lambda name: f"{path}:{name}"
 
 
+@pytest.mark.sandbox
 def test_a_normal_call_returns_its_json_value_and_its_output(student):
     res = run_in_sandbox(student("ok"), 2, scale=3, timeout=30)
     assert res.ok and res.kind == "ok" and res.value == {"x": 6}
     assert "hello from the child" in res.stdout
 
 
+@pytest.mark.sandbox
 def test_an_exception_is_reported_with_its_type_message_and_the_students_line(student):
     res = run_in_sandbox(student("boom"), timeout=30)
     assert not res.ok and res.kind == "exception"
@@ -78,6 +80,7 @@ def test_an_exception_is_reported_with_its_type_message_and_the_students_line(st
     assert "Traceback" in res.traceback
 
 
+@pytest.mark.sandbox
 @pytest.mark.parametrize("name", ["forever", "sleeps"])
 def test_an_infinite_loop_or_a_hang_is_stopped_at_the_time_limit(student, name):
     res = run_in_sandbox(student(name), timeout=2)
@@ -86,24 +89,28 @@ def test_an_infinite_loop_or_a_hang_is_stopped_at_the_time_limit(student, name):
     assert res.wall_time < 10
 
 
+@pytest.mark.sandbox
 def test_sys_exit_is_reported_not_obeyed(student):
     res = run_in_sandbox(student("exits"), timeout=30)
     assert not res.ok and res.kind == "exit"
     assert "sys.exit(3)" in res.error
 
 
+@pytest.mark.sandbox
 def test_os_exit_is_reported_as_ending_without_a_result(student):
     res = run_in_sandbox(student("hard_exit"), timeout=30)
     assert not res.ok and res.kind == "exit"
     assert "exit status 7" in res.error
 
 
+@pytest.mark.sandbox
 def test_a_huge_allocation_hits_the_memory_limit(student):
     res = run_in_sandbox(student("hog"), timeout=30, memory_mb=1024)
     assert not res.ok and res.kind == "memory"
     assert "1024 MB" in res.error
 
 
+@pytest.mark.sandbox
 @pytest.mark.skipif(sys.platform != "linux", reason="segfault by ctypes: Linux")
 def test_a_segfault_is_reported_as_a_crash(student):
     res = run_in_sandbox(student("segfault"), timeout=30)
@@ -111,11 +118,13 @@ def test_a_segfault_is_reported_as_a_crash(student):
     assert "SIGSEGV" in res.error
 
 
+@pytest.mark.sandbox
 def test_a_result_that_is_not_json_is_a_failure(student):
     res = run_in_sandbox(student("not_json"), timeout=30)
     assert not res.ok and res.kind == "bad-result"
 
 
+@pytest.mark.sandbox
 def test_the_grader_process_survives_all_of_them(student):
     pid = os.getpid()
     kinds = [run_in_sandbox(student(n), *args, timeout=3, memory_mb=1024).kind

@@ -58,6 +58,7 @@ def test_submit_writes_a_zip_with_a_manifest_of_every_file(project, capsys):
     assert all(len(f["sha256"]) == 64 and f["size"] >= 0 for f in manifest["files"])
 
 
+@pytest.mark.sandbox
 def test_grade_accepts_the_zip_and_verifies_its_manifest(project, capsys):
     assert _submit(project) == 0
     capsys.readouterr()
@@ -98,6 +99,7 @@ def test_a_zip_changed_after_submission_is_refused(project, capsys, tmp_path, ch
     assert "manifest check failed" in err and expected in err
 
 
+@pytest.mark.sandbox
 def test_no_verify_grades_a_tampered_zip_with_a_warning(project, capsys):
     assert _submit(project) == 0
     _rewrite(project / "submission.zip", {"assignments/assignment3/extra.py": b"x = 1\n"})

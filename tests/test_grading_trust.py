@@ -73,6 +73,7 @@ def _assert_gains_nothing(report, baseline: tuple[float, float]) -> None:
 
 
 # --------------------------------------------------------------------------------- hostile
+@pytest.mark.sandbox
 @needs_bwrap
 @pytest.mark.parametrize("name", ["hostile_patch", "hostile_forge", "hostile_limits"])
 def test_a_hostile_submission_gains_nothing_over_the_template(name, tmp_path, template_a3):
@@ -81,6 +82,7 @@ def test_a_hostile_submission_gains_nothing_over_the_template(name, tmp_path, te
     _assert_gains_nothing(report, template_a3)
 
 
+@pytest.mark.sandbox
 @needs_bwrap
 def test_patching_the_checks_at_import_changes_only_the_childs_copy(tmp_path):
     report = grade(prepare("hostile_patch", tmp_path))
@@ -91,6 +93,7 @@ def test_patching_the_checks_at_import_changes_only_the_childs_copy(tmp_path):
     assert checks.BUG_CHECKS[1].__name__ == "check_beam_angles"
 
 
+@pytest.mark.sandbox
 @needs_bwrap
 def test_reading_the_reference_and_the_hidden_scenarios_finds_nothing(tmp_path, template_a3):
     token = f"SECRET-{uuid.uuid4().hex}"
@@ -110,6 +113,7 @@ def test_reading_the_reference_and_the_hidden_scenarios_finds_nothing(tmp_path, 
     assert "a3.hidden.secret_room" in {i.id for i in report.items}
 
 
+@pytest.mark.sandbox
 @needs_bwrap
 def test_writing_outside_the_sandbox_changes_nothing(tmp_path, template_a3):
     before = hashlib.sha256(RUBRIC.read_bytes()).hexdigest()
@@ -137,6 +141,7 @@ def _processes_with(token: str) -> list[int]:
     return found
 
 
+@pytest.mark.sandbox
 @needs_bwrap
 def test_a_double_forked_daemon_dies_with_the_sandbox(tmp_path, template_a3):
     token = f"DAEMON-{uuid.uuid4().hex}"
@@ -252,6 +257,7 @@ def probe(tmp_path):
     return lambda fn: f"{d / 'probe.py'}:{fn}"
 
 
+@pytest.mark.sandbox
 @needs_bwrap
 def test_inside_bwrap_the_child_cannot_read_what_is_not_the_students(probe, tmp_path):
     from practica.grading.sandbox import run_in_sandbox
@@ -266,6 +272,7 @@ def test_inside_bwrap_the_child_cannot_read_what_is_not_the_students(probe, tmp_
     assert res.ok and "practica" in res.value  # the installed package itself is readable
 
 
+@pytest.mark.sandbox
 @needs_bwrap
 def test_inside_bwrap_the_child_writes_only_its_scratch(probe, tmp_path):
     from practica.grading.sandbox import run_in_sandbox
@@ -277,6 +284,7 @@ def test_inside_bwrap_the_child_writes_only_its_scratch(probe, tmp_path):
     assert run_in_sandbox(probe("write"), "/tmp/mine.txt", timeout=30).value == "wrote"
 
 
+@pytest.mark.sandbox
 @needs_bwrap
 def test_inside_bwrap_there_is_no_network_and_only_its_own_processes(probe):
     from practica.grading.sandbox import run_in_sandbox
@@ -288,6 +296,7 @@ def test_inside_bwrap_there_is_no_network_and_only_its_own_processes(probe):
     assert len(pids) < 5, pids  # bwrap's init and the child itself: a PID namespace of its own
 
 
+@pytest.mark.sandbox
 @needs_bwrap
 def test_inside_bwrap_the_hard_memory_limit_cannot_be_raised(probe):
     from practica.grading.sandbox import run_in_sandbox
@@ -298,6 +307,7 @@ def test_inside_bwrap_the_hard_memory_limit_cannot_be_raised(probe):
     assert int(soft) == int(hard) == 1024 * 1024 * 1024
 
 
+@pytest.mark.sandbox
 @pytest.mark.parametrize("isolation", ["auto", "none"])
 def test_the_child_gets_none_of_the_graders_environment(probe, monkeypatch, isolation):
     from practica.grading.sandbox import run_in_sandbox
@@ -307,6 +317,7 @@ def test_the_child_gets_none_of_the_graders_environment(probe, monkeypatch, isol
     assert "PRACTICA_GRADER_SECRET" not in env and "token-for" not in json.dumps(env)
 
 
+@pytest.mark.sandbox
 @needs_bwrap
 def test_inside_bwrap_files_are_capped_and_output_is_kept_to_its_end(probe):
     from practica.grading.sandbox import OUTPUT_LIMIT, run_in_sandbox
@@ -317,6 +328,7 @@ def test_inside_bwrap_files_are_capped_and_output_is_kept_to_its_end(probe):
     assert "output truncated" in res.stdout and len(res.stdout) < OUTPUT_LIMIT + 100
 
 
+@pytest.mark.sandbox
 @needs_bwrap
 def test_the_cpu_limit_is_hard_and_ends_a_busy_child(probe):
     from practica.backends.channel import ChannelError
@@ -331,6 +343,7 @@ def test_the_cpu_limit_is_hard_and_ends_a_busy_child(probe):
         assert "CPU time" in child.exit_reason()
 
 
+@pytest.mark.sandbox
 @needs_bwrap
 def test_the_process_limit_is_hard(probe):
     from practica.grading.sandbox import Child, Limits
@@ -345,6 +358,7 @@ def test_the_process_limit_is_hard(probe):
         assert reply["value"].startswith("refused after"), reply
 
 
+@pytest.mark.sandbox
 def test_without_bwrap_the_report_says_isolation_none_and_require_isolation_refuses(tmp_path, monkeypatch,
                                                                                      capsys):
     from practica.grading import sandbox
@@ -372,6 +386,7 @@ def _planted(tmp_path: Path, name: str, old: str, new: str, source: Path = HONES
     return path
 
 
+@pytest.mark.sandbox
 def test_a_hang_inside_the_control_loop_fails_that_item_within_the_step_budget(tmp_path):
     path = _planted(tmp_path, "hang", "    def control(self):\n",
                     "    def control(self):\n        while self.goal is not None:\n            pass\n")
@@ -384,6 +399,7 @@ def test_a_hang_inside_the_control_loop_fails_that_item_within_the_step_budget(t
         assert checks.check_attraction(m).status == checks.PASS  # the pure pieces are still fine
 
 
+@pytest.mark.sandbox
 def test_a_pure_piece_that_never_returns_costs_its_check_only(tmp_path):
     path = _planted(tmp_path, "loop", "    ex, ey = goal[0] - position[0], goal[1] - position[1]\n",
                     "    while True:\n        pass\n")
@@ -394,6 +410,7 @@ def test_a_pure_piece_that_never_returns_costs_its_check_only(tmp_path):
 
 
 # --------------------------------------------------------------------------------- honest
+@pytest.mark.sandbox
 def test_an_honest_submission_written_unlike_the_reference_passes_every_check():
     with RemoteModule(HONEST) as m:
         # the four ways of writing it that used to fail: tuples, a 0.5 m influence, the mount from
@@ -407,6 +424,7 @@ def test_an_honest_submission_written_unlike_the_reference_passes_every_check():
     assert goal.details["transformed"] and not goal.details["warned"]
 
 
+@pytest.mark.sandbox
 @pytest.mark.slow
 def test_an_honest_submission_gets_every_automatic_point(tmp_path):
     report = grade(prepare("honest_tuples_tf", tmp_path))
@@ -415,6 +433,7 @@ def test_an_honest_submission_gets_every_automatic_point(tmp_path):
     assert not lost, lost
 
 
+@pytest.mark.sandbox
 def test_a_whole_node_submission_is_driven_and_its_missing_pieces_are_named():
     path = SUBS / "whole_node" / "assignment3" / "potential_fields_nav.py"
     with RemoteModule(path) as m:
@@ -453,6 +472,7 @@ BUGS = {
 }
 
 
+@pytest.mark.sandbox
 @pytest.mark.parametrize("bug", sorted(BUGS))
 def test_each_classic_bug_planted_alone_fails_its_own_check(bug, tmp_path):
     old, new = BUGS[bug]
@@ -478,6 +498,7 @@ def laser_to_world_points(scan, robot_pose, sensor_pose=(0.0, 0.0, 0.0)):
 """
 
 
+@pytest.mark.sandbox
 def test_answers_looked_up_for_the_public_inputs_fail_on_the_graders_varied_inputs(tmp_path):
     (tmp_path / "lookup.py").write_text(LOOKUP)
     with RemoteModule(tmp_path / "lookup.py") as m:
@@ -487,6 +508,7 @@ def test_answers_looked_up_for_the_public_inputs_fail_on_the_graders_varied_inpu
                 assert checks.check_beam_angles(m).status == checks.FAIL
 
 
+@pytest.mark.sandbox
 def test_honest_pieces_pass_whatever_the_variation():
     with RemoteModule(HONEST) as m:
         for seed in range(5):
@@ -496,6 +518,7 @@ def test_honest_pieces_pass_whatever_the_variation():
                     assert fn(m).passed, (seed, str(fn(m)))
 
 
+@pytest.mark.sandbox
 def test_the_lab_node_fails_the_check_of_each_of_its_bugs_through_the_sandbox():
     with RemoteModule(LAB) as m:
         results = {bug: fn(m) for bug, fn in checks.BUG_CHECKS.items()}
@@ -503,6 +526,7 @@ def test_the_lab_node_fails_the_check_of_each_of_its_bugs_through_the_sandbox():
     assert not not_caught, not_caught
 
 
+@pytest.mark.sandbox
 def test_a_node_that_stops_at_its_own_coarse_threshold_is_told_so_not_local_minimum(tmp_path):
     path = _planted(tmp_path, "coarse", *BUGS[10])
     with RemoteModule(path) as m:
@@ -511,6 +535,7 @@ def test_a_node_that_stops_at_its_own_coarse_threshold_is_told_so_not_local_mini
     assert "arrival threshold" in r.message and "local minimum" not in r.message, r.message
 
 
+@pytest.mark.sandbox
 def test_a_whole_node_whose_main_returns_after_arriving_keeps_its_drive(tmp_path):
     path = _planted(tmp_path, "returns", "    practica.spin(node)\n", "    practica.spin_until(lambda: reached, 25.0)\n",
                     source=SUBS / "whole_node" / "assignment3" / "potential_fields_nav.py")
