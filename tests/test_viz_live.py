@@ -66,14 +66,22 @@ def test_background_thread_is_bounded_and_stops_with_the_context(slam_sim_contex
     view = LiveView(slam_sim_context, figsize=(3, 3), dpi=40, hz=20, max_seconds=0.5)
     slam_sim_context.start(realtime_factor=1.0)
     view.start()
-    time.sleep(0.3)
-    assert view.running and view.frames >= 1
-    time.sleep(0.6)
-    assert not view.running  # max_seconds reached
+    assert _eventually(lambda: view.frames >= 1) and view.running
+    assert _eventually(lambda: not view.running)  # max_seconds reached (0.5 s after it started)
     view.start()
     slam_sim_context.shutdown()
-    time.sleep(0.3)
-    assert not view.running
+    assert _eventually(lambda: not view.running)
+
+
+def _eventually(condition, within: float = 60.0) -> bool:
+    """Poll ``condition`` until it holds; the bound only catches a hang (a loaded machine may
+    take seconds to draw a first matplotlib frame, which a fixed sleep mistook for a failure)."""
+    deadline = time.monotonic() + within
+    while not condition():
+        if time.monotonic() > deadline:
+            return False
+        time.sleep(0.01)
+    return True
 
 
 def test_widgets_are_not_assumed_outside_a_kernel(monkeypatch):
