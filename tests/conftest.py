@@ -103,26 +103,33 @@ def classify_command(argv: Sequence[str] | str) -> set[str]:
     return kinds
 
 
+def _children(pid: int) -> list[int]:
+    """Direct children of ``pid`` from /proc/PID/task/*/children (cheap: no walk over every
+    process of the machine, which is shared)."""
+    out: list[int] = []
+    try:
+        tasks = os.listdir(f"/proc/{pid}/task")
+    except OSError:
+        return out
+    for tid in tasks:
+        try:
+            with open(f"/proc/{pid}/task/{tid}/children", "rb") as f:
+                out.extend(int(c) for c in f.read().split())
+        except (OSError, ValueError):
+            continue
+    return out
+
+
 def _descendant_commands(root: int) -> list[tuple[int, list[str]]]:
     """(pid, command line) of every live descendant of process ``root`` (Linux /proc; else
     none)."""
-    children: dict[int, list[int]] = {}
-    try:
-        entries = [e for e in os.listdir("/proc") if e.isdigit()]
-    except OSError:
-        return []
-    for entry in entries:
-        try:
-            with open(f"/proc/{entry}/stat", "rb") as f:
-                stat = f.read()
-            ppid = int(stat[stat.rindex(b")") + 2:].split()[1])
-        except (OSError, ValueError, IndexError):
-            continue
-        children.setdefault(ppid, []).append(int(entry))
-    out, todo = [], list(children.get(root, []))
+    out, todo, seen = [], _children(root), set()
     while todo:
         pid = todo.pop()
-        todo.extend(children.get(pid, []))
+        if pid in seen:
+            continue
+        seen.add(pid)
+        todo.extend(_children(pid))
         try:
             with open(f"/proc/{pid}/cmdline", "rb") as f:
                 out.append((pid, [a.decode(errors="replace") for a in f.read().split(b"\0") if a]))
