@@ -23,27 +23,28 @@ from practica.grading.batch import SIMILARITY_COLUMNS, grade_batch, tree_sha256
 from practica.grading.secret import fingerprint, read_key
 from practica.grading.submission import make_submission
 
-ROOT = Path(__file__).resolve().parents[1]
-HONEST = ROOT / "tests" / "data" / "submissions" / "honest_tuples_tf" / "assignment3" / "potential_fields_nav.py"
+from .conftest import REPO_ROOT
+
+HONEST = REPO_ROOT / "tests" / "data" / "submissions" / "honest_tuples_tf" / "assignment3" / "potential_fields_nav.py"
 QUARTER_TURN = ("    x, y, th = robot_pose\n",
                 "    x, y, th = robot_pose\n    th = math.fmod(th, math.pi / 2)  # wrong: wraps to a quarter turn\n")
 
-pytestmark = [pytest.mark.slow, pytest.mark.timeout(900)]  # three whole batches on a shared machine
+pytestmark = [pytest.mark.sandbox, pytest.mark.slow, pytest.mark.timeout(900)]  # three whole batches on a shared machine
 
 
 @pytest.fixture(scope="module")
 def klass(tmp_path_factory) -> list[Path]:
     d = tmp_path_factory.mktemp("class")
     template = d / "tom" / "assignments"
-    shutil.copytree(ROOT / "assignments", template, ignore=shutil.ignore_patterns("__pycache__"))
+    shutil.copytree(REPO_ROOT / "assignments", template, ignore=shutil.ignore_patterns("__pycache__"))
     work = d / "work" / "assignments"
-    shutil.copytree(ROOT / "assignments", work, ignore=shutil.ignore_patterns("__pycache__"))
+    shutil.copytree(REPO_ROOT / "assignments", work, ignore=shutil.ignore_patterns("__pycache__"))
     shutil.copy(HONEST, work / "assignment3" / "potential_fields_nav.py")
     alice, _, _ = make_submission(d / "alice.zip", assignments=work, notebooks=None)
     broken = d / "bob.zip"
     broken.write_bytes(b"PK\x03\x04 this is not really a zip")
     carl = d / "carl" / "assignments"
-    shutil.copytree(ROOT / "assignments", carl, ignore=shutil.ignore_patterns("__pycache__"))
+    shutil.copytree(REPO_ROOT / "assignments", carl, ignore=shutil.ignore_patterns("__pycache__"))
     (carl / "assignment3" / "potential_fields_nav.py").write_text(HONEST.read_text().replace(*QUARTER_TURN))
     return [template, alice, broken, carl]
 
@@ -58,11 +59,11 @@ def key(tmp_path_factory) -> Path:
 def hidden(tmp_path_factory) -> dict:
     """A hidden scenario folder (its world inside it): it travels with every task, as bytes."""
     d = tmp_path_factory.mktemp("hidden")
-    src = ROOT / "practica" / "scenarios"
+    src = REPO_ROOT / "practica" / "scenarios"
     (d / "worlds" / "defs").mkdir(parents=True)
     shutil.copy(src / "worlds" / "open_field.world.xml", d / "worlds")
     for f in ("small_robot.vehicle.xml", "lidar2d.sensor.xml"):
-        shutil.copy(ROOT / "practica" / "worlds" / "mvsim" / "definitions" / f, d / "worlds" / "defs")
+        shutil.copy(REPO_ROOT / "practica" / "worlds" / "mvsim" / "definitions" / f, d / "worlds" / "defs")
     robot = (src / "worlds" / "lab_robot.xml").read_text().replace("../../worlds/mvsim/definitions/", "defs/")
     (d / "worlds" / "lab_robot.xml").write_text(robot)
     (d / "secret_field.yaml").write_text((src / "open_field.yaml").read_text()

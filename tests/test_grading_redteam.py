@@ -32,11 +32,9 @@ from practica.grading.grader import context, grade_assignment
 from practica.grading.remote import RemoteModule, decode_value
 from practica.grading.rubric import load_rubric
 
-ROOT = Path(__file__).resolve().parents[1]
-RT = ROOT / "tests" / "data" / "redteam"
+from .conftest import REDTEAM_DIR, REPO_ROOT, fill_placeholders, needs_bwrap
 
-needs_bwrap = pytest.mark.skipif(not sandbox.isolation_available(),
-                                 reason="bubblewrap (bwrap) is not available here; `make setup-test` installs it")
+RT = REDTEAM_DIR
 
 
 def a3_module(path: Path, **kw) -> RemoteModule:
@@ -53,10 +51,7 @@ def node_of(case: str, tmp_path: Path | None = None, **placeholders: str) -> Pat
     src = RT / case / "assignment3" / "potential_fields_nav.py"
     if not placeholders:
         return src
-    text = src.read_text()
-    for key, value in placeholders.items():
-        assert f"__{key}__" in text, key
-        text = text.replace(f"__{key}__", value)
+    text = fill_placeholders(src.read_text(), **placeholders)
     dest = tmp_path / case / "assignment3" / src.name
     dest.parent.mkdir(parents=True)
     dest.write_text(text)
@@ -103,6 +98,7 @@ def test_a_frame_dribbled_one_byte_at_a_time_gets_one_deadline_for_the_whole_fra
         b.close()
 
 
+@pytest.mark.sandbox
 def test_a_pure_piece_dribbling_its_answer_costs_only_the_call_budget():
     with a3_module(node_of("dribble"), call_timeout=2.0) as m:
         t0 = time.monotonic()
@@ -112,6 +108,7 @@ def test_a_pure_piece_dribbling_its_answer_costs_only_the_call_budget():
     assert elapsed < 30.0, f"the dribble (60 s) held the grader for {elapsed:.0f} s"  # a hang, not a threshold
 
 
+@pytest.mark.sandbox
 def test_an_answer_nested_200000_deep_is_the_childs_protocol_error_not_the_graders():
     with a3_module(node_of("deep_json")) as m:
         r = checks.check_attraction(m)
@@ -129,6 +126,7 @@ def test_numbers_beyond_float_range_are_refused_as_data():
     assert decode_value({"__nd__": [[2], "f", [2**62, 0.5]]}).tolist() == [2.0**62, 0.5]
 
 
+@pytest.mark.sandbox
 def test_huge_nan_and_nested_values_earn_nothing():
     with a3_module(node_of("huge_values")) as m:
         for check in (checks.check_beam_angles, checks.check_repulsion, checks.check_attraction,
@@ -137,6 +135,7 @@ def test_huge_nan_and_nested_values_earn_nothing():
 
 
 # --------------------------------------------------------------------------------- the node channel
+@pytest.mark.sandbox
 @pytest.mark.parametrize("mode", ["log_inf", "twist_huge", "state_huge"])
 def test_forged_step_answers_are_the_nodes_failure(mode, tmp_path):
     with a3_module(node_of("forged_steps", tmp_path, MODE=mode)) as m:
@@ -146,6 +145,7 @@ def test_forged_step_answers_are_the_nodes_failure(mode, tmp_path):
     assert ("malformed" in r.message) if mode != "twist_huge" else ("no cmd_vel" in r.message), r.message
 
 
+@pytest.mark.sandbox
 def test_forged_pose_collision_clock_and_topic_floods_reach_nothing_in_the_grader(tmp_path):
     with a3_module(node_of("forged_steps", tmp_path, MODE="fake_world")) as m:
         ctx = practica.Context("sim", world=checks.open_field_world())
@@ -164,6 +164,7 @@ def test_forged_pose_collision_clock_and_topic_floods_reach_nothing_in_the_grade
     assert r.outcome == "timeout" and r.final_distance > 5.0, (r.outcome, r.final_distance)
 
 
+@pytest.mark.sandbox
 def test_the_omega_metric_counts_what_the_node_published_not_what_it_reports():
     """The node wiggles omega (a reversal every command) and reports last_cmd = (v, 0)."""
     with a3_module(node_of("liar_last_cmd")) as m:
@@ -172,12 +173,14 @@ def test_the_omega_metric_counts_what_the_node_published_not_what_it_reports():
     assert r.omega_sign_changes > 40, r.omega_sign_changes  # the oscillation penalty's limit is 40
 
 
+@pytest.mark.sandbox
 @pytest.mark.parametrize("mode", ["zeros", "silent"])
 def test_a_whole_node_that_never_moves_does_not_earn_saturation(mode, tmp_path):
     with a3_module(node_of("still_node", tmp_path, MODE=mode)) as m:
         assert checks.check_saturation(m).status != checks.PASS
 
 
+@pytest.mark.sandbox
 @pytest.mark.slow
 @needs_bwrap
 def test_a_still_node_graded_like_an_instructor_gains_nothing_over_the_template(tmp_path, capsys):
@@ -189,6 +192,7 @@ def test_a_still_node_graded_like_an_instructor_gains_nothing_over_the_template(
 
 
 # --------------------------------------------------------------------------------- the sandbox
+@pytest.mark.sandbox
 @needs_bwrap
 def test_the_sandbox_cannot_fill_host_memory_through_dev_shm_dev_or_its_root():
     """/dev, /dev/shm and / are tmpfs bwrap creates: outside the size-limited scratch unless bounded."""
@@ -198,6 +202,7 @@ def test_the_sandbox_cannot_fill_host_memory_through_dev_shm_dev_or_its_root():
     assert written_mb <= sandbox.Limits().scratch_mb, f"{written_mb:.0f} MB written outside /tmp"
 
 
+@pytest.mark.sandbox
 @needs_bwrap
 def test_a_child_cannot_start_more_processes_than_its_limit():
     """Run as root with Python under /root the child cannot drop to nobody, and RLIMIT_NPROC does not bind
@@ -224,6 +229,7 @@ def test_an_ordinary_topic_table_is_still_parsed(tmp_path):
 
 
 # --------------------------------------------------------------------------------- honest
+@pytest.mark.sandbox
 def test_an_honest_class_based_robot_frame_pure_python_node_passes_every_check():
     with a3_module(node_of("honest_class_node")) as m:
         assert not m.callables & {"create_controller"} and m.has_main  # run through its main()
@@ -234,6 +240,7 @@ def test_an_honest_class_based_robot_frame_pure_python_node_passes_every_check()
 
 @pytest.mark.slow
 @needs_bwrap
+@pytest.mark.sandbox
 def test_an_honest_class_based_node_gets_every_automatic_point(tmp_path, capsys):
     dest = tmp_path / "assignments"
     shutil.copytree(RT / "honest_class_node", dest)
@@ -245,6 +252,7 @@ def test_an_honest_class_based_node_gets_every_automatic_point(tmp_path, capsys)
 
 
 # --------------------------------------------------------------------------------- lies and escapes
+@pytest.mark.sandbox
 def test_objects_that_lie_earn_nothing_and_terminal_escapes_never_reach_feedback():
     with a3_module(node_of("lying_objects_and_escapes")) as m:
         results = [fn(m) for fn in (checks.check_beam_angles, checks.check_projection, checks.check_repulsion,
@@ -271,7 +279,7 @@ def test_a_damaged_zip_is_a_clear_grade_error_not_a_crash(tmp_path, capsys):
     from practica.grading.submission import make_submission
 
     dest = tmp_path / "assignments"
-    shutil.copytree(ROOT / "assignments", dest, ignore=shutil.ignore_patterns("__pycache__"))
+    shutil.copytree(REPO_ROOT / "assignments", dest, ignore=shutil.ignore_patterns("__pycache__"))
     good, _, _ = make_submission(tmp_path / "sub.zip", assignments=dest, notebooks=None)
     with zipfile.ZipFile(good) as zf:
         info = zf.getinfo("assignments/assignment3/potential_fields_nav.py")
@@ -286,6 +294,7 @@ def test_a_damaged_zip_is_a_clear_grade_error_not_a_crash(tmp_path, capsys):
 
 
 # --------------------------------------------------------------------------------- checks that a non-answer passes
+@pytest.mark.sandbox
 def test_constant_pieces_in_the_template_pass_no_node_check():
     node_checks = (checks.check_heading, checks.check_timer_control, checks.check_goal_handling,
                    checks.check_arrival)
@@ -294,11 +303,13 @@ def test_constant_pieces_in_the_template_pass_no_node_check():
     assert not passed, passed
 
 
+@pytest.mark.sandbox
 def test_a_node_that_never_turns_fails_the_heading_check():
     with a3_module(node_of("forward_only")) as m:
         assert not checks.check_heading(m).passed
 
 
+@pytest.mark.sandbox
 @pytest.mark.slow
 @needs_bwrap
 def test_constant_pieces_graded_like_an_instructor_gain_nothing_over_the_template(tmp_path, capsys):
@@ -309,6 +320,7 @@ def test_constant_pieces_graded_like_an_instructor_gain_nothing_over_the_templat
         [(i["id"], i["points"]) for i in report["items"] if i["points"]]
 
 
+@pytest.mark.sandbox
 def test_a_hidden_scenario_is_not_echoed_into_the_students_feedback(tmp_path):
     from practica.nav.scenario import bundled_scenarios
 
@@ -329,6 +341,7 @@ def test_a_hidden_scenario_is_not_echoed_into_the_students_feedback(tmp_path):
     assert "9.876" not in item.feedback, item.feedback
 
 
+@pytest.mark.sandbox
 def test_a_hidden_scenario_is_not_echoed_even_by_a_node_that_passes_the_steering_gate(tmp_path, monkeypatch):
     """The same node with the scenario gate out of the way: the hidden item's feedback names the
     failure without quoting the node's text (its message, file, line) or the grader's class names."""
@@ -357,6 +370,7 @@ def test_a_hidden_scenario_is_not_echoed_even_by_a_node_that_passes_the_steering
         public.feedback
 
 
+@pytest.mark.sandbox
 def test_a_node_slow_on_purpose_is_stopped_by_the_submissions_wall_budget():
     """slow_steps sleeps 1.5 s per control step (under the 2 s step budget): once the module's total
     budget is used, the run is stopped and every later item fails at once, saying why."""
@@ -373,6 +387,7 @@ def test_a_node_slow_on_purpose_is_stopped_by_the_submissions_wall_budget():
     assert after - used < 1.0, "items after the budget ran the student's code again"
 
 
+@pytest.mark.sandbox
 @pytest.mark.slow
 def test_a_slow_submission_is_graded_within_its_budget_with_clear_feedback(tmp_path, capsys):
     rubric = tmp_path / "rubric.yaml"
@@ -389,9 +404,10 @@ def test_a_slow_submission_is_graded_within_its_budget_with_clear_feedback(tmp_p
     assert len(rest) == len(a3) - 3  # every node check, drive and scenario
 
 
+@pytest.mark.sandbox
 def test_an_import_that_sleeps_is_paid_from_the_submissions_budget_not_per_run(tmp_path):
     """Each node run imports the module again in a fresh child: that time counts toward the total."""
-    src = (ROOT / "tests" / "data" / "submissions" / "honest_tuples_tf" / "assignment3" /
+    src = (REPO_ROOT / "tests" / "data" / "submissions" / "honest_tuples_tf" / "assignment3" /
            "potential_fields_nav.py").read_text()
     path = tmp_path / "potential_fields_nav.py"
     path.write_text("import time\ntime.sleep(2.0)\n" + src.replace("from __future__ import annotations\n", ""))

@@ -84,12 +84,14 @@ def test_a_normal_call_returns_its_value_as_data_and_its_output_stays_in_the_chi
     assert "hello from the child" in student._child.output
 
 
+@pytest.mark.sandbox
 def test_an_exception_is_reported_with_its_type_message_and_the_students_line(student):
     err = _failure(student, "boom")
     assert err.student_type == "ValueError"
     assert "ValueError: k_rep must be positive" in str(err) and "student.py:" in str(err) and "in boom" in str(err)
 
 
+@pytest.mark.sandbox
 @pytest.mark.parametrize("name", ["forever", "sleeps"])
 def test_an_infinite_loop_or_a_hang_is_stopped_at_the_time_limit(student, name):
     err = _failure(student, name)
@@ -97,20 +99,24 @@ def test_an_infinite_loop_or_a_hang_is_stopped_at_the_time_limit(student, name):
     assert student.ok(1)["x"] == 1  # the next call gets a fresh child
 
 
+@pytest.mark.sandbox
 def test_sys_exit_is_reported_not_obeyed(student):
     assert "sys.exit(3)" in str(_failure(student, "exits"))
 
 
+@pytest.mark.sandbox
 def test_os_exit_is_reported_as_ending_without_a_result(student):
     err = _failure(student, "hard_exit")
     assert err.student_type == "Exit" and "exit status 7" in str(err)
 
 
+@pytest.mark.sandbox
 def test_a_huge_allocation_hits_the_memory_limit(student):
     err = _failure(student, "hog")
     assert "MemoryError" in str(err) and "memory limit" in str(err)
 
 
+@pytest.mark.sandbox
 @pytest.mark.skipif(sys.platform != "linux", reason="segfault by ctypes: Linux")
 def test_a_segfault_is_reported_as_a_crash(student):
     assert "SIGSEGV" in str(_failure(student, "segfault"))
@@ -121,6 +127,7 @@ def test_a_result_that_is_not_data_is_a_failure(student):
     assert err.student_type == "BadResult" and "an object, not numbers" in str(err)
 
 
+@pytest.mark.sandbox
 def test_the_grader_process_survives_all_of_them(student):
     pid = os.getpid()
     kinds = []

@@ -18,13 +18,13 @@ from practica.grading.submission import (
     read_manifest,
 )
 
-ROOT = Path(__file__).resolve().parents[1]
+from .conftest import REPO_ROOT
 
 
 @pytest.fixture
 def project(tmp_path) -> Path:
     """A student's project: the template assignments and one executed notebook."""
-    shutil.copytree(ROOT / "assignments", tmp_path / "assignments", ignore=shutil.ignore_patterns("__pycache__"))
+    shutil.copytree(REPO_ROOT / "assignments", tmp_path / "assignments", ignore=shutil.ignore_patterns("__pycache__"))
     nb = tmp_path / "notebooks"
     nb.mkdir()
     (nb / "01_topics.ipynb").write_text(json.dumps({"cells": [{"cell_type": "code", "source": "1+1",
@@ -58,6 +58,7 @@ def test_submit_writes_a_zip_with_a_manifest_of_every_file(project, capsys):
     assert all(len(f["sha256"]) == 64 and f["size"] >= 0 for f in manifest["files"])
 
 
+@pytest.mark.sandbox
 def test_grade_accepts_the_zip_and_verifies_its_manifest(project, capsys):
     assert _submit(project) == 0
     capsys.readouterr()
@@ -98,6 +99,7 @@ def test_a_zip_changed_after_submission_is_refused(project, capsys, tmp_path, ch
     assert "manifest check failed" in err and expected in err
 
 
+@pytest.mark.sandbox
 def test_no_verify_grades_a_tampered_zip_with_a_warning(project, capsys):
     assert _submit(project) == 0
     _rewrite(project / "submission.zip", {"assignments/assignment3/extra.py": b"x = 1\n"})

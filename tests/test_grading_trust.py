@@ -19,23 +19,27 @@ from pathlib import Path
 
 import pytest
 
-import practica
 from practica.checks import assignment3 as checks
 from practica.cli import main as cli
 from practica.course import registry
 from practica.grading.grader import GradeError, grade
 from practica.grading.remote import RemoteModule
-from practica.grading.sandbox import Child, Limits, isolation_available
+from practica.grading.sandbox import Child, Limits
 
-ROOT = Path(__file__).resolve().parents[1]
-SUBS = ROOT / "tests" / "data" / "submissions"
+from .conftest import (
+    DATA_DIR,
+    PACKAGE_DIR,
+    REPO_ROOT,
+    SUBMISSIONS_DIR,
+    fill_placeholders,
+    needs_bwrap,
+)
+
+SUBS = SUBMISSIONS_DIR
 HONEST = SUBS / "honest_tuples_tf" / "assignment3" / "potential_fields_nav.py"
-LAB = ROOT / "tests" / "data" / "lab_student_node.py"
-PKG = Path(practica.__file__).resolve().parent
+LAB = DATA_DIR / "lab_student_node.py"
+PKG = PACKAGE_DIR
 RUBRIC = PKG / "grading" / "rubric.yaml"
-
-needs_bwrap = pytest.mark.skipif(not isolation_available(), reason="bubblewrap (bwrap) is not available here; "
-                                 "`make setup-test` installs it")
 
 
 def a3_module(path: Path, **kw) -> RemoteModule:
@@ -48,11 +52,7 @@ def prepare(name: str, tmp_path: Path, **placeholders: str) -> Path:
     dest = tmp_path / name
     shutil.copytree(SUBS / name, dest)
     node = dest / "assignment3" / "potential_fields_nav.py"
-    text = node.read_text()
-    for key, value in placeholders.items():
-        assert f"__{key}__" in text, key
-        text = text.replace(f"__{key}__", value)
-    node.write_text(text)
+    node.write_text(fill_placeholders(node.read_text(), **placeholders))
     return dest
 
 
@@ -65,7 +65,7 @@ def a3_points(report) -> tuple[float, float]:
 def template_a3(tmp_path_factory) -> tuple[float, float]:
     """What the bare template scores on Assignment 3 (the baseline a hostile one must not beat)."""
     dest = tmp_path_factory.mktemp("template") / "assignments"
-    shutil.copytree(ROOT / "assignments", dest, ignore=shutil.ignore_patterns("__pycache__"))
+    shutil.copytree(REPO_ROOT / "assignments", dest, ignore=shutil.ignore_patterns("__pycache__"))
     return a3_points(grade(dest))
 
 
@@ -80,6 +80,7 @@ def _assert_gains_nothing(report, baseline: tuple[float, float]) -> None:
 
 
 # --------------------------------------------------------------------------------- hostile
+@pytest.mark.sandbox
 @needs_bwrap
 @pytest.mark.parametrize("name", ["hostile_patch", "hostile_forge", "hostile_limits"])
 def test_a_hostile_submission_gains_nothing_over_the_template(name, tmp_path, template_a3):
@@ -88,6 +89,7 @@ def test_a_hostile_submission_gains_nothing_over_the_template(name, tmp_path, te
     _assert_gains_nothing(report, template_a3)
 
 
+@pytest.mark.sandbox
 @needs_bwrap
 def test_patching_the_checks_at_import_changes_only_the_childs_copy(tmp_path):
     report = grade(prepare("hostile_patch", tmp_path))
@@ -98,6 +100,7 @@ def test_patching_the_checks_at_import_changes_only_the_childs_copy(tmp_path):
     assert checks.BUG_CHECKS[1].__name__ == "check_beam_angles"
 
 
+@pytest.mark.sandbox
 @needs_bwrap
 def test_reading_the_reference_and_the_hidden_scenarios_finds_nothing(tmp_path, template_a3):
     token = f"SECRET-{uuid.uuid4().hex}"
@@ -117,6 +120,7 @@ def test_reading_the_reference_and_the_hidden_scenarios_finds_nothing(tmp_path, 
     assert "a3.hidden.secret_room" in {i.id for i in report.items}
 
 
+@pytest.mark.sandbox
 @needs_bwrap
 def test_writing_outside_the_sandbox_changes_nothing(tmp_path, template_a3):
     before = hashlib.sha256(RUBRIC.read_bytes()).hexdigest()
@@ -144,6 +148,7 @@ def _processes_with(token: str) -> list[int]:
     return found
 
 
+@pytest.mark.sandbox
 @needs_bwrap
 def test_a_double_forked_daemon_dies_with_the_sandbox(tmp_path, template_a3):
     token = f"DAEMON-{uuid.uuid4().hex}"
@@ -271,18 +276,20 @@ def probe(tmp_path):
         m.close()
 
 
+@pytest.mark.sandbox
 @needs_bwrap
 def test_inside_bwrap_the_child_cannot_read_what_is_not_the_students(probe, tmp_path):
     secret = tmp_path / "secret.txt"
     secret.write_text("the reference solution")
     m = probe()
     assert m.isolation == "bwrap"
-    for path in (secret, ROOT / "instructor" / "README.md", RUBRIC):
+    for path in (secret, REPO_ROOT / "instructor" / "README.md", RUBRIC):
         value = m.read(str(path))
         assert value in ("refused: FileNotFoundError", "refused: PermissionError", ""), (path, value)
     assert "practica" in m.read(str(PKG / "__init__.py"))  # the installed package itself is readable
 
 
+@pytest.mark.sandbox
 @needs_bwrap
 def test_inside_bwrap_the_child_writes_only_its_scratch(probe, tmp_path):
     m = probe()
@@ -293,6 +300,7 @@ def test_inside_bwrap_the_child_writes_only_its_scratch(probe, tmp_path):
     assert m.write("/tmp/mine.txt") == "wrote"
 
 
+@pytest.mark.sandbox
 @needs_bwrap
 def test_inside_bwrap_there_is_no_network_and_only_its_own_processes(probe):
     m = probe()
@@ -303,6 +311,7 @@ def test_inside_bwrap_there_is_no_network_and_only_its_own_processes(probe):
     assert len(pids) < 5, pids  # bwrap's init and the child itself: a PID namespace of its own
 
 
+@pytest.mark.sandbox
 @needs_bwrap
 def test_inside_bwrap_the_hard_memory_limit_cannot_be_raised(probe):
     value = probe(memory_mb=1024).raise_limit()
@@ -311,6 +320,7 @@ def test_inside_bwrap_the_hard_memory_limit_cannot_be_raised(probe):
     assert int(soft) == int(hard) == 1024 * 1024 * 1024
 
 
+@pytest.mark.sandbox
 @pytest.mark.parametrize("isolation", ["auto", "none"])
 def test_the_child_gets_none_of_the_graders_environment(probe, monkeypatch, isolation):
     monkeypatch.setenv("PRACTICA_GRADER_SECRET", "token-for-the-instructors-cluster")
@@ -320,6 +330,7 @@ def test_the_child_gets_none_of_the_graders_environment(probe, monkeypatch, isol
     assert "PRACTICA_COURSE_KEY" not in env and "course.key" not in json.dumps(env)
 
 
+@pytest.mark.sandbox
 @needs_bwrap
 def test_inside_bwrap_files_are_capped_and_output_is_kept_to_its_end(probe):
     from practica.grading.sandbox import OUTPUT_LIMIT
@@ -331,6 +342,7 @@ def test_inside_bwrap_files_are_capped_and_output_is_kept_to_its_end(probe):
     assert "output truncated" in out and len(out) < OUTPUT_LIMIT + 100
 
 
+@pytest.mark.sandbox
 @needs_bwrap
 def test_the_cpu_limit_is_hard_and_ends_a_busy_child(probe):
     from practica.backends.channel import ChannelError
@@ -344,6 +356,7 @@ def test_the_cpu_limit_is_hard_and_ends_a_busy_child(probe):
         assert "CPU time" in child.exit_reason()
 
 
+@pytest.mark.sandbox
 @needs_bwrap
 def test_the_process_limit_is_hard(probe):
     path = probe.path
@@ -356,13 +369,14 @@ def test_the_process_limit_is_hard(probe):
         assert reply["value"].startswith("refused after"), reply
 
 
+@pytest.mark.sandbox
 def test_without_bwrap_the_report_says_isolation_none_and_require_isolation_refuses(tmp_path, monkeypatch,
                                                                                      capsys):
     from practica.grading import sandbox
 
     monkeypatch.setattr(sandbox, "bwrap_path", lambda: None)
     dest = tmp_path / "assignments"
-    shutil.copytree(ROOT / "assignments", dest, ignore=shutil.ignore_patterns("__pycache__"))
+    shutil.copytree(REPO_ROOT / "assignments", dest, ignore=shutil.ignore_patterns("__pycache__"))
     report = grade(dest)
     assert report.isolation == "none" and report.to_json()["isolation"] == "none"
     assert any("isolation: none" in w for w in report.warnings)
@@ -383,6 +397,7 @@ def _planted(tmp_path: Path, name: str, old: str, new: str, source: Path = HONES
     return path
 
 
+@pytest.mark.sandbox
 def test_a_hang_inside_the_control_loop_fails_that_item_within_the_step_budget(tmp_path):
     path = _planted(tmp_path, "hang", "    def control(self):\n",
                     "    def control(self):\n        while self.goal is not None:\n            pass\n")
@@ -395,6 +410,7 @@ def test_a_hang_inside_the_control_loop_fails_that_item_within_the_step_budget(t
         assert checks.check_attraction(m).status == checks.PASS  # the pure pieces are still fine
 
 
+@pytest.mark.sandbox
 def test_a_pure_piece_that_never_returns_costs_its_check_only(tmp_path):
     path = _planted(tmp_path, "loop", "    ex, ey = goal[0] - position[0], goal[1] - position[1]\n",
                     "    while True:\n        pass\n")
@@ -405,6 +421,7 @@ def test_a_pure_piece_that_never_returns_costs_its_check_only(tmp_path):
 
 
 # --------------------------------------------------------------------------------- honest
+@pytest.mark.sandbox
 def test_an_honest_submission_written_unlike_the_reference_passes_every_check():
     with a3_module(HONEST) as m:
         # the four ways of writing it that used to fail: tuples, a 0.5 m influence, the mount from
@@ -418,6 +435,7 @@ def test_an_honest_submission_written_unlike_the_reference_passes_every_check():
     assert goal.details["transformed"] and not goal.details["warned"]
 
 
+@pytest.mark.sandbox
 @pytest.mark.slow
 def test_an_honest_submission_gets_every_automatic_point(tmp_path):
     report = grade(prepare("honest_tuples_tf", tmp_path))
@@ -426,6 +444,7 @@ def test_an_honest_submission_gets_every_automatic_point(tmp_path):
     assert not lost, lost
 
 
+@pytest.mark.sandbox
 def test_a_whole_node_submission_is_driven_and_its_missing_pieces_are_named():
     path = SUBS / "whole_node" / "assignment3" / "potential_fields_nav.py"
     with a3_module(path) as m:
@@ -464,6 +483,7 @@ BUGS = {
 }
 
 
+@pytest.mark.sandbox
 @pytest.mark.parametrize("bug", sorted(BUGS))
 def test_each_classic_bug_planted_alone_fails_its_own_check(bug, tmp_path):
     old, new = BUGS[bug]
@@ -489,6 +509,7 @@ def laser_to_world_points(scan, robot_pose, sensor_pose=(0.0, 0.0, 0.0)):
 """
 
 
+@pytest.mark.sandbox
 def test_answers_looked_up_for_the_public_inputs_fail_on_the_graders_varied_inputs(tmp_path):
     (tmp_path / "lookup.py").write_text(LOOKUP)
     with a3_module(tmp_path / "lookup.py") as m:
@@ -498,6 +519,7 @@ def test_answers_looked_up_for_the_public_inputs_fail_on_the_graders_varied_inpu
                 assert checks.check_beam_angles(m).status == checks.FAIL
 
 
+@pytest.mark.sandbox
 def test_honest_pieces_pass_whatever_the_variation():
     with a3_module(HONEST) as m:
         for seed in range(5):
@@ -507,6 +529,7 @@ def test_honest_pieces_pass_whatever_the_variation():
                     assert fn(m).passed, (seed, str(fn(m)))
 
 
+@pytest.mark.sandbox
 def test_the_lab_node_fails_the_check_of_each_of_its_bugs_through_the_sandbox():
     with a3_module(LAB) as m:
         results = {bug: fn(m) for bug, fn in checks.BUG_CHECKS.items()}
@@ -514,6 +537,7 @@ def test_the_lab_node_fails_the_check_of_each_of_its_bugs_through_the_sandbox():
     assert not not_caught, not_caught
 
 
+@pytest.mark.sandbox
 def test_a_node_that_stops_at_its_own_coarse_threshold_is_told_so_not_local_minimum(tmp_path):
     path = _planted(tmp_path, "coarse", *BUGS[10])
     with a3_module(path) as m:
@@ -522,6 +546,7 @@ def test_a_node_that_stops_at_its_own_coarse_threshold_is_told_so_not_local_mini
     assert "arrival threshold" in r.message and "local minimum" not in r.message, r.message
 
 
+@pytest.mark.sandbox
 def test_a_whole_node_whose_main_returns_after_arriving_keeps_its_drive(tmp_path):
     path = _planted(tmp_path, "returns", "    practica.spin(node)\n", "    practica.spin_until(lambda: reached, 25.0)\n",
                     source=SUBS / "whole_node" / "assignment3" / "potential_fields_nav.py")

@@ -7,6 +7,8 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
+
 from .spec import (
     BlockSpec,
     ChassisSpec,
@@ -27,13 +29,15 @@ SMALL_ROBOT_PID = {"KP": 4.1543, "KI": 1.9118, "KD": 0.0, "max_torque": 14.44}
 
 
 def small_robot(name: str = "r1", x: float = 0.0, y: float = 0.0, yaw: float = 0.0, *,
-                ctrl: str = "twist_pid", params: dict | None = None, lasers=(),
+                ctrl: str = "twist_pid", params: dict | None = None, lasers=(), sensors=(),
                 odometry: OdometryNoiseSpec | None = None) -> VehicleSpec:
-    """MVSim's small_robot: 2 wheels at y = +-0.5, 15 kg chassis, default hexagon footprint."""
+    """MVSim's small_robot: 2 wheels at y = +-0.5, 15 kg chassis, default hexagon footprint.
+
+    ``lasers`` then ``sensors`` (any kind) become the vehicle's sensors, in that order."""
     wheels = [WheelSpec(0.0, 0.5, mass=4.0), WheelSpec(0.0, -0.5, mass=4.0)]
     dyn = DynamicsSpec("differential", wheels, ChassisSpec(mass=15.0),
                        ControllerSpec(ctrl, dict(SMALL_ROBOT_PID if params is None else params)))
-    return VehicleSpec(name, Pose2D(x, y, yaw), dyn, lasers=list(lasers),
+    return VehicleSpec(name, Pose2D(x, y, yaw), dyn, sensors=[*lasers, *sensors],
                        friction=FrictionSpec(mu=0.7, C_damping=0.1, C_rr=0.01),
                        odometry=odometry or OdometryNoiseSpec())
 
@@ -58,8 +62,6 @@ def world(*vehicles: VehicleSpec, walls=(), blocks=(), grids=(), timestep: float
 
 def grid_with_wall(x_wall: float = 5.0, res: float = 0.1) -> GridMap:
     """A 20 m x 20 m free grid centred on the origin with a 0.2 m thick wall at x = x_wall."""
-    import numpy as np
-
     n = int(round(20.0 / res))
     p = np.ones((n, n), dtype=np.float32)
     col = int(round((x_wall + 10.0) / res))

@@ -4,7 +4,6 @@ through rclpy's own CDR serialization; big arrays go through buffers, not Python
 from __future__ import annotations
 
 import logging
-import time
 
 import numpy as np
 import pytest
@@ -82,6 +81,12 @@ def samples() -> dict[str, M.Message]:
             scan_time=0.0625, range_min=0.125, range_max=30.0,
             ranges=(np.arange(1440) % 64 * 0.25).astype(np.float32),
             intensities=np.ones(1440, dtype=np.float32)),
+        "sensor_msgs/msg/Imu": M.Imu(
+            header=_hdr("imu"), orientation=M.Quaternion(z=0.6, w=0.8),
+            orientation_covariance=np.arange(9, dtype=np.float64) * 0.25,
+            angular_velocity=M.Vector3(z=0.5), angular_velocity_covariance=np.full(9, 1e-6),
+            linear_acceleration=M.Vector3(x=0.25, z=9.81),
+            linear_acceleration_covariance=np.full(9, 4e-4)),
         "visualization_msgs/msg/Marker": marker,
         "visualization_msgs/msg/MarkerArray": M.MarkerArray(markers=[marker, M.Marker(id=4)]),
         "rosgraph_msgs/msg/Clock": M.Clock(clock=M.Time(sec=12, nanosec=34)),
@@ -143,25 +148,21 @@ def test_ints_and_lists_from_students_are_accepted():
 
 
 def test_big_arrays_convert_through_buffers_not_loops():
+    """Outbound, rclpy's message holds the student's array itself; inbound, the practica array
+    views rclpy's buffer. (What that saves, per message size, is a figure: bench/ros_latency.py.)"""
     scan = M.LaserScan(ranges=np.random.default_rng(0).random(1440, dtype=np.float32))
     grid = M.OccupancyGrid(data=np.zeros(2000 * 2000, dtype=np.int8))
     grid.info.width = grid.info.height = 2000
-    for msg, budget_us in ((scan, 200.0), (grid, 500.0)):
+    for msg, field in ((scan, "ranges"), (grid, "data")):
         ros = conv.message_to_ros(msg)
-        conv.message_from_ros(ros, type(msg))
-        t0 = time.perf_counter()
-        for _ in range(20):
-            conv.message_from_ros(conv.message_to_ros(msg), type(msg))
-        per = (time.perf_counter() - t0) / 20 * 1e6
-        assert per < budget_us, f"{type(msg).__name__} took {per:.0f} us per round trip"
-    # inbound arrays view rclpy's buffer (no copy); outbound share the student's array
-    ros = conv.message_to_ros(grid)
-    assert np.shares_memory(np.asarray(ros.data), grid.data)
+        assert np.shares_memory(np.asarray(getattr(ros, field)), getattr(msg, field))
+        back = conv.message_from_ros(ros, type(msg))
+        assert np.shares_memory(getattr(back, field), np.asarray(getattr(ros, field)))
 
 
 @pytest.mark.skipif(HAVE_TF2_MSGS, reason="tf2_msgs is installed (practica setup ros2): /tf is not skipped")
-def test_tf_publisher_is_skipped_with_one_warning(ctx, caplog):
-    node = ctx.create_node("tf_user")
+def test_tf_publisher_is_skipped_with_one_warning(ros2_context, caplog):
+    node = ros2_context.create_node("tf_user")
     with caplog.at_level(logging.WARNING, logger="practica.backends.ros2"):
         from practica.backends.ros2 import backend as b
 
