@@ -72,7 +72,7 @@ def test_check_mode_reports_a_stale_notebook(tmp_path: Path, monkeypatch):
     (src_dir / source.name).write_text(source.read_text(encoding="utf-8"), encoding="utf-8")
     (nb_dir / f"{source.stem}.ipynb").write_text(build.notebook_path(source).read_text(encoding="utf-8")
                                                  .replace("import", "import  ", 1), encoding="utf-8")
-    monkeypatch.setattr(build, "REPO_ROOT", tmp_path)
+    monkeypatch.setattr(build, "ROOT", tmp_path)
     monkeypatch.setattr(build, "NOTEBOOKS", nb_dir)
     monkeypatch.setattr(build, "SOURCES", src_dir)
     assert build.main(["--check"]) == 1

@@ -143,7 +143,8 @@ def laser_to_world_points(scan: LaserScan, robot_pose: Sequence[float],
     # END HINTS
     # BEGIN HINTS formulas
     # TODO 1: beams -> world points.
-    #  beam i (its index in the original scan) has the angle phi_i = angle_min + i * angle_increment;
+    #  beam i (its index in the original scan) has the angle
+    #    phi_i = angle_min + i * angle_increment;
     #  a beam is valid when its range r_i is finite and range_min <= r_i < range_max;
     #  with the robot's pose (x, y, th) and the sensor's mounting pose (sx, sy, syaw):
     #    p_i = (x, y) + R(th) [(sx, sy) + r_i (cos(syaw + phi_i), sin(syaw + phi_i))],
@@ -290,7 +291,7 @@ def force_to_twist(force: Sequence[float], yaw: float, v_max: float, w_max: floa
     # END HINTS
     # BEGIN HINTS formulas
     # TODO 4: world-frame force -> unicycle command, th the robot's yaw:
-    #    F_fwd = Fx cos th + Fy sin th,   F_side = -Fx sin th + Fy cos th,   e = atan2(F_side, F_fwd)
+    #    F_fwd = Fx cos th + Fy sin th,  F_side = -Fx sin th + Fy cos th,  e = atan2(F_side, F_fwd)
     #    omega = sat(k_w e, -w_max, w_max),   v = sat(F_fwd, 0, v_max)      (F = 0: v = omega = 0)
     # END HINTS
     # BEGIN PROMPT
