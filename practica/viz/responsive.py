@@ -1,0 +1,112 @@
+"""Widgets that answer while a cell runs: practica's controls are served by a kernel subshell.
+
+A notebook cell that drives the robot blocks the kernel's main thread until the run ends (the
+lab's drive in 02, ``checks.drive`` in 03, a ``ctx.spin_until`` waiting for the robot). Jupyter
+delivers a widget click to the kernel as a ``comm_msg`` on the shell channel, which the main
+thread handles only between cells, so a click on *5x* or *stop* during a run used to act only
+after the run had ended.
+
+ipykernel 7 runs *subshells* (Jupyter's kernel-subshell protocol, JEP 91): extra shell threads
+with their own message loops, and it routes each ``comm_msg`` to the subshell its comm names. So
+practica opens one subshell per kernel and points the comms of its own widgets (speed buttons,
+stop buttons, the teleop panel, the goal picker, their keyboard and click listeners) at it:
+their callbacks run on that thread while the main thread is busy with the run, and the next
+simulated step already sees the new speed, command or goal. Cells still run one after another
+as before, and nothing else about the kernel changes (other widgets keep the main shell).
+
+Why not ``jupyter-ui-poll``: it pumps the kernel's queue from inside the blocking cell through
+``kernel.do_one_iteration()``, which ipykernel 7 no longer has (there it silently does nothing).
+Why not background runs: a drive whose cell returns at once leaves the next cell (which reads the
+run's result) to wait for it, and "Run All" would then race the simulation.
+
+Everything callbacks touch is thread-safe already (``set_speed`` and the teleop command take
+locks; publishing goes through the backend's lock). Without a subshell-capable kernel (no
+kernel, ipykernel < 7, a kernel started with subshells off) :func:`serve_during_runs` does
+nothing and the widgets behave as before: answered between cells.
+"""
+
+from __future__ import annotations
+
+import logging
+import threading
+from typing import Any
+
+log = logging.getLogger("practica.viz.responsive")
+
+_lock = threading.Lock()
+_subshell: dict[int, str | None] = {}  # id(kernel) -> subshell id (None: not available)
+
+
+def _kernel() -> Any:
+    try:
+        from IPython import get_ipython
+    except ImportError:
+        return None
+    shell = get_ipython()
+    return getattr(shell, "kernel", None) if shell is not None else None
+
+
+def _create_subshell(kernel: Any, timeout: float = 5.0) -> str | None:
+    """A new subshell of ``kernel`` (created on its shell-channel thread, where ipykernel
+    creates them for a frontend's ``create_subshell_request``), or None."""
+    if not getattr(kernel, "_supports_kernel_subshells", False):
+        return None
+    thread = getattr(kernel, "shell_channel_thread", None)
+    manager = getattr(thread, "manager", None)
+    loop = getattr(manager, "_shell_channel_io_loop", None)
+    create = getattr(manager, "_create_subshell", None)
+    if loop is None or create is None:
+        return None
+    done = threading.Event()
+    out: dict[str, Any] = {}
+
+    def make() -> None:
+        try:
+            out["id"] = create()
+        except Exception as exc:  # noqa: BLE001 - an ipykernel we do not know: no subshell
+            out["error"] = exc
+        finally:
+            done.set()
+
+    loop.add_callback(make)
+    if not done.wait(timeout) or "error" in out:
+        log.debug("no subshell for widgets: %s", out.get("error", "timed out"))
+        return None
+    return out["id"]
+
+
+def subshell_id() -> str | None:
+    """The subshell that serves practica's widgets in this kernel (created once), or None."""
+    kernel = _kernel()
+    if kernel is None:
+        return None
+    with _lock:
+        key = id(kernel)
+        if key not in _subshell:
+            _subshell[key] = _create_subshell(kernel)
+        return _subshell[key]
+
+
+def serve_during_runs(*widgets: Any) -> bool:
+    """Route the comm messages of ``widgets`` (and their children) to practica's subshell, so
+    their callbacks run while a cell blocks. True when routed; False where the kernel cannot."""
+    sid = subshell_id()
+    if sid is None:
+        return False
+    seen: set[int] = set()
+    stack = list(widgets)
+    while stack:
+        w = stack.pop()
+        if w is None or id(w) in seen:
+            continue
+        seen.add(id(w))
+        comm = getattr(w, "comm", None)
+        if comm is not None:
+            # ipykernel 7 asks comm._reply_subshell_for(data, default) where a comm_msg goes; an
+            # instance attribute answers for this comm only, and always with our subshell
+            comm._reply_subshell_for = lambda _data, _default, _sid=sid: _sid
+        stack.extend(getattr(w, "children", ()) or ())
+    return True
+
+
+__all__ = ["serve_during_runs", "subshell_id"]
