@@ -269,6 +269,28 @@ def speed_widget(on_change: Callable[[float], None] | None = None, *, value: flo
     return buttons
 
 
-__all__ = ["FRAME_RATE_HZ", "MAX_LAG_S", "SPEEDS", "Pacer", "Picture", "current_speed", "display_mode",
+#: CSS (injected by a widget while it is shown) that lays the outputs of a cell holding an element of
+#: class ``practica-beside`` out in a row: controls beside the picture they steer, not above it.
+#: JupyterLab and Notebook 7 only; elsewhere (or once the widget is gone) the outputs stack as usual.
+BESIDE_CSS = """<style>
+.jp-OutputArea:has(> .jp-OutputArea-child .practica-beside) {
+  display: flex; flex-direction: row; flex-wrap: wrap; align-items: flex-start; column-gap: 8px; }
+.jp-OutputArea:has(> .jp-OutputArea-child .practica-beside) > .jp-OutputArea-child { flex: 0 0 auto; }
+.jp-OutputArea:has(> .jp-OutputArea-child .practica-beside) > .jp-OutputArea-child:has(.jp-RenderedText) {
+  flex-basis: 100%; }
+.jp-OutputArea:has(> .jp-OutputArea-child .practica-beside) > .jp-OutputArea-child .jp-OutputPrompt {
+  display: none; }
+</style>"""
+
+
+def beside_style():
+    """A widget (put it inside the controls) whose CSS lays the cell's outputs out in a row."""
+    import ipywidgets as w
+
+    style = w.HTML(BESIDE_CSS, layout=w.Layout(display="none"))
+    return style
+
+
+__all__ = ["BESIDE_CSS", "FRAME_RATE_HZ", "beside_style", "MAX_LAG_S", "SPEEDS", "Pacer", "Picture", "current_speed", "display_mode",
            "in_kernel", "is_live", "parse_speed", "playback_speed", "png_bytes", "set_speed",
            "speed_label", "speed_widget"]

@@ -31,8 +31,15 @@ from matplotlib.figure import Figure
 from practica.geometry import transform_points
 from practica.sim.spec import Pose2D, WorldSpec
 
-from .display import Pacer, Picture, playback_speed, png_bytes
+from . import runs
+from .display import Pacer, Picture, is_live, playback_speed, png_bytes, speed_label, speed_widget
 from .mapview import draw_world, footprint_patch
+from .responsive import serve_during_runs
+
+
+class RunStopped(Exception):
+    """Raised from :meth:`ForceView.on_step` after the *stop* button: it ends the drive there
+    (``checks.drive`` reports the run as ended by this exception, with what it did so far)."""
 
 #: colour of each force's arrow (the legend names them)
 FORCE_COLOURS: dict[str, str] = {"attractive": "tab:green", "repulsive": "tab:red", "total": "tab:blue"}
@@ -123,18 +130,95 @@ class ForceView:
         self.picture = Picture()
         self.pacer = Pacer(0.0)  # unpaced until show() finds someone watching
         self._last_t = -math.inf
+        self.t = math.nan  # simulated time of the latest step
+        #: how the run ended when it did not finish by itself ("stopped at ...", "interrupted at ...")
+        self.ending: str | None = None
+        self.cell: int | None = None
+        self.speed_changes: list[tuple[float, float]] = []  # (sim t, new factor)
+        self._stop_requested = False
+        self._controls_handle = None
+        self._banner = self.ax.text(0.5, 0.02, "", transform=self.ax.transAxes, ha="center", va="bottom",
+                                    fontsize=11, color="white", fontweight="bold", zorder=10,
+                                    bbox={"boxstyle": "round", "facecolor": "#b42318", "alpha": 0.9})
+        self._banner.set_animated(True)
         if goal is not None:
             self.set_goal(goal)
 
-    def show(self, *, speed: str | float | None = None) -> None:
+    def show(self, *, speed: str | float | None = None, live: bool | None = None) -> None:
         """Display the current picture (a plain image output) and pace the coming run: ``speed``
-        is "1x" (default), "2x", "5x" or "max" when someone watches, unpaced when headless."""
-        self.pacer = Pacer(playback_speed(speed))
+        is "1x" (default), "2x", "5x" or "max" when someone watches, unpaced when headless.
+        Someone watching also gets speed and stop buttons, answered while the run plays."""
+        from IPython.display import display
+
+        live = is_live() if live is None else live
+        self.pacer = Pacer(playback_speed(speed) if live else 0.0)
+        self.cell = runs.current_cell()
+        if live:
+            self._controls_handle = display(self._controls(), display_id=True)
+            runs.track_widget(self, self._controls_handle, "run this cell again")
+            runs.track(self)
         self.picture.show(png_bytes(self.image()))
 
-    def finish(self) -> None:
-        """End on a static frame: the run's last state stays in the picture."""
+    def _controls(self):
+        import ipywidgets as w
+
+        speed = speed_widget(self._set_speed, value=self.pacer.speed)
+        stop = w.Button(description="stop", icon="stop", button_style="danger", tooltip="end this run here",
+                        layout=w.Layout(width="90px"))
+        stop.add_class("practica-stop-run")
+        stop.on_click(lambda _b: self.request_stop())
+        box = w.HBox([speed, stop])
+        box.add_class("practica-run-controls")
+        serve_during_runs(box)
+        return box
+
+    def _set_speed(self, factor: float) -> None:
+        """A click on the speed buttons while the run plays: the next step is paced anew."""
+        self.speed_changes.append((self.t, factor))
+        self.pacer.speed = factor
+
+    def request_stop(self) -> None:
+        """What the *stop* button does: the next step ends the run."""
+        self._stop_requested = True
+
+    @property
+    def stopped(self) -> bool:
+        return self._stop_requested
+
+    @property
+    def active(self) -> bool:
+        return self.picture.shown and self._controls_handle is not None
+
+    def mark_interrupted(self, why: str) -> None:
+        """The run was cut short (``why``): the last frame says so."""
+        self.ending = f"interrupted at t = {self.t:.1f} s: {why}"
+        self._banner.set_text(self.ending)
         self.picture.update(png_bytes(self.image()))
+        self._end_controls(self.ending)
+
+    def finish(self, result: Any = None) -> None:
+        """End on a static frame: the run's last state stays in the picture. With the drive's
+        ``result``, a run that did not end by itself says how it ended."""
+        if result is not None and getattr(result, "outcome", None) == "error" and self.ending is None:
+            t = float(result.time) if math.isfinite(getattr(result, "time", math.nan)) else self.t
+            if self._stop_requested:
+                self.ending = f"stopped at t = {t:.1f} s (stop button)"
+            else:
+                self.ending = f"interrupted at t = {t:.1f} s: {str(result.message)[:60]}"
+        self._banner.set_text(self.ending or "")
+        self.picture.update(png_bytes(self.image()))
+        played = speed_label(self.pacer.speed) if self.pacer.speed else "as fast as possible"
+        self._end_controls(self.ending or f"played at {played}; the run has ended")
+
+    def _end_controls(self, text: str) -> None:
+        handle, self._controls_handle = self._controls_handle, None
+        if handle is not None:
+            import html
+
+            from IPython.display import HTML
+
+            runs.forget_widget(handle)
+            handle.update(HTML(f"<small class='practica-run-ended'>{html.escape(text)}</small>"))
 
     def set_goal(self, goal: Sequence[float] | None) -> None:
         if goal is None:
@@ -173,6 +257,8 @@ class ForceView:
         canvas.restore_region(self._background)
         for artist in self._animated:
             self.ax.draw_artist(artist)
+        if self._banner.get_text():
+            self.ax.draw_artist(self._banner)
         w, h = canvas.get_width_height()
         return Image.frombuffer("RGBA", (w, h), bytes(canvas.buffer_rgba()), "raw", "RGBA", 0, 1).convert("RGB")
 
@@ -190,6 +276,10 @@ class ForceView:
         picture 10 times per wall second and waits so the run plays at the chosen speed. With an
         IPython ``display`` handle, the kept frames also go there.
         """
+        self.t = t
+        if self._stop_requested:
+            self.ending = f"stopped at t = {t:.1f} s (stop button)"
+            raise RunStopped(f"stopped at t = {t:.1f} s with the stop button")
         keep = not self._trail or t - self._last_t >= every - 1e-9
         live = self.picture.shown and self.pacer.speed > 0 and self.pacer.frame_due()
         if keep or live:
@@ -264,4 +354,4 @@ def render_run(world: WorldSpec, trajectory: np.ndarray, forces: Sequence[Mappin
     return view
 
 
-__all__ = ["FORCE_COLOURS", "ForceView", "arrow_vectors", "draw_forces", "render_run"]
+__all__ = ["FORCE_COLOURS", "ForceView", "RunStopped", "arrow_vectors", "draw_forces", "render_run"]

@@ -4,34 +4,89 @@
 frame. With a node it publishes a ``geometry_msgs/PoseStamped`` on ``goal_pose`` exactly as RViz
 does (``header.frame_id = "map"``); without one it only records the goal for the next run.
 
-Clicks need ``ipyevents`` (in the ``lab`` extra). Without it the same widget offers x/y boxes and
-a button, and :meth:`GoalPicker.set_goal` sets a goal by code, so a notebook runs unattended the
-same way it runs interactively. The figure has the map's aspect ratio and is shown at its own pixel
-size (never stretched). Under the widget a small plain image (a :class:`~practica.viz.display.Picture`)
-records the map with the latest goal: it is what the saved notebook and its HTML export show, and
-the only output when nobody watches (nbval, CI). A click is published at once, so a controller
-running in the background (``ctx.start()``) turns to the new goal while it drives;
-:meth:`GoalPicker.attach` points the picker at another node (a new run's context).
+- **One map.** While someone watches, the picker is one widget: the clickable map, x/y boxes that
+  follow every click (type into them and press *Send goal* for an exact goal) and a status line.
+  When nobody watches (nbval, CI) it is a plain picture of the map with the goal. Showing the
+  picker again (e.g. beside the live view it steers) turns the earlier copy into a note.
+- **Goals that make sense.** A goal outside the map or inside an obstacle (a wall, a block, an
+  occupied grid cell) is refused with the reason (:func:`goal_problem`): in the status line for
+  a click, as a ``ValueError`` from :meth:`GoalPicker.set_goal`.
+- **Answered while a cell runs** (:mod:`practica.viz.responsive`), and beside the picture it
+  steers (class ``practica-beside``). A click is published at once, so a controller running in
+  the background turns to the new goal while it drives; the live view of that run
+  (:class:`~practica.viz.live.LiveView`) draws the current goal and lists each change, and that
+  picture is what the saved notebook keeps.
+
+Clicks need ``ipyevents`` (in the ``lab`` extra). Without it the same widget offers the x/y boxes
+and the button, and :meth:`GoalPicker.set_goal` sets a goal by code, so a notebook runs unattended
+the same way it runs interactively. The figure has the map's aspect ratio and is shown at its own
+pixel size (never stretched). :meth:`GoalPicker.attach` points the picker at another node (a new
+run's context).
 """
 
 from __future__ import annotations
 
+import html
 import io
+import math
 from collections.abc import Callable, Sequence
 from typing import Any
 
+import numpy as np
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
 from practica.sim.spec import WorldSpec
 
-from .display import Picture, is_live
-from .mapview import draw_world, world_bounds
+from . import runs
+from .display import Picture, beside_style, is_live
+from .mapview import _transform, draw_world, world_bounds
+from .responsive import serve_during_runs
 
-#: width of the map figure (inches at ``dpi``); the height follows the map's aspect ratio
-MAP_WIDTH_IN = 6.4
-#: displayed width (px) of the saved-notebook record under a live widget
-RECORD_WIDTH_PX = 320
+#: width of the map figure (inches at ``dpi``); the height follows the map's aspect ratio. 5 in at
+#: 90 dpi (450 px) leaves room for the live view beside it on a 1366 px wide screen.
+MAP_WIDTH_IN = 5.0
+
+
+def _inside(poly: np.ndarray, x: float, y: float) -> bool:
+    """Point in polygon (even-odd rule)."""
+    inside = False
+    n = len(poly)
+    for i in range(n):
+        x0, y0 = poly[i]
+        x1, y1 = poly[(i + 1) % n]
+        if (y0 > y) != (y1 > y) and x < x0 + (y - y0) * (x1 - x0) / (y1 - y0):
+            inside = not inside
+    return inside
+
+
+def goal_problem(world: WorldSpec, x: float, y: float) -> str | None:
+    """Why (x, y) cannot be a goal in ``world`` (None: it can): not a number, outside the map, or
+    inside an obstacle (a block, a wall's thickness, an occupied or unknown grid cell)."""
+    if not (math.isfinite(x) and math.isfinite(y)):
+        return f"({x}, {y}) is not a point: type two numbers"
+    where = f"({x:.2f}, {y:.2f})"
+    b = world.map_bounds() or world_bounds(world, margin=0.0)
+    if b is not None and not (b[0] <= x <= b[1] and b[2] <= y <= b[3]):
+        return (f"{where} is outside the map, which spans x {b[0]:g}..{b[1]:g} m and y {b[2]:g}..{b[3]:g} m: "
+                "pick a point inside it")
+    for grid in world.grids:
+        if grid.x_min <= x < grid.x_max and grid.y_min <= y < grid.y_max:
+            col = int((x - grid.x_min) / grid.resolution)
+            row = int((y - grid.y_min) / grid.resolution)
+            if grid.occupied()[row, col]:
+                return f"{where} is inside an obstacle of the map: pick a free (white) point"
+            if grid.unknown()[row, col]:
+                return f"{where} is in an unknown (grey) part of the map: pick a free (white) point"
+    for blk in world.blocks:
+        if _inside(_transform(blk.footprint, blk.pose), x, y):
+            return f"{where} is inside the obstacle '{blk.name}': pick a free point"
+    for w in world.walls:
+        dx, dy = w.x1 - w.x0, w.y1 - w.y0
+        t = min(1.0, max(0.0, ((x - w.x0) * dx + (y - w.y0) * dy) / ((dx * dx + dy * dy) or 1e-12)))
+        if math.hypot(x - w.x0 - t * dx, y - w.y0 - t * dy) <= max(w.thickness / 2.0, 0.05):
+            return f"{where} is inside a wall: pick a free point"
+    return None
 
 
 def map_figsize(world: WorldSpec, width: float = MAP_WIDTH_IN) -> tuple[float, float]:
@@ -71,7 +126,7 @@ class GoalPicker:
 
     def __init__(self, world: WorldSpec, *, node: Any = None, topic: str = "goal_pose", frame: str = "map",
                  on_goal: Callable[[float, float], None] | None = None,
-                 figsize: tuple[float, float] | None = None, dpi: int = 100,
+                 figsize: tuple[float, float] | None = None, dpi: int = 90,
                  start: Sequence[float] | None = None):
         self.world = world
         self.frame = frame
@@ -94,6 +149,11 @@ class GoalPicker:
         self._widget = None
         self._image = None
         self._status = None
+        self._boxes = None
+        self._handle = None
+        self.status_text = ""
+        #: goals refused so far: ((x, y), why)
+        self.refused: list[tuple[tuple[float, float], str]] = []
         self.picture = Picture()
         self.has_clicks = False
 
@@ -107,11 +167,21 @@ class GoalPicker:
 
     # --- goals --------------------------------------------------------------------------------
     def set_goal(self, x: float, y: float) -> tuple[float, float]:
-        """Set (and publish, with a node) a goal at (x, y) in the map frame, as a click would."""
+        """Set (and publish, with a node) a goal at (x, y) in the map frame, as a click would.
+
+        :raises ValueError: the point is outside the map or inside an obstacle (the message says
+            which); nothing is published and the previous goal stays.
+        """
         goal = (float(x), float(y))
+        problem = goal_problem(self.world, *goal)
+        if problem is not None:
+            self.refused.append((goal, problem))
+            self._say(f"goal refused: {problem}", error=True)
+            raise ValueError(f"goal refused: {problem}")
         self.goal = goal
         self.goals.append(goal)
         self._marker.set_data([goal[0]], [goal[1]])
+        sent = ""
         if self._pub is not None:
             from practica.msgs import PoseStamped
 
@@ -120,16 +190,38 @@ class GoalPicker:
             msg.header.stamp = self._node.get_clock().now().to_msg()
             msg.pose.position.x, msg.pose.position.y = goal
             self._pub.publish(msg)
+            sent = f" sent on /{self.topic.lstrip('/')} at t = {self._node.get_clock().now().nanoseconds * 1e-9:.1f} s"
         if self.on_goal is not None:
             self.on_goal(*goal)
+        self._boxes_follow(goal)
         self._refresh()
+        n = f"goal {len(self.goals)}" if len(self.goals) > 1 else "goal"
+        self._say(f"{n}: ({goal[0]:.2f}, {goal[1]:.2f}) in '{self.frame}'{sent}")
         return goal
+
+    def _boxes_follow(self, goal: tuple[float, float]) -> None:
+        if self._boxes is not None:
+            gx, gy = self._boxes
+            gx.value, gy.value = round(goal[0], 2), round(goal[1], 2)
+
+    def _say(self, text: str, *, error: bool = False) -> None:
+        self.status_text = text
+        if self._status is not None:
+            colour = "#b42318" if error else "inherit"
+            self._status.value = f"<span style='color:{colour}'>{html.escape(text)}</span>"
+
+    def _try_goal(self, x: float, y: float) -> None:
+        """A click or *Send goal*: a refused goal is reported in the status line, not raised."""
+        try:
+            self.set_goal(x, y)
+        except ValueError:
+            pass
 
     def _on_click(self, event: dict[str, Any]) -> None:
         x, y = pixel_to_world(event.get("relativeX", 0.0), event.get("relativeY", 0.0),
                               shown_width=event.get("boundingRectWidth", 0.0),
                               shown_height=event.get("boundingRectHeight", 0.0), fig=self.fig, ax=self.ax)
-        self.set_goal(x, y)
+        self._try_goal(x, y)
 
     # --- the widget -----------------------------------------------------------------------------
     def png(self) -> bytes:
@@ -147,8 +239,6 @@ class GoalPicker:
         if self._image is not None:
             self._image.value = png
         self.picture.update(png)
-        if self._status is not None and self.goal is not None:
-            self._status.value = f"goal: ({self.goal[0]:.2f}, {self.goal[1]:.2f}) in '{self.frame}'"
 
     @property
     def widget(self):
@@ -162,35 +252,56 @@ class GoalPicker:
                               layout=w.Layout(width=f"{width}px", height=f"{height}px",
                                               object_fit="contain"))
         self._image.add_class("practica-goal-map")
+        events = None
         try:
             from ipyevents import Event
 
-            self._events = Event(source=self._image, watched_events=["click"])
+            events = self._events = Event(source=self._image, watched_events=["click"])
             self._events.on_dom_event(self._on_click)
             self.has_clicks = True
         except ImportError:
             self.has_clicks = False
-        gx = w.FloatText(description="x [m]", layout=w.Layout(width="160px"))
-        gy = w.FloatText(description="y [m]", layout=w.Layout(width="160px"))
-        send = w.Button(description="Send goal", icon="flag")
-        send.on_click(lambda _b: self.set_goal(gx.value, gy.value))
-        hint = "click on the map, or type x, y" if self.has_clicks else "type x, y (pip install ipyevents for clicks)"
-        self._status = w.Label(value=hint)
-        self._widget = w.VBox([self._image, w.HBox([gx, gy, send]), self._status])
+        start = self.goal or (0.0, 0.0)
+        gx = w.FloatText(value=start[0], description="x [m]", layout=w.Layout(width="150px"),
+                         style={"description_width": "40px"})
+        gy = w.FloatText(value=start[1], description="y [m]", layout=w.Layout(width="150px"),
+                         style={"description_width": "40px"})
+        gx.add_class("practica-goal-x")
+        gy.add_class("practica-goal-y")
+        self._boxes = (gx, gy)
+        send = w.Button(description="Send goal", icon="flag", layout=w.Layout(width="110px"))
+        send.add_class("practica-send-goal")
+        send.on_click(lambda _b: self._try_goal(gx.value, gy.value))
+        hint = ("click on the map, or type x, y and press Send goal" if self.has_clicks
+                else "type x, y and press Send goal (pip install ipyevents for clicks)")
+        self._status = w.HTML()
+        self._status.add_class("practica-goal-status")
+        self._say(self.status_text or hint)
+        self._widget = w.VBox([self._image, w.HBox([gx, gy, send]), self._status, beside_style()],
+                              layout=w.Layout(width="fit-content"))
+        self._widget.add_class("practica-goal-picker")
+        self._widget.add_class("practica-beside")
+        serve_during_runs(self._widget, events)
         return self._widget
 
     def show(self, *, live: bool | None = None) -> None:
-        """The clickable widget plus a small record image when someone watches; else the map."""
-        from IPython.display import display
+        """The clickable widget when someone watches (an earlier copy becomes a note pointing
+        here: one map at a time); else a plain picture of the map and the goal."""
+        from IPython.display import HTML, display
 
         live = is_live() if live is None else live
-        if live:
-            display(self.widget)
-            self.picture.width = RECORD_WIDTH_PX
-        self.picture.show(self.png())
+        if not live:
+            self.picture.show(self.png())
+            return
+        if self._handle is not None:
+            runs.forget_widget(self._handle)
+            self._handle.update(HTML("<small class='practica-goal-moved'>the goal picker moved to a "
+                                     "cell below: click there</small>"))
+        self._handle = display(self.widget, display_id=True)
+        runs.track_widget(self, self._handle, "run the goal picker's cell again")
 
     def _ipython_display_(self) -> None:
         self.show()
 
 
-__all__ = ["GoalPicker", "pixel_to_world"]
+__all__ = ["GoalPicker", "goal_problem", "pixel_to_world"]

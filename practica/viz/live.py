@@ -21,6 +21,7 @@ down, so no cell ever blocks or leaks a thread forever.
 
 from __future__ import annotations
 
+import html
 import io
 import logging
 import math
@@ -41,13 +42,16 @@ from practica.msgs import (
     OccupancyGrid,
     Odometry,
     Polygon,
+    PoseStamped,
     scan_to_points,
     yaw_from_quaternion,
 )
 from practica.node.qos import QoSProfile, ReliabilityPolicy, qos_profile_latched
 
+from . import runs
 from .display import Picture, current_speed, is_live, playback_speed, speed_label, speed_widget
 from .mapview import FREE, OCCUPIED, UNKNOWN, draw_world, footprint_patch, world_bounds
+from .responsive import serve_during_runs
 
 log = logging.getLogger("practica.viz.live")
 _ids = count()
@@ -79,6 +83,7 @@ class TrackerState:
     scan_points: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)))
     in_collision: bool = False
     collisions: list[CollisionEvent] = field(default_factory=list)
+    goals: list[tuple[float, float, float]] = field(default_factory=list)  # (t, x, y), latest last
     version: int = 0
 
 
@@ -94,7 +99,8 @@ class RobotTracker:
     def __init__(self, ctx, vehicle: str | None = None, *, pose_topic: str = "base_pose_ground_truth",
                  scan_topics: list[str] | None = None, collision_topic: str = "collision",
                  trail_step: float = 0.05, max_trail: int = 50_000,
-                 sensor_mounts: dict[str, tuple[float, float, float]] | None = None):
+                 sensor_mounts: dict[str, tuple[float, float, float]] | None = None,
+                 goal_topic: str = "/goal_pose"):
         self.ctx = ctx
         self._lock = threading.Lock()
         self.vehicle = vehicle
@@ -122,6 +128,7 @@ class RobotTracker:
         self._scans: dict[str, np.ndarray] = {}
         self._last_hit = -math.inf
         self._collisions: list[CollisionEvent] = []
+        self._goals: list[tuple[float, float, float]] = []
         self._version = 0
         self.node = ctx.create_node(f"_practica_view_{next(_ids)}")
         self.topics = {
@@ -131,6 +138,9 @@ class RobotTracker:
         }
         self.node.create_subscription(Odometry, self.topics["pose"], self._on_pose, 10)
         self.node.create_subscription(Bool, self.topics["collision"], self._on_collision, 10)
+        # the goals RViz (or the notebook's goal picker) sends: the view draws the current one
+        self.topics["goal"] = goal_topic
+        self.node.create_subscription(PoseStamped, goal_topic, self._on_goal, 10)
         sensor_qos = QoSProfile(depth=2, reliability=ReliabilityPolicy.BEST_EFFORT)
         for name, topic in zip(scan_topics, self.topics["scans"], strict=True):
             self.node.create_subscription(LaserScan, topic, lambda m, n=name: self._on_scan(n, m), sensor_qos)
@@ -185,6 +195,12 @@ class RobotTracker:
             self._scans[name] = pts
             self._version += 1
 
+    def _on_goal(self, msg: PoseStamped) -> None:
+        p = msg.pose.position
+        with self._lock:
+            self._goals.append((self.ctx.now(), float(p.x), float(p.y)))
+            self._version += 1
+
     def _on_collision(self, msg: Bool) -> None:
         if not msg.data:
             return
@@ -216,7 +232,7 @@ class RobotTracker:
                 trail=np.asarray(self._trail, dtype=float).reshape(-1, 2),
                 scan_points=np.concatenate(scans) if scans else np.zeros((0, 2)),
                 in_collision=now - self._last_hit <= COLLISION_HOLD,
-                collisions=list(self._collisions), version=self._version,
+                collisions=list(self._collisions), goals=list(self._goals), version=self._version,
             )
 
     @property
@@ -287,9 +303,18 @@ class LiveView:
         self.picture = Picture()
         self._speed_ui = None
         self._speed_handle = None
+        self._controls = None
         self._applied_speed: float | None = None
         self._last_version = -1
         self.frames = 0
+        #: how the run ended, when it did not finish by itself: "stopped at t = ..." / "interrupted ..."
+        self.ending: str | None = None
+        self._stop_requested = threading.Event()
+        self.speed_changes: list[tuple[float, int, float]] = []  # (sim t, frame, new factor)
+        self.cell: int | None = None
+        self._log_lines: list[str] = []
+        self._log_lock = threading.Lock()
+        self._log_handler: logging.Handler | None = None
         sim = getattr(ctx, "sim", None)
         self._world = sim.world if sim is not None else None
         if self._world is None:
@@ -315,6 +340,15 @@ class LiveView:
         self._label = ax.text(0.02, 0.98, "", transform=ax.transAxes, ha="left", va="top", fontsize=9,
                               zorder=8, animated=True,
                               bbox={"boxstyle": "round", "facecolor": "white", "alpha": 0.8})
+        (self._goal_star,) = ax.plot([], [], "*", color="gold", markersize=18, markeredgecolor="k",
+                                     zorder=9, animated=True)
+        (self._old_goals,) = ax.plot([], [], "*", color="0.6", markersize=10, markeredgecolor="0.3",
+                                     zorder=8, animated=True)
+        self._banner = ax.text(0.5, 0.02, "", transform=ax.transAxes, ha="center", va="bottom",
+                               fontsize=11, color="white", fontweight="bold", zorder=10, animated=True,
+                               bbox={"boxstyle": "round", "facecolor": "#b42318", "alpha": 0.9})
+        self._artists = (self._trail_line, self._old_goals, self._goal_star, self._robot, self._scan_dots,
+                         self._hits, self._label, self._banner)
 
     def _draw_background(self, limits: tuple[float, float, float, float]) -> None:
         ax = self._ax
@@ -324,7 +358,7 @@ class LiveView:
             coll.remove()
         for p in [p for p in ax.patches if p is not self._robot]:
             p.remove()
-        for ln in [ln for ln in ax.lines if ln is not self._trail_line]:
+        for ln in [ln for ln in ax.lines if ln not in (self._trail_line, self._goal_star, self._old_goals)]:
             ln.remove()
         if self._world is not None:
             draw_world(ax, self._world, vehicles=False)
@@ -368,8 +402,9 @@ class LiveView:
                 self._draw_background(limits)
             self._canvas.restore_region(self._background)
             self._update_artists(st)
-            for a in (self._trail_line, self._robot, self._scan_dots, self._hits, self._label):
-                self._ax.draw_artist(a)
+            for a in self._artists:
+                if a is not self._banner or self._banner.get_text():
+                    self._ax.draw_artist(a)
             from PIL import Image
 
             buf = np.asarray(self._canvas.buffer_rgba())
@@ -392,6 +427,14 @@ class LiveView:
         else:
             self._robot.set_visible(False)
         self._robot.set_facecolor("tab:red" if st.in_collision else "tab:blue")
+        if st.goals:
+            _t, gx, gy = st.goals[-1]
+            self._goal_star.set_data([gx], [gy])
+            old = np.array([(g[1], g[2]) for g in st.goals[:-1]]).reshape(-1, 2)
+            self._old_goals.set_data(old[:, 0], old[:, 1])
+        else:
+            self._goal_star.set_data([], [])
+            self._old_goals.set_data([], [])
         if st.pose is None:
             text = "waiting for the robot's pose..."
         else:
@@ -401,7 +444,15 @@ class LiveView:
                 text += "\nCOLLISION"
             elif st.collisions:
                 text += f"\n{len(st.collisions)} collision(s) so far"
+        if st.goals:
+            gt, gx, gy = st.goals[-1]
+            nth = f"goal {len(st.goals)}" if len(st.goals) > 1 else "goal"
+            text += f"\n{nth}: ({gx:.2f}, {gy:.2f}) since t = {gt:.1f} s"
+        with self._log_lock:
+            if self._log_lines:
+                text += "\n" + self._log_lines[-1]
         self._label.set_text(text)
+        self._banner.set_text(self.ending or "")
 
     def save(self, path: str | Path) -> Path:
         """Write the current frame as a PNG file (folders are created)."""
@@ -448,6 +499,13 @@ class LiveView:
                 break
             self._stop.wait(max(0.0, period - (time.monotonic() - t0)))
 
+    def _apply_speed(self, factor: float) -> None:
+        """A click on the speed buttons (served while the cell runs): re-pace the run now."""
+        self.speed_changes.append((self.ctx.now(), self.frames, factor))
+        if self._applied_speed is not None and self.ctx.spinning and factor != self._applied_speed:
+            self._applied_speed = factor
+            self.ctx.start(realtime_factor=factor)
+
     def _follow_speed_choice(self) -> None:
         """A new choice on the speed buttons re-paces a context spinning in the background."""
         if self._speed_ui is None or self._applied_speed is None:
@@ -456,6 +514,40 @@ class LiveView:
         if wanted != self._applied_speed and self.ctx.spinning:
             self._applied_speed = wanted
             self.ctx.start(realtime_factor=wanted)
+
+    # --- how the run ends ------------------------------------------------------------------------
+    @property
+    def stopped(self) -> bool:
+        """True once the *stop* button was pressed: a cell waiting for the run should end it,
+        e.g. ``ctx.spin_until(lambda: done() or view.stopped, ...)``."""
+        return self._stop_requested.is_set()
+
+    @property
+    def active(self) -> bool:
+        return self.running or (self.picture.shown and self.ending is None and self._controls is not None)
+
+    def request_stop(self) -> None:
+        """What the *stop* button does: pause the simulation here and mark the frame."""
+        if self._stop_requested.is_set():
+            return
+        self._stop_requested.set()
+        t = self.ctx.now() if self.ctx.ok() else math.nan
+        if self.ctx.ok() and self.ctx.spinning:
+            self.ctx.stop()
+        self.ending = f"stopped at t = {t:.1f} s (stop button)"
+        self.stop()
+
+    def mark_interrupted(self, why: str) -> None:
+        """The run was cut short (``why``): the last frame says so and the view stops."""
+        st = self.tracker.state()
+        t = st.t if math.isfinite(st.t) else (self.ctx.now() if self.ctx.ok() else math.nan)
+        self.ending = f"interrupted at t = {t:.1f} s: {why}"
+        self._stop.set()
+        try:
+            if self.picture.shown:
+                self.picture.update(self.render())
+        finally:
+            self._end_controls(self.ending)
 
     def stop(self) -> None:
         """Stop animating and leave the final frame in the picture (a static image)."""
@@ -468,30 +560,82 @@ class LiveView:
                 self.picture.update(self.render())
             except Exception as exc:  # noqa: BLE001 - the last frame is a nicety
                 log.warning("live view: final frame not drawn: %s", exc)
-        if self._speed_handle is not None:  # the run is over: the buttons become a plain line
+        played = speed_label(self._applied_speed) if self._applied_speed else "as fast as possible"
+        self._end_controls(self.ending or f"played at {played}; the run has ended")
+
+    def _end_controls(self, text: str) -> None:
+        """The run is over: its buttons become a plain line (a dead widget would read "model not
+        found" after reopening)."""
+        self._unlisten_log()
+        handle, self._speed_handle = self._speed_handle, None
+        self._controls = None
+        if handle is not None:
             from IPython.display import HTML
 
-            played = speed_label(self._applied_speed) if self._applied_speed else "as fast as possible"
-            self._speed_handle.update(HTML(f"<small>played at {played}; the run has ended</small>"))
-            self._speed_handle = None
+            runs.forget_widget(handle)
+            handle.update(HTML(f"<small class='practica-run-ended'>{html.escape(text)}</small>"))
 
     @property
     def running(self) -> bool:
         return self._thread is not None and self._thread.is_alive()
 
-    def show(self, *, live: bool | None = None, speed_control: bool = True) -> None:
-        """Display the view as a plain image output: animated (10 frames/s) with speed buttons
-        when someone watches, else the current frame (``stop()`` then leaves the final one).
+    def controls(self, *, speed_control: bool = True, stop_control: bool = True):
+        """The run's buttons (speed, stop) as one widget box, answered while the cell runs."""
+        import ipywidgets as w
+
+        parts = []
+        if speed_control and getattr(self.ctx, "sim", None) is not None:
+            self._speed_ui = speed_widget(self._apply_speed)
+            parts.append(self._speed_ui)
+        if stop_control:
+            stop = w.Button(description="stop", icon="stop", button_style="danger", tooltip="end this run here",
+                            layout=w.Layout(width="90px"))
+            stop.add_class("practica-stop-run")
+            stop.on_click(lambda _b: self.request_stop())
+            parts.append(stop)
+        box = w.HBox(parts)
+        box.add_class("practica-run-controls")
+        serve_during_runs(box)
+        return box
+
+    def show(self, *, live: bool | None = None, speed_control: bool = True, stop_control: bool = True) -> None:
+        """Display the view as a plain image output: animated (10 frames/s) with speed and stop
+        buttons when someone watches, else the current frame (``stop()`` then leaves the final one).
         Returns None, so a cell ending in ``view.show()`` shows it once."""
         from IPython.display import display
 
         live = is_live() if live is None else live
-        if live and speed_control and getattr(self.ctx, "sim", None) is not None:
-            self._speed_ui = speed_widget()
-            self._speed_handle = display(self._speed_ui, display_id=True)
+        self.cell = runs.current_cell()
+        if live and (speed_control or stop_control):
+            self._controls = self.controls(speed_control=speed_control, stop_control=stop_control)
+            self._speed_handle = display(self._controls, display_id=True)
+            runs.track_widget(self, self._speed_handle, "run this cell again")
         self.picture.show(self.render())
         if live:
+            self._listen_log()
+            runs.track(self)
             self.start()
+
+    # --- the nodes' log lines (the [INFO] of a new goal) ----------------------------------------
+    def _listen_log(self) -> None:
+        view = self
+
+        class _Last(logging.Handler):
+            def emit(self, record: logging.LogRecord) -> None:
+                if record.levelno < logging.INFO or getattr(record, "ros_node", "").startswith("_practica"):
+                    return
+                level = {"WARNING": "WARN", "CRITICAL": "FATAL"}.get(record.levelname, record.levelname)
+                line = f"[{level}] [{getattr(record, 'ros_node', record.name)}]: {record.getMessage()}"
+                with view._log_lock:
+                    view._log_lines = [*view._log_lines[-4:], line[:90]]
+
+        self._log_handler = _Last()
+        logging.getLogger("practica.node").addHandler(self._log_handler)
+
+    def _unlisten_log(self) -> None:
+        if self._log_handler is not None:
+            logging.getLogger("practica.node").removeHandler(self._log_handler)
+            self._log_handler = None
 
     def close(self) -> None:
         self.stop()

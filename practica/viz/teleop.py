@@ -13,8 +13,11 @@ would stop the robot a second later.
 - The status line (CSS class ``practica-status``) shows the command being sent, from buttons or
   keys; the pose readout (``practica-pose``) the ground-truth pose a few times a second;
   *screenshot* and *trajectory* save PNGs under ``outputs/`` for the lab report.
-- The view is a plain image output (:class:`~practica.viz.live.LiveView`) below the panel, so the
-  picture stays in the saved notebook; :meth:`Teleop.close` replaces the panel with a summary.
+- The view is a plain image output (:class:`~practica.viz.live.LiveView`) beside the panel (a
+  row in JupyterLab, so both fit a 1366 x 768 screen), so the picture stays in the saved notebook;
+  :meth:`Teleop.close` replaces the panel with a summary, and a kernel restart with a note.
+- The panel is answered by a kernel subshell (:mod:`practica.viz.responsive`), so its buttons and
+  keys act also while another cell blocks.
 
 When the panel stops commanding it sends a few zero twists and then goes quiet, so scripted
 drivers in later cells are not fought by stale teleop commands.
@@ -29,8 +32,10 @@ from typing import Any
 
 from practica.msgs import Twist
 
-from .display import is_live
+from . import runs
+from .display import beside_style, is_live
 from .live import LiveView, RobotTracker, plot_trajectory
+from .responsive import serve_during_runs
 
 #: zero twists sent after the last command, so a lost message cannot keep the robot going
 STOP_REPEATS = 3
@@ -49,7 +54,8 @@ class Teleop:
                  readout_hz: float = 5.0):
         self.ctx = ctx
         if view is None or view is True:
-            self.view: LiveView | None = LiveView(ctx, vehicle=vehicle)
+            # 440 px: the panel (~360 px) and the view side by side fit a 1366 x 768 screen
+            self.view: LiveView | None = LiveView(ctx, vehicle=vehicle, figsize=(5.5, 5.5))
         elif view is False:
             self.view = None
         else:
@@ -251,10 +257,14 @@ class Teleop:
         traj.add_class("practica-trajectory")
         traj.on_click(lambda _b: self.save_trajectory())
         keys_note = w.HTML()
-        root = w.VBox([pad, lin, ang, w.HBox([shot, traj]), keys_note, pose, status],
+        # the panel sits beside the live view (practica-beside): both fit 1366 x 768
+        root = w.VBox([pad, lin, ang, w.HBox([shot, traj]), keys_note, pose, status, beside_style()],
                       layout=w.Layout(border="1px solid #ccc", padding="6px", width="fit-content"))
         root.add_class("practica-teleop")
+        root.add_class("practica-beside")
         keys_note.value = self._attach_keys(root)
+        # clicks and keys are answered while a later cell blocks (e.g. waits for the robot)
+        serve_during_runs(root, getattr(self, "_events", None))
         return {"root": root, "pose": pose, "status": status, "linear": lin, "angular": ang}
 
     def _attach_keys(self, target) -> str:
@@ -289,8 +299,9 @@ class Teleop:
         live = is_live() if live is None else live
         if live:
             self._panel = display(self.widget, display_id=True)
+            runs.track_widget(self, self._panel, "run the teleop cell again")
         if self.view is not None:
-            self.view.show(live=live, speed_control=False)
+            self.view.show(live=live, speed_control=False, stop_control=False)
 
     def summary(self) -> str:
         """One line for the saved notebook once the panel is closed."""
@@ -312,6 +323,7 @@ class Teleop:
         if self._panel is not None:  # a closed widget would read "model not found" after reopen
             from IPython.display import HTML
 
+            runs.forget_widget(self._panel)
             self._panel.update(HTML(f"<code>{self.summary()}</code>"))
             self._panel = None
         try:
