@@ -11,6 +11,8 @@ built-in simulator (default), on ROS 2 (rclpy) or on ROS 1 (rospy)::
     pub = node.create_publisher(Twist, "cmd_vel", 10)
 """
 
+import sys as _sys  # noqa: E402
+
 from practica.node import (
     BackendUnavailableError,
     CallbackError,
@@ -30,6 +32,11 @@ from practica.node import (
 )
 
 from . import backends  # noqa: E402,F401  (registers sim, ros2, ros1 with practica.node)
+
+if "ipykernel" in _sys.modules:  # a notebook: NameErrors say which earlier cell to run (practica.viz.hints)
+    from practica.viz import hints as _hints
+
+    _hints.install()
 
 __version__ = "0.1.0"
 

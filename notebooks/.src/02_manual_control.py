@@ -108,8 +108,9 @@ cmd_pub.publish(Twist())            # the zero command, for good measure
 # is 2.6 s at 0.5 rad/s: 1.3 rad, about 75 deg commanded, *not* 90. The `/collision` topic (`std_msgs/Bool`,
 # 50 Hz, true while the chassis touches something) tells us when and where it hit. The live view
 # shows the map, the car (red while in contact), its trail and the laser points. It plays in real
-# time; the **speed** buttons above it switch to 2x, 5x or as fast as possible (max), even while it
-# drives. The picture stays in the notebook when you save it.
+# time; the **speed** buttons above it switch to 2x, 5x or as fast as possible (max) and **stop**
+# ends the drive where it is, both while it drives. The picture stays in the notebook when you save
+# it (marked "stopped" or "interrupted" when the drive did not run to its end).
 
 # %%
 from practica.viz.live import LiveView
@@ -161,10 +162,11 @@ view = LiveView(ctx, view_size=34.0, title="demo_1robot: the lab's drive")
 view.show()
 ctx.start(realtime_factor=view.realtime_factor())   # simulate in the background at the chosen speed
 bot = ScriptedDriver(ctx.create_node("lab_driver"), PLAN)
-finished = ctx.spin_until(lambda: bot.done, timeout_sec=sum(d for d, _, _ in PLAN) + 2.0)
+finished = ctx.spin_until(lambda: bot.done or view.stopped, timeout_sec=sum(d for d, _, _ in PLAN) + 2.0)
 ctx.stop()
 bot.node.destroy_node()                       # else its timer goes on publishing zeros on /cmd_vel
-print(f"plan finished: {finished}; {ctx.now() - T0:.1f} s of drive; {len(contacts)} collision messages")
+print(f"plan finished: {bot.done}{' (stopped with the stop button)' if view.stopped else ''}; "
+      f"{ctx.now() - T0:.1f} s of drive; {len(contacts)} collision messages")
 
 # %% [markdown]
 # ### What happened
@@ -184,7 +186,8 @@ for e in episodes:
           f"last at ({e['x']:.1f}, {e['y']:.1f})")
 track = np.array(history)
 turn_end = (bot.t0 - T0) + PLAN[0][0] + PLAN[1][0] + 0.5   # the plan started at bot.t0
-yaw_after_turn = np.degrees(track[track[:, 0] >= turn_end][0, 3])
+after_turn = track[track[:, 0] >= turn_end]        # empty if you stopped the drive before the turn
+yaw_after_turn = np.degrees(after_turn[0, 3]) if len(after_turn) else float("nan")
 final = dict(zip(("t", "x", "y", "yaw"), track[-1], strict=True))
 print(f"heading after the turn: {yaw_after_turn:.1f} deg (90 would follow the side corridor)")
 print(f"final pose: x = {final['x']:.2f} m, y = {final['y']:.2f} m, yaw = {np.degrees(final['yaw']):.1f} deg")
@@ -207,7 +210,7 @@ fig.savefig(OUTPUTS / "02_trajectory.png", bbox_inches="tight")
 plt.show()
 print("saved", shot.relative_to(ROOT), "and", (OUTPUTS / "02_trajectory.png").relative_to(ROOT))
 
-if SIM:
+if SIM and not view.stopped:                 # (a drive you stopped early may not have crashed)
     assert episodes, "the car should have crashed"
     assert abs(yaw_after_turn - 90.0) > 5.0, "the turn should be imprecise (not 90 deg)"
     last = episodes[-1]
@@ -238,9 +241,9 @@ if SIM:
 # The teleop panel publishes on `/cmd_vel` at 10 Hz while a command is active (the watchdog would
 # stop the car otherwise). Buttons latch: **forward** drives on until **stop**; **left**/**right**
 # steer (the car only turns while moving). Or click the panel and hold the arrow keys; the status
-# line says what is being sent. The readout is the true pose, and the picture under the panel
+# line says what is being sent. The readout is the true pose, and the picture beside the panel
 # (it stays in the saved notebook) the live view. **screenshot** and **trajectory** save PNGs in
-# `outputs/` for your report.
+# `outputs/` for your report. The panel answers also while a later cell runs.
 #
 # The simulation runs in the background in real time; on `sim` a fresh world puts the car back at
 # the start of the corridor (a live simulator leaves it against the wall: back it out first).

@@ -26,7 +26,6 @@
 # they build themselves. Section 5 says how to run your node against MVSim or `practica sim`.
 
 # %%
-import importlib
 import math
 import os
 import sys
@@ -42,6 +41,7 @@ OUT.mkdir(exist_ok=True)
 
 import practica
 from practica.checks import assignment3 as checks
+from practica.checks import student_module
 from practica.viz.forces import ForceView
 from practica.viz.goal_click import GoalPicker
 from practica.viz.mapview import draw_world
@@ -54,18 +54,21 @@ if USE_REFERENCE and not REFERENCE_DIR.exists():
     print("PRACTICA_USE_REFERENCE=1 but there is no instructor/ folder: using your file")
     USE_REFERENCE = False
 CODE_DIR = REFERENCE_DIR if USE_REFERENCE else STUDENT_DIR
+CODE_FILE = CODE_DIR / "potential_fields_nav.py"   # the check cells read this file afresh each time
 sys.path.insert(0, str(CODE_DIR))
-import potential_fields_nav as pf
 
 
 def reload_controller():
-    # re-import the file so the edits you just saved take effect
+    # read your file again, so the edits you just saved take effect. If it does not load, pf is
+    # None (nothing from an older version runs) and the error says where and what to fix.
     global pf
-    pf = importlib.reload(pf)
+    pf = None
+    pf = student_module.load(CODE_FILE)
     return pf
 
 
-print("controller module:", Path(pf.__file__).relative_to(ROOT))
+reload_controller()
+print("controller module:", CODE_FILE.relative_to(ROOT))
 
 # %% [markdown]
 # ## 1 · Theory
@@ -255,7 +258,7 @@ except NotImplementedError as exc:
 plt.show()
 
 # %%
-checks.report(checks.run_piece(pf, "laser_to_world_points"))
+checks.report(checks.run_piece(CODE_FILE, "laser_to_world_points"))
 
 # %% [markdown]
 # ### 2.2 `attractive_force(position, goal, k_att, d_star)`
@@ -266,18 +269,20 @@ checks.report(checks.run_piece(pf, "laser_to_world_points"))
 # %%
 reload_controller()
 gxs, gys = np.meshgrid(np.linspace(-3, 3, 13), np.linspace(-3, 3, 13))
-fig, ax = plt.subplots(figsize=(4.5, 4.5))
 try:
     F = np.array([pf.attractive_force(np.array([x, y]), np.zeros(2), 1.0, 1.5)
                   for x, y in zip(gxs.ravel(), gys.ravel(), strict=True)])
-    ax.quiver(gxs.ravel(), gys.ravel(), F[:, 0], F[:, 1], np.hypot(F[:, 0], F[:, 1]), angles="xy")
-    ax.add_patch(plt.Circle((0, 0), 1.5, fill=False, ls="--", color="0.5"))
-    ax.set_title("F_att, d* = 1.5 m (dashed)")
 except NotImplementedError as exc:
-    ax.set_title(f"not implemented yet:\n{exc}", fontsize="small")
-ax.set_aspect("equal")
-plt.show()
-checks.report(checks.run_piece(pf, "attractive_force"))
+    F = None
+    print(f"not implemented yet: {exc} (the field is drawn here once it is)")
+if F is not None:
+    fig, ax = plt.subplots(figsize=(4.5, 4.5))
+    ax.quiver(gxs.ravel(), gys.ravel(), F[:, 0], F[:, 1], angles="xy", color="tab:blue")
+    ax.add_patch(plt.Circle((0, 0), 1.5, fill=False, ls="--", color="0.5"))
+    ax.plot(0, 0, "*", color="gold", ms=14, mec="k")
+    ax.set(title="F_att, d* = 1.5 m (dashed)", xlabel="x [m]", ylabel="y [m]", aspect="equal")
+    plt.show()
+checks.report(checks.run_piece(CODE_FILE, "attractive_force"))
 
 # %% [markdown]
 # ### 2.3 `repulsive_force(position, obstacle_points, k_rep, influence, robot_radius)`
@@ -286,8 +291,7 @@ checks.report(checks.run_piece(pf, "attractive_force"))
 # obstacle's push with the FIRAS formula and feeds returns at $d = 0$ and inside the robot.
 
 # %%
-reload_controller()
-checks.report(checks.run_piece(pf, "repulsive_force"))
+checks.report(checks.run_piece(CODE_FILE, "repulsive_force"))
 
 # %% [markdown]
 # ### 2.4 `force_to_twist(force, yaw, v_max, w_max, k_w)`
@@ -296,18 +300,19 @@ checks.report(checks.run_piece(pf, "repulsive_force"))
 # forward; and (with all four pieces done) your node must slow down as a wall across its path nears.
 
 # %%
-reload_controller()
-checks.report(checks.run_piece(pf, "force_to_twist"))
+checks.report(checks.run_piece(CODE_FILE, "force_to_twist"))
 
 # %% [markdown]
 # ## 3 · Run your node
 #
 # Choose a goal: **click on the map** (like RViz's *2D Goal Pose*), or type x and y and press
-# *Send goal*. If you do nothing, the next cell sets the goal by code. `checks.drive` then runs your
+# *Send goal* (the boxes follow your clicks). A goal outside the room or inside the pillar is
+# refused, with the reason. If you do nothing, the next cell sets the goal by code. `checks.drive` then runs your
 # `create_controller` on the simulator, exactly as `ros2 run reactive_nav potential_fields_nav` would
-# run it against MVSim, and the view below plays the run in real time (`SPEED`: "2x", "5x" or
-# "max" to go faster): green = attraction, red = repulsion, blue = total (the controller's
-# `last_forces`). The last frame stays in the notebook.
+# run it against MVSim, and the view below plays the run in real time: the **speed** buttons
+# above it (or `SPEED`: "2x", "5x", "max") go faster, **stop** ends the run there, both while it
+# drives. Green = attraction, red = repulsion, blue = total (the controller's `last_forces`). The
+# last frame stays in the notebook, marked if the run was stopped or cut short.
 
 # %%
 run_world = checks.pillar_world()
@@ -315,7 +320,6 @@ picker = GoalPicker(run_world, start=(0.0, 0.0))
 picker
 
 # %%
-reload_controller()
 goal = picker.goal or picker.set_goal(10.0, 0.0)  # clicked goal, or this one (headless runs)
 SPEED = os.environ.get("PRACTICA_SPEED", "1x")   # while you watch: "1x" (real time), "2x", "5x" or "max"
 view = ForceView(run_world, goal=goal, title="potential fields", scale=1.5)
@@ -323,8 +327,8 @@ view.show(speed=SPEED)
 result = None
 t0 = time.perf_counter()
 try:
-    result = checks.drive(pf, run_world, goal, timeout=40.0, on_step=view.on_step)
-    view.finish()                                          # the run's last frame stays
+    result = checks.drive(CODE_FILE, run_world, goal, timeout=40.0, on_step=view.on_step)
+    view.finish(result)                                    # the run's last frame stays
     gif = view.save_gif(OUT / "03_potential_fields.gif")
     print(f"{result.outcome}: {result.message}  ({time.perf_counter() - t0:.1f} s wall)")
     print("GIF saved to", gif.relative_to(ROOT))
@@ -356,10 +360,11 @@ else:
 # %% [markdown]
 # ### Click while it drives
 #
-# Now your node runs in the background, as `ros2 run` runs it, so the notebook stays free: **click
-# on the map above** (or type x, y and press *Send goal*) and the goal is published on `/goal_pose`
-# at once; the robot turns toward it while it drives, in the picture below. Unattended runs (the
-# tests) set the goals by code instead. `live_ctx.shutdown()` stops it.
+# Now your node runs in the background, as `ros2 run` runs it, so the notebook stays free. The goal
+# picker moves here, beside the live view: **click on the map** (or type x, y and press *Send
+# goal*) and the goal is published on `/goal_pose` at once; the robot turns toward it while it
+# drives, and the view shows the new goal (a star; the earlier ones grey) and your node's last log
+# line. Unattended runs (the tests) set the goals by code instead. `live_ctx.shutdown()` stops it.
 
 # %%
 from practica.viz.display import is_live
@@ -367,11 +372,12 @@ from practica.viz.live import LiveView
 
 live_ctx = nav = None
 if result is not None:                                    # your four pieces work
+    reload_controller()
     live_ctx = practica.Context("sim", world=run_world, seed=0)
     nav = pf.create_controller(live_ctx.create_node("potential_fields_nav"))
     picker.attach(live_ctx.create_node("rviz"))           # from now on a click reaches this node
-    live_view = LiveView(live_ctx, view_size=None, figsize=(7.0, 4.2), title="your node: click a goal above")
-    live_view.show()
+    live_view = LiveView(live_ctx, view_size=None, figsize=(6.0, 3.9), title="your node: click a goal on the map")
+    live_view.show(beside=picker)                         # the picker, left of the picture it steers
     live_ctx.start(realtime_factor=live_view.realtime_factor())
     picker.set_goal(*goal)                                # the first goal; click for the next ones
     if not is_live():                                     # unattended: a second goal, sent mid-drive
@@ -394,7 +400,7 @@ else:
 
 # %%
 try:
-    stuck = checks.drive(pf, checks.pillar_world(y=0.0), (10.0, 0.0), timeout=20.0)
+    stuck = checks.drive(CODE_FILE, checks.pillar_world(y=0.0), (10.0, 0.0), timeout=20.0)
     print(f"{stuck.outcome}: {stuck.message}; omega changed sign {stuck.omega_sign_changes} times")
     fig, ax = plt.subplots(figsize=(7, 4))
     from practica.viz.mapview import draw_run
@@ -428,7 +434,7 @@ except NotImplementedError as exc:
 
 # %%
 reload_controller()
-results = checks.run_all(pf)
+results = checks.run_all(CODE_FILE)
 checks.report(results)
 
 # %% [markdown]

@@ -78,7 +78,6 @@ import importlib
 import importlib.util
 import logging
 import math
-import sys
 import time
 import warnings
 from collections.abc import Callable, Iterator, Sequence
@@ -89,6 +88,7 @@ from typing import Any
 
 import numpy as np
 
+from practica.checks import student_module
 from practica.geometry import box_segments
 from practica.nav.runner import RunResult as DriveResult  # a drive's result is the one run loop's
 
@@ -202,25 +202,12 @@ def _check(key: str, title: str, bug: int | None):
 
 
 def load_module(module: Any) -> ModuleType:
-    """A module object from a module, a dotted name or a path to a ``.py`` file."""
+    """A module object from a module, a dotted name or a path to a ``.py`` file (read afresh)."""
     if isinstance(module, ModuleType) or not isinstance(module, (str, Path)):
         return module  # a module, or a module-like object (the grader's proxy to a sandboxed child)
     text = str(module)
     if text.endswith(".py") or "/" in text or "\\" in text:
-        path = Path(text).resolve()
-        # the module's own name (it shows in error messages); a clash with an installed module
-        # of that name gets a suffix
-        name = path.stem
-        existing = sys.modules.get(name)
-        if existing is not None and getattr(existing, "__file__", None) != str(path):
-            name = f"{path.stem}_checked"
-        spec = importlib.util.spec_from_file_location(name, path)
-        if spec is None or spec.loader is None:
-            raise ImportError(f"cannot import {path}")
-        mod = importlib.util.module_from_spec(spec)
-        sys.modules[name] = mod
-        spec.loader.exec_module(mod)
-        return mod
+        return student_module.load(text)  # the file as it is now; a broken file: one short error
     return importlib.import_module(text)
 
 

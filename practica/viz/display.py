@@ -276,7 +276,8 @@ BESIDE_CSS = """<style>
 .jp-OutputArea:has(> .jp-OutputArea-child .practica-beside) {
   display: flex; flex-direction: row; flex-wrap: wrap; align-items: flex-start; column-gap: 8px; }
 .jp-OutputArea:has(> .jp-OutputArea-child .practica-beside) > .jp-OutputArea-child { flex: 0 0 auto; }
-.jp-OutputArea:has(> .jp-OutputArea-child .practica-beside) > .jp-OutputArea-child:has(.jp-RenderedText) {
+.jp-OutputArea:has(> .jp-OutputArea-child .practica-beside) > .jp-OutputArea-child:has(.jp-RenderedText),
+.jp-OutputArea:has(> .jp-OutputArea-child .practica-beside) > .jp-OutputArea-child:has(.practica-run-controls) {
   flex-basis: 100%; }
 .jp-OutputArea:has(> .jp-OutputArea-child .practica-beside) > .jp-OutputArea-child .jp-OutputPrompt {
   display: none; }

@@ -6,8 +6,10 @@ does (``header.frame_id = "map"``); without one it only records the goal for the
 
 - **One map.** While someone watches, the picker is one widget: the clickable map, x/y boxes that
   follow every click (type into them and press *Send goal* for an exact goal) and a status line.
-  When nobody watches (nbval, CI) it is a plain picture of the map with the goal. Showing the
-  picker again (e.g. beside the live view it steers) turns the earlier copy into a note.
+  Right after it comes a plain picture of the map with the goal, the copy a saved notebook keeps,
+  which the widget's CSS hides while the widget is on screen (JupyterLab, Notebook 7); when nobody
+  watches (nbval, CI) that picture is all there is. Showing the picker again (e.g. beside the
+  live view it steers) turns the earlier widget into a note pointing to the new place.
 - **Goals that make sense.** A goal outside the map or inside an obstacle (a wall, a block, an
   occupied grid cell) is refused with the reason (:func:`goal_problem`): in the status line for
   a click, as a ``ValueError`` from :meth:`GoalPicker.set_goal`.
@@ -46,6 +48,11 @@ from .responsive import serve_during_runs
 #: width of the map figure (inches at ``dpi``); the height follows the map's aspect ratio. 5 in at
 #: 90 dpi (450 px) leaves room for the live view beside it on a 1366 px wide screen.
 MAP_WIDTH_IN = 5.0
+#: while the picker widget is on screen, the plain record of the map right after it (what a saved
+#: notebook shows once the widget is gone) is hidden: one map to click, never two
+HIDE_RECORD_CSS = """<style>
+.jp-OutputArea-child:has(.practica-goal-picker) + .jp-OutputArea-child { display: none; }
+</style>"""
 
 
 def _inside(poly: np.ndarray, x: float, y: float) -> bool:
@@ -277,7 +284,8 @@ class GoalPicker:
         self._status = w.HTML()
         self._status.add_class("practica-goal-status")
         self._say(self.status_text or hint)
-        self._widget = w.VBox([self._image, w.HBox([gx, gy, send]), self._status, beside_style()],
+        hide = w.HTML(HIDE_RECORD_CSS, layout=w.Layout(display="none"))
+        self._widget = w.VBox([self._image, w.HBox([gx, gy, send]), self._status, beside_style(), hide],
                               layout=w.Layout(width="fit-content"))
         self._widget.add_class("practica-goal-picker")
         self._widget.add_class("practica-beside")
@@ -299,6 +307,9 @@ class GoalPicker:
                                      "cell below: click there</small>"))
         self._handle = display(self.widget, display_id=True)
         runs.track_widget(self, self._handle, "run the goal picker's cell again")
+        # the record for the saved notebook, hidden by the widget's CSS while the widget is shown
+        self.picture = Picture()
+        self.picture.show(self.png())
 
     def _ipython_display_(self) -> None:
         self.show()

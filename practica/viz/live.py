@@ -598,9 +598,12 @@ class LiveView:
         serve_during_runs(box)
         return box
 
-    def show(self, *, live: bool | None = None, speed_control: bool = True, stop_control: bool = True) -> None:
+    def show(self, *, live: bool | None = None, speed_control: bool = True, stop_control: bool = True,
+             beside: Any = None) -> None:
         """Display the view as a plain image output: animated (10 frames/s) with speed and stop
         buttons when someone watches, else the current frame (``stop()`` then leaves the final one).
+        ``beside``: something with a ``show()`` (a :class:`~practica.viz.goal_click.GoalPicker`)
+        to put left of the picture, so a click and its effect are in one place.
         Returns None, so a cell ending in ``view.show()`` shows it once."""
         from IPython.display import display
 
@@ -610,6 +613,8 @@ class LiveView:
             self._controls = self.controls(speed_control=speed_control, stop_control=stop_control)
             self._speed_handle = display(self._controls, display_id=True)
             runs.track_widget(self, self._speed_handle, "run this cell again")
+        if beside is not None and live:
+            beside.show(live=live)
         self.picture.show(self.render())
         if live:
             self._listen_log()
