@@ -164,6 +164,7 @@ ctx.start(realtime_factor=view.realtime_factor())   # simulate in the background
 bot = ScriptedDriver(ctx.create_node("lab_driver"), PLAN)
 finished = ctx.spin_until(lambda: bot.done or view.stopped, timeout_sec=sum(d for d, _, _ in PLAN) + 2.0)
 ctx.stop()
+view.stop()                                   # the run is over: its last frame stays, its buttons become a line
 bot.node.destroy_node()                       # else its timer goes on publishing zeros on /cmd_vel
 print(f"plan finished: {bot.done}{' (stopped with the stop button)' if view.stopped else ''}; "
       f"{ctx.now() - T0:.1f} s of drive; {len(contacts)} collision messages")

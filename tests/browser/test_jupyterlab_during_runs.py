@@ -1,0 +1,331 @@
+"""A student in a real browser, while things run: clicks during a drive act at once, a broken file
+gives one short error, a restart mid-drive leaves the picture marked, the goal picker refuses a
+goal outside the map, and the teleop panel and its live view fit a 1366 x 768 screen.
+
+JupyterLab (this venv) serves a scratch copy of the project; Playwright drives Debian's chromium.
+Every test takes screenshots into ``artifacts/browser/during_runs/`` and checks them (a real
+picture; the named elements visible and not overlapping: ``_inspect.shot``). Cells are run one by
+one, found by a line of their source, as a student runs them.
+"""
+
+from __future__ import annotations
+
+import re
+import shutil
+import time
+from pathlib import Path
+
+import pytest
+from _inspect import shot
+from _lab import CHROMIUM, CHROMIUM_ARGS, ROOT, kernels_idle, wait_idle
+
+pytestmark = [
+    pytest.mark.browser,
+    pytest.mark.slow,
+    pytest.mark.timeout(900),
+    pytest.mark.skipif(not CHROMIUM.exists(), reason="needs Debian's chromium at /usr/bin/chromium "
+                                                     "(run scripts/setup_browser.sh)"),
+]
+
+#: a plain picture output (a live view's image, what the saved notebook keeps)
+PICTURE = ".jp-OutputArea-output[data-mime-type='image/png'] img"
+LAB_DRIVE = "class ScriptedDriver:"           # 02: the lab's drive (blocking, paced at 1x)
+TELEOP = "teleop = Teleop(ctx"               # 02: the teleop panel
+
+
+def _project(tmp_path: Path, name: str, *, broken_student_file: str | None = None) -> Path:
+    work = tmp_path / "project"
+    (work / "notebooks").mkdir(parents=True)
+    shutil.copy(ROOT / "notebooks" / name, work / "notebooks" / name)
+    for linked in ("instructor", "pyproject.toml"):
+        if (ROOT / linked).exists():
+            (work / linked).symlink_to(ROOT / linked)
+    if broken_student_file is None:
+        (work / "assignments").symlink_to(ROOT / "assignments")
+    else:  # a private copy of assignment 3, its file the student's own
+        shutil.copytree(ROOT / "assignments", work / "assignments", symlinks=True)
+        (work / "assignments" / "assignment3" / "potential_fields_nav.py").write_text(broken_student_file)
+    (work / "tests").mkdir()
+    (work / "tests" / "data").symlink_to(ROOT / "tests" / "data")
+    return work
+
+
+class Lab:
+    """One notebook open in JupyterLab."""
+
+    def __init__(self, page, url: str, token: str, api: str, name: str):
+        self.page, self.api, self.token = page, api, token
+        page.goto(f"{url}/lab/tree/notebooks/{name}?token={token}", timeout=90_000)
+        page.wait_for_selector(".jp-Notebook .jp-Cell", timeout=90_000)
+        page.wait_for_function("window.jupyterapp && window.jupyterapp.commands", timeout=60_000)
+        wait_idle(api, token, 120)
+
+    def cell_index(self, text: str) -> int:
+        i = self.page.evaluate("""(text) => {
+            const nb = window.jupyterapp.shell.currentWidget.content;
+            return nb.widgets.findIndex(c => c.model.sharedModel.getSource().includes(text));
+        }""", text)
+        assert i >= 0, f"no cell contains {text!r}"
+        return i
+
+    def cell(self, text: str):
+        return self.page.locator(".jp-Notebook .jp-Cell").nth(self.cell_index(text))
+
+    def run(self, text: str, *, wait: bool = True, timeout: float = 300) -> None:
+        """Select the cell containing ``text`` and run it (Shift+Enter without moving on)."""
+        self.page.evaluate("""(i) => {
+            const nb = window.jupyterapp.shell.currentWidget.content;
+            nb.activeCellIndex = i; nb.deselectAll();
+            window.jupyterapp.commands.execute('notebook:run-cell');  // not awaited: the run goes on
+            return null;
+        }""", self.cell_index(text))
+        if wait:
+            self.page.wait_for_timeout(500)
+            wait_idle(self.api, self.token, timeout)
+
+    def run_up_to(self, text: str, timeout: float = 300) -> None:
+        """Run every cell above the one containing ``text`` (Run > Run All Above Selected Cell)."""
+        self.page.evaluate("""(i) => {
+            const nb = window.jupyterapp.shell.currentWidget.content;
+            nb.activeCellIndex = i; nb.deselectAll();
+            return window.jupyterapp.commands.execute('notebook:run-all-above');
+        }""", self.cell_index(text))
+        self.page.wait_for_timeout(1000)
+        wait_idle(self.api, self.token, timeout)
+
+    def busy(self) -> bool:
+        return not kernels_idle(self.api, self.token)
+
+    def text_of(self, text: str) -> str:
+        return self.cell(text).locator(".jp-Cell-outputWrapper").inner_text()
+
+
+@pytest.fixture()
+def browser():
+    sync_api = pytest.importorskip("playwright.sync_api", reason="pip install playwright (test extra)")
+    with sync_api.sync_playwright() as pw:
+        b = pw.chromium.launch(executable_path=str(CHROMIUM), headless=True, args=CHROMIUM_ARGS)
+        try:
+            yield b
+        finally:
+            b.close()
+
+
+SETTINGS: dict = {}
+
+
+def _wait_text(locator, pattern: str, timeout_s: float = 120.0) -> str:
+    deadline = time.monotonic() + timeout_s
+    text = ""
+    while time.monotonic() < deadline:
+        text = locator.inner_text() if locator.count() else ""
+        if re.search(pattern, text):
+            return text
+        time.sleep(0.25)
+    raise AssertionError(f"{pattern!r} did not appear: {text[-600:]!r}")
+
+
+def test_02_speed_and_stop_clicked_during_the_drive_act_at_once(tmp_path, lab_server, browser):
+    url, token, api = lab_server(_project(tmp_path, "02_manual_control.ipynb"), settings=SETTINGS)
+    page = browser.new_page(viewport={"width": 1366, "height": 900})
+    lab = Lab(page, url, token, api, "02_manual_control.ipynb")
+    lab.run_up_to(LAB_DRIVE)
+    drive = lab.cell(LAB_DRIVE)
+
+    # speed: 5x while the drive plays at 1x (23 s of drive)
+    lab.run(LAB_DRIVE, wait=False)
+    five = drive.locator(".practica-run-controls button", has_text="5x")
+    five.wait_for(state="visible", timeout=60_000)
+    five.scroll_into_view_if_needed()
+    page.wait_for_timeout(2000)
+
+    assert lab.busy(), "the drive should still be running: " + lab.text_of(LAB_DRIVE)[-1500:]
+    five.click()
+    shot(page, "02_speed_clicked_mid_drive", {"speed buttons": f".jp-Cell >> nth={lab.cell_index(LAB_DRIVE)} >> .practica-speed",
+                                               "live view": f".jp-Cell >> nth={lab.cell_index(LAB_DRIVE)} >> .jp-OutputArea-output[data-mime-type='image/png'] img"})
+    ended = _wait_text(drive.locator(".practica-run-ended"), r"the run has ended", 120)
+    assert "played at 5x" in ended, f"the 5x click should have re-paced the running drive: {ended!r}"
+    wait_idle(api, token, 120)
+    assert "plan finished: True" in lab.text_of(LAB_DRIVE)
+
+    # stop: the same drive again, stopped 2 s in
+    lab.run(LAB_DRIVE, wait=False)
+    stop = drive.locator(".practica-stop-run")
+    stop.wait_for(state="visible", timeout=60_000)
+    page.wait_for_timeout(2000)
+    assert lab.busy()
+    stop.click()
+    ended = _wait_text(drive.locator(".practica-run-ended"), r"stopped at t = [\d.]+ s", 60)
+    wait_idle(api, token, 60)
+    out = lab.text_of(LAB_DRIVE)
+    assert "(stopped with the stop button)" in out and "plan finished: False" in out, out[-500:]
+    t_stop = float(re.search(r"stopped at t = ([\d.]+) s", ended).group(1))
+    assert 0 < t_stop < 15, f"stopped early in the 23 s drive: {ended!r}"
+    drive.scroll_into_view_if_needed()
+    shot(page, "02_stopped_mid_drive", {"note": ".practica-run-ended",
+                                        "live view": f".jp-Cell >> nth={lab.cell_index(LAB_DRIVE)} >> .jp-OutputArea-output[data-mime-type='image/png'] img"})
+
+
+def test_02_restart_mid_drive_marks_the_last_frame(tmp_path, lab_server, browser):
+    url, token, api = lab_server(_project(tmp_path, "02_manual_control.ipynb"), settings=SETTINGS)
+    page = browser.new_page(viewport={"width": 1366, "height": 900})
+    lab = Lab(page, url, token, api, "02_manual_control.ipynb")
+    lab.run_up_to(LAB_DRIVE)
+    drive = lab.cell(LAB_DRIVE)
+    lab.run(LAB_DRIVE, wait=False)
+    drive.locator(".practica-stop-run").wait_for(state="visible", timeout=60_000)
+    page.wait_for_timeout(3000)
+    assert lab.busy()
+    page.evaluate("window.jupyterapp.commands.execute('kernelmenu:restart')")
+    page.locator(".jp-Dialog .jp-mod-accept").click(timeout=20_000)
+    note = _wait_text(drive.locator(".practica-run-ended"), r"interrupted at t = [\d.]+ s", 60)
+    assert "the kernel was restarted" in note, note
+    page.wait_for_timeout(1500)
+    wait_idle(api, token, 120)
+    drive.locator(PICTURE).first.scroll_into_view_if_needed()
+    shot(page, "02_restarted_mid_drive", {"note": ".practica-run-ended",
+                                          "last frame": f".jp-Cell >> nth={lab.cell_index(LAB_DRIVE)} >> .jp-OutputArea-output[data-mime-type='image/png'] img"})
+
+
+def test_02_teleop_beside_its_view_fits_1366x768_and_keys_do_not_scroll(tmp_path, lab_server, browser):
+    url, token, api = lab_server(_project(tmp_path, "02_manual_control.ipynb"), settings=SETTINGS)
+    page = browser.new_page(viewport={"width": 1366, "height": 768})
+    lab = Lab(page, url, token, api, "02_manual_control.ipynb")
+    lab.run_up_to(LAB_DRIVE)
+    lab.run(TELEOP)
+    cell = lab.cell(TELEOP)
+    panel = cell.locator(".practica-teleop")
+    panel.wait_for(state="visible", timeout=60_000)
+    page.wait_for_timeout(1000)
+    # the student scrolls so the cell's outputs are on screen
+    cell.locator(".jp-Cell-outputWrapper").evaluate("e => e.scrollIntoView({block: 'start'})")
+    page.wait_for_timeout(500)
+    i = lab.cell_index(TELEOP)
+    _, found = shot(page, "02_teleop_1366x768", {
+        "panel": f".jp-Cell >> nth={i} >> .practica-teleop",
+        "live view": f".jp-Cell >> nth={i} >> .jp-OutputArea-output[data-mime-type='image/png'] img"}, in_viewport=True)
+    assert found["live view"]["x"] >= found["panel"]["x"] + found["panel"]["width"] - 1, \
+        "the live view should sit beside the panel, not under it"
+    top = cell.evaluate(SCROLL_TOP)
+    cell.locator(".practica-pose").click()
+    page.keyboard.down("ArrowUp")
+    try:
+        _wait_text(cell.locator(".practica-status"), r"\(keys\)", 15)
+        page.wait_for_timeout(1500)
+        shot(page, "02_teleop_keys_held", {"panel": f".jp-Cell >> nth={i} >> .practica-teleop",
+                                           "live view": f".jp-Cell >> nth={i} >> .jp-OutputArea-output[data-mime-type='image/png'] img"},
+             in_viewport=True)
+    finally:
+        page.keyboard.up("ArrowUp")
+    assert cell.evaluate(SCROLL_TOP) == top, "the keys must not scroll the notebook"
+    x = float(re.search(r"x = (-?[\d.]+) m", cell.locator(".practica-pose").inner_text()).group(1))
+    assert x > 0.3, "holding the up arrow should have driven the car forward"
+
+
+#: the scroll position of the notebook around an element (its nearest scrolling ancestor)
+SCROLL_TOP = """e => { let p = e.parentElement;
+  while (p && !(p.scrollHeight > p.clientHeight && getComputedStyle(p).overflowY !== 'visible')) p = p.parentElement;
+  return p ? p.scrollTop : -1; }"""
+SETUP_03 = "USE_REFERENCE = os.environ"
+PIECE_CHECK = 'checks.run_piece(CODE_FILE, "laser_to_world_points")'
+
+
+def test_03_syntax_error_is_one_short_block_and_the_fixed_file_is_read(tmp_path, lab_server, browser):
+    good = (ROOT / "instructor" / "solutions" / "assignment3" / "potential_fields_nav.py")
+    if not good.exists():
+        pytest.skip("needs the instructor's reference controller")
+    source = good.read_text()
+    m = re.search(r"^(\s*)def laser_to_world_points\(.*\):$", source, re.M)
+    assert m, "the reference should define laser_to_world_points"
+    broken = source.replace(m.group(0), m.group(0)[:-1], 1)  # the ':' forgotten
+    work = _project(tmp_path, "03_potential_fields.ipynb", broken_student_file=broken)
+    url, token, api = lab_server(work, settings=SETTINGS)
+    page = browser.new_page(viewport={"width": 1366, "height": 900})
+    lab = Lab(page, url, token, api, "03_potential_fields.ipynb")
+    lab.run(SETUP_03)
+    lab.run(PIECE_CHECK)
+    check = lab.cell(PIECE_CHECK)
+    err = check.locator(".jp-OutputArea-output[data-mime-type='application/vnd.jupyter.stderr']")
+    text = err.inner_text()
+    assert "StudentFileError" in text and "could not load" in text and "expected ':'" in text, text
+    assert "def laser_to_world_points" in text and "what to fix" in text
+    assert "importlib" not in text and "Traceback" not in text and len(text.strip().splitlines()) <= 6, text
+    check.scroll_into_view_if_needed()
+    shot(page, "03_syntax_error", {"error": f".jp-Cell >> nth={lab.cell_index(PIECE_CHECK)} >> "
+                                            ".jp-OutputArea-output[data-mime-type='application/vnd.jupyter.stderr']"})
+    # the student fixes the file and runs the check cell again: it reads the file as it is now
+    (work / "assignments" / "assignment3" / "potential_fields_nav.py").write_text(source)
+    lab.run(PIECE_CHECK)
+    out = lab.text_of(PIECE_CHECK)
+    assert "2/2 passed" in out, out[-800:]
+
+
+PICKER = "picker = GoalPicker(run_world"
+RUN_03 = "view = ForceView(run_world"
+CLICK_WHILE = "live_view.show(beside=picker)"
+RUN_ALL = "results = checks.run_all(CODE_FILE)"
+
+
+def test_03_speed_during_the_drive_and_goals_while_a_later_cell_blocks(tmp_path, lab_server, browser):
+    url, token, api = lab_server(_project(tmp_path, "03_potential_fields.ipynb"), settings=SETTINGS,
+                                 env_extra={"PRACTICA_USE_REFERENCE": "1"})
+    page = browser.new_page(viewport={"width": 1366, "height": 900})
+    lab = Lab(page, url, token, api, "03_potential_fields.ipynb")
+    lab.run(SETUP_03)
+    lab.run(PICKER)
+    picker = lab.cell(PICKER)
+    gmap = picker.locator(".practica-goal-map")
+    gmap.wait_for(state="visible", timeout=60_000)
+    assert picker.locator(".jp-OutputArea-output img").locator("visible=true").count() == 1, \
+        "one map to click: the saved-notebook record is hidden while the widget shows"
+    # a click outside the room (top right corner of the picture, beyond x = 16, y = 6): refused
+    box = gmap.bounding_box()
+    gmap.click(position={"x": box["width"] - 4, "y": 4})
+    status = picker.locator(".practica-goal-status")
+    refused = _wait_text(status, r"goal refused", 30)
+    assert "outside the map" in refused, refused
+    gmap.scroll_into_view_if_needed()
+    shot(page, "03_goal_outside_the_map", {"map": f".jp-Cell >> nth={lab.cell_index(PICKER)} >> .practica-goal-map",
+                                           "reason": f".jp-Cell >> nth={lab.cell_index(PICKER)} >> .practica-goal-status"})
+    # a click on the map: the boxes follow it
+    gmap.click(position={"x": box["width"] * 0.75, "y": box["height"] * 0.5})
+    _wait_text(status, r"goal: \(", 30)
+    gx = float(picker.locator(".practica-goal-x input").input_value())
+    assert gx > 5.0, f"the x box should follow the click: {gx}"
+
+    # the force view's drive, paced at 1x: 5x mid-run
+    lab.run(RUN_03, wait=False)
+    run = lab.cell(RUN_03)
+    five = run.locator(".practica-run-controls button", has_text="5x")
+    five.wait_for(state="visible", timeout=60_000)
+    page.wait_for_timeout(2000)
+    assert lab.busy()
+    five.click()
+    ended = _wait_text(run.locator(".practica-run-ended"), r"the run has ended|stopped|interrupted", 180)
+    assert "played at 5x" in ended, ended
+    wait_idle(api, token, 120)
+
+    # click while it drives: the picker moves beside the live view; a later cell blocks the kernel
+    lab.run(CLICK_WHILE)
+    here = lab.cell(CLICK_WHILE)
+    here.locator(".practica-goal-map").wait_for(state="visible", timeout=60_000)
+    assert "moved to a cell below" in lab.text_of(PICKER)
+    lab.run(RUN_ALL, wait=False)            # every check and three drives: the kernel is busy
+    page.wait_for_timeout(1500)
+    assert lab.busy(), "the checks should be running"
+    here.locator(".practica-goal-x input").fill("6")
+    here.locator(".practica-goal-y input").fill("-2")
+    here.locator(".practica-goal-y input").press("Tab")
+    here.locator(".practica-send-goal").click()
+    sent = _wait_text(here.locator(".practica-goal-status"), r"goal \d+: \(6\.00, -2\.00\).*sent on /goal_pose", 30)
+    assert lab.busy(), "the goal should have been taken while the other cell still ran"
+    page.wait_for_timeout(2500)
+    i = lab.cell_index(CLICK_WHILE)
+    here.locator(".practica-goal-map").scroll_into_view_if_needed()
+    _, found = shot(page, "03_goal_while_a_cell_blocks", {
+        "picker": f".jp-Cell >> nth={i} >> .practica-goal-picker",
+        "live view": f".jp-Cell >> nth={i} >> {PICTURE}"})
+    assert found["live view"]["x"] >= found["picker"]["x"] + found["picker"]["width"] - 1, \
+        "the live view should sit beside the picker"
+    assert "sent on /goal_pose" in sent
+    wait_idle(api, token, 300)
