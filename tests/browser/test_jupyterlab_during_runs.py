@@ -176,7 +176,7 @@ def test_02_restart_mid_drive_marks_the_last_frame(tmp_path, lab_server, browser
     drive.locator(".practica-stop-run").wait_for(state="visible", timeout=60_000)
     page.wait_for_timeout(3000)
     assert lab.busy()
-    page.evaluate("window.jupyterapp.commands.execute('kernelmenu:restart')")
+    page.evaluate("() => { window.jupyterapp.commands.execute('kernelmenu:restart'); return null; }")
     page.locator(".jp-Dialog .jp-mod-accept").click(timeout=20_000)
     note = _wait_text(drive.locator(".practica-run-ended"), r"interrupted at t = [\d.]+ s", 60)
     assert "the kernel was restarted" in note, note
