@@ -41,7 +41,7 @@ from matplotlib.figure import Figure
 from practica.sim.spec import WorldSpec
 
 from . import runs
-from .display import Picture, beside_style, is_live
+from .display import BESIDE_CSS, Picture, beside_style, is_live
 from .mapview import _transform, draw_world, world_bounds
 from .responsive import serve_during_runs
 
@@ -305,6 +305,7 @@ class GoalPicker:
             runs.forget_widget(self._handle)
             self._handle.update(HTML("<small class='practica-goal-moved'>the goal picker moved to a "
                                      "cell below: click there</small>"))
+        display(HTML(BESIDE_CSS + HIDE_RECORD_CSS))  # a widget's own <style> may be sanitized away
         self._handle = display(self.widget, display_id=True)
         runs.track_widget(self, self._handle, "run the goal picker's cell again")
         # the record for the saved notebook, hidden by the widget's CSS while the widget is shown

@@ -298,6 +298,11 @@ class Teleop:
         self.ctx.start(realtime_factor=realtime_factor)
         live = is_live() if live is None else live
         if live:
+            from IPython.display import HTML
+
+            from .display import BESIDE_CSS
+
+            display(HTML(BESIDE_CSS))  # the row layout (a widget's own <style> may be sanitized away)
             self._panel = display(self.widget, display_id=True)
             runs.track_widget(self, self._panel, "run the teleop cell again")
         if self.view is not None:
