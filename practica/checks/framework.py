@@ -30,7 +30,6 @@ import html
 import importlib
 import importlib.util
 import logging
-import sys
 import time
 import warnings
 from collections.abc import Callable, Iterator, Sequence
@@ -40,6 +39,8 @@ from types import ModuleType
 from typing import Any
 
 import numpy as np
+
+from . import student_module
 
 PASS, FAIL, TODO, ERROR = "pass", "fail", "todo", "error"
 #: the name a checked node gets (what the lab's node is called), unless a check says otherwise
@@ -167,25 +168,14 @@ def check(key: str, title: str, bug: int | None = None):
 
 
 def load_module(module: Any) -> ModuleType:
-    """A module object from a module, a dotted name or a path to a ``.py`` file."""
+    """A module object from a module, a dotted name or a path to a ``.py`` file (read afresh every
+    time: :func:`practica.checks.student_module.load`; a broken file is one short error, and no
+    older version of it stays loaded)."""
     if isinstance(module, ModuleType) or not isinstance(module, (str, Path)):
         return module  # a module, or a module-like object (the grader's proxy to a sandboxed child)
     text = str(module)
     if text.endswith(".py") or "/" in text or "\\" in text:
-        path = Path(text).resolve()
-        # the module's own name (it shows in error messages); a clash with an installed module
-        # of that name gets a suffix
-        name = path.stem
-        existing = sys.modules.get(name)
-        if existing is not None and getattr(existing, "__file__", None) != str(path):
-            name = f"{path.stem}_checked"
-        spec = importlib.util.spec_from_file_location(name, path)
-        if spec is None or spec.loader is None:
-            raise ImportError(f"cannot import {path}")
-        mod = importlib.util.module_from_spec(spec)
-        sys.modules[name] = mod
-        spec.loader.exec_module(mod)
-        return mod
+        return student_module.load(text)
     return importlib.import_module(text)
 
 
