@@ -7,6 +7,7 @@ from __future__ import annotations
 import os
 import sys
 import textwrap
+import time
 
 import numpy as np
 import pytest
@@ -81,6 +82,10 @@ def _failure(m: RemoteModule, name: str) -> StudentCodeError:
 def test_a_normal_call_returns_its_value_as_data_and_its_output_stays_in_the_child(student):
     value = student.ok(2, scale=3)
     assert value["x"] == 6 and isinstance(value["v"], np.ndarray) and value["v"].tolist() == [1.0, 2.0]
+    # the child's output reaches the grader through a reader thread: wait for it (a bound, not a threshold)
+    deadline = time.monotonic() + 20.0
+    while "hello from the child" not in student._child.output and time.monotonic() < deadline:
+        time.sleep(0.05)
     assert "hello from the child" in student._child.output
 
 

@@ -91,7 +91,8 @@ def test_practica_sim_ros1_with_foxglove_serves_the_ros1_topics_and_takes_cmd_ve
         _stop(proc)
 
 
-def test_ctx_foxglove_on_ros1_bridges_a_simulator_in_another_process(ctx):
+def test_ctx_foxglove_on_ros1_bridges_a_simulator_in_another_process(ros1_context):
+    ctx = ros1_context
     proc = _sim()
     ctx.start()
     bridge = ctx.foxglove(port=0)

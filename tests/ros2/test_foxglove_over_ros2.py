@@ -69,7 +69,8 @@ def test_practica_sim_ros2_with_foxglove_serves_the_ros_topics_and_takes_cmd_vel
         c.close()
 
 
-def test_ctx_foxglove_on_ros2_bridges_a_simulator_in_another_process(ctx, spawn):
+def test_ctx_foxglove_on_ros2_bridges_a_simulator_in_another_process(ros2_context, spawn):
+    ctx = ros2_context
     sim = spawn(argv=[sys.executable, "-m", "practica.cli", "sim", "mvsim_slam", "--ros2"])
     sim.wait_for_line(lambda line: "simulating mvsim_slam" in line, timeout=30)
     ctx.start()

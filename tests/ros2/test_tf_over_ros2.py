@@ -30,7 +30,8 @@ def test_a_plain_rclpy_tf_client_receives_the_robots_frames(spawn):
     assert [["base_link", "base_footprint"]] == heard["/tf_static"]
 
 
-def test_assignment1_on_ros2_expects_the_same_topics_as_on_the_simulator(ctx, spawn):
+def test_assignment1_on_ros2_expects_the_same_topics_as_on_the_simulator(ros2_context, spawn):
+    ctx = ros2_context
     import practica
     from practica.checks import assignment1 as a1
 
