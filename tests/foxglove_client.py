@@ -30,8 +30,8 @@ OP_CLIENT_MESSAGE = 0x01               # client -> server
 
 
 class FoxgloveClient:
-    def __init__(self, url: str, *, timeout: float = 20.0):
-        self.ws = websocket.create_connection(url, subprotocols=SUBPROTOCOLS, timeout=timeout)
+    def __init__(self, url: str, *, timeout: float = 20.0, subprotocols: list[str] | None = None):
+        self.ws = websocket.create_connection(url, subprotocols=subprotocols or SUBPROTOCOLS, timeout=timeout)
         self.server_info: dict[str, Any] | None = None
         self.channels: dict[str, dict] = {}  # topic -> advertised channel
         self.messages: dict[str, list[tuple[int, bytes]]] = defaultdict(list)  # topic -> (log time, CDR)

@@ -22,6 +22,7 @@ pytest.importorskip("foxglove")
 pytest.importorskip("websocket")
 
 from practica.sim.loader import load_world  # noqa: E402
+from practica.viewer.subprotocol import client_header_for_sdk, server_header_for_client  # noqa: E402
 from practica.worlds import resolve_world  # noqa: E402
 
 sys.path.insert(0, str(Path(__file__).parent))
@@ -222,8 +223,9 @@ def test_garbage_and_a_dropped_client_change_nothing_for_the_others(sim):
         bad.send_binary(b"\x01\x00")                   # a truncated client message frame
         bad.ws.send("{not json")
         time.sleep(0.5)
-        bad.ws.sock.shutdown(socket.SHUT_RDWR)         # gone mid-stream, no close frame
-        bad.ws.sock.close()
+        raw = bad.ws.sock                              # (the client's reader may drop it once it ends)
+        raw.shutdown(socket.SHUT_RDWR)                 # gone mid-stream, no close frame
+        raw.close()
         n = watcher.counts["/odom"]
         watcher.wait_for(lambda: watcher.counts["/odom"] > n + 20, 20, "odom going on after the garbage")
         assert sim.proc.poll() is None
@@ -312,3 +314,34 @@ def test_a_port_in_use_is_one_clear_line(sim):
     assert done.returncode != 0
     assert f"--foxglove {sim.port}: cannot listen on 127.0.0.1:{sim.port}" in done.stderr
     assert "Traceback" not in done.stderr
+
+
+@pytest.mark.parametrize("offered", [["foxglove.websocket.v1"], ["foxglove.sdk.v1"]])
+def test_viewers_that_name_the_protocol_either_way_connect_and_get_the_scan(sim, offered):
+    """foxglove-sdk speaks only ``foxglove.sdk.v1``; Lichtblick and older Foxglove Studio offer only
+    the protocol's first name, ``foxglove.websocket.v1`` (same frames): both connect."""
+    c = FoxgloveClient(sim.url, subprotocols=offered)
+    try:
+        assert c.ws.getsubprotocol() == offered[0]
+        c.wait_for_channels(["/laser1"])
+        c.subscribe(["/laser1"])
+        c.wait_for(lambda: c.counts["/laser1"] >= 2, 30.0, "two scans")
+        scan = c.decode("/laser1", c.messages["/laser1"][-1][1])
+        assert len(scan.ranges) > 0 and scan.header.frame_id
+    finally:
+        c.close()
+
+
+def test_the_handshake_is_renamed_only_for_a_client_that_asks_for_the_old_name():
+    old = (b"GET / HTTP/1.1\r\nHost: x\r\nUpgrade: websocket\r\nSec-WebSocket-Key: abc\r\n"
+           b"Sec-WebSocket-Protocol: foxglove.websocket.v1\r\n\r\n")
+    sent, rename = client_header_for_sdk(old)
+    assert rename and b"Sec-WebSocket-Protocol: foxglove.sdk.v1\r\n" in sent and sent.endswith(b"\r\n\r\n")
+    assert b"Sec-WebSocket-Key: abc\r\n" in sent  # the key, and so the accept digest, is untouched
+    both = old.replace(b"foxglove.websocket.v1", b"foxglove.websocket.v1, foxglove.sdk.v1")
+    assert client_header_for_sdk(both) == (both, False)
+    answer = (b"HTTP/1.1 101 Switching Protocols\r\nSec-WebSocket-Accept: xyz\r\n"
+              b"sec-websocket-protocol: foxglove.sdk.v1\r\n\r\n")
+    back = server_header_for_client(answer)
+    assert b"Sec-WebSocket-Protocol: foxglove.websocket.v1\r\n" in back and b"foxglove.sdk.v1" not in back
+    assert b"Sec-WebSocket-Accept: xyz\r\n" in back

@@ -35,6 +35,7 @@ from practica.record.cdr import CdrCodec, CdrDecodeError
 from practica.record.recorder import subscription_qos
 
 from .parameters import MvsimParameters
+from .subprotocol import SubprotocolFront
 
 if TYPE_CHECKING:
     from practica.node.context import Context
@@ -175,13 +176,21 @@ class FoxgloveBridge:
             self._node.create_subscription(Clock, "/clock", self._on_clock, QOS_CLOCK)
         self.parameters = MvsimParameters(ctx, sim, foxglove)
         self._fg_context = foxglove.Context()
+        # the SDK's server on a private loopback port, behind a front on host:port that also lets
+        # in viewers that still name the protocol foxglove.websocket.v1 (.subprotocol)
         self.server = foxglove.start_server(
-            name=name, host=host, port=port, context=self._fg_context,
+            name=name, host="127.0.0.1", port=0, context=self._fg_context,
             capabilities=[Capability.ClientPublish, Capability.ConnectionGraph, Capability.Parameters,
                           Capability.Time],
             supported_encodings=["cdr"], server_listener=_Listener(self))
+        try:
+            self._front = SubprotocolFront(host, port, self.server.port)
+        except OSError:
+            self.server.stop()
+            self._node.destroy_node()
+            raise
         self.host = host
-        self.port = self.server.port
+        self.port = self._front.port
         if ctx.backend_name == "sim":
             self._clock_channel = self._channel("/clock", Clock)
         self._refresh_graph(force=True)
@@ -369,6 +378,7 @@ class FoxgloveBridge:
                 return
             self._stopped = True
         try:
+            self._front.stop()
             self.server.stop()
         finally:
             if self.ctx.ok():
