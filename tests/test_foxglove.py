@@ -13,7 +13,6 @@ import subprocess
 import sys
 import threading
 import time
-from pathlib import Path
 
 import pytest
 from mcap_ros2.decoder import DecoderFactory
@@ -25,8 +24,7 @@ from practica.sim.loader import load_world  # noqa: E402
 from practica.viewer.subprotocol import client_header_for_sdk, server_header_for_client  # noqa: E402
 from practica.worlds import resolve_world  # noqa: E402
 
-sys.path.insert(0, str(Path(__file__).parent))
-from foxglove_client import FoxgloveClient, encoder  # noqa: E402
+from .foxglove_client import FoxgloveClient, encoder  # noqa: E402
 
 pytestmark = pytest.mark.slow
 

@@ -4,9 +4,10 @@ that knows its notebook (JupyterLab tells it through JPY_SESSION_NAME), and with
 from __future__ import annotations
 
 import pytest
-from kernel_session import ROOT, KernelSession
 
 from practica.viz.hints import defining_cell, hint_for
+
+from .kernel_session import ROOT, KernelSession
 
 NB02 = ROOT / "notebooks" / "02_manual_control.ipynb"
 

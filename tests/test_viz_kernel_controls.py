@@ -13,7 +13,8 @@ from __future__ import annotations
 import time
 
 import pytest
-from kernel_session import ROOT, KernelSession
+
+from .kernel_session import ROOT, KernelSession
 
 pytestmark = [pytest.mark.slow, pytest.mark.timeout(600)]
 

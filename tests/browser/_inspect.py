@@ -5,7 +5,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from _lab import ARTIFACTS
+from ._lab import ARTIFACTS
 
 SHOTS = ARTIFACTS / "during_runs"
 

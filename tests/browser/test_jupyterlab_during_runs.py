@@ -16,8 +16,10 @@ import time
 from pathlib import Path
 
 import pytest
-from _inspect import shot
-from _lab import CHROMIUM, CHROMIUM_ARGS, ROOT, kernels_idle, wait_idle
+
+from ..conftest import REPO_ROOT as ROOT
+from ._inspect import shot
+from ._lab import CHROMIUM, CHROMIUM_ARGS, kernels_idle, wait_idle
 
 pytestmark = [
     pytest.mark.browser,

@@ -11,7 +11,6 @@ import socket
 import subprocess
 import sys
 import time
-from pathlib import Path
 
 import pytest
 
@@ -25,8 +24,7 @@ except BackendUnavailableError as exc:  # collected by the main .venv, which has
 pytest.importorskip("foxglove")
 pytest.importorskip("websocket")
 
-sys.path.insert(0, str(Path(__file__).parents[1]))
-from foxglove_client import FoxgloveClient, encoder  # noqa: E402
+from ..foxglove_client import FoxgloveClient, encoder  # noqa: E402
 
 pytestmark = [pytest.mark.ros1, pytest.mark.slow]
 

@@ -130,6 +130,13 @@ def test_graph_sees_a_node_in_another_process(ros2_context, spawn):
     spawn("scan_client")
     ros2_context.create_node("observer")
     assert ros2_context.spin_until(lambda: "/peer_scan_client" in ros2_context.graph().nodes, 10.0)
+    # discovery is eventually consistent: a node's name can arrive before its endpoints do
+
+    def endpoints_known() -> bool:
+        info = ros2_context.graph().node("/peer_scan_client")
+        return bool(info.subscribers) and bool(info.publishers)
+
+    ros2_context.spin_until(endpoints_known, 10.0)
     info = ros2_context.graph().node("/peer_scan_client")
     assert info.subscribers == {"/scan": ["sensor_msgs/msg/LaserScan"]}
     assert info.publishers == {"/cmd_vel": ["geometry_msgs/msg/Twist"]}

@@ -9,15 +9,13 @@ import math
 import socket
 import sys
 import time
-from pathlib import Path
 
 import pytest
 
 pytest.importorskip("foxglove")
 pytest.importorskip("websocket")
 
-sys.path.insert(0, str(Path(__file__).parents[1]))
-from foxglove_client import FoxgloveClient, encoder  # noqa: E402
+from ..foxglove_client import FoxgloveClient, encoder  # noqa: E402
 
 pytestmark = [pytest.mark.ros2, pytest.mark.slow]
 
