@@ -13,7 +13,11 @@ from __future__ import annotations
 import zipfile
 
 import pytest
-from similarity_cases import (
+
+from practica.grading import similarity as sim
+from practica.grading.submission import make_submission
+
+from .similarity_cases import (
     CODE_FILE,
     DATA,
     TEMPLATE,
@@ -22,9 +26,6 @@ from similarity_cases import (
     reference_path,
     separation,
 )
-
-from practica.grading import similarity as sim
-from practica.grading.submission import make_submission
 
 
 @pytest.fixture(scope="module")
