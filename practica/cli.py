@@ -276,12 +276,13 @@ def _exit_on_sigterm(signum: int, _frame) -> None:
     raise SystemExit(128 + signum)
 
 
-def running_simulators(ctx, spec, *, discovery_sec: float = 2.0) -> list[str]:
+def running_simulators(ctx, spec, *, discovery_sec: float = 5.0) -> list[str]:
     """Nodes already publishing what a simulator of ``spec`` would: a node named ``mvsim``, or
     any publisher of its vehicles' ground truth or of ``/simul_map``.
 
-    On ROS 2, discovery of existing participants takes about a second on loopback, so the graph
-    is watched for up to ``discovery_sec`` before concluding that nobody is there.
+    On ROS 2, discovery of existing participants takes about a second on an idle loopback but was
+    measured at up to 4.5 s on a loaded 2-core machine, so the graph is watched for up to
+    ``discovery_sec`` before concluding that nobody is there (a found simulator ends it at once).
     """
     many = len(spec.vehicles) > 1
     topics = {"/simul_map"} | {f"/{v.name}/base_pose_ground_truth" if many else "/base_pose_ground_truth"
