@@ -51,7 +51,8 @@ INSTRUCTOR_ONLY = (
 #: a test or bench script that mentions any of these needs instructor code (or the excluded test
 #: data, or the reference controllers by their short names): it stays out of the release
 NEEDS_INSTRUCTOR = re.compile(
-    r"practica_instructor|\binstructor\b|PRACTICA_USE_REFERENCE|\bnaive\b|\bimproved\b|tests/data|[\"']data[\"']")
+    r"practica_instructor|\binstructor\b|PRACTICA_USE_REFERENCE|\bnaive\b|\bimproved\b|tests/data|[\"']data[\"']"
+    r"|\b(?:DATA|SUBMISSIONS|REDTEAM)_DIR\b")  # tests/conftest.py's names for tests/data
 #: folders whose scripts are screened with NEEDS_INSTRUCTOR (conftest.py and __init__.py always stay)
 SCREENED = ("tests/", "bench/")
 #: never part of a release walked from a folder that is not a git checkout
