@@ -389,6 +389,10 @@ def test_the_course_secret_travels_encrypted_and_never_on_a_command_line_or_in_a
     # the scanner finds a secret where one is (the control): a process with it in its environment
     control = subprocess.Popen(["sleep", "30"], env={"COURSE_KEY": secret.decode()})
     try:
+        # until the child has exec'd `sleep`, /proc shows the forking parent's environment: wait for it
+        deadline = time.monotonic() + 20.0
+        while _leaks([control.pid], secret) != [f"{control.pid} environ"] and time.monotonic() < deadline:
+            time.sleep(0.05)
         assert _leaks([control.pid], secret) == [f"{control.pid} environ"]
     finally:
         control.kill()
