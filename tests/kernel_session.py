@@ -8,10 +8,9 @@ import json
 import os
 import queue
 import time
-from pathlib import Path
 from typing import Any
 
-ROOT = Path(__file__).resolve().parents[1]
+from .conftest import REPO_ROOT as ROOT
 
 
 class KernelSession:

@@ -45,7 +45,8 @@ from practica.grading.cluster.serve import probe  # noqa: E402
 from practica.grading.sandbox import bwrap_path  # noqa: E402
 from practica.grading.submission import make_submission  # noqa: E402
 
-ROOT = Path(__file__).resolve().parents[1]
+from .conftest import REPO_ROOT as ROOT  # noqa: E402
+
 A1_ANSWER = """topics:
   /cmd_vel:
     type: geometry_msgs/msg/Twist

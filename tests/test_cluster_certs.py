@@ -32,7 +32,7 @@ from practica.grading.cluster import (  # noqa: E402
 )
 from practica.grading.cluster.policy import is_loopback, split_address  # noqa: E402
 
-ROOT = Path(__file__).resolve().parents[1]
+from .conftest import REPO_ROOT as ROOT
 
 
 @pytest.fixture(scope="module")

@@ -25,7 +25,8 @@ from practica.grading import feedback
 from practica.grading.batch import grade_batch
 from practica.grading.submission import make_submission
 
-ROOT = Path(__file__).resolve().parents[1]
+from .conftest import REPO_ROOT as ROOT
+
 HONEST = ROOT / "tests" / "data" / "submissions" / "honest_tuples_tf" / "assignment3" / "potential_fields_nav.py"
 DELEGATE = ROOT / "tests" / "data" / "own_work" / "delegate_import" / "assignment3" / "potential_fields_nav.py"
 HIDDEN_NAME = "secret_field"

@@ -27,7 +27,8 @@ from practica.grading.grader import grade
 from practica.grading.items import columns, declared_items
 from practica.grading.rubric import RubricError, load_rubric
 
-ROOT = Path(__file__).resolve().parents[1]
+from .conftest import REPO_ROOT as ROOT
+
 SCENARIOS = ROOT / "practica" / "scenarios"
 COURSE = ROOT / "tests" / "data" / "course_a4"
 PLUGIN = COURSE / "course.py"

@@ -27,7 +27,8 @@ from practica.grading.remote import RemoteModule
 from practica.grading.secret import CourseKey, CourseKeyError, fingerprint, read_key
 from practica.grading.submission import tree_sha256
 
-ROOT = Path(__file__).resolve().parents[1]
+from .conftest import REPO_ROOT as ROOT
+
 HONEST = ROOT / "tests" / "data" / "submissions" / "honest_tuples_tf" / "assignment3" / "potential_fields_nav.py"
 COURSE = ROOT / "tests" / "data" / "course_a4"
 #: the classic "wrapped the yaw wrong" bug: world points right for a heading below a quarter turn only

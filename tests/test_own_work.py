@@ -27,7 +27,8 @@ from practica.grading.grader import Item, grade
 from practica.grading.remote import RemoteModule
 from practica.grading.sandbox import isolation_available
 
-ROOT = Path(__file__).resolve().parents[1]
+from .conftest import REPO_ROOT as ROOT
+
 OWN = ROOT / "tests" / "data" / "own_work"
 HONEST = ROOT / "tests" / "data" / "submissions" / "honest_tuples_tf" / "assignment3" / "potential_fields_nav.py"
 SPELLINGS = ["delegate_import", "delegate_importlib", "delegate_dunder_getattr"]

@@ -23,7 +23,8 @@ from practica.course import registry
 from practica.course import release as R
 from practica.msgs import LaserScan
 
-ROOT = Path(__file__).resolve().parents[1]
+from .conftest import REPO_ROOT as ROOT
+
 A3 = registry.get("assignment3")
 STUDENT, SOURCE = next((f"assignments/{s}", src) for s, src in A3.sources.items())
 SOURCE_TEXT = (ROOT / SOURCE).read_text(encoding="utf-8")
