@@ -10,12 +10,22 @@ from ._lab import ARTIFACTS
 SHOTS = ARTIFACTS / "during_runs"
 
 
-def boxes(page, selectors: dict[str, str]) -> dict[str, dict]:
-    """Bounding box (x, y, width, height in CSS px) of the first visible match of each selector."""
+def boxes(page, selectors: dict[str, str], attempts: int = 20) -> dict[str, dict]:
+    """Bounding box (x, y, width, height in CSS px) of the first visible match of each selector.
+
+    A live view replaces its ``<img>`` with every frame, so the element a locator resolved can be
+    detached before its box is read (``bounding_box`` then answers None). Such a miss is retried a
+    bounded number of times, 0.25 s apart; an element that never shows still fails.
+    """
     out = {}
     for name, sel in selectors.items():
-        loc = page.locator(sel).locator("visible=true").first
-        box = loc.bounding_box()
+        box = None
+        for _ in range(attempts):
+            loc = page.locator(sel).locator("visible=true").first
+            box = loc.bounding_box()
+            if box is not None and box["width"] > 0 and box["height"] > 0:
+                break
+            page.wait_for_timeout(250)
         assert box is not None and box["width"] > 0 and box["height"] > 0, f"{name} ({sel}) is not visible"
         out[name] = box
     return out
