@@ -22,7 +22,10 @@ def boxes(page, selectors: dict[str, str], attempts: int = 20) -> dict[str, dict
         box = None
         for _ in range(attempts):
             loc = page.locator(sel).locator("visible=true").first
-            box = loc.bounding_box()
+            try:
+                box = loc.bounding_box(timeout=10_000)
+            except Exception:  # playwright's Error: detached while being measured
+                box = None
             if box is not None and box["width"] > 0 and box["height"] > 0:
                 break
             page.wait_for_timeout(250)
