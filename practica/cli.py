@@ -398,10 +398,12 @@ def build_parser() -> argparse.ArgumentParser:
     st.set_defaults(func=_cmd_setup)
 
     from practica.export.cli import register as register_export
+    from practica.gradebook.cli import register as register_grades
     from practica.grading.cli import register as register_grading
     from practica.grading.cluster.cli import register as register_cluster
 
     register_grading(sub)  # grade, submit
+    register_grades(sub)  # grades <subcommand>
     register_cluster(sub)  # cluster init, cluster scheduler, cluster worker
     register_export(sub)  # export ros2-package
 

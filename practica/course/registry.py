@@ -41,6 +41,9 @@ class ItemSpec:
     points: float
     bonus: float = 0.0
     check: Any = None
+    #: scored by hand (prose, a write-up, a GIF): the grader leaves it at 0 with "to be scored by
+    #: hand", and the instructor's scores are merged in (``practica grade --manual``)
+    manual: bool = False
 
 
 @dataclass(frozen=True)
