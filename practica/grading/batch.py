@@ -37,6 +37,13 @@ What comes out, beside ``FILE.csv``:
 ``--resume`` keeps the rows of submissions already graded with the same sha256 (and a report on
 disk) and grades only the rest. A submission that breaks the grader's own side becomes an error
 row; it never stops the batch.
+
+Ctrl-C stops the batch within a second or two and leaves no process behind: the local workers
+ignore SIGINT (a terminal sends it to the whole process group) and the main process stops them
+with SIGTERM, which unwinds each worker's grading so that every sandbox is killed and reaped
+(:meth:`.sandbox.Child.close`) before the worker exits; a worker still there after
+:data:`STOP_GRACE_S` is killed. The gradebook keeps every row graded so far, the others say
+:data:`INTERRUPTED`, and :class:`BatchInterrupted` (a ``KeyboardInterrupt``) carries the result.
 """
 
 from __future__ import annotations
@@ -49,16 +56,19 @@ import multiprocessing as mp
 import os
 import re
 import shutil
+import signal
 import sys
 import tempfile
+import threading
 import time
 import zipfile
 from collections.abc import Callable, Iterable, Iterator, Sequence
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from concurrent.futures.process import BrokenProcessPool
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, NoReturn
 
 from tqdm import tqdm
 
@@ -67,6 +77,7 @@ from practica.course import registry
 from .grader import GradeError, grade
 from .items import columns
 from .rubric import RubricError, load_rubric
+from .sandbox import become_subreaper, kill_children
 from .secret import CourseKeyError, read_key
 from .submission import folder_files, sha256_file, tree_sha256
 
@@ -228,22 +239,144 @@ def grade_task(task: dict[str, Any]) -> dict[str, Any]:
         shutil.rmtree(tmp, ignore_errors=True)
 
 
+# --------------------------------------------------------------------------------- interrupting
+#: wall seconds an interrupted batch gives each worker to close its sandboxes before it is killed
+STOP_GRACE_S = 1.0
+#: the error of a row whose grading Ctrl-C stopped (or never started): ``--resume`` grades it
+INTERRUPTED = "interrupted before it was graded: run the same command again with --resume"
+
+
+class BatchInterrupted(KeyboardInterrupt):
+    """Ctrl-C stopped the batch. The gradebook so far is written (:attr:`result`: the rows graded,
+    the rest marked :data:`INTERRUPTED`), and no worker or sandbox is left running."""
+
+    def __init__(self, result: BatchResult):
+        super().__init__("the batch was interrupted")
+        self.result = result
+
+
+class _Stop(BaseException):
+    """Raised in a grading worker by SIGTERM (the batch is stopping): the grading unwinds, and each
+    sandbox is closed on the way out (``finally`` blocks), instead of being orphaned."""
+
+
+_in_task = False  # in a worker: whether a task is running (SIGTERM unwinds it) or not (exit at once)
+
+
+def _ignore(_signum: int, _frame: Any) -> None:
+    """A no-op handler, not SIG_IGN: a handler is reset by exec, so the sandboxes a worker starts
+    get the default SIGINT back (SIG_IGN would be inherited)."""
+
+
+def _worker_init() -> None:
+    """Every local worker: Ctrl-C is the batch's main process to handle (a terminal sends it to the
+    whole process group), and SIGTERM from it means stop now and clean up; orphans of its sandboxes
+    come back to it (:func:`.sandbox.become_subreaper`)."""
+    signal.signal(signal.SIGINT, _ignore)
+    signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT})  # blocked while it started (_sigint_blocked)
+    signal.signal(signal.SIGTERM, _on_sigterm)
+    become_subreaper()
+
+
+def _on_sigterm(_signum: int, _frame: Any) -> None:
+    if _in_task:
+        raise _Stop()
+    _exit_worker()
+
+
+def _exit_worker() -> NoReturn:
+    signal.signal(signal.SIGTERM, signal.SIG_IGN)
+    kill_children(timeout=STOP_GRACE_S / 2)
+    os._exit(0)
+
+
+def _worker_task(fn: Callable[[dict[str, Any]], dict[str, Any]], task: dict[str, Any]) -> dict[str, Any]:
+    """``fn(task)`` in a local worker, stopped cleanly by SIGTERM (:func:`_worker_init`)."""
+    global _in_task
+    _in_task = True
+    try:
+        return fn(task)
+    except _Stop:
+        _exit_worker()
+    finally:
+        _in_task = False
+
+
+@contextmanager
+def _sigint_blocked() -> Iterator[None]:
+    """SIGINT blocked in this thread while it starts worker processes: they inherit the mask, so a
+    Ctrl-C while they import cannot kill one half-started (a traceback per worker); their
+    initializer unblocks it. The signal is not lost: it is delivered once unblocked."""
+    if threading.current_thread() is not threading.main_thread() or not hasattr(signal, "pthread_sigmask"):
+        yield
+        return
+    old = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
+    try:
+        yield
+    finally:
+        signal.pthread_sigmask(signal.SIG_SETMASK, old)
+
+
+@contextmanager
+def _sigint_ignored() -> Iterator[None]:
+    """A second Ctrl-C while the batch is stopping must not cut the clean-up (and the gradebook's
+    last write) short."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    old = signal.signal(signal.SIGINT, signal.SIG_IGN)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, old)
+
+
+def _new_pool(workers: int, ctx: Any) -> ProcessPoolExecutor:
+    return ProcessPoolExecutor(max_workers=workers, mp_context=ctx, initializer=_worker_init)
+
+
+def _stop_pool(pool: ProcessPoolExecutor) -> None:
+    """Stop a pool now (Ctrl-C): drop the tasks not started, SIGTERM every worker (it closes its
+    sandboxes, reaps them and exits), SIGKILL one still there after :data:`STOP_GRACE_S`, and
+    reap them all. ``ProcessPoolExecutor.shutdown`` alone would wait for the running tasks."""
+    with _sigint_ignored():
+        procs = list((getattr(pool, "_processes", None) or {}).values())
+        pool.shutdown(wait=False, cancel_futures=True)
+        for p in procs:
+            try:
+                p.terminate()
+            except (OSError, ValueError, AttributeError):
+                pass
+        deadline = time.monotonic() + STOP_GRACE_S
+        for p in procs:
+            p.join(max(0.0, deadline - time.monotonic()))
+        for p in procs:
+            if p.is_alive():
+                p.kill()
+                p.join(1.0)
+
+
 # --------------------------------------------------------------------------------- executors
 def _run_local(tasks: Sequence[Callable[[], dict[str, Any]]], workers: int,
                fn: Callable[[dict[str, Any]], dict[str, Any]] | None = None) -> Iterator[tuple[int, dict[str, Any]]]:
     """(index, result) as tasks finish, on a pool of ``workers`` processes (at most 2 tasks per
     worker in flight: tasks carry bytes). A worker that dies takes only its task's row with it:
-    the tasks its death interrupted are retried one by one in fresh processes."""
+    the tasks its death interrupted are retried one by one in fresh processes. Ctrl-C, or closing
+    this generator, stops every worker and its sandboxes at once (:func:`_stop_pool`)."""
     fn = fn or grade_task
     ctx = mp.get_context("spawn")  # the parent has threads (progress bar); never fork them
     broken: list[int] = []
     pending = list(range(len(tasks)))[::-1]
-    with ProcessPoolExecutor(max_workers=workers, mp_context=ctx) as pool:
+    with _sigint_blocked():
+        pool = _new_pool(workers, ctx)
+    try:
         running: dict[Any, int] = {}
         while pending or running:
             while pending and len(running) < 2 * workers and not broken:
                 i = pending.pop()
-                running[pool.submit(fn, tasks[i]())] = i
+                task = tasks[i]()
+                with _sigint_blocked():  # submit starts the workers
+                    running[pool.submit(_worker_task, fn, task)] = i
             if not running:
                 break
             done, _ = wait(running, return_when=FIRST_COMPLETED)
@@ -257,13 +390,26 @@ def _run_local(tasks: Sequence[Callable[[], dict[str, Any]]], workers: int,
                 broken += list(running.values()) + pending[::-1]
                 running.clear()
                 pending.clear()
+    except BaseException:  # Ctrl-C here, or the consumer stopped (GeneratorExit): stop now, not after the tasks
+        _stop_pool(pool)
+        raise
+    pool.shutdown(wait=True)
     for i in broken:
-        with ProcessPoolExecutor(max_workers=1, mp_context=ctx) as pool:
+        with _sigint_blocked():
+            pool = _new_pool(1, ctx)
+        try:
+            task = tasks[i]()
+            with _sigint_blocked():
+                fut = pool.submit(_worker_task, fn, task)
             try:
-                yield i, pool.submit(fn, tasks[i]()).result()
+                yield i, fut.result()
             except BrokenProcessPool:
                 yield i, {"ok": False, "error": "the grader's worker process died while grading this submission "
                                                 "(killed for memory, or a crash in the grader itself)"}
+        except BaseException:
+            _stop_pool(pool)
+            raise
+        pool.shutdown(wait=True)
 
 
 def _run_dask(tasks: Sequence[Callable[[], dict[str, Any]]], address: str,
@@ -514,6 +660,8 @@ def grade_batch(paths: Sequence[str | Path], gradebook: str | Path, *, workers: 
             write_gradebook(book, list(rows.values()), declared)
             bar.set_postfix_str(s.name, refresh=False)
             bar.update(1)
+    except KeyboardInterrupt:
+        raise _interrupted(result, stream, book, rows, todo, declared, t0) from None
     finally:
         bar.close()
     if hand_back:  # the similarity report and the feedback files: text only, no student code runs
@@ -531,5 +679,22 @@ def grade_batch(paths: Sequence[str | Path], gradebook: str | Path, *, workers: 
     return result
 
 
-__all__ = ["BatchError", "BatchResult", "Submission", "find_submissions", "grade_batch", "grade_task", "make_task",
+def _interrupted(result: BatchResult, stream: Iterator[Any], book: Path, rows: dict[str, dict[str, Any]],
+                 todo: Sequence[Submission], declared: Sequence[str], t0: float) -> BatchInterrupted:
+    """Ctrl-C during the grading: stop the workers (closing the stream stops its pool), mark the
+    rows not graded, write the gradebook a last time; the exception to raise."""
+    with _sigint_ignored():
+        close = getattr(stream, "close", None)
+        if close is not None:
+            close()
+        for s in todo:
+            if rows[s.name].get("error") == "not graded yet":
+                rows[s.name]["error"] = INTERRUPTED
+        write_gradebook(book, list(rows.values()), declared)
+    result.rows = list(rows.values())
+    result.seconds = time.perf_counter() - t0
+    return BatchInterrupted(result)
+
+
+__all__ = ["BatchError", "BatchInterrupted", "BatchResult", "Submission", "find_submissions", "grade_batch", "grade_task", "make_task",
            "read_gradebook", "reports_dir", "tree_sha256", "write_gradebook", "zip_folder"]

@@ -64,7 +64,7 @@ def _cmd_grade(args: argparse.Namespace) -> int:
 
 def _cmd_grade_batch(args: argparse.Namespace) -> int:
     """``practica grade SUB... --gradebook FILE.csv``: a class at once (practica.grading.batch)."""
-    from .batch import BatchError, grade_batch
+    from .batch import INTERRUPTED, BatchError, BatchInterrupted, grade_batch
 
     if args.json:
         print("error: --json prints one report; with --gradebook each report is written beside the CSV",
@@ -86,6 +86,12 @@ def _cmd_grade_batch(args: argparse.Namespace) -> int:
     except BatchError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
+    except BatchInterrupted as stop:
+        res = stop.result
+        left = sum(1 for r in res.rows if r.get("error") == INTERRUPTED)
+        print(f"\ninterrupted: {res.gradebook} keeps the {res.graded} submission(s) graded so far ({left} not graded); "
+              "run the same command with --resume to grade the rest", file=sys.stderr)
+        return 130
     print(f"wrote {res.gradebook} ({len(res.rows)} rows) and {len(res.rows) - len(res.errors)} reports in "
           f"{res.reports}: {res.graded} graded, {res.skipped} unchanged (--resume), {len(res.errors)} could not be "
           f"graded, in {res.seconds:.0f} s")

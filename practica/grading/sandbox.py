@@ -463,11 +463,24 @@ class Child:
                 "time? code the grader calls must return, never exit")
 
     def close(self) -> None:
-        """Kill the child and everything it started (its namespace or its session)."""
+        """Kill the child and everything it started (its namespace or its session), and reap it.
+
+        Under bwrap the sandbox is two processes: bwrap itself and, in the new PID namespace, its
+        child (the namespace's init). That one is killed first: the kernel then kills and reaps
+        everything in the namespace, and bwrap, still alive, reaps it and exits. Killing bwrap
+        first instead would orphan its child, which then lingers as ``[bwrap] <defunct>`` until
+        whoever inherits it (init, or nobody in a container) reaps it."""
         try:
             self.sock.close()
         except OSError:
             pass
+        if self.isolation == "bwrap":
+            for pid in children(self.proc.pid):
+                _kill(pid)
+            try:
+                self.proc.wait(timeout=1.0)
+            except subprocess.TimeoutExpired:
+                pass
         try:
             os.killpg(self.proc.pid, signal.SIGKILL)
         except (ProcessLookupError, PermissionError):
@@ -526,6 +539,82 @@ class ForkedChild(Child):
             pass
 
 
+# ----------------------------------------------------------------------------------- processes
+def children(pid: int) -> list[int]:
+    """The processes whose parent is ``pid``, read from /proc ([] where there is none)."""
+    out = []
+    try:
+        entries = os.listdir("/proc")
+    except OSError:
+        return out
+    for entry in entries:
+        if not entry.isdigit():
+            continue
+        try:
+            with open(f"/proc/{entry}/stat", "rb") as f:
+                stat = f.read()
+        except OSError:
+            continue
+        fields = stat[stat.rfind(b")") + 2:].split()  # the name, in parentheses, may hold spaces
+        if len(fields) > 1 and int(fields[1]) == pid:
+            out.append(int(entry))
+    return out
+
+
+def _kill(pid: int) -> None:
+    try:
+        os.kill(pid, signal.SIGKILL)
+    except (ProcessLookupError, PermissionError):
+        pass
+
+
+#: Linux prctl option: orphans of this process's descendants are reparented to it, not to init
+_PR_SET_CHILD_SUBREAPER = 36
+
+
+def become_subreaper() -> bool:
+    """Make this process the reaper of its descendants' orphans (Linux; False elsewhere).
+
+    A grading worker does this so that whatever the sandbox leaves when it is killed half-way
+    (an interrupted batch) comes back to the worker, which reaps it (:func:`kill_children`)
+    instead of leaving a zombie to an init that may never reap it (a container's)."""
+    if not sys.platform.startswith("linux"):
+        return False
+    try:
+        import ctypes
+
+        libc = ctypes.CDLL(None, use_errno=True)
+        return libc.prctl(_PR_SET_CHILD_SUBREAPER, 1, 0, 0, 0) == 0
+    except (OSError, AttributeError):
+        return False
+
+
+def kill_children(timeout: float = 2.0) -> int:
+    """Kill every process this one started and reap it, and reap the orphans that come back to
+    it as a subreaper (:func:`become_subreaper`), until none is left or ``timeout`` wall seconds
+    pass. Only for a process that owns all its children (a grading worker about to exit): it reaps
+    them from under any ``subprocess.Popen`` that still holds one. Returns how many it reaped."""
+    me, reaped = os.getpid(), 0
+    deadline = time.monotonic() + timeout
+    while True:
+        kids = children(me)
+        for pid in kids:  # a sandbox's namespace init first, then bwrap (see Child.close)
+            for grandchild in children(pid):
+                _kill(grandchild)
+            _kill(pid)
+        while True:
+            try:
+                pid, _ = os.waitpid(-1, os.WNOHANG)
+            except ChildProcessError:
+                return reaped
+            if pid == 0:
+                break
+            reaped += 1
+        if not kids and not children(me) or time.monotonic() > deadline:
+            return reaped
+        time.sleep(0.01)
+
+
 # ----------------------------------------------------------------------------------- child text
 def printable(text: str) -> str:
     """``text`` with control characters shown as escapes: a student's string (an exception message,
@@ -554,5 +643,5 @@ def error_text(err: dict[str, Any], memory_mb: int | None = None) -> str:
 
 
 __all__ = ["DEFAULT_MEMORY_MB", "DEFAULT_TIMEOUT_S", "SUBMISSION_MOUNT", "Child", "ForkedChild",
-           "IsolationUnavailable", "Limits",
-           "bwrap_path", "error_text", "isolation_available", "printable"]
+           "IsolationUnavailable", "Limits", "become_subreaper", "bwrap_path", "children", "error_text",
+           "isolation_available", "kill_children", "printable"]
