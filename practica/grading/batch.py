@@ -76,12 +76,24 @@ from practica.course import registry
 
 from .grader import GradeError, grade
 from .items import columns
+from .roster import (
+    Roster,
+    RosterError,
+    Student,
+    file_safe,
+    id_key,
+    read_roster,
+    status,
+    status_path,
+    student_of,
+    write_status,
+)
 from .rubric import RubricError, load_rubric
 from .sandbox import become_subreaper, kill_children
 from .secret import CourseKeyError, read_key
-from .submission import folder_files, sha256_file, tree_sha256
+from .submission import folder_files, read_manifest, sha256_file, tree_sha256
 
-FIXED_COLUMNS = ("submission", "sha256", "total", "max_total")
+FIXED_COLUMNS = ("submission", "student_id", "name", "sha256", "total", "max_total")
 #: written by the similarity pass after the grading (:func:`practica.grading.feedback.batch_pass`)
 SIMILARITY_COLUMNS = ("closest_match", "similarity")
 #: a row graded on an open cluster (``--insecure-cluster``) has its address here
@@ -96,12 +108,15 @@ class BatchError(ValueError):
 
 @dataclass(frozen=True)
 class Submission:
-    """One submission of the batch: its row name, where it is and its content hash."""
+    """One submission of the batch: its row name, where it is, its content hash, and whose it is."""
 
     name: str
     path: Path
     sha256: str = ""
     problem: str = ""  # why it cannot even be read (it becomes an error row)
+    student_id: str = ""  # from its MANIFEST.json (``practica submit --student``), as the roster spells it
+    student_name: str = ""
+    created: str = ""  # the manifest's UTC time: of two zips of one student, the later is graded
 
 
 @dataclass
@@ -120,6 +135,11 @@ class BatchResult:
     similarity_seconds: float = 0.0
     similarity_error: str = ""
     insecure_cluster: str = ""  # the open cluster this batch was graded on (--insecure-cluster), if any
+    #: what the instructor should know that is no error: a zip without a student ID, a duplicate
+    warnings: list[str] = field(default_factory=list)
+    #: each student's status (:func:`.roster.status`; the roster's students with ``--roster``)
+    students: list[Any] = field(default_factory=list)
+    status_file: Path | None = None  # ``F.roster.csv``, written with ``--roster``
 
 
 # --------------------------------------------------------------------------------- submissions
@@ -132,27 +152,109 @@ def _base_name(path: Path) -> str:
     return re.sub(r"[^A-Za-z0-9._-]+", "_", name).strip("._") or "submission"
 
 
-def find_submissions(paths: Iterable[str | Path]) -> list[Submission]:
-    """One :class:`Submission` per path, with unique names (``alice``, ``alice-2``) and hashes; a
-    path that is neither a zip nor a folder is kept with its ``problem`` (an error row later)."""
+@dataclass
+class Collected:
+    """The batch's submissions once identified: the ones to grade (one per student ID, the latest),
+    the ones a later zip of the same student superseded, and what to tell the instructor."""
+
+    submissions: list[Submission]
+    superseded: list[Submission] = field(default_factory=list)
+    #: the files each student ID handed in (by :func:`.roster.id_key`), the graded one first
+    handed_in: dict[str, list[str]] = field(default_factory=dict)
+    identities: dict[str, Student] = field(default_factory=dict)
+    unidentified: list[str] = field(default_factory=list)  # zips and folders without a student ID
+    warnings: list[str] = field(default_factory=list)
+
+
+def _identify(path: Path) -> tuple[Student | None, str]:
+    """Who a zip's manifest says handed it in, and when it was made; (None, "") for a folder or a
+    zip without an ID (or unreadable: grading it says why)."""
+    if not (path.is_file() and path.suffix.lower() == ".zip"):
+        return None, ""
+    try:
+        manifest = read_manifest(path)
+    except (OSError, KeyError, ValueError, zipfile.BadZipFile, UnicodeDecodeError):
+        return None, ""
+    created = manifest.get("created") if isinstance(manifest, dict) else ""
+    return student_of(manifest), created if isinstance(created, str) else ""
+
+
+def collect_submissions(paths: Iterable[str | Path], roster: Roster | None = None) -> Collected:
+    """Identify every path's student (its manifest's ``student``, matched to the roster), keep one
+    submission per student ID (the latest by the manifest's ``created``; on a tie, the one given
+    last), and name the rows: the ID (file-safe) when there is one, else the file's name, with a
+    warning. Names are unique (``alice``, ``alice-2``)."""
+    given = [Path(raw) for raw in paths]
+    found = [(path, *_identify(path)) for path in given]
+    out = Collected([])
+    latest: dict[str, int] = {}
+    for n, (_path, who, created) in enumerate(found):
+        if who is not None:
+            key = id_key(who.id)
+            out.identities.setdefault(key, who)
+            if key not in latest or (created, n) >= (found[latest[key]][2], latest[key]):
+                latest[key] = n
+    for key, n in latest.items():  # the graded one first, then the others in the order given
+        others = [str(p) for m, (p, w, _c) in enumerate(found) if w is not None and id_key(w.id) == key and m != n]
+        out.handed_in[key] = [str(found[n][0]), *others]
     seen: dict[str, int] = {}
-    subs = []
-    for raw in paths:
-        path = Path(raw)
-        base = _base_name(path)
-        n = seen.get(base, 0) + 1
-        seen[base] = n
-        name = base if n == 1 else f"{base}-{n}"
-        if path.is_file() and path.suffix.lower() == ".zip":
-            subs.append(Submission(name, path, sha256_file(path)))
-        elif path.is_dir():
-            subs.append(Submission(name, path, tree_sha256(path)))
+    for n, (path, who, created) in enumerate(found):
+        listed = roster.get(who.id) if (roster is not None and who is not None) else None
+        if who is not None and latest[id_key(who.id)] != n:
+            out.superseded.append(Submission(file_safe(who.id), path, student_id=(listed or who).id,
+                                             student_name=(listed.name if listed else "") or who.name,
+                                             created=created))
+            continue
+        base = file_safe(who.id) if who is not None else _base_name(path)
+        k = seen.get(base, 0) + 1
+        seen[base] = k
+        name = base if k == 1 else f"{base}-{k}"
+        sub = _located(name, path)
+        if who is not None:
+            sub = Submission(sub.name, sub.path, sub.sha256, sub.problem, student_id=(listed or who).id,
+                             student_name=(listed.name if listed else "") or who.name, created=created)
         elif path.exists():
-            subs.append(Submission(name, path, sha256_file(path),
-                                   problem=f"{path}: not a .zip made by `practica submit` nor a folder"))
-        else:
-            subs.append(Submission(name, path, "", problem=f"{path}: no such file or folder"))
-    return subs
+            out.unidentified.append(str(path))
+            out.warnings.append(f"{path}: no student ID in it (made without `practica submit --student ID`): "
+                                f"graded as {name!r}, named by its file")
+        out.submissions.append(sub)
+    for key, files in out.handed_in.items():
+        if len(files) > 1:
+            out.warnings.append(f"student {out.identities[key].id} handed in {len(files)} submissions: graded the "
+                                f"latest, {files[0]}; not graded: {', '.join(files[1:])}")
+        if roster is not None and roster.get(out.identities[key].id) is None:
+            out.warnings.append(f"student {out.identities[key].id} ({files[0]}) is not on the roster {roster.path}")
+    return out
+
+
+def _located(name: str, path: Path) -> Submission:
+    if path.is_file() and path.suffix.lower() == ".zip":
+        return Submission(name, path, sha256_file(path))
+    if path.is_dir():
+        return Submission(name, path, tree_sha256(path))
+    if path.exists():
+        return Submission(name, path, sha256_file(path),
+                          problem=f"{path}: not a .zip made by `practica submit` nor a folder")
+    return Submission(name, path, "", problem=f"{path}: no such file or folder")
+
+
+def find_submissions(paths: Iterable[str | Path]) -> list[Submission]:
+    """The submissions to grade (:func:`collect_submissions`), unique names and hashes; a path
+    that is neither a zip nor a folder is kept with its ``problem`` (an error row later)."""
+    return collect_submissions(paths).submissions
+
+
+def _identity(sub: Submission) -> dict[str, str]:
+    """A row's identity cells."""
+    return {"student_id": sub.student_id, "name": sub.student_name}
+
+
+def _roster_pass(book: Path, roster: Roster | None, collected: Collected, result: BatchResult) -> None:
+    """The batch's warnings about identities, each student's status and, with a roster, ``F.roster.csv``."""
+    result.warnings += collected.warnings
+    result.students = status(roster, collected.handed_in, collected.identities, collected.unidentified)
+    if roster is not None:
+        result.status_file = write_status(status_path(book), result.students)
 
 
 def zip_folder(folder: Path, *, limit: int = MAX_FOLDER_BYTES) -> bytes:
@@ -553,7 +655,8 @@ def grade_batch(paths: Sequence[str | Path], gradebook: str | Path, *, workers: 
                 timeout: float | None = None, verify: bool = True, resume: bool = False,
                 require_isolation: bool = False, progress: bool = True,
                 course_key: str | Path | bytes | None = None, course: str | Path | None = None,
-                against: str | Path | None = None, hand_back: bool = True) -> BatchResult:
+                against: str | Path | None = None, hand_back: bool = True,
+                roster: str | Path | None = None) -> BatchResult:
     """Grade every submission in ``paths`` into ``gradebook`` (CSV) and its reports folder.
 
     ``workers``: local processes (default ``os.cpu_count()``); ``dask``: a scheduler address
@@ -564,7 +667,8 @@ def grade_batch(paths: Sequence[str | Path], gradebook: str | Path, *, workers: 
     graded too). The other options are :func:`practica.grading.grade`'s, the same for every
     submission. ``hand_back``: then compare the submissions (also with the known sources and the
     earlier years' files in ``against``) and write one feedback file each
-    (:func:`.feedback.batch_pass`).
+    (:func:`.feedback.batch_pass`). ``roster``: the course's roster CSV (:mod:`.roster`): the
+    result lists who is missing and who handed in twice, also in ``F.roster.csv``.
     """
     t0 = time.perf_counter()
     connection = _dask_connection(dask, cluster, insecure_cluster)  # refused before anything is written
@@ -579,6 +683,10 @@ def grade_batch(paths: Sequence[str | Path], gradebook: str | Path, *, workers: 
         raise BatchError(f"--gradebook {book}: folder {book.parent} does not exist")
     if against is not None and not Path(against).is_dir():
         raise BatchError(f"--against {against}: not a folder")
+    try:
+        course_roster = read_roster(roster) if roster is not None else None
+    except RosterError as exc:
+        raise BatchError(str(exc)) from None
     shared: dict[str, Any] = {"scenarios": None, "rubric": None, "rubric_name": str(rubric) if rubric else None}
     if scenarios is not None:
         sdir = Path(scenarios)
@@ -610,7 +718,8 @@ def grade_batch(paths: Sequence[str | Path], gradebook: str | Path, *, workers: 
         options["require_isolation"] = True
 
     previous = read_gradebook(book)  # also refuses to overwrite a CSV that is not a gradebook
-    subs = find_submissions(paths)
+    collected = collect_submissions(paths, course_roster)
+    subs = collected.submissions
     reports = reports_dir(book)
     reports.mkdir(parents=True, exist_ok=True)
     old = {r["submission"]: r for r in previous} if resume else {}
@@ -619,6 +728,7 @@ def grade_batch(paths: Sequence[str | Path], gradebook: str | Path, *, workers: 
         names = {s.name for s in subs}
         rows.update({k: v for k, v in old.items() if k not in names})
     result = BatchResult(book, reports, [], insecure_cluster=connection.insecure if connection else "")
+    _roster_pass(book, course_roster, collected, result)
     todo: list[Submission] = []
     for s in subs:
         prev = old.get(s.name)
@@ -627,10 +737,10 @@ def grade_batch(paths: Sequence[str | Path], gradebook: str | Path, *, workers: 
             rows[s.name] = prev
             result.skipped += 1
         elif s.problem:
-            rows[s.name] = {"submission": s.name, "sha256": s.sha256, "error": s.problem}
+            rows[s.name] = {"submission": s.name, **_identity(s), "sha256": s.sha256, "error": s.problem}
             result.errors.append(f"{s.name}: {s.problem}")
         else:
-            rows[s.name] = {"submission": s.name, "sha256": s.sha256, "error": "not graded yet"}
+            rows[s.name] = {"submission": s.name, **_identity(s), "sha256": s.sha256, "error": "not graded yet"}
             todo.append(s)
     write_gradebook(book, list(rows.values()), declared)
 
@@ -647,12 +757,13 @@ def grade_batch(paths: Sequence[str | Path], gradebook: str | Path, *, workers: 
     try:
         for i, res in stream:
             s = todo[i]
-            rows[s.name] = _row(s, res)
+            rows[s.name] = {**_row(s, res), **_identity(s)}
             if result.insecure_cluster:
                 rows[s.name][INSECURE_COLUMN] = result.insecure_cluster
                 if res.get("ok"):
                     res["report"][INSECURE_COLUMN] = result.insecure_cluster
             if res.get("ok"):
+                res["report"]["student"] = {"id": s.student_id, "name": s.student_name}
                 (reports / f"{s.name}.json").write_text(json.dumps(res["report"], indent=2), encoding="utf-8")
                 result.graded += 1
             else:
@@ -696,5 +807,6 @@ def _interrupted(result: BatchResult, stream: Iterator[Any], book: Path, rows: d
     return BatchInterrupted(result)
 
 
-__all__ = ["BatchError", "BatchInterrupted", "BatchResult", "Submission", "find_submissions", "grade_batch", "grade_task", "make_task",
+__all__ = ["BatchError", "BatchInterrupted", "BatchResult", "Collected", "Submission", "collect_submissions",
+           "find_submissions", "grade_batch", "grade_task", "make_task",
            "read_gradebook", "reports_dir", "tree_sha256", "write_gradebook", "zip_folder"]

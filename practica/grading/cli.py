@@ -11,6 +11,10 @@ import json
 import os
 import sys
 from pathlib import Path
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:
+    from .batch import BatchResult
 
 #: the environment variable naming a course plugin file (``--course`` wins)
 COURSE_ENV = "PRACTICA_COURSE"
@@ -33,7 +37,7 @@ def _cmd_grade(args: argparse.Namespace) -> int:
         return _cmd_grade_batch(args)
     for flag, given in (("--workers", args.workers is not None), ("--dask", args.dask), ("--resume", args.resume),
                         ("--against", args.against), ("--cluster", args.cluster),
-                        ("--insecure-cluster", args.insecure_cluster)):
+                        ("--insecure-cluster", args.insecure_cluster), ("--roster", args.roster)):
         if given:
             print(f"error: {flag} grades a batch: give --gradebook FILE.csv", file=sys.stderr)
             return 2
@@ -82,7 +86,8 @@ def _cmd_grade_batch(args: argparse.Namespace) -> int:
                           scenarios=args.scenarios, rubric=args.rubric, timeout=args.timeout,
                           verify=not args.no_verify, resume=args.resume,
                           require_isolation=getattr(args, "require_isolation", False), progress=not args.quiet,
-                          course_key=args.course_key, course=_course(args), against=args.against)
+                          course_key=args.course_key, course=_course(args), against=args.against,
+                          roster=args.roster)
     except BatchError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
@@ -95,6 +100,7 @@ def _cmd_grade_batch(args: argparse.Namespace) -> int:
     print(f"wrote {res.gradebook} ({len(res.rows)} rows) and {len(res.rows) - len(res.errors)} reports in "
           f"{res.reports}: {res.graded} graded, {res.skipped} unchanged (--resume), {len(res.errors)} could not be "
           f"graded, in {res.seconds:.0f} s")
+    _print_students(res)
     sim = res.similarity
     if sim is not None:
         flagged = sum(p.flagged for p in sim.pairs)
@@ -113,6 +119,26 @@ def _cmd_grade_batch(args: argparse.Namespace) -> int:
     return 0
 
 
+def _print_students(res: BatchResult) -> None:
+    """The batch's warnings (zips without an ID, duplicates) and, with --roster, who is missing."""
+    from .roster import DUPLICATE, MISSING, NOT_ON_ROSTER, SUBMITTED
+
+    for w in res.warnings:
+        print(f"warning: {w}", file=sys.stderr)
+    if res.status_file is None:
+        return
+    by = {state: [r for r in res.students if r.status == state] for state in (SUBMITTED, DUPLICATE, MISSING,
+                                                                              NOT_ON_ROSTER)}
+    print(f"roster: {len(by[SUBMITTED]) + len(by[DUPLICATE])} submitted, {len(by[MISSING])} missing, "
+          f"{len(by[DUPLICATE])} submitted more than once, {len(by[NOT_ON_ROSTER])} not on the roster; each "
+          f"student's status in {res.status_file}")
+    for r in by[MISSING]:
+        print(f"  missing: {r.id} {r.name}".rstrip())
+    for r in by[DUPLICATE]:
+        print(f"  submitted {len(r.submissions)} times: {r.id} {r.name}: graded {r.submissions[0]}; "
+              f"not graded: {', '.join(r.submissions[1:])}")
+
+
 def _cmd_submit(args: argparse.Namespace) -> int:
     from .submission import SubmissionError, make_submission
 
@@ -129,14 +155,21 @@ def _cmd_submit(args: argparse.Namespace) -> int:
     try:
         path, manifest, warnings = make_submission(args.output, assignments=args.assignments,
                                                    notebooks=args.notebooks, max_file_mb=args.max_file_mb,
-                                                   grade_json=grade_json)
+                                                   grade_json=grade_json, student_id=args.student,
+                                                   student_name=args.name)
     except SubmissionError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
+    if args.student is None:
+        warnings.append("no --student ID: the zip does not say whose it is; hand it in with "
+                        "`practica submit --student YOUR_ID --name \"Your Name\"` unless your course's system "
+                        "records that for you")
     for w in warnings:
         print(f"warning: {w}", file=sys.stderr)
     size = Path(path).stat().st_size
-    print(f"wrote {path}: {len(manifest['files'])} files, {size / 1024:.0f} kB, MANIFEST.json with SHA-256 of each"
+    who = manifest.get("student")
+    print(f"wrote {path}" + (f" for {who['id']}" + (f" ({who['name']})" if who["name"] else "") if who else "")
+          + f": {len(manifest['files'])} files, {size / 1024:.0f} kB, MANIFEST.json with SHA-256 of each"
           + (f"; grade {grade_json['total']}/{grade_json['max_total']}" if grade_json else ""))
     return 0
 
@@ -182,6 +215,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     b.add_argument("--insecure-cluster", action="store_true",
                    help="with --dask tcp://...: grade on an open cluster on the network anyway (anyone who reaches "
                         "it can change grades and read hidden scenarios); every row it grades is marked")
+    b.add_argument("--roster", metavar="FILE.csv",
+                   help="with --gradebook: the course's roster (columns id, name, email): report who is missing "
+                        "and who handed in twice (the latest is graded), also in FILE.roster.csv")
     b.add_argument("--resume", action="store_true",
                    help="with --gradebook: skip submissions already in it with the same sha256")
     b.add_argument("--against", metavar="DIR",
@@ -193,7 +229,11 @@ def register(sub: argparse._SubParsersAction) -> None:
                        description="Bundle your notebooks (with outputs) and assignments/ into one zip to hand in.")
     s.add_argument("--assignments", default="assignments", metavar="DIR", help="default: ./assignments")
     s.add_argument("--notebooks", default="notebooks", metavar="DIR", help="default: ./notebooks (*.ipynb)")
-    s.add_argument("--output", default="submission.zip", metavar="ZIP", help="default: ./submission.zip")
+    s.add_argument("--student", metavar="ID", help="your student ID, as your course lists it: written into "
+                                                   "MANIFEST.json and the zip's name (submission-ID.zip)")
+    s.add_argument("--name", metavar="NAME", help="with --student: your name, written into MANIFEST.json")
+    s.add_argument("--output", default=None, metavar="ZIP",
+                   help="default: ./submission-ID.zip with --student, else ./submission.zip")
     s.add_argument("--max-file-mb", type=float, default=20.0, metavar="N", help="refuse files larger than this")
     s.add_argument("--grade", action="store_true", help="run `practica grade` first and include results/grade.json")
     s.add_argument("--timeout", type=float, default=None, metavar="S", help="with --grade: per-item wall seconds")

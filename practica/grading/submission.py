@@ -1,7 +1,9 @@
 """``practica submit``: one zip with the notebooks, ``assignments/`` and a ``MANIFEST.json``.
 
-The manifest lists every file with its size and SHA-256, the practica version and a UTC
-timestamp. ``practica grade`` verifies it before grading, so a zip changed after submission
+The manifest lists every file with its size and SHA-256, the practica version, a UTC
+timestamp and, with ``--student ID [--name NAME]``, who hands it in (``"student": {"id", "name"}``);
+the zip is then called ``submission-<ID>.zip`` (:func:`default_output`), so a folder of collected
+zips grades into rows keyed by ID (:mod:`.roster`), not ``submission``, ``submission-2``. ``practica grade`` verifies it before grading, so a zip changed after submission
 (a file edited, added or removed) is reported instead of graded silently. That is integrity,
 not authentication: whoever edits a file can rewrite the manifest too. The grader checks it
 against the submission system's own copy (a hash of the whole zip) when that matters.
@@ -128,12 +130,38 @@ def collect(assignments: Path, notebooks: Path | None) -> list[Entry]:
     return entries
 
 
-def make_submission(output: str | Path, *, assignments: str | Path = "assignments",
+def default_output(student_id: str | None) -> Path:
+    """``submission-<ID>.zip`` (the ID made file-safe), or ``submission.zip`` without one."""
+    from .roster import file_safe
+
+    return Path(f"submission-{file_safe(student_id)}.zip" if student_id else "submission.zip")
+
+
+def _student_entry(student_id: str | None, name: str | None) -> dict[str, str] | None:
+    from .roster import check_id
+
+    if student_id is None:
+        if name:
+            raise SubmissionError("--name goes with --student ID (your student ID, as your course lists it)")
+        return None
+    try:
+        sid = check_id(student_id)
+    except ValueError as exc:
+        raise SubmissionError(f"--student: {exc}") from None
+    return {"id": sid, "name": (name or "").strip()}
+
+
+def make_submission(output: str | Path | None, *, assignments: str | Path = "assignments",
                     notebooks: str | Path | None = "notebooks", max_file_mb: float = DEFAULT_MAX_FILE_MB,
-                    grade_json: dict[str, Any] | None = None) -> tuple[Path, dict[str, Any], list[str]]:
-    """Write the zip; returns (path, manifest, warnings). Refuses (SubmissionError) files over the limit."""
+                    grade_json: dict[str, Any] | None = None, student_id: str | None = None,
+                    student_name: str | None = None) -> tuple[Path, dict[str, Any], list[str]]:
+    """Write the zip; returns (path, manifest, warnings). Refuses (SubmissionError) files over the
+    limit and an unusable student ID. ``output`` None: :func:`default_output`."""
     import practica
 
+    student = _student_entry(student_id, student_name)
+    if output is None:
+        output = default_output(student["id"] if student else None)
     assignments = Path(assignments)
     nb_dir = Path(notebooks) if notebooks is not None else None
     if nb_dir is not None and not nb_dir.exists() and str(notebooks) == "notebooks":
@@ -165,6 +193,8 @@ def make_submission(output: str | Path, *, assignments: str | Path = "assignment
         "python": sys.version.split()[0],
         "files": files,
     }
+    if student is not None:
+        manifest["student"] = student
     if grade_json is not None:
         manifest["grade"] = {"total": grade_json.get("total"), "max_total": grade_json.get("max_total")}
     output.parent.mkdir(parents=True, exist_ok=True)
@@ -254,6 +284,6 @@ def read_manifest(zip_path: str | Path) -> dict[str, Any]:
         return json.loads(io.TextIOWrapper(zf.open(MANIFEST), encoding="utf-8").read())
 
 
-__all__ = ["FOLDER_SKIP", "folder_files", "submission_sha256", "tree_sha256",
+__all__ = ["FOLDER_SKIP", "folder_files", "submission_sha256", "tree_sha256", "default_output",
            "DEFAULT_MAX_FILE_MB", "MANIFEST", "SubmissionError", "extract_submission", "make_submission",
            "read_manifest", "verify_zip"]
