@@ -76,6 +76,7 @@ from practica.course import registry
 
 from .grader import GradeError, grade
 from .items import columns
+from .report import for_instructor
 from .roster import (
     Roster,
     RosterError,
@@ -88,7 +89,7 @@ from .roster import (
     student_of,
     write_status,
 )
-from .rubric import RubricError, load_rubric
+from .rubric import DEFAULT_RUBRIC, RubricError, load_rubric
 from .sandbox import become_subreaper, kill_children
 from .secret import CourseKeyError, read_key
 from .submission import folder_files, read_manifest, sha256_file, tree_sha256
@@ -764,6 +765,9 @@ def grade_batch(paths: Sequence[str | Path], gradebook: str | Path, *, workers: 
                     res["report"][INSECURE_COLUMN] = result.insecure_cluster
             if res.get("ok"):
                 res["report"]["student"] = {"id": s.student_id, "name": s.student_name}
+                res["report"] = for_instructor(res["report"], rubric=rubric or DEFAULT_RUBRIC,
+                                               rubric_text=shared["rubric"] if rubric is not None
+                                               else DEFAULT_RUBRIC.read_bytes())
                 (reports / f"{s.name}.json").write_text(json.dumps(res["report"], indent=2), encoding="utf-8")
                 result.graded += 1
             else:

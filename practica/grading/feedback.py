@@ -1,16 +1,14 @@
-"""Feedback to hand back: one Markdown file per submission, safe to give the student.
+"""Feedback to hand back: one Markdown file (and its JSON) per submission, safe to give the student.
 
-``practica grade ZIPS --gradebook grades.csv`` writes ``grades_feedback/<submission>.md`` beside
-the gradebook (:func:`write_feedback`). Each file gives the submission's items, their points and
-their feedback lines, by assignment, and nothing a student should not read:
+``practica grade ZIPS --gradebook grades.csv`` writes ``grades_feedback/<submission>.md`` and
+``grades_feedback/<submission>.json`` beside the gradebook (:func:`write_feedback`). Both are made
+from :func:`practica.grading.report.for_student`, the one place that decides what a student may
+read (no hidden scenario text, no grader-machine paths, one message for a module that does not
+import: see there). The Markdown gives the items, their points and feedback lines by assignment,
+and two things more:
 
-- **no hidden scenario text**: a hidden scenario is "hidden scenario N" with its outcome (reached,
-  collided, too slow, failed, not run) and its points, never its name, its feedback (which names
-  what was hit, where, and how far) or its id;
 - **no other student**: the similarity line says "referred to the instructor" when the
   submission is in a flagged pair, and never with whom or how much;
-- **no grader-machine paths**: every absolute path in a feedback line is cut to its file name
-  (a traceback's staging folder, a worker's temporary directory);
 - **no markup from the student**: feedback lines quote the student's exception messages, so every
   line is escaped for Markdown and HTML before it is written.
 
@@ -26,24 +24,16 @@ from pathlib import Path
 from typing import Any
 
 from . import similarity
+from .report import for_student, scrub_paths
 
 #: what a flagged submission's similarity line says, and nothing more
 REFERRED = "referred to the instructor"
-#: an absolute path (POSIX or Windows) of two or more parts, not part of a word or a number
-_PATH = re.compile(r"(?<![\w.~])(?:[A-Za-z]:)?(?:[/\\][^\s/\\'\"():,;<>|]+){2,}")
 _MD_SPECIAL = re.compile(r"([\\`*_\[\]{}#|~!])")
-_OUTCOMES = {"success": "reached the goal", "collision": "collided", "timeout": "did not reach the goal in time",
-             "error": "your node failed"}
 
 
 def feedback_dir(gradebook: Path) -> Path:
     """``FILE_feedback/`` beside ``FILE.csv``."""
     return gradebook.with_name(gradebook.stem + "_feedback")
-
-
-def scrub_paths(text: str) -> str:
-    """``text`` with every absolute path replaced by its last part (the file's own name)."""
-    return _PATH.sub(lambda m: re.split(r"[/\\]", m.group(0))[-1], text)
 
 
 def md(text: str) -> str:
@@ -62,51 +52,38 @@ def _points(item: dict[str, Any]) -> str:
     return f"{_num(item['points'])} / {_num(item['max_points'])}"
 
 
-def _hidden_outcome(item: dict[str, Any]) -> str:
-    """A hidden scenario's result in words that carry none of its data."""
-    details = item.get("details") or {}
-    if details.get("own_work") is False:
-        return "not scored: a graded piece uses practica's own navigation code"
-    if details.get("steering") is False:
-        return "not run: your node does not steer toward its goal yet (the checks say where)"
-    if details.get("grader_error"):
-        return "the grader could not run it (not your code's fault: tell your instructor)"
-    outcome = _OUTCOMES.get(str(details.get("outcome")), "")
-    if not outcome:
-        return "not run" if item.get("status") == "todo" else "no result"
-    if outcome == "reached the goal" and item.get("status") == "partial":
-        outcome += ", with oscillation"
-    return outcome
-
-
-def _is_hidden(item: dict[str, Any]) -> bool:
-    return ".hidden." in str(item.get("id", ""))
-
-
 def render(name: str, report: dict[str, Any] | None, *, flagged: bool = False, error: str = "",
            titles: dict[str, str] | None = None) -> str:
-    """The Markdown feedback of one submission (``report``: its JSON report; None with ``error``
-    when it could not be graded). ``titles`` names the assignments (``assignment3`` -> its title)."""
+    """The Markdown feedback of one submission (``report``: its JSON report, or its
+    :func:`~.report.for_student` form; None with ``error`` when it could not be graded).
+    ``titles`` names the assignments (``assignment3`` -> its title)."""
     titles = titles or {}
     out = [f"# Feedback: {md(name)}", ""]
     if report is None:
         out += [f"This submission could not be graded: {md(error or 'no report')}. Ask your instructor.", ""]
     else:
-        items: list[dict[str, Any]] = list(report.get("items") or [])
+        rep = for_student(report, name)
+        who = rep.get("student") or {}
+        if who.get("id"):
+            named = f"{md(str(who['name']))} " if who.get("name") else ""
+            out += [f"Student: {named}({md(str(who['id']))})", ""]
+        items: list[dict[str, Any]] = list(rep.get("items") or [])
         bonus = sum(i["points"] for i in items if i.get("bonus_points"))
-        out += [f"**Total: {_num(report['total'])} / {_num(report['max_total'])}**"
+        out += [f"**Total: {_num(rep['total'])} / {_num(rep['max_total'])}**"
                 + (f" (including {_num(bonus)} bonus)" if bonus else ""), ""]
-        hidden_no = {i["id"]: n for n, i in enumerate(sorted((i for i in items if _is_hidden(i)),
-                                                             key=lambda i: i["id"]), start=1)}
         for key in dict.fromkeys(i["assignment"] for i in items):
-            sub = (report.get("assignments") or {}).get(key) or {}
+            sub = (rep.get("assignments") or {}).get(key) or {}
             label = titles.get(key) or key
             out += [f"## {md(label)}: {_num(sub.get('points', 0))} / {_num(sub.get('max_points', 0))}", ""]
-            for item in (i for i in items if i["assignment"] == key):
+            mine = [i for i in items if i["assignment"] == key]
+            if sub.get("problem"):
+                out += [f"- **Could not be graded**: {md(str(sub['problem']))}",
+                        f"- its {len(mine)} items: 0 points each until then", ""]
+                continue
+            for item in mine:
                 status = str(item.get("status", ""))
-                if item["id"] in hidden_no:
-                    out.append(f"- **hidden scenario {hidden_no[item['id']]}**: {_points(item)}, "
-                               f"{md(_hidden_outcome(item))}")
+                if item.get("hidden"):
+                    out.append(f"- **{md(str(item['title']))}**: {_points(item)}, {md(str(item.get('feedback')))}")
                     continue
                 out.append(f"- **{md(str(item.get('title', item['id'])))}**: {_points(item)}, {md(status)}")
                 for line in str(item.get("feedback") or "").splitlines():
@@ -120,7 +97,8 @@ def render(name: str, report: dict[str, Any] | None, *, flagged: bool = False, e
 
 def write_feedback(folder: Path, name: str, report: dict[str, Any] | None, *, flagged: bool = False,
                    error: str = "") -> Path:
-    """Write ``folder/<name>.md`` (``name`` is the gradebook's, already a safe file name)."""
+    """Write ``folder/<name>.md`` and ``folder/<name>.json`` (:func:`~.report.for_student`; ``name`` is
+    the gradebook's, already a safe file name)."""
     from practica.course import registry
 
     folder.mkdir(parents=True, exist_ok=True)
@@ -128,6 +106,8 @@ def write_feedback(folder: Path, name: str, report: dict[str, Any] | None, *, fl
                       else a.title) for a in registry.assignments()}
     path = folder / f"{name}.md"
     path.write_text(render(name, report, flagged=flagged, error=error, titles=titles), encoding="utf-8")
+    handed = for_student(report, name) if report is not None else {"submission": name, "error": scrub_paths(error)}
+    (folder / f"{name}.json").write_text(json.dumps(handed, indent=2), encoding="utf-8")
     return path
 
 

@@ -1,0 +1,158 @@
+"""Reports fit to hand back: what ``FILE_feedback/`` holds carries no grader-machine path, no hidden
+scenario's name or geometry, and one message for a module that does not import.
+
+A real batch (sandboxed) grades two submissions with one hidden scenario whose goal is a pillar's
+centre (the honest node cannot reach it: it collides or runs out of time, and the grader's own
+feedback then says where): ``ana``, the honest node, and ``bob``, whose module has a syntax error
+(every one of its items gets the same message, with the import machinery's frame in it), graded
+with a rubric file of the instructor's (its path is a grader-machine path too). The instructor's report (``FILE_reports``) keeps the details; the student's files do not.
+"""
+
+from __future__ import annotations
+
+import json
+import re
+import shutil
+from pathlib import Path
+
+import pytest
+
+from practica.grading import feedback
+from practica.grading.batch import grade_batch
+from practica.grading.report import for_student, import_problem
+from practica.grading.submission import make_submission
+
+from .conftest import PACKAGE_DIR, REPO_ROOT, SUBMISSIONS_DIR
+
+HONEST = SUBMISSIONS_DIR / "honest_tuples_tf" / "assignment3" / "potential_fields_nav.py"
+HIDDEN_NAME = "crate_stack"
+HIDDEN_GOAL = "[9.15, 0.0]"
+RUBRIC = "sandbox:\n  timeout: 60\n"  # the instructor's own rubric file, merged over the default
+
+
+@pytest.fixture(scope="module")
+def hidden(tmp_path_factory) -> Path:
+    d = tmp_path_factory.mktemp("hidden")
+    src = PACKAGE_DIR / "scenarios" / "worlds"
+    (d / "worlds" / "defs").mkdir(parents=True)
+    for f in ("goal_near_pillar.world.xml", "pillars.xml"):
+        shutil.copy(src / f, d / "worlds")
+    for f in ("small_robot.vehicle.xml", "lidar2d.sensor.xml"):
+        shutil.copy(PACKAGE_DIR / "worlds" / "mvsim" / "definitions" / f, d / "worlds" / "defs")
+    robot = (src / "lab_robot.xml").read_text().replace("../../worlds/mvsim/definitions/", "defs/")
+    (d / "worlds" / "lab_robot.xml").write_text(robot)
+    (d / f"{HIDDEN_NAME}.yaml").write_text(
+        f"name: {HIDDEN_NAME}\ndescription: the goal is inside a pillar\nworld: worlds/goal_near_pillar.world.xml\n"
+        f"start: [0.0, 0.0, 0.0]\ngoal: {HIDDEN_GOAL}\ntimeout: 15\ntolerance: 0.3\n")
+    return d
+
+
+@pytest.fixture(scope="module")
+def batch(tmp_path_factory, hidden):
+    d = tmp_path_factory.mktemp("class")
+    zips = []
+    for name, node in (("ana", HONEST.read_text()), ("bob", HONEST.read_text() + "\ndef oops(:\n    pass\n")):
+        work = d / name / "assignments"
+        shutil.copytree(REPO_ROOT / "assignments", work, ignore=shutil.ignore_patterns("__pycache__"))
+        (work / "assignment3" / "potential_fields_nav.py").write_text(node)
+        zips.append(make_submission(d / f"{name}.zip", assignments=work, notebooks=None, student_id=name)[0])
+    (d / "course_rubric.yaml").write_text(RUBRIC)
+    book = d / "out" / "grades.csv"
+    book.parent.mkdir()
+    res = grade_batch(zips, book, workers=2, progress=False, scenarios=hidden, rubric=d / "course_rubric.yaml",
+                      course_key=b"c" * 32)
+    assert res.graded == 2, res.errors
+    return book, res, d
+
+
+def _handed_back(book: Path) -> dict[str, str]:
+    """Every file of the feedback folder (what goes to students), by name."""
+    return {p.name: p.read_text() for p in feedback.feedback_dir(book).iterdir()}
+
+
+@pytest.mark.sandbox
+@pytest.mark.slow
+@pytest.mark.timeout(900)
+def test_the_instructors_report_keeps_the_details_but_no_grader_paths(batch):
+    book, res, d = batch
+    text = (res.reports / "ana.json").read_text()
+    report = json.loads(text)
+    assert report["rubric"] == "course_rubric.yaml" and len(report["rubric_sha256"]) == 64
+    assert str(PACKAGE_DIR) not in text and "/tmp/practica-" not in text and "/submission/" not in text
+    hidden = next(i for i in report["items"] if i["id"] == f"a3.hidden.{HIDDEN_NAME}")
+    assert hidden["details"]["outcome"] in ("collision", "timeout")  # the instructor still sees what happened
+    assert re.search(r"collided with|did not reach the goal", hidden["feedback"])
+
+
+@pytest.mark.sandbox
+@pytest.mark.slow
+@pytest.mark.timeout(900)
+def test_what_is_handed_back_names_no_hidden_scenario_and_no_machine_path(batch, hidden):
+    book, res, d = batch
+    files = _handed_back(book)
+    assert set(files) == {"ana.md", "ana.json", "bob.md", "bob.json"}
+    machine = [str(d), str(hidden), str(REPO_ROOT), str(PACKAGE_DIR), "/tmp", "/submission", "practica-batch",
+               "practica-stage", "<frozen", "importlib"]
+    for name, text in files.items():
+        assert HIDDEN_NAME not in text and "crate" not in text, name
+        assert "9.15" not in text and "(9.1, " not in text and "(8.8, " not in text, name
+        assert not [m for m in machine if m in text], (name, [m for m in machine if m in text])
+    ana = json.loads(files["ana.json"])
+    hidden_items = [i for i in ana["items"] if i.get("hidden")]
+    assert [(i["id"], i["title"]) for i in hidden_items] == [("a3.hidden.1", "hidden scenario 1")]
+    assert hidden_items[0]["feedback"] in ("collided", "timed out: did not reach the goal in time")
+    assert "details" not in json.dumps(ana) and ana["rubric"] == "course_rubric.yaml" and ana["source"] == "ana.zip"
+    assert re.search(r"- \*\*hidden scenario 1\*\*: 0 / 4, (collided|timed out)", files["ana.md"])
+    # points still add up from the handed-back file
+    assert sum(i["points"] for i in ana["items"]) == pytest.approx(ana["total"])
+
+
+@pytest.mark.sandbox
+@pytest.mark.slow
+@pytest.mark.timeout(900)
+def test_a_module_that_does_not_import_is_one_message_per_assignment(batch):
+    book, res, d = batch
+    files = _handed_back(book)
+    bob_md, bob = files["bob.md"], json.loads(files["bob.json"])
+    problem = bob["assignments"]["assignment3"]["problem"]
+    assert problem.count("could not be imported") == 1
+    assert "potential_fields_nav.py, line" in problem and "SyntaxError" in problem and "To fix:" in problem
+    assert bob_md.count("could not be imported") == 1 and bob_md.count("SyntaxError") == 1
+    assert all(i["feedback"] == "" for i in bob["items"] if i["assignment"] == "assignment3")
+    # the instructor's report still has every item's own message (what rescoring and debugging read)
+    report = json.loads((res.reports / "bob.json").read_text())
+    a3 = [i for i in report["items"] if i["assignment"] == "assignment3"]
+    assert len(a3) > 10 and all("could not be imported" in i["feedback"] for i in a3)
+
+
+def test_import_problem_names_the_file_the_line_and_what_to_fix():
+    frozen = ("your module could not be imported: SyntaxError: invalid syntax (potential_fields_nav.py, line 390) "
+              "(at <frozen importlib._bootstrap>:241 in _call_with_frames_removed)")
+    msg = import_problem(frozen)
+    assert "<frozen" not in msg and "potential_fields_nav.py, line 390: SyntaxError: invalid syntax." in msg
+    assert "py_compile potential_fields_nav.py" in msg
+    missing = import_problem("your module could not be imported: ModuleNotFoundError: No module named 'numpyy' "
+                             "(at /tmp/practica-stage-x/files/potential_fields_nav.py:12 in <module>)")
+    assert "potential_fields_nav.py, line 12: ModuleNotFoundError: No module named 'numpyy'." in missing
+    assert "/tmp" not in missing
+
+
+def test_for_student_is_idempotent_and_keeps_the_outcomes():
+    report = {"total": 1.0, "max_total": 8.0, "source": "/home/prof/subs/eve.zip",
+              "rubric": "/opt/x/practica/grading/rubric.yaml", "course_key": "ab12",
+              "assignments": {"assignment3": {"points": 1.0, "max_points": 8.0}},
+              "items": [{"id": "a3.hidden.zeta_maze", "assignment": "assignment3", "title": "hidden: zeta_maze",
+                         "points": 0.0, "max_points": 4.0, "status": "fail", "outcome": 0.0,
+                         "details": {"outcome": "collision", "world": "zeta_maze.world.xml"},
+                         "feedback": "collided with the wall at (5.6, -0.8) at t=3.0 s"},
+                        {"id": "a3.check.heading", "assignment": "assignment3", "title": "Heading",
+                         "points": 1.0, "max_points": 4.0, "status": "partial", "outcome": 0.25,
+                         "details": {"x": 1}, "feedback": "see zeta_maze: off by 0.3 rad"}],
+              "warnings": ["scenario zeta_maze: world file at /srv/hidden/zeta_maze.world.xml"]}
+    once = for_student(report, "eve")
+    assert for_student(once, "eve") == once
+    text = json.dumps(once)
+    assert "zeta" not in text and "5.6" not in text and "/home" not in text and "/opt" not in text
+    assert "course_key" not in once and once["source"] == "eve.zip" and once["rubric"] == "rubric.yaml"
+    assert [i["outcome"] for i in once["items"]] == [0.0, 0.25]
+    assert once["items"][1]["feedback"] == "see hidden scenario 1: off by 0.3 rad"
