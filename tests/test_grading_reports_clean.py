@@ -156,3 +156,21 @@ def test_for_student_is_idempotent_and_keeps_the_outcomes():
     assert "course_key" not in once and once["source"] == "eve.zip" and once["rubric"] == "rubric.yaml"
     assert [i["outcome"] for i in once["items"]] == [0.0, 0.25]
     assert once["items"][1]["feedback"] == "see hidden scenario 1: off by 0.3 rad"
+
+
+def test_one_report_for_the_student_from_the_command_line(tmp_path, capsys):
+    """``practica grade SUB --json --for-student``: the same clean report for one submission (here a
+    folder with Assignments 1 and 2 only, so no sandbox starts)."""
+    from practica.cli import main as cli
+
+    from .test_gradebook_students import _assignments
+
+    _assignments(tmp_path / "eve" / "assignments")
+    assert cli(["grade", str(tmp_path / "eve" / "assignments"), "--json", "--for-student", "-q",
+                "--course-key", str(tmp_path / "k")]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["rubric"] == "rubric.yaml" and out["source"] == "assignments" and "course_key" not in out
+    assert str(tmp_path) not in json.dumps(out) and str(PACKAGE_DIR) not in json.dumps(out)
+    assert out["assignments"]["assignment3"]["problem"].endswith("keep your code at that path")
+    assert cli(["grade", str(tmp_path / "eve" / "assignments"), "--for-student"]) == 2
+    assert "--for-student goes with --json" in capsys.readouterr().err

@@ -41,6 +41,9 @@ def _cmd_grade(args: argparse.Namespace) -> int:
         if given:
             print(f"error: {flag} grades a batch: give --gradebook FILE.csv", file=sys.stderr)
             return 2
+    if args.for_student and not args.json:
+        print("error: --for-student goes with --json (the table is the grader's own view)", file=sys.stderr)
+        return 2
     if len(args.path) > 1:
         print(f"error: {len(args.path)} submissions given: grade them into a CSV with --gradebook FILE.csv",
               file=sys.stderr)
@@ -60,7 +63,12 @@ def _cmd_grade(args: argparse.Namespace) -> int:
         print(f"error: {exc}", file=sys.stderr)
         return 2
     if args.json:
-        print(json.dumps(report.to_json(), indent=2))
+        data = report.to_json()
+        if args.for_student:  # what may be handed back: no machine paths, no hidden scenario's data
+            from .report import for_student
+
+            data = for_student(data)
+        print(json.dumps(data, indent=2))
     else:
         print(report.to_table())
     return 0
@@ -72,6 +80,10 @@ def _cmd_grade_batch(args: argparse.Namespace) -> int:
 
     if args.json:
         print("error: --json prints one report; with --gradebook each report is written beside the CSV",
+              file=sys.stderr)
+        return 2
+    if args.for_student:
+        print("error: --for-student is for one report; a batch writes the students' reports in FILE_feedback/",
               file=sys.stderr)
         return 2
     if args.workers is not None and args.dask:
@@ -183,6 +195,9 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="an assignments/ folder, a repository containing one, or a zip from `practica submit` "
                         "(several with --gradebook)")
     g.add_argument("--json", action="store_true", help="print JSON: items with points, max_points, feedback; total")
+    g.add_argument("--for-student", action="store_true",
+                   help="with --json: the report to hand back (no grader paths, hidden scenarios by number and outcome "
+                        "only, one message for a module that does not import), as a batch's FILE_feedback/NAME.json")
     g.add_argument("--scenarios", metavar="DIR", help="also run the node on the hidden scenarios (*.yaml) in DIR")
     g.add_argument("--rubric", metavar="FILE", help="a YAML merged over practica/grading/rubric.yaml")
     g.add_argument("--timeout", type=float, default=None, metavar="S",
