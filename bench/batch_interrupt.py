@@ -4,8 +4,8 @@
 
 Grades a class of complete Assignment 3 submissions (the honest node: every check and scenario
 runs) in a subprocess, waits until a sandboxed child runs student code, then ``--after`` seconds
-more, and interrupts: SIGINT to the batch's process group (a terminal's Ctrl-C) and, in a second
-run, to its main process only (``kill -INT PID``). Prints per run the seconds from SIGINT until
+more, and interrupts: SIGINT to the batch's process group (a terminal's Ctrl-C), SIGINT to its
+main process only (``kill -INT PID``), and SIGTERM to it (``kill PID``, ``timeout``). Prints per run the seconds from SIGINT until
 the main process exited and until the last process it started was gone, and how many processes
 were left (live or zombies nobody reaped; the watcher is a child subreaper, see
 tests/process_watch.py). For scale it prints, from the same run, how long grading one such
@@ -31,7 +31,8 @@ from tests.process_watch import descendants, watching  # noqa: E402
 from tests.test_grading_interrupt import CLI, make_class  # noqa: E402
 
 
-def one_run(zips: list[Path], book: Path, key: Path, workers: int, after: float, group: bool) -> dict[str, float]:
+def one_run(zips: list[Path], book: Path, key: Path, workers: int, after: float, group: bool,
+            sig: int = signal.SIGINT) -> dict[str, float]:
     cmd = [sys.executable, "-c", CLI, "grade", *map(str, zips), "--gradebook", str(book), "--workers", str(workers),
            "-q", "--course-key", str(key)]
     with watching() as watch:
@@ -44,9 +45,9 @@ def one_run(zips: list[Path], book: Path, key: Path, workers: int, after: float,
         tracker = {p.pid for p in descendants(batch.pid) if "resource_tracker" in p.cmdline}
         t0 = time.monotonic()
         if group:
-            os.killpg(batch.pid, signal.SIGINT)
+            os.killpg(batch.pid, sig)
         else:
-            os.kill(batch.pid, signal.SIGINT)
+            os.kill(batch.pid, sig)
         batch.wait()
         exited = time.monotonic() - t0
         left = watch.wait_until_gone(30.0, allow=tracker)
@@ -69,13 +70,15 @@ def main() -> None:
         key = d / "course.key"
         print(f"{args.submissions} submissions, {args.workers} workers, interrupted {args.after:g} s after the "
               "first sandbox ran student code")
-        print(f"{'SIGINT to':<14s} {'run':>3s} {'main exited':>12s} {'all gone':>9s} {'left':>5s} {'orphans':>8s} rc")
+        print(f"{'signal':<22s} {'run':>3s} {'main exited':>12s} {'all gone':>9s} {'left':>5s} {'orphans':>8s} rc")
         worst = 0.0
-        for group in (True, False):
+        ways = (("SIGINT, process group", True, signal.SIGINT), ("SIGINT, main process", False, signal.SIGINT),
+                ("SIGTERM, main process", False, signal.SIGTERM))
+        for n, (label, group, sig) in enumerate(ways):
             for r in range(args.repeat):
-                res = one_run(zips, d / f"g{int(group)}{r}.csv", key, args.workers, args.after, group)
+                res = one_run(zips, d / f"g{n}{r}.csv", key, args.workers, args.after, group, sig)
                 worst = max(worst, res["gone_s"])
-                print(f"{'process group' if group else 'main process':<14s} {r + 1:>3d} {res['exit_s']:>11.2f}s "
+                print(f"{label:<22s} {r + 1:>3d} {res['exit_s']:>11.2f}s "
                       f"{res['gone_s']:>8.2f}s {res['left']:>5d} {res['orphans']:>8d} {res['rc']}")
         from practica.grading.batch import grade_batch
 

@@ -90,7 +90,7 @@ from .roster import (
     write_status,
 )
 from .rubric import DEFAULT_RUBRIC, RubricError, load_rubric
-from .sandbox import become_subreaper, kill_children
+from .sandbox import become_subreaper, kill_children, reap_zombies
 from .secret import CourseKeyError, read_key
 from .submission import folder_files, read_manifest, sha256_file, tree_sha256
 
@@ -403,6 +403,7 @@ def _worker_task(fn: Callable[[dict[str, Any]], dict[str, Any]], task: dict[str,
         _exit_worker()
     finally:
         _in_task = False
+        reap_zombies()  # what this subreaper inherited while grading (its sandboxes are closed by now)
 
 
 @contextmanager

@@ -9,6 +9,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import signal
 import sys
 from pathlib import Path
 from typing import TYPE_CHECKING
@@ -92,6 +93,11 @@ def _cmd_grade_batch(args: argparse.Namespace) -> int:
     if args.workers is not None and args.workers < 1:
         print("error: --workers must be at least 1", file=sys.stderr)
         return 2
+
+    def stop(_signum: int, _frame: object) -> None:
+        raise KeyboardInterrupt  # SIGTERM (`kill`, `timeout`, a scheduler) stops the batch as Ctrl-C does
+
+    previous = signal.signal(signal.SIGTERM, stop)
     try:
         res = grade_batch(args.path, args.gradebook, workers=args.workers, dask=args.dask, cluster=args.cluster,
                           insecure_cluster=args.insecure_cluster,
@@ -103,12 +109,14 @@ def _cmd_grade_batch(args: argparse.Namespace) -> int:
     except BatchError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
-    except BatchInterrupted as stop:
-        res = stop.result
+    except BatchInterrupted as interrupted:
+        res = interrupted.result
         left = sum(1 for r in res.rows if r.get("error") == INTERRUPTED)
         print(f"\ninterrupted: {res.gradebook} keeps the {res.graded} submission(s) graded so far ({left} not graded); "
               "run the same command with --resume to grade the rest", file=sys.stderr)
         return 130
+    finally:
+        signal.signal(signal.SIGTERM, previous)
     print(f"wrote {res.gradebook} ({len(res.rows)} rows) and {len(res.rows) - len(res.errors)} reports in "
           f"{res.reports}: {res.graded} graded, {res.skipped} unchanged (--resume), {len(res.errors)} could not be "
           f"graded, in {res.seconds:.0f} s")

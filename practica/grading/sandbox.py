@@ -561,6 +561,24 @@ def children(pid: int) -> list[int]:
     return out
 
 
+def reap_zombies() -> int:
+    """Reap the children of this process that have exited and wait for it (zombies), and only
+    those: what a subreaper inherited between two tasks. Returns how many."""
+    n = 0
+    for pid in children(os.getpid()):
+        try:
+            with open(f"/proc/{pid}/stat", "rb") as f:
+                stat = f.read()
+        except OSError:
+            continue
+        if stat[stat.rfind(b")") + 2:].split()[:1] == [b"Z"]:
+            try:
+                n += os.waitpid(pid, os.WNOHANG)[0] == pid
+            except ChildProcessError:
+                pass
+    return n
+
+
 def _kill(pid: int) -> None:
     try:
         os.kill(pid, signal.SIGKILL)
@@ -644,4 +662,4 @@ def error_text(err: dict[str, Any], memory_mb: int | None = None) -> str:
 
 __all__ = ["DEFAULT_MEMORY_MB", "DEFAULT_TIMEOUT_S", "SUBMISSION_MOUNT", "Child", "ForkedChild",
            "IsolationUnavailable", "Limits", "become_subreaper", "bwrap_path", "children", "error_text",
-           "isolation_available", "kill_children", "printable"]
+           "isolation_available", "kill_children", "printable", "reap_zombies"]
