@@ -183,7 +183,10 @@ def for_student(report: dict[str, Any], name: str | None = None) -> dict[str, An
     manifest = report.get("manifest")
     if isinstance(manifest, dict):
         out["manifest"] = {k: clean(manifest[k]) if isinstance(manifest[k], str) else manifest[k]
-                           for k in ("ok", "created", "practica_version", "files") if k in manifest}
+                           for k in ("ok", "created", "practica_version", "student") if k in manifest}
+        files = manifest.get("files")
+        if files is not None:  # how many, not the list (the student has the files)
+            out["manifest"]["files"] = len(files) if isinstance(files, list) else files
         if manifest.get("problems"):
             out["manifest"]["problems"] = [clean(p) for p in manifest["problems"]]
     out["warnings"] = [clean(w) for w in report.get("warnings") or []]

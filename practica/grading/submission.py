@@ -276,7 +276,8 @@ def extract_submission(zip_path: str | Path, dest: str | Path, *, verify: bool =
     return {"ok": report["ok"], "problems": report["problems"],
             "created": (report["manifest"] or {}).get("created"),
             "practica_version": (report["manifest"] or {}).get("practica_version"),
-            "files": len((report["manifest"] or {}).get("files", []))}
+            "files": len((report["manifest"] or {}).get("files", [])),
+            "student": (report["manifest"] or {}).get("student")}
 
 
 def read_manifest(zip_path: str | Path) -> dict[str, Any]:
