@@ -81,8 +81,9 @@ def grade(ctx: GradeContext) -> list[Item]:
     pts = spec.points
     answers = ctx.root / r["answers"]
 
-    def result(points: float, status: str, feedback: str, details: dict[str, Any] | None = None) -> list[Item]:
-        return [item_of(spec, ctx.assignment.key, points, status, feedback, details)]
+    def result(points: float, status: str, feedback: str, details: dict[str, Any] | None = None,
+               measure: dict[str, Any] | None = None) -> list[Item]:
+        return [item_of(spec, ctx.assignment.key, points, status, feedback, details, measure=measure)]
 
     if not answers.is_file():
         return result(0.0, "missing", f"{r['answers']} not found: fill in the topic table in notebooks/01 (or the "
@@ -95,7 +96,8 @@ def grade(ctx: GradeContext) -> list[Item]:
     except Exception as exc:  # noqa: BLE001 - a file that cannot be read or parsed
         return result(0.0, "error", f"could not check {r['answers']}: {type(exc).__name__}: {exc}")
     extra = sum(1 for p in v["problems"] if p["kind"] == "extra_topic")
-    earned = round(max(0.0, pts * float(v["score"]) - float(r["extra_topic_penalty"]) * extra), 2)
+    measure = {"score": float(v["score"]), "extra_topics": extra}
+    earned = table_points(measure, pts, r)
     n = int(r["max_feedback_lines"])
     missing = [p["topic"] for p in v["problems"] if p["kind"] == "missing_topic"]
     msgs = [p["message"] for p in v["problems"] if p["kind"] != "missing_topic"]
@@ -109,7 +111,21 @@ def grade(ctx: GradeContext) -> list[Item]:
         feedback = "\n".join([f"{head}; to fix:", *[f"- {m}" for m in msgs[:n]],
                               *([f"- ... and {len(msgs) - n} more"] if len(msgs) > n else [])])
     status = "pass" if earned >= pts else ("fail" if earned == 0 else "partial")
-    return result(earned, status, feedback, {"score": v["score"], "problems": v["problems"]})
+    return result(earned, status, feedback, {"score": v["score"], "problems": v["problems"]}, measure)
 
 
-__all__ = ["MAX_ANSWERS_BYTES", "check_table", "grade", "items", "yaml_refusal"]
+def table_points(measure: dict[str, Any], points: float, section: dict[str, Any]) -> float:
+    """The table's points: ``points`` x the fraction of topics entirely right, less the penalty
+    per invented topic (never below 0)."""
+    return round(max(0.0, points * float(measure["score"])
+                     - float(section["extra_topic_penalty"]) * int(measure.get("extra_topics") or 0)), 2)
+
+
+def points_of(item: dict[str, Any], spec: ItemSpec, section: dict[str, Any]) -> float | None:
+    """A stored item's points under a new rubric section (``practica grades rescore``): the
+    table's from its measure (the penalty is not a fraction of the points)."""
+    m = item.get("measure")
+    return table_points(m, spec.points, section) if m and not spec.manual else None
+
+
+__all__ = ["MAX_ANSWERS_BYTES", "check_table", "grade", "items", "points_of", "table_points", "yaml_refusal"]

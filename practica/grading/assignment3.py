@@ -72,38 +72,101 @@ def grade_checks(ctx: GradeContext) -> list[Item]:
 
 # --------------------------------------------------------------------------------- the scenarios
 def grade_scenarios(ctx: GradeContext, skip: bool = False) -> list[Item]:
-    """One item per scenario; ``skip`` (nothing implemented yet) scores them without running."""
+    """One item per scenario; ``skip`` (nothing implemented yet) scores them without running.
+
+    Two gates, so that points pay for navigation and not for geometry: every scenario needs a node
+    that steers toward goals beside it (:func:`steering_gate`), and a bonus scenario (with
+    ``scenarios.bonus_requires_graded``) one that also reached the goal in every graded scenario
+    (:func:`bonus_gate`): a node that does not keep its distance from obstacles reaches the goals
+    set next to a pillar or a wall, which the textbook field cannot, by ignoring them."""
     r = ctx.section["scenarios"]
     key = ctx.assignment.key
     specs = [s for s in ctx.items if isinstance(s.check, ScenarioRef)]
-    out = []
+    done: dict[str, Item] = {}
     no_steering = None if skip or not specs else steering_gate(ctx)
-    for spec in specs:
+    # graded (and hidden) scenarios first: the bonus gate reads their outcomes
+    for spec in sorted(specs, key=lambda s: s.bonus > 0 and s.points == 0):
         ref: ScenarioRef = spec.check
         full = spec.bonus or spec.points
         if skip:
-            out.append(item_of(spec, key, 0.0, "todo", "not run: nothing is implemented yet (fill in the TODOs; the "
-                                                       "checks above say which)"))
+            done[spec.id] = item_of(spec, key, 0.0, "todo", "not run: nothing is implemented yet (fill in the TODOs; "
+                                                              "the checks above say which)")
             continue
         if no_steering is not None:
-            out.append(item_of(spec, key, 0.0, "fail",
-                               f"not run: scenario points go to a node that steers toward its goal, and {no_steering}."
-                               " Fix that first (the heading check and the pieces' checks say where)",
-                               details={"steering": False}))
+            done[spec.id] = item_of(spec, key, 0.0, "fail",
+                                    f"not run: scenario points go to a node that steers toward its goal, and "
+                                    f"{no_steering}. Fix that first (the heading check and the pieces' checks say "
+                                    "where)", details={"steering": False})
             continue
-        ctx.progress(f"assignment 3: scenario {ref.label}")
-        try:
-            value = run_scenario_remote(ctx.module, ref.path, ctx.assignment.node)
-        except Exception as exc:  # noqa: BLE001 - the grader's own side failed on this scenario
-            earned, status = 0.0, "error"
-            fb = f"the grader could not run this scenario ({type(exc).__name__}: {exc}); tell your instructor"
-            details: dict[str, Any] = {"grader_error": True}
-        else:
-            earned, status, fb = scenario_feedback(value, full, r, hidden=ref.hidden)
-            details = {k: value.get(k) for k in ("outcome", "time", "path_length", "path_ratio", "min_clearance",
-                                                 "final_distance", "omega_sign_changes", "hit")}
-        out.append(item_of(spec, key, earned, status, fb, details=details))
-    return out
+        if ref.bonus:
+            unsolved = bonus_gate(specs, done) if r.get("bonus_requires_graded", True) else None
+            if unsolved:
+                done[spec.id] = item_of(spec, key, 0.0, "fail",
+                                        f"not run: bonus points go to a node that reaches the goal in every graded "
+                                        f"scenario first, and yours did not in {unsolved}",
+                                        details={"bonus_gate": False})
+                continue
+        done[spec.id] = run_one_scenario(ctx, spec, full, r)
+    return [done[s.id] for s in specs]
+
+
+def run_one_scenario(ctx: GradeContext, spec: ItemSpec, full: float, r: dict[str, Any]) -> Item:
+    """The node on one scenario: its item, with the run's figures as the measure (rescoring
+    applies a new rubric's points and penalties to them: :func:`points_of`)."""
+    ref: ScenarioRef = spec.check
+    ctx.progress(f"assignment 3: scenario {ref.label}")
+    try:
+        value = run_scenario_remote(ctx.module, ref.path, ctx.assignment.node)
+    except Exception as exc:  # noqa: BLE001 - the grader's own side failed on this scenario
+        return item_of(spec, ctx.assignment.key, 0.0, "error",
+                       f"the grader could not run this scenario ({type(exc).__name__}: {exc}); tell your instructor",
+                       details={"grader_error": True})
+    earned, status, fb = scenario_feedback(value, full, r, hidden=ref.hidden)
+    details = {k: value.get(k) for k in ("outcome", "time", "path_length", "path_ratio", "min_clearance",
+                                         "final_distance", "omega_sign_changes", "hit")}
+    return item_of(spec, ctx.assignment.key, earned, status, fb, details=details, measure=scenario_measure(value))
+
+
+def bonus_gate(specs: list[ItemSpec], done: dict[str, Item]) -> str | None:
+    """The graded scenarios (bundled ones by name, hidden ones as "a hidden scenario") whose goal
+    the node did not reach, as a phrase; None when it reached every one."""
+    missed = [s.check for s in specs if not (s.bonus and not s.points) and s.id in done
+              and (done[s.id].details or {}).get("outcome") != "success"]
+    if not missed:
+        return None
+    names = [ref.name for ref in missed if not ref.hidden]
+    hidden = sum(1 for ref in missed if ref.hidden)
+    if hidden:
+        names.append(f"{hidden} hidden scenario(s)")
+    return ", ".join(names)
+
+
+def scenario_measure(v: dict[str, Any]) -> dict[str, Any]:
+    """What a run's points are computed from (:func:`scenario_points`), kept in the report."""
+    straight = v.get("straight_line") or 0.0
+    final = v.get("final_distance") or 0.0
+    return {"outcome": v.get("outcome"), "omega_sign_changes": int(v.get("omega_sign_changes") or 0),
+            "progress": max(0.0, 1.0 - final / straight) if straight > 0 else 0.0}
+
+
+def scenario_points(m: dict[str, Any], points: float, r: dict[str, Any]) -> float:
+    """The points of one run (its :func:`scenario_measure`) under the rubric section ``r``."""
+    if m.get("outcome") == "success":
+        if int(m.get("omega_sign_changes") or 0) > int(r["oscillation_limit"]):
+            return points * (1.0 - float(r["oscillation_penalty"]))
+        return points
+    if m.get("outcome") == "timeout":
+        return points * float(r["timeout_progress_credit"]) * float(m.get("progress") or 0.0)
+    return 0.0
+
+
+def points_of(item: dict[str, Any], spec: ItemSpec, section: dict[str, Any]) -> float | None:
+    """A stored item's points under a new rubric section (``practica grades rescore``): a
+    scenario's from its measure; None for the rest (their outcome is a fraction)."""
+    m = item.get("measure")
+    if isinstance(spec.check, ScenarioRef) and m:
+        return scenario_points(m, spec.bonus or spec.points, section["scenarios"])
+    return None
 
 
 def steering_gate(ctx: GradeContext) -> str | None:
@@ -163,7 +226,7 @@ def scenario_feedback(v: dict[str, Any], points: float, r: dict[str, Any],
         ratio = v.get("path_ratio")
         summary = (f"path {ratio:.2f}x the straight line, " if ratio else "") + f"min clearance {clear_txt}"
         if osc > limit:
-            earned = points * (1.0 - float(r["oscillation_penalty"]))
+            earned = scenario_points({"outcome": outcome, "omega_sign_changes": osc}, points, r)
             return earned, "partial", (
                 f"reached the goal in {t:.1f} s but oscillated: {osc} omega sign changes (more than {limit}); "
                 f"damp the heading (lower k_w, a dead-band on omega, or smooth the repulsion); {summary}")
@@ -176,10 +239,9 @@ def scenario_feedback(v: dict[str, Any], points: float, r: dict[str, Any],
             f"collided with {what}{where} at t={t:.1f} s: raise k_rep or the influence distance, check "
             "robot_radius, and slow down when an obstacle is ahead")
     if outcome == "timeout":
-        straight = v.get("straight_line") or 0.0
         final = v.get("final_distance") or 0.0
-        progress = max(0.0, 1.0 - final / straight) if straight > 0 else 0.0
-        earned = points * float(r["timeout_progress_credit"]) * progress
+        progress = scenario_measure(v)["progress"]
+        earned = scenario_points({"outcome": outcome, "progress": progress}, points, r)
         why = v.get("why") or "it did not get there"
         return earned, "fail", (
             f"did not reach the goal within {t:.0f} s: ended {final:.1f} m short, after covering "
@@ -193,5 +255,5 @@ def scenario_feedback(v: dict[str, Any], points: float, r: dict[str, Any],
     return 0.0, "error", f"your node failed: {v.get('message') or 'an error (no message)'}"
 
 
-__all__ = ["CHECKS", "grade", "grade_checks", "grade_scenarios", "items", "public_failure", "scenario_feedback",
-           "steering_gate"]
+__all__ = ["CHECKS", "bonus_gate", "grade", "grade_checks", "grade_scenarios", "items", "points_of", "public_failure",
+           "run_one_scenario", "scenario_feedback", "scenario_measure", "scenario_points", "steering_gate"]

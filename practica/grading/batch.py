@@ -63,14 +63,18 @@ from typing import Any
 from tqdm import tqdm
 
 from practica.course import registry
+from practica.gradebook import manual as hand
+from practica.gradebook.meta import MetaError, read_meta, write_meta
 
-from .grader import GradeError, grade
-from .items import columns
+from .grader import GradeError, grade, subtotals_of, totals_of
+from .items import bonus_column, columns, declared_items
+from .keys import changed_keys, grading_keys
 from .rubric import RubricError, load_rubric
 from .secret import CourseKeyError, read_key
 from .submission import folder_files, sha256_file, tree_sha256
 
-FIXED_COLUMNS = ("submission", "sha256", "total", "max_total")
+#: ``required``: the points toward ``max_total`` (= ``total``); ``bonus``: earned beyond it, apart
+FIXED_COLUMNS = ("submission", "student_id", "name", "sha256", "required", "bonus", "total", "max_total")
 #: written by the similarity pass after the grading (:func:`practica.grading.feedback.batch_pass`)
 SIMILARITY_COLUMNS = ("closest_match", "similarity")
 #: a row graded on an open cluster (``--insecure-cluster``) has its address here
@@ -109,6 +113,10 @@ class BatchResult:
     similarity_seconds: float = 0.0
     similarity_error: str = ""
     insecure_cluster: str = ""  # the open cluster this batch was graded on (--insecure-cluster), if any
+    #: the rows --resume did not keep although they were in the gradebook, and why
+    regraded: dict[str, str] = field(default_factory=dict)
+    #: hand scores merged from --manual and the sidecar
+    hand_scored: int = 0
 
 
 # --------------------------------------------------------------------------------- submissions
@@ -216,6 +224,8 @@ def grade_task(task: dict[str, Any]) -> dict[str, Any]:
                        course_source=task.get("course"), **opts).to_json()
         report["source"] = task["source"]
         report["rubric"] = task.get("rubric_name") or report.get("rubric")
+        if task.get("keys"):  # the batch's keys (of its own files), which --resume compares
+            report["keys"] = dict(task["keys"])
         return {"ok": True, "report": report, "seconds": time.perf_counter() - t0}
     except Exception as exc:  # noqa: BLE001 - any grader-side failure is this submission's error row
         msg = str(exc).strip().splitlines()[0] if str(exc).strip() else ""
@@ -325,14 +335,93 @@ def _row(sub: Submission, result: dict[str, Any]) -> dict[str, Any]:
     if not result.get("ok"):
         row["error"] = result.get("error") or "could not be graded"
         return row
-    rep = result["report"]
-    row["total"], row["max_total"] = rep["total"], rep["max_total"]
-    for a, sub in (rep.get("assignments") or {}).items():
-        row[a] = sub["points"]
-    for item in rep["items"]:
-        row[item["id"]] = item["points"]
+    row.update(points_columns(result["report"]))
     row["error"] = ""
     return row
+
+
+def points_columns(report: dict[str, Any]) -> dict[str, Any]:
+    """A report's points as gradebook cells: ``required`` (= ``total``), ``bonus``, ``max_total``,
+    each assignment's required points and ``<assignment>_bonus``, and each item's points."""
+    cells: dict[str, Any] = {k: report[k] for k in ("required", "bonus", "total", "max_total") if k in report}
+    for a, sub in (report.get("assignments") or {}).items():
+        cells[a] = sub["points"]
+        if "bonus_max" in sub:
+            cells[bonus_column(a)] = sub.get("bonus", 0.0)
+    for item in report["items"]:
+        cells[item["id"]] = item["points"]
+    return cells
+
+
+def student_of(report: dict[str, Any], row: dict[str, Any] | None = None) -> str:
+    """The student id a row or its report's manifest carries ("" when the zip has none)."""
+    return str((row or {}).get("student_id") or (report.get("manifest") or {}).get("student_id") or "")
+
+
+def with_hand_scores(report: dict[str, Any], scores: Sequence[hand.Score], name: str,
+                     row: dict[str, Any] | None = None) -> dict[str, Any]:
+    """``report`` with the instructor's scores of this student merged into its manual items and
+    its totals recomputed (in place, and returned)."""
+    if scores and hand.apply(report, scores, name, student_of(report, row)):
+        report.update(totals_of(report["items"]))
+        report["assignments"] = subtotals_of(report["items"])
+    return report
+
+
+def gradebook_meta(rubric: dict[str, Any], hidden_dir: Path | None, keys: dict[str, str],
+                   scores: Sequence[hand.Score] = ()) -> dict[str, Any]:
+    """The sidecar (:mod:`practica.gradebook.meta`): the maxima per assignment and item as this
+    rubric declares them, the grading keys and the hand scores."""
+    assignments: dict[str, Any] = {}
+    items: dict[str, Any] = {}
+    for a in registry.assignments():
+        specs = declared_items(a, rubric, hidden_dir)
+        assignments[a.key] = {"title": a.title, "label": a.label, "max": round(float(sum(s.points for s in specs)), 2),
+                              "bonus_max": round(float(sum(s.bonus for s in specs if s.points == 0)), 2)}
+        for s in specs:
+            items[s.id] = {"assignment": a.key, "title": s.title, "max": s.points,
+                           "bonus": s.bonus if s.points == 0 else 0.0, "manual": s.manual}
+    return {"assignments": assignments,
+            "max_total": round(sum(v["max"] for v in assignments.values()), 2),
+            "bonus_max_total": round(sum(v["bonus_max"] for v in assignments.values()), 2),
+            "items": items, "keys": dict(keys), "manual": hand.to_json(scores)}
+
+
+def manual_maxima(meta: dict[str, Any]) -> dict[str, float]:
+    """Each manual item's id and what it can earn, from a sidecar."""
+    return {k: float(v["max"] or v.get("bonus") or 0.0) for k, v in (meta.get("items") or {}).items()
+            if v.get("manual")}
+
+
+def stored_scores(book: Path) -> list[hand.Score]:
+    """The hand scores kept in the sidecar of ``book`` (none for a new or an old gradebook)."""
+    try:
+        return hand.from_json(read_meta(book).get("manual"))
+    except MetaError as exc:
+        raise BatchError(str(exc)) from None
+
+
+def resume_reason(prev: dict[str, Any] | None, sub: Submission, report: Path, keys: dict[str, str]) -> str | None:
+    """Why the stored row of ``sub`` cannot be kept by ``--resume`` (None: it can): a new
+    submission, a changed one, an error row, a missing report, or a changed rubric, scenario
+    set or grader (the report's keys against this run's)."""
+    if prev is None:
+        return "new"
+    if not sub.sha256 or prev.get("sha256") != sub.sha256:
+        return "the submission changed"
+    if prev.get("error"):
+        return "it was an error row"
+    if not report.is_file():
+        return "its report is missing"
+    try:
+        stored = json.loads(report.read_text(encoding="utf-8")).get("keys")
+    except (OSError, ValueError):
+        return "its report is unreadable"
+    changed = changed_keys(stored, keys)
+    if changed:
+        return " and ".join({"rubric": "the rubric", "scenarios": "the scenarios", "grader": "the grader"}[k]
+                            for k in changed) + " changed"
+    return None
 
 
 def _columns(rows: Iterable[dict[str, Any]], declared: Sequence[str] = ()) -> list[str]:
@@ -407,7 +496,8 @@ def grade_batch(paths: Sequence[str | Path], gradebook: str | Path, *, workers: 
                 timeout: float | None = None, verify: bool = True, resume: bool = False,
                 require_isolation: bool = False, progress: bool = True,
                 course_key: str | Path | bytes | None = None, course: str | Path | None = None,
-                against: str | Path | None = None, hand_back: bool = True) -> BatchResult:
+                against: str | Path | None = None, hand_back: bool = True,
+                manual: str | Path | None = None) -> BatchResult:
     """Grade every submission in ``paths`` into ``gradebook`` (CSV) and its reports folder.
 
     ``workers``: local processes (default ``os.cpu_count()``); ``dask``: a scheduler address
@@ -418,7 +508,11 @@ def grade_batch(paths: Sequence[str | Path], gradebook: str | Path, *, workers: 
     graded too). The other options are :func:`practica.grading.grade`'s, the same for every
     submission. ``hand_back``: then compare the submissions (also with the known sources and the
     earlier years' files in ``against``) and write one feedback file each
-    (:func:`.feedback.batch_pass`).
+    (:func:`.feedback.batch_pass`). ``manual``: the instructor's hand scores
+    (:mod:`practica.gradebook.manual`), merged over those the sidecar keeps from earlier runs.
+
+    ``resume``: keep the rows whose submission, rubric, scenarios and grader are unchanged
+    (:func:`resume_reason`); the others are graded again and ``regraded`` says why.
     """
     t0 = time.perf_counter()
     connection = _dask_connection(dask, cluster, insecure_cluster)  # refused before anything is written
@@ -454,17 +548,32 @@ def grade_batch(paths: Sequence[str | Path], gradebook: str | Path, *, workers: 
         if not cpath.is_file():
             raise BatchError(f"--course {cpath}: no such file")
         shared["course"] = cpath.read_text(encoding="utf-8")
+    hidden_dir = Path(scenarios) if scenarios is not None else None
     try:
         with registry.course(course):
-            declared = columns(load_rubric(rubric), Path(scenarios) if scenarios is not None else None)
+            rub = load_rubric(rubric)
+            declared = columns(rub, hidden_dir)
+            keys = grading_keys(rub, hidden_dir)
+            meta = gradebook_meta(rub, hidden_dir, keys)
     except (registry.CourseError, RubricError, GradeError) as exc:
         raise BatchError(str(exc)) from None
+    shared["keys"] = keys
+    try:  # a mistake in the hand scores is refused before anything runs
+        new_scores = hand.read_scores(manual, manual_maxima(meta)) if manual else []
+    except hand.ManualError as exc:
+        raise BatchError(str(exc)) from None
+    scores = hand.merge(stored_scores(book), new_scores)
     options: dict[str, Any] = {"timeout": timeout, "verify": verify}
     if require_isolation:
         options["require_isolation"] = True
 
     previous = read_gradebook(book)  # also refuses to overwrite a CSV that is not a gradebook
     subs = find_submissions(paths)
+    try:  # a score for a submission name that is not in the batch: refused before anything runs
+        known = {s.name for s in subs} | ({r["submission"] for r in previous} if resume else set())
+        hand.check_students([s for s in new_scores if not s.student_id], [(n, "") for n in known])
+    except hand.ManualError as exc:
+        raise BatchError(str(exc)) from None
     reports = reports_dir(book)
     reports.mkdir(parents=True, exist_ok=True)
     old = {r["submission"]: r for r in previous} if resume else {}
@@ -476,17 +585,21 @@ def grade_batch(paths: Sequence[str | Path], gradebook: str | Path, *, workers: 
     todo: list[Submission] = []
     for s in subs:
         prev = old.get(s.name)
-        if (prev is not None and s.sha256 and prev.get("sha256") == s.sha256 and not prev.get("error")
-                and (reports / f"{s.name}.json").is_file()):
-            rows[s.name] = prev
+        why = resume_reason(prev, s, reports / f"{s.name}.json", keys) if resume else "new"
+        if why is None:
+            rows[s.name] = _kept_row(s, prev, reports / f"{s.name}.json", scores)
             result.skipped += 1
-        elif s.problem:
+            continue
+        if prev is not None:
+            result.regraded[s.name] = why
+        if s.problem:
             rows[s.name] = {"submission": s.name, "sha256": s.sha256, "error": s.problem}
             result.errors.append(f"{s.name}: {s.problem}")
         else:
             rows[s.name] = {"submission": s.name, "sha256": s.sha256, "error": "not graded yet"}
             todo.append(s)
     write_gradebook(book, list(rows.values()), declared)
+    write_meta(book, {**meta, "manual": hand.to_json(scores)})
 
     def task_of(s: Submission) -> Callable[[], dict[str, Any]]:
         return lambda: make_task(s, options, shared)
@@ -501,6 +614,8 @@ def grade_batch(paths: Sequence[str | Path], gradebook: str | Path, *, workers: 
     try:
         for i, res in stream:
             s = todo[i]
+            if res.get("ok"):
+                with_hand_scores(res["report"], scores, s.name)
             rows[s.name] = _row(s, res)
             if result.insecure_cluster:
                 rows[s.name][INSECURE_COLUMN] = result.insecure_cluster
@@ -528,8 +643,44 @@ def grade_batch(paths: Sequence[str | Path], gradebook: str | Path, *, workers: 
         result.similarity_seconds = time.perf_counter() - t1
     result.rows = list(rows.values())
     result.seconds = time.perf_counter() - t0
+    result.hand_scored = _check_hand_scores(scores, new_scores, reports, rows)
     return result
 
 
-__all__ = ["BatchError", "BatchResult", "Submission", "find_submissions", "grade_batch", "grade_task", "make_task",
-           "read_gradebook", "reports_dir", "tree_sha256", "write_gradebook", "zip_folder"]
+def _kept_row(sub: Submission, prev: dict[str, Any], report_file: Path, scores: Sequence[hand.Score]) -> dict[str, Any]:
+    """The row of a submission ``--resume`` keeps, rebuilt from its stored report with the hand
+    scores of this run (a new ``--manual`` reaches the rows that are not graded again)."""
+    report = json.loads(report_file.read_text(encoding="utf-8"))
+    before = json.dumps(report, sort_keys=True)
+    with_hand_scores(report, scores, sub.name, prev)
+    if json.dumps(report, sort_keys=True) != before:
+        report_file.write_text(json.dumps(report, indent=2), encoding="utf-8")
+    row = {**prev, **_row(sub, {"ok": True, "report": report})}
+    return row
+
+
+def _check_hand_scores(scores: Sequence[hand.Score], new_scores: Sequence[hand.Score], reports: Path,
+                       rows: dict[str, dict[str, Any]]) -> int:
+    """How many hand scores reached a row. One of this run's ``--manual`` file that names a
+    student id no row has is an error naming its file and line (the gradebook, its reports and
+    the other scores are written by then; a rerun with ``--resume`` only merges)."""
+    students = []
+    for name, row in rows.items():
+        sid = str(row.get("student_id") or "")
+        f = reports / f"{name}.json"
+        if not sid and f.is_file():
+            try:
+                sid = student_of(json.loads(f.read_text(encoding="utf-8")))
+            except (OSError, ValueError):
+                sid = ""
+        students.append((name, sid))
+    try:
+        hand.check_students(new_scores, students)
+    except hand.ManualError as exc:
+        raise BatchError(str(exc)) from None
+    return sum(1 for s in scores if any(s.matches(n, i) for n, i in students))
+
+
+__all__ = ["BatchError", "BatchResult", "Submission", "find_submissions", "grade_batch", "grade_task", "gradebook_meta",
+           "make_task", "manual_maxima", "points_columns", "read_gradebook", "reports_dir", "resume_reason",
+           "stored_scores", "student_of", "tree_sha256", "with_hand_scores", "write_gradebook", "zip_folder"]

@@ -32,6 +32,7 @@ def _cmd_grade(args: argparse.Namespace) -> int:
     if args.gradebook:
         return _cmd_grade_batch(args)
     for flag, given in (("--workers", args.workers is not None), ("--dask", args.dask), ("--resume", args.resume),
+                        ("--manual", args.manual),
                         ("--against", args.against), ("--cluster", args.cluster),
                         ("--insecure-cluster", args.insecure_cluster)):
         if given:
@@ -82,13 +83,15 @@ def _cmd_grade_batch(args: argparse.Namespace) -> int:
                           scenarios=args.scenarios, rubric=args.rubric, timeout=args.timeout,
                           verify=not args.no_verify, resume=args.resume,
                           require_isolation=getattr(args, "require_isolation", False), progress=not args.quiet,
-                          course_key=args.course_key, course=_course(args), against=args.against)
+                          course_key=args.course_key, course=_course(args), against=args.against,
+                          manual=args.manual)
     except BatchError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
     print(f"wrote {res.gradebook} ({len(res.rows)} rows) and {len(res.rows) - len(res.errors)} reports in "
           f"{res.reports}: {res.graded} graded, {res.skipped} unchanged (--resume), {len(res.errors)} could not be "
           f"graded, in {res.seconds:.0f} s")
+    _say_regraded(res)
     sim = res.similarity
     if sim is not None:
         flagged = sum(p.flagged for p in sim.pairs)
@@ -105,6 +108,20 @@ def _cmd_grade_batch(args: argparse.Namespace) -> int:
               "it could have changed these grades or read the hidden scenarios; every row it graded says so in the "
               "gradebook's insecure_cluster column and its report", file=sys.stderr)
     return 0
+
+
+def _say_regraded(res: object) -> None:
+    """Why --resume graded rows again (a changed rubric, scenario set or grader, a new zip), and
+    how many hand scores were merged."""
+    regraded = getattr(res, "regraded", {}) or {}
+    by_reason: dict[str, list[str]] = {}
+    for name, why in regraded.items():
+        by_reason.setdefault(why, []).append(name)
+    for why, names in by_reason.items():
+        shown = ", ".join(names[:5]) + (f" and {len(names) - 5} more" if len(names) > 5 else "")
+        print(f"regraded {len(names)} (--resume): {why}: {shown}")
+    if getattr(res, "hand_scored", 0):
+        print(f"merged {res.hand_scored} hand score(s) (--manual, and those kept from earlier runs)")
 
 
 def _cmd_submit(args: argparse.Namespace) -> int:
@@ -177,7 +194,12 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="with --dask tcp://...: grade on an open cluster on the network anyway (anyone who reaches "
                         "it can change grades and read hidden scenarios); every row it grades is marked")
     b.add_argument("--resume", action="store_true",
-                   help="with --gradebook: skip submissions already in it with the same sha256")
+                   help="with --gradebook: skip submissions already in it with the same sha256, rubric, scenarios "
+                        "and grader (a changed one is graded again, and the summary says why)")
+    b.add_argument("--manual", metavar="FILE.csv",
+                   help="with --gradebook: merge the instructor's scores of the items scored by hand "
+                        "(student_id,submission,item,points,comment; `practica grades template` writes it); they "
+                        "are kept beside the gradebook and survive regrades, --resume and `practica grades rescore`")
     b.add_argument("--against", metavar="DIR",
                    help="with --gradebook: also compare every submission with earlier years' files in DIR (zips, "
                         "assignments/ folders, .py files); the reference and practica's own code always are")

@@ -51,8 +51,11 @@ from .items import (
     all_at_zero,
     declared_items,
     finite,
+    fraction,
+    manual_item,
     scenario_refs,
 )
+from .keys import grading_keys
 from .remote import RemoteModule
 from .rubric import DEFAULT_RUBRIC, load_rubric
 from .sandbox import Limits, isolation_available, printable
@@ -80,31 +83,47 @@ class GradeReport:
     #: plugin's assignments are registered only while grading)
     labels: dict[str, str] = field(default_factory=dict)
 
+    #: what the grade depends on besides the submission (:mod:`.keys`): ``--resume`` compares them
+    keys: dict[str, str] = field(default_factory=dict)
+
+    @property
+    def required(self) -> float:
+        """The points toward the maximum (bonus items not counted)."""
+        return round(sum(i.points for i in self.items if not i.bonus), 2)
+
+    @property
+    def bonus(self) -> float:
+        """The bonus points earned, counted apart: never part of the total."""
+        return round(sum(i.points for i in self.items if i.bonus), 2)
+
     @property
     def total(self) -> float:
-        return round(sum(i.points for i in self.items), 2)
+        """The grade: the required points, so that ``total <= max_total`` always holds."""
+        return self.required
 
     @property
     def max_total(self) -> float:
         return round(sum(i.max_points for i in self.items), 2)
 
+    @property
+    def bonus_max_total(self) -> float:
+        return round(sum(i.bonus_points for i in self.items if i.bonus), 2)
+
     def subtotals(self) -> dict[str, dict[str, float]]:
-        out: dict[str, dict[str, float]] = {}
-        for i in self.items:
-            s = out.setdefault(i.assignment, {"points": 0.0, "max_points": 0.0})
-            s["points"] = round(s["points"] + i.points, 2)
-            s["max_points"] = round(s["max_points"] + i.max_points, 2)
-        return out
+        """Per assignment: ``points`` (required) and ``max_points``; ``bonus`` and ``bonus_max``
+        too for an assignment with bonus items."""
+        return subtotals_of([asdict(i) for i in self.items])
 
     def items_of(self, assignment: str) -> list[Item]:
         return [i for i in self.items if i.assignment == assignment]
 
     def to_json(self) -> dict[str, Any]:
         return finite({"source": self.source, "practica_version": self.practica_version, "rubric": self.rubric,
-                       "total": self.total, "max_total": self.max_total, "assignments": self.subtotals(),
-                       "items": [asdict(i) for i in self.items], "manifest": self.manifest,
-                       "warnings": self.warnings, "isolation": self.isolation, "course_key": self.course_key,
-                       "sha256": self.sha256})
+                       "total": self.total, "max_total": self.max_total, "required": self.required,
+                       "bonus": self.bonus, "bonus_max_total": self.bonus_max_total,
+                       "assignments": self.subtotals(), "items": [asdict(i) for i in self.items],
+                       "manifest": self.manifest, "warnings": self.warnings, "isolation": self.isolation,
+                       "course_key": self.course_key, "sha256": self.sha256, "keys": self.keys})
 
     def to_table(self, width: int = 100) -> str:
         """A plain-text table: one row per item, the feedback wrapped under it."""
@@ -116,20 +135,64 @@ class GradeReport:
             items = self.items_of(key)
             sub = self.subtotals()[key]
             label = labels.get(key, key)
-            lines += ["", f"{label}: {_num(sub['points'])} / {_num(sub['max_points'])}", "-" * width]
+            extra = f" (+{_num(sub['bonus'])} bonus of {_num(sub['bonus_max'])})" if sub.get("bonus_max") else ""
+            lines += ["", f"{label}: {_num(sub['points'])} / {_num(sub['max_points'])}{extra}", "-" * width]
             for i in items:
-                pts = f"{_num(i.points)}/{_num(i.max_points)}" if not i.bonus_points else \
+                pts = f"{_num(i.points)}/{_num(i.max_points)}" if not i.bonus else \
                     f"+{_num(i.points)} bonus (of {_num(i.bonus_points)})"
                 lines.append(f"  {i.status.upper():8s} {pts:>10s}  {i.title}")
                 for para in i.feedback.splitlines() or [""]:
                     lines += textwrap.wrap(para, width=width, initial_indent=" " * 22, subsequent_indent=" " * 24)
         lines = [printable(line) for line in lines]  # student text (A2 headings, messages) holds no escapes
-        lines += ["", f"TOTAL {_num(self.total)} / {_num(self.max_total)}"]
+        lines += ["", f"TOTAL {_num(self.total)} / {_num(self.max_total)}"
+                  + (f"   BONUS +{_num(self.bonus)} of {_num(self.bonus_max_total)} (apart from the total)"
+                     if self.bonus_max_total else "")]
         return "\n".join(lines)
 
 
 def _num(x: float) -> str:
     return f"{x:.2f}".rstrip("0").rstrip(".")
+
+
+def _is_bonus(item: dict[str, Any]) -> bool:
+    return not item.get("max_points") and bool(item.get("bonus_points"))
+
+
+def subtotals_of(items: list[dict[str, Any]]) -> dict[str, dict[str, float]]:
+    """Per assignment of the report's ``items`` (JSON dicts): required ``points`` and
+    ``max_points``, and ``bonus`` / ``bonus_max`` for one with bonus items."""
+    out: dict[str, dict[str, float]] = {}
+    for i in items:
+        s = out.setdefault(i["assignment"], {"points": 0.0, "max_points": 0.0})
+        if _is_bonus(i):
+            s["bonus"] = round(s.get("bonus", 0.0) + float(i["points"]), 2)
+            s["bonus_max"] = round(s.get("bonus_max", 0.0) + float(i["bonus_points"]), 2)
+        else:
+            s["points"] = round(s["points"] + float(i["points"]), 2)
+            s["max_points"] = round(s["max_points"] + float(i["max_points"]), 2)
+    return out
+
+
+def totals_of(items: list[dict[str, Any]]) -> dict[str, float]:
+    """``required`` (= ``total``), ``max_total``, ``bonus`` and ``bonus_max_total`` of JSON items."""
+    req = round(sum(float(i["points"]) for i in items if not _is_bonus(i)), 2)
+    return {"total": req, "max_total": round(sum(float(i["max_points"]) for i in items), 2), "required": req,
+            "bonus": round(sum(float(i["points"]) for i in items if _is_bonus(i)), 2),
+            "bonus_max_total": round(sum(float(i["bonus_points"]) for i in items if _is_bonus(i)), 2)}
+
+
+def settle_outcomes(items: list[Item]) -> list[Item]:
+    """Each item's outcome as the fraction its final points are of what it can earn, after every
+    rule that changes points (the own-work guard zeroes items): a stored outcome then always
+    agrees with the stored points, and a zeroed item keeps no measure to be rescored from."""
+    for i in items:
+        if i.manual:
+            i.outcome, i.measure = None, None
+            continue
+        if (i.details or {}).get("own_work") is False:
+            i.measure = None
+        i.outcome = fraction(i.points, i.full)
+    return items
 
 
 # --------------------------------------------------------------------------------- inputs
@@ -219,6 +282,23 @@ def grade_assignment(assignment: Assignment | str, root: Path, rubric: dict[str,
     grade_fn = registry.resolve(a.grade) if a.grade is not None else None
     if grade_fn is None:
         return []
+    return with_manual_items(ctx, _graded_items(ctx, grade_fn, root, sandbox))
+
+
+def with_manual_items(ctx: GradeContext, items: list[Item]) -> list[Item]:
+    """``items`` with every declared manual item the grade function did not return, at 0 and
+    "to be scored by hand", in the declared order."""
+    got = {i.id: i for i in items}
+    declared = [s.id for s in ctx.items]
+    for spec in ctx.items:
+        if spec.manual and spec.id not in got:
+            got[spec.id] = manual_item(spec, ctx.assignment.key)
+    return [got[i] for i in declared if i in got] + [i for i in items if i.id not in declared]
+
+
+def _graded_items(ctx: GradeContext, grade_fn: Callable[..., Any], root: Path,
+                  sandbox: SandboxOptions | None) -> list[Item]:
+    a = ctx.assignment
     if a.module is None:
         return list(grade_fn(ctx))
     sb = sandbox or SandboxOptions()
@@ -317,7 +397,7 @@ def _grade(path: Path, *, rubric: str | Path | None, scenarios: str | Path | Non
             progress(a.label.lower())
             items += grade_assignment(a, root, rub, hidden_dir=hidden_dir, progress=progress, warnings=warnings,
                                       key=key, sha256=digest, sandbox=options)
-        items = own_work_items(items)  # a piece that used practica's navigation code earns nothing
+        items = settle_outcomes(own_work_items(items))  # a piece that used practica's navigation code earns nothing
         warnings += prescan_all(root, (f for a in registry.assignments() for f in a.code_files))
         isolation = options.used[0] if options.used else "n/a"
         if isolation == "none":
@@ -326,11 +406,12 @@ def _grade(path: Path, *, rubric: str | Path | None, scenarios: str | Path | Non
         return GradeReport(source=str(path), items=items, rubric=str(rubric or DEFAULT_RUBRIC),
                            practica_version=practica.__version__, manifest=manifest, warnings=warnings,
                            isolation=isolation, course_key=key.fingerprint if key else None, sha256=digest,
-                           labels={a.key: a.label for a in registry.assignments()})
+                           labels={a.key: a.label for a in registry.assignments()},
+                           keys=grading_keys(rub, hidden_dir))
     finally:
         if tmp is not None:
             shutil.rmtree(tmp, ignore_errors=True)
 
 
 __all__ = ["GradeError", "GradeReport", "Item", "SandboxOptions", "context", "find_assignments_root", "grade",
-           "grade_assignment", "stage"]
+           "grade_assignment", "settle_outcomes", "stage", "subtotals_of", "totals_of", "with_manual_items"]

@@ -27,10 +27,24 @@ class GradeError(ValueError):
     """The input cannot be graded at all (not an assignments folder, a bad zip, a bad rubric...)."""
 
 
+#: the status of an item scored by hand, before the instructor's score is merged in
+MANUAL = "manual"
+#: its feedback until then
+MANUAL_FEEDBACK = "to be scored by hand"
+
+
 @dataclass
 class Item:
-    """One graded item. ``status``: pass, partial, fail, todo, error, missing; ``bonus`` items add
-    points beyond the maximum (their ``max_points`` is 0, ``bonus_points`` what they can earn)."""
+    """One graded item. ``status``: pass, partial, fail, todo, error, missing, manual; ``bonus``
+    items are counted apart from the maximum (their ``max_points`` is 0, ``bonus_points`` what
+    they can earn), never in the total.
+
+    The outcome is kept apart from the weight, so a new rubric can be applied to a stored report
+    without running anything again (``practica grades rescore``): ``outcome`` is the fraction of
+    the item earned (0..1; None for a manual item), ``measure`` the raw figures a rule that is not
+    a plain fraction turns into points (Assignment 1's table score and invented topics, a
+    scenario's outcome and oscillation), read by the assignment's ``points_of``.
+    """
 
     id: str
     assignment: str
@@ -41,18 +55,48 @@ class Item:
     feedback: str
     bonus_points: float = 0.0
     details: dict[str, Any] = field(default_factory=dict)
+    outcome: float | None = None
+    measure: dict[str, Any] | None = None
+    manual: bool = False
+
+    @property
+    def bonus(self) -> bool:
+        """A bonus item: its points are counted in ``bonus``, not toward the maximum."""
+        return self.max_points == 0 and self.bonus_points > 0
+
+    @property
+    def full(self) -> float:
+        """What the item can earn (its maximum, or its bonus)."""
+        return self.bonus_points if self.bonus else self.max_points
+
+
+def fraction(points: float, full: float) -> float:
+    """The fraction of ``full`` that ``points`` is (0 for an item worth nothing)."""
+    return round(min(1.0, max(0.0, float(points) / full)), 6) if full > 0 else 0.0
 
 
 def item_of(spec: ItemSpec, assignment: str, points: float, status: str, feedback: str,
-            details: dict[str, Any] | None = None, title: str | None = None) -> Item:
-    """The result of a declared item (its id, title and maximum as declared)."""
+            details: dict[str, Any] | None = None, title: str | None = None,
+            measure: dict[str, Any] | None = None) -> Item:
+    """The result of a declared item (its id, title and maximum as declared). Its ``outcome`` is
+    the fraction earned; ``measure``: the raw figures, for a rule that is not a fraction."""
+    full = spec.bonus if spec.points == 0 and spec.bonus > 0 else spec.points
     return Item(spec.id, assignment, title or spec.title, round(float(points), 2), spec.points, status, feedback,
-                bonus_points=spec.bonus, details=details or {})
+                bonus_points=spec.bonus, details=details or {}, outcome=fraction(points, full), measure=measure,
+                manual=spec.manual)
+
+
+def manual_item(spec: ItemSpec, assignment: str) -> Item:
+    """A declared item scored by hand, before the instructor's score is merged in: 0 points."""
+    return Item(spec.id, assignment, spec.title, 0.0, spec.points, MANUAL, MANUAL_FEEDBACK,
+                bonus_points=spec.bonus, outcome=None, manual=True)
 
 
 def all_at_zero(assignment: Assignment, specs: list[ItemSpec], status: str, feedback: str) -> list[Item]:
-    """Every declared item at 0 points with the same status and feedback (nothing could be run)."""
-    return [item_of(s, assignment.key, 0.0, status, feedback) for s in specs]
+    """Every declared item at 0 points with the same status and feedback (nothing could be run);
+    a manual item stays a manual item (the instructor scores it whatever the code did)."""
+    return [manual_item(s, assignment.key) if s.manual else item_of(s, assignment.key, 0.0, status, feedback)
+            for s in specs]
 
 
 # --------------------------------------------------------------------------------- scenarios
@@ -124,6 +168,34 @@ def scenario_items(refs: list[ScenarioRef], section: dict[str, Any]) -> list[Ite
                      0.0 if ref.bonus else pts, bonus_pts if ref.bonus else 0.0, check=ref) for ref in refs]
 
 
+def manual_items(assignment: Assignment, section: dict[str, Any]) -> list[ItemSpec]:
+    """The items the rubric's ``manual:`` list declares for ``assignment``, scored by hand.
+
+    Each entry is ``{id: writeup, title: ..., points: 6}`` (or ``bonus: 2`` instead of points, for
+    an optional part counted apart from the maximum); its column is ``<prefix>.manual.<id>``.
+    The grader gives it 0 points and status ``manual``; ``practica grade --manual FILE`` merges
+    the instructor's scores (:mod:`practica.gradebook.manual`)."""
+    out = []
+    for n, entry in enumerate(section.get("manual") or [], start=1):
+        where = f"rubric {assignment.key}.manual entry {n}"
+        if not isinstance(entry, dict) or not str(entry.get("id") or "").strip():
+            raise GradeError(f"{where}: give a mapping with an id, a title and points (e.g. "
+                             "{id: writeup, title: The write-up, points: 6})")
+        unknown = sorted(set(entry) - {"id", "title", "points", "bonus"})
+        if unknown:
+            raise GradeError(f"{where}: unknown key(s) {', '.join(unknown)}; valid: id, title, points, bonus")
+        try:
+            points, bonus = float(entry.get("points") or 0), float(entry.get("bonus") or 0)
+        except (TypeError, ValueError):
+            raise GradeError(f"{where}: points and bonus must be numbers") from None
+        if points < 0 or bonus < 0 or (points > 0 and bonus > 0) or points + bonus == 0:
+            raise GradeError(f"{where}: give points (toward the maximum) or bonus (beyond it), one of them above 0")
+        item = registry.item_id(assignment, "manual", str(entry["id"]))
+        title = str(entry.get("title") or entry["id"]) + (" (bonus, scored by hand)" if bonus else " (scored by hand)")
+        out.append(ItemSpec(item, title, points, bonus, manual=True))
+    return out
+
+
 def declared_items(assignment: Assignment, rubric: dict[str, Any], hidden_dir: Path | None = None,
                    warnings: list[str] | None = None) -> list[ItemSpec]:
     """The items ``assignment`` declares for this rubric and these hidden scenarios."""
@@ -131,7 +203,7 @@ def declared_items(assignment: Assignment, rubric: dict[str, Any], hidden_dir: P
         return []
     section = rubric.get(assignment.key) or {}
     refs = scenario_refs(assignment, section, hidden_dir, warnings)
-    specs = list(registry.resolve(assignment.items)(section, refs))
+    specs = list(registry.resolve(assignment.items)(section, refs)) + manual_items(assignment, section)
     ids = [s.id for s in specs]
     if len(set(ids)) != len(ids):
         dup = sorted({i for i in ids if ids.count(i) > 1})
@@ -145,14 +217,23 @@ def max_points(assignment: Assignment, rubric: dict[str, Any], hidden_dir: Path 
     return round(sum(s.points for s in declared_items(assignment, rubric, hidden_dir)), 2)
 
 
+def bonus_column(assignment_key: str) -> str:
+    """The gradebook column of an assignment's bonus points (``assignment3_bonus``)."""
+    return f"{assignment_key}_bonus"
+
+
 def columns(rubric: dict[str, Any], hidden_dir: Path | None = None) -> list[str]:
-    """The gradebook's columns the registry declares: each assignment's subtotal, then every
-    declared item id, in the course's order."""
-    keys, ids = [], []
+    """The gradebook's columns the registry declares: each assignment's required points, then
+    ``<assignment>_bonus`` for each one with bonus items, then every declared item id, in the
+    course's order."""
+    keys, bonus, ids = [], [], []
     for a in registry.assignments():
+        specs = declared_items(a, rubric, hidden_dir)
         keys.append(a.key)
-        ids += [s.id for s in declared_items(a, rubric, hidden_dir)]
-    return keys + ids
+        if any(s.bonus > 0 and s.points == 0 for s in specs):
+            bonus.append(bonus_column(a.key))
+        ids += [s.id for s in specs]
+    return keys + bonus + ids
 
 
 # --------------------------------------------------------------------------------- the context
@@ -213,5 +294,6 @@ def finite(value: Any) -> Any:
     return repr(value)
 
 
-__all__ = ["GradeContext", "GradeError", "Item", "ScenarioRef", "all_at_zero", "columns", "declared_items",
-           "finite", "hidden_files", "item_of", "max_points", "scenario_items", "scenario_refs"]
+__all__ = ["MANUAL", "MANUAL_FEEDBACK", "GradeContext", "GradeError", "Item", "ScenarioRef", "all_at_zero", "bonus_column", "columns",
+           "declared_items", "finite", "fraction", "hidden_files", "item_of", "manual_item", "manual_items",
+           "max_points", "scenario_items", "scenario_refs"]

@@ -56,6 +56,7 @@ def default_rubric() -> dict[str, Any]:
     rubric = {k: v for k, v in bundled.items() if k in GENERAL_SECTIONS}
     for a in registry.assignments():
         rubric[a.key] = deep_merge(copy.deepcopy(a.rubric), bundled.get(a.key) or {})
+        rubric[a.key].setdefault("manual", [])  # items scored by hand (practica.grading.items.manual_items)
     return rubric
 
 

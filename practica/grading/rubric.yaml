@@ -17,6 +17,7 @@ assignment1:
   points: 10                  # x the fraction of the graph's topics whose row is entirely right
   extra_topic_penalty: 0.5    # per topic listed that the graph does not have
   max_feedback_lines: 8
+  manual: []                  # items scored by hand: [{id: ..., title: ..., points: N}] (or bonus: N)
 
 assignment2:
   answers: assignment2/answers.md
@@ -25,6 +26,7 @@ assignment2:
   min_words: 15               # fewer words than this (after removing the prompt) is "not answered"
   screenshot_points: 1        # per question whose prompt asks for a screenshot: an image that exists
   image_extensions: [.png, .jpg, .jpeg, .gif, .svg, .webp]
+  manual: []                  # items scored by hand (the grader leaves them at 0, `--manual FILE` merges them)
 
 assignment3:
   module: assignment3/potential_fields_nav.py
@@ -40,9 +42,19 @@ assignment3:
     # in neither list is a bonus too.
     bonus: [goal_near_pillar, goal_near_wall, funnel_corridor, pillar_gap, u_trap]
     bonus_points: 1
+    # A bonus scenario is run only for a node that reached the goal in every graded scenario (hidden
+    # ones too): a node that does not keep its distance reaches goals set beside a pillar or a wall,
+    # which the textbook field cannot, by ignoring the obstacle. Every scenario also needs the node to
+    # steer toward goals beside it (the steering gate).
+    bonus_requires_graded: true
     oscillation_limit: 40     # omega sign changes in one run above which a success is "oscillating"
     oscillation_penalty: 0.34 # fraction of the scenario's points an oscillating success loses
     timeout_progress_credit: 0.0  # fraction of the points x the distance covered, for a timeout
+  manual:                     # scored by hand: 0 until `practica grade --manual FILE` merges the instructor's scores
+    - {id: writeup, title: "Write-up: the method explained, the local minimum discussed, the ROS 2 package", points: 6}
+    - {id: gif, title: "A GIF of the node driving, from outputs/", points: 2}
+    - {id: improved, title: "Optional (notebook 04): an improved technique, compared on the suite", bonus: 2}
+    - {id: other_worlds, title: "Optional (notebook 05): other worlds and several robots", bonus: 1}
 
 sandbox:                      # student code runs only in sandboxed children (bubblewrap when installed)
   timeout: 60                 # wall seconds one node run (a drive, a scenario) may use (practica grade --timeout)

@@ -1,0 +1,166 @@
+"""Items scored by hand: the instructor's scores and comments, merged into a gradebook.
+
+The rubric declares them (``manual:`` in an assignment's section, or an assignment's own items
+with ``manual=True``); the grader leaves them at 0 with status ``manual``. The instructor fills a
+CSV (``practica grades template GRADEBOOK --output manual.csv`` writes it), one row per student
+and item::
+
+    student_id,submission,item,points,comment
+    s1234,alice,a3.manual.writeup,5,clear; the local minimum is not discussed
+
+and ``practica grade ... --gradebook F.csv --manual manual.csv`` merges it. The scores are kept
+in the gradebook's sidecar (:mod:`.meta`, under ``manual``), so a regrade, ``--resume`` and
+``practica grades rescore`` apply them again: a score typed once is never lost to a rerun. A row
+is matched by ``student_id`` when it has one (a renamed zip still gets its scores), else by
+``submission``. An empty ``points`` cell is "not scored yet" and changes nothing.
+
+Nothing is merged from a file with a mistake in it: an unknown item or student, or points outside
+0..max, is a :class:`ManualError` naming the file and the line.
+"""
+
+from __future__ import annotations
+
+import csv
+import math
+from collections.abc import Iterable
+from dataclasses import asdict, dataclass
+from pathlib import Path
+from typing import Any
+
+#: the manual CSV's columns, in order
+COLUMNS = ("student_id", "submission", "item", "points", "comment")
+#: a hand score's feedback when the instructor wrote no comment
+SCORED = "scored by hand"
+
+
+class ManualError(ValueError):
+    """A manual-scores file that cannot be merged (the message names the file and the line)."""
+
+
+@dataclass(frozen=True)
+class Score:
+    """One hand score: who (student id and/or submission), which item, the points, a comment."""
+
+    student_id: str
+    submission: str
+    item: str
+    points: float
+    comment: str = ""
+    source: str = ""  # "FILE line N", for the errors found once the students are known
+
+    @property
+    def who(self) -> tuple[str, str]:
+        """The key a later score replaces this one by."""
+        return ("id", self.student_id) if self.student_id else ("name", self.submission)
+
+    def matches(self, submission: str, student_id: str = "") -> bool:
+        if self.student_id:
+            return self.student_id == student_id
+        return self.submission == submission
+
+
+def read_scores(path: str | Path, maxima: dict[str, float]) -> list[Score]:
+    """The scored rows of the manual CSV ``path``, checked against ``maxima`` (each manual item's
+    id and what it can earn). Rows with an empty ``points`` cell are skipped."""
+    path = Path(path)
+    if not path.is_file():
+        raise ManualError(f"--manual {path}: no such file")
+    try:
+        with open(path, newline="", encoding="utf-8-sig") as f:
+            reader = csv.DictReader(f)
+            header = [h.strip() for h in reader.fieldnames or []]
+            rows = list(reader)
+    except (OSError, UnicodeDecodeError, csv.Error) as exc:
+        raise ManualError(f"{path}: not a readable CSV ({exc})") from None
+    missing = [c for c in ("item", "points") if c not in header]
+    if missing or not {"student_id", "submission"} & set(header):
+        raise ManualError(f"{path} line 1: expected the columns {','.join(COLUMNS)} (got {','.join(header) or 'none'}); "
+                          "`practica grades template GRADEBOOK --output FILE` writes one to fill in")
+    out: list[Score] = []
+    seen: dict[tuple[Any, str], int] = {}
+    for line, raw in enumerate(rows, start=2):
+        row = {(k or "").strip(): (v or "").strip() for k, v in raw.items() if k is not None}
+        where = f"{path} line {line}"
+        if not any(row.values()):
+            continue
+        item = row.get("item", "")
+        if item not in maxima:
+            known = ", ".join(sorted(maxima)) or "none (the rubric declares no manual items)"
+            raise ManualError(f"{where}: unknown manual item {item!r}; the manual items are: {known}")
+        if not row.get("points"):
+            continue
+        try:
+            points = float(row["points"])
+        except ValueError:
+            raise ManualError(f"{where}: points {row['points']!r} is not a number") from None
+        top = maxima[item]
+        if not math.isfinite(points) or points < 0 or points > top + 1e-9:
+            raise ManualError(f"{where}: points {row['points']} for {item} out of 0..{_num(top)}")
+        sid, sub = row.get("student_id", ""), row.get("submission", "")
+        if not sid and not sub:
+            raise ManualError(f"{where}: give the student_id or the submission this score is for")
+        score = Score(sid, sub, item, round(points, 2), row.get("comment", ""), where)
+        key = (score.who, item)
+        if key in seen:
+            raise ManualError(f"{where}: {item} for {sid or sub} is already scored on line {seen[key]}")
+        seen[key] = line
+        out.append(score)
+    return out
+
+
+def check_students(scores: Iterable[Score], students: Iterable[tuple[str, str]]) -> None:
+    """Every score names a student of the gradebook (``students``: (submission, student_id))."""
+    students = list(students)
+    names = {n for n, _ in students}
+    ids = {i for _, i in students if i}
+    for s in scores:
+        if s.student_id and s.student_id not in ids:
+            raise ManualError(f"{s.source}: no student with id {s.student_id!r} in the gradebook")
+        if not s.student_id and s.submission not in names:
+            raise ManualError(f"{s.source}: no submission {s.submission!r} in the gradebook")
+
+
+def merge(stored: Iterable[Score], new: Iterable[Score]) -> list[Score]:
+    """``stored`` with ``new`` over it: a score for the same student and item replaces the old."""
+    out: dict[tuple[Any, str], Score] = {(s.who, s.item): s for s in stored}
+    for s in new:
+        out[(s.who, s.item)] = s
+    return list(out.values())
+
+
+def to_json(scores: Iterable[Score]) -> list[dict[str, Any]]:
+    return [asdict(s) for s in scores]
+
+
+def from_json(data: Iterable[dict[str, Any]] | None) -> list[Score]:
+    return [Score(**{k: d.get(k, "") for k in ("student_id", "submission", "item", "points", "comment", "source")})
+            for d in data or []]
+
+
+def apply(report: dict[str, Any], scores: Iterable[Score], submission: str, student_id: str = "") -> list[str]:
+    """Put the hand scores of this student into ``report``'s manual items (in place); the ids of
+    the items scored. A stored score above a new maximum is a :class:`ManualError`."""
+    scored = []
+    items = {i["id"]: i for i in report.get("items") or [] if i.get("manual")}
+    for s in scores:
+        item = items.get(s.item)
+        if item is None or not s.matches(submission, student_id):
+            continue
+        full = float(item.get("bonus_points") or 0) if not item.get("max_points") else float(item["max_points"])
+        if s.points > full + 1e-9:
+            raise ManualError(f"{s.source or 'a stored hand score'}: {s.points:g} points for {s.item} of "
+                              f"{student_id or submission} is above its maximum now ({_num(full)}): score it again "
+                              "with --manual")
+        item.update(points=s.points, status="manual", feedback=s.comment or SCORED,
+                    outcome=round(s.points / full, 6) if full else 0.0,
+                    details={**(item.get("details") or {}), "scored_by_hand": True})
+        scored.append(s.item)
+    return scored
+
+
+def _num(x: float) -> str:
+    return f"{x:.2f}".rstrip("0").rstrip(".")
+
+
+__all__ = ["COLUMNS", "SCORED", "ManualError", "Score", "apply", "check_students", "from_json", "merge",
+           "read_scores", "to_json"]
