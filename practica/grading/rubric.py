@@ -19,6 +19,8 @@ import yaml
 
 from practica.course import registry
 
+from .items import declared_items
+
 #: top-level sections that are not an assignment's
 GENERAL_SECTIONS = ("version", "sandbox")
 DEFAULT_RUBRIC = Path(__file__).with_name("rubric.yaml")
@@ -87,4 +89,55 @@ def load_rubric(path: str | Path | None = None) -> dict[str, Any]:
     return deep_merge(rubric, override)
 
 
-__all__ = ["DEFAULT_RUBRIC", "GENERAL_SECTIONS", "RubricError", "deep_merge", "default_rubric", "load_rubric"]
+# --------------------------------------------------------------------------------- the points table
+#: the markers around the generated table in a Markdown file (instructor/README.md)
+TABLE_BEGIN = "<!-- BEGIN POINTS TABLE: generated from the registry and rubric.yaml by scripts/points_table.py -->"
+TABLE_END = "<!-- END POINTS TABLE -->"
+_KINDS = {"check": "behavioural checks", "scenario": "scenarios on the simulator", "hidden": "hidden scenarios",
+          "manual": "scored by hand"}
+
+
+def _n(x: float) -> str:
+    return f"{x:.2f}".rstrip("0").rstrip(".")
+
+
+def points_table(rubric: dict[str, Any] | None = None) -> str:
+    """The points scheme as a Markdown table, from the registry's declared items under
+    ``rubric`` (the default one): the one source the instructor README's table is made from
+    (a test keeps them equal). The items of one kind and worth are one row."""
+    rubric = rubric if rubric is not None else default_rubric()
+    lines = ["| assignment | what | points |", "|---|---|---|"]
+    total = bonus_total = 0.0
+    for a in registry.assignments():
+        groups: dict[tuple[Any, ...], list[Any]] = {}
+        for spec in declared_items(a, rubric):
+            kind = spec.id.split(".")[1]
+            key = (kind if kind in _KINDS and not spec.manual else spec.id, spec.points, spec.bonus, spec.manual)
+            groups.setdefault(key, []).append(spec)
+        for (kind, pts, bonus, manual), specs in groups.items():
+            many = len(specs) > 1
+            names = ", ".join(f"`{s.id.split('.')[-1]}`" for s in specs) if many else specs[0].title
+            what = f"{_KINDS.get(kind, '')}: {names}" if many else names
+            if manual and not many:
+                what = what if "by hand" in what else f"{what} (scored by hand)"
+            each = f"{len(specs)} x {_n(pts or bonus)}" if many else ""
+            worth = f"+{_n(bonus * len(specs))} bonus" if bonus and not pts else _n(pts * len(specs))
+            lines.append(f"| {a.label} | {what} | {(each + ' = ') if each else ''}{worth} |")
+            total += pts * len(specs)
+            bonus_total += (bonus if not pts else 0.0) * len(specs)
+    lines.append(f"| **total** | required points (the gradebook's `total`, at most `max_total`) | **{_n(total)}** |")
+    lines.append(f"| | bonus points, counted apart in `bonus` (never in the total) | +{_n(bonus_total)} |")
+    return "\n".join(lines)
+
+
+def with_points_table(text: str, table: str) -> str:
+    """``text`` with the part between :data:`TABLE_BEGIN` and :data:`TABLE_END` replaced by ``table``."""
+    if TABLE_BEGIN not in text or TABLE_END not in text:
+        raise ValueError(f"no {TABLE_BEGIN!r} ... {TABLE_END!r} markers")
+    head, rest = text.split(TABLE_BEGIN, 1)
+    _, tail = rest.split(TABLE_END, 1)
+    return f"{head}{TABLE_BEGIN}\n{table}\n{TABLE_END}{tail}"
+
+
+__all__ = ["DEFAULT_RUBRIC", "GENERAL_SECTIONS", "TABLE_BEGIN", "TABLE_END", "RubricError", "deep_merge",
+           "default_rubric", "load_rubric", "points_table", "with_points_table"]
