@@ -6,7 +6,7 @@ import argparse
 import importlib
 
 #: modules of this package that add one ``practica grades`` subcommand each (``register(sub)``)
-SUBCOMMANDS: tuple[str, ...] = ()
+SUBCOMMANDS: tuple[str, ...] = ("template", "rescore")
 
 
 def register(sub: argparse._SubParsersAction) -> None:

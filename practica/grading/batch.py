@@ -384,7 +384,8 @@ def gradebook_meta(rubric: dict[str, Any], hidden_dir: Path | None, keys: dict[s
     return {"assignments": assignments,
             "max_total": round(sum(v["max"] for v in assignments.values()), 2),
             "bonus_max_total": round(sum(v["bonus_max"] for v in assignments.values()), 2),
-            "items": items, "keys": dict(keys), "manual": hand.to_json(scores)}
+            "items": items, "keys": dict(keys), "manual": hand.to_json(scores),
+            "rubric": json.loads(json.dumps(rubric, default=str))}  # the merged rubric itself: `practica grades rescore` compares a new one with it
 
 
 def manual_maxima(meta: dict[str, Any]) -> dict[str, float]:
