@@ -9,7 +9,13 @@ import re
 
 import pytest
 
-from practica.grading.rubric import TABLE_BEGIN, TABLE_END, default_rubric, points_table, with_points_table
+from practica.grading.rubric import (
+    TABLE_BEGIN,
+    TABLE_END,
+    default_rubric,
+    points_table,
+    with_points_table,
+)
 
 from .conftest import REPO_ROOT
 
