@@ -1,0 +1,132 @@
+"""A reweight without rerunning: ``practica grades rescore`` applies a new rubric's weights to the
+stored reports, and its gradebook is the one a full regrade with that rubric writes (same
+columns, same points). ``--resume`` with that rubric regrades every row and says why (before, it
+kept them all: "0 graded, 2 unchanged"). A rubric that changes what is measured is refused.
+
+The batch: a partial Assignment 1 table with an invented topic (its points are a fraction less a
+penalty per topic: not a plain fraction) and no Assignment 3 module; and the reference node (its
+scenario runs: oscillation, bonus), when instructor/ is there.
+"""
+
+from __future__ import annotations
+
+import csv
+import shutil
+import subprocess
+import sys
+import textwrap
+from pathlib import Path
+
+import pytest
+
+from practica.gradebook.rescore import RescoreError, rescore
+from practica.grading.batch import grade_batch, reports_dir
+
+from .conftest import REPO_ROOT
+
+REFERENCE = REPO_ROOT / "instructor" / "solutions" / "assignment3" / "potential_fields_nav.py"
+NEW_RUBRIC = """\
+assignment1:
+  points: 20
+  extra_topic_penalty: 1.5
+assignment2:
+  points_per_answer: 3
+assignment3:
+  checks:
+    points_each: 3
+    points: {drive_door: 5}
+  scenarios:
+    points: 6
+    bonus_points: 2
+    oscillation_penalty: 0.5
+  manual:
+    - {id: writeup, title: The write-up, points: 10}
+"""
+PARTIAL_TABLE = textwrap.dedent("""
+    topics:
+      /cmd_vel: {type: geometry_msgs/msg/Twist, publishers: [], subscribers: [/mvsim]}
+      /laser1: {type: sensor_msgs/msg/LaserScan, publishers: [/mvsim], subscribers: []}
+      /made_up: {type: std_msgs/msg/String, publishers: [/mvsim], subscribers: []}
+""")
+
+pytestmark = [pytest.mark.sandbox, pytest.mark.slow, pytest.mark.timeout(900)]
+
+
+def _rows(book: Path) -> tuple[list[str], dict[str, dict[str, str]]]:
+    with open(book, newline="") as f:
+        header = next(csv.reader(f))
+    with open(book, newline="") as f:
+        return header, {r["submission"]: r for r in csv.DictReader(f)}
+
+
+def _copy_book(book: Path, dest: Path) -> Path:
+    shutil.copy(book, dest)
+    shutil.copy(book.with_name(book.stem + ".meta.json"), dest.with_name(dest.stem + ".meta.json"))
+    shutil.copytree(reports_dir(book), reports_dir(dest))
+    return dest
+
+
+@pytest.fixture(scope="module")
+def graded(tmp_path_factory):
+    d = tmp_path_factory.mktemp("rescore")
+    ann = d / "ann" / "assignments"
+    shutil.copytree(REPO_ROOT / "assignments", ann, ignore=shutil.ignore_patterns("__pycache__"))
+    (ann / "assignment1" / "answers.yaml").write_text(PARTIAL_TABLE)
+    (ann / "assignment3" / "potential_fields_nav.py").unlink()
+    subs = [ann]
+    if REFERENCE.is_file():
+        ref = d / "ref" / "assignments"
+        shutil.copytree(REPO_ROOT / "assignments", ref, ignore=shutil.ignore_patterns("__pycache__"))
+        shutil.copy(REFERENCE, ref / "assignment3" / "potential_fields_nav.py")
+        subs.append(ref)
+    opts = {"workers": 2, "progress": False, "course_key": d / "course.key", "hand_back": False}
+    book = d / "grades.csv"
+    grade_batch(subs, book, **opts)
+    rubric = d / "new.yaml"
+    rubric.write_text(NEW_RUBRIC)
+    # the full regrade with the new rubric, by --resume on a copy of the gradebook
+    again = _copy_book(book, d / "regraded.csv")
+    res = grade_batch(subs, again, rubric=rubric, resume=True, **opts)
+    return {"dir": d, "subs": subs, "book": book, "rubric": rubric, "regraded": again, "resume": res}
+
+
+def test_resume_with_a_new_rubric_regrades_and_says_why(graded):
+    res = graded["resume"]
+    assert res.skipped == 0 and res.graded == len(graded["subs"])
+    assert set(res.regraded.values()) == {"the rubric changed"} and len(res.regraded) == len(graded["subs"])
+
+
+def test_rescore_with_a_new_rubric_matches_a_full_regrade(graded, tmp_path):
+    out = tmp_path / "rescored.csv"
+    cli = subprocess.run([sys.executable, "-m", "practica.cli", "grades", "rescore", str(graded["book"]), "--rubric",
+                          str(graded["rubric"]), "--output", str(out)], capture_output=True, text=True, timeout=300)
+    assert cli.returncode == 0, cli.stderr
+    assert "no student code run" in cli.stdout
+    header, rows = _rows(out)
+    want_header, want = _rows(graded["regraded"])
+    assert header == want_header
+    assert rows == want  # every column of every row, points and totals included
+    _, before = _rows(graded["book"])
+    ann = rows["ann"]
+    assert ann["a1.topics"] != before["ann"]["a1.topics"] and float(ann["max_total"]) > float(before["ann"]["max_total"])
+    if "ref" in rows:
+        assert float(rows["ref"]["assignment3"]) > float(before["ref"]["assignment3"])
+        assert float(rows["ref"]["bonus"]) == 2 * float(before["ref"]["bonus"]) > 0
+    for name in rows:
+        assert float(rows[name]["total"]) == float(rows[name]["required"]) <= float(rows[name]["max_total"])
+
+
+def test_the_keys_of_a_rescored_gradebook_let_resume_keep_its_rows(graded, tmp_path):
+    out = rescore(graded["book"], graded["rubric"], tmp_path / "rescored.csv").gradebook
+    res = grade_batch(graded["subs"], out, rubric=graded["rubric"], resume=True, workers=1, progress=False,
+                      course_key=graded["dir"] / "course.key", hand_back=False)
+    assert res.graded == 0 and res.skipped == len(graded["subs"]) and not res.regraded
+
+
+def test_a_rubric_that_changes_what_is_measured_is_refused(graded, tmp_path):
+    rubric = tmp_path / "measured.yaml"
+    rubric.write_text("assignment3:\n  scenarios:\n    graded: [open_field]\n    oscillation_limit: 10\n")
+    with pytest.raises(RescoreError, match=r"assignment3\.scenarios\.graded.*assignment3\.scenarios\.oscillation_limit"
+                                           r"|assignment3\.scenarios\.oscillation_limit.*assignment3\.scenarios\.graded"):
+        rescore(graded["book"], rubric, tmp_path / "out.csv")
+    assert not (tmp_path / "out.csv").exists()
