@@ -19,7 +19,7 @@ from pathlib import Path
 import pytest
 
 from practica.cli import main as cli
-from practica.grading.batch import SIMILARITY_COLUMNS, grade_batch, tree_sha256
+from practica.grading.batch import FIXED_COLUMNS, SIMILARITY_COLUMNS, grade_batch, tree_sha256
 from practica.grading.secret import fingerprint, read_key
 from practica.grading.submission import make_submission
 
@@ -101,11 +101,13 @@ def test_a_class_grades_into_a_gradebook_with_reports_and_an_error_row(klass, ke
     assert float(alice["a3.hidden.secret_field"]) > 0 and tom["a3.hidden.secret_field"] == "0"
     assert bob["total"] == "" and "not a readable zip" in bob["error"] and "practica-batch" not in bob["error"]
     header = next(csv.reader(open(book)))
-    assert header[:7] == ["submission", "sha256", "total", "max_total", "assignment1", "assignment2",
-                          "assignment3"] and header[-1] == "error" and "a1.topics" in header
+    assert header[:12] == ["submission", "student_id", "name", "sha256", "required", "bonus", "total", "max_total",
+                           "assignment1", "assignment2", "assignment3", "assignment3_bonus"] \
+        and header[-1] == "error" and "a1.topics" in header
     report = json.loads((res.reports / "alice.json").read_text())
     assert report["total"] == float(alice["total"]) and report["source"].endswith("alice.zip")
-    assert sum(i["points"] for i in report["items"]) == pytest.approx(report["total"])
+    assert sum(i["points"] for i in report["items"] if i["max_points"]) == pytest.approx(report["total"])
+    assert report["total"] <= report["max_total"]  # bonus points are counted apart, in report["bonus"]
     assert not (res.reports / "bob.json").exists()
     assert tom["sha256"] == tree_sha256(klass[0]) and len(alice["sha256"]) == 64
     assert report["course_key"] == fingerprint(read_key(key, create=False))
@@ -117,7 +119,7 @@ def test_the_gradebook_columns_are_the_declared_ones_for_every_row(one_worker, h
 
     book, _ = one_worker
     declared = columns(load_rubric(), hidden["scenarios"])
-    assert next(csv.reader(open(book))) == ["submission", "sha256", "total", "max_total", *declared, *SIMILARITY_COLUMNS, "error"]
+    assert next(csv.reader(open(book))) == [*FIXED_COLUMNS, *declared, *SIMILARITY_COLUMNS, "error"]
     rows = _rows(book)
     for name in ("tom", "alice", "carl"):
         assert all(rows[name][c] != "" for c in declared), name  # every graded row fills every column

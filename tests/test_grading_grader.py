@@ -61,10 +61,12 @@ def test_the_reference_solution_gets_full_marks_on_assignment3(template_copy):
     shutil.copy(REFERENCE, template_copy / "assignment3" / "potential_fields_nav.py")
     report = grade(template_copy)
     a3 = report.items_of("assignment3")
-    lost = [(i.id, i.points, i.max_points, i.feedback) for i in a3 if i.points < i.max_points]
+    lost = [(i.id, i.points, i.max_points, i.feedback) for i in a3 if i.points < i.max_points and not i.manual]
     assert not lost, lost
     sub = report.subtotals()["assignment3"]
-    assert sub["points"] >= sub["max_points"] > 0  # bonus scenarios may add more
+    manual = sum(i.max_points for i in a3 if i.manual)  # the write-up and the GIF: scored by hand, 0 until then
+    assert sub["points"] == sub["max_points"] - manual > 0  # bonus scenarios are counted apart, in sub["bonus"]
+    assert sub["bonus"] > 0 and report.total <= report.max_total
     by_id = {i.id: i for i in a3}
     assert "reached the goal" in by_id["a3.scenario.open_field"].feedback
 

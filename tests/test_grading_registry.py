@@ -22,7 +22,7 @@ from pathlib import Path
 import pytest
 
 from practica.course import registry
-from practica.grading.batch import SIMILARITY_COLUMNS
+from practica.grading.batch import FIXED_COLUMNS, SIMILARITY_COLUMNS
 from practica.grading.grader import grade
 from practica.grading.items import columns, declared_items
 from practica.grading.rubric import RubricError, load_rubric
@@ -157,7 +157,7 @@ def test_the_toy_assignment4_fills_the_same_gradebook_columns_run_or_not(a4_clas
         rows = {r["submission"]: r for r in csv.DictReader(f)}
     with registry.course(PLUGIN):
         declared = columns(load_rubric())
-    assert header == ["submission", "sha256", "total", "max_total", *declared, *SIMILARITY_COLUMNS, "error"]
+    assert header == [*FIXED_COLUMNS, *declared, *SIMILARITY_COLUMNS, "error"]
     assert "assignment4" in header and "a4.check.clamp" in header and "a4.scenario.open_field" in header
     ann, ben = rows["ann"], rows["ben"]
     assert ann["error"] == ben["error"] == ""
