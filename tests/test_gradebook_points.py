@@ -113,3 +113,28 @@ def test_a_node_that_fails_a_graded_scenario_earns_no_bonus(tmp_path):
     ref = _scenarios(tmp_path / "ref", REFERENCE.read_text(), ("corridor_pillar", "goal_near_wall"))
     assert ref["corridor_pillar"].status == "pass"
     assert ref["goal_near_wall"].details.get("outcome") == "success" and ref["goal_near_wall"].points == 1
+
+
+def test_resume_regrades_a_row_whose_scenarios_or_grader_changed_and_says_why(small_batch, tmp_path):
+    from practica.grading.batch import find_submissions, resume_reason
+    from practica.grading.keys import grading_keys, scenarios_key
+
+    report = small_batch.with_name("grades_reports") / "ben.json"
+    sub = next(s for s in find_submissions([small_batch.parent / "ben" / "assignments"]))
+    prev = next(csv.DictReader(open(small_batch)))
+    keys = grading_keys(load_rubric(), None)
+    assert resume_reason(prev, sub, report, keys) is None
+    assert resume_reason(prev, sub, report, {**keys, "grader": "0.0+other"}) == "the grader changed"
+    hidden, src = tmp_path / "hidden", REPO_ROOT / "practica" / "scenarios"
+    (hidden / "worlds" / "defs").mkdir(parents=True)
+    shutil.copy(src / "worlds" / "open_field.world.xml", hidden / "worlds")
+    for f in ("small_robot.vehicle.xml", "lidar2d.sensor.xml"):
+        shutil.copy(REPO_ROOT / "practica" / "worlds" / "mvsim" / "definitions" / f, hidden / "worlds" / "defs")
+    robot = (src / "worlds" / "lab_robot.xml").read_text().replace("../../worlds/mvsim/definitions/", "defs/")
+    (hidden / "worlds" / "lab_robot.xml").write_text(robot)
+    (hidden / "secret.yaml").write_text((src / "open_field.yaml").read_text().replace("name: open_field",
+                                                                                      "name: secret"))
+    assert scenarios_key(hidden) != keys["scenarios"]
+    res = grade_batch([sub.path], small_batch, workers=1, progress=False, resume=True, hand_back=False,
+                      course_key=small_batch.parent / "course.key", scenarios=hidden)
+    assert res.graded == 1 and res.skipped == 0 and res.regraded == {"ben": "the scenarios changed"}

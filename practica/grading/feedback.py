@@ -93,9 +93,9 @@ def render(name: str, report: dict[str, Any] | None, *, flagged: bool = False, e
         out += [f"This submission could not be graded: {md(error or 'no report')}. Ask your instructor.", ""]
     else:
         items: list[dict[str, Any]] = list(report.get("items") or [])
-        bonus = sum(i["points"] for i in items if i.get("bonus_points"))
+        bonus = sum(i["points"] for i in items if i.get("bonus_points") and not i.get("max_points"))
         out += [f"**Total: {_num(report['total'])} / {_num(report['max_total'])}**"
-                + (f" (including {_num(bonus)} bonus)" if bonus else ""), ""]
+                + (f" (and {_num(bonus)} bonus points, counted apart)" if bonus else ""), ""]
         hidden_no = {i["id"]: n for n, i in enumerate(sorted((i for i in items if _is_hidden(i)),
                                                              key=lambda i: i["id"]), start=1)}
         for key in dict.fromkeys(i["assignment"] for i in items):

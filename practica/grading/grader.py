@@ -286,14 +286,10 @@ def grade_assignment(assignment: Assignment | str, root: Path, rubric: dict[str,
 
 
 def with_manual_items(ctx: GradeContext, items: list[Item]) -> list[Item]:
-    """``items`` with every declared manual item the grade function did not return, at 0 and
-    "to be scored by hand", in the declared order."""
-    got = {i.id: i for i in items}
-    declared = [s.id for s in ctx.items]
-    for spec in ctx.items:
-        if spec.manual and spec.id not in got:
-            got[spec.id] = manual_item(spec, ctx.assignment.key)
-    return [got[i] for i in declared if i in got] + [i for i in items if i.id not in declared]
+    """``items`` (in the grade function's order) then every declared manual item it did not
+    return, at 0 and "to be scored by hand"."""
+    got = {i.id for i in items}
+    return list(items) + [manual_item(s, ctx.assignment.key) for s in ctx.items if s.manual and s.id not in got]
 
 
 def _graded_items(ctx: GradeContext, grade_fn: Callable[..., Any], root: Path,
