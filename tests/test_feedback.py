@@ -122,7 +122,7 @@ def test_the_honest_submission_still_gets_every_automatic_point(batch):
 
     report = json.loads((res.reports / "ana.json").read_text())
     lost = [(i["id"], i["points"], i["feedback"]) for i in report["items"]
-            if i["assignment"] == "assignment3" and i["points"] < i["max_points"]]
+            if i["assignment"] == "assignment3" and i["points"] < i["max_points"] and not i.get("manual")]
     assert not lost, lost
     cat = _rows(book)["cat"]
     assert float(cat["assignment3"]) == 0 and cat["a3.hidden.secret_field"] == "0"
