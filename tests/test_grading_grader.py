@@ -39,7 +39,7 @@ def test_the_unfilled_template_grades_as_failing_with_feedback_on_every_item(tem
     for item in report["items"]:
         assert item["points"] == 0, item
         assert item["feedback"].strip(), item
-        assert item["status"] in {"fail", "todo", "missing"}, item
+        assert item["status"] in {"fail", "todo", "missing", "manual"}, item  # manual: scored by hand, later
     by_id = {i["id"]: i for i in report["items"]}
     assert "missing from your table" in by_id["a1.topics"]["feedback"]
     assert "not answered yet" in by_id["a2.q1"]["feedback"]
@@ -77,7 +77,7 @@ def test_a_module_that_dies_on_import_costs_its_points_and_says_why(template_cop
     report = grade(template_copy, timeout=20)
     a3 = report.items_of("assignment3")
     assert a3 and all(i.points == 0 for i in a3)
-    assert all(i.status == "error" for i in a3)
+    assert all(i.status == "error" for i in a3 if not i.manual)  # the write-up is still scored by hand
     assert "exit status 0" in a3[0].feedback
 
 
@@ -165,5 +165,7 @@ def test_the_assignment3_readme_states_the_rubrics_points():
     assert all(f"`{name}`" in text for name in s["graded"])
     assert f"{n(float(s['points']))} points each | {n(len(s['graded']) * float(s['points']))} |" in text
     assert f"{n(float(s['bonus_points']))} bonus point each" in text
-    assert f"That is {n(max_points(registry.get('assignment3'), load_rubric()))} points." in text
+    by_hand = sum(float(m.get("points") or 0) for m in a3["manual"])
+    total = max_points(registry.get("assignment3"), load_rubric())
+    assert f"That is {n(total - by_hand)} points for your code" in text and f"{n(total)} points in all" in text
     assert f"more than {s['oscillation_limit']} reversals" in text
