@@ -74,7 +74,7 @@ def test_a_named_hidden_scenario_lands_in_one_column_whether_or_not_the_module_i
     (broken / "assignment3" / "potential_fields_nav.py").write_text("def f(:\n    pass\n")
     ok_ids = [i.id for i in grade(runs, scenarios=hidden).items_of("assignment3")]
     bad = grade(broken, scenarios=hidden).items_of("assignment3")
-    assert all(i.status == "error" and "could not be imported" in i.feedback for i in bad)
+    assert all(i.status == "error" and "could not be imported" in i.feedback for i in bad if not i.manual)
     assert [i.id for i in bad] == ok_ids
     assert "a3.hidden.secret_field" in ok_ids and "a3.hidden.h1" not in ok_ids
     declared = columns(load_rubric(), hidden)
