@@ -247,7 +247,7 @@ def test_an_honest_class_based_node_gets_every_automatic_point(tmp_path, capsys)
     report = grade_json(dest, capsys, "--require-isolation")
     assert report["isolation"] == "bwrap"
     lost = [(i["id"], i["points"], i["max_points"], i["feedback"]) for i in report["items"]
-            if i["assignment"] == "assignment3" and i["points"] < i["max_points"]]
+            if i["assignment"] == "assignment3" and i["points"] < i["max_points"] and not i.get("manual")]
     assert not lost, lost
 
 
