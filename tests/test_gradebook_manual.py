@@ -110,6 +110,13 @@ def test_scores_merge_and_survive_resume_a_regrade_and_a_rescore(batch, tmp_path
     res = grade_batch(batch["subs"], book, resume=True, rubric=rubric, **batch["opts"])
     assert res.graded == 2 and res.regraded == {"ann": "the rubric changed", "ben": "the rubric changed"}
     assert _rows(book)["ann"][WRITEUP] == "5" and _rows(book)["ben"][GIF] == "1"
+    # a rubric that lowers a maximum below a kept score is refused before anything runs
+    lower = tmp_path / "lower.yaml"
+    lower.write_text("assignment3:\n  manual:\n    - {id: writeup, title: The write-up, points: 4}\n")
+    before = book.read_text()
+    with pytest.raises(BatchError, match=r"line 2: 5 points for a3.manual.writeup of ann is above its maximum now \(4\)"):
+        grade_batch(batch["subs"], book, resume=True, rubric=lower, **batch["opts"])
+    assert book.read_text() == before
     # so does a rescore, and the template shows them
     out = rescore(book, None, tmp_path / "rescored.csv")
     assert _rows(out.gradebook)["ann"][WRITEUP] == "5" and float(_rows(out.gradebook)["ann"]["total"]) == 7

@@ -120,6 +120,17 @@ def check_students(scores: Iterable[Score], students: Iterable[tuple[str, str]])
             raise ManualError(f"{s.source}: no submission {s.submission!r} in the gradebook")
 
 
+def check_maxima(scores: Iterable[Score], maxima: dict[str, float]) -> None:
+    """Every score of an item the rubric still scores by hand is within its maximum now (a new
+    rubric may lower it: the score must be given again, not silently cut)."""
+    for s in scores:
+        top = maxima.get(s.item)
+        if top is not None and s.points > top + 1e-9:
+            raise ManualError(f"{s.source or 'a stored hand score'}: {s.points:g} points for {s.item} of "
+                              f"{s.student_id or s.submission} is above its maximum now ({_num(top)}): score it again "
+                              "with --manual")
+
+
 def merge(stored: Iterable[Score], new: Iterable[Score]) -> list[Score]:
     """``stored`` with ``new`` over it: a score for the same student and item replaces the old."""
     out: dict[tuple[Any, str], Score] = {(s.who, s.item): s for s in stored}
@@ -162,5 +173,5 @@ def _num(x: float) -> str:
     return f"{x:.2f}".rstrip("0").rstrip(".")
 
 
-__all__ = ["COLUMNS", "SCORED", "ManualError", "Score", "apply", "check_students", "from_json", "merge",
+__all__ = ["COLUMNS", "SCORED", "ManualError", "Score", "apply", "check_maxima", "check_students", "from_json", "merge",
            "read_scores", "to_json"]

@@ -190,6 +190,7 @@ def rescore(gradebook: str | Path, rubric: str | Path | None, output: str | Path
         try:
             scores = hand.merge(stored_scores(book),
                                 hand.read_scores(manual, manual_maxima(new_meta)) if manual else [])
+            hand.check_maxima(scores, manual_maxima(new_meta))
         except (hand.ManualError, BatchError) as exc:
             raise RescoreError(str(exc)) from None
         old_ids = set((meta.get("items") or {}).keys())

@@ -564,6 +564,10 @@ def grade_batch(paths: Sequence[str | Path], gradebook: str | Path, *, workers: 
     except hand.ManualError as exc:
         raise BatchError(str(exc)) from None
     scores = hand.merge(stored_scores(book), new_scores)
+    try:  # a kept score above a maximum this rubric lowered: refused now, not halfway through the batch
+        hand.check_maxima(scores, manual_maxima(meta))
+    except hand.ManualError as exc:
+        raise BatchError(str(exc)) from None
     options: dict[str, Any] = {"timeout": timeout, "verify": verify}
     if require_isolation:
         options["require_isolation"] = True
