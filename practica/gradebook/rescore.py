@@ -52,9 +52,19 @@ from practica.grading.rubric import RubricError, load_rubric
 from . import manual as hand
 from .meta import MetaError, read_meta, write_meta
 
-#: rubric keys that only weigh an outcome (any key on the path may be one of these)
+#: rubric keys that only weigh an outcome (any key on the path may be one of these, or be named
+#: like them: :func:`is_weight_key`)
 WEIGHT_KEYS = frozenset({"points", "points_each", "bonus_points", "points_per_answer", "screenshot_points", "manual",
                          "extra_topic_penalty", "oscillation_penalty", "timeout_progress_credit"})
+
+
+def is_weight_key(name: str) -> bool:
+    """A rubric key that weighs an outcome rather than changes it: one of :data:`WEIGHT_KEYS`, or
+    named like them (``*_points``, ``points_*``, ``*_penalty``), so that an assignment's own weights
+    (a course plugin's, a new item's) are rescored too. An assignment whose points are not a plain
+    fraction of the maximum gives its grade module a ``points_of`` (see ``assignment1``)."""
+    return (name in WEIGHT_KEYS or name.endswith("_points") or name.startswith("points_")
+            or name.endswith("_penalty"))
 
 
 class RescoreError(ValueError):
@@ -82,7 +92,7 @@ def rubric_changes(old: Any, new: Any, where: str = "") -> list[str]:
 
 def measured_changes(old: dict[str, Any], new: dict[str, Any]) -> list[str]:
     """The changed keys that change what is measured, not only what it is worth."""
-    return [k for k in rubric_changes(old, new) if not WEIGHT_KEYS & set(k.split(".")[1:])]
+    return [k for k in rubric_changes(old, new) if not any(is_weight_key(p) for p in k.split(".")[1:])]
 
 
 def _hidden_refs(stored: list[dict[str, Any]], a: Assignment) -> list[ScenarioRef]:
@@ -291,5 +301,5 @@ def register(gs: argparse._SubParsersAction) -> None:
     p.set_defaults(func=_cmd)
 
 
-__all__ = ["WEIGHT_KEYS", "RescoreError", "RescoreResult", "measured_changes", "register", "rescore",
+__all__ = ["WEIGHT_KEYS", "RescoreError", "RescoreResult", "is_weight_key", "measured_changes", "register", "rescore",
            "rescore_items", "rubric_changes"]
