@@ -418,6 +418,8 @@ def resume_reason(prev: dict[str, Any] | None, sub: Submission, report: Path, ke
         stored = json.loads(report.read_text(encoding="utf-8")).get("keys")
     except (OSError, ValueError):
         return "its report is unreadable"
+    if not stored:
+        return "its report has no grading keys (an older practica graded it)"
     changed = changed_keys(stored, keys)
     if changed:
         return " and ".join({"rubric": "the rubric", "scenarios": "the scenarios", "grader": "the grader"}[k]
