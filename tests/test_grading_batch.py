@@ -101,11 +101,13 @@ def test_a_class_grades_into_a_gradebook_with_reports_and_an_error_row(klass, ke
     assert float(alice["a3.hidden.secret_field"]) > 0 and tom["a3.hidden.secret_field"] == "0"
     assert bob["total"] == "" and "not a readable zip" in bob["error"] and "practica-batch" not in bob["error"]
     header = next(csv.reader(open(book)))
-    assert header[:len(FIXED_COLUMNS) + 3] == [*FIXED_COLUMNS, "assignment1", "assignment2",
-                                               "assignment3"] and header[-1] == "error" and "a1.topics" in header
+    assert header[:12] == ["submission", "student_id", "name", "sha256", "required", "bonus", "total", "max_total",
+                           "assignment1", "assignment2", "assignment3", "assignment3_bonus"] \
+        and header[-1] == "error" and "a1.topics" in header
     report = json.loads((res.reports / "alice.json").read_text())
     assert report["total"] == float(alice["total"]) and report["source"].endswith("alice.zip")
-    assert sum(i["points"] for i in report["items"]) == pytest.approx(report["total"])
+    assert sum(i["points"] for i in report["items"] if i["max_points"]) == pytest.approx(report["total"])
+    assert report["total"] <= report["max_total"]  # bonus points are counted apart, in report["bonus"]
     assert not (res.reports / "bob.json").exists()
     assert tom["sha256"] == tree_sha256(klass[0]) and len(alice["sha256"]) == 64
     assert report["course_key"] == fingerprint(read_key(key, create=False))

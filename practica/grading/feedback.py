@@ -68,9 +68,9 @@ def render(name: str, report: dict[str, Any] | None, *, flagged: bool = False, e
             named = f"{md(str(who['name']))} " if who.get("name") else ""
             out += [f"Student: {named}({md(str(who['id']))})", ""]
         items: list[dict[str, Any]] = list(rep.get("items") or [])
-        bonus = sum(i["points"] for i in items if i.get("bonus_points"))
+        bonus = sum(i["points"] for i in items if i.get("bonus_points") and not i.get("max_points"))
         out += [f"**Total: {_num(rep['total'])} / {_num(rep['max_total'])}**"
-                + (f" (including {_num(bonus)} bonus)" if bonus else ""), ""]
+                + (f" (and {_num(bonus)} bonus points, counted apart)" if bonus else ""), ""]
         for key in dict.fromkeys(i["assignment"] for i in items):
             sub = (rep.get("assignments") or {}).get(key) or {}
             label = titles.get(key) or key
