@@ -39,7 +39,7 @@ def test_the_unfilled_template_grades_as_failing_with_feedback_on_every_item(tem
     for item in report["items"]:
         assert item["points"] == 0, item
         assert item["feedback"].strip(), item
-        assert item["status"] in {"fail", "todo", "missing"}, item
+        assert item["status"] in {"fail", "todo", "missing", "manual"}, item
     by_id = {i["id"]: i for i in report["items"]}
     assert "missing from your table" in by_id["a1.topics"]["feedback"]
     assert "not answered yet" in by_id["a2.q1"]["feedback"]
@@ -118,7 +118,9 @@ def test_assignment2_counts_only_what_is_not_the_template(tmp_path):
     from practica.grading.grader import grade_assignment
 
     items = {i.id: i for i in grade_assignment("assignment2", tmp_path, load_rubric())}
-    assert items["a2.q1"].status == "pass" and items["a2.q2"].status == "todo"
+    # the prose is scored by hand (manual items); an unanswered question is still pointed out
+    assert items["a2.q1"].status == items["a2.q2"].status == "manual"
+    assert "not answered yet" in items["a2.q2"].feedback and "not answered" not in items["a2.q1"].feedback
     assert items["a2.q4.screenshot"].status == "pass", items["a2.q4.screenshot"].feedback
 
 

@@ -235,6 +235,10 @@ register(Assignment(
 register(Assignment(
     key="assignment2", prefix="a2", title="Commanding the robot by hand",
     student_files=("assignment2/answers.md",),
+    # notebook 02 records the lab's drive there; the grader checks the answers' numbers against it
+    extra={"carries": ("outputs/02_drive.mcap",),
+           "carries_hint": "Run the lab's drive in notebooks/02_manual_control.ipynb: it records the drive "
+                           "there, and Assignment 2's numbers are checked against that recording."},
     grade="practica.grading.assignment2:grade", items="practica.grading.assignment2:items",
 ))
 register(Assignment(

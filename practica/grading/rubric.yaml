@@ -21,10 +21,17 @@ assignment1:
 assignment2:
   answers: assignment2/answers.md
   template: null              # the blank answers.md (its text is the prompt, not an answer); null: the bundled copy
-  points_per_answer: 2        # per question (a "## ..." or "### ..." heading) answered
-  min_words: 15               # fewer words than this (after removing the prompt) is "not answered"
-  screenshot_points: 1        # per question whose prompt asks for a screenshot: an image that exists
+  points_per_answer: 2        # per prose question (a "## ..." or "### ..." heading): scored by hand (manual items)
+  screenshot_points: 1        # per question whose prompt asks for a screenshot: an image of the project it links to
   image_extensions: [.png, .jpg, .jpeg, .gif, .svg, .webp]
+  world: demo_1robot          # where notebook 02 drives: a recording that does not fit this world earns no drive points
+  drive:                      # "Your drive in numbers", checked against notebook 02's recording (outputs/02_drive.mcap)
+    points: {crash_time: 1, crash_place: 1, turned: 1}
+    time_tolerance_s: 0.3     # crash_time_s: the first /collision true, seconds from the start of the recording
+    place_tolerance_m: 0.5    # crash_x_m, crash_y_m: the car's ground-truth position then (map frame)
+    angle_tolerance_deg: 3    # turned_deg: the heading's change from the first turning command to 0.5 s after the last
+    max_bag_mb: 20            # a bigger recording is refused (the notebook's is about 0.1 MB)
+    max_messages: 100000      # as is one with more messages (the notebook's: about 2500)
 
 assignment3:
   module: assignment3/potential_fields_nav.py

@@ -25,6 +25,8 @@ from dataclasses import dataclass
 from pathlib import Path, PurePosixPath
 from typing import Any
 
+from .links import carried_files
+
 MANIFEST = "MANIFEST.json"
 FORMAT = 1
 DEFAULT_MAX_FILE_MB = 20.0
@@ -141,6 +143,7 @@ def make_submission(output: str | Path, *, assignments: str | Path = "assignment
     entries = collect(assignments, nb_dir)
     if not entries:
         raise SubmissionError(f"nothing to submit: {assignments} has no files")
+    entries, link_warnings = with_linked_files(entries, assignments)
     limit = int(max_file_mb * 1024 * 1024)
     too_big = [e for e in entries if e.size > limit]
     if too_big:
@@ -176,7 +179,17 @@ def make_submission(output: str | Path, *, assignments: str | Path = "assignment
         for arc, data in extra.items():
             zf.writestr(arc, data)
     tmp.replace(output)
-    return output, manifest, notebook_warnings(entries)
+    return output, manifest, link_warnings + notebook_warnings(entries)
+
+
+def with_linked_files(entries: list[Entry], assignments: Path) -> tuple[list[Entry], list[str]]:
+    """``entries`` plus the project files the answers link to and the recordings the assignments
+    need (:func:`practica.grading.links.carried_files`: packed under their project paths, so the
+    grader resolves every link in the zip as in the folder), and a warning per link that cannot be."""
+    carried = carried_files(assignments)
+    have = {e.arcname for e in entries}
+    extra = [Entry(arc, path, path.stat().st_size) for arc, path in carried.files if arc not in have]
+    return entries + extra, carried.warnings
 
 
 def _safe_name(name: str) -> bool:
