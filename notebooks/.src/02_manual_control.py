@@ -111,6 +111,11 @@ cmd_pub.publish(Twist())            # the zero command, for good measure
 # time; the **speed** buttons above it switch to 2x, 5x or as fast as possible (max) and **stop**
 # ends the drive where it is, both while it drives. The picture stays in the notebook when you save
 # it (marked "stopped" or "interrupted" when the drive did not run to its end).
+#
+# The drive is also recorded, as `ros2 bag record` would, to `outputs/02_drive.mcap` (a rosbag2
+# file: `/cmd_vel`, `/base_pose_ground_truth`, `/collision`). `practica submit` hands it in with
+# your answers, and the grader checks the numbers you report against it: run this cell again and
+# the recording (and your numbers) are of the new drive.
 
 # %%
 from practica.viz.live import LiveView
@@ -142,7 +147,9 @@ class ScriptedDriver:
             self.done = True                  # plan over: publish zeros (stop)
         self.pub.publish(msg)
 
-T0 = ctx.now()                                # times below count from here (0 in a fresh world on sim)
+BAG = OUTPUTS / "02_drive.mcap"                # the recording of this drive, for your answers
+recorder = ctx.record(BAG, topics=["/cmd_vel", "/base_pose_ground_truth", "/collision"])
+T0 = ctx.now()                                # times below count from here: the start of the recording
 history = []                                  # (t, x, y, yaw) from /base_pose_ground_truth, 50 Hz
 contacts = []                                 # (t, x, y) of every /collision == true
 
@@ -166,14 +173,19 @@ finished = ctx.spin_until(lambda: bot.done or view.stopped, timeout_sec=sum(d fo
 ctx.stop()
 view.stop()                                   # the run is over: its last frame stays, its buttons become a line
 bot.node.destroy_node()                       # else its timer goes on publishing zeros on /cmd_vel
+recorder.stop()
 print(f"plan finished: {bot.done}{' (stopped with the stop button)' if view.stopped else ''}; "
-      f"{ctx.now() - T0:.1f} s of drive; {len(contacts)} collision messages")
+      f"{ctx.now() - T0:.1f} s of drive; {len(contacts)} collision messages; recorded in "
+      f"{BAG.relative_to(ROOT)}: {recorder.message_counts}")
+assert recorder.message_counts["/base_pose_ground_truth"] > 0, "the drive should be in the recording"
 
 # %% [markdown]
 # ### What happened
 #
 # Contacts are grouped into episodes (consecutive `true` messages). The last one lasts until the
-# end: the car is stuck against the wall, its wheels still commanded at 2 m/s.
+# end: the car is stuck against the wall, its wheels still commanded at 2 m/s. The turn is measured
+# from the first command that turns to half a second after the last one (the car turns on a little
+# once the command stops). The last lines are the numbers "Your drive in numbers" asks for.
 
 # %%
 episodes = []
@@ -186,17 +198,37 @@ for e in episodes:
     print(f"contact from t = {e['start']:.2f} s to {e['end']:.2f} s, first at ({e['x0']:.1f}, {e['y0']:.1f}), "
           f"last at ({e['x']:.1f}, {e['y']:.1f})")
 track = np.array(history)
-turn_end = (bot.t0 - T0) + PLAN[0][0] + PLAN[1][0] + 0.5   # the plan started at bot.t0
-after_turn = track[track[:, 0] >= turn_end]        # empty if you stopped the drive before the turn
-yaw_after_turn = np.degrees(after_turn[0, 3]) if len(after_turn) else float("nan")
+yaw = np.unwrap(track[:, 3])                       # no jump at +-180 deg
+
+
+def heading_at(t: float) -> float:
+    """The heading (deg) of the last pose at or before t."""
+    return float(np.degrees(yaw[max(0, int(np.searchsorted(track[:, 0], t, side="right")) - 1)]))
+
+
+starts = (bot.t0 - T0) + np.concatenate([[0.0], np.cumsum([d for d, _, _ in PLAN])])  # each step's start
+turning = [i for i, (_, _, w) in enumerate(PLAN) if w != 0]
+turn_from = starts[turning[0]] if turning else 0.0
+turn_end = starts[turning[-1] + 1] + 0.5 if turning else 0.0
+ran_turn = bool(turning) and track[-1, 0] >= turn_end   # False if you stopped the drive before the turn ended
+yaw_after_turn = heading_at(turn_end) if ran_turn else float("nan")
+turned = yaw_after_turn - heading_at(turn_from) if ran_turn else float("nan")
 final = dict(zip(("t", "x", "y", "yaw"), track[-1], strict=True))
-print(f"heading after the turn: {yaw_after_turn:.1f} deg (90 would follow the side corridor)")
+print(f"heading after the turn: {yaw_after_turn:.1f} deg (90 would follow the side corridor); "
+      f"the turn turned it by {turned:.1f} deg")
 print(f"final pose: x = {final['x']:.2f} m, y = {final['y']:.2f} m, yaw = {np.degrees(final['yaw']):.1f} deg")
 if episodes:
     first = episodes[0]
     scraped = np.hypot(first["x"] - first["x0"], first["y"] - first["y0"])
     print(f"the car travelled {scraped:.1f} m while touching something, and its heading changed by "
           f"{np.degrees(final['yaw']) - yaw_after_turn:+.1f} deg after the turn")
+
+print(f"\nYour drive in numbers (recorded in {BAG.relative_to(ROOT)}):")
+crash = episodes[0] if episodes else None
+print(f"crash_time_s: {crash['start']:.2f}" if crash else "crash_time_s: none")
+print(f"crash_x_m: {crash['x0']:.2f}" if crash else "crash_x_m: none")
+print(f"crash_y_m: {crash['y0']:.2f}" if crash else "crash_y_m: none")
+print(f"turned_deg: {turned:.1f}" if turning else "turned_deg: 0")
 
 shot = view.save(OUTPUTS / "02_crash.png")               # screenshot of the live view
 view.stop()
@@ -233,8 +265,32 @@ if SIM and not view.stopped:                 # (a drive you stopped early may no
 #    the car *not* do by itself?)
 # 3. What did the pillar do to the path?
 #
+# and fill in "Your drive in numbers" with the four numbers printed above.
+#
 # Try it: change the turn's duration in `PLAN` (longer turns more) and run the two cells again:
-# can you find a turn that does *not* hit the wall? Does the car notice the wall coming?
+# can you find a turn that does *not* hit the wall? Does the car notice the wall coming? (The
+# recording, and so your numbers, are then of the new drive.)
+
+# %% [markdown]
+# ### Your recording, as the grader reads it
+#
+# `practica grade` reads `outputs/02_drive.mcap` with its own reader (it never runs your code): the
+# first `/collision` true and where the car was then, and the heading's change over the turn. The
+# next cell does the same, so you can see that your recording holds the drive you report.
+
+# %%
+from practica.grading.a2_bag import read_drive, world_problem
+
+recorded = read_drive(BAG)
+hit = recorded.first_contact()
+print(f"{BAG.relative_to(ROOT)}: {recorded.duration:.1f} s, {len(recorded.poses)} poses, "
+      f"{len(recorded.commands)} commands; in demo_1robot: {world_problem(recorded, 'demo_1robot') or 'yes'}")
+print(f"first contact: t = {hit[0]:.2f} s at ({hit[1]:.2f}, {hit[2]:.2f})" if hit else "no contact")
+print(f"turned: {recorded.turned_deg():.1f} deg")
+if crash and hit:   # the recording and this notebook's own subscriptions saw the same drive
+    assert abs(hit[0] - crash["start"]) < 0.3 and np.hypot(hit[1] - crash["x0"], hit[2] - crash["y0"]) < 0.5
+if ran_turn:
+    assert abs(recorded.turned_deg() - turned) < 3.0, (recorded.turned_deg(), turned)
 
 # %% [markdown]
 # ## Your turn: drive it by hand
@@ -291,11 +347,12 @@ teleop.save_screenshot(OUTPUTS / "02_teleop.png")
 # a rosbag2 file (MCAP, the ROS 2 default), on every backend, the built-in simulator included. Run
 # the next cell, drive with the panel above, then run the one after it to stop. Open the file in
 # [Foxglove](https://foxglove.dev) (plots, the map, the laser) or, on a ROS 2 machine, with
-# `ros2 bag info outputs/02_drive.mcap` and `ros2 bag play outputs/02_drive.mcap`.
+# `ros2 bag info outputs/02_teleop.mcap` and `ros2 bag play outputs/02_teleop.mcap`. (The lab's
+# drive above was recorded the same way, to `outputs/02_drive.mcap`: the one your answers refer to.)
 
 # %%
-BAG = OUTPUTS / "02_drive.mcap"
-recorder = ctx.record(BAG, topics=["/cmd_vel", "/base_pose_ground_truth", "/odom", "/laser1", "/collision"])
+TELEOP_BAG = OUTPUTS / "02_teleop.mcap"
+recorder = ctx.record(TELEOP_BAG, topics=["/cmd_vel", "/base_pose_ground_truth", "/odom", "/laser1", "/collision"])
 recorder
 
 # %% [markdown]
