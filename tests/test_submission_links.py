@@ -130,3 +130,19 @@ def test_resolve_keeps_a_link_inside_the_project(tmp_path):
     assert resolve("C:/Users/x.png", src, project).status == "refused"
     carried = carried_files(project / "assignments")
     assert carried.files == [] and any("02_drive.mcap" in w for w in carried.warnings)
+
+
+def test_a_batch_grades_an_assignments_folder_as_its_zip(tmp_path, capsys):
+    """``practica grade .../assignments ... --gradebook``: the task a worker gets carries the files the
+    answers link to, so the folder's row is the zip's."""
+    from practica.grading.batch import find_submissions, grade_task, make_task
+
+    project = _project(tmp_path)
+    zip_path, _err = _submit(project, capsys)
+    points = {}
+    for sub in find_submissions([project / "assignments", zip_path]):
+        result = grade_task(make_task(sub, {}, {}))
+        assert result["ok"], result
+        shot = next(i for i in result["report"]["items"] if i["id"] == "a2.q4.screenshot")
+        points[sub.name] = (shot["points"], shot["feedback"])
+    assert points["student"] == points["submission"] and points["student"][0] == 1, points

@@ -66,6 +66,7 @@ from practica.course import registry
 
 from .grader import GradeError, grade
 from .items import columns
+from .links import carried_files
 from .rubric import RubricError, load_rubric
 from .secret import CourseKeyError, read_key
 from .submission import folder_files, sha256_file, tree_sha256
@@ -145,11 +146,17 @@ def find_submissions(paths: Iterable[str | Path]) -> list[Submission]:
 
 
 def zip_folder(folder: Path, *, limit: int = MAX_FOLDER_BYTES) -> bytes:
-    """The folder's files (less caches and environments) as zip bytes, for a task to carry."""
+    """The folder's files (less caches and environments) as zip bytes, for a task to carry. An
+    ``assignments/`` folder goes in under ``assignments/``, with the project files its answers link
+    to (:func:`practica.grading.links.carried_files`, as ``practica submit`` packs them), so its
+    links resolve on the worker as they do in the folder."""
     buf = io.BytesIO()
     total = 0
+    files = folder_files(folder)
+    if folder.resolve().name == "assignments":
+        files = [(f"assignments/{rel}", path) for rel, path in files] + carried_files(folder.resolve()).files
     with zipfile.ZipFile(buf, "w", zipfile.ZIP_DEFLATED) as zf:
-        for rel, path in folder_files(folder):
+        for rel, path in files:
             total += path.stat().st_size
             if total > limit:
                 raise BatchError(f"{folder}: more than {limit // 2**20} MB of files; is a dataset or a "
