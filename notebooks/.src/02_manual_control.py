@@ -228,7 +228,8 @@ crash = episodes[0] if episodes else None
 print(f"crash_time_s: {crash['start']:.2f}" if crash else "crash_time_s: none")
 print(f"crash_x_m: {crash['x0']:.2f}" if crash else "crash_x_m: none")
 print(f"crash_y_m: {crash['y0']:.2f}" if crash else "crash_y_m: none")
-print(f"turned_deg: {turned:.1f}" if turning else "turned_deg: 0")
+print(f"turned_deg: {turned:.1f}" if ran_turn else
+      "turned_deg: 0" if not turning else "turned_deg: ? (the drive ended before the turn did: run it again)")
 
 shot = view.save(OUTPUTS / "02_crash.png")               # screenshot of the live view
 view.stop()
@@ -283,14 +284,16 @@ from practica.grading.a2_bag import read_drive, world_problem
 
 recorded = read_drive(BAG)
 hit = recorded.first_contact()
+mismatch = world_problem(recorded, "demo_1robot")
 print(f"{BAG.relative_to(ROOT)}: {recorded.duration:.1f} s, {len(recorded.poses)} poses, "
-      f"{len(recorded.commands)} commands; in demo_1robot: {world_problem(recorded, 'demo_1robot') or 'yes'}")
+      f"{len(recorded.commands)} commands; recorded in demo_1robot: {mismatch or 'yes'}")
 print(f"first contact: t = {hit[0]:.2f} s at ({hit[1]:.2f}, {hit[2]:.2f})" if hit else "no contact")
 print(f"turned: {recorded.turned_deg():.1f} deg")
 if crash and hit:   # the recording and this notebook's own subscriptions saw the same drive
     assert abs(hit[0] - crash["start"]) < 0.3 and np.hypot(hit[1] - crash["x0"], hit[2] - crash["y0"]) < 0.5
 if ran_turn:
     assert abs(recorded.turned_deg() - turned) < 3.0, (recorded.turned_deg(), turned)
+assert mismatch is None, mismatch
 
 # %% [markdown]
 # ## Your turn: drive it by hand

@@ -32,6 +32,7 @@ from typing import Any
 
 import numpy as np
 
+from practica.geometry import polygon_clearance, transform_points
 from practica.msgs import Bool, Odometry, Twist, yaw_from_quaternion
 
 #: what the grader reads from the bag, and the type it decodes each topic as
@@ -215,19 +216,49 @@ def _world(name: str) -> Any:
     return load_world_spec(name)
 
 
-def _occupied_near(spec: Any, x: float, y: float, radius: float) -> bool:
-    """Whether an occupied grid cell, a wall or a block side lies within ``radius`` of (x, y)."""
+def reach_m(spec: Any) -> float:
+    """How far from its reference point the world's car reaches: its farthest chassis corner or
+    wheel edge (the lab's car: about 2 m ahead of base_link)."""
+    return max([1.0, *(math.hypot(px, py) for poly in _car_shapes(spec) for px, py in poly)])
+
+
+def _car_shapes(spec: Any) -> list[np.ndarray]:
+    """The first vehicle's chassis footprint and wheel rectangles, in its own frame."""
+    if not spec.vehicles:
+        return []
+    v = spec.vehicles[0]
+    shapes = [np.asarray(v.dynamics.chassis.footprint, dtype=float).reshape(-1, 2)]
+    for w in v.dynamics.wheels:
+        dx, dy = w.diameter / 2, w.width / 2
+        shapes.append(np.array([(w.x - dx, w.y - dy), (w.x + dx, w.y - dy), (w.x + dx, w.y + dy),
+                                (w.x - dx, w.y + dy)]))
+    return shapes
+
+
+def clearance_m(spec: Any, x: float, y: float, yaw: float) -> float:
+    """Distance (m) from the world's car at (x, y, yaw) to the nearest occupied grid cell, wall or
+    block side (0 when touching; inf with nothing within its reach and a bit)."""
+    shapes = [transform_points(s, (x, y, yaw)) for s in _car_shapes(spec)]
+    if not shapes:
+        return math.inf
+    radius = reach_m(spec) + 1.0
+    cells, cell_radius = [], 0.0
     for g in spec.grids:
         c0, c1 = int((x - radius - g.x_min) / g.resolution), int(math.ceil((x + radius - g.x_min) / g.resolution))
         r0, r1 = int((y - radius - g.y_min) / g.resolution), int(math.ceil((y + radius - g.y_min) / g.resolution))
         c0, r0, c1, r1 = max(c0, 0), max(r0, 0), min(c1, g.width), min(r1, g.height)
-        if c0 < c1 and r0 < r1 and bool((g.p_free[r0:r1, c0:c1] < 0.5).any()):
-            return True
+        if c0 < c1 and r0 < r1:
+            rows, cols = np.nonzero(g.p_free[r0:r1, c0:c1] < 0.5)
+            cells.append(np.column_stack((g.x_min + (cols + c0 + 0.5) * g.resolution,
+                                          g.y_min + (rows + r0 + 0.5) * g.resolution)))
+            cell_radius = max(cell_radius, g.resolution * math.sqrt(0.5))
+    points = np.vstack(cells) if cells else None
+    segments = None
     if spec.walls or spec.blocks:
-        from practica.checks.drives import distance_to_obstacles
+        from practica.checks.drives import obstacle_segments
 
-        return distance_to_obstacles(spec, x, y) <= radius
-    return False
+        segments = obstacle_segments(spec)
+    return min(polygon_clearance(s, segments, points, cell_radius) for s in shapes)
 
 
 def _in_occupied_cell(spec: Any, xy: np.ndarray) -> np.ndarray:
@@ -240,10 +271,12 @@ def _in_occupied_cell(spec: Any, xy: np.ndarray) -> np.ndarray:
     return inside
 
 
-def world_problem(drive: Drive, world: str, *, contact_radius_m: float = 1.5) -> str | None:
+def world_problem(drive: Drive, world: str, *, contact_margin_m: float = 0.3) -> str | None:
     """Why ``drive`` cannot have been recorded in ``world`` (a bundled world's name), or None:
-    a pose off its map, the car's centre inside its walls, or a first contact where nothing is
-    within ``contact_radius_m``."""
+    a pose off its map, the car's centre inside its walls, or a first contact where the world's
+    car, at its recorded pose, is more than ``contact_margin_m`` from anything it could touch.
+    Where the drive starts is not checked: on live ROS the car is wherever the notebook's earlier
+    cells left it."""
     spec = _world(world)
     xy = drive.poses[:, 1:3]
     bounds = spec.map_bounds()
@@ -259,10 +292,11 @@ def world_problem(drive: Drive, world: str, *, contact_radius_m: float = 1.5) ->
         return (f"the car drives through {world}'s walls (at ({x:.1f}, {y:.1f}), for instance): this was not "
                 f"recorded in {world}")
     hit = drive.first_contact()
-    if hit is not None and not _occupied_near(spec, hit[1], hit[2], contact_radius_m):
+    if hit is not None and clearance_m(spec, *drive.pose_at(hit[0])) > contact_margin_m:
         return (f"the car touches something at ({hit[1]:.1f}, {hit[2]:.1f}), where {world} has nothing to touch: "
                 f"this was not recorded in {world}")
     return None
 
 
-__all__ = ["DEFAULT_MAX_MB", "DEFAULT_MAX_MESSAGES", "TOPICS", "BagError", "Drive", "read_drive", "world_problem"]
+__all__ = ["DEFAULT_MAX_MB", "DEFAULT_MAX_MESSAGES", "TOPICS", "BagError", "Drive", "clearance_m", "reach_m", "read_drive",
+           "world_problem"]
