@@ -146,3 +146,13 @@ def test_a_batch_grades_an_assignments_folder_as_its_zip(tmp_path, capsys):
         shot = next(i for i in result["report"]["items"] if i["id"] == "a2.q4.screenshot")
         points[sub.name] = (shot["points"], shot["feedback"])
     assert points["student"] == points["submission"] and points["student"][0] == 1, points
+
+
+def test_submitting_from_inside_the_assignments_folder_packs_the_same(tmp_path, monkeypatch):
+    from practica.grading.submission import make_submission
+
+    project = _project(tmp_path)
+    monkeypatch.chdir(project / "assignments")
+    zip_path, _manifest, warnings = make_submission(tmp_path / "here.zip", assignments=".", notebooks=None)
+    assert "outputs/02_crash.png" in zipfile.ZipFile(zip_path).namelist()
+    assert not any("link" in w for w in warnings), warnings

@@ -173,8 +173,8 @@ def carried_files(assignments: Path, project: Path | None = None) -> Carried:
     submission packs whole) and the recordings the registry declares, under their project paths;
     a warning for each link that is missing or refused, and for a declared recording that is
     missing (when its assignment's folder is there)."""
-    assignments = Path(assignments)
-    project = Path(project) if project is not None else assignments.parent
+    assignments = Path(assignments).absolute()  # "." has no parent to name; absolute() keeps symlinks as written
+    project = Path(project).absolute() if project is not None else assignments.parent
     files: dict[str, Path] = {}
     warnings: list[str] = []
     inner = assignments.resolve()
