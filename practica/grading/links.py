@@ -109,7 +109,7 @@ def resolve(ref: str, source: Path, project: Path, *, line: int = 0, image: bool
     try:
         src_dir = Path(source).parent.relative_to(project)
     except ValueError:
-        return made(REFUSED, f"{source} is outside the project")
+        return made(REFUSED, f"{ref}: the file that links it is outside the project")
     rel = posixpath.normpath(posixpath.join(src_dir.as_posix(), target))
     if rel == ".." or rel.startswith("../") or rel.startswith("/"):
         return made(REFUSED, f"{ref} points outside your project: only files of your project are submitted")
