@@ -169,11 +169,14 @@ view = LiveView(ctx, view_size=34.0, title="demo_1robot: the lab's drive")
 view.show()
 ctx.start(realtime_factor=view.realtime_factor())   # simulate in the background at the chosen speed
 bot = ScriptedDriver(ctx.create_node("lab_driver"), PLAN)
-finished = ctx.spin_until(lambda: bot.done or view.stopped, timeout_sec=sum(d for d, _, _ in PLAN) + 2.0)
+try:
+    finished = ctx.spin_until(lambda: bot.done or view.stopped,
+                               timeout_sec=sum(d for d, _, _ in PLAN) + 2.0)
+finally:
+    recorder.stop()                           # the recording ends with the drive, interrupted or not
 ctx.stop()
 view.stop()                                   # the run is over: its last frame stays, its buttons become a line
 bot.node.destroy_node()                       # else its timer goes on publishing zeros on /cmd_vel
-recorder.stop()
 print(f"plan finished: {bot.done}{' (stopped with the stop button)' if view.stopped else ''}; "
       f"{ctx.now() - T0:.1f} s of drive; {len(contacts)} collision messages; recorded in "
       f"{BAG.relative_to(ROOT)}: {recorder.message_counts}")
