@@ -79,6 +79,7 @@ from practica.gradebook.meta import MetaError, read_meta, write_meta
 from .grader import GradeError, grade, subtotals_of, totals_of
 from .items import bonus_column, columns, declared_items
 from .keys import changed_keys, grading_keys
+from .links import carried_files
 from .report import for_instructor
 from .roster import (
     Roster,
@@ -267,11 +268,17 @@ def _roster_pass(book: Path, roster: Roster | None, collected: Collected, result
 
 
 def zip_folder(folder: Path, *, limit: int = MAX_FOLDER_BYTES) -> bytes:
-    """The folder's files (less caches and environments) as zip bytes, for a task to carry."""
+    """The folder's files (less caches and environments) as zip bytes, for a task to carry. An
+    ``assignments/`` folder goes in under ``assignments/``, with the project files its answers link
+    to (:func:`practica.grading.links.carried_files`, as ``practica submit`` packs them), so its
+    links resolve on the worker as they do in the folder."""
     buf = io.BytesIO()
     total = 0
+    files = folder_files(folder)
+    if folder.resolve().name == "assignments":
+        files = [(f"assignments/{rel}", path) for rel, path in files] + carried_files(folder.resolve()).files
     with zipfile.ZipFile(buf, "w", zipfile.ZIP_DEFLATED) as zf:
-        for rel, path in folder_files(folder):
+        for rel, path in files:
             total += path.stat().st_size
             if total > limit:
                 raise BatchError(f"{folder}: more than {limit // 2**20} MB of files; is a dataset or a "
