@@ -230,6 +230,15 @@ class Picture:
             else:
                 self._handle.update(self._image(png))
 
+    def clear(self) -> None:
+        """Take the picture off the page (its output becomes empty); ``show`` displays it anew."""
+        from IPython.display import HTML
+
+        with self._lock:
+            if self._handle is not None:
+                self._handle.update(HTML(""))
+                self._handle = None
+
     def update(self, png: bytes) -> None:
         """Replace the displayed image (does nothing before ``show``)."""
         with self._lock:
@@ -269,29 +278,51 @@ def speed_widget(on_change: Callable[[float], None] | None = None, *, value: flo
     return buttons
 
 
-#: CSS (injected by a widget while it is shown) that lays the outputs of a cell holding an element of
-#: class ``practica-beside`` out in a row: controls beside the picture they steer, not above it.
-#: JupyterLab and Notebook 7 only; elsewhere (or once the widget is gone) the outputs stack as usual.
-BESIDE_CSS = """<style>
-.jp-OutputArea:has(> .jp-OutputArea-child .practica-beside) {
-  display: flex; flex-direction: row; flex-wrap: wrap; align-items: flex-start; column-gap: 8px; }
-.jp-OutputArea:has(> .jp-OutputArea-child .practica-beside) > .jp-OutputArea-child { flex: 0 0 auto; }
-.jp-OutputArea:has(> .jp-OutputArea-child .practica-beside) > .jp-OutputArea-child:has(.jp-RenderedText),
-.jp-OutputArea:has(> .jp-OutputArea-child .practica-beside) > .jp-OutputArea-child:has(.practica-run-controls) {
-  flex-basis: 100%; }
-.jp-OutputArea:has(> .jp-OutputArea-child .practica-beside) > .jp-OutputArea-child .jp-OutputPrompt {
-  display: none; }
+#: CSS that practica's widgets carry inside themselves (an HTML widget's ``<style>`` applies to the
+#: whole page while the widget is shown; JupyterLab and Notebook 7 keep it):
+#:
+#: - a note of class ``practica-when-gone`` is hidden until the page cuts the widget off its kernel.
+#:   On *Restart Kernel* JupyterLab's widget manager marks every widget view
+#:   ``jupyter-widgets-disconnected`` (it sets each model's ``comm_live`` to false), and from then
+#:   on the page takes no more updates from the old kernel: neither display updates nor widget
+#:   messages. So what must show after a restart ("interrupted at t = ... s", "these buttons no
+#:   longer reach a kernel") is sent ahead, hidden, and the page shows it by itself.
+#: - a live view's plain picture (the copy a saved notebook keeps, right after the widget that
+#:   shows the same frames) is hidden while that widget is on screen: one picture, never two.
+WIDGET_CSS = """<style>
+.practica-when-gone { display: none; }
+.jupyter-widgets-disconnected .practica-when-gone { display: block; }
+.practica-gone-note .practica-when-gone { color: #8250df; font-weight: bold; }
+.jp-OutputArea-child:has(.practica-live-view) + .jp-OutputArea-child { display: none; }
+.practica-live-view { position: relative; }
+.practica-live-row { gap: 8px; }
+.practica-live-view > .practica-restart-note {
+  position: absolute; left: 0; right: 0; bottom: 10px; height: auto; min-height: 0;
+  justify-content: center; pointer-events: none; }
+.practica-restart-note .practica-when-gone {
+  background: #b42318; color: white; font-weight: bold; border-radius: 6px; padding: 2px 8px; }
 </style>"""
 
 
-def beside_style():
-    """A widget (put it inside the controls) whose CSS lays the cell's outputs out in a row."""
+def widget_css():
+    """An invisible widget carrying :data:`WIDGET_CSS` (put it inside a box that is shown)."""
     import ipywidgets as w
 
-    style = w.HTML(BESIDE_CSS, layout=w.Layout(display="none"))
-    return style
+    return w.HTML(WIDGET_CSS, layout=w.Layout(display="none"))
 
 
-__all__ = ["BESIDE_CSS", "FRAME_RATE_HZ", "beside_style", "MAX_LAG_S", "SPEEDS", "Pacer", "Picture", "current_speed", "display_mode",
+def gone_note(text: str):
+    """A line that shows only once the page has cut this widget off its kernel (a restart):
+    ``text`` says what no longer works and what to run again. Carries :data:`WIDGET_CSS`."""
+    import html
+
+    import ipywidgets as w
+
+    note = w.HTML(f"<div class='practica-when-gone'>{html.escape(text)}</div>{WIDGET_CSS}")
+    note.add_class("practica-gone-note")
+    return note
+
+
+__all__ = ["FRAME_RATE_HZ", "MAX_LAG_S", "WIDGET_CSS", "SPEEDS", "Pacer", "Picture", "current_speed", "display_mode",
            "in_kernel", "is_live", "parse_speed", "playback_speed", "png_bytes", "set_speed",
-           "speed_label", "speed_widget"]
+           "speed_label", "speed_widget", "gone_note", "widget_css"]

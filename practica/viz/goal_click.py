@@ -14,7 +14,8 @@ does (``header.frame_id = "map"``); without one it only records the goal for the
   occupied grid cell) is refused with the reason (:func:`goal_problem`): in the status line for
   a click, as a ``ValueError`` from :meth:`GoalPicker.set_goal`.
 - **Answered while a cell runs** (:mod:`practica.viz.responsive`), and beside the picture it
-  steers (class ``practica-beside``). A click is published at once, so a controller running in
+  steers: ``LiveView.show(beside=picker)`` lays the picker's widget and the live picture out in
+  one widget row (:meth:`GoalPicker.embed`). A click is published at once, so a controller running in
   the background turns to the new goal while it drives; the live view of that run
   (:class:`~practica.viz.live.LiveView`) draws the current goal and lists each change, and that
   picture is what the saved notebook keeps.
@@ -41,7 +42,7 @@ from matplotlib.figure import Figure
 from practica.sim.spec import WorldSpec
 
 from . import runs
-from .display import BESIDE_CSS, Picture, beside_style, is_live
+from .display import Picture, gone_note, is_live
 from .mapview import _transform, draw_world, world_bounds
 from .responsive import serve_during_runs
 
@@ -285,27 +286,42 @@ class GoalPicker:
         self._status.add_class("practica-goal-status")
         self._say(self.status_text or hint)
         hide = w.HTML(HIDE_RECORD_CSS, layout=w.Layout(display="none"))
-        self._widget = w.VBox([self._image, w.HBox([gx, gy, send]), self._status, beside_style(), hide],
+        gone = gone_note("the kernel was restarted: this map no longer sends goals. Run the setup cell, "
+                         "then the goal picker's cell again.")
+        self._widget = w.VBox([self._image, w.HBox([gx, gy, send]), self._status, gone, hide],
                               layout=w.Layout(width="fit-content"))
         self._widget.add_class("practica-goal-picker")
-        self._widget.add_class("practica-beside")
         serve_during_runs(self._widget, events)
         return self._widget
+
+    def _leave_here(self) -> None:
+        """The picker is shown elsewhere from now on: its earlier place says so (one map at a
+        time), and its plain record there is dropped (the new place keeps its own)."""
+        from IPython.display import HTML
+
+        if self._handle is not None:
+            runs.forget_widget(self._handle)
+            self._handle.update(HTML("<small class='practica-goal-moved'>the goal picker moved to a "
+                                     "cell below: click there</small>"))
+            self._handle = None
+            self.picture.clear()
+
+    def embed(self):
+        """The picker's widget, to be laid out inside another view (``LiveView.show(beside=
+        picker)``: the map left of the live picture it steers); its earlier place becomes a note."""
+        self._leave_here()
+        return self.widget
 
     def show(self, *, live: bool | None = None) -> None:
         """The clickable widget when someone watches (an earlier copy becomes a note pointing
         here: one map at a time); else a plain picture of the map and the goal."""
-        from IPython.display import HTML, display
+        from IPython.display import display
 
         live = is_live() if live is None else live
         if not live:
             self.picture.show(self.png())
             return
-        if self._handle is not None:
-            runs.forget_widget(self._handle)
-            self._handle.update(HTML("<small class='practica-goal-moved'>the goal picker moved to a "
-                                     "cell below: click there</small>"))
-        display(HTML(BESIDE_CSS + HIDE_RECORD_CSS))  # a widget's own <style> may be sanitized away
+        self._leave_here()
         self._handle = display(self.widget, display_id=True)
         runs.track_widget(self, self._handle, "run the goal picker's cell again")
         # the record for the saved notebook, hidden by the widget's CSS while the widget is shown

@@ -49,13 +49,24 @@ from practica.node.qos import QoSProfile, ReliabilityPolicy, qos_profile_latched
 from practica.viz.scan_points import scan_points_on_map
 
 from . import runs
-from .display import Picture, current_speed, is_live, playback_speed, speed_label, speed_widget
+from .display import (
+    Picture,
+    current_speed,
+    gone_note,
+    is_live,
+    playback_speed,
+    speed_label,
+    speed_widget,
+    widget_css,
+)
 from .mapview import FREE, OCCUPIED, UNKNOWN, draw_world, footprint_patch, world_bounds
 from .responsive import serve_during_runs
 
 log = logging.getLogger("practica.viz.live")
 _ids = count()
 
+#: How often (wall s) a watched run's plain record (the saved notebook's copy) follows the live picture
+RECORD_PERIOD_S = 1.0
 #: How long (simulated or ROS seconds) the footprint stays red after a contact.
 COLLISION_HOLD = 0.3
 DEFAULT_FOOTPRINT = ((-0.25, -0.2), (-0.25, 0.2), (0.3, 0.0))
@@ -297,7 +308,14 @@ class LiveView:
         self._render_lock = threading.Lock()
         self._thread: threading.Thread | None = None
         self._stop = threading.Event()
-        self.picture = Picture()
+        self.picture = Picture()  # the plain record (what a saved notebook keeps)
+        self._box = None  # the live picture's widget (the image and the restart note)
+        self._image = None  # the live picture, an ipywidgets.Image, while someone watches
+        self._restart_note = None  # shown by the page itself if the kernel is restarted mid-run
+        self._restart_text = ""
+        self._row_handle = None  # the display of the widget row (the beside part and the picture)
+        self._beside = False
+        self._record_at = -math.inf
         self._speed_ui = None
         self._speed_handle = None
         self._controls = None
@@ -457,7 +475,7 @@ class LiveView:
         path.parent.mkdir(parents=True, exist_ok=True)
         png = self.render()
         path.write_bytes(png)
-        self.picture.update(png)  # the notebook's picture shows what was saved
+        self._publish(png, final=True)  # the notebook's picture shows what was saved
         return path
 
     def still(self):
@@ -490,7 +508,7 @@ class LiveView:
             try:
                 self._follow_speed_choice()
                 if self.tracker.state().version != self._last_version or not self._map_drawn:
-                    self.picture.update(self.render())
+                    self._publish(self.render())
             except Exception as exc:  # noqa: BLE001 - a view must never take the kernel down
                 log.warning("live view stopped: %s", exc)
                 break
@@ -541,9 +559,12 @@ class LiveView:
         self.ending = f"interrupted at t = {t:.1f} s: {why}"
         self._stop.set()
         try:
+            # the page's own note (shown if the page cuts the widget off) says the same from now on
+            self._set_restart_note(self.ending)
             if self.picture.shown:
-                self.picture.update(self.render())
+                self._publish(self.render(), final=True)
         finally:
+            self._retire_row()
             self._end_controls(self.ending)
 
     def stop(self) -> None:
@@ -552,11 +573,14 @@ class LiveView:
         t = self._thread
         if t is not None and t is not threading.current_thread():
             t.join(timeout=2.0)
+        if self.ending is None:
+            self._set_restart_note("")  # the run is over: a later restart interrupts nothing
         if self.picture.shown and self.ctx.ok():
             try:
-                self.picture.update(self.render())
+                self._publish(self.render(), final=True)
             except Exception as exc:  # noqa: BLE001 - the last frame is a nicety
                 log.warning("live view: final frame not drawn: %s", exc)
+        self._retire_row()
         played = speed_label(self._applied_speed) if self._applied_speed else "as fast as possible"
         self._end_controls(self.ending or f"played at {played}; the run has ended")
 
@@ -590,17 +614,85 @@ class LiveView:
             stop.add_class("practica-stop-run")
             stop.on_click(lambda _b: self.request_stop())
             parts.append(stop)
+        parts.append(gone_note("the kernel was restarted: these buttons no longer reach it. "
+                               "Run this cell again (after the setup cell) to get them back."))
         box = w.HBox(parts)
         box.add_class("practica-run-controls")
         serve_during_runs(box)
         return box
 
+    # --- the live picture ------------------------------------------------------------------------
+    @property
+    def widget(self):
+        """The live picture as a widget (built once): the frames, and a note the page shows by
+        itself if the kernel is restarted mid-run ("interrupted at t = ... s")."""
+        if self._box is None:
+            import ipywidgets as w
+
+            png = self.render()
+            width, height = self._canvas.get_width_height()
+            self._image = w.Image(value=png, format="png",
+                                  layout=w.Layout(width=f"{width}px", height=f"{height}px"))
+            self._image.add_class("practica-live-image")
+            self._restart_note = w.HTML()
+            self._restart_note.add_class("practica-restart-note")
+            self._set_restart_note(self._restart_text)
+            self._box = w.VBox([self._image, self._restart_note, widget_css()],
+                               layout=w.Layout(width="fit-content"))
+            self._box.add_class("practica-live-view")
+        return self._box
+
+    def _set_restart_note(self, text: str) -> None:
+        self._restart_text = text
+        if self._restart_note is not None:
+            value = f"<div class='practica-when-gone'>{html.escape(text)}</div>" if text else ""
+            if self._restart_note.value != value:
+                self._restart_note.value = value
+
+    def _publish(self, png: bytes, *, final: bool = False) -> None:
+        """Show a frame: in the live widget (every frame) and in the plain record (once a second
+        and the last frame), or in the record alone when nobody watches."""
+        if self._image is not None and self._row_handle is not None:
+            self._image.value = png
+            if self.ending is None and not self._stop.is_set():
+                st = self.tracker.state()
+                if math.isfinite(st.t):
+                    self._set_restart_note(f"interrupted at t = {st.t:.1f} s: the kernel was restarted")
+            now = time.monotonic()
+            if not (final or now - self._record_at >= RECORD_PERIOD_S):
+                return
+            self._record_at = now
+        self.picture.update(png)
+
+    def _retire_row(self) -> None:
+        """The run is over: a picture on its own gives way to its plain record (the same frame),
+        which outlives the kernel; a row with a beside part (a teleop panel, a goal picker)
+        stays, for that part is still in use."""
+        handle = self._row_handle
+        if handle is None or self._beside:
+            return
+        from IPython.display import HTML
+
+        self._row_handle = None
+        runs.forget_widget(handle)
+        handle.update(HTML(""))
+
+    @property
+    def row_handle(self):
+        """The display handle of the row (the beside part and the live picture), None if not live."""
+        return self._row_handle
+
     def show(self, *, live: bool | None = None, speed_control: bool = True, stop_control: bool = True,
-             beside: Any = None) -> None:
-        """Display the view as a plain image output: animated (10 frames/s) with speed and stop
-        buttons when someone watches, else the current frame (``stop()`` then leaves the final one).
-        ``beside``: something with a ``show()`` (a :class:`~practica.viz.goal_click.GoalPicker`)
-        to put left of the picture, so a click and its effect are in one place.
+             beside: Any = None, rerun: str = "run this cell again") -> None:
+        """Display the view: when someone watches, the speed and stop buttons over one widget row
+        (``beside``, if given, left of the live picture, which plays 10 frames/s), then the plain
+        picture a saved notebook keeps (hidden while the row shows the same frames); when nobody
+        watches, that plain picture only (``stop()`` leaves the final frame in it).
+
+        ``beside``: a widget, or something with ``embed()`` or ``widget`` (a
+        :class:`~practica.viz.goal_click.GoalPicker`, a teleop panel): one widget lays both out,
+        so a click and its effect are in one place and fit one screen. ``rerun`` is what the
+        note of a kernel that went away asks the student to run again.
         Returns None, so a cell ending in ``view.show()`` shows it once."""
         from IPython.display import display
 
@@ -610,8 +702,19 @@ class LiveView:
             self._controls = self.controls(speed_control=speed_control, stop_control=stop_control)
             self._speed_handle = display(self._controls, display_id=True)
             runs.track_widget(self, self._speed_handle, "run this cell again")
-        if beside is not None and live:
-            beside.show(live=live)
+        if live:
+            import ipywidgets as w
+
+            part = None
+            if beside is not None:
+                part = beside.embed() if hasattr(beside, "embed") else getattr(beside, "widget", beside)
+            self._beside = part is not None
+            row = self.widget
+            if part is not None:
+                row = w.HBox([part, self.widget], layout=w.Layout(align_items="flex-start"))
+                row.add_class("practica-live-row")
+            self._row_handle = display(row, display_id=True)
+            runs.track_widget(self, self._row_handle, rerun)
         self.picture.show(self.render())
         if live:
             self._listen_log()

@@ -13,9 +13,10 @@ would stop the robot a second later.
 - The status line (CSS class ``practica-status``) shows the command being sent, from buttons or
   keys; the pose readout (``practica-pose``) the ground-truth pose a few times a second;
   *screenshot* and *trajectory* save PNGs under ``outputs/`` for the lab report.
-- The view is a plain image output (:class:`~practica.viz.live.LiveView`) beside the panel (a
-  row in JupyterLab, so both fit a 1366 x 768 screen), so the picture stays in the saved notebook;
-  :meth:`Teleop.close` replaces the panel with a summary, and a kernel restart with a note.
+- The view (:class:`~practica.viz.live.LiveView`) sits right of the panel in one widget row, so
+  both fit a 1366 x 768 screen and a student watches the robot while driving it; its plain
+  picture, kept in step, stays in the saved notebook. :meth:`Teleop.close` replaces the row with
+  a summary; after a kernel restart the panel says itself that it no longer reaches a kernel.
 - The panel is answered by a kernel subshell (:mod:`practica.viz.responsive`), so its buttons and
   keys act also while another cell blocks.
 
@@ -33,7 +34,7 @@ from typing import Any
 from practica.msgs import Twist
 
 from . import runs
-from .display import beside_style, is_live
+from .display import gone_note, is_live
 from .live import LiveView, RobotTracker, plot_trajectory
 from .responsive import serve_during_runs
 
@@ -257,11 +258,13 @@ class Teleop:
         traj.add_class("practica-trajectory")
         traj.on_click(lambda _b: self.save_trajectory())
         keys_note = w.HTML()
-        # the panel sits beside the live view (practica-beside): both fit 1366 x 768
-        root = w.VBox([pad, lin, ang, w.HBox([shot, traj]), keys_note, pose, status, beside_style()],
+        gone = gone_note("the kernel was restarted: this panel no longer reaches it. Run the setup cell, "
+                         "then the teleop cell again.")
+        # the panel sits left of the live view, in one widget row (LiveView.show(beside=...)):
+        # both fit 1366 x 768
+        root = w.VBox([pad, lin, ang, w.HBox([shot, traj]), keys_note, pose, status, gone],
                       layout=w.Layout(border="1px solid #ccc", padding="6px", width="fit-content"))
         root.add_class("practica-teleop")
-        root.add_class("practica-beside")
         keys_note.value = self._attach_keys(root)
         # clicks and keys are answered while a later cell blocks (e.g. waits for the robot)
         serve_during_runs(root, getattr(self, "_events", None))
@@ -289,24 +292,22 @@ class Teleop:
     def show(self, *, realtime_factor: float = 1.0, live: bool | None = None) -> None:
         """Display the panel and the view, and spin the context in the background (real time).
 
-        The view is a plain image output under the panel (it stays in the saved notebook). When
-        nobody watches (headless runs, ``PRACTICA_LIVE=0``) only the picture is shown. Returns
-        None, so a cell ending in ``teleop.show()`` shows the panel once.
+        The panel and the live view are one widget row, the panel on the left, so both fit a
+        1366 x 768 screen; the plain picture after it stays in the saved notebook. When nobody
+        watches (headless runs, ``PRACTICA_LIVE=0``) only the picture is shown. Returns None, so
+        a cell ending in ``teleop.show()`` shows the panel once.
         """
         from IPython.display import display
 
         self.ctx.start(realtime_factor=realtime_factor)
         live = is_live() if live is None else live
-        if live:
-            from IPython.display import HTML
-
-            from .display import BESIDE_CSS
-
-            display(HTML(BESIDE_CSS))  # the row layout (a widget's own <style> may be sanitized away)
+        if self.view is not None:
+            self.view.show(live=live, speed_control=False, stop_control=False,
+                           beside=self.widget if live else None, rerun="run the teleop cell again")
+            self._panel = self.view.row_handle
+        elif live:
             self._panel = display(self.widget, display_id=True)
             runs.track_widget(self, self._panel, "run the teleop cell again")
-        if self.view is not None:
-            self.view.show(live=live, speed_control=False, stop_control=False)
 
     def summary(self) -> str:
         """One line for the saved notebook once the panel is closed."""

@@ -31,6 +31,9 @@ pytestmark = [
 
 #: a plain picture output (a live view's image, what the saved notebook keeps)
 PICTURE = ".jp-OutputArea-output[data-mime-type='image/png'] img"
+#: a live view: its frames in a widget while the run plays (the plain picture after it, hidden
+#: meanwhile, is what the saved notebook keeps and what shows once a run on its own has ended)
+LIVE_VIEW = f"img.practica-live-image, {PICTURE}"
 LAB_DRIVE = "class ScriptedDriver:"           # 02: the lab's drive (blocking, paced at 1x)
 TELEOP = "teleop = Teleop(ctx"               # 02: the teleop panel
 
@@ -144,10 +147,10 @@ def test_02_speed_and_stop_clicked_during_the_drive_act_at_once(tmp_path, lab_se
     assert lab.busy(), "the drive should still be running: " + lab.text_of(LAB_DRIVE)[-1500:]
     five.click()
     # the live view's first frame may take a moment on a loaded machine: wait for it, then look
-    drive.locator(".jp-OutputArea-output[data-mime-type='image/png'] img").first.wait_for(state="visible",
+    drive.locator(LIVE_VIEW).first.wait_for(state="visible",
                                                                                            timeout=60_000)
     shot(page, "02_speed_clicked_mid_drive", {"speed buttons": f".jp-Cell >> nth={lab.cell_index(LAB_DRIVE)} >> .practica-speed",
-                                               "live view": f".jp-Cell >> nth={lab.cell_index(LAB_DRIVE)} >> .jp-OutputArea-output[data-mime-type='image/png'] img"})
+                                               "live view": f".jp-Cell >> nth={lab.cell_index(LAB_DRIVE)} >> {LIVE_VIEW}"})
     ended = _wait_text(drive.locator(".practica-run-ended"), r"the run has ended", 120)
     assert "played at 5x" in ended, f"the 5x click should have re-paced the running drive: {ended!r}"
     wait_idle(api, token, 120)
@@ -167,10 +170,10 @@ def test_02_speed_and_stop_clicked_during_the_drive_act_at_once(tmp_path, lab_se
     t_stop = float(re.search(r"stopped at t = ([\d.]+) s", ended).group(1))
     assert 0 < t_stop < 15, f"stopped early in the 23 s drive: {ended!r}"
     drive.scroll_into_view_if_needed()
-    drive.locator(".jp-OutputArea-output[data-mime-type='image/png'] img").first.wait_for(state="visible",
+    drive.locator(LIVE_VIEW).first.wait_for(state="visible",
                                                                                            timeout=60_000)
     shot(page, "02_stopped_mid_drive", {"note": ".practica-run-ended",
-                                        "live view": f".jp-Cell >> nth={lab.cell_index(LAB_DRIVE)} >> .jp-OutputArea-output[data-mime-type='image/png'] img"})
+                                        "live view": f".jp-Cell >> nth={lab.cell_index(LAB_DRIVE)} >> {LIVE_VIEW}"})
 
 
 @pytest.mark.xfail(reason="JupyterLab's Restart Kernel clears the page's links to the old kernel's outputs "
@@ -194,11 +197,9 @@ def test_02_restart_mid_drive_marks_the_last_frame(tmp_path, lab_server, browser
     wait_idle(api, token, 120)
     drive.locator(PICTURE).first.scroll_into_view_if_needed()
     shot(page, "02_restarted_mid_drive", {"note": ".practica-run-ended",
-                                          "last frame": f".jp-Cell >> nth={lab.cell_index(LAB_DRIVE)} >> .jp-OutputArea-output[data-mime-type='image/png'] img"})
+                                          "last frame": f".jp-Cell >> nth={lab.cell_index(LAB_DRIVE)} >> {LIVE_VIEW}"})
 
 
-@pytest.mark.xfail(reason="NOT DONE: the row layout (practica.viz.display.BESIDE_CSS) does not take effect in "
-                          "JupyterLab 4.7: the live view still sits under the panel", strict=False)
 def test_02_teleop_beside_its_view_fits_1366x768_and_keys_do_not_scroll(tmp_path, lab_server, browser):
     url, token, api = lab_server(_project(tmp_path, "02_manual_control.ipynb"), settings=SETTINGS)
     page = browser.new_page(viewport={"width": 1366, "height": 768})
@@ -215,7 +216,7 @@ def test_02_teleop_beside_its_view_fits_1366x768_and_keys_do_not_scroll(tmp_path
     i = lab.cell_index(TELEOP)
     _, found = shot(page, "02_teleop_1366x768", {
         "panel": f".jp-Cell >> nth={i} >> .practica-teleop",
-        "live view": f".jp-Cell >> nth={i} >> .jp-OutputArea-output[data-mime-type='image/png'] img"}, in_viewport=True)
+        "live view": f".jp-Cell >> nth={i} >> {LIVE_VIEW}"}, in_viewport=True)
     assert found["live view"]["x"] >= found["panel"]["x"] + found["panel"]["width"] - 1, \
         "the live view should sit beside the panel, not under it"
     top = cell.evaluate(SCROLL_TOP)
@@ -225,7 +226,7 @@ def test_02_teleop_beside_its_view_fits_1366x768_and_keys_do_not_scroll(tmp_path
         _wait_text(cell.locator(".practica-status"), r"\(keys\)", 15)
         page.wait_for_timeout(1500)
         shot(page, "02_teleop_keys_held", {"panel": f".jp-Cell >> nth={i} >> .practica-teleop",
-                                           "live view": f".jp-Cell >> nth={i} >> .jp-OutputArea-output[data-mime-type='image/png'] img"},
+                                           "live view": f".jp-Cell >> nth={i} >> {LIVE_VIEW}"},
              in_viewport=True)
     finally:
         page.keyboard.up("ArrowUp")
@@ -339,7 +340,7 @@ def test_03_speed_during_the_drive_and_goals_while_a_later_cell_blocks(tmp_path,
     here.locator(".practica-goal-map").scroll_into_view_if_needed()
     _, found = shot(page, "03_goal_while_a_cell_blocks", {
         "picker": f".jp-Cell >> nth={i} >> .practica-goal-picker",
-        "live view": f".jp-Cell >> nth={i} >> {PICTURE}"})
+        "live view": f".jp-Cell >> nth={i} >> {LIVE_VIEW}"})
     assert found["live view"]["x"] >= found["picker"]["x"] + found["picker"]["width"] - 1, \
         "the live view should sit beside the picker"
     assert "sent on /goal_pose" in sent
