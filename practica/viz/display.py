@@ -21,10 +21,11 @@ the goal picker, :class:`~practica.viz.forces.ForceView`):
   time (correct, only slower).
 
 - :class:`Picture` is a plain ``image/png`` output updated in place through a display id. It is
-  what a saved notebook, ``nbconvert --to html`` and GitHub show, and it animates in a live kernel
-  (JupyterLab applies display updates sent from any thread, also after the cell has finished).
-  Widgets are used only for controls (buttons, sliders, clicks), never as the only copy of a
-  picture: a widget's view is gone after save and reopen ("model not found").
+  what a saved notebook, ``nbconvert --to html`` and GitHub show. A widget is never the only
+  copy of a picture (a widget's view is gone after save and reopen, "model not found"): while
+  someone watches, a live view plays its frames in an ``ipywidgets.Image`` laid out in one row
+  with the controls it goes with, and its :class:`Picture`, right after, is hidden meanwhile
+  (:data:`WIDGET_CSS`), kept in step once a second and given the last frame.
 
 - :class:`Pacer` keeps simulated time in step with the wall clock at a chosen speed (1x, 2x, 5x or
   as fast as possible) and says when the next display frame is due (>= 10 frames/s). The clock is
@@ -300,7 +301,7 @@ WIDGET_CSS = """<style>
   position: absolute; left: 0; right: 0; bottom: 10px; height: auto; min-height: 0;
   justify-content: center; pointer-events: none; }
 .practica-restart-note .practica-when-gone {
-  background: #b42318; color: white; font-weight: bold; border-radius: 6px; padding: 2px 8px; }
+  width: fit-content; margin: 0 auto; background: #b42318; color: white; font-weight: bold; border-radius: 6px; padding: 2px 8px; }
 </style>"""
 
 

@@ -7,12 +7,30 @@ Two pieces, so the teleop widget and the view share one set of subscriptions:
   lasers, ``collision``, ``chassis_polygon``) through the practica API, so the same view works on
   the built-in simulator and on live ROS 2 / ROS 1 topics;
 - :class:`LiveView` renders the tracker's state to PNG with matplotlib's Agg canvas (no pyplot,
-  so nothing leaks into inline output) into a plain image output (:class:`~practica.viz.display.Picture`)
-  that a bounded daemon thread replaces in place 10 times a second. The map is drawn once per view
-  window and blitted, so a frame costs milliseconds even on the 150 m x 220 m ``uma_campus`` grid.
+  so nothing leaks into inline output), 10 times a second from a bounded daemon thread. The map
+  is drawn once per view window and blitted, so a frame costs milliseconds even on the
+  150 m x 220 m ``uma_campus`` grid.
 
-The picture is an ordinary ``image/png`` output, so it survives save and reopen and nbconvert's
-HTML export; :meth:`LiveView.stop` leaves the final frame in it. Only when a person watches
+Where the frames go. While a person watches, into an ``ipywidgets.Image`` inside one widget row
+with what the picture goes with (``show(beside=...)``: the teleop panel, the goal picker, left of
+it). One widget lays both out, so they sit side by side and fit a 1366 x 768 screen; JupyterLab 4
+stacks separate outputs (each output is as wide as the cell), and CSS on its output area did not
+change that. Right after the row comes a plain ``image/png`` output
+(:class:`~practica.viz.display.Picture`), hidden while the row shows, kept in step once a second
+and given the last frame: that copy survives save and reopen and nbconvert's HTML export. A run
+on its own gives way to that copy when it ends (:meth:`LiveView.stop`); a row with a panel in it
+stays, for the panel is still in use.
+
+A restart mid-run. JupyterLab stops taking the old kernel's updates as soon as a restart begins
+(before the kernel hears of it), so a mark sent by the dying kernel never shows. The page marks
+the frame itself instead: with every frame the view sends, hidden, the note "interrupted at t =
+<the frame's t> s: the kernel was restarted", and JupyterLab's widget manager, which flags every
+widget ``jupyter-widgets-disconnected`` when the kernel restarts, makes it show over the last
+frame (:data:`~practica.viz.display.WIDGET_CSS`; pure CSS, no front-end extension). The same way,
+the run's buttons, the teleop panel and the goal picker say that they no longer reach a kernel.
+A run that ends by interrupt or exception is marked by the kernel (:mod:`practica.viz.runs`).
+
+Only when a person watches
 (:func:`~practica.viz.display.display_mode` is ``"live"``) does it animate, with a speed choice
 (1x, 2x, 5x, max) that paces a context spinning in the background; headless runs (nbval, CI) show
 the final frame only. Every loop is bounded by ``max_seconds`` and stops when the context shuts

@@ -12,7 +12,9 @@ clicks. This module keeps a registry of what practica is showing in this kernel 
   on its control thread while the main thread may still be busy with a run): every running view
   marks its frame "interrupted at t = ... s (kernel restarted)", and every practica widget is
   replaced by a note saying the kernel is gone and which cell to run again. These updates are
-  sent before the kernel exits, so JupyterLab shows (and saves) them.
+  sent before the kernel exits: a front end that still listens (a shutdown, ``jupyter_client``)
+  shows them. JupyterLab's *Restart Kernel* no longer listens by then, so for a restart the page
+  shows the same marks by itself (see :mod:`practica.viz.live`, "A restart mid-run").
 
 A kernel killed outright (a crash, ``kill -9``) cannot say anything; nothing here pretends to.
 """

@@ -176,10 +176,10 @@ def test_02_speed_and_stop_clicked_during_the_drive_act_at_once(tmp_path, lab_se
                                         "live view": f".jp-Cell >> nth={lab.cell_index(LAB_DRIVE)} >> {LIVE_VIEW}"})
 
 
-@pytest.mark.xfail(reason="JupyterLab's Restart Kernel clears the page's links to the old kernel's outputs "
-                          "before the kernel hears of the restart, so the marks the kernel sends on its way out "
-                          "(tests/test_viz_kernel_controls.py proves they are sent) are dropped", strict=False)
 def test_02_restart_mid_drive_marks_the_last_frame(tmp_path, lab_server, browser):
+    """JupyterLab takes no more updates from the old kernel once a restart begins, so the marks
+    that kernel sends on its way out (tests/test_viz_kernel_controls.py) are dropped here: the page
+    shows the mark itself, from the t the run last told it (practica.viz.display.WIDGET_CSS)."""
     url, token, api = lab_server(_project(tmp_path, "02_manual_control.ipynb"), settings=SETTINGS)
     page = browser.new_page(viewport={"width": 1366, "height": 900})
     lab = Lab(page, url, token, api, "02_manual_control.ipynb")
@@ -189,15 +189,28 @@ def test_02_restart_mid_drive_marks_the_last_frame(tmp_path, lab_server, browser
     drive.locator(".practica-stop-run").wait_for(state="visible", timeout=60_000)
     page.wait_for_timeout(3000)
     assert lab.busy()
+    mark = drive.locator(".practica-restart-note .practica-when-gone")
+    assert not mark.is_visible(), "the restart mark shows only once the kernel is restarted"
     page.evaluate("() => { window.jupyterapp.commands.execute('kernelmenu:restart'); return null; }")
     page.locator(".jp-Dialog .jp-mod-accept").click(timeout=20_000)
-    note = _wait_text(drive.locator(".practica-run-ended"), r"interrupted at t = [\d.]+ s", 60)
-    assert "the kernel was restarted" in note, note
+    mark.wait_for(state="visible", timeout=60_000)
+    note = mark.inner_text()
+    assert re.search(r"interrupted at t = [\d.]+ s", note) and "the kernel was restarted" in note, note
+    assert 0 < float(re.search(r"t = ([\d.]+) s", note).group(1)) < 23, note
+    buttons = drive.locator(".practica-run-controls .practica-when-gone")
+    buttons.wait_for(state="visible", timeout=10_000)
+    assert "no longer reach it" in buttons.inner_text()
     page.wait_for_timeout(1500)
     wait_idle(api, token, 120)
-    drive.locator(PICTURE).first.scroll_into_view_if_needed()
-    shot(page, "02_restarted_mid_drive", {"note": ".practica-run-ended",
-                                          "last frame": f".jp-Cell >> nth={lab.cell_index(LAB_DRIVE)} >> {LIVE_VIEW}"})
+    i = lab.cell_index(LAB_DRIVE)
+    drive.locator("img.practica-live-image").scroll_into_view_if_needed()
+    _, found = shot(page, "02_restarted_mid_drive", {
+        "mark": f".jp-Cell >> nth={i} >> .practica-restart-note .practica-when-gone",
+        "last frame": f".jp-Cell >> nth={i} >> img.practica-live-image"}, apart=False)
+    m, f = found["mark"], found["last frame"]
+    assert f["x"] <= m["x"] and m["x"] + m["width"] <= f["x"] + f["width"] + 1 \
+        and f["y"] <= m["y"] and m["y"] + m["height"] <= f["y"] + f["height"] + 1, \
+        f"the mark should sit on the last frame: {m} {f}"
 
 
 def test_02_teleop_beside_its_view_fits_1366x768_and_keys_do_not_scroll(tmp_path, lab_server, browser):
