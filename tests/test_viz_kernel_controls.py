@@ -74,6 +74,15 @@ def test_speed_click_during_a_blocking_drive_repaces_it_within_a_frame(kernel):
     cell = _start_blocking_drive(kernel, 12.0)
     time.sleep(1.5)                               # a student watching for a moment, then: 5x
     kernel.set_value(ids["speed"], index=2)       # ToggleButtons options 1x, 2x, 5x, max
+    # the subshell that served the click said "busy", then "idle": the kernel must read busy again
+    # while the drive goes on (JupyterLab and jupyter_server take the last status as the kernel's)
+    deadline = time.monotonic() + 1.0
+    while time.monotonic() < deadline:
+        kernel._next(0.1)
+    status = [(m["content"]["execution_state"], m["parent_header"].get("msg_id"))
+              for m in kernel.seen if m["msg_type"] == "status"]
+    assert ("idle", cell) not in status, "the drive should still run a second after the click"
+    assert status[-1] == ("busy", cell), f"while the drive runs the kernel should read busy: {status[-4:]}"
     kernel.wait(cell, timeout=120)
     changes = kernel.value("view.speed_changes")  # (sim t of the click, frame, new factor)
     samples = kernel.value("samples")

@@ -63,11 +63,13 @@ def test_save_and_trajectory(slam_sim_context, tmp_path):
 
 def test_background_thread_is_bounded_and_stops_with_the_context(slam_sim_context):
     pytest.importorskip("ipywidgets")
-    view = LiveView(slam_sim_context, figsize=(3, 3), dpi=40, hz=20, max_seconds=0.5)
+    # 3 s: long enough that the first frame (a full matplotlib draw, slow on a loaded machine) comes
+    # while the thread still runs, short enough to see it end by itself
+    view = LiveView(slam_sim_context, figsize=(3, 3), dpi=40, hz=20, max_seconds=3.0)
     slam_sim_context.start(realtime_factor=1.0)
     view.start()
     assert _eventually(lambda: view.frames >= 1) and view.running
-    assert _eventually(lambda: not view.running)  # max_seconds reached (0.5 s after it started)
+    assert _eventually(lambda: not view.running)  # max_seconds reached (3 s after it started)
     view.start()
     slam_sim_context.shutdown()
     assert _eventually(lambda: not view.running)

@@ -318,7 +318,9 @@ class LiveView:
         self.title = title
         self._fig = Figure(figsize=figsize, dpi=dpi)
         self._canvas = FigureCanvasAgg(self._fig)
-        self._ax = self._fig.add_axes((0.11, 0.1, 0.85, 0.82))
+        # tick labels and the x label need about 0.45 in below the axes, whatever the figure's height
+        bottom = max(0.1, 0.45 / figsize[1])
+        self._ax = self._fig.add_axes((0.11, bottom, 0.85, 0.92 - bottom))
         self._map_drawn = False
         self._map_msg: OccupancyGrid | None = None
         self._limits: tuple[float, float, float, float] | None = None

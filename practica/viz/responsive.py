@@ -19,6 +19,14 @@ Why not ``jupyter-ui-poll``: it pumps the kernel's queue from inside the blockin
 Why not background runs: a drive whose cell returns at once leaves the next cell (which reads the
 run's result) to wait for it, and "Run All" would then race the simulation.
 
+The kernel's busy/idle status. A subshell announces its own "busy" and "idle" around every
+message it handles, and JupyterLab and jupyter_server take the last status heard as the
+kernel's: after a click served mid-run, the page would read "Idle" while the cell still runs
+(its prompt still ``[*]``). So while a cell runs on the main shell, each "idle" of another shell
+thread is followed by a "busy" for that cell (:func:`_keep_busy_while_a_cell_runs`); the cell's
+own "idle" comes after, as before. The subshell's own "idle" still goes out: ipywidgets counts
+its pending messages by it.
+
 Everything callbacks touch is thread-safe already (``set_speed`` and the teleop command take
 locks; publishing goes through the backend's lock). Without a subshell-capable kernel (no
 kernel, ipykernel < 7, a kernel started with subshells off) :func:`serve_during_runs` does
@@ -35,6 +43,8 @@ log = logging.getLogger("practica.viz.responsive")
 
 _lock = threading.Lock()
 _subshell: dict[int, str | None] = {}  # id(kernel) -> subshell id (None: not available)
+_status_lock = threading.Lock()
+_running_cell: dict[int, Any] = {}  # id(kernel) -> the execute_request of the cell running now
 
 
 def _kernel() -> Any:
@@ -75,6 +85,38 @@ def _create_subshell(kernel: Any, timeout: float = 5.0) -> str | None:
     return out["id"]
 
 
+def _keep_busy_while_a_cell_runs(kernel: Any) -> None:
+    """After a subshell's "idle", say "busy" again for the cell the main shell is running."""
+    shell = getattr(kernel, "shell", None)
+    publish = getattr(kernel, "_publish_status", None)
+    if shell is None or publish is None or getattr(publish, "_practica", False):
+        return
+    key, main = id(kernel), threading.main_thread()
+
+    def publish_status(status: str, channel: str, parent: Any = None) -> None:
+        publish(status, channel, parent)
+        if status == "idle" and channel == "shell" and threading.current_thread() is not main:
+            with _status_lock:  # the cell cannot end (and say "idle") between the check and the send
+                running = _running_cell.get(key)
+                if running is not None:
+                    publish("busy", "shell", running)
+
+    def cell_starts(*_args: Any) -> None:
+        with _status_lock:
+            _running_cell[key] = kernel.get_parent("shell")
+
+    def cell_ends(*_args: Any) -> None:
+        with _status_lock:
+            _running_cell.pop(key, None)
+
+    publish_status._practica = True
+    kernel._publish_status = publish_status
+    if threading.current_thread() is main:  # called from a cell (a widget being shown): that one
+        cell_starts()
+    shell.events.register("pre_run_cell", cell_starts)
+    shell.events.register("post_run_cell", cell_ends)
+
+
 def subshell_id() -> str | None:
     """The subshell that serves practica's widgets in this kernel (created once), or None."""
     kernel = _kernel()
@@ -84,6 +126,8 @@ def subshell_id() -> str | None:
         key = id(kernel)
         if key not in _subshell:
             _subshell[key] = _create_subshell(kernel)
+            if _subshell[key] is not None:
+                _keep_busy_while_a_cell_runs(kernel)
         return _subshell[key]
 
 

@@ -101,6 +101,28 @@ class Lab:
     def busy(self) -> bool:
         return not kernels_idle(self.api, self.token)
 
+    def add_cell_below(self, text: str, source: str) -> None:
+        """Insert a code cell holding ``source`` below the cell containing ``text`` (as a student
+        adds a cell of their own)."""
+        self.page.evaluate("""async ([i, source]) => {
+            const nb = window.jupyterapp.shell.currentWidget.content;
+            nb.activeCellIndex = i; nb.deselectAll();
+            await window.jupyterapp.commands.execute('notebook:insert-cell-below');
+            nb.activeCell.model.sharedModel.setSource(source);
+            return null;
+        }""", [self.cell_index(text), source])
+
+    def running(self, text: str) -> bool:
+        """The cell containing ``text`` is running or queued (its prompt reads ``[*]``)."""
+        return "*" in self.cell(text).locator(".jp-InputPrompt").inner_text()
+
+    def wait_done(self, text: str, timeout: float) -> None:
+        """Until the cell containing ``text`` has run (its prompt shows an execution count)."""
+        deadline = time.monotonic() + timeout
+        while self.running(text):
+            assert time.monotonic() < deadline, f"the cell did not end within {timeout:.0f} s"
+            time.sleep(0.5)
+
     def text_of(self, text: str) -> str:
         return self.cell(text).locator(".jp-Cell-outputWrapper").inner_text()
 
@@ -289,12 +311,8 @@ def test_03_syntax_error_is_one_short_block_and_the_fixed_file_is_read(tmp_path,
 PICKER = "picker = GoalPicker(run_world"
 RUN_03 = "view = ForceView(run_world"
 CLICK_WHILE = "live_view.show(beside=picker)"
-RUN_ALL = "results = checks.run_all(CODE_FILE)"
 
 
-@pytest.mark.xfail(reason="issue #17, still open: this 03 walk (speed during the force-view drive, a goal while "
-                          "a later cell blocks) has not passed yet; the kernel tests (tests/test_viz_kernel_controls.py) "
-                          "prove the same controls through jupyter_client", strict=False)
 def test_03_speed_during_the_drive_and_goals_while_a_later_cell_blocks(tmp_path, lab_server, browser):
     url, token, api = lab_server(_project(tmp_path, "03_potential_fields.ipynb"), settings=SETTINGS,
                                  env_extra={"PRACTICA_USE_REFERENCE": "1"})
@@ -334,20 +352,27 @@ def test_03_speed_during_the_drive_and_goals_while_a_later_cell_blocks(tmp_path,
     assert "played at 5x" in ended, ended
     wait_idle(api, token, 120)
 
-    # click while it drives: the picker moves beside the live view; a later cell blocks the kernel
+    # click while it drives: the picker moves beside the live view it steers; the robot drives in
+    # the background, and the student runs a cell that waits for it (the kernel is busy)
     lab.run(CLICK_WHILE)
     here = lab.cell(CLICK_WHILE)
     here.locator(".practica-goal-map").wait_for(state="visible", timeout=60_000)
     assert "moved to a cell below" in lab.text_of(PICKER)
-    lab.run(RUN_ALL, wait=False)            # every check and three drives: the kernel is busy
-    page.wait_for_timeout(1500)
-    assert lab.busy(), "the checks should be running"
+    lab.add_cell_below(CLICK_WHILE, WAIT_FOR_THE_ROBOT)
+    lab.run(WAIT_FOR_THE_ROBOT, wait=False)
+    page.wait_for_timeout(2000)
+    assert lab.busy() and lab.running(WAIT_FOR_THE_ROBOT), "the waiting cell should be running: " + lab.text_of(WAIT_FOR_THE_ROBOT)[-800:]
+    # back to real time (the 5x above is the kernel's speed from then on): the drive to the new
+    # goal then lasts long enough to be seen on the way
+    here.locator(".practica-run-controls button", has_text="1x").click()
     here.locator(".practica-goal-x input").fill("6")
     here.locator(".practica-goal-y input").fill("-2")
     here.locator(".practica-goal-y input").press("Tab")
     here.locator(".practica-send-goal").click()
     sent = _wait_text(here.locator(".practica-goal-status"), r"goal \d+: \(6\.00, -2\.00\).*sent on /goal_pose", 30)
-    assert lab.busy(), "the goal should have been taken while the other cell still ran"
+    # the cell still runs (its prompt), and the kernel says so too (practica.viz.responsive)
+    assert lab.running(WAIT_FOR_THE_ROBOT) and lab.busy(), "the goal should have been taken while the waiting cell still ran: " \
+        + lab.text_of(WAIT_FOR_THE_ROBOT)[-800:]
     page.wait_for_timeout(2500)
     i = lab.cell_index(CLICK_WHILE)
     here.locator(".practica-goal-map").scroll_into_view_if_needed()
@@ -356,5 +381,22 @@ def test_03_speed_during_the_drive_and_goals_while_a_later_cell_blocks(tmp_path,
         "live view": f".jp-Cell >> nth={i} >> {LIVE_VIEW}"})
     assert found["live view"]["x"] >= found["picker"]["x"] + found["picker"]["width"] - 1, \
         "the live view should sit beside the picker"
-    assert "sent on /goal_pose" in sent
-    wait_idle(api, token, 300)
+    assert abs(found["live view"]["y"] - found["picker"]["y"]) < found["picker"]["height"], \
+        "the live view should sit beside the picker, not under it"
+    # the waiting cell ends when the robot reaches the goal clicked while it waited
+    lab.wait_done(WAIT_FOR_THE_ROBOT, 300)
+    out = lab.text_of(WAIT_FOR_THE_ROBOT)
+    found_goal = re.search(r"node goal \[6\.0, -2\.0\] reached True; view's goal \(([\d.]+), 6\.0, -2\.0\)", out)
+    assert found_goal, out[-800:]
+    t_sent = float(re.search(r"sent on /goal_pose at t = ([\d.]+) s", sent).group(1))
+    t_seen = float(found_goal.group(1))
+    # the status line rounds t to 0.1 s; the view must have the goal within a frame (0.1 s) after
+    assert -0.05 - 1e-6 <= t_seen - t_sent <= 0.05 + 0.1 + 1e-6, \
+        f"the goal sent at t = {t_sent} s reached the node's view at t = {t_seen} s (sim time)"
+
+
+#: what a student types after "Click while it drives" to wait for the robot: the kernel is busy
+#: while a goal is clicked, and the cell ends when the robot reaches the clicked goal
+WAIT_FOR_THE_ROBOT = """reached = live_ctx.spin_until(lambda: nav.reached and tuple(nav.goal) == (6.0, -2.0), timeout_sec=120.0)
+print("node goal", [float(v) for v in nav.goal], "reached", reached, end="; ")
+print("view's goal", tuple(round(float(v), 3) for v in live_view.tracker.state().goals[-1]))"""
