@@ -231,15 +231,6 @@ class Picture:
             else:
                 self._handle.update(self._image(png))
 
-    def clear(self) -> None:
-        """Take the picture off the page (its output becomes empty); ``show`` displays it anew."""
-        from IPython.display import HTML
-
-        with self._lock:
-            if self._handle is not None:
-                self._handle.update(HTML(""))
-                self._handle = None
-
     def update(self, png: bytes) -> None:
         """Replace the displayed image (does nothing before ``show``)."""
         with self._lock:

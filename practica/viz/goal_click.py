@@ -286,7 +286,7 @@ class GoalPicker:
         self._status.add_class("practica-goal-status")
         self._say(self.status_text or hint)
         hide = w.HTML(HIDE_RECORD_CSS, layout=w.Layout(display="none"))
-        gone = gone_note("the kernel was restarted: this map no longer sends goals. Run the setup cell, "
+        gone = gone_note("the kernel was restarted or shut down: this map no longer sends goals. Run the setup cell, "
                          "then the goal picker's cell again.")
         self._widget = w.VBox([self._image, w.HBox([gx, gy, send]), self._status, gone, hide],
                               layout=w.Layout(width="fit-content"))
@@ -295,8 +295,8 @@ class GoalPicker:
         return self._widget
 
     def _leave_here(self) -> None:
-        """The picker is shown elsewhere from now on: its earlier place says so (one map at a
-        time), and its plain record there is dropped (the new place keeps its own)."""
+        """The picker is shown elsewhere from now on: its earlier place says so (one map to click
+        at a time); the plain picture there stays, for the saved notebook."""
         from IPython.display import HTML
 
         if self._handle is not None:
@@ -304,7 +304,6 @@ class GoalPicker:
             self._handle.update(HTML("<small class='practica-goal-moved'>the goal picker moved to a "
                                      "cell below: click there</small>"))
             self._handle = None
-            self.picture.clear()
 
     def embed(self):
         """The picker's widget, to be laid out inside another view (``LiveView.show(beside=

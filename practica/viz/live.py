@@ -24,10 +24,13 @@ stays, for the panel is still in use.
 A restart mid-run. JupyterLab stops taking the old kernel's updates as soon as a restart begins
 (before the kernel hears of it), so a mark sent by the dying kernel never shows. The page marks
 the frame itself instead: with every frame the view sends, hidden, the note "interrupted at t =
-<the frame's t> s: the kernel was restarted", and JupyterLab's widget manager, which flags every
-widget ``jupyter-widgets-disconnected`` when the kernel restarts, makes it show over the last
-frame (:data:`~practica.viz.display.WIDGET_CSS`; pure CSS, no front-end extension). The same way,
-the run's buttons, the teleop panel and the goal picker say that they no longer reach a kernel.
+<the frame's t> s: the kernel was restarted or shut down", and JupyterLab's widget manager,
+which flags every widget ``jupyter-widgets-disconnected`` when the kernel restarts, makes it show
+over the last frame (:data:`~practica.viz.display.WIDGET_CSS`; pure CSS, no front-end
+extension). The same way, the run's buttons, the teleop panel and the goal picker say that they
+no longer reach a kernel. A notebook saved with its widget state (JupyterLab does so) and
+reopened shows its widgets disconnected as well, so a run still playing when it was saved reads
+the same; a run that had ended carries no such note.
 A run that ends by interrupt or exception is marked by the kernel (:mod:`practica.viz.runs`).
 
 Only when a person watches
@@ -634,7 +637,7 @@ class LiveView:
             stop.add_class("practica-stop-run")
             stop.on_click(lambda _b: self.request_stop())
             parts.append(stop)
-        parts.append(gone_note("the kernel was restarted: these buttons no longer reach it. "
+        parts.append(gone_note("the kernel was restarted or shut down: these buttons no longer reach it. "
                                "Run this cell again (after the setup cell) to get them back."))
         box = w.HBox(parts)
         box.add_class("practica-run-controls")
@@ -677,7 +680,7 @@ class LiveView:
             if self.ending is None and not self._stop.is_set():
                 st = self.tracker.state()
                 if math.isfinite(st.t):
-                    self._set_restart_note(f"interrupted at t = {st.t:.1f} s: the kernel was restarted")
+                    self._set_restart_note(f"interrupted at t = {st.t:.1f} s: the kernel was restarted or shut down")
             now = time.monotonic()
             if not (final or now - self._record_at >= RECORD_PERIOD_S):
                 return

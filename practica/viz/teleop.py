@@ -258,7 +258,7 @@ class Teleop:
         traj.add_class("practica-trajectory")
         traj.on_click(lambda _b: self.save_trajectory())
         keys_note = w.HTML()
-        gone = gone_note("the kernel was restarted: this panel no longer reaches it. Run the setup cell, "
+        gone = gone_note("the kernel was restarted or shut down: this panel no longer reaches it. Run the setup cell, "
                          "then the teleop cell again.")
         # the panel sits left of the live view, in one widget row (LiveView.show(beside=...)):
         # both fit 1366 x 768
