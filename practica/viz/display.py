@@ -241,6 +241,79 @@ class Picture:
             self.updates += 1
 
 
+#: how often (wall s) a watched run's plain record (the saved notebook's copy) follows its live picture
+RECORD_PERIOD_S = 1.0
+
+
+class LivePicture:
+    """A watched run's picture: frames in an ``ipywidgets.Image``, then its plain :class:`Picture`.
+
+    The widget (class ``practica-live-view``) plays every frame and carries a hidden note with the
+    latest simulated time, "interrupted at t = ... s: the kernel was restarted or shut down",
+    which the page shows by itself once JupyterLab cuts the widget off its kernel
+    (:data:`WIDGET_CSS`). The plain picture right after it, hidden while the widget shows, follows
+    once a second and takes the last frame: it is what the saved notebook keeps. :meth:`retire`
+    gives the place to that picture when the run is over.
+    """
+
+    def __init__(self) -> None:
+        self.record = Picture()
+        self._image = None
+        self._note = None
+        self._note_text = ""
+        self._handle = None
+        self._record_at = -math.inf
+        self._lock = threading.Lock()
+
+    def show(self, png: bytes) -> None:
+        import ipywidgets as w
+        from IPython.display import display
+        from PIL import Image as PILImage
+
+        with PILImage.open(io.BytesIO(png)) as im:
+            width, height = im.size
+        self._image = w.Image(value=png, format="png", layout=w.Layout(width=f"{width}px", height=f"{height}px"))
+        self._image.add_class("practica-live-image")
+        self._note = w.HTML()
+        self._note.add_class("practica-restart-note")
+        box = w.VBox([self._image, self._note, widget_css()], layout=w.Layout(width="fit-content"))
+        box.add_class("practica-live-view")
+        self._handle = display(box, display_id=True)
+        self.record.show(png)
+
+    def note(self, text: str) -> None:
+        """What the page shows if the kernel goes away from now on ("" for nothing)."""
+        import html
+
+        self._note_text = text
+        if self._note is not None:
+            value = f"<div class='practica-when-gone'>{html.escape(text)}</div>" if text else ""
+            if self._note.value != value:
+                self._note.value = value
+
+    def update(self, png: bytes, *, t: float | None = None, final: bool = False) -> None:
+        """A new frame (at simulated time ``t``, s): in the widget now, in the record once a
+        second and when ``final``."""
+        with self._lock:
+            if self._image is not None:
+                self._image.value = png
+                if t is not None and math.isfinite(t) and not final:
+                    self.note(f"interrupted at t = {t:.1f} s: the kernel was restarted or shut down")
+                now = time.monotonic()
+                if not (final or now - self._record_at >= RECORD_PERIOD_S):
+                    return
+                self._record_at = now
+            self.record.update(png)
+
+    def retire(self) -> None:
+        """The run is over: the widget gives way to the plain picture (the same last frame)."""
+        from IPython.display import HTML
+
+        handle, self._handle = self._handle, None
+        if handle is not None:
+            handle.update(HTML(""))
+
+
 def png_bytes(image: Any) -> bytes:
     """PNG bytes of a PIL image (or pass PNG bytes through)."""
     if isinstance(image, bytes | bytearray):
@@ -315,6 +388,6 @@ def gone_note(text: str):
     return note
 
 
-__all__ = ["FRAME_RATE_HZ", "MAX_LAG_S", "WIDGET_CSS", "SPEEDS", "Pacer", "Picture", "current_speed", "display_mode",
+__all__ = ["FRAME_RATE_HZ", "MAX_LAG_S", "RECORD_PERIOD_S", "WIDGET_CSS", "LivePicture", "SPEEDS", "Pacer", "Picture", "current_speed", "display_mode",
            "in_kernel", "is_live", "parse_speed", "playback_speed", "png_bytes", "set_speed",
            "speed_label", "speed_widget", "gone_note", "widget_css"]

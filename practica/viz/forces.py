@@ -32,7 +32,17 @@ from practica.geometry import transform_points
 from practica.sim.spec import Pose2D, WorldSpec
 
 from . import runs
-from .display import Pacer, Picture, is_live, playback_speed, png_bytes, speed_label, speed_widget
+from .display import (
+    LivePicture,
+    Pacer,
+    Picture,
+    gone_note,
+    is_live,
+    playback_speed,
+    png_bytes,
+    speed_label,
+    speed_widget,
+)
 from .mapview import draw_world, footprint_patch
 from .responsive import serve_during_runs
 
@@ -127,7 +137,8 @@ class ForceView:
         for artist in self._animated:
             artist.set_animated(True)
         self._background = None
-        self.picture = Picture()
+        self.picture = Picture()  # the plain picture (what a saved notebook keeps)
+        self._live: LivePicture | None = None  # while someone watches: the frames in a widget first
         self.pacer = Pacer(0.0)  # unpaced until show() finds someone watching
         self._last_t = -math.inf
         self.t = math.nan  # simulated time of the latest step
@@ -157,7 +168,19 @@ class ForceView:
             self._controls_handle = display(self._controls(), display_id=True)
             runs.track_widget(self, self._controls_handle, "run this cell again")
             runs.track(self)
-        self.picture.show(png_bytes(self.image()))
+            self._live = LivePicture()
+            self._live.show(png_bytes(self.image()))
+            self.picture = self._live.record
+        else:
+            self.picture.show(png_bytes(self.image()))
+
+    def _show_frame(self, png: bytes, *, final: bool = False) -> None:
+        if self._live is not None:
+            self._live.update(png, t=self.t, final=final)
+            if final:
+                self._live.retire()
+        else:
+            self.picture.update(png)
 
     def _controls(self):
         import ipywidgets as w
@@ -167,7 +190,9 @@ class ForceView:
                         layout=w.Layout(width="90px"))
         stop.add_class("practica-stop-run")
         stop.on_click(lambda _b: self.request_stop())
-        box = w.HBox([speed, stop])
+        gone = gone_note("the kernel was restarted or shut down: these buttons no longer reach it. "
+                         "Run this cell again (after the setup cell) to get them back.")
+        box = w.HBox([speed, stop, gone])
         box.add_class("practica-run-controls")
         serve_during_runs(box)
         return box
@@ -193,7 +218,9 @@ class ForceView:
         """The run was cut short (``why``): the last frame says so."""
         self.ending = f"interrupted at t = {self.t:.1f} s: {why}"
         self._banner.set_text(self.ending)
-        self.picture.update(png_bytes(self.image()))
+        if self._live is not None:
+            self._live.note(self.ending)
+        self._show_frame(png_bytes(self.image()), final=True)
         self._end_controls(self.ending)
 
     def finish(self, result: Any = None) -> None:
@@ -206,7 +233,9 @@ class ForceView:
             else:
                 self.ending = f"interrupted at t = {t:.1f} s: {str(result.message)[:60]}"
         self._banner.set_text(self.ending or "")
-        self.picture.update(png_bytes(self.image()))
+        if self._live is not None:
+            self._live.note("")  # the run is over: a later restart interrupts nothing
+        self._show_frame(png_bytes(self.image()), final=True)
         played = speed_label(self.pacer.speed) if self.pacer.speed else "as fast as possible"
         self._end_controls(self.ending or f"played at {played}; the run has ended")
 
@@ -297,7 +326,7 @@ class ForceView:
                 if handle is not None:
                     handle.update(img)
             if live:
-                self.picture.update(png_bytes(img if img is not None else self.image()))
+                self._show_frame(png_bytes(img if img is not None else self.image()))
         self.pacer.wait(t)
 
     def save_gif(self, path: str | Path, *, fps: float = 6.0) -> Path:

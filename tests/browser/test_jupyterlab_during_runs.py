@@ -198,17 +198,16 @@ def test_02_speed_and_stop_clicked_during_the_drive_act_at_once(tmp_path, lab_se
                                         "live view": f".jp-Cell >> nth={lab.cell_index(LAB_DRIVE)} >> {LIVE_VIEW}"})
 
 
-def test_02_restart_mid_drive_marks_the_last_frame(tmp_path, lab_server, browser):
-    """JupyterLab takes no more updates from the old kernel once a restart begins, so the marks
-    that kernel sends on its way out (tests/test_viz_kernel_controls.py) are dropped here: the page
-    shows the mark itself, from the t the run last told it (practica.viz.display.WIDGET_CSS)."""
-    url, token, api = lab_server(_project(tmp_path, "02_manual_control.ipynb"), settings=SETTINGS)
-    page = browser.new_page(viewport={"width": 1366, "height": 900})
-    lab = Lab(page, url, token, api, "02_manual_control.ipynb")
-    lab.run_up_to(LAB_DRIVE)
-    drive = lab.cell(LAB_DRIVE)
-    lab.run(LAB_DRIVE, wait=False)
+def _restart_mid_run_and_see_the_mark(page, lab: Lab, run_cell: str, shot_name: str, run_s: float) -> None:
+    """Run ``run_cell`` (a paced drive of ``run_s`` s), restart the kernel 3 s in, and see the last
+    frame marked and the run's buttons say they no longer reach a kernel. JupyterLab takes no more
+    updates from the old kernel once a restart begins, so the marks that kernel sends on its way
+    out (tests/test_viz_kernel_controls.py) are dropped here: the page shows the mark itself, from
+    the t the run last told it (practica.viz.display.WIDGET_CSS)."""
+    drive = lab.cell(run_cell)
+    lab.run(run_cell, wait=False)
     drive.locator(".practica-stop-run").wait_for(state="visible", timeout=60_000)
+    drive.locator("img.practica-live-image").wait_for(state="visible", timeout=60_000)
     page.wait_for_timeout(3000)
     assert lab.busy()
     mark = drive.locator(".practica-restart-note .practica-when-gone")
@@ -218,21 +217,39 @@ def test_02_restart_mid_drive_marks_the_last_frame(tmp_path, lab_server, browser
     mark.wait_for(state="visible", timeout=60_000)
     note = mark.inner_text()
     assert re.search(r"interrupted at t = [\d.]+ s", note) and "the kernel was restarted" in note, note
-    assert 0 < float(re.search(r"t = ([\d.]+) s", note).group(1)) < 23, note
+    assert 0 < float(re.search(r"t = ([\d.]+) s", note).group(1)) < run_s, note
     buttons = drive.locator(".practica-run-controls .practica-when-gone")
     buttons.wait_for(state="visible", timeout=10_000)
     assert "no longer reach it" in buttons.inner_text()
     page.wait_for_timeout(1500)
-    wait_idle(api, token, 120)
-    i = lab.cell_index(LAB_DRIVE)
+    wait_idle(lab.api, lab.token, 120)
+    i = lab.cell_index(run_cell)
     drive.locator("img.practica-live-image").scroll_into_view_if_needed()
-    _, found = shot(page, "02_restarted_mid_drive", {
+    _, found = shot(page, shot_name, {
         "mark": f".jp-Cell >> nth={i} >> .practica-restart-note .practica-when-gone",
         "last frame": f".jp-Cell >> nth={i} >> img.practica-live-image"}, apart=False)
     m, f = found["mark"], found["last frame"]
     assert f["x"] <= m["x"] and m["x"] + m["width"] <= f["x"] + f["width"] + 1 \
         and f["y"] <= m["y"] and m["y"] + m["height"] <= f["y"] + f["height"] + 1, \
         f"the mark should sit on the last frame: {m} {f}"
+
+
+def test_02_restart_mid_drive_marks_the_last_frame(tmp_path, lab_server, browser):
+    url, token, api = lab_server(_project(tmp_path, "02_manual_control.ipynb"), settings=SETTINGS)
+    page = browser.new_page(viewport={"width": 1366, "height": 900})
+    lab = Lab(page, url, token, api, "02_manual_control.ipynb")
+    lab.run_up_to(LAB_DRIVE)
+    _restart_mid_run_and_see_the_mark(page, lab, LAB_DRIVE, "02_restarted_mid_drive", 23.0)
+
+
+def test_03_restart_mid_drive_marks_the_last_frame(tmp_path, lab_server, browser):
+    url, token, api = lab_server(_project(tmp_path, "03_potential_fields.ipynb"), settings=SETTINGS,
+                                 env_extra={"PRACTICA_USE_REFERENCE": "1"})
+    page = browser.new_page(viewport={"width": 1366, "height": 900})
+    lab = Lab(page, url, token, api, "03_potential_fields.ipynb")
+    lab.run(SETUP_03)
+    lab.run(PICKER)
+    _restart_mid_run_and_see_the_mark(page, lab, RUN_03, "03_restarted_mid_drive", 40.0)
 
 
 def test_02_teleop_beside_its_view_fits_1366x768_and_keys_do_not_scroll(tmp_path, lab_server, browser):
