@@ -253,11 +253,16 @@ class LivePicture:
     which the page shows by itself once JupyterLab cuts the widget off its kernel
     (:data:`WIDGET_CSS`). The plain picture right after it, hidden while the widget shows, follows
     once a second and takes the last frame: it is what the saved notebook keeps. :meth:`retire`
-    gives the place to that picture when the run is over.
+    gives the place to that picture when the run is over. ``show(png, beside=widget)`` lays
+    another widget (a teleop panel, a goal picker) out left of the frames, in one row: one widget
+    lays both out, so they sit side by side (JupyterLab stacks separate outputs, each as wide as
+    the cell); such a row stays when the run is over, for the part beside it is still in use.
     """
 
     def __init__(self) -> None:
         self.record = Picture()
+        self._box = None
+        self._beside = False
         self._image = None
         self._note = None
         self._note_text = ""
@@ -265,21 +270,43 @@ class LivePicture:
         self._record_at = -math.inf
         self._lock = threading.Lock()
 
-    def show(self, png: bytes) -> None:
+    def widget(self, png: bytes):
+        """The frames' widget (built once, at ``png``'s own size): the image and the hidden note."""
+        if self._box is None:
+            import ipywidgets as w
+            from PIL import Image as PILImage
+
+            with PILImage.open(io.BytesIO(png)) as im:
+                width, height = im.size
+            self._image = w.Image(value=png, format="png",
+                                  layout=w.Layout(width=f"{width}px", height=f"{height}px"))
+            self._image.add_class("practica-live-image")
+            self._note = w.HTML()
+            self._note.add_class("practica-restart-note")
+            self.note(self._note_text)
+            self._box = w.VBox([self._image, self._note, widget_css()], layout=w.Layout(width="fit-content"))
+            self._box.add_class("practica-live-view")
+        return self._box
+
+    def show(self, png: bytes, *, beside: Any = None) -> Any:
+        """Display the frames' widget (``beside`` left of it), then the plain picture; returns
+        the widget's display handle."""
         import ipywidgets as w
         from IPython.display import display
-        from PIL import Image as PILImage
 
-        with PILImage.open(io.BytesIO(png)) as im:
-            width, height = im.size
-        self._image = w.Image(value=png, format="png", layout=w.Layout(width=f"{width}px", height=f"{height}px"))
-        self._image.add_class("practica-live-image")
-        self._note = w.HTML()
-        self._note.add_class("practica-restart-note")
-        box = w.VBox([self._image, self._note, widget_css()], layout=w.Layout(width="fit-content"))
-        box.add_class("practica-live-view")
-        self._handle = display(box, display_id=True)
+        row = self.widget(png)
+        if beside is not None:
+            row = w.HBox([beside, row], layout=w.Layout(align_items="flex-start"))
+            row.add_class("practica-live-row")
+        self._beside = beside is not None
+        self._handle = display(row, display_id=True)
         self.record.show(png)
+        return self._handle
+
+    @property
+    def handle(self) -> Any:
+        """The display handle of the widget (or row), None when not shown or retired."""
+        return self._handle
 
     def note(self, text: str) -> None:
         """What the page shows if the kernel goes away from now on ("" for nothing)."""
@@ -295,7 +322,7 @@ class LivePicture:
         """A new frame (at simulated time ``t``, s): in the widget now, in the record once a
         second and when ``final``."""
         with self._lock:
-            if self._image is not None:
+            if self._image is not None and self._handle is not None:
                 self._image.value = png
                 if t is not None and math.isfinite(t) and not final:
                     self.note(f"interrupted at t = {t:.1f} s: the kernel was restarted or shut down")
@@ -306,9 +333,12 @@ class LivePicture:
             self.record.update(png)
 
     def retire(self) -> None:
-        """The run is over: the widget gives way to the plain picture (the same last frame)."""
+        """The run is over: the widget gives way to the plain picture (the same last frame); a
+        row with a part beside stays."""
         from IPython.display import HTML
 
+        if self._beside:
+            return
         handle, self._handle = self._handle, None
         if handle is not None:
             handle.update(HTML(""))

@@ -71,6 +71,7 @@ from practica.viz.scan_points import scan_points_on_map
 
 from . import runs
 from .display import (
+    LivePicture,
     Picture,
     current_speed,
     gone_note,
@@ -78,7 +79,6 @@ from .display import (
     playback_speed,
     speed_label,
     speed_widget,
-    widget_css,
 )
 from .mapview import FREE, OCCUPIED, UNKNOWN, draw_world, footprint_patch, world_bounds
 from .responsive import serve_during_runs
@@ -86,8 +86,6 @@ from .responsive import serve_during_runs
 log = logging.getLogger("practica.viz.live")
 _ids = count()
 
-#: How often (wall s) a watched run's plain record (the saved notebook's copy) follows the live picture
-RECORD_PERIOD_S = 1.0
 #: How long (simulated or ROS seconds) the footprint stays red after a contact.
 COLLISION_HOLD = 0.3
 DEFAULT_FOOTPRINT = ((-0.25, -0.2), (-0.25, 0.2), (0.3, 0.0))
@@ -332,13 +330,7 @@ class LiveView:
         self._thread: threading.Thread | None = None
         self._stop = threading.Event()
         self.picture = Picture()  # the plain record (what a saved notebook keeps)
-        self._box = None  # the live picture's widget (the image and the restart note)
-        self._image = None  # the live picture, an ipywidgets.Image, while someone watches
-        self._restart_note = None  # shown by the page itself if the kernel is restarted mid-run
-        self._restart_text = ""
-        self._row_handle = None  # the display of the widget row (the beside part and the picture)
-        self._beside = False
-        self._record_at = -math.inf
+        self._live = LivePicture()  # while someone watches: the frames in a widget, then the record
         self._speed_ui = None
         self._speed_handle = None
         self._controls = None
@@ -645,65 +637,33 @@ class LiveView:
         return box
 
     # --- the live picture ------------------------------------------------------------------------
-    @property
-    def widget(self):
-        """The live picture as a widget (built once): the frames, and a note the page shows by
-        itself if the kernel is restarted mid-run ("interrupted at t = ... s")."""
-        if self._box is None:
-            import ipywidgets as w
-
-            png = self.render()
-            width, height = self._canvas.get_width_height()
-            self._image = w.Image(value=png, format="png",
-                                  layout=w.Layout(width=f"{width}px", height=f"{height}px"))
-            self._image.add_class("practica-live-image")
-            self._restart_note = w.HTML()
-            self._restart_note.add_class("practica-restart-note")
-            self._set_restart_note(self._restart_text)
-            self._box = w.VBox([self._image, self._restart_note, widget_css()],
-                               layout=w.Layout(width="fit-content"))
-            self._box.add_class("practica-live-view")
-        return self._box
+    def _publish(self, png: bytes, *, final: bool = False) -> None:
+        """Show a frame: in the live widget (every frame) and its plain record (once a second and
+        the last frame), or in the record alone when nobody watches. While the run plays, the
+        frame's t goes with it for the page's restart mark."""
+        if self._live.handle is None:
+            self.picture.update(png)
+            return
+        t = None
+        if self.ending is None and not self._stop.is_set():
+            t = self.tracker.state().t
+        self._live.update(png, t=t, final=final)
 
     def _set_restart_note(self, text: str) -> None:
-        self._restart_text = text
-        if self._restart_note is not None:
-            value = f"<div class='practica-when-gone'>{html.escape(text)}</div>" if text else ""
-            if self._restart_note.value != value:
-                self._restart_note.value = value
-
-    def _publish(self, png: bytes, *, final: bool = False) -> None:
-        """Show a frame: in the live widget (every frame) and in the plain record (once a second
-        and the last frame), or in the record alone when nobody watches."""
-        if self._image is not None and self._row_handle is not None:
-            self._image.value = png
-            if self.ending is None and not self._stop.is_set():
-                st = self.tracker.state()
-                if math.isfinite(st.t):
-                    self._set_restart_note(f"interrupted at t = {st.t:.1f} s: the kernel was restarted or shut down")
-            now = time.monotonic()
-            if not (final or now - self._record_at >= RECORD_PERIOD_S):
-                return
-            self._record_at = now
-        self.picture.update(png)
+        self._live.note(text)
 
     def _retire_row(self) -> None:
-        """The run is over: a picture on its own gives way to its plain record (the same frame),
-        which outlives the kernel; a row with a beside part (a teleop panel, a goal picker)
-        stays, for that part is still in use."""
-        handle = self._row_handle
-        if handle is None or self._beside:
-            return
-        from IPython.display import HTML
-
-        self._row_handle = None
-        runs.forget_widget(handle)
-        handle.update(HTML(""))
+        """The run is over: a picture on its own gives way to its plain record (the same frame);
+        a row with a part beside (a teleop panel, a goal picker) stays, for it is still in use."""
+        handle = self._live.handle
+        self._live.retire()
+        if handle is not None and self._live.handle is None:
+            runs.forget_widget(handle)
 
     @property
     def row_handle(self):
         """The display handle of the row (the beside part and the live picture), None if not live."""
-        return self._row_handle
+        return self._live.handle
 
     def show(self, *, live: bool | None = None, speed_control: bool = True, stop_control: bool = True,
              beside: Any = None, rerun: str = "run this cell again") -> None:
@@ -726,19 +686,14 @@ class LiveView:
             self._speed_handle = display(self._controls, display_id=True)
             runs.track_widget(self, self._speed_handle, "run this cell again")
         if live:
-            import ipywidgets as w
-
             part = None
             if beside is not None:
                 part = beside.embed() if hasattr(beside, "embed") else getattr(beside, "widget", beside)
-            self._beside = part is not None
-            row = self.widget
-            if part is not None:
-                row = w.HBox([part, self.widget], layout=w.Layout(align_items="flex-start"))
-                row.add_class("practica-live-row")
-            self._row_handle = display(row, display_id=True)
-            runs.track_widget(self, self._row_handle, rerun)
-        self.picture.show(self.render())
+            handle = self._live.show(self.render(), beside=part)
+            self.picture = self._live.record
+            runs.track_widget(self, handle, rerun)
+        else:
+            self.picture.show(self.render())
         if live:
             self._listen_log()
             runs.track(self)
