@@ -167,3 +167,53 @@ def test_a_real_kernel_started_from_pytest_is_headless_and_a_clean_one_is_watche
         kernel_env.pop("PYTEST_CURRENT_TEST", None)  # pytest re-sets it each phase: drop it here
     nbclient.NotebookClient(nb, kernel_name="python3", timeout=120).execute(env=kernel_env)
     assert nb.cells[0].outputs[0]["text"].strip() == expected
+
+
+def _png(shade: int) -> bytes:
+    from PIL import Image
+
+    return disp.png_bytes(Image.new("RGB", (40, 30), (shade, shade, shade)))
+
+
+def test_a_live_picture_plays_every_frame_and_its_record_follows_once_a_second(monkeypatch):
+    """The widget gets every frame; the plain record (the saved notebook's copy) once a (simulated)
+    second and the last frame; the page's restart note carries the latest frame's t."""
+    pytest.importorskip("ipywidgets")
+    import IPython.display
+
+    class Handle:  # what display(..., display_id=True) returns in a kernel
+        def __init__(self, obj):
+            self.shown = [obj]
+
+        def update(self, obj):
+            self.shown.append(obj)
+
+    monkeypatch.setattr(IPython.display, "display", lambda obj, display_id=False: Handle(obj))
+    clock = FakeClock()
+    monkeypatch.setattr(disp.time, "monotonic", clock)
+    live = disp.LivePicture()
+    live.show(_png(0))
+    frames = [_png(20 * i) for i in range(1, 10)]
+    for i, png in enumerate(frames, 1):
+        clock.t += 0.1
+        live.update(png, t=0.1 * i)
+    assert bytes(live._image.value) == frames[-1] and live._image.layout.width == "40px"
+    assert live.record.updates == 1 and live.record.last_png == frames[0]
+    assert "interrupted at t = 0.9 s: the kernel was restarted" in live._note.value
+    assert "practica-when-gone" in live._note.value
+    live.note("")                          # the run ended by itself: nothing to show after a restart
+    live.update(_png(255), final=True)
+    assert live.record.updates == 2 and live.record.last_png == _png(255) and live._note.value == ""
+    handle = live.handle
+    live.retire()                          # the widget gives way to the record
+    assert live.handle is None and handle.shown[-1].data == "", "the widget's output is emptied"
+    live.update(_png(1))
+    live.update(_png(2))
+    assert live.record.updates == 4, "after retiring, every frame goes to the record"
+
+
+def test_the_page_shows_gone_notes_only_when_widgets_are_cut_off():
+    css = disp.WIDGET_CSS
+    assert ".practica-when-gone { display: none; }" in css
+    assert ".jupyter-widgets-disconnected .practica-when-gone { display: block; }" in css
+    assert ".jp-OutputArea-child:has(.practica-live-view) + .jp-OutputArea-child { display: none; }" in css
