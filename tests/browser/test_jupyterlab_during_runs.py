@@ -1,6 +1,9 @@
-"""A student in a real browser, while things run: clicks during a drive act at once, a broken file
-gives one short error, a restart mid-drive leaves the picture marked, the goal picker refuses a
-goal outside the map, and the teleop panel and its live view fit a 1366 x 768 screen.
+"""A student in a real browser, while things run: clicks during a drive act at once (speed and
+stop in 02's drive, speed in 03's force-view drive, a goal sent while a cell waits for the robot
+in 03, seen by the node within a frame of simulated time), a broken file gives one short error,
+a restart mid-drive leaves the last frame marked (02 and 03), the goal picker refuses a goal
+outside the map, and the teleop panel beside its live view (and 03's picker beside the view it
+steers) fit a 1366 x 768 screen, keys driving without scrolling.
 
 JupyterLab (this venv) serves a scratch copy of the project; Playwright drives Debian's chromium.
 Every test takes screenshots into ``artifacts/browser/during_runs/`` and checks them (a real
