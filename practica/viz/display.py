@@ -21,10 +21,11 @@ the goal picker, :class:`~practica.viz.forces.ForceView`):
   time (correct, only slower).
 
 - :class:`Picture` is a plain ``image/png`` output updated in place through a display id. It is
-  what a saved notebook, ``nbconvert --to html`` and GitHub show, and it animates in a live kernel
-  (JupyterLab applies display updates sent from any thread, also after the cell has finished).
-  Widgets are used only for controls (buttons, sliders, clicks), never as the only copy of a
-  picture: a widget's view is gone after save and reopen ("model not found").
+  what a saved notebook, ``nbconvert --to html`` and GitHub show. A widget is never the only
+  copy of a picture (a widget's view is gone after save and reopen, "model not found"): while
+  someone watches, a live view plays its frames in an ``ipywidgets.Image`` laid out in one row
+  with the controls it goes with, and its :class:`Picture`, right after, is hidden meanwhile
+  (:data:`WIDGET_CSS`), kept in step once a second and given the last frame.
 
 - :class:`Pacer` keeps simulated time in step with the wall clock at a chosen speed (1x, 2x, 5x or
   as fast as possible) and says when the next display frame is due (>= 10 frames/s). The clock is
@@ -240,6 +241,109 @@ class Picture:
             self.updates += 1
 
 
+#: how often (wall s) a watched run's plain record (the saved notebook's copy) follows its live picture
+RECORD_PERIOD_S = 1.0
+
+
+class LivePicture:
+    """A watched run's picture: frames in an ``ipywidgets.Image``, then its plain :class:`Picture`.
+
+    The widget (class ``practica-live-view``) plays every frame and carries a hidden note with the
+    latest simulated time, "interrupted at t = ... s: the kernel was restarted or shut down",
+    which the page shows by itself once JupyterLab cuts the widget off its kernel
+    (:data:`WIDGET_CSS`). The plain picture right after it, hidden while the widget shows, follows
+    once a second and takes the last frame: it is what the saved notebook keeps. :meth:`retire`
+    gives the place to that picture when the run is over. ``show(png, beside=widget)`` lays
+    another widget (a teleop panel, a goal picker) out left of the frames, in one row: one widget
+    lays both out, so they sit side by side (JupyterLab stacks separate outputs, each as wide as
+    the cell); such a row stays when the run is over, for the part beside it is still in use.
+    """
+
+    def __init__(self) -> None:
+        self.record = Picture()
+        self._box = None
+        self._beside = False
+        self._image = None
+        self._note = None
+        self._note_text = ""
+        self._handle = None
+        self._record_at = -math.inf
+        self._lock = threading.Lock()
+
+    def widget(self, png: bytes):
+        """The frames' widget (built once, at ``png``'s own size): the image and the hidden note."""
+        if self._box is None:
+            import ipywidgets as w
+            from PIL import Image as PILImage
+
+            with PILImage.open(io.BytesIO(png)) as im:
+                width, height = im.size
+            self._image = w.Image(value=png, format="png",
+                                  layout=w.Layout(width=f"{width}px", height=f"{height}px"))
+            self._image.add_class("practica-live-image")
+            self._note = w.HTML()
+            self._note.add_class("practica-restart-note")
+            self.note(self._note_text)
+            self._box = w.VBox([self._image, self._note, widget_css()], layout=w.Layout(width="fit-content"))
+            self._box.add_class("practica-live-view")
+        return self._box
+
+    def show(self, png: bytes, *, beside: Any = None) -> Any:
+        """Display the frames' widget (``beside`` left of it), then the plain picture; returns
+        the widget's display handle."""
+        import ipywidgets as w
+        from IPython.display import display
+
+        row = self.widget(png)
+        if beside is not None:
+            row = w.HBox([beside, row], layout=w.Layout(align_items="flex-start"))
+            row.add_class("practica-live-row")
+        self._beside = beside is not None
+        self._handle = display(row, display_id=True)
+        self.record.show(png)
+        return self._handle
+
+    @property
+    def handle(self) -> Any:
+        """The display handle of the widget (or row), None when not shown or retired."""
+        return self._handle
+
+    def note(self, text: str) -> None:
+        """What the page shows if the kernel goes away from now on ("" for nothing)."""
+        import html
+
+        self._note_text = text
+        if self._note is not None:
+            value = f"<div class='practica-when-gone'>{html.escape(text)}</div>" if text else ""
+            if self._note.value != value:
+                self._note.value = value
+
+    def update(self, png: bytes, *, t: float | None = None, final: bool = False) -> None:
+        """A new frame (at simulated time ``t``, s): in the widget now, in the record once a
+        second and when ``final``."""
+        with self._lock:
+            if self._image is not None and self._handle is not None:
+                self._image.value = png
+                if t is not None and math.isfinite(t) and not final:
+                    self.note(f"interrupted at t = {t:.1f} s: the kernel was restarted or shut down")
+                now = time.monotonic()
+                if not (final or now - self._record_at >= RECORD_PERIOD_S):
+                    return
+                self._record_at = now
+            self.record.update(png)
+
+    def retire(self) -> None:
+        """The run is over: the widget gives way to the plain picture (the same last frame); a
+        row with a part beside stays."""
+        from IPython.display import HTML
+
+        if self._beside:
+            return
+        handle, self._handle = self._handle, None
+        if handle is not None:
+            handle.update(HTML(""))
+
+
 def png_bytes(image: Any) -> bytes:
     """PNG bytes of a PIL image (or pass PNG bytes through)."""
     if isinstance(image, bytes | bytearray):
@@ -269,29 +373,51 @@ def speed_widget(on_change: Callable[[float], None] | None = None, *, value: flo
     return buttons
 
 
-#: CSS (injected by a widget while it is shown) that lays the outputs of a cell holding an element of
-#: class ``practica-beside`` out in a row: controls beside the picture they steer, not above it.
-#: JupyterLab and Notebook 7 only; elsewhere (or once the widget is gone) the outputs stack as usual.
-BESIDE_CSS = """<style>
-.jp-OutputArea:has(> .jp-OutputArea-child .practica-beside) {
-  display: flex; flex-direction: row; flex-wrap: wrap; align-items: flex-start; column-gap: 8px; }
-.jp-OutputArea:has(> .jp-OutputArea-child .practica-beside) > .jp-OutputArea-child { flex: 0 0 auto; }
-.jp-OutputArea:has(> .jp-OutputArea-child .practica-beside) > .jp-OutputArea-child:has(.jp-RenderedText),
-.jp-OutputArea:has(> .jp-OutputArea-child .practica-beside) > .jp-OutputArea-child:has(.practica-run-controls) {
-  flex-basis: 100%; }
-.jp-OutputArea:has(> .jp-OutputArea-child .practica-beside) > .jp-OutputArea-child .jp-OutputPrompt {
-  display: none; }
+#: CSS that practica's widgets carry inside themselves (an HTML widget's ``<style>`` applies to the
+#: whole page while the widget is shown; JupyterLab and Notebook 7 keep it):
+#:
+#: - a note of class ``practica-when-gone`` is hidden until the page cuts the widget off its kernel.
+#:   On *Restart Kernel* JupyterLab's widget manager marks every widget view
+#:   ``jupyter-widgets-disconnected`` (it sets each model's ``comm_live`` to false), and from then
+#:   on the page takes no more updates from the old kernel: neither display updates nor widget
+#:   messages. So what must show after a restart ("interrupted at t = ... s", "these buttons no
+#:   longer reach a kernel") is sent ahead, hidden, and the page shows it by itself.
+#: - a live view's plain picture (the copy a saved notebook keeps, right after the widget that
+#:   shows the same frames) is hidden while that widget is on screen: one picture, never two.
+WIDGET_CSS = """<style>
+.practica-when-gone { display: none; }
+.jupyter-widgets-disconnected .practica-when-gone { display: block; }
+.practica-gone-note .practica-when-gone { color: #8250df; font-weight: bold; }
+.jp-OutputArea-child:has(.practica-live-view) + .jp-OutputArea-child { display: none; }
+.practica-live-view { position: relative; }
+.practica-live-row { gap: 8px; }
+.practica-live-view > .practica-restart-note {
+  position: absolute; left: 0; right: 0; bottom: 10px; height: auto; min-height: 0;
+  justify-content: center; pointer-events: none; }
+.practica-restart-note .practica-when-gone {
+  width: fit-content; margin: 0 auto; background: #b42318; color: white; font-weight: bold; border-radius: 6px; padding: 2px 8px; }
 </style>"""
 
 
-def beside_style():
-    """A widget (put it inside the controls) whose CSS lays the cell's outputs out in a row."""
+def widget_css():
+    """An invisible widget carrying :data:`WIDGET_CSS` (put it inside a box that is shown)."""
     import ipywidgets as w
 
-    style = w.HTML(BESIDE_CSS, layout=w.Layout(display="none"))
-    return style
+    return w.HTML(WIDGET_CSS, layout=w.Layout(display="none"))
 
 
-__all__ = ["BESIDE_CSS", "FRAME_RATE_HZ", "beside_style", "MAX_LAG_S", "SPEEDS", "Pacer", "Picture", "current_speed", "display_mode",
+def gone_note(text: str):
+    """A line that shows only once the page has cut this widget off its kernel (a restart):
+    ``text`` says what no longer works and what to run again. Carries :data:`WIDGET_CSS`."""
+    import html
+
+    import ipywidgets as w
+
+    note = w.HTML(f"<div class='practica-when-gone'>{html.escape(text)}</div>{WIDGET_CSS}")
+    note.add_class("practica-gone-note")
+    return note
+
+
+__all__ = ["FRAME_RATE_HZ", "MAX_LAG_S", "RECORD_PERIOD_S", "WIDGET_CSS", "LivePicture", "SPEEDS", "Pacer", "Picture", "current_speed", "display_mode",
            "in_kernel", "is_live", "parse_speed", "playback_speed", "png_bytes", "set_speed",
-           "speed_label", "speed_widget"]
+           "speed_label", "speed_widget", "gone_note", "widget_css"]

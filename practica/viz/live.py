@@ -7,12 +7,33 @@ Two pieces, so the teleop widget and the view share one set of subscriptions:
   lasers, ``collision``, ``chassis_polygon``) through the practica API, so the same view works on
   the built-in simulator and on live ROS 2 / ROS 1 topics;
 - :class:`LiveView` renders the tracker's state to PNG with matplotlib's Agg canvas (no pyplot,
-  so nothing leaks into inline output) into a plain image output (:class:`~practica.viz.display.Picture`)
-  that a bounded daemon thread replaces in place 10 times a second. The map is drawn once per view
-  window and blitted, so a frame costs milliseconds even on the 150 m x 220 m ``uma_campus`` grid.
+  so nothing leaks into inline output), 10 times a second from a bounded daemon thread. The map
+  is drawn once per view window and blitted, so a frame costs milliseconds even on the
+  150 m x 220 m ``uma_campus`` grid.
 
-The picture is an ordinary ``image/png`` output, so it survives save and reopen and nbconvert's
-HTML export; :meth:`LiveView.stop` leaves the final frame in it. Only when a person watches
+Where the frames go. While a person watches, into an ``ipywidgets.Image`` inside one widget row
+with what the picture goes with (``show(beside=...)``: the teleop panel, the goal picker, left of
+it). One widget lays both out, so they sit side by side and fit a 1366 x 768 screen; JupyterLab 4
+stacks separate outputs (each output is as wide as the cell), and CSS on its output area did not
+change that. Right after the row comes a plain ``image/png`` output
+(:class:`~practica.viz.display.Picture`), hidden while the row shows, kept in step once a second
+and given the last frame: that copy survives save and reopen and nbconvert's HTML export. A run
+on its own gives way to that copy when it ends (:meth:`LiveView.stop`); a row with a panel in it
+stays, for the panel is still in use.
+
+A restart mid-run. JupyterLab stops taking the old kernel's updates as soon as a restart begins
+(before the kernel hears of it), so a mark sent by the dying kernel never shows. The page marks
+the frame itself instead: with every frame the view sends, hidden, the note "interrupted at t =
+<the frame's t> s: the kernel was restarted or shut down", and JupyterLab's widget manager,
+which flags every widget ``jupyter-widgets-disconnected`` when the kernel restarts, makes it show
+over the last frame (:data:`~practica.viz.display.WIDGET_CSS`; pure CSS, no front-end
+extension). The same way, the run's buttons, the teleop panel and the goal picker say that they
+no longer reach a kernel. A notebook saved with its widget state (JupyterLab does so) and
+reopened shows its widgets disconnected as well, so a run still playing when it was saved reads
+the same; a run that had ended carries no such note.
+A run that ends by interrupt or exception is marked by the kernel (:mod:`practica.viz.runs`).
+
+Only when a person watches
 (:func:`~practica.viz.display.display_mode` is ``"live"``) does it animate, with a speed choice
 (1x, 2x, 5x, max) that paces a context spinning in the background; headless runs (nbval, CI) show
 the final frame only. Every loop is bounded by ``max_seconds`` and stops when the context shuts
@@ -49,7 +70,16 @@ from practica.node.qos import QoSProfile, ReliabilityPolicy, qos_profile_latched
 from practica.viz.scan_points import scan_points_on_map
 
 from . import runs
-from .display import Picture, current_speed, is_live, playback_speed, speed_label, speed_widget
+from .display import (
+    LivePicture,
+    Picture,
+    current_speed,
+    gone_note,
+    is_live,
+    playback_speed,
+    speed_label,
+    speed_widget,
+)
 from .mapview import FREE, OCCUPIED, UNKNOWN, draw_world, footprint_patch, world_bounds
 from .responsive import serve_during_runs
 
@@ -289,7 +319,9 @@ class LiveView:
         self.title = title
         self._fig = Figure(figsize=figsize, dpi=dpi)
         self._canvas = FigureCanvasAgg(self._fig)
-        self._ax = self._fig.add_axes((0.11, 0.1, 0.85, 0.82))
+        # tick labels and the x label need about 0.45 in below the axes, whatever the figure's height
+        bottom = max(0.1, 0.45 / figsize[1])
+        self._ax = self._fig.add_axes((0.11, bottom, 0.85, 0.92 - bottom))
         self._map_drawn = False
         self._map_msg: OccupancyGrid | None = None
         self._limits: tuple[float, float, float, float] | None = None
@@ -297,7 +329,8 @@ class LiveView:
         self._render_lock = threading.Lock()
         self._thread: threading.Thread | None = None
         self._stop = threading.Event()
-        self.picture = Picture()
+        self.picture = Picture()  # the plain record (what a saved notebook keeps)
+        self._live = LivePicture()  # while someone watches: the frames in a widget, then the record
         self._speed_ui = None
         self._speed_handle = None
         self._controls = None
@@ -457,7 +490,7 @@ class LiveView:
         path.parent.mkdir(parents=True, exist_ok=True)
         png = self.render()
         path.write_bytes(png)
-        self.picture.update(png)  # the notebook's picture shows what was saved
+        self._publish(png, final=True)  # the notebook's picture shows what was saved
         return path
 
     def still(self):
@@ -490,7 +523,7 @@ class LiveView:
             try:
                 self._follow_speed_choice()
                 if self.tracker.state().version != self._last_version or not self._map_drawn:
-                    self.picture.update(self.render())
+                    self._publish(self.render())
             except Exception as exc:  # noqa: BLE001 - a view must never take the kernel down
                 log.warning("live view stopped: %s", exc)
                 break
@@ -541,9 +574,12 @@ class LiveView:
         self.ending = f"interrupted at t = {t:.1f} s: {why}"
         self._stop.set()
         try:
+            # the page's own note (shown if the page cuts the widget off) says the same from now on
+            self._set_restart_note(self.ending)
             if self.picture.shown:
-                self.picture.update(self.render())
+                self._publish(self.render(), final=True)
         finally:
+            self._retire_row()
             self._end_controls(self.ending)
 
     def stop(self) -> None:
@@ -552,11 +588,14 @@ class LiveView:
         t = self._thread
         if t is not None and t is not threading.current_thread():
             t.join(timeout=2.0)
+        if self.ending is None:
+            self._set_restart_note("")  # the run is over: a later restart interrupts nothing
         if self.picture.shown and self.ctx.ok():
             try:
-                self.picture.update(self.render())
+                self._publish(self.render(), final=True)
             except Exception as exc:  # noqa: BLE001 - the last frame is a nicety
                 log.warning("live view: final frame not drawn: %s", exc)
+        self._retire_row()
         played = speed_label(self._applied_speed) if self._applied_speed else "as fast as possible"
         self._end_controls(self.ending or f"played at {played}; the run has ended")
 
@@ -590,17 +629,53 @@ class LiveView:
             stop.add_class("practica-stop-run")
             stop.on_click(lambda _b: self.request_stop())
             parts.append(stop)
+        parts.append(gone_note("the kernel was restarted or shut down: these buttons no longer reach it. "
+                               "Run this cell again (after the setup cell) to get them back."))
         box = w.HBox(parts)
         box.add_class("practica-run-controls")
         serve_during_runs(box)
         return box
 
+    # --- the live picture ------------------------------------------------------------------------
+    def _publish(self, png: bytes, *, final: bool = False) -> None:
+        """Show a frame: in the live widget (every frame) and its plain record (once a second and
+        the last frame), or in the record alone when nobody watches. While the run plays, the
+        frame's t goes with it for the page's restart mark."""
+        if self._live.handle is None:
+            self.picture.update(png)
+            return
+        t = None
+        if self.ending is None and not self._stop.is_set():
+            t = self.tracker.state().t
+        self._live.update(png, t=t, final=final)
+
+    def _set_restart_note(self, text: str) -> None:
+        self._live.note(text)
+
+    def _retire_row(self) -> None:
+        """The run is over: a picture on its own gives way to its plain record (the same frame);
+        a row with a part beside (a teleop panel, a goal picker) stays, for it is still in use."""
+        handle = self._live.handle
+        self._live.retire()
+        if handle is not None and self._live.handle is None:
+            runs.forget_widget(handle)
+
+    @property
+    def row_handle(self):
+        """The display handle of the row (the beside part and the live picture), None if not live."""
+        return self._live.handle
+
     def show(self, *, live: bool | None = None, speed_control: bool = True, stop_control: bool = True,
-             beside: Any = None) -> None:
-        """Display the view as a plain image output: animated (10 frames/s) with speed and stop
-        buttons when someone watches, else the current frame (``stop()`` then leaves the final one).
-        ``beside``: something with a ``show()`` (a :class:`~practica.viz.goal_click.GoalPicker`)
-        to put left of the picture, so a click and its effect are in one place.
+             beside: Any = None, rerun: str = "run this cell again") -> None:
+        """Display the view: when someone watches, the speed and stop buttons over one widget row
+        (``beside``, if given, left of the live picture, which plays 10 frames/s), then the plain
+        picture a saved notebook keeps (hidden while the row shows the same frames); when nobody
+        watches, that plain picture only (``stop()`` leaves the final frame in it).
+
+        ``beside``: a widget, or something with ``embed()`` or ``widget`` (a
+        :class:`~practica.viz.goal_click.GoalPicker`, a teleop panel): one widget lays both out,
+        so a click and its effect are in one place and fit one screen. ``rerun`` is what the
+        note of a kernel that went away asks the student to run again.
         Returns None, so a cell ending in ``view.show()`` shows it once."""
         from IPython.display import display
 
@@ -610,9 +685,15 @@ class LiveView:
             self._controls = self.controls(speed_control=speed_control, stop_control=stop_control)
             self._speed_handle = display(self._controls, display_id=True)
             runs.track_widget(self, self._speed_handle, "run this cell again")
-        if beside is not None and live:
-            beside.show(live=live)
-        self.picture.show(self.render())
+        if live:
+            part = None
+            if beside is not None:
+                part = beside.embed() if hasattr(beside, "embed") else getattr(beside, "widget", beside)
+            handle = self._live.show(self.render(), beside=part)
+            self.picture = self._live.record
+            runs.track_widget(self, handle, rerun)
+        else:
+            self.picture.show(self.render())
         if live:
             self._listen_log()
             runs.track(self)

@@ -1,6 +1,9 @@
-"""A student in a real browser, while things run: clicks during a drive act at once, a broken file
-gives one short error, a restart mid-drive leaves the picture marked, the goal picker refuses a
-goal outside the map, and the teleop panel and its live view fit a 1366 x 768 screen.
+"""A student in a real browser, while things run: clicks during a drive act at once (speed and
+stop in 02's drive, speed in 03's force-view drive, a goal sent while a cell waits for the robot
+in 03, seen by the node within a frame of simulated time), a broken file gives one short error,
+a restart mid-drive leaves the last frame marked (02 and 03), the goal picker refuses a goal
+outside the map, and the teleop panel beside its live view (and 03's picker beside the view it
+steers) fit a 1366 x 768 screen, keys driving without scrolling.
 
 JupyterLab (this venv) serves a scratch copy of the project; Playwright drives Debian's chromium.
 Every test takes screenshots into ``artifacts/browser/during_runs/`` and checks them (a real
@@ -31,6 +34,9 @@ pytestmark = [
 
 #: a plain picture output (a live view's image, what the saved notebook keeps)
 PICTURE = ".jp-OutputArea-output[data-mime-type='image/png'] img"
+#: a live view: its frames in a widget while the run plays (the plain picture after it, hidden
+#: meanwhile, is what the saved notebook keeps and what shows once a run on its own has ended)
+LIVE_VIEW = f"img.practica-live-image, {PICTURE}"
 LAB_DRIVE = "class ScriptedDriver:"           # 02: the lab's drive (blocking, paced at 1x)
 TELEOP = "teleop = Teleop(ctx"               # 02: the teleop panel
 
@@ -98,6 +104,28 @@ class Lab:
     def busy(self) -> bool:
         return not kernels_idle(self.api, self.token)
 
+    def add_cell_below(self, text: str, source: str) -> None:
+        """Insert a code cell holding ``source`` below the cell containing ``text`` (as a student
+        adds a cell of their own)."""
+        self.page.evaluate("""async ([i, source]) => {
+            const nb = window.jupyterapp.shell.currentWidget.content;
+            nb.activeCellIndex = i; nb.deselectAll();
+            await window.jupyterapp.commands.execute('notebook:insert-cell-below');
+            nb.activeCell.model.sharedModel.setSource(source);
+            return null;
+        }""", [self.cell_index(text), source])
+
+    def running(self, text: str) -> bool:
+        """The cell containing ``text`` is running or queued (its prompt reads ``[*]``)."""
+        return "*" in self.cell(text).locator(".jp-InputPrompt").inner_text()
+
+    def wait_done(self, text: str, timeout: float) -> None:
+        """Until the cell containing ``text`` has run (its prompt shows an execution count)."""
+        deadline = time.monotonic() + timeout
+        while self.running(text):
+            assert time.monotonic() < deadline, f"the cell did not end within {timeout:.0f} s"
+            time.sleep(0.5)
+
     def text_of(self, text: str) -> str:
         return self.cell(text).locator(".jp-Cell-outputWrapper").inner_text()
 
@@ -144,10 +172,10 @@ def test_02_speed_and_stop_clicked_during_the_drive_act_at_once(tmp_path, lab_se
     assert lab.busy(), "the drive should still be running: " + lab.text_of(LAB_DRIVE)[-1500:]
     five.click()
     # the live view's first frame may take a moment on a loaded machine: wait for it, then look
-    drive.locator(".jp-OutputArea-output[data-mime-type='image/png'] img").first.wait_for(state="visible",
+    drive.locator(LIVE_VIEW).first.wait_for(state="visible",
                                                                                            timeout=60_000)
     shot(page, "02_speed_clicked_mid_drive", {"speed buttons": f".jp-Cell >> nth={lab.cell_index(LAB_DRIVE)} >> .practica-speed",
-                                               "live view": f".jp-Cell >> nth={lab.cell_index(LAB_DRIVE)} >> .jp-OutputArea-output[data-mime-type='image/png'] img"})
+                                               "live view": f".jp-Cell >> nth={lab.cell_index(LAB_DRIVE)} >> {LIVE_VIEW}"})
     ended = _wait_text(drive.locator(".practica-run-ended"), r"the run has ended", 120)
     assert "played at 5x" in ended, f"the 5x click should have re-paced the running drive: {ended!r}"
     wait_idle(api, token, 120)
@@ -167,38 +195,66 @@ def test_02_speed_and_stop_clicked_during_the_drive_act_at_once(tmp_path, lab_se
     t_stop = float(re.search(r"stopped at t = ([\d.]+) s", ended).group(1))
     assert 0 < t_stop < 15, f"stopped early in the 23 s drive: {ended!r}"
     drive.scroll_into_view_if_needed()
-    drive.locator(".jp-OutputArea-output[data-mime-type='image/png'] img").first.wait_for(state="visible",
+    drive.locator(LIVE_VIEW).first.wait_for(state="visible",
                                                                                            timeout=60_000)
     shot(page, "02_stopped_mid_drive", {"note": ".practica-run-ended",
-                                        "live view": f".jp-Cell >> nth={lab.cell_index(LAB_DRIVE)} >> .jp-OutputArea-output[data-mime-type='image/png'] img"})
+                                        "live view": f".jp-Cell >> nth={lab.cell_index(LAB_DRIVE)} >> {LIVE_VIEW}"})
 
 
-@pytest.mark.xfail(reason="JupyterLab's Restart Kernel clears the page's links to the old kernel's outputs "
-                          "before the kernel hears of the restart, so the marks the kernel sends on its way out "
-                          "(tests/test_viz_kernel_controls.py proves they are sent) are dropped", strict=False)
+def _restart_mid_run_and_see_the_mark(page, lab: Lab, run_cell: str, shot_name: str, run_s: float) -> None:
+    """Run ``run_cell`` (a paced drive of ``run_s`` s), restart the kernel 3 s in, and see the last
+    frame marked and the run's buttons say they no longer reach a kernel. JupyterLab takes no more
+    updates from the old kernel once a restart begins, so the marks that kernel sends on its way
+    out (tests/test_viz_kernel_controls.py) are dropped here: the page shows the mark itself, from
+    the t the run last told it (practica.viz.display.WIDGET_CSS)."""
+    drive = lab.cell(run_cell)
+    lab.run(run_cell, wait=False)
+    drive.locator(".practica-stop-run").wait_for(state="visible", timeout=60_000)
+    drive.locator("img.practica-live-image").wait_for(state="visible", timeout=60_000)
+    page.wait_for_timeout(3000)
+    assert lab.busy()
+    mark = drive.locator(".practica-restart-note .practica-when-gone")
+    assert not mark.is_visible(), "the restart mark shows only once the kernel is restarted"
+    page.evaluate("() => { window.jupyterapp.commands.execute('kernelmenu:restart'); return null; }")
+    page.locator(".jp-Dialog .jp-mod-accept").click(timeout=20_000)
+    mark.wait_for(state="visible", timeout=60_000)
+    note = mark.inner_text()
+    assert re.search(r"interrupted at t = [\d.]+ s", note) and "the kernel was restarted" in note, note
+    assert 0 < float(re.search(r"t = ([\d.]+) s", note).group(1)) < run_s, note
+    buttons = drive.locator(".practica-run-controls .practica-when-gone")
+    buttons.wait_for(state="visible", timeout=10_000)
+    assert "no longer reach it" in buttons.inner_text()
+    page.wait_for_timeout(1500)
+    wait_idle(lab.api, lab.token, 120)
+    i = lab.cell_index(run_cell)
+    drive.locator("img.practica-live-image").scroll_into_view_if_needed()
+    _, found = shot(page, shot_name, {
+        "mark": f".jp-Cell >> nth={i} >> .practica-restart-note .practica-when-gone",
+        "last frame": f".jp-Cell >> nth={i} >> img.practica-live-image"}, apart=False)
+    m, f = found["mark"], found["last frame"]
+    assert f["x"] <= m["x"] and m["x"] + m["width"] <= f["x"] + f["width"] + 1 \
+        and f["y"] <= m["y"] and m["y"] + m["height"] <= f["y"] + f["height"] + 1, \
+        f"the mark should sit on the last frame: {m} {f}"
+
+
 def test_02_restart_mid_drive_marks_the_last_frame(tmp_path, lab_server, browser):
     url, token, api = lab_server(_project(tmp_path, "02_manual_control.ipynb"), settings=SETTINGS)
     page = browser.new_page(viewport={"width": 1366, "height": 900})
     lab = Lab(page, url, token, api, "02_manual_control.ipynb")
     lab.run_up_to(LAB_DRIVE)
-    drive = lab.cell(LAB_DRIVE)
-    lab.run(LAB_DRIVE, wait=False)
-    drive.locator(".practica-stop-run").wait_for(state="visible", timeout=60_000)
-    page.wait_for_timeout(3000)
-    assert lab.busy()
-    page.evaluate("() => { window.jupyterapp.commands.execute('kernelmenu:restart'); return null; }")
-    page.locator(".jp-Dialog .jp-mod-accept").click(timeout=20_000)
-    note = _wait_text(drive.locator(".practica-run-ended"), r"interrupted at t = [\d.]+ s", 60)
-    assert "the kernel was restarted" in note, note
-    page.wait_for_timeout(1500)
-    wait_idle(api, token, 120)
-    drive.locator(PICTURE).first.scroll_into_view_if_needed()
-    shot(page, "02_restarted_mid_drive", {"note": ".practica-run-ended",
-                                          "last frame": f".jp-Cell >> nth={lab.cell_index(LAB_DRIVE)} >> .jp-OutputArea-output[data-mime-type='image/png'] img"})
+    _restart_mid_run_and_see_the_mark(page, lab, LAB_DRIVE, "02_restarted_mid_drive", 23.0)
 
 
-@pytest.mark.xfail(reason="NOT DONE: the row layout (practica.viz.display.BESIDE_CSS) does not take effect in "
-                          "JupyterLab 4.7: the live view still sits under the panel", strict=False)
+def test_03_restart_mid_drive_marks_the_last_frame(tmp_path, lab_server, browser):
+    url, token, api = lab_server(_project(tmp_path, "03_potential_fields.ipynb"), settings=SETTINGS,
+                                 env_extra={"PRACTICA_USE_REFERENCE": "1"})
+    page = browser.new_page(viewport={"width": 1366, "height": 900})
+    lab = Lab(page, url, token, api, "03_potential_fields.ipynb")
+    lab.run(SETUP_03)
+    lab.run(PICKER)
+    _restart_mid_run_and_see_the_mark(page, lab, RUN_03, "03_restarted_mid_drive", 40.0)
+
+
 def test_02_teleop_beside_its_view_fits_1366x768_and_keys_do_not_scroll(tmp_path, lab_server, browser):
     url, token, api = lab_server(_project(tmp_path, "02_manual_control.ipynb"), settings=SETTINGS)
     page = browser.new_page(viewport={"width": 1366, "height": 768})
@@ -215,7 +271,7 @@ def test_02_teleop_beside_its_view_fits_1366x768_and_keys_do_not_scroll(tmp_path
     i = lab.cell_index(TELEOP)
     _, found = shot(page, "02_teleop_1366x768", {
         "panel": f".jp-Cell >> nth={i} >> .practica-teleop",
-        "live view": f".jp-Cell >> nth={i} >> .jp-OutputArea-output[data-mime-type='image/png'] img"}, in_viewport=True)
+        "live view": f".jp-Cell >> nth={i} >> {LIVE_VIEW}"}, in_viewport=True)
     assert found["live view"]["x"] >= found["panel"]["x"] + found["panel"]["width"] - 1, \
         "the live view should sit beside the panel, not under it"
     top = cell.evaluate(SCROLL_TOP)
@@ -225,7 +281,7 @@ def test_02_teleop_beside_its_view_fits_1366x768_and_keys_do_not_scroll(tmp_path
         _wait_text(cell.locator(".practica-status"), r"\(keys\)", 15)
         page.wait_for_timeout(1500)
         shot(page, "02_teleop_keys_held", {"panel": f".jp-Cell >> nth={i} >> .practica-teleop",
-                                           "live view": f".jp-Cell >> nth={i} >> .jp-OutputArea-output[data-mime-type='image/png'] img"},
+                                           "live view": f".jp-Cell >> nth={i} >> {LIVE_VIEW}"},
              in_viewport=True)
     finally:
         page.keyboard.up("ArrowUp")
@@ -275,12 +331,8 @@ def test_03_syntax_error_is_one_short_block_and_the_fixed_file_is_read(tmp_path,
 PICKER = "picker = GoalPicker(run_world"
 RUN_03 = "view = ForceView(run_world"
 CLICK_WHILE = "live_view.show(beside=picker)"
-RUN_ALL = "results = checks.run_all(CODE_FILE)"
 
 
-@pytest.mark.xfail(reason="issue #17, still open: this 03 walk (speed during the force-view drive, a goal while "
-                          "a later cell blocks) has not passed yet; the kernel tests (tests/test_viz_kernel_controls.py) "
-                          "prove the same controls through jupyter_client", strict=False)
 def test_03_speed_during_the_drive_and_goals_while_a_later_cell_blocks(tmp_path, lab_server, browser):
     url, token, api = lab_server(_project(tmp_path, "03_potential_fields.ipynb"), settings=SETTINGS,
                                  env_extra={"PRACTICA_USE_REFERENCE": "1"})
@@ -320,27 +372,51 @@ def test_03_speed_during_the_drive_and_goals_while_a_later_cell_blocks(tmp_path,
     assert "played at 5x" in ended, ended
     wait_idle(api, token, 120)
 
-    # click while it drives: the picker moves beside the live view; a later cell blocks the kernel
+    # click while it drives: the picker moves beside the live view it steers; the robot drives in
+    # the background, and the student runs a cell that waits for it (the kernel is busy)
     lab.run(CLICK_WHILE)
     here = lab.cell(CLICK_WHILE)
     here.locator(".practica-goal-map").wait_for(state="visible", timeout=60_000)
     assert "moved to a cell below" in lab.text_of(PICKER)
-    lab.run(RUN_ALL, wait=False)            # every check and three drives: the kernel is busy
-    page.wait_for_timeout(1500)
-    assert lab.busy(), "the checks should be running"
+    lab.add_cell_below(CLICK_WHILE, WAIT_FOR_THE_ROBOT)
+    lab.run(WAIT_FOR_THE_ROBOT, wait=False)
+    page.wait_for_timeout(2000)
+    assert lab.busy() and lab.running(WAIT_FOR_THE_ROBOT), "the waiting cell should be running: " + lab.text_of(WAIT_FOR_THE_ROBOT)[-800:]
+    # back to real time (the 5x above is the kernel's speed from then on): the drive to the new
+    # goal then lasts long enough to be seen on the way
+    here.locator(".practica-run-controls button", has_text="1x").click()
     here.locator(".practica-goal-x input").fill("6")
     here.locator(".practica-goal-y input").fill("-2")
     here.locator(".practica-goal-y input").press("Tab")
     here.locator(".practica-send-goal").click()
     sent = _wait_text(here.locator(".practica-goal-status"), r"goal \d+: \(6\.00, -2\.00\).*sent on /goal_pose", 30)
-    assert lab.busy(), "the goal should have been taken while the other cell still ran"
+    # the cell still runs (its prompt), and the kernel says so too (practica.viz.responsive)
+    assert lab.running(WAIT_FOR_THE_ROBOT) and lab.busy(), "the goal should have been taken while the waiting cell still ran: " \
+        + lab.text_of(WAIT_FOR_THE_ROBOT)[-800:]
     page.wait_for_timeout(2500)
     i = lab.cell_index(CLICK_WHILE)
     here.locator(".practica-goal-map").scroll_into_view_if_needed()
     _, found = shot(page, "03_goal_while_a_cell_blocks", {
         "picker": f".jp-Cell >> nth={i} >> .practica-goal-picker",
-        "live view": f".jp-Cell >> nth={i} >> {PICTURE}"})
+        "live view": f".jp-Cell >> nth={i} >> {LIVE_VIEW}"})
     assert found["live view"]["x"] >= found["picker"]["x"] + found["picker"]["width"] - 1, \
         "the live view should sit beside the picker"
-    assert "sent on /goal_pose" in sent
-    wait_idle(api, token, 300)
+    assert abs(found["live view"]["y"] - found["picker"]["y"]) < found["picker"]["height"], \
+        "the live view should sit beside the picker, not under it"
+    # the waiting cell ends when the robot reaches the goal clicked while it waited
+    lab.wait_done(WAIT_FOR_THE_ROBOT, 300)
+    out = lab.text_of(WAIT_FOR_THE_ROBOT)
+    found_goal = re.search(r"node goal \[6\.0, -2\.0\] reached True; view's goal \(([\d.]+), 6\.0, -2\.0\)", out)
+    assert found_goal, out[-800:]
+    t_sent = float(re.search(r"sent on /goal_pose at t = ([\d.]+) s", sent).group(1))
+    t_seen = float(found_goal.group(1))
+    # the status line rounds t to 0.1 s; the view must have the goal within a frame (0.1 s) after
+    assert -0.05 - 1e-6 <= t_seen - t_sent <= 0.05 + 0.1 + 1e-6, \
+        f"the goal sent at t = {t_sent} s reached the node's view at t = {t_seen} s (sim time)"
+
+
+#: what a student types after "Click while it drives" to wait for the robot: the kernel is busy
+#: while a goal is clicked, and the cell ends when the robot reaches the clicked goal
+WAIT_FOR_THE_ROBOT = """reached = live_ctx.spin_until(lambda: nav.reached and tuple(nav.goal) == (6.0, -2.0), timeout_sec=120.0)
+print("node goal", [float(v) for v in nav.goal], "reached", reached, end="; ")
+print("view's goal", tuple(round(float(v), 3) for v in live_view.tracker.state().goals[-1]))"""
