@@ -17,8 +17,9 @@ from pathlib import Path
 
 import pytest
 
-from practica.grading import feedback
+from practica.grading import feedback, report
 from practica.grading.batch import grade_batch
+from practica.grading.items import MANUAL
 from practica.grading.report import for_student, import_problem
 from practica.grading.submission import make_submission
 
@@ -118,11 +119,13 @@ def test_a_module_that_does_not_import_is_one_message_per_assignment(batch):
     assert problem.count("could not be imported") == 1
     assert "potential_fields_nav.py, line" in problem and "SyntaxError" in problem and "To fix:" in problem
     assert bob_md.count("could not be imported") == 1 and bob_md.count("SyntaxError") == 1
-    assert all(i["feedback"] == "" for i in bob["items"] if i["assignment"] == "assignment3")
+    assert all(i["feedback"] == "" for i in bob["items"] if i["assignment"] == "assignment3" and i["status"] != "manual")
+    # the items scored by hand still say so: they wait for the instructor, imported or not
+    assert [i for i in bob["items"] if i["status"] == "manual" and i["feedback"] == "to be scored by hand"]
     # the instructor's report still has every item's own message (what rescoring and debugging read)
     report = json.loads((res.reports / "bob.json").read_text())
     a3 = [i for i in report["items"] if i["assignment"] == "assignment3"]
-    assert len(a3) > 10 and all("could not be imported" in i["feedback"] for i in a3)
+    assert len(a3) > 10 and all("could not be imported" in i["feedback"] for i in a3 if i["status"] != "manual")
 
 
 def test_import_problem_names_the_file_the_line_and_what_to_fix():
@@ -135,6 +138,22 @@ def test_import_problem_names_the_file_the_line_and_what_to_fix():
                              "(at /tmp/practica-stage-x/files/potential_fields_nav.py:12 in <module>)")
     assert "potential_fields_nav.py, line 12: ModuleNotFoundError: No module named 'numpyy'." in missing
     assert "/tmp" not in missing
+
+
+def test_items_scored_by_hand_do_not_hide_an_import_problem():
+    """An assignment whose code does not import still has its hand-scored items (a write-up): they
+    must not stop the one short message, and keep their own "to be scored by hand"."""
+    frozen = ("your module could not be imported: SyntaxError: invalid syntax (potential_fields_nav.py, line 9) "
+              "(at <frozen importlib._bootstrap>:241 in _call_with_frames_removed)")
+    items = [{"id": f"a3.check.c{n}", "assignment": "assignment3", "title": f"check {n}", "points": 0.0,
+              "max_points": 2.0, "status": "error", "feedback": frozen} for n in range(5)]
+    items.append({"id": "a3.manual.writeup", "assignment": "assignment3", "title": "write-up", "points": 0.0,
+                  "max_points": 6.0, "status": MANUAL, "feedback": "to be scored by hand"})
+    rep = for_student({"items": items, "assignments": {"assignment3": {"points": 0, "max_points": 16}},
+                       "total": 0, "max_total": 16})
+    assert "<frozen" not in json.dumps(rep) and rep["assignments"]["assignment3"]["problem"].count("SyntaxError") == 1
+    assert [i["feedback"] for i in rep["items"]] == [""] * 5 + ["to be scored by hand"]
+    assert report.MANUAL == MANUAL  # one status, though report.py imports no grading code
 
 
 def test_for_student_is_idempotent_and_keeps_the_outcomes():

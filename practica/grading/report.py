@@ -43,6 +43,8 @@ _IMPORT_PREFIX = "your module could not be imported: "
 OUTCOMES = {"success": "reached the goal", "collision": "collided", "timeout": "timed out: did not reach the goal in time",
             "error": "your node failed"}
 HIDDEN = ".hidden."
+#: the status of an item scored by hand (``practica.grading.items.MANUAL``; this module imports no grading code)
+MANUAL = "manual"
 #: a student's report keeps these top-level fields (anything else is the instructor's)
 _STUDENT_FIELDS = ("practica_version", "total", "max_total", "required", "bonus", "bonus_max_total", "isolation",
                    "sha256", "student", "submission")
@@ -147,7 +149,9 @@ def import_problem(feedback: str) -> str:
 
 
 def _shared_message(items: list[dict[str, Any]]) -> str:
-    """The message every item of an assignment carries when none could be graded (or "")."""
+    """The message every item of an assignment carries when none could be graded (or ""). Items
+    scored by hand do not count: they wait for the instructor whether or not the code imports."""
+    items = [i for i in items if str(i.get("status")) != MANUAL]
     if len(items) < 2:
         return ""
     texts = {str(i.get("feedback") or "").strip() for i in items}
@@ -213,7 +217,7 @@ def for_student(report: dict[str, Any], name: str | None = None) -> dict[str, An
                 entry["feedback"] = ""  # said once, as the assignment's problem
             else:  # a report cleaned already keeps its words (their details are gone)
                 entry["feedback"] = clean(item.get("feedback")) if item.get("hidden") is True else hidden_outcome(item)
-        elif str(item.get("assignment")) in problems:
+        elif str(item.get("assignment")) in problems and str(item.get("status")) != MANUAL:
             entry["title"] = clean(entry.get("title", item["id"]))
             entry["feedback"] = ""  # said once, as the assignment's problem
         else:
