@@ -395,7 +395,8 @@ def test_a_slow_submission_is_graded_within_its_budget_with_clear_feedback(tmp_p
     dest = tmp_path / "assignments"
     shutil.copytree(RT / "slow_steps", dest)
     report = grade_json(dest, capsys, "--rubric", str(rubric))
-    a3 = [i for i in report["items"] if i["assignment"] == "assignment3"]
+    # the items scored by hand (the write-up, the GIF) run no code: they wait for the instructor
+    a3 = [i for i in report["items"] if i["assignment"] == "assignment3" and i["status"] != "manual"]
     first = next(n for n, i in enumerate(a3) if "too slow" in i["feedback"])  # the pure pieces before it are fast
     assert a3[first]["id"] == "a3.check.heading", [(i["id"], i["feedback"][:80]) for i in a3]
     rest = a3[first:]
