@@ -26,6 +26,7 @@ event lies beyond the time the grader granted, reports and waits for the next st
 
 from __future__ import annotations
 
+import base64
 import dataclasses
 import json
 import logging
@@ -40,6 +41,7 @@ import numpy as np
 
 from practica.backends.inprocess import InProcessBackend, _Publisher
 from practica.msgs import REGISTRY, Message
+from practica.msgs._base import field_names
 from practica.node.qos import QoSProfile
 
 #: the largest frame either side accepts (bytes); a bigger length prefix is a protocol error
@@ -120,6 +122,55 @@ def encode_msg(msg: Message) -> dict[str, Any]:
     return msg.to_dict()
 
 
+#: the tag of a numeric array sent as its raw bytes (see :func:`encode_msg_packed`)
+PACKED = "__packed__"
+
+
+def encode_msg_packed(msg: Message) -> dict[str, Any]:
+    """:func:`encode_msg` with numeric arrays (a scan's ranges, covariances) as their raw bytes in
+    base64, tagged ``{"__packed__": [dtype, base64]}``: what the grader forwards to a child.
+
+    Why: a grade forwards tens of megabytes of scans and poses; as decimal JSON numbers, encoding
+    them here and parsing them back there was the largest CPU cost of the lockstep channel. The
+    values arrive bit for bit. Only the grader's side packs: :func:`decode_msg` accepts packed
+    arrays only when not ``strict``, so a child can never send the grader bytes to unpack."""
+    out: dict[str, Any] = {}
+    for name in field_names(type(msg)):
+        out[name] = _packed(getattr(msg, name))
+    return out
+
+
+def _packed(value: Any) -> Any:
+    if isinstance(value, (bool, int, float, str)) or value is None:
+        return value
+    if isinstance(value, Message):
+        return encode_msg_packed(value)
+    if isinstance(value, np.ndarray):
+        if value.dtype.kind in "fiu" and value.ndim == 1:
+            return {PACKED: [value.dtype.str, base64.b64encode(value.tobytes()).decode("ascii")]}
+        return value.tolist()
+    if isinstance(value, (list, tuple)):
+        return [_packed(v) for v in value]
+    return value
+
+
+def _unpacked(value: Any, dtype: np.dtype, at: str) -> np.ndarray:
+    """A packed array (:func:`encode_msg_packed`) as an array of ``dtype``."""
+    body = value.get(PACKED)
+    if not isinstance(body, list) or len(body) != 2 or not all(isinstance(b, str) for b in body):
+        raise ChannelError(f"{at}: a malformed packed array")
+    try:
+        kind = np.dtype(body[0])
+        if kind.kind not in "fiu":
+            raise TypeError(kind)
+        raw = base64.b64decode(body[1], validate=True)
+        if len(raw) > MAX_ITEMS * kind.itemsize:
+            raise ChannelError(f"{at}: expected a list of at most {MAX_ITEMS} numbers")
+        return np.frombuffer(raw, dtype=kind).astype(dtype)
+    except (TypeError, ValueError) as exc:
+        raise ChannelError(f"{at}: a malformed packed array ({exc})") from None
+
+
 def _float(value: Any, where: str, strict: bool) -> float:
     if isinstance(value, bool) or not isinstance(value, (int, float)):
         raise ChannelError(f"{where}: expected a number, got {type(value).__name__}")
@@ -145,6 +196,30 @@ def _item_type(cls: type, name: str, annotation: Any) -> str | None:
     return None
 
 
+_FIELDS: dict[type, dict[str, dataclasses.Field]] = {}
+
+
+def _fields_of(cls: type) -> dict[str, dataclasses.Field]:
+    """Field name -> field of message class ``cls``, computed once per class (every message a
+    node publishes is decoded here)."""
+    fields = _FIELDS.get(cls)
+    if fields is None:
+        fields = _FIELDS[cls] = {f.name: f for f in dataclasses.fields(cls)}
+    return fields
+
+
+def _float_array(value: list[Any], dtype: np.dtype, at: str) -> np.ndarray:
+    """A list of plain numbers (NaN and inf allowed, as in a scan's ranges) as an array. The
+    common case, only ints and floats, is converted at once; anything else (a bool, a string, an
+    int beyond float's range) goes number by number for :func:`_float`'s precise error."""
+    if all(type(v) is float or type(v) is int for v in value):
+        try:
+            return np.array(value, dtype=np.float64).astype(dtype, copy=False)
+        except OverflowError:
+            pass
+    return np.array([_float(v, at, False) for v in value], dtype=dtype)
+
+
 def decode_msg(type_name: str, data: Any, *, strict: bool = True, where: str = "") -> Message:
     """A message of ``type_name`` rebuilt from plain ``data``; :class:`ChannelError` if malformed.
 
@@ -157,7 +232,7 @@ def decode_msg(type_name: str, data: Any, *, strict: bool = True, where: str = "
     if not isinstance(data, dict):
         raise ChannelError(f"{where or type_name}: expected a mapping of fields")
     msg = cls()
-    fields = {f.name: f for f in dataclasses.fields(cls)}
+    fields = _fields_of(cls)
     for key, value in data.items():
         at = f"{where or type_name}.{key}"
         f = fields.get(key)
@@ -169,10 +244,16 @@ def decode_msg(type_name: str, data: Any, *, strict: bool = True, where: str = "
         if isinstance(default, Message):
             setattr(msg, key, decode_msg(default._type, value, strict=strict, where=at))
         elif isinstance(default, np.ndarray):
+            if not strict and isinstance(value, dict) and PACKED in value:
+                arr = _unpacked(value, default.dtype, at)
+                if default.size and arr.shape != default.shape:
+                    raise ChannelError(f"{at}: expected {default.size} numbers, got {arr.size}")
+                setattr(msg, key, arr)
+                continue
             if not isinstance(value, list) or len(value) > MAX_ITEMS:
                 raise ChannelError(f"{at}: expected a list of at most {MAX_ITEMS} numbers")
             if default.dtype.kind == "f":
-                arr = np.array([_float(v, at, False) for v in value], dtype=default.dtype)
+                arr = _float_array(value, default.dtype, at)
             else:
                 if not all(isinstance(v, int) and not isinstance(v, bool) for v in value):
                     raise ChannelError(f"{at}: expected integers")
@@ -356,5 +437,5 @@ class ChannelBackend(InProcessBackend):
         super().shutdown()
 
 
-__all__ = ["MAX_FRAME", "ChannelBackend", "ChannelClosed", "ChannelError", "decode_msg", "encode_msg",
+__all__ = ["MAX_FRAME", "ChannelBackend", "ChannelClosed", "ChannelError", "decode_msg", "encode_msg", "encode_msg_packed",
            "recv_frame", "send_frame"]

@@ -38,7 +38,7 @@ from typing import Any
 
 import numpy as np
 
-from practica.backends.channel import ChannelError, decode_msg, encode_msg
+from practica.backends.channel import ChannelError, decode_msg, encode_msg_packed
 from practica.course.registry import NodeSpec
 from practica.msgs import REGISTRY, Message
 from practica.node.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
@@ -510,7 +510,7 @@ class NodeBridge:
 
         def forward(msg: Any, _topic: str = topic, _type: str = type_name) -> None:
             if len(inbound) < 5000:
-                inbound.append([_topic, _type, encode_msg(msg)])
+                inbound.append([_topic, _type, encode_msg_packed(msg)])
 
         self._subs[topic] = self.node.create_subscription(REGISTRY[type_name], topic, forward, qos)
 

@@ -44,14 +44,29 @@ class Message:
     __hash__ = None  # type: ignore[assignment]  # mutable, like ROS messages
 
     def to_dict(self) -> dict[str, Any]:
-        """Nested plain-Python view (lists for arrays), handy for JSON and `topic echo`."""
-        out: dict[str, Any] = {}
-        for f in dataclasses.fields(self):  # type: ignore[arg-type]
-            out[f.name] = _plain(getattr(self, f.name))
-        return out
+        """Nested plain-Python view (lists for arrays), handy for JSON and `topic echo`.
+
+        The grader's lockstep channel encodes every message a student's node receives this way
+        (tens of thousands per grade), so the field names come from a per-class cache instead of
+        ``dataclasses.fields`` on every call."""
+        return {name: _plain(getattr(self, name)) for name in field_names(type(self))}
+
+
+#: message class -> its field names in declaration order (see :func:`field_names`)
+_FIELD_NAMES: dict[type, tuple[str, ...]] = {}
+
+
+def field_names(cls: type) -> tuple[str, ...]:
+    """The dataclass field names of message class ``cls``, computed once per class."""
+    names = _FIELD_NAMES.get(cls)
+    if names is None:
+        names = _FIELD_NAMES[cls] = tuple(f.name for f in dataclasses.fields(cls))
+    return names
 
 
 def _plain(value: Any) -> Any:
+    if isinstance(value, (bool, int, float, str)) or value is None:
+        return value
     if isinstance(value, Message):
         return value.to_dict()
     if isinstance(value, np.ndarray):
