@@ -41,6 +41,7 @@ from practica.geometry import (
     segments_intersect,
     segments_near,
 )
+from practica.nav.clearance_kernel import min_polygon_segment_distance
 
 OUTCOMES = ("success", "collision", "timeout", "error")
 #: |omega| below this (rad/s) is "going straight" for omega sign changes
@@ -156,6 +157,13 @@ class Obstacles:
             labels.append(np.asarray([label] * len(e), dtype=object))
         return np.vstack(segs), np.concatenate(labels)
 
+    def _candidate_segments(self, footprint: np.ndarray) -> np.ndarray:
+        """:meth:`_candidates` without the labels (what the clearance needs)."""
+        cx, cy = (float(v) for v in np.asarray(footprint).mean(axis=0))
+        segs = [self.segments[segments_near(self.segments, cx, cy, self.horizon)]] if len(self.segments) else []
+        segs += [polygon_edges(poly) for poly in self._moving()[0]]
+        return np.vstack(segs) if segs else np.zeros((0, 4))
+
     def _inside_grid(self, footprint: np.ndarray) -> bool:
         """A vertex of the footprint inside an occupied cell (only a teleport puts it there)."""
         for g, occ in zip(self._grids, self._masks, strict=True):
@@ -170,10 +178,13 @@ class Obstacles:
         """Distance (m) from the footprint polygon (world frame) to the nearest obstacle within the
         horizon; 0 on contact or overlap; inf with nothing in range."""
         fp = np.asarray(footprint, dtype=float).reshape(-1, 2)
-        segs, _ = self._candidates(fp)
+        segs = self._candidate_segments(fp)
         if self._inside_grid(fp):
             return 0.0
-        return polygon_clearance(fp, _prune(fp, segs))
+        if not len(segs):
+            return math.inf
+        # compiled (sampled at 20 Hz in every run); the same numbers as polygon_clearance(fp, segs)
+        return max(0.0, float(min_polygon_segment_distance(np.ascontiguousarray(fp), np.ascontiguousarray(segs))))
 
     def nearest(self, footprint: np.ndarray) -> Nearest | None:
         """The closest obstacle within the horizon (label, distance, closest point), or None."""
