@@ -52,3 +52,4 @@ esac
 # Compile the simulator's numba kernels now (about 10 s once, cached beside the modules), not
 # inside the first notebook cell, teleop press or graded drive that happens to run first.
 "$venv/bin/python" -m practica.sim.warmup
+"$venv/bin/python" -m practica.nav.clearance_kernel  # the run metrics' clearance (compiled too)

@@ -49,6 +49,7 @@ if [[ ! -x "$VENV/bin/python" ]]; then
 fi
 "$VENV/bin/python" -m pip install -q --disable-pip-version-check -e "$ROOT[test,record,viewer]"
 "$VENV/bin/python" -m practica.sim.warmup  # numba kernels compiled now, not in the first test
+"$VENV/bin/python" -m practica.nav.clearance_kernel  # and the run metrics' clearance
 
 "$VENV/bin/python" - <<'EOF'
 import rospy, rosgraph, geometry_msgs.msg, sensor_msgs.msg, nav_msgs.msg  # noqa: F401

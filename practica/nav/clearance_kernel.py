@@ -75,4 +75,15 @@ def min_polygon_segment_distance(poly: np.ndarray, segs: np.ndarray) -> float:
     return best
 
 
-__all__ = ["min_polygon_segment_distance"]
+def warm_up() -> None:
+    """Compile the kernel now (or load it from its cache) for the argument types runs give it,
+    as ``python -m practica.nav.clearance_kernel`` does at set-up, so the first drive does not
+    pay for it."""
+    min_polygon_segment_distance(np.zeros((4, 2)), np.zeros((1, 4)))
+
+
+__all__ = ["min_polygon_segment_distance", "warm_up"]
+
+
+if __name__ == "__main__":
+    warm_up()
