@@ -285,6 +285,89 @@ def decode_msg(type_name: str, data: Any, *, strict: bool = True, where: str = "
     return msg
 
 
+class _NotPlain(Exception):
+    """Raised by :func:`decode_trusted` on anything but the common case (it then defers)."""
+
+
+#: message class -> {field name: (kind, detail)}, from a default instance (see :func:`_plan`)
+_PLANS: dict[type, dict[str, tuple[str, Any]]] = {}
+
+
+def _plan(cls: type) -> dict[str, tuple[str, Any]]:
+    """What each field of ``cls`` holds, read once from a default instance: the branches
+    :func:`decode_msg` would take for it."""
+    plan = _PLANS.get(cls)
+    if plan is None:
+        default, fields, plan = cls(), _fields_of(cls), {}
+        for name in field_names(cls):
+            value = getattr(default, name)
+            if isinstance(value, Message):
+                plan[name] = ("msg", value._type)
+            elif isinstance(value, np.ndarray):
+                plan[name] = ("array", (value.dtype, value.shape if value.size else None))
+            elif isinstance(value, list):
+                plan[name] = ("list", _item_type(cls, name, fields[name].type))
+            elif isinstance(value, bool):
+                plan[name] = ("bool", None)
+            elif isinstance(value, int):
+                plan[name] = ("int", None)
+            elif isinstance(value, float):
+                plan[name] = ("float", None)
+            elif isinstance(value, str):
+                plan[name] = ("str", None)
+            else:
+                plan[name] = ("other", None)
+        _PLANS[cls] = plan
+    return plan
+
+
+def _decode_plain(type_name: str, data: Any) -> Message:
+    cls = REGISTRY.get(type_name) if isinstance(type_name, str) else None
+    if cls is None or not isinstance(data, dict):
+        raise _NotPlain
+    plan = _plan(cls)
+    msg = cls()
+    for key, value in data.items():
+        kind = plan.get(key)
+        if kind is None:
+            continue  # not strict: an unknown field is skipped
+        tag, detail = kind
+        t = type(value)
+        if tag == "float" and (t is float or t is int):
+            setattr(msg, key, float(value))
+        elif tag == "int" and t is int and abs(value) <= 2**63:
+            setattr(msg, key, value)
+        elif tag == "str" and t is str and len(value) <= MAX_STR:
+            setattr(msg, key, value)
+        elif tag == "bool" and t is bool:
+            setattr(msg, key, value)
+        elif tag == "msg" and t is dict:
+            setattr(msg, key, _decode_plain(detail, value))
+        elif tag == "array" and t is dict and PACKED in value:
+            dtype, shape = detail
+            arr = _unpacked(value, dtype, key)
+            if shape is not None and arr.shape != shape:
+                raise _NotPlain
+            setattr(msg, key, arr)
+        elif tag == "list" and detail is not None and t is list and len(value) <= MAX_ITEMS:
+            setattr(msg, key, [_decode_plain(detail, v) for v in value])
+        else:
+            raise _NotPlain
+    return msg
+
+
+def decode_trusted(type_name: str, data: Any) -> Message:
+    """``decode_msg(type_name, data, strict=False)``, for what the grader forwards to a child:
+    the same message, built from a per-class plan of its fields (the child decodes every scan,
+    pose and transform of a run: this was most of its CPU). Anything but the common case (a
+    number where a string belongs, an int beyond float's range, an array as a list) is left to
+    :func:`decode_msg`, so results and errors are exactly its own."""
+    try:
+        return _decode_plain(type_name, data)
+    except (_NotPlain, ChannelError, OverflowError, RecursionError):
+        return decode_msg(type_name, data, strict=False)
+
+
 # ----------------------------------------------------------------------------------- child side
 class _LogTap(logging.Handler):
     """Keeps the node loggers' WARN/ERROR lines to report them to the grader with each step."""
@@ -385,7 +468,7 @@ class ChannelBackend(InProcessBackend):
                 qos = QoSProfile(depth=10)
                 pub = self._inject[(topic, type_name)] = InProcessBackend.create_publisher(
                     self, self._peer, cls, topic, qos)
-            pub.publish(decode_msg(type_name, fields, strict=False))
+            pub.publish(decode_trusted(type_name, fields))
 
     def _sync(self) -> None:
         """Report everything up to the granted time and wait for the next step."""
@@ -437,5 +520,5 @@ class ChannelBackend(InProcessBackend):
         super().shutdown()
 
 
-__all__ = ["MAX_FRAME", "ChannelBackend", "ChannelClosed", "ChannelError", "decode_msg", "encode_msg", "encode_msg_packed",
+__all__ = ["MAX_FRAME", "ChannelBackend", "ChannelClosed", "ChannelError", "decode_msg", "decode_trusted", "encode_msg", "encode_msg_packed",
            "recv_frame", "send_frame"]
