@@ -61,6 +61,9 @@ def test_pieces_that_delegate_to_practica_nav_earn_nothing_in_any_spelling(name,
     for key, piece in PIECE_CHECKS.items():
         assert by_id[f"a3.check.{key}"].feedback == _line(piece)
     for i in a3:  # every item says why, in one line, and quotes nothing else the child sent
+        if i.manual:  # the write-up and the GIF run no code: the instructor scores them by hand
+            assert (i.points, i.status) == (0.0, "manual"), i
+            continue
         assert "\n" not in i.feedback and i.feedback.endswith("a graded piece must be your own work"), i
         assert i.status == "fail" and i.details.get("own_work") is False
     assert any("names practica's own navigation code" in w for w in report.warnings), report.warnings
