@@ -52,7 +52,7 @@ notebooks: setup-test  ## regenerate notebooks/*.ipynb from their sources notebo
 	$(VENV)/bin/python scripts/build_notebooks.py
 
 test: setup-test setup-ros1 setup-browser setup-sandbox   ## every test: unit, simulator, ROS 2, ROS 1, notebooks, browser, sandbox
-	$(VENV)/bin/python -m pytest -q $(XDIST) tests notebooks --nbval-lax
+	$(VENV)/bin/python -m pytest -q $(XDIST) --durations=25 tests notebooks --nbval-lax
 	if [ -d practica_instructor ]; then PRACTICA_USE_REFERENCE=1 $(VENV)/bin/python -m pytest -q --nbval-lax notebooks/03_potential_fields.ipynb; fi
 	sh scripts/test_release.sh $(VENV)   # the student release, built into a temporary folder: its notebooks 00-05, without the answers
 	PRACTICA_BACKEND=ros2 $(VENV)/bin/python -m pytest -q -p tests.live_notebooks --nbval-lax $(LIVE_NOTEBOOKS)
