@@ -99,7 +99,10 @@ def test_notebook_kernel_reconnects_replace_nodes_and_a_restart_stops_everything
         while process.poll() is None and time.monotonic() < deadline:
             time.sleep(0.05)
         assert process.poll() == 0, f"the old kernel exited with {process.poll()} (-6: abort)"
-        assert observer.spin_until(lambda: _count(observer, "kernel_driver") == 0, 15.0)
+        # A clean exit announces the participant's end; should that one datagram be lost on a loaded
+        # machine, the peers drop it when its lease runs out (Fast DDS's default lease: 20 s). Either
+        # way the dead kernel's node must leave the graph: wait past the lease, not just the usual case.
+        assert observer.spin_until(lambda: _count(observer, "kernel_driver") == 0, 30.0)
         kc.wait_for_ready(timeout=60)
         _execute(kc, connect_cell)  # the new kernel connects as the first one did
         assert observer.spin_until(lambda: _count(observer, "kernel_driver") == 1, 15.0)
