@@ -24,6 +24,7 @@ from __future__ import annotations
 import inspect
 import logging
 import threading
+import time
 import weakref
 from collections.abc import Callable
 from typing import Any, Protocol
@@ -46,6 +47,12 @@ _lock = threading.Lock()
 _views: weakref.WeakSet = weakref.WeakSet()
 _widgets: list[tuple[weakref.ref, Any, str]] = []  # (owner, display handle, what to run again)
 _installed: set[int] = set()
+#: jupyter_client's restart and shutdown (JupyterLab's too, through jupyter_server) first interrupt
+#: a busy kernel, so that its cell can end, and only then send the shutdown request. Which of the
+#: two the kernel handles first is a race: a view an interrupt cut short this many seconds or less
+#: before the shutdown request was cut short by the restart, and says so.
+INTERRUPT_BEFORE_SHUTDOWN_S = 2.0
+_interrupted: list[tuple[float, weakref.ref]] = []  # (monotonic time, view) marked by an interrupt
 
 
 def _shell() -> Any:
@@ -93,6 +100,10 @@ def _after_cell(result: Any) -> None:
     why = "you interrupted the kernel" if isinstance(failed, KeyboardInterrupt) else f"the cell raised {kind}"
     with _lock:
         views = [v for v in _views if v.active and v.cell == count]
+        if isinstance(failed, KeyboardInterrupt):
+            now = time.monotonic()
+            _interrupted[:] = [(t, r) for t, r in _interrupted if now - t <= INTERRUPT_BEFORE_SHUTDOWN_S
+                               and r() is not None] + [(now, weakref.ref(v)) for v in views]
     for v in views:
         try:
             v.mark_interrupted(why)
@@ -103,8 +114,13 @@ def _after_cell(result: Any) -> None:
 def kernel_going_away(restart: bool) -> None:
     """Mark every running view and replace every widget: the kernel is shutting down."""
     why = "the kernel was restarted" if restart else "the kernel was shut down"
+    now = time.monotonic()
     with _lock:
         views = [v for v in _views if v.active]
+        # the interrupt a restart sends first may have ended the cell already: that view too
+        views += [v for t, r in _interrupted if now - t <= INTERRUPT_BEFORE_SHUTDOWN_S
+                  and (v := r()) is not None and v not in views]
+        _interrupted.clear()
         widgets = list(_widgets)
         _widgets.clear()
     for v in views:
