@@ -267,6 +267,21 @@ def _tls_without_certificate(address: str, ca: Path) -> None:
             raise ConnectionResetError("closed")
 
 
+def _refused_client(address: str, attempts: int = 3, **kwargs) -> OSError:
+    """The OSError of a Dask client the cluster refuses. A client first starts its own IO-loop
+    thread and gives it 10 s; on a starved machine that start can fail (an AssertionError inside
+    distributed, before any connection is tried), which proves nothing either way: try again."""
+    for _ in range(attempts):
+        try:
+            distributed.Client(address, **kwargs).close()
+        except OSError as exc:
+            return exc
+        except AssertionError:  # distributed.utils.LoopRunner: its loop thread did not start in time
+            continue
+        pytest.fail(f"a client got into {address}")
+    pytest.fail(f"no Dask client could even start its IO loop in {attempts} attempts")
+
+
 def test_a_client_without_the_course_certificate_reaches_neither_the_scheduler_nor_a_worker(course, client,
                                                                                             scheduler):
     assert client.run(os.getpid)  # the course's own client gets in (the control)
@@ -274,8 +289,7 @@ def test_a_client_without_the_course_certificate_reaches_neither_the_scheduler_n
     nannies = [w["nanny"] for w in client.scheduler_info()["workers"].values()]
     assert workers and all(a.startswith("tls://") for a in workers + nannies)
     for address in [scheduler, *workers, *nannies]:
-        with pytest.raises(OSError):  # the issue's stranger: a plain Dask client
-            distributed.Client(address.replace("tls://", "tcp://"), timeout="3s")
+        _refused_client(address.replace("tls://", "tcp://"), timeout="3s")  # the issue's stranger: plain Dask
         with pytest.raises(ssl.SSLError, match="CERTIFICATE_REQUIRED|certificate required"):
             _tls_without_certificate(address, course / "client" / "ca.pem")
     with pytest.raises(TypeError, match="ssl_context"):  # Dask's client cannot even try TLS without one
@@ -298,8 +312,7 @@ def test_a_client_with_another_courses_certificate_is_refused(course, other, sch
     # it trusts this course's scheduler, but its own certificate is another CA's
     mixed = Security(tls_ca_file=str(course / "client" / "ca.pem"), tls_client_cert=str(other / "client" / "client.pem"),
                      tls_client_key=str(other / "client" / "client-key.pem"), require_encryption=True)
-    with pytest.raises(OSError):
-        distributed.Client(scheduler, security=mixed, timeout="5s")
+    _refused_client(scheduler, security=mixed, timeout="5s")
     with pytest.raises(ClusterError, match="refused this client's certificate"):
         probe(scheduler, mixed, "client", timeout=5)
     book = tmp_path / "g.csv"
