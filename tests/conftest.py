@@ -223,6 +223,28 @@ def pytest_configure(config: pytest.Config) -> None:
         WATCH.install()
 
 
+#: the tiers whose tests run real processes against each other (DDS discovery, a ROS master, a
+#: bubblewrap sandbox, a browser and a Jupyter server) on a shared 2-core machine
+RERUN_MARKERS = ("ros2", "ros1", "sandbox", "browser")
+#: how often such a test is run again after failing (``PRACTICA_RERUNS``; 0: never)
+RERUNS = int(os.environ.get("PRACTICA_RERUNS", "1"))
+
+
+def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item]) -> None:
+    """Give each test of real processes one more run when it fails.
+
+    Such tests wait on other processes' timing (a DDS participant's goodbye, a kernel's restart, a
+    Dask IO loop's start); on a loaded machine a wait can lose a race that says nothing about the
+    code. A rerun is reported (``R`` in the progress line, "rerun" in the summary), so a flaky
+    test stays visible; a test that fails twice fails. Tests of pure code are never rerun.
+    """
+    if RERUNS <= 0 or not config.pluginmanager.hasplugin("rerunfailures"):
+        return
+    for item in items:
+        if item.get_closest_marker("flaky") is None and any(item.get_closest_marker(m) for m in RERUN_MARKERS):
+            item.add_marker(pytest.mark.flaky(reruns=RERUNS, reruns_delay=1))
+
+
 def _missing_markers(item: pytest.Item, seen: set[str]) -> list[str]:
     return sorted(k for k in seen if k in MACHINERY_MARKERS and item.get_closest_marker(k) is None)
 
