@@ -24,6 +24,10 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+#: the status of an item scored by hand (:attr:`ItemSpec.manual`) until the instructor's score is
+#: merged in: the grader sets it, the reports and the gradebook commands read it
+MANUAL = "manual"
+
 
 @dataclass(frozen=True)
 class ItemSpec:
@@ -255,5 +259,5 @@ register(Assignment(
     scenarios=("*",), hidden_scenarios=True,
 ))
 
-__all__ = ["Assignment", "CourseError", "ItemSpec", "NodeSpec", "assignments", "course", "get", "item_id",
+__all__ = ["MANUAL", "Assignment", "CourseError", "ItemSpec", "NodeSpec", "assignments", "course", "get", "item_id",
            "register", "resolve", "unregister"]

@@ -896,7 +896,6 @@ def grade_batch(paths: Sequence[str | Path], gradebook: str | Path, *, workers: 
                 if res.get("ok"):
                     res["report"][INSECURE_COLUMN] = result.insecure_cluster
             if res.get("ok"):
-                res["report"]["student"] = {"id": s.student_id, "name": s.student_name}
                 res["report"] = for_instructor(res["report"], rubric=rubric or DEFAULT_RUBRIC,
                                                rubric_text=shared["rubric"] if rubric is not None
                                                else DEFAULT_RUBRIC.read_bytes())

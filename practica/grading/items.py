@@ -17,7 +17,7 @@ from pathlib import Path
 from typing import Any
 
 from practica.course import registry
-from practica.course.registry import Assignment, ItemSpec
+from practica.course.registry import MANUAL, Assignment, ItemSpec
 from practica.nav.scenario import ScenarioError, bundled_scenarios, load_scenario
 
 from .secret import CourseKey
@@ -27,8 +27,6 @@ class GradeError(ValueError):
     """The input cannot be graded at all (not an assignments folder, a bad zip, a bad rubric...)."""
 
 
-#: the status of an item scored by hand, before the instructor's score is merged in
-MANUAL = "manual"
 #: its feedback until then
 MANUAL_FEEDBACK = "to be scored by hand"
 

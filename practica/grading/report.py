@@ -32,6 +32,8 @@ import re
 from pathlib import Path
 from typing import Any
 
+from practica.course.registry import MANUAL
+
 #: an absolute path (POSIX or Windows) of two or more parts, not part of a word or a number
 _PATH = re.compile(r"(?<![\w.~])(?:[A-Za-z]:)?(?:[/\\][^\s/\\'\"():,;<>|]+){2,}")
 #: a frame of Python's import machinery (``(at <frozen importlib._bootstrap>:241 in ...)``)
@@ -43,8 +45,6 @@ _IMPORT_PREFIX = "your module could not be imported: "
 OUTCOMES = {"success": "reached the goal", "collision": "collided", "timeout": "timed out: did not reach the goal in time",
             "error": "your node failed"}
 HIDDEN = ".hidden."
-#: the status of an item scored by hand (``practica.grading.items.MANUAL``; this module imports no grading code)
-MANUAL = "manual"
 #: a student's report keeps these top-level fields (anything else is the instructor's)
 _STUDENT_FIELDS = ("practica_version", "total", "max_total", "required", "bonus", "bonus_max_total", "isolation",
                    "sha256", "student", "submission")

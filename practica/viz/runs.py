@@ -91,6 +91,13 @@ def forget_widget(handle: Any) -> None:
         _widgets[:] = [w for w in _widgets if w[1] is not handle]
 
 
+def _recently_interrupted() -> list[tuple[float, Any]]:
+    """The views an interrupt cut short at most INTERRUPT_BEFORE_SHUTDOWN_S ago, still alive
+    (with the time of the interrupt; call with ``_lock`` held)."""
+    now = time.monotonic()
+    return [(t, v) for t, r in _interrupted if now - t <= INTERRUPT_BEFORE_SHUTDOWN_S and (v := r()) is not None]
+
+
 def _after_cell(result: Any) -> None:
     failed = getattr(result, "error_in_exec", None) or getattr(result, "error_before_exec", None)
     if failed is None:
@@ -101,9 +108,8 @@ def _after_cell(result: Any) -> None:
     with _lock:
         views = [v for v in _views if v.active and v.cell == count]
         if isinstance(failed, KeyboardInterrupt):
-            now = time.monotonic()
-            _interrupted[:] = [(t, r) for t, r in _interrupted if now - t <= INTERRUPT_BEFORE_SHUTDOWN_S
-                               and r() is not None] + [(now, weakref.ref(v)) for v in views]
+            _interrupted[:] = [(t, weakref.ref(v)) for t, v in _recently_interrupted()]
+            _interrupted.extend((time.monotonic(), weakref.ref(v)) for v in views)
     for v in views:
         try:
             v.mark_interrupted(why)
@@ -114,12 +120,10 @@ def _after_cell(result: Any) -> None:
 def kernel_going_away(restart: bool) -> None:
     """Mark every running view and replace every widget: the kernel is shutting down."""
     why = "the kernel was restarted" if restart else "the kernel was shut down"
-    now = time.monotonic()
     with _lock:
         views = [v for v in _views if v.active]
         # the interrupt a restart sends first may have ended the cell already: that view too
-        views += [v for t, r in _interrupted if now - t <= INTERRUPT_BEFORE_SHUTDOWN_S
-                  and (v := r()) is not None and v not in views]
+        views += [v for _, v in _recently_interrupted() if v not in views]
         _interrupted.clear()
         widgets = list(_widgets)
         _widgets.clear()
