@@ -17,6 +17,7 @@ import re
 import shutil
 import time
 from pathlib import Path
+from typing import Any
 
 import pytest
 
@@ -130,6 +131,14 @@ class Lab:
         return self.cell(text).locator(".jp-Cell-outputWrapper").inner_text()
 
 
+def open_lab(lab_server, browser, project: Path, name: str, *, height: int = 900,
+             env_extra: dict[str, str] | None = None) -> tuple[Any, Lab]:
+    """Serve ``project`` with JupyterLab and open its notebook ``name`` on a 1366 x ``height`` page."""
+    url, token, api = lab_server(project, settings=SETTINGS, **({"env_extra": env_extra} if env_extra else {}))
+    page = browser.new_page(viewport={"width": 1366, "height": height})
+    return page, Lab(page, url, token, api, name)
+
+
 @pytest.fixture()
 def browser():
     sync_api = pytest.importorskip("playwright.sync_api", reason="pip install playwright (test extra)")
@@ -156,9 +165,7 @@ def _wait_text(locator, pattern: str, timeout_s: float = 120.0) -> str:
 
 
 def test_02_speed_and_stop_clicked_during_the_drive_act_at_once(tmp_path, lab_server, browser):
-    url, token, api = lab_server(_project(tmp_path, "02_manual_control.ipynb"), settings=SETTINGS)
-    page = browser.new_page(viewport={"width": 1366, "height": 900})
-    lab = Lab(page, url, token, api, "02_manual_control.ipynb")
+    page, lab = open_lab(lab_server, browser, _project(tmp_path, "02_manual_control.ipynb"), "02_manual_control.ipynb")
     lab.run_up_to(LAB_DRIVE)
     drive = lab.cell(LAB_DRIVE)
 
@@ -178,7 +185,7 @@ def test_02_speed_and_stop_clicked_during_the_drive_act_at_once(tmp_path, lab_se
                                                "live view": f".jp-Cell >> nth={lab.cell_index(LAB_DRIVE)} >> {LIVE_VIEW}"})
     ended = _wait_text(drive.locator(".practica-run-ended"), r"the run has ended", 120)
     assert "played at 5x" in ended, f"the 5x click should have re-paced the running drive: {ended!r}"
-    wait_idle(api, token, 120)
+    wait_idle(lab.api, lab.token, 120)
     assert "plan finished: True" in lab.text_of(LAB_DRIVE)
 
     # stop: the same drive again, stopped 2 s in
@@ -189,7 +196,7 @@ def test_02_speed_and_stop_clicked_during_the_drive_act_at_once(tmp_path, lab_se
     assert lab.busy()
     stop.click()
     ended = _wait_text(drive.locator(".practica-run-ended"), r"stopped at t = [\d.]+ s", 60)
-    wait_idle(api, token, 60)
+    wait_idle(lab.api, lab.token, 60)
     out = lab.text_of(LAB_DRIVE)
     assert "(stopped with the stop button)" in out and "plan finished: False" in out, out[-500:]
     t_stop = float(re.search(r"stopped at t = ([\d.]+) s", ended).group(1))
@@ -238,27 +245,20 @@ def _restart_mid_run_and_see_the_mark(page, lab: Lab, run_cell: str, shot_name: 
 
 
 def test_02_restart_mid_drive_marks_the_last_frame(tmp_path, lab_server, browser):
-    url, token, api = lab_server(_project(tmp_path, "02_manual_control.ipynb"), settings=SETTINGS)
-    page = browser.new_page(viewport={"width": 1366, "height": 900})
-    lab = Lab(page, url, token, api, "02_manual_control.ipynb")
+    page, lab = open_lab(lab_server, browser, _project(tmp_path, "02_manual_control.ipynb"), "02_manual_control.ipynb")
     lab.run_up_to(LAB_DRIVE)
     _restart_mid_run_and_see_the_mark(page, lab, LAB_DRIVE, "02_restarted_mid_drive", 23.0)
 
 
 def test_03_restart_mid_drive_marks_the_last_frame(tmp_path, lab_server, browser):
-    url, token, api = lab_server(_project(tmp_path, "03_potential_fields.ipynb"), settings=SETTINGS,
-                                 env_extra={"PRACTICA_USE_REFERENCE": "1"})
-    page = browser.new_page(viewport={"width": 1366, "height": 900})
-    lab = Lab(page, url, token, api, "03_potential_fields.ipynb")
+    page, lab = open_lab(lab_server, browser, _project(tmp_path, "03_potential_fields.ipynb"), "03_potential_fields.ipynb", env_extra={"PRACTICA_USE_REFERENCE": "1"})
     lab.run(SETUP_03)
     lab.run(PICKER)
     _restart_mid_run_and_see_the_mark(page, lab, RUN_03, "03_restarted_mid_drive", 40.0)
 
 
 def test_02_teleop_beside_its_view_fits_1366x768_and_keys_do_not_scroll(tmp_path, lab_server, browser):
-    url, token, api = lab_server(_project(tmp_path, "02_manual_control.ipynb"), settings=SETTINGS)
-    page = browser.new_page(viewport={"width": 1366, "height": 768})
-    lab = Lab(page, url, token, api, "02_manual_control.ipynb")
+    page, lab = open_lab(lab_server, browser, _project(tmp_path, "02_manual_control.ipynb"), "02_manual_control.ipynb", height=768)
     lab.run_up_to(LAB_DRIVE)
     lab.run(TELEOP)
     cell = lab.cell(TELEOP)
@@ -307,9 +307,7 @@ def test_03_syntax_error_is_one_short_block_and_the_fixed_file_is_read(tmp_path,
     assert header_end in source, "the reference's laser_to_world_points header changed"
     broken = source.replace(header_end, header_end.replace(":\n", "\n", 1), 1)  # the ':' forgotten
     work = _project(tmp_path, "03_potential_fields.ipynb", broken_student_file=broken)
-    url, token, api = lab_server(work, settings=SETTINGS)
-    page = browser.new_page(viewport={"width": 1366, "height": 900})
-    lab = Lab(page, url, token, api, "03_potential_fields.ipynb")
+    page, lab = open_lab(lab_server, browser, work, "03_potential_fields.ipynb")
     lab.run(SETUP_03)
     lab.run(PIECE_CHECK)
     check = lab.cell(PIECE_CHECK)
@@ -334,10 +332,7 @@ CLICK_WHILE = "live_view.show(beside=picker)"
 
 
 def test_03_speed_during_the_drive_and_goals_while_a_later_cell_blocks(tmp_path, lab_server, browser):
-    url, token, api = lab_server(_project(tmp_path, "03_potential_fields.ipynb"), settings=SETTINGS,
-                                 env_extra={"PRACTICA_USE_REFERENCE": "1"})
-    page = browser.new_page(viewport={"width": 1366, "height": 900})
-    lab = Lab(page, url, token, api, "03_potential_fields.ipynb")
+    page, lab = open_lab(lab_server, browser, _project(tmp_path, "03_potential_fields.ipynb"), "03_potential_fields.ipynb", env_extra={"PRACTICA_USE_REFERENCE": "1"})
     lab.run(SETUP_03)
     lab.run(PICKER)
     picker = lab.cell(PICKER)
@@ -370,7 +365,7 @@ def test_03_speed_during_the_drive_and_goals_while_a_later_cell_blocks(tmp_path,
     five.click()
     ended = _wait_text(run.locator(".practica-run-ended"), r"the run has ended|stopped|interrupted", 180)
     assert "played at 5x" in ended, ended
-    wait_idle(api, token, 120)
+    wait_idle(lab.api, lab.token, 120)
 
     # click while it drives: the picker moves beside the live view it steers; the robot drives in
     # the background, and the student runs a cell that waits for it (the kernel is busy)
