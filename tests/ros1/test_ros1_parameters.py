@@ -9,6 +9,7 @@ import os
 import signal
 import subprocess
 import sys
+import xmlrpc.client
 
 import pytest
 
@@ -31,6 +32,11 @@ print(json.dumps({n: rospy.get_param(n) for n in names}), flush=True)
 
 @pytest.mark.slow
 def test_a_rospy_client_reads_mvsim_private_parameters(ros_master):
+    # the session's master keeps the parameters of every simulator an earlier test started
+    # (another world's /mvsim/world_file among them): read only what this test's simulator sets
+    master = xmlrpc.client.ServerProxy(ros_master)
+    if master.hasParam("/test_ros1_parameters", "/mvsim")[2]:
+        master.deleteParam("/test_ros1_parameters", "/mvsim")
     env = dict(os.environ)
     sim = subprocess.Popen([sys.executable, "-m", "practica.cli", "sim", "demo_1robot", "--ros1",
                             "--realtime-factor", "1.5"], stdout=subprocess.PIPE,
