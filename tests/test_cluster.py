@@ -15,6 +15,7 @@ Every process started here is stopped, with what it started, even when a test fa
 from __future__ import annotations
 
 import csv
+import gc
 import json
 import os
 import secrets
@@ -39,7 +40,7 @@ pytest.importorskip("cryptography")
 from distributed.security import Security  # noqa: E402
 
 from practica.cli import main as cli  # noqa: E402
-from practica.grading.batch import _run_dask, find_submissions, grade_batch, make_task  # noqa: E402
+from practica.grading.batch import BatchError, _run_dask, find_submissions, grade_batch, make_task  # noqa: E402
 from practica.grading.cluster import ClusterError, course_security, init_course  # noqa: E402
 from practica.grading.cluster.serve import probe  # noqa: E402
 from practica.grading.sandbox import bwrap_path  # noqa: E402
@@ -272,13 +273,21 @@ def _refused_client(address: str, attempts: int = 3, **kwargs) -> OSError:
     thread and gives it 10 s; on a starved machine that start can fail (an AssertionError inside
     distributed, before any connection is tried), which proves nothing either way: try again."""
     for _ in range(attempts):
+        refusal: OSError | None = None
         try:
             distributed.Client(address, **kwargs).close()
         except OSError as exc:
-            return exc
+            refusal = OSError(*exc.args)  # a copy: the original's traceback keeps the half-built client
         except AssertionError:  # distributed.utils.LoopRunner: its loop thread did not start in time
-            continue
-        pytest.fail(f"a client got into {address}")
+            pass
+        else:
+            pytest.fail(f"a client got into {address}")
+        # The half-built client's __del__ stops its IO loop under LoopRunner's class-wide lock. Run by
+        # a garbage collection inside the next client's start (which holds that lock), it deadlocked a
+        # run for good; collect it here, where no lock is held.
+        gc.collect()
+        if refusal is not None:
+            return refusal
     pytest.fail(f"no Dask client could even start its IO loop in {attempts} attempts")
 
 
@@ -294,6 +303,7 @@ def test_a_client_without_the_course_certificate_reaches_neither_the_scheduler_n
             _tls_without_certificate(address, course / "client" / "ca.pem")
     with pytest.raises(TypeError, match="ssl_context"):  # Dask's client cannot even try TLS without one
         distributed.Client(scheduler, timeout="3s")
+    gc.collect()  # that half-built client, now, not inside a later client's start (see _refused_client)
     # Dask's HTTP servers (no certificate needed there) serve a health check and nothing else
     info = client.scheduler_info()
     for port in [info["services"]["dashboard"], *(w["services"]["dashboard"] for w in info["workers"].values())]:
@@ -356,6 +366,20 @@ def test_refusals_hold_against_a_running_cluster(course, scheduler, worker, klas
     assert cli(["grade", str(klass[0]), "--gradebook", str(book), "--dask", scheduler.replace("tls", "tcp"),
                 "-q"]) == 2
     assert "cannot reach the scheduler" in capsys.readouterr().err
+    # ... and it left no half-built client behind, whose collection inside a later client's start
+    # would deadlock this process (distributed's LoopRunner lock)
+    def clients() -> set[int]:
+        return {id(o) for o in gc.get_objects() if isinstance(o, distributed.Client)}
+
+    gc.disable()
+    try:
+        before = clients()
+        with pytest.raises(BatchError, match="cannot reach the scheduler") as refused:
+            list(_run_dask([], scheduler.replace("tls", "tcp")))
+        assert refused.value.__context__ is None
+        assert clients() <= before
+    finally:
+        gc.enable()
     # a second scheduler on the same port: one line, no traceback
     res = subprocess.run([sys.executable, "-m", "practica.cli", "cluster", "scheduler", str(course / "scheduler"),
                           "--host", "127.0.0.1", "--port", scheduler.rsplit(":", 1)[1]],

@@ -49,6 +49,7 @@ with SIGTERM, which unwinds each worker's grading so that every sandbox is kille
 from __future__ import annotations
 
 import csv
+import gc
 import inspect
 import io
 import json
@@ -550,10 +551,17 @@ def _run_dask(tasks: Sequence[Callable[[], dict[str, Any]]], address: str,
             probe(address, security, "client", timeout=20)
         except ClusterError as exc:
             raise BatchError(f"--dask {exc}") from None
+    unreachable = None
     try:
         client = Client(address, timeout="20s", security=security)
     except (OSError, TimeoutError) as exc:
-        raise BatchError(f"--dask {address}: cannot reach the scheduler ({exc})") from None
+        unreachable = f"--dask {address}: cannot reach the scheduler ({exc})"
+    if unreachable is not None:
+        # The half-built client's __del__ stops its IO loop under distributed's class-wide
+        # LoopRunner lock; collected later, inside another client's start (which holds that lock), it
+        # would deadlock this process. Collect it now, where no lock is held.
+        gc.collect()
+        raise BatchError(unreachable)
     try:
         slots = max(1, 2 * sum(client.nthreads().values()))
         pending = list(range(len(tasks)))[::-1]
