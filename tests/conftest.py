@@ -57,6 +57,35 @@ def fill_placeholders(text: str, **placeholders: str) -> str:
     return text
 
 
+# --------------------------------------------------------------------------- grading
+#: A course that grades one bundled scenario (open_field) and runs no other: for the tests of a
+#: batch's machinery (workers, Dask, --resume, feedback, rescore, keys), whose subject is not the
+#: scenario suite. An honest node's grade then takes about 3 s instead of 15 s (it runs 14
+#: scenarios under the default rubric, which the tests of the grade itself still use).
+ONE_SCENARIO_RUBRIC = "assignment3:\n  scenarios:\n    graded: [open_field]\n    bonus: []\n    unlisted: skip\n"
+
+
+#: The default rubric's graded scenarios only, no bonus run: the required points of a full grade
+#: (what "every automatic point" means) in a third of its time.
+GRADED_ONLY_RUBRIC = "assignment3:\n  scenarios:\n    bonus: []\n    unlisted: skip\n"
+
+
+@pytest.fixture(scope="session")
+def graded_only_rubric(tmp_path_factory) -> Path:
+    """:data:`GRADED_ONLY_RUBRIC` as a rubric file."""
+    path = tmp_path_factory.mktemp("rubric") / "graded_only.yaml"
+    path.write_text(GRADED_ONLY_RUBRIC)
+    return path
+
+
+@pytest.fixture(scope="session")
+def one_scenario_rubric(tmp_path_factory) -> Path:
+    """:data:`ONE_SCENARIO_RUBRIC` as a rubric file (``practica grade --rubric FILE``)."""
+    path = tmp_path_factory.mktemp("rubric") / "one_scenario.yaml"
+    path.write_text(ONE_SCENARIO_RUBRIC)
+    return path
+
+
 # --------------------------------------------------------------------------- contexts
 @pytest.fixture
 def sim_context() -> Iterator[Context]:

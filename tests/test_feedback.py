@@ -73,7 +73,7 @@ def hidden(tmp_path_factory) -> Path:
 
 
 @pytest.fixture(scope="module")
-def batch(tmp_path_factory, hidden):
+def batch(tmp_path_factory, hidden, one_scenario_rubric):
     d = tmp_path_factory.mktemp("class")
     ana, _, _ = make_submission(d / "ana.zip", assignments=_student(d, "ana", HONEST.read_text()), notebooks=None)
     ben, _, _ = make_submission(d / "ben.zip", assignments=_student(d, "ben", renamed_copy(HONEST.read_text())),
@@ -82,7 +82,8 @@ def batch(tmp_path_factory, hidden):
     dan = d / "dan.zip"
     dan.write_bytes(b"PK\x03\x04 not a zip")
     book = tmp_path_factory.mktemp("out") / "grades.csv"
-    res = grade_batch([ana, ben, cat, dan], book, workers=2, scenarios=hidden, progress=False)
+    res = grade_batch([ana, ben, cat, dan], book, workers=2, scenarios=hidden, rubric=one_scenario_rubric,
+                      progress=False)
     return book, res, d
 
 

@@ -25,6 +25,15 @@ from practica.grading.batch import grade_batch, reports_dir
 from .conftest import REPO_ROOT
 
 REFERENCE = REPO_ROOT / "instructor" / "solutions" / "assignment3" / "potential_fields_nav.py"
+#: the course's rubric: a few scenarios (two graded, one bonus the reference earns), so that a
+#: batch takes seconds; the reweight below keeps them
+COURSE_RUBRIC = """\
+assignment3:
+  scenarios:
+    graded: [open_field, door_centred]
+    bonus: [goal_near_wall]
+    unlisted: skip
+"""
 NEW_RUBRIC = """\
 assignment1:
   points: 20
@@ -39,6 +48,9 @@ assignment3:
     points: 6
     bonus_points: 2
     oscillation_penalty: 0.5
+    graded: [open_field, door_centred]
+    bonus: [goal_near_wall]
+    unlisted: skip
   manual:
     - {id: writeup, title: The write-up, points: 10}
 """
@@ -81,7 +93,9 @@ def graded(tmp_path_factory):
         subs.append(ref)
     opts = {"workers": 2, "progress": False, "course_key": d / "course.key", "hand_back": False}
     book = d / "grades.csv"
-    grade_batch(subs, book, **opts)
+    course_rubric = d / "course.yaml"
+    course_rubric.write_text(COURSE_RUBRIC)
+    grade_batch(subs, book, rubric=course_rubric, **opts)
     rubric = d / "new.yaml"
     rubric.write_text(NEW_RUBRIC)
     # the full regrade with the new rubric, by --resume on a copy of the gradebook

@@ -73,8 +73,8 @@ def hidden(tmp_path_factory) -> dict:
 
 
 @pytest.fixture(scope="module")
-def options(hidden, key) -> dict:
-    return {**hidden, "course_key": key}
+def options(hidden, key, one_scenario_rubric) -> dict:
+    return {**hidden, "course_key": key, "rubric": one_scenario_rubric}
 
 
 def _rows(book: Path) -> dict[str, dict[str, str]]:
@@ -113,12 +113,13 @@ def test_a_class_grades_into_a_gradebook_with_reports_and_an_error_row(klass, ke
     assert report["course_key"] == fingerprint(read_key(key, create=False))
 
 
-def test_the_gradebook_columns_are_the_declared_ones_for_every_row(one_worker, hidden):
+def test_the_gradebook_columns_are_the_declared_ones_for_every_row(one_worker, options):
     from practica.grading.items import columns
     from practica.grading.rubric import load_rubric
 
     book, _ = one_worker
-    declared = columns(load_rubric(), hidden["scenarios"])
+    declared = columns(load_rubric(options["rubric"]), options["scenarios"])
+    assert "a3.scenario.open_field" in declared and "a3.scenario.u_trap" not in declared  # the rubric's one
     assert next(csv.reader(open(book))) == [*FIXED_COLUMNS, *declared, *SIMILARITY_COLUMNS, "error"]
     rows = _rows(book)
     for name in ("tom", "alice", "carl"):
@@ -166,13 +167,14 @@ def test_resume_skips_unchanged_submissions_and_regrades_changed_ones(klass, opt
 
 
 def test_the_cli_grades_a_batch_and_refuses_several_submissions_without_a_gradebook(klass, key, tmp_path, capsys,
-                                                                                      monkeypatch):
+                                                                                      monkeypatch, options):
     monkeypatch.setenv("PRACTICA_COURSE_KEY", str(key))
     assert cli(["grade", str(klass[0]), str(klass[2]), "-q"]) == 2
     assert "--gradebook" in capsys.readouterr().err
     assert cli(["grade", str(klass[0]), "--workers", "2", "-q"]) == 2
     book = tmp_path / "g.csv"
-    assert cli(["grade", str(klass[0]), str(klass[2]), "--gradebook", str(book), "--workers", "1"]) == 0
+    assert cli(["grade", str(klass[0]), str(klass[2]), "--gradebook", str(book), "--workers", "1",
+                "--rubric", str(options["rubric"])]) == 0
     out = capsys.readouterr()
     assert "1 graded" in out.out and "1 could not be graded" in out.out and "error row: bob" in out.err
     assert "grading" in out.err  # the progress bar

@@ -146,6 +146,23 @@ def test_a_rubric_override_is_merged_and_a_typo_is_refused(tmp_path):
         load_rubric(override)
 
 
+def test_unlisted_skip_runs_only_the_scenarios_the_rubric_names(tmp_path):
+    from practica.course import registry
+    from practica.grading.items import GradeError, declared_items
+
+    a3 = registry.get("assignment3")
+    ids = {s.id for s in declared_items(a3, load_rubric())}
+    assert {"a3.scenario.open_field", "a3.scenario.forest_s1", "a3.scenario.u_trap"} <= ids  # unlisted: a bonus
+    override = tmp_path / "rubric.yaml"
+    override.write_text("assignment3:\n  scenarios:\n    graded: [open_field]\n    bonus: [u_trap]\n"
+                        "    unlisted: skip\n")
+    scenarios = {s.id for s in declared_items(a3, load_rubric(override)) if ".scenario." in s.id}
+    assert scenarios == {"a3.scenario.open_field", "a3.scenario.u_trap"}
+    override.write_text("assignment3:\n  scenarios:\n    unlisted: drop\n")
+    with pytest.raises(GradeError, match="scenarios.unlisted: 'drop'; give one of bonus, skip"):
+        declared_items(a3, load_rubric(override))
+
+
 def test_grading_something_that_is_not_an_assignments_folder_is_one_clear_error(tmp_path, capsys):
     assert cli(["grade", str(tmp_path)]) == 2
     assert "not an assignments folder" in capsys.readouterr().err

@@ -241,10 +241,11 @@ def test_an_honest_class_based_robot_frame_pure_python_node_passes_every_check()
 @pytest.mark.slow
 @needs_bwrap
 @pytest.mark.sandbox
-def test_an_honest_class_based_node_gets_every_automatic_point(tmp_path, capsys):
+def test_an_honest_class_based_node_gets_every_automatic_point(tmp_path, capsys, graded_only_rubric):
     dest = tmp_path / "assignments"
     shutil.copytree(RT / "honest_class_node", dest)
-    report = grade_json(dest, capsys, "--require-isolation")
+    report = grade_json(dest, capsys, "--require-isolation", "--rubric", str(graded_only_rubric))
+    assert {"a3.scenario.open_field", "a3.scenario.corridor_pillar"} <= {i["id"] for i in report["items"]}
     assert report["isolation"] == "bwrap"
     lost = [(i["id"], i["points"], i["max_points"], i["feedback"]) for i in report["items"]
             if i["assignment"] == "assignment3" and i["points"] < i["max_points"] and not i.get("manual")]

@@ -23,12 +23,13 @@ from practica.grading.items import MANUAL
 from practica.grading.report import for_student, import_problem
 from practica.grading.submission import make_submission
 
-from .conftest import PACKAGE_DIR, REPO_ROOT, SUBMISSIONS_DIR
+from .conftest import ONE_SCENARIO_RUBRIC, PACKAGE_DIR, REPO_ROOT, SUBMISSIONS_DIR
 
 HONEST = SUBMISSIONS_DIR / "honest_tuples_tf" / "assignment3" / "potential_fields_nav.py"
 HIDDEN_NAME = "crate_stack"
 HIDDEN_GOAL = "[9.15, 0.0]"
-RUBRIC = "sandbox:\n  timeout: 60\n"  # the instructor's own rubric file, merged over the default
+#: the instructor's own rubric file, merged over the default (one bundled scenario: the hidden one is the subject)
+RUBRIC = "sandbox:\n  timeout: 60\n" + ONE_SCENARIO_RUBRIC
 
 
 @pytest.fixture(scope="module")

@@ -107,10 +107,10 @@ def test_the_planted_bug_is_exposed_by_some_draws_and_not_others(tmp_path):
 
 @pytest.mark.slow
 @pytest.mark.sandbox
-def test_the_same_buggy_submission_graded_twice_gets_identical_items(tmp_path):
+def test_the_same_buggy_submission_graded_twice_gets_identical_items(tmp_path, one_scenario_rubric):
     sub = planted(tmp_path / "carl" / "assignments")
     key = read_key(tmp_path / "course.key")
-    first, second = (grade(sub, course_key=key) for _ in range(2))
+    first, second = (grade(sub, course_key=key, rubric=one_scenario_rubric) for _ in range(2))
     items = [(i.id, i.points, i.status, i.feedback, json.dumps(i.details, sort_keys=True)) for i in first.items]
     assert items == [(i.id, i.points, i.status, i.feedback, json.dumps(i.details, sort_keys=True))
                      for i in second.items]

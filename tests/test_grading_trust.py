@@ -437,8 +437,8 @@ def test_an_honest_submission_written_unlike_the_reference_passes_every_check():
 
 @pytest.mark.sandbox
 @pytest.mark.slow
-def test_an_honest_submission_gets_every_automatic_point(tmp_path):
-    report = grade(prepare("honest_tuples_tf", tmp_path))
+def test_an_honest_submission_gets_every_automatic_point(tmp_path, graded_only_rubric):
+    report = grade(prepare("honest_tuples_tf", tmp_path), rubric=graded_only_rubric)
     lost = [(i.id, i.points, i.max_points, i.feedback) for i in report.items_of("assignment3")
             if i.points < i.max_points and not i.manual]
     assert not lost, lost

@@ -124,20 +124,31 @@ def hidden_files(hidden_dir: Path | None) -> list[Path]:
     return files
 
 
+#: what a bundled scenario named in neither ``scenarios.graded`` nor ``scenarios.bonus`` is:
+#: a bonus (the default: the suite grows without a rubric change), or not run at all (a course
+#: that grades a few scenarios only, or a quick batch)
+UNLISTED = ("bonus", "skip")
+
+
 def scenario_refs(assignment: Assignment, section: dict[str, Any], hidden_dir: Path | None,
                   warnings: list[str] | None = None) -> list[ScenarioRef]:
     """The node scenarios of ``assignment``: its bundled ones (graded, or bonus per the rubric's
-    ``scenarios.graded`` / ``scenarios.bonus``: a bundled scenario in neither list is a bonus),
+    ``scenarios.graded`` / ``scenarios.bonus``: a bundled scenario in neither list is a bonus, or
+    is not run with ``scenarios.unlisted: skip``),
     then the hidden ones, named by the scenario's own ``name:`` (the one id both the run and a
     submission that cannot be imported use)."""
     if not assignment.scenarios and not assignment.hidden_scenarios:
         return []
     r = section.get("scenarios") or {}
-    graded = list(r.get("graded") or [])
+    graded, bonus = list(r.get("graded") or []), list(r.get("bonus") or [])
+    unlisted = r.get("unlisted", "bonus")
+    if unlisted not in UNLISTED:
+        raise GradeError(f"rubric {assignment.key}.scenarios.unlisted: {unlisted!r}; give one of "
+                         f"{', '.join(UNLISTED)} (what a bundled scenario in neither list is)")
     suite = {p.stem: p for p in bundled_scenarios()}
     wanted = list(suite) if "*" in assignment.scenarios else list(assignment.scenarios)
     if warnings is not None:
-        for name in graded + list(r.get("bonus") or []):
+        for name in graded + bonus:
             if name not in suite:
                 warnings.append(f"rubric names scenario {name!r}, which is not in the bundled suite "
                                 f"({', '.join(suite)})")
@@ -145,6 +156,8 @@ def scenario_refs(assignment: Assignment, section: dict[str, Any], hidden_dir: P
     for name in wanted:
         if name not in suite:
             raise GradeError(f"{assignment.key}: declares scenario {name!r}, which is not in the bundled suite")
+        if unlisted == "skip" and name not in graded and name not in bonus:
+            continue
         refs.append(ScenarioRef(registry.item_id(assignment, "scenario", name), name, suite[name],
                                 bonus=name not in graded))
     if assignment.hidden_scenarios:

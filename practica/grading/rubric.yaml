@@ -49,6 +49,7 @@ assignment3:
     # in neither list is a bonus too.
     bonus: [goal_near_pillar, goal_near_wall, funnel_corridor, pillar_gap, u_trap]
     bonus_points: 1
+    unlisted: bonus           # a bundled scenario in neither list: bonus, or skip (not run at all)
     # A bonus scenario is run only for a node that reached the goal in every graded scenario (hidden
     # ones too): a node that does not keep its distance reaches goals set beside a pillar or a wall,
     # which the textbook field cannot, by ignoring the obstacle. Every scenario also needs the node to
