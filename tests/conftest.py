@@ -149,21 +149,25 @@ def _children(pid: int) -> list[int]:
     return out
 
 
-def _descendant_commands(root: int) -> list[tuple[int, list[str]]]:
+def _descendant_commands(root: int, prune: bool = False) -> list[tuple[int, list[str]]]:
     """(pid, command line) of every live descendant of process ``root`` (Linux /proc; else
-    none)."""
+    none). ``prune``: do not look below a process that is machinery itself (a browser's dozens of
+    renderers and their threads, a sandbox's own children): what runs there is the same
+    machinery, and listing it every sample cost the suite about a tenth of a core."""
     out, todo, seen = [], _children(root), set()
     while todo:
         pid = todo.pop()
         if pid in seen:
             continue
         seen.add(pid)
-        todo.extend(_children(pid))
         try:
             with open(f"/proc/{pid}/cmdline", "rb") as f:
-                out.append((pid, [a.decode(errors="replace") for a in f.read().split(b"\0") if a]))
+                argv = [a.decode(errors="replace") for a in f.read().split(b"\0") if a]
         except OSError:
             continue
+        out.append((pid, argv))
+        if not (prune and classify_command(argv)):
+            todo.extend(_children(pid))
     return out
 
 
@@ -231,7 +235,7 @@ class MachineryWatch:
         return set(self.seen)
 
     def _sample_once(self) -> None:
-        for pid, argv in _descendant_commands(os.getpid()):
+        for pid, argv in _descendant_commands(os.getpid(), prune=True):
             if pid not in self._baseline:
                 self.note(classify_command(argv))
 
