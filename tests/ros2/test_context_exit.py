@@ -101,8 +101,9 @@ def test_notebook_kernel_reconnects_replace_nodes_and_a_restart_stops_everything
         assert process.poll() == 0, f"the old kernel exited with {process.poll()} (-6: abort)"
         # A clean exit announces the participant's end; should that one datagram be lost on a loaded
         # machine, the peers drop it when its lease runs out (Fast DDS's default lease: 20 s). Either
-        # way the dead kernel's node must leave the graph: wait past the lease, not just the usual case.
-        assert observer.spin_until(lambda: _count(observer, "kernel_driver") == 0, 30.0)
+        # way the dead kernel's node must leave the graph: wait well past the lease (a run under a
+        # load of 5 missed it at 30 s, twice), not just the usual case.
+        assert observer.spin_until(lambda: _count(observer, "kernel_driver") == 0, 60.0)
         kc.wait_for_ready(timeout=60)
         _execute(kc, connect_cell)  # the new kernel connects as the first one did
         assert observer.spin_until(lambda: _count(observer, "kernel_driver") == 1, 15.0)
