@@ -57,14 +57,11 @@ def start_lab(tmp_path: Path, work: Path, settings: dict, env_extra: dict, procs
     env.update({"PRACTICA_LIVE": "1", **env_extra})
     settings = {"@jupyterlab/apputils-extension/notification":
                 {"fetchNews": "false", "checkForUpdates": False}, **settings}
-    # Two costs no test looks at, paid by every server: the page's check whether JupyterLab needs a
-    # rebuild (a node subprocess per page) and the language-server extension's scan for servers
-    # (none is installed). Neither changes what the page shows.
+    # A cost no test looks at, paid by every page: the check whether JupyterLab needs a rebuild
+    # (a node subprocess). It changes nothing the page shows.
     (run / "jconfig" / "labconfig").mkdir(parents=True)
     (run / "jconfig" / "labconfig" / "page_config.json").write_text(
         json.dumps({"buildCheck": False, "buildAvailable": False}))
-    (run / "jconfig" / "jupyter_server_config.json").write_text(
-        json.dumps({"ServerApp": {"jpserver_extensions": {"jupyter_lsp": False}}}))
     for plugin, values in settings.items():
         package, name = plugin.rsplit("/", 1)
         folder = run / "lab-settings" / package
