@@ -135,11 +135,14 @@ def test_messages_decode_to_the_simulators_state(sim, spec):
         laser = spec.vehicles[0].lasers[0]
         assert (scan.header.frame_id, len(scan.ranges)) == ("laser1", laser.nrays)
         assert all(0.0 <= r <= laser.max_range + 1e-6 for r in scan.ranges)
-        frames = set()
-        for _t, payload in list(c.messages["/tf"]):
-            for tx in c.decode("/tf", payload).transforms:
-                frames.add((tx.header.frame_id, tx.child_frame_id))
-        assert {("map", "odom"), ("odom", "base_link"), ("base_link", "laser1")} <= frames
+        def frames() -> set[tuple[str, str]]:
+            return {(tx.header.frame_id, tx.child_frame_id) for _t, payload in list(c.messages["/tf"])
+                    for tx in c.decode("/tf", payload).transforms}
+
+        # /tf carries each transform at its own rate: the first /tf message may hold only the
+        # laser's (a fresh clone's run under load got just that one by the time every channel had one)
+        tree = {("map", "odom"), ("odom", "base_link"), ("base_link", "laser1")}
+        c.wait_for(lambda: tree <= frames(), 30, "the three transforms of the robot's tree on /tf")
         static = c.latest("/tf_static").transforms[0]
         assert (static.header.frame_id, static.child_frame_id) == ("base_link", "base_footprint")
         markers = c.latest("/chassis_markers").markers
