@@ -66,7 +66,8 @@ def main(argv: list[str] | None = None) -> int:
     a = ap.parse_args(argv)
     xdist = ["-q", "-n", str(a.workers), "--dist", "loadscope"] if a.workers > 1 else ["-q"]
     # not under /tmp: the grader's sandbox mounts a fresh /tmp, which would hide BASE's practica
-    with tempfile.TemporaryDirectory(prefix="base-", dir=BENCH_DIR.mkdir(exist_ok=True) or BENCH_DIR) as tmp:
+    BENCH_DIR.mkdir(exist_ok=True)
+    with tempfile.TemporaryDirectory(prefix="base-", dir=BENCH_DIR) as tmp:
         base = Path(tmp) / "base"
         subprocess.run(["git", "worktree", "add", "--detach", "-q", str(base), a.base], cwd=ROOT, check=True)
         try:

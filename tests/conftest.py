@@ -70,20 +70,22 @@ ONE_SCENARIO_RUBRIC = "assignment3:\n  scenarios:\n    graded: [open_field]\n   
 GRADED_ONLY_RUBRIC = "assignment3:\n  scenarios:\n    bonus: []\n    unlisted: skip\n"
 
 
+def _rubric_file(tmp_path_factory, name: str, text: str) -> Path:
+    path = tmp_path_factory.mktemp("rubric") / f"{name}.yaml"
+    path.write_text(text)
+    return path
+
+
 @pytest.fixture(scope="session")
 def graded_only_rubric(tmp_path_factory) -> Path:
-    """:data:`GRADED_ONLY_RUBRIC` as a rubric file."""
-    path = tmp_path_factory.mktemp("rubric") / "graded_only.yaml"
-    path.write_text(GRADED_ONLY_RUBRIC)
-    return path
+    """:data:`GRADED_ONLY_RUBRIC` as a rubric file (``practica grade --rubric FILE``)."""
+    return _rubric_file(tmp_path_factory, "graded_only", GRADED_ONLY_RUBRIC)
 
 
 @pytest.fixture(scope="session")
 def one_scenario_rubric(tmp_path_factory) -> Path:
     """:data:`ONE_SCENARIO_RUBRIC` as a rubric file (``practica grade --rubric FILE``)."""
-    path = tmp_path_factory.mktemp("rubric") / "one_scenario.yaml"
-    path.write_text(ONE_SCENARIO_RUBRIC)
-    return path
+    return _rubric_file(tmp_path_factory, "one_scenario", ONE_SCENARIO_RUBRIC)
 
 
 # --------------------------------------------------------------------------- contexts
@@ -149,11 +151,12 @@ def _children(pid: int) -> list[int]:
     return out
 
 
-def _descendant_commands(root: int, prune: bool = False) -> list[tuple[int, list[str]]]:
-    """(pid, command line) of every live descendant of process ``root`` (Linux /proc; else
-    none). ``prune``: do not look below a process that is machinery itself (a browser's dozens of
-    renderers and their threads, a sandbox's own children): what runs there is the same
-    machinery, and listing it every sample cost the suite about a tenth of a core."""
+def _descendant_machinery(root: int, prune: bool = False) -> list[tuple[int, set[str]]]:
+    """(pid, :func:`classify_command` of its command line) of every live descendant of process
+    ``root`` (Linux /proc; else none). ``prune``: do not look below a process that is machinery
+    itself (a browser's dozens of renderers and their threads, a sandbox's own children): what
+    runs there is the same machinery, and listing it every sample cost the suite about a tenth
+    of a core."""
     out, todo, seen = [], _children(root), set()
     while todo:
         pid = todo.pop()
@@ -162,11 +165,11 @@ def _descendant_commands(root: int, prune: bool = False) -> list[tuple[int, list
         seen.add(pid)
         try:
             with open(f"/proc/{pid}/cmdline", "rb") as f:
-                argv = [a.decode(errors="replace") for a in f.read().split(b"\0") if a]
+                kinds = classify_command([a.decode(errors="replace") for a in f.read().split(b"\0") if a])
         except OSError:
             continue
-        out.append((pid, argv))
-        if not (prune and classify_command(argv)):
+        out.append((pid, kinds))
+        if not (prune and kinds):
             todo.extend(_children(pid))
     return out
 
@@ -222,7 +225,7 @@ class MachineryWatch:
 
     def start(self) -> None:
         self.seen = set()
-        self._baseline = {pid for pid, _ in _descendant_commands(os.getpid())}
+        self._baseline = {pid for pid, _ in _descendant_machinery(os.getpid())}
         self._stop.clear()
         self._thread = threading.Thread(target=self._sample, name="marker-watch", daemon=True)
         self._thread.start()
@@ -235,9 +238,9 @@ class MachineryWatch:
         return set(self.seen)
 
     def _sample_once(self) -> None:
-        for pid, argv in _descendant_commands(os.getpid(), prune=True):
+        for pid, kinds in _descendant_machinery(os.getpid(), prune=True):
             if pid not in self._baseline:
-                self.note(classify_command(argv))
+                self.note(kinds)
 
     def _sample(self) -> None:
         while not self._stop.wait(self.SAMPLE_S):
