@@ -18,7 +18,7 @@ FAST_WORKERS ?= 2
 TEST_WORKERS ?= 4
 XDIST = $(if $(filter-out 0 1,$(TEST_WORKERS)),-n $(TEST_WORKERS) --dist loadscope)
 
-.PHONY: lab demo notebooks test test-fast test-py313 test-ros1 bench setup setup-fast setup-test setup-ros1 setup-browser setup-sandbox setup-hub clean
+.PHONY: lab demo notebooks test test-deploy test-fast test-py313 test-ros1 bench setup setup-fast setup-test setup-ros1 setup-browser setup-sandbox setup-hub clean
 
 setup:            ## the venv with the notebooks' dependencies
 	@scripts/bootstrap_venv.sh $(VENV) lab,record,viewer
@@ -54,17 +54,23 @@ notebooks: setup-test  ## regenerate notebooks/*.ipynb from their sources notebo
 	$(VENV)/bin/python scripts/build_notebooks.py
 
 test: setup-test setup-ros1 setup-browser setup-sandbox setup-hub   ## every test: unit, simulator, ROS 2, ROS 1, notebooks, browser, sandbox, hub
-	$(VENV)/bin/python -m pytest -q $(XDIST) --durations=25 tests notebooks --nbval-lax
+	$(VENV)/bin/python -m pytest -q $(XDIST) --durations=25 --ignore=tests/deploy tests notebooks --nbval-lax
 	if [ -d practica_instructor ]; then PRACTICA_USE_REFERENCE=1 $(VENV)/bin/python -m pytest -q --nbval-lax notebooks/03_potential_fields.ipynb; fi
-	$(VENV)/bin/python scripts/test_release.py   # a release, committed and cloned fresh, passes its own README's two commands
+	$(MAKE) --no-print-directory test-deploy
 	PRACTICA_BACKEND=ros2 $(VENV)/bin/python -m pytest -q -p tests.live_notebooks --nbval-lax $(LIVE_NOTEBOOKS)
 	PRACTICA_BACKEND=ros1 .venv-ros1/bin/python -m pytest -q -p no:cacheprovider -p tests.live_notebooks --nbval-lax $(LIVE_NOTEBOOKS)
 	.venv-ros1/bin/python -m pytest -q -p no:cacheprovider $(if $(filter-out 0 1,$(TEST_WORKERS)),-n 2 --dist loadscope) tests/ros1
 	$(MAKE) --no-print-directory test-py313   # the fast tier and notebooks 00-03 on Python 3.13, where one is here
 
+# The course's deployments, built from scratch: a release committed and cloned fresh passes its own
+# README's two commands; the student's Binder environment; the class JupyterHub (tests/deploy/).
+test-deploy: setup-test setup-browser setup-hub   ## a release's fresh clone, Binder, the class JupyterHub
+	$(VENV)/bin/python scripts/test_release.py
+	$(VENV)/bin/python -m pytest -q $(if $(filter-out 0 1,$(TEST_WORKERS)),-n 2 --dist loadscope) tests/deploy
+
 test-fast: setup-fast  ## units, simulator, worlds, the checks' pure parts: under 2 min
 	$(VENV)/bin/python -m pytest -q -n $(FAST_WORKERS) --dist loadscope -m "$(FAST_MARKERS)" \
-	    --ignore=tests/ros2 --ignore=tests/ros1 --ignore=tests/browser tests
+	    --ignore=tests/ros2 --ignore=tests/ros1 --ignore=tests/browser --ignore=tests/deploy tests
 
 # The fast tier and notebooks 00-03 on Python 3.13, in .venv-py313, where a 3.13 is installed
 # (`python3.13` may be a pyenv shim that fails: each candidate must run `-c 1`); none: says so, passes.
@@ -75,7 +81,7 @@ test-py313:       ## the fast tier + notebooks 00-03 on Python 3.13 (skipped, wi
 	echo "test-py313: $$py ($$("$$py" -c 'import sys; print(sys.version.split()[0])'))"; \
 	PYTHON=$$py scripts/bootstrap_venv.sh .venv-py313 test,lab,record && \
 	.venv-py313/bin/python -m pytest -q -n $(FAST_WORKERS) --dist loadscope -m "$(FAST_MARKERS)" \
-	    --ignore=tests/ros2 --ignore=tests/ros1 --ignore=tests/browser tests && \
+	    --ignore=tests/ros2 --ignore=tests/ros1 --ignore=tests/browser --ignore=tests/deploy tests && \
 	.venv-py313/bin/python -m pytest -q -p no:cacheprovider --nbval-lax notebooks/0[0-3]_*.ipynb
 
 bench: setup-test

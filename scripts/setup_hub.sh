@@ -1,5 +1,5 @@
 #!/bin/sh
-# Install what the JupyterHub test (tests/browser/test_jupyterhub.py) and deploy/jupyterhub/ need
+# Install what the JupyterHub test (tests/deploy/test_jupyterhub.py) and deploy/jupyterhub/ need
 # from Debian: node and npm (configurable-http-proxy comes from npm), the system Python's venv
 # module (the students' venv is made from /usr/bin/python3, which every user can run) and
 # useradd/chpasswd (real student accounts). PAM is in every Debian base system (pamela, the hub's

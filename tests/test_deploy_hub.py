@@ -1,7 +1,7 @@
 """The pure parts of the class's JupyterHub set-up (deploy/jupyterhub/): the roster's rules, the
 copy of the student files that never replaces a student's work, the master copy made from a
 release, and the check that the students' Python can be run by them. The hub itself, with real
-users, a real proxy and a browser, is tests/browser/test_jupyterhub.py."""
+users, a real proxy and a browser, is tests/deploy/test_jupyterhub.py."""
 
 from __future__ import annotations
 

@@ -6,6 +6,7 @@ from __future__ import annotations
 import json
 import os
 import secrets
+import signal
 import socket
 import subprocess
 import sys
@@ -88,6 +89,18 @@ def start_lab(tmp_path: Path, work: Path, settings: dict, env_extra: dict, procs
                 log.flush()
                 pytest.fail("JupyterLab did not start:\n" + (run / "jupyterlab.log").read_text()[-3000:])
             time.sleep(0.3)
+
+
+def stop_labs(procs: list) -> None:
+    """Stop every server ``start_lab`` started into ``procs`` (and their kernels), closing the logs."""
+    for proc, log in procs:
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGTERM)  # the server we started, and its kernels
+            try:
+                proc.wait(timeout=15)
+            except subprocess.TimeoutExpired:
+                os.killpg(proc.pid, signal.SIGKILL)
+        log.close()
 
 
 def kernels_idle(api: str, token: str) -> bool:

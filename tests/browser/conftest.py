@@ -2,14 +2,11 @@
 
 from __future__ import annotations
 
-import os
-import signal
-import subprocess
 from pathlib import Path
 
 import pytest
 
-from ._lab import start_lab
+from ._lab import start_lab, stop_labs
 
 
 @pytest.fixture()
@@ -23,13 +20,6 @@ def lab_server(tmp_path):
         return start_lab(tmp_path, work, settings or {}, env_extra or {}, procs)
 
     yield start
-    for proc, log in procs:
-        if proc.poll() is None:
-            os.killpg(proc.pid, signal.SIGTERM)  # the server we started, and its kernels
-            try:
-                proc.wait(timeout=15)
-            except subprocess.TimeoutExpired:
-                os.killpg(proc.pid, signal.SIGKILL)
-        log.close()
+    stop_labs(procs)
 
 

@@ -1,10 +1,14 @@
 """A student's round trip in a real browser, for every notebook: open it in JupyterLab, run all,
 save, shut the kernel down, reopen it, and find every picture still there.
 
-Each notebook runs in a scratch copy of the project (the notebooks copied; assignments, instructor,
-pyproject.toml and tests/data linked). The kernel is started by JupyterLab without pytest's environment, so it is
-a *watched* kernel: live views animate, runs are paced (``PRACTICA_SPEED=5x`` keeps the test
-short), widgets are shown. ``PRACTICA_USE_REFERENCE=1`` runs notebook 03-05 with the instructor's
+Each notebook runs in a scratch copy of the project of its own (the notebook copied; assignments,
+instructor, pyproject.toml and tests/data linked), all served by one JupyterLab for the module, each
+opened in a workspace of its own so no tab of another test comes back. The kernel is started by
+JupyterLab without pytest's environment, so it is a *watched* kernel: live views animate, widgets
+are shown; runs are unpaced (``PRACTICA_SPEED=max``): what this test proves is that every picture
+survives the round trip, which no pace changes (tests/browser/test_jupyterlab_during_runs.py
+clicks during paced runs). Every wait is for a condition (the cells' execution counts, the saved
+file), not a fixed time. ``PRACTICA_USE_REFERENCE=1`` runs notebook 03-05 with the instructor's
 solution, as a student who finished the assignment sees them. After the reopen the widget models are gone (a new kernel), which is
 exactly when a picture kept only in a widget would vanish.
 
@@ -17,12 +21,13 @@ from __future__ import annotations
 import json
 import re
 import shutil
+import time
 import urllib.request
 from pathlib import Path
 
 import pytest
 
-from ._lab import ARTIFACTS, CHROMIUM, CHROMIUM_ARGS, REPO_ROOT, wait_idle
+from ._lab import ARTIFACTS, CHROMIUM, CHROMIUM_ARGS, REPO_ROOT, start_lab, stop_labs, wait_idle
 
 NOTEBOOKS = sorted(p.name for p in (REPO_ROOT / "notebooks").glob("*.ipynb"))
 SHOTS = ARTIFACTS / "notebooks"
@@ -41,8 +46,37 @@ pytestmark = [
 ]
 
 
-def _project(tmp_path: Path, name: str) -> Path:
-    work = tmp_path / "project"
+#: every cell in the DOM, so each can be screenshot and counted
+SETTINGS = {"@jupyterlab/notebook-extension/tracker": {"windowingMode": "none"}}
+#: the kernels: unpaced, and notebooks 03-05 on the reference
+KERNEL_ENV = {"PRACTICA_SPEED": "max", "PRACTICA_USE_REFERENCE": "1"}
+
+
+@pytest.fixture(scope="module")
+def lab(tmp_path_factory):
+    """``(url, token, api, root)``: one JupyterLab serving ``root``, where each test puts its project,
+    and one chromium (``lab.browser``), for the whole module."""
+    pytest.importorskip("jupyterlab", reason="pip install -e '.[lab]'")
+    sync_api = pytest.importorskip("playwright.sync_api", reason="pip install playwright (test extra)")
+    run = tmp_path_factory.mktemp("round_trips")
+    root = run / "serve"
+    root.mkdir()
+    procs: list = []
+    try:
+        url, token, api = start_lab(run, root, SETTINGS, KERNEL_ENV, procs)
+        with sync_api.sync_playwright() as pw:
+            browser = pw.chromium.launch(executable_path=str(CHROMIUM), headless=True, args=CHROMIUM_ARGS)
+            try:
+                yield url, token, api, root, browser
+            finally:
+                browser.close()
+    finally:
+        stop_labs(procs)
+
+
+def _project(root: Path, name: str) -> Path:
+    work = root / name[:2]
+    shutil.rmtree(work, ignore_errors=True)  # a rerun's
     (work / "notebooks").mkdir(parents=True)
     shutil.copy(REPO_ROOT / "notebooks" / name, work / "notebooks" / name)
     for linked in ("assignments", "instructor", "practica_instructor", "pyproject.toml"):  # how notebooks find the root (and the reference)
@@ -59,6 +93,46 @@ def _picture_cells(nb: dict) -> list[int]:
         "image/png" in o.get("data", {}) for o in c.get("outputs", []))]
 
 
+#: how far "run all" got: code cells with an execution count, code cells, an error shown
+RUN_STATE = """() => {
+    const nb = window.jupyterapp.shell.currentWidget.content;
+    const code = nb.widgets.filter(c => c.model.type === 'code');
+    return [code.filter(c => c.model.executionCount !== null).length, code.length,
+            nb.node.innerText.includes('Traceback')];
+}"""
+
+
+def _wait_ran_all(page, api: str, token: str) -> None:
+    """Until every code cell has run (or one failed, so run-all stopped) and the kernel is idle."""
+    deadline = time.monotonic() + RUN_TIMEOUT_S
+    while True:
+        ran, total, failed = page.evaluate(RUN_STATE)
+        if ran == total or failed:
+            break
+        assert time.monotonic() < deadline, f"run all: {ran} of {total} cells ran in {RUN_TIMEOUT_S} s"
+        time.sleep(0.25)
+    wait_idle(api, token, RUN_TIMEOUT_S)
+
+
+def _save(page, path: Path) -> dict:
+    """Save the notebook and wait until the server has written it (a new file, whole). Not "until
+    the page is clean": a live view may still touch its output after the run, which marks the page
+    changed again although the file holds every picture."""
+    before = path.stat().st_mtime_ns
+    page.evaluate("window.jupyterapp.commands.execute('docmanager:save')")
+    deadline = time.monotonic() + 60
+    while True:
+        try:
+            if path.stat().st_mtime_ns != before:
+                saved = json.loads(path.read_text(encoding="utf-8"))
+                if _picture_cells(saved):
+                    return saved
+        except json.JSONDecodeError:  # caught mid-write
+            pass
+        assert time.monotonic() < deadline, f"{path.name}: saved without a picture"
+        time.sleep(0.25)
+
+
 def _shutdown_kernels(api: str, token: str) -> None:
     kernels = json.loads(urllib.request.urlopen(f"{api}/kernels?token={token}", timeout=5).read())  # noqa: S310
     for k in kernels:
@@ -67,66 +141,58 @@ def _shutdown_kernels(api: str, token: str) -> None:
 
 
 @pytest.mark.parametrize("name", NOTEBOOKS)
-def test_notebook_round_trip_keeps_every_picture(name, tmp_path, lab_server):
-    sync_api = pytest.importorskip("playwright.sync_api", reason="pip install playwright (test extra)")
-    work = _project(tmp_path, name)
-    url, token, api = lab_server(work, settings={
-        # every cell in the DOM, so each can be screenshot and counted
-        "@jupyterlab/notebook-extension/tracker": {"windowingMode": "none"},
-    }, env_extra={"PRACTICA_SPEED": "5x", "PRACTICA_USE_REFERENCE": "1"})
+def test_notebook_round_trip_keeps_every_picture(name, lab):
+    url, token, api, root, browser = lab
+    work = _project(root, name)
     SHOTS.mkdir(parents=True, exist_ok=True)
     prefix = name[:2]
     for old in SHOTS.glob(f"{prefix}_*.png"):
         old.unlink()
-    with sync_api.sync_playwright() as pw:
-        browser = pw.chromium.launch(executable_path=str(CHROMIUM), headless=True, args=CHROMIUM_ARGS)
-        try:
-            page = browser.new_page(viewport={"width": 1400, "height": 2200})
-            notebook_url = f"{url}/lab/tree/notebooks/{name}?token={token}"
+    page = browser.new_page(viewport={"width": 1400, "height": 2200})
+    try:
+        # a workspace of its own: the layout of another test's notebook is not restored here
+        notebook_url = f"{url}/lab/workspaces/rt{prefix}/tree/{prefix}/notebooks/{name}?token={token}"
 
-            def open_notebook() -> None:
-                page.goto(notebook_url, timeout=90_000)
-                page.wait_for_selector(".jp-Notebook .jp-Cell", timeout=90_000)
-                page.wait_for_function("window.jupyterapp && window.jupyterapp.commands", timeout=60_000)
-                wait_idle(api, token, 120)
+        def open_notebook() -> None:
+            page.goto(notebook_url, timeout=90_000)
+            page.wait_for_selector(".jp-Notebook .jp-Cell", timeout=90_000)
+            page.wait_for_function("window.jupyterapp && window.jupyterapp.commands", timeout=60_000)
+            wait_idle(api, token, 120)
 
-            open_notebook()
-            page.evaluate("window.jupyterapp.commands.execute('notebook:run-all-cells')")
-            page.wait_for_timeout(3000)
-            wait_idle(api, token, RUN_TIMEOUT_S)
-            page.wait_for_timeout(2000)  # the live views' last frames
-            body = page.locator(".jp-Notebook").inner_text()
-            at = body.find("Traceback")
-            assert at < 0, body[max(0, at - 1500): at + 2500]
-            for k, out in enumerate(page.locator(".jp-Cell-outputWrapper:has(.jupyter-widgets)").all()):
+        open_notebook()
+        page.evaluate("window.jupyterapp.commands.execute('notebook:run-all-cells')")
+        _wait_ran_all(page, api, token)
+        page.wait_for_timeout(1000)  # the live views' last frames reach the page
+        body = page.locator(".jp-Notebook").inner_text()
+        at = body.find("Traceback")
+        assert at < 0, body[max(0, at - 1500): at + 2500]
+        for k, out in enumerate(page.locator(".jp-Cell-outputWrapper:has(.jupyter-widgets)").all()):
+            out.scroll_into_view_if_needed()
+            out.screenshot(path=str(SHOTS / f"{prefix}_live_{k}.png"))
+        saved = _save(page, work / "notebooks" / name)
+        _shutdown_kernels(api, token)
+
+        expected = _picture_cells(saved)
+        views = [i for i, c in enumerate(saved["cells"]) if c["cell_type"] == "code"
+                 and VIEW_CELL.search("".join(c["source"]))]
+        assert set(views) <= set(expected), f"{name}: view cells {views} saved without a picture"
+        open_notebook()  # a fresh page load and a new kernel: no widget model survives
+        cells = page.locator(".jp-Notebook .jp-Cell")
+        shown = []
+        for i in expected:
+            cell = cells.nth(i)
+            cell.scroll_into_view_if_needed()
+            imgs = cell.locator(".jp-OutputArea-output img")
+            if imgs.count():
+                shown.append(i)
+                out = cell.locator(".jp-Cell-outputWrapper")
                 out.scroll_into_view_if_needed()
-                out.screenshot(path=str(SHOTS / f"{prefix}_live_{k}.png"))
-            page.evaluate("window.jupyterapp.commands.execute('docmanager:save')")
-            page.wait_for_timeout(3000)
-            _shutdown_kernels(api, token)
-
-            saved = json.loads((work / "notebooks" / name).read_text(encoding="utf-8"))
-            expected = _picture_cells(saved)
-            views = [i for i, c in enumerate(saved["cells"]) if c["cell_type"] == "code"
-                     and VIEW_CELL.search("".join(c["source"]))]
-            assert set(views) <= set(expected), f"{name}: view cells {views} saved without a picture"
-            open_notebook()  # a fresh page and a new kernel: no widget model survives
-            cells = page.locator(".jp-Notebook .jp-Cell")
-            shown = []
-            for i in expected:
-                cell = cells.nth(i)
-                cell.scroll_into_view_if_needed()
-                imgs = cell.locator(".jp-OutputArea-output img")
-                if imgs.count():
-                    shown.append(i)
-                    out = cell.locator(".jp-Cell-outputWrapper")
-                    out.scroll_into_view_if_needed()
-                    out.screenshot(path=str(SHOTS / f"{prefix}_reopened_c{i:02d}.png"))
-            page.wait_for_timeout(1500)
-            body = page.locator(".jp-Notebook").inner_text()
-            assert "Error displaying widget" not in body, "a widget left an error after reopening"
-            assert expected, f"{name}: no pictures saved"
-            assert shown == expected, f"{name}: pictures missing after reopen in cells {set(expected) - set(shown)}"
-        finally:
-            browser.close()
-
+                out.screenshot(path=str(SHOTS / f"{prefix}_reopened_c{i:02d}.png"))
+        page.wait_for_timeout(1000)  # a widget that cannot render says so asynchronously
+        body = page.locator(".jp-Notebook").inner_text()
+        assert "Error displaying widget" not in body, "a widget left an error after reopening"
+        assert expected, f"{name}: no pictures saved"
+        assert shown == expected, f"{name}: pictures missing after reopen in cells {set(expected) - set(shown)}"
+    finally:
+        _shutdown_kernels(api, token)
+        page.close()

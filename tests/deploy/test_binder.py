@@ -29,7 +29,7 @@ import pytest
 
 from practica.course.release import build_release
 
-from .conftest import REPO_ROOT
+from ..conftest import REPO_ROOT
 
 pytestmark = [pytest.mark.slow, pytest.mark.timeout(2400)]
 

@@ -40,8 +40,8 @@ from pathlib import Path
 
 import pytest
 
+from ..browser._lab import ARTIFACTS, CHROMIUM, CHROMIUM_ARGS, REPO_ROOT, _free_port
 from ..conftest import _children
-from ._lab import ARTIFACTS, CHROMIUM, CHROMIUM_ARGS, REPO_ROOT, _free_port
 
 SETUP_HUB = REPO_ROOT / "deploy" / "jupyterhub" / "setup_hub.py"
 CHP_CACHE = Path.home() / ".cache" / "practica-test" / "chp"
