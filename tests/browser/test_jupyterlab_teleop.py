@@ -33,7 +33,9 @@ def lab(tmp_path, lab_server):
     (work / "notebooks").mkdir(parents=True)
     (work / "assignments").mkdir()
     shutil.copy(NOTEBOOK, work / "notebooks" / NOTEBOOK.name)
-    return lab_server(work)
+    # the drives above the panel unpaced: they are not what this test watches (the panel drives
+    # in real time at any kernel speed)
+    return lab_server(work, env_extra={"PRACTICA_SPEED": "max"})
 
 
 def _x_of(text: str) -> float:
