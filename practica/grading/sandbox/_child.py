@@ -2,8 +2,8 @@
 
 It serves requests from the grader over the Unix socket ``FD`` (or, where file descriptors cannot
 be passed, Windows: ``--connect HOST:PORT``, a loopback connection it makes back to the grader
-with the token it reads on stdin; :mod:`practica.grading.portable`) (frames of
-:mod:`practica.backends.channel`) and computes no verdict: it loads the student's module, calls
+with the token it reads on stdin; :mod:`practica.grading.portable`) (the frames, operations, tags
+and limits of :mod:`practica.backends.wire`, which the grader shares) and computes no verdict: it loads the student's module, calls
 one of its functions on inputs the grader chose and sends back the value as plain data, or runs
 the student's node on the channel backend until the grader ends the run. Whatever this process
 does (patch practica, forge answers, exit), the grader only ever sees plain data it validates.
@@ -12,7 +12,8 @@ Requests (one JSON object each) and answers:
 
 - ``{"op": "load", "path": FILE}`` -> ``{"ok": true, "callables": [...], "params": {...}}``
 - ``{"op": "call", "name": F, "args": [...], "kwargs": {...}}`` -> ``{"ok": true, "value": V}``
-  or ``{"ok": false, "error": {...}}`` (values encoded by :func:`encode_value`)
+  or ``{"ok": false, "error": {...}}`` (values encoded by :func:`~practica.backends.wire.encode_value`,
+  arguments decoded by :func:`~practica.backends.wire.decode_value`)
 - ``{"op": "node", "mode": "controller" | "main", "node_name": N, "factory": F, "state": [A...],
   "kwargs": {...}}`` -> the lockstep steps of :class:`~practica.backends.channel.ChannelBackend`
   until the grader stops, or ``{"op": "error", ...}`` / ``{"op": "ended", ...}`` when the node
@@ -25,8 +26,8 @@ Requests (one JSON object each) and answers:
 from __future__ import annotations
 
 import importlib.util
-import json
 import os
+import selectors
 import signal
 import socket
 import sys
@@ -34,75 +35,41 @@ import traceback
 from pathlib import Path
 from typing import Any
 
-import numpy as np  # imported before any student code; forks of the zygote share it copy-on-write
+import numpy as np  # noqa: F401 - imported before any student code; forks of the zygote share it copy-on-write
 
-from practica.backends.channel import (
-    ChannelBackend,
-    ChannelClosed,
+from practica.backends.channel import ChannelBackend, ChannelClosed
+from practica.backends.wire import (
+    MAX_STATE_BYTES,
+    MAX_STATE_NAMES,
+    OP_CALL,
+    OP_ENDED,
+    OP_ERROR,
+    OP_EXIT,
+    OP_LOAD,
+    OP_NODE,
+    TAG_REPR,
+    ZYGOTE_CHANNEL,
+    ZYGOTE_FORK,
+    ZYGOTE_KILL,
+    ZYGOTE_STATUS,
     ChannelError,
-    decode_msg,
+    decode_value,
+    dumps,
+    encode_value,
+    recv_control,
     recv_frame,
+    send_control,
     send_frame,
 )
 from practica.grading.sandbox import guard
-from practica.msgs import Message
 from practica.node import context as node_context
-
-#: how deep and how big an encoded value may be (the grader checks again on its side)
-MAX_DEPTH = 8
-MAX_ITEMS = 1_000_000
-#: the largest encoded state attribute sent with each step (the grader asks for a few numbers)
-MAX_STATE_BYTES = 4096
-#: the most attributes one node run may report
-MAX_STATE_NAMES = 32
 
 
 # ----------------------------------------------------------------------------------- values
-def encode_value(value: Any, depth: int = 0) -> Any:
-    """Plain JSON data for a return value: arrays, tuples, messages and numpy scalars tagged."""
-    if depth > MAX_DEPTH:
-        return {"__repr__": "nested too deep"}
-    if value is None or isinstance(value, (bool, str)):
-        return value
-    if isinstance(value, int):
-        return value if abs(value) < 2**63 else float(value)
-    if isinstance(value, float):
-        return value
-    if isinstance(value, np.generic):
-        item = value.item()
-        return item if isinstance(item, (bool, int, float)) else {"__repr__": type(value).__name__}
-    if isinstance(value, np.ndarray):
-        if value.dtype.kind not in "biuf" or value.size > MAX_ITEMS:
-            return {"__repr__": f"ndarray dtype={value.dtype} size={value.size}"}
-        return {"__nd__": [list(value.shape), value.dtype.kind, value.astype(float).ravel().tolist()]}
-    if isinstance(value, tuple):
-        return {"__tuple__": [encode_value(v, depth + 1) for v in value[:MAX_ITEMS]]}
-    if isinstance(value, list):
-        return [encode_value(v, depth + 1) for v in value[:MAX_ITEMS]]
-    if isinstance(value, dict):
-        return {"__dict__": [[str(k)[:200], encode_value(v, depth + 1)] for k, v in list(value.items())[:1000]]}
-    if isinstance(value, Message):
-        return {"__msg__": [value.ros2_type(), value.to_dict()]}
-    return {"__repr__": type(value).__name__[:100]}
-
-
-def decode_args(value: Any) -> Any:
-    """The grader's arguments back into numpy arrays, tuples and messages (trusted input)."""
-    if isinstance(value, list):
-        return [decode_args(v) for v in value]
-    if isinstance(value, dict):
-        if "__nd__" in value:
-            shape, kind, flat = value["__nd__"]
-            dtype = {"b": bool, "i": np.int64, "u": np.int64, "f": np.float64}[kind]
-            return np.asarray(flat, dtype=dtype).reshape(shape)
-        if "__tuple__" in value:
-            return tuple(decode_args(v) for v in value["__tuple__"])
-        if "__msg__" in value:
-            type_name, fields = value["__msg__"]
-            return decode_msg(type_name, fields, strict=False)
-        if "__dict__" in value:
-            return {k: decode_args(v) for k, v in value["__dict__"]}
-    return value
+def decode_args(args: list[Any], kwargs: dict[str, Any]) -> tuple[list[Any], dict[str, Any]]:
+    """The grader's arguments (:func:`~practica.backends.wire.encode_arg`) back into numpy arrays,
+    tuples, mappings and messages: each positional and each keyword value."""
+    return [decode_value(v) for v in args], {str(k): decode_value(v) for k, v in kwargs.items()}
 
 
 # ----------------------------------------------------------------------------------- errors
@@ -171,7 +138,8 @@ class Agent:
                 "params": encode_value(dict(params)) if isinstance(params, dict) else None}
 
     def call(self, func: Any, args: list[Any], kwargs: dict[str, Any]) -> dict[str, Any]:
-        value = func(*decode_args(args), **decode_args(kwargs))
+        args, kwargs = decode_args(args, kwargs)
+        value = func(*args, **kwargs)
         return {"ok": True, "value": encode_value(value)}
 
     # --- the node -----------------------------------------------------------------------------
@@ -184,19 +152,19 @@ class Agent:
             if mode == "controller":
                 ctx = node_context.Context("channel")
                 node = ctx.create_node(node_name)
-                ctrl = getattr(self.module, factory)(node, **decode_args(kwargs))
+                ctrl = getattr(self.module, factory)(node, **decode_args([], kwargs)[1])
                 names = [n for n in (state or []) if isinstance(n, str) and not n.startswith("_")][:MAX_STATE_NAMES]
                 backend.state_of = lambda: controller_state(ctrl, names)
                 ctx.spin()
-                self.send({"op": "ended", "why": "the node stopped spinning"})
+                self.send({"op": OP_ENDED, "why": "the node stopped spinning"})
             else:
                 sys.argv = [self.path]
                 self.module.main()
-                self.send({"op": "ended", "why": "main() returned"})
+                self.send({"op": OP_ENDED, "why": "main() returned"})
         except ChannelClosed:
             return
         except BaseException as exc:  # noqa: BLE001 - everything the student can raise is a result
-            self.send({"op": "error", "error": describe(exc)})
+            self.send({"op": OP_ERROR, "error": describe(exc)})
 
     def serve(self) -> None:
         while True:
@@ -206,12 +174,12 @@ class Agent:
                 return
             op = req.get("op") if isinstance(req, dict) else None
             self.request_id = req.get("id") if isinstance(req, dict) else None
-            if op == "exit":
+            if op == OP_EXIT:
                 return
             try:
-                if op == "load":
+                if op == OP_LOAD:
                     reply = self.load(req["path"])
-                elif op == "call":
+                elif op == OP_CALL:
                     func = getattr(self.module, req["name"], None)
                     if not callable(func):
                         reply = {"ok": False, "error": {"type": "AttributeError", "kind": "missing",
@@ -219,7 +187,7 @@ class Agent:
                                                         "not_implemented": None}}
                     else:
                         reply = self.call(func, req.get("args", []), req.get("kwargs", {}))
-                elif op == "node":
+                elif op == OP_NODE:
                     self.run_node(req["mode"], req.get("node_name", "node"), req.get("kwargs", {}),
                                   factory=str(req.get("factory") or "create_controller"), state=req.get("state"))
                     return  # one run per child: a node's globals must not leak into the next run
@@ -241,10 +209,10 @@ def state_value(value: Any) -> Any:
     grader asked for a few numbers, not for whatever the student stored there."""
     try:
         encoded = encode_value(value)
-        if len(json.dumps(encoded)) > MAX_STATE_BYTES:
-            return {"__repr__": "too large"}
+        if len(dumps(encoded)) > MAX_STATE_BYTES:
+            return {TAG_REPR: "too large"}
     except Exception:  # noqa: BLE001 - whatever the student stored there
-        return {"__repr__": "not data"}
+        return {TAG_REPR: "not data"}
     return encoded
 
 
@@ -263,9 +231,14 @@ def controller_state(ctrl: Any, names: list[str]) -> dict[str, Any]:
 def zygote(fd: int) -> None:
     """Fork fresh agents on request, from an interpreter that has already imported numpy and
     practica (a node run then starts in milliseconds instead of half a second). Requests arrive on
-    a SOCK_SEQPACKET socket: ``fork`` (with the new agent's socket attached), ``kill`` and
-    ``status`` of a pid it forked. Student code never runs in this process."""
-    ctrl = socket.socket(fileno=fd)
+    SOCK_SEQPACKET sockets: ``fork`` (with the new agent's socket attached), ``kill`` and
+    ``status`` of a pid it forked, and ``channel`` (with another control socket attached: the
+    grader's worker processes that run node runs side by side each get one, so that their
+    requests and answers never interleave). Each answer goes back on the socket its request came
+    on; the first socket closing ends the zygote. Student code never runs in this process."""
+    first = socket.socket(fileno=fd)
+    channels = selectors.DefaultSelector()
+    channels.register(first, selectors.EVENT_READ)
     statuses: dict[int, int] = {}
 
     def status_of(pid: int, block: bool) -> int | None:
@@ -281,51 +254,61 @@ def zygote(fd: int) -> None:
         statuses[pid] = code
         return code
 
+    def drop(ctrl: socket.socket) -> None:
+        if ctrl is first:
+            os._exit(0)
+        channels.unregister(ctrl)
+        ctrl.close()
+
     while True:
-        try:
-            msg, fds, _flags, _addr = socket.recv_fds(ctrl, 65536, 4)
-        except OSError:
-            os._exit(0)
-        if not msg:
-            os._exit(0)
-        try:
-            req = json.loads(msg)
+        for key, _events in channels.select():
+            ctrl = key.fileobj
+            try:
+                req, fds = recv_control(ctrl, fds=True)
+            except ChannelError:
+                drop(ctrl)
+                continue
+            if not isinstance(req, dict):
+                req = {}
             op = req.get("op")
-        except (ValueError, AttributeError):
-            op, req = None, {}
-        if op == "fork" and fds:
-            pid = os.fork()
-            if pid == 0:
-                ctrl.close()
-                os.setsid()  # its own group: the zygote kills it and what it started together
-                signal.signal(signal.SIGCHLD, signal.SIG_DFL)
-                try:
-                    Agent(socket.socket(fileno=fds[0])).serve()
-                finally:
-                    sys.stdout.flush()
-                    sys.stderr.flush()
-                    os._exit(0)
-            for f in fds:
-                os.close(f)
-            reply: dict[str, Any] = {"pid": pid}
-        elif op == "kill" and isinstance(req.get("pid"), int):
-            pid = req["pid"]
-            for kill in (os.killpg, os.kill):
-                try:
-                    kill(pid, signal.SIGKILL)
-                except (ProcessLookupError, PermissionError):
-                    pass
-            reply = {"status": status_of(pid, block=True)}
-        elif op == "status" and isinstance(req.get("pid"), int):
-            reply = {"status": status_of(req["pid"], block=False)}
-        else:
-            for f in fds:
-                os.close(f)
-            reply = {"error": "unknown request"}
-        try:
-            ctrl.send(json.dumps(reply).encode())
-        except OSError:
-            os._exit(0)
+            if op == ZYGOTE_FORK and fds:
+                pid = os.fork()
+                if pid == 0:
+                    for k in list(channels.get_map().values()):
+                        k.fileobj.close()
+                    channels.close()
+                    os.setsid()  # its own group: the zygote kills it and what it started together
+                    signal.signal(signal.SIGCHLD, signal.SIG_DFL)
+                    try:
+                        Agent(socket.socket(fileno=fds[0])).serve()
+                    finally:
+                        sys.stdout.flush()
+                        sys.stderr.flush()
+                        os._exit(0)
+                for f in fds:
+                    os.close(f)
+                reply: dict[str, Any] = {"pid": pid}
+            elif op == ZYGOTE_CHANNEL and len(fds) == 1:
+                channels.register(socket.socket(fileno=fds[0]), selectors.EVENT_READ)
+                reply = {"ok": True}
+            elif op == ZYGOTE_KILL and isinstance(req.get("pid"), int):
+                pid = req["pid"]
+                for kill in (os.killpg, os.kill):
+                    try:
+                        kill(pid, signal.SIGKILL)
+                    except (ProcessLookupError, PermissionError):
+                        pass
+                reply = {"status": status_of(pid, block=True)}
+            elif op == ZYGOTE_STATUS and isinstance(req.get("pid"), int):
+                reply = {"status": status_of(req["pid"], block=False)}
+            else:
+                for f in fds:
+                    os.close(f)
+                reply = {"error": "unknown request"}
+            try:
+                send_control(ctrl, reply)
+            except ChannelError:
+                drop(ctrl)
 
 
 def main(argv: list[str]) -> None:

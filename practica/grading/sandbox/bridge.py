@@ -16,14 +16,25 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from practica.backends.channel import ChannelError, decode_msg, encode_msg_packed
+from practica.backends.wire import (
+    MAX_STEP_ENTRIES,
+    MAX_STEP_MSGS,
+    MAX_SUBSCRIPTIONS,
+    OP_DONE,
+    OP_ENDED,
+    OP_ERROR,
+    OP_NODE,
+    OP_STEP,
+    ChannelError,
+    decode_msg,
+    encode_record,
+)
 from practica.msgs import REGISTRY
 from practica.node.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 
 from .process import error_text, printable
 from .remote import (
     MAX_BATCH_NS,
-    MAX_SUBSCRIPTIONS,
     STARTUP_BUDGET_S,
     STEP_S,
     StudentCodeError,
@@ -71,7 +82,10 @@ class NodeBridge:
         self.commanded: tuple[float, float] | None = None
         self.rejected: list[str] = []
         self.wall = 0.0
-        self._inbound: list[list[Any]] = []
+        #: the messages for the child's next step, as binary records (:func:`~practica.backends.wire.encode_record`)
+        self._inbound: list[bytes] = []
+        #: [topic, type] of every mirrored topic, in the order mirrored: the steps' topic table
+        self._topics: list[list[str]] = []
         self._subs: dict[str, Any] = {}
         self._pubs: dict[str, Any] = {}
         self._next_due: int | None = None
@@ -81,7 +95,7 @@ class NodeBridge:
         self.isolation = self.child.isolation
         self._timer = None
         try:
-            self.child.send({"op": "node", "mode": mode, "node_name": node.get_name(),
+            self.child.send({"op": OP_NODE, "mode": mode, "node_name": node.get_name(),
                              "factory": module.node.factory, "state": sorted(self.state_kinds),
                              "kwargs": {k: encode_arg(v) for k, v in kwargs.items()}})
             self._handle(self._receive(STARTUP_BUDGET_S, startup=True))
@@ -128,14 +142,14 @@ class NodeBridge:
             self._fail("your node's process sent something that is not a step answer", "ProtocolError")
             return
         op = reply.get("op")
-        if op == "error":
+        if op == OP_ERROR:
             err = reply.get("error") if isinstance(reply.get("error"), dict) else {}
             nie = err.get("not_implemented")
             if isinstance(nie, str):
                 self.not_implemented = nie[:300] or "not implemented yet"
             self._fail(error_text(err), str(err.get("type"))[:100])
             return
-        if op == "ended":
+        if op == OP_ENDED:
             # the node returned on its own (main() after its own spin_until): not a failure; it
             # just publishes nothing more, as a ROS node that exited (the run judges where it is)
             why = reply.get("why") if isinstance(reply.get("why"), str) else "it ended"
@@ -144,7 +158,7 @@ class NodeBridge:
                 self._timer.cancel()
             self.child.close()
             return
-        if op != "done":
+        if op != OP_DONE:
             self._fail("your node's process broke the step protocol", "ProtocolError")
             return
         try:
@@ -155,16 +169,16 @@ class NodeBridge:
     def _take(self, reply: dict[str, Any]) -> None:
         nd = reply.get("next_due")
         self._next_due = int(nd) if isinstance(nd, int) and not isinstance(nd, bool) else None
-        for entry in (reply.get("subs") or [])[:200]:
+        for entry in (reply.get("subs") or [])[:MAX_STEP_ENTRIES]:
             topic, type_name = str(entry[0])[:200], str(entry[1])[:200]
             if topic not in self._subs and type_name in REGISTRY and len(self._subs) < MAX_SUBSCRIPTIONS:
                 self._mirror(topic, type_name)
-        for entry in (reply.get("pubs") or [])[:200]:
+        for entry in (reply.get("pubs") or [])[:MAX_STEP_ENTRIES]:
             topic, type_name = str(entry[0])[:200], str(entry[1])[:200]
             if topic not in self._pubs and type_name == self.OUTPUT_TYPE and _is_cmd_topic(topic, self.cmd_topic):
                 self._pubs[topic] = self.node.create_publisher(REGISTRY[type_name], topic, 10)
         msgs = reply.get("msgs") or []
-        if not isinstance(msgs, list) or len(msgs) > 1000:
+        if not isinstance(msgs, list) or len(msgs) > MAX_STEP_MSGS:
             raise ChannelError("too many messages in one step")
         for entry in msgs:
             topic, type_name, fields = entry
@@ -179,7 +193,7 @@ class NodeBridge:
                 continue
             pub.publish(msg)
             self.commanded = (float(msg.linear.x), float(msg.angular.z))
-        for line in (reply.get("logs") or [])[:200]:
+        for line in (reply.get("logs") or [])[:MAX_STEP_ENTRIES]:
             level, name, text = int(line[0]), printable(str(line[1])[:200]), printable(str(line[2])[:500])
             self._log.getChild("student").log(max(logging.DEBUG, min(level, logging.CRITICAL)), "%s", text,
                                              extra={"ros_node": name, "ros_time": self.node.context.now()})
@@ -195,10 +209,12 @@ class NodeBridge:
         qos = QoSProfile(depth=50, reliability=ReliabilityPolicy.BEST_EFFORT,
                          durability=DurabilityPolicy.TRANSIENT_LOCAL if latched else DurabilityPolicy.VOLATILE)
         inbound = self._inbound
+        index = len(self._topics)  # its entry in the steps' topic table: each record names it by index
+        self._topics.append([topic, type_name])
 
-        def forward(msg: Any, _topic: str = topic, _type: str = type_name) -> None:
+        def forward(msg: Any) -> None:
             if len(inbound) < 5000:
-                inbound.append([_topic, _type, encode_msg_packed(msg)])
+                inbound.append(encode_record(index, msg))
 
         self._subs[topic] = self.node.create_subscription(REGISTRY[type_name], topic, forward, qos)
 
@@ -219,10 +235,11 @@ class NodeBridge:
             self._fail(f"your node used more than {self.run_timeout:g} s of wall time for this run (far too slow "
                        "per step); it was stopped", "Timeout")
             return
-        msgs, self._inbound[:] = list(self._inbound), []
+        records = b"".join(self._inbound)
+        self._inbound.clear()
         self._granted = now
         try:
-            self.child.send({"op": "step", "t": now, "msgs": msgs})
+            self.child.send({"op": OP_STEP, "t": now, "topics": self._topics}, records)
         except ChannelError:
             self._fail(self.child.exit_reason() or "your node's process went away", "Exit")
             return

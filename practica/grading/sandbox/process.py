@@ -48,7 +48,17 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from practica.backends.channel import ChannelError, recv_frame, send_frame
+from practica.backends.wire import (
+    ZYGOTE_FORK,
+    ZYGOTE_KILL,
+    ZYGOTE_STATUS,
+    ChannelError,
+    printable,
+    recv_control,
+    recv_frame,
+    send_control,
+    send_frame,
+)
 
 from .. import portable
 from . import bwrap, reaper
@@ -289,13 +299,14 @@ class Child:
         return inside
 
     # --- talking ---------------------------------------------------------------------------------
-    def send(self, obj: Any) -> None:
+    def send(self, obj: Any, records: bytes | None = None) -> None:
         """Send a request with a fresh unguessable id: only an answer echoing it is accepted, so
-        frames the child wrote before it was asked (forged answers queued at import) are refused."""
+        frames the child wrote before it was asked (forged answers queued at import) are refused.
+        ``records``: a step's messages (:func:`~practica.backends.wire.encode_record`)."""
         import secrets
 
         self._nonce = obj["id"] = secrets.token_hex(12)
-        send_frame(self._connected(), obj)
+        send_frame(self._connected(), obj, records)
 
     def recv(self, timeout: float | None) -> Any:
         reply = recv_frame(self._connected(), timeout)
@@ -314,22 +325,11 @@ class Child:
 
     # --- a zygote: children forked from a warm interpreter inside the same sandbox ----------------
     def _control(self, obj: dict[str, Any], fds: list[int] | None = None, timeout: float = 20.0) -> dict[str, Any]:
-        import json
-
-        data = json.dumps(obj).encode()
         try:
-            if fds:
-                socket.send_fds(self.sock, [data], fds)
-            else:
-                self.sock.send(data)
-            self.sock.settimeout(timeout)
-            reply = self.sock.recv(65536)
-        except OSError as exc:
+            send_control(self.sock, obj, fds)
+            out, _ = recv_control(self.sock, timeout)
+        except ChannelError as exc:
             raise ChannelError(f"the sandbox's zygote is gone: {exc}") from None
-        try:
-            out = json.loads(reply)
-        except ValueError:
-            raise ChannelError("the sandbox's zygote answered garbage") from None
         if not isinstance(out, dict):
             raise ChannelError("the sandbox's zygote answered garbage")
         return out
@@ -339,7 +339,7 @@ class Child:
         sandbox and limits, talking over its own socket."""
         parent, child = socket.socketpair(socket.AF_UNIX, socket.SOCK_STREAM)
         try:
-            reply = self._control({"op": "fork"}, [child.fileno()])
+            reply = self._control({"op": ZYGOTE_FORK}, [child.fileno()])
         finally:
             child.close()
         pid = reply.get("pid")
@@ -437,7 +437,7 @@ class ForkedChild(Child):
     def exit_reason(self) -> str:
         if self._status is None:
             try:
-                reply = self.zygote_of._control({"op": "status", "pid": self.pid})
+                reply = self.zygote_of._control({"op": ZYGOTE_STATUS, "pid": self.pid})
             except ChannelError:
                 return self.zygote_of.exit_reason() or "the sandbox ended"
             st = reply.get("status")
@@ -452,21 +452,12 @@ class ForkedChild(Child):
         except OSError:
             pass
         try:
-            self.zygote_of._control({"op": "kill", "pid": self.pid})
+            self.zygote_of._control({"op": ZYGOTE_KILL, "pid": self.pid})
         except ChannelError:
             pass
 
 
 # ----------------------------------------------------------------------------------- child text
-def printable(text: str) -> str:
-    """``text`` with control characters shown as escapes: a student's string (an exception message,
-    a type name, a log line) must not carry terminal escape sequences into the instructor's
-    terminal (clearing it, repainting a fake TOTAL) or newlines into one-line feedback."""
-    if text.isprintable():
-        return text
-    return "".join(ch if ch.isprintable() else ascii(ch)[1:-1] for ch in text)
-
-
 def error_text(err: dict[str, Any], memory_mb: int | None = None) -> str:
     """One line from a child's error record (validated: only strings of bounded length)."""
     def s(k: str) -> str:

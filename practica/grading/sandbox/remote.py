@@ -30,19 +30,22 @@ Nothing the child sends is executed or trusted beyond plain data.
 
 from __future__ import annotations
 
-import math
 import time
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-import numpy as np
-
-from practica.backends.channel import ChannelError, decode_msg
+from practica.backends.wire import (
+    OP_CALL,
+    OP_LOAD,
+    ChannelError,
+    Opaque,
+    decode_value,
+    encode_arg,
+)
 from practica.course.registry import NodeSpec
-from practica.msgs import Message
 
 from ..portable import zygote_available
-from .process import SUBMISSION_MOUNT, Child, Limits, error_text, printable
+from .process import SUBMISSION_MOUNT, Child, Limits, error_text
 
 if TYPE_CHECKING:
     from .bridge import RemoteController
@@ -59,10 +62,6 @@ STEP_BUDGET_S = 2.0
 STEP_S = 0.01
 #: a child with timers is stepped at its next timer, or at least this often [ns of simulated time]
 MAX_BATCH_NS = 100_000_000
-MAX_ITEMS = 1_000_000
-MAX_DEPTH = 8
-#: topics the grader mirrors to one child at most (a node needs a handful; each is a subscription here)
-MAX_SUBSCRIPTIONS = 64
 
 
 class StudentCodeError(Exception):
@@ -73,81 +72,8 @@ class StudentCodeError(Exception):
         self.student_type = student_type
 
 
-class Opaque:
-    """Stands for a value the child could not send as data (an object, a function...)."""
-
-    def __init__(self, what: str):
-        self.what = printable(what)
-
-    def __repr__(self) -> str:
-        return f"<{self.what}>"
-
-
-def encode_arg(value: Any) -> Any:
-    """The grader's inputs as plain data for the child (numpy arrays, tuples and messages tagged)."""
-    if isinstance(value, np.ndarray):
-        return {"__nd__": [list(value.shape), value.dtype.kind if value.dtype.kind in "biuf" else "f",
-                           value.astype(float).ravel().tolist()]}
-    if isinstance(value, np.generic):
-        return value.item()
-    if isinstance(value, tuple):
-        return {"__tuple__": [encode_arg(v) for v in value]}
-    if isinstance(value, list):
-        return [encode_arg(v) for v in value]
-    if isinstance(value, dict):
-        return {"__dict__": [[str(k), encode_arg(v)] for k, v in value.items()]}
-    if isinstance(value, Message):
-        return {"__msg__": [value.ros2_type(), value.to_dict()]}
-    return value
-
-
-def decode_value(value: Any, depth: int = 0) -> Any:
-    """A child's answer rebuilt as data, or :class:`ChannelError` when it is not plain data."""
-    if depth > MAX_DEPTH:
-        raise ChannelError("a value nested too deep")
-    if isinstance(value, int) and not isinstance(value, bool) and abs(value) > 2**63:
-        raise ChannelError("an integer too large")  # the child sends big ints as floats; float() would raise here
-    if value is None or isinstance(value, (bool, int, float)):
-        return value
-    if isinstance(value, str):
-        if len(value) > 10_000:
-            raise ChannelError("a string too long")
-        return value
-    if isinstance(value, list):
-        if len(value) > MAX_ITEMS:
-            raise ChannelError("a list too long")
-        return [decode_value(v, depth + 1) for v in value]
-    if isinstance(value, dict) and len(value) == 1:
-        (tag, body), = value.items()
-        if tag == "__nd__":
-            if not (isinstance(body, list) and len(body) == 3 and isinstance(body[0], list)
-                    and all(isinstance(n, int) and 0 <= n <= MAX_ITEMS for n in body[0]) and len(body[0]) <= 4
-                    and isinstance(body[2], list) and len(body[2]) <= MAX_ITEMS):
-                raise ChannelError("a malformed array")
-            shape, flat = body[0], body[2]
-            if math.prod(shape) != len(flat) or not all(
-                    isinstance(x, float) or (isinstance(x, int) and not isinstance(x, bool) and abs(x) <= 2**63)
-                    for x in flat):
-                raise ChannelError("an array whose shape and data disagree")
-            return np.asarray(flat, dtype=np.float64).reshape(shape)
-        if tag == "__tuple__" and isinstance(body, list):
-            return tuple(decode_value(v, depth + 1) for v in body[:MAX_ITEMS])
-        if tag == "__dict__" and isinstance(body, list):
-            out = {}
-            for kv in body[:1000]:
-                if not (isinstance(kv, list) and len(kv) == 2 and isinstance(kv[0], str)):
-                    raise ChannelError("a malformed mapping")
-                out[kv[0][:200]] = decode_value(kv[1], depth + 1)
-            return out
-        if tag == "__msg__" and isinstance(body, list) and len(body) == 2:
-            return decode_msg(body[0], body[1], strict=False)
-        if tag == "__repr__" and isinstance(body, str):
-            return Opaque(body[:100])
-    raise ChannelError("an answer that is not plain data")
-
-
 def _first_opaque(value: Any) -> Opaque | None:
-    """The first :class:`Opaque` in a decoded value (it is at most MAX_DEPTH deep), else None."""
+    """The first :class:`Opaque` in a decoded value (it is at most ``MAX_VALUE_DEPTH`` deep), else None."""
     if isinstance(value, Opaque):
         return value
     items = value.values() if isinstance(value, dict) else value if isinstance(value, (list, tuple)) else ()
@@ -198,6 +124,8 @@ class RemoteModule:
         self.callables: set[str] = set()
         self.params: dict[str, Any] = {}
         self.isolation = "none"
+        #: node runs side by side (:class:`practica.grading.runs.Pool`); None: :func:`~practica.grading.runs.default_jobs`
+        self.jobs: int | None = None
         self.__file__ = str(self.host_path)
         self.__name__ = self.host_path.stem
         self._load()
@@ -231,7 +159,7 @@ class RemoteModule:
         budget = max(0.5, min(STARTUP_BUDGET_S, self.total_timeout - self.wall_used))
         t0 = time.monotonic()
         try:
-            reply = child.request({"op": "load", "path": child.path(self.inside_path)}, budget)
+            reply = child.request({"op": OP_LOAD, "path": child.path(self.inside_path)}, budget)
         except ChannelError:
             time.sleep(0.05)
             why = child.exit_reason() or f"importing it did not finish within {budget:g} s " \
@@ -279,7 +207,7 @@ class RemoteModule:
         budget = min(self.call_timeout, max(0.1, self.total_timeout - self.wall_used))
         t0 = time.monotonic()
         try:
-            reply = child.request({"op": "call", "name": name, "args": [encode_arg(a) for a in args],
+            reply = child.request({"op": OP_CALL, "name": name, "args": [encode_arg(a) for a in args],
                                    "kwargs": {k: encode_arg(v) for k, v in kwargs.items()}}, budget)
         except ChannelError:
             time.sleep(0.05)
