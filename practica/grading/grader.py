@@ -267,6 +267,8 @@ class SandboxOptions:
     isolation: str = "auto"
     limits: Limits | None = None
     timeouts: dict[str, float] = field(default_factory=dict)
+    #: node runs of one submission side by side (:func:`.runs.default_jobs` when None)
+    jobs: int | None = None
     #: how each module was isolated, as it happened ("bwrap" / "none")
     used: list[str] = field(default_factory=list)
 
@@ -287,10 +289,12 @@ def context(assignment: Assignment | str, root: Path, rubric: dict[str, Any], *,
 def _open_module(ctx: GradeContext, module_path: Path, rel: Path, tmp: Path, sb: SandboxOptions) -> RemoteModule:
     stage_dir = stage(module_path.parent, tmp / "files")
     t = sb.timeouts
-    return RemoteModule(stage_dir / rel.name, files=stage_dir, limits=sb.limits, isolation=sb.isolation,
-                        call_timeout=t.get("call", 10.0), step_timeout=t.get("step", 2.0),
-                        run_timeout=t.get("run", 60.0), total_timeout=t.get("total", 240.0),
-                        node=ctx.assignment.node)
+    module = RemoteModule(stage_dir / rel.name, files=stage_dir, limits=sb.limits, isolation=sb.isolation,
+                          call_timeout=t.get("call", 10.0), step_timeout=t.get("step", 2.0),
+                          run_timeout=t.get("run", 60.0), total_timeout=t.get("total", 240.0),
+                          node=ctx.assignment.node)
+    module.jobs = sb.jobs
+    return module
 
 
 def grade_assignment(assignment: Assignment | str, root: Path, rubric: dict[str, Any], *,
@@ -374,7 +378,7 @@ def grade(path: str | Path, *, rubric: str | Path | None = None, scenarios: str 
           timeout: float | None = None, progress: Callable[[str], None] | None = None,
           verify: bool = True, require_isolation: bool = False, course_key: CourseKey | bytes | None = None,
           sha256: str | None = None, course: str | Path | None = None,
-          course_source: str | None = None) -> GradeReport:
+          course_source: str | None = None, jobs: int | None = None) -> GradeReport:
     """Grade an ``assignments/`` folder (or a repository containing one, or a submission zip).
 
     ``require_isolation``: refuse (:class:`GradeError`) unless student code can run under
@@ -383,16 +387,20 @@ def grade(path: str | Path, *, rubric: str | Path | None = None, scenarios: str 
     submission's hash (``sha256``, computed when not given): the same submission gets the same
     grade. Without a key they are drawn at random. ``course`` (a plugin file) or
     ``course_source`` (its text): assignments added to the registry for this grading only.
+    ``jobs``: how many of the submission's node runs (its scenarios and drives) go side by side,
+    each with its own simulator here and its own child in the one sandbox (default
+    :func:`.runs.default_jobs`: the cores this process may use, 1 in a batch's worker); the grade
+    is the same for any value.
     """
     with registry.course(course, source=course_source):
         return _grade(Path(path), rubric=rubric, scenarios=scenarios, timeout=timeout,
                       progress=progress or (lambda _msg: None), verify=verify, require_isolation=require_isolation,
-                      key=_as_key(course_key), sha256=sha256)
+                      key=_as_key(course_key), sha256=sha256, jobs=jobs)
 
 
 def _grade(path: Path, *, rubric: str | Path | None, scenarios: str | Path | None, timeout: float | None,
            progress: Callable[[str], None], verify: bool, require_isolation: bool, key: CourseKey | None,
-           sha256: str | None) -> GradeReport:
+           sha256: str | None, jobs: int | None = None) -> GradeReport:
     rub = load_rubric(rubric)
     sb = rub["sandbox"]
     if require_isolation and not isolation_available():
@@ -434,7 +442,7 @@ def _grade(path: Path, *, rubric: str | Path | None, scenarios: str | Path | Non
                           nproc=int(sb.get("processes", 64)), fsize_mb=int(sb.get("file_size_mb", 64))),
             timeouts={"run": run_s, "step": float(sb.get("step_timeout", 2.0)),
                       "call": float(sb.get("call_timeout", 10.0)),
-                      "total": float(sb.get("submission_timeout", 240.0))})
+                      "total": float(sb.get("submission_timeout", 240.0))}, jobs=jobs)
         items: list[Item] = []
         for a in registry.assignments():
             progress(a.label.lower())

@@ -16,6 +16,8 @@ text (:func:`scenario_feedback`).
 from __future__ import annotations
 
 import builtins
+from collections.abc import Callable
+from dataclasses import dataclass
 from typing import Any
 
 from practica.checks import assignment3 as a3
@@ -28,6 +30,7 @@ from practica.checks.framework import (
 )
 from practica.course import registry
 from practica.course.registry import ItemSpec
+from practica.nav.scenario import load_scenario
 
 from ..items import (
     GradeContext,
@@ -38,6 +41,7 @@ from ..items import (
     item_of,
     scenario_items,
 )
+from ..runs import Pool, run_side_by_side
 from ..sandbox.guard import ERROR_NAME as OWN_WORK_ERROR
 from ..sandbox.guard import PUBLIC_REASON as OWN_WORK_REASON
 from ..scenarios import run_scenario_remote
@@ -62,10 +66,47 @@ def items(section: dict[str, Any], scenarios: list[ScenarioRef]) -> list[ItemSpe
 
 def grade(ctx: GradeContext) -> list[Item]:
     """The checks, then the scenarios (not run while nothing is implemented), in one check
-    session: a drive or scenario that fails names the bug check that failed before it."""
+    session: a drive or scenario that fails names the bug check that failed before it (the
+    workers that run drives are forked inside it, once the bug checks are done).
+
+    Node runs go side by side where cores are free (:class:`.runs.Pool`): the checks that only
+    drive the node (:data:`practica.checks.assignment3.DRIVE_CHECKS`) with the graded scenarios,
+    then the bonus ones. Everything else (the other checks, the gates) runs here first, in the
+    order a serial grade runs it: what the student's code leaves in its sandbox's scratch on the
+    way is met in the same order. The items are the same however many runs go at once."""
     with check_session():
-        checks = grade_checks(ctx)
-        return checks + grade_scenarios(ctx, skip=all(c.status == "todo" for c in checks))
+        specs = [s for s in ctx.items if not isinstance(s.check, ScenarioRef) and callable(s.check)]
+        drives = [s.id for s in specs if s.check in a3.DRIVE_CHECKS]
+        r = ctx.section["scenarios"]
+        runs = {s.id: check_run(ctx, s) for s in specs if s.id in drives}
+        runs.update({s.id: scenario_run(ctx, s, r) for s in ctx.items if isinstance(s.check, ScenarioRef)})
+        with Pool(ctx.module, {k: v.task for k, v in runs.items()}, jobs=getattr(ctx.module, "jobs", None),
+                  started=lambda k: ctx.progress(runs[k].label)) as pool:
+            done = {s.id: run_check(ctx, s) for s in specs if s.id not in drives}
+
+            def take(ids: list[str]) -> None:
+                done.update({k: runs[k].item(v) for k, v in pool.take(ids).items()})
+
+            if all(i.status == "todo" for i in done.values()):  # the drives too decide whether the scenarios run
+                pool.submit(drives)
+                take(drives)
+            skip = all(d in done for d in drives) and all(i.status == "todo" for i in done.values())
+            _grade_scenarios(ctx, skip, pool, take, done, first=[d for d in drives if d not in done])
+        return [done[s.id] for s in specs] + [done[s.id] for s in ctx.items if isinstance(s.check, ScenarioRef)]
+
+
+# --------------------------------------------------------------------------------- runs
+@dataclass
+class Run:
+    """One node run of the grade that may go side by side with others (:class:`.runs.Pool`)."""
+
+    spec: ItemSpec
+    #: the progress line when it starts
+    label: str
+    #: the run, here or in a worker: JSON data
+    task: Callable[[], Any]
+    #: its item, here, from what ``task`` returned
+    item: Callable[[Any], Item]
 
 
 # --------------------------------------------------------------------------------- the checks
@@ -75,17 +116,32 @@ def _check_item(ctx: GradeContext, spec: ItemSpec, c: CheckResult) -> Item:
                    details=finite(c.details or {}))
 
 
+def run_check(ctx: GradeContext, spec: ItemSpec) -> Item:
+    """One behavioural check, run here on the proxy of the student's module, on inputs varied by
+    its own seed (the same submission meets the same inputs at every grading)."""
+    ctx.progress(f"assignment 3: check {spec.check.key}")
+    with varied_inputs(ctx.seed(spec.id)):  # inputs the submission cannot have looked up
+        return _check_item(ctx, spec, spec.check(ctx.module))
+
+
+def check_run(ctx: GradeContext, spec: ItemSpec) -> Run:
+    """:func:`run_check` as a :class:`Run` (for a check that only drives the node)."""
+    def task() -> dict[str, Any]:
+        with varied_inputs(ctx.seed(spec.id)):
+            c = spec.check(ctx.module)
+        return {"status": c.status, "message": c.message, "details": finite(c.details or {})}
+
+    def item(out: dict[str, Any]) -> Item:
+        return _check_item(ctx, spec, CheckResult(spec.check.key, spec.check.title, spec.check.bug, out["status"],
+                                                  out["message"], out["details"]))
+
+    return Run(spec, f"assignment 3: check {spec.check.key}", task, item)
+
+
 def grade_checks(ctx: GradeContext) -> list[Item]:
-    """Every behavioural check, run here on the proxy of the student's module, each on inputs
-    varied by its own seed (the same submission meets the same inputs at every grading)."""
-    out = []
-    for spec in ctx.items:
-        if isinstance(spec.check, ScenarioRef) or not callable(spec.check):
-            continue
-        ctx.progress(f"assignment 3: check {spec.check.key}")
-        with varied_inputs(ctx.seed(spec.id)):  # inputs the submission cannot have looked up
-            out.append(_check_item(ctx, spec, spec.check(ctx.module)))
-    return out
+    """Every behavioural check (:func:`run_check`), in order."""
+    return [run_check(ctx, spec) for spec in ctx.items
+            if not isinstance(spec.check, ScenarioRef) and callable(spec.check)]
 
 
 # --------------------------------------------------------------------------------- the scenarios
@@ -98,38 +154,107 @@ def grade_scenarios(ctx: GradeContext, skip: bool = False) -> list[Item]:
     (:func:`bonus_gate`): a node that does not keep its distance from obstacles reaches the goals
     set next to a pillar or a wall, which the textbook field cannot, by ignoring them."""
     r = ctx.section["scenarios"]
+    specs = [s for s in ctx.items if isinstance(s.check, ScenarioRef)]
+    runs = {s.id: scenario_run(ctx, s, r) for s in specs}
+    done: dict[str, Item] = {}
+    with Pool(ctx.module, {k: v.task for k, v in runs.items()}, jobs=getattr(ctx.module, "jobs", None),
+              started=lambda k: ctx.progress(runs[k].label)) as pool:
+        def take(ids: list[str]) -> None:
+            done.update({k: runs[k].item(v) for k, v in pool.take(ids).items()})
+
+        _grade_scenarios(ctx, skip, pool, take, done)
+    return [done[s.id] for s in specs]
+
+
+def _grade_scenarios(ctx: GradeContext, skip: bool, pool: Pool, take: Callable[[list[str]], None],
+                     done: dict[str, Item], first: list[str] | None = None) -> None:
+    """:func:`grade_scenarios` on ``pool`` (its tasks: one per scenario, keyed by item id), the
+    items put in ``done`` (``take(ids)`` waits for runs and puts their items there). ``first``:
+    more runs of ``pool`` (the drive checks), started after the steering gate, with the graded
+    scenarios."""
+    r = ctx.section["scenarios"]
     key = ctx.assignment.key
     specs = [s for s in ctx.items if isinstance(s.check, ScenarioRef)]
-    done: dict[str, Item] = {}
+    first = list(first or [])
     no_steering = None if skip or not specs else steering_gate(ctx)
-    # graded (and hidden) scenarios first: the bonus gate reads their outcomes
-    for spec in sorted(specs, key=lambda s: s.bonus > 0 and s.points == 0):
-        ref: ScenarioRef = spec.check
-        full = spec.bonus or spec.points
-        if skip:
-            done[spec.id] = item_of(spec, key, 0.0, "todo", "not run: nothing is implemented yet (fill in the TODOs; "
-                                                              "the checks above say which)")
-            continue
-        if no_steering is not None and no_steering.startswith(GRADER_SIDE):  # not the node's doing: costs nothing
-            done[spec.id] = item_of(spec, key, 0.0, "error", f"not run: {no_steering[len(GRADER_SIDE):]}",
-                                    details={"grader_error": True})
-            continue
-        if no_steering is not None:
-            done[spec.id] = item_of(spec, key, 0.0, "fail",
-                                    f"not run: scenario points go to a node that steers toward its goal, and "
-                                    f"{no_steering}. Fix that first (the heading check and the pieces' checks say "
-                                    "where)", details={"steering": False})
-            continue
-        if ref.bonus:
-            unsolved = bonus_gate(specs, done) if r.get("bonus_requires_graded", True) else None
-            if unsolved:
+    if skip or no_steering is not None:
+        for spec in specs:
+            if skip:
+                done[spec.id] = item_of(spec, key, 0.0, "todo", "not run: nothing is implemented yet (fill in the "
+                                                                  "TODOs; the checks above say which)")
+            elif no_steering.startswith(GRADER_SIDE):  # not the node's doing: costs nothing
+                done[spec.id] = item_of(spec, key, 0.0, "error", f"not run: {no_steering[len(GRADER_SIDE):]}",
+                                        details={"grader_error": True})
+            else:
                 done[spec.id] = item_of(spec, key, 0.0, "fail",
-                                        f"not run: bonus points go to a node that reaches the goal in every graded "
-                                        f"scenario first, and yours did not in {unsolved}",
-                                        details={"bonus_gate": False})
-                continue
-        done[spec.id] = run_one_scenario(ctx, spec, full, r)
-    return [done[s.id] for s in specs]
+                                        f"not run: scenario points go to a node that steers toward its goal, and "
+                                        f"{no_steering}. Fix that first (the heading check and the pieces' checks "
+                                        "say where)", details={"steering": False})
+        pool.submit(first)
+        take(first)
+        return
+    # graded (and hidden) scenarios first: the bonus gate reads their outcomes
+    graded = [s.id for s in specs if not s.check.bonus]
+    bonus = [s.id for s in specs if s.check.bonus]
+    gated = bool(bonus) and bool(graded) and r.get("bonus_requires_graded", True)
+    pool.submit(longest_first(ctx, first + graded))
+    if gated:  # a worker the graded runs leave idle starts the bonus runs, in case the gate lets them through
+        pool.submit(longest_first(ctx, bonus), speculative=True)
+        take(graded)
+        graded = []
+        unsolved = bonus_gate(specs, done)
+        if unsolved:
+            pool.cancel(bonus)
+            for spec in specs:
+                if spec.id in bonus:
+                    done[spec.id] = item_of(spec, key, 0.0, "fail",
+                                            f"not run: bonus points go to a node that reaches the goal in every "
+                                            f"graded scenario first, and yours did not in {unsolved}",
+                                            details={"bonus_gate": False})
+            bonus = []
+    pool.submit(longest_first(ctx, bonus))
+    take(first + graded + bonus)
+
+
+def longest_first(ctx: GradeContext, ids: list[str]) -> list[str]:
+    """``ids`` (drive checks and scenarios) in the order that finishes side-by-side runs soonest:
+    the longest a run can last first (its time limit; a scenario's, a drive's), which keeps a long
+    run from starting last on a worker while the others idle. Results do not depend on it."""
+    specs = {s.id: s for s in ctx.items}
+
+    def limit(i: str) -> float:
+        check = specs[i].check
+        if isinstance(check, ScenarioRef):
+            try:
+                return float(load_scenario(check.path).timeout)
+            except Exception:  # noqa: BLE001 - a scenario that does not load fails in its own run
+                return 0.0
+        drive = a3.DRIVES.get(str(getattr(check, "key", "")).removeprefix("drive_"))
+        return float(drive[2]) if drive else 0.0
+
+    return sorted(ids, key=limit, reverse=True)
+
+
+def scenario_run(ctx: GradeContext, spec: ItemSpec, r: dict[str, Any]) -> Run:
+    """The node on one scenario, as a :class:`Run` (its item: :func:`scenario_item`)."""
+    ref: ScenarioRef = spec.check
+
+    def task() -> dict[str, Any]:
+        try:
+            return {"value": run_scenario_remote(ctx.module, ref.path, ctx.assignment.node)}
+        except Exception as exc:  # noqa: BLE001 - the grader's own side failed on this scenario
+            return {"failed": [type(exc).__name__, str(exc)]}
+
+    return Run(spec, f"assignment 3: scenario {ref.label}", task, lambda out: scenario_item(ctx, spec, out, r))
+
+
+def run_scenarios(ctx: GradeContext, specs: list[ItemSpec], r: dict[str, Any]) -> list[Item]:
+    """The node on each of ``specs``' scenarios: their items, in order, the runs side by side
+    where cores are free (the items are the ones of :func:`run_one_scenario`)."""
+    runs = [scenario_run(ctx, s, r) for s in specs]
+    outs = run_side_by_side(ctx.module, [x.task for x in runs], jobs=getattr(ctx.module, "jobs", None),
+                            started=lambda i: ctx.progress(runs[i].label))
+    return [x.item(out) for x, out in zip(runs, outs, strict=True)]
 
 
 def run_one_scenario(ctx: GradeContext, spec: ItemSpec, full: float, r: dict[str, Any]) -> Item:
@@ -138,11 +263,24 @@ def run_one_scenario(ctx: GradeContext, spec: ItemSpec, full: float, r: dict[str
     ref: ScenarioRef = spec.check
     ctx.progress(f"assignment 3: scenario {ref.label}")
     try:
-        value = run_scenario_remote(ctx.module, ref.path, ctx.assignment.node)
+        out = {"value": run_scenario_remote(ctx.module, ref.path, ctx.assignment.node)}
     except Exception as exc:  # noqa: BLE001 - the grader's own side failed on this scenario
+        out = {"failed": [type(exc).__name__, str(exc)]}
+    return scenario_item(ctx, spec, out, r, full)
+
+
+def scenario_item(ctx: GradeContext, spec: ItemSpec, out: dict[str, Any], r: dict[str, Any],
+                  full: float | None = None) -> Item:
+    """The item of one scenario run: ``out`` is ``{"value": metrics}`` (:func:`.scenarios.run_scenario_remote`)
+    or ``{"failed": [type, message]}`` when the grader's side could not run it."""
+    ref: ScenarioRef = spec.check
+    full = spec.bonus or spec.points if full is None else full
+    if "failed" in out:
+        kind, text = out["failed"]
         return item_of(spec, ctx.assignment.key, 0.0, "error",
-                       f"the grader could not run this scenario ({type(exc).__name__}: {exc}); tell your instructor",
+                       f"the grader could not run this scenario ({kind}: {text}); tell your instructor",
                        details={"grader_error": True})
+    value = out["value"]
     earned, status, fb = scenario_feedback(value, full, r, hidden=ref.hidden)
     details = {k: value.get(k) for k in ("outcome", "time", "path_length", "path_ratio", "min_clearance",
                                          "final_distance", "omega_sign_changes", "hit")}
@@ -278,5 +416,6 @@ def scenario_feedback(v: dict[str, Any], points: float, r: dict[str, Any],
     return 0.0, "error", f"your node failed: {v.get('message') or 'an error (no message)'}"
 
 
-__all__ = ["CHECKS", "bonus_gate", "grade", "grade_checks", "grade_scenarios", "items", "points_of", "public_failure",
-           "run_one_scenario", "scenario_feedback", "scenario_measure", "scenario_points", "steering_gate"]
+__all__ = ["CHECKS", "Run", "bonus_gate", "check_run", "grade", "grade_checks", "grade_scenarios", "items", "points_of",
+           "public_failure", "run_check", "run_one_scenario", "run_scenarios", "scenario_feedback", "scenario_item",
+           "scenario_measure", "scenario_points", "scenario_run", "steering_gate"]
