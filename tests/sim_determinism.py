@@ -116,7 +116,7 @@ def record_simulator(world: str, seed: int) -> dict[str, Any]:
 def record_node(world: str, seed: int) -> dict[str, Any]:
     """Every message SimNode publishes (all its topics subscribed), by topic, as digests."""
     import practica
-    from practica.backends.channel import encode_msg_packed
+    from practica.backends.wire import encode_msg_packed
     from practica.msgs import REGISTRY, Twist
     from practica.node.qos import QoSProfile
 

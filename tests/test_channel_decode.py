@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 import practica
-from practica.backends.channel import (
+from practica.backends.wire import (
     ChannelError,
     decode_msg,
     decode_trusted,

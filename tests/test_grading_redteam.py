@@ -22,7 +22,7 @@ from pathlib import Path
 import pytest
 
 import practica
-from practica.backends.channel import ChannelError, recv_frame
+from practica.backends.wire import ChannelError, recv_frame
 from practica.checks import assignment3 as checks
 from practica.cli import main as cli
 from practica.course import registry

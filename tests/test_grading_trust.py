@@ -342,7 +342,7 @@ def test_inside_bwrap_files_are_capped_and_output_is_kept_to_its_end(probe):
 @pytest.mark.sandbox
 @needs_bwrap
 def test_the_cpu_limit_is_hard_and_ends_a_busy_child(probe):
-    from practica.backends.channel import ChannelError
+    from practica.backends.wire import ChannelError
 
     path = probe.path
     with Child({"/submission": path.parent}, limits=Limits(cpu_s=1)) as child:
