@@ -1,6 +1,7 @@
 """Seconds and CPU of one full ``practica grade`` of a complete submission, as it was graded
-before (numeric arrays forwarded to the child as decimal JSON, the clearance sampled with numpy
-expressions) and as it is now (arrays packed, the clearance compiled).
+before (messages forwarded to the child as decimal JSON, the clearance sampled with numpy
+expressions) and as it is now (messages as binary records, the clearance compiled), both with
+the node runs one at a time (``jobs=1``: ``bench/grade_profile.py`` measures them side by side).
 
     .venv/bin/python bench/grade_one_submission.py [--repeat 1]
 
@@ -25,9 +26,9 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
-from practica.backends.channel import encode_msg  # noqa: E402
+from practica.backends import wire  # noqa: E402
 from practica.grading.grader import grade  # noqa: E402
-from practica.grading.sandbox import remote  # noqa: E402
+from practica.grading.sandbox import bridge  # noqa: E402
 from practica.nav import metrics  # noqa: E402
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -84,11 +85,17 @@ def numpy_clearance(self: metrics.Obstacles, footprint) -> float:
     return metrics.polygon_clearance(fp, metrics._prune(fp, segs))
 
 
+def json_record(index: int, msg: object) -> bytes:
+    """A step's message as the channel forwarded it before binary records: decimal JSON."""
+    payload = wire.dumps(wire.encode_msg(msg))
+    return wire._RECORD.pack(index, wire.JSON, len(payload)) + payload  # the wire's record head, a JSON body
+
+
 def one_grade(folder: Path) -> tuple[float, float, float, list[tuple]]:
     watch = DescendantCPU()
     watch.start()
     t, c = time.perf_counter(), time.process_time()
-    report = grade(folder, course_key=b"bench-key-" * 4, sha256="0" * 64)
+    report = grade(folder, course_key=b"bench-key-" * 4, sha256="0" * 64, jobs=1)
     wall, cpu = time.perf_counter() - t, time.process_time() - c
     items = [(i.id, i.points, i.status, i.feedback) for i in report.items]
     return wall, cpu, watch.total(), items
@@ -99,18 +106,18 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--repeat", type=int, default=1, help="grades per way (the best is kept)")
     args = ap.parse_args(argv)
     print(f"load average {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores")
-    packed, compiled = remote.encode_msg_packed, metrics.Obstacles.clearance
-    ways = {"before": (encode_msg, numpy_clearance), "now": (packed, compiled)}
+    binary, compiled = bridge.encode_record, metrics.Obstacles.clearance
+    ways = {"before": (json_record, numpy_clearance), "now": (binary, compiled)}
     with tempfile.TemporaryDirectory() as tmp:
         folder = Path(tmp) / "assignments"
         shutil.copytree(SUBMISSION, folder)
         results = {}
         for way, (encoder, clearance) in ways.items():
-            remote.encode_msg_packed, metrics.Obstacles.clearance = encoder, clearance
+            bridge.encode_record, metrics.Obstacles.clearance = encoder, clearance
             try:
                 runs = [one_grade(folder) for _ in range(max(1, args.repeat))]
             finally:
-                remote.encode_msg_packed, metrics.Obstacles.clearance = packed, compiled
+                bridge.encode_record, metrics.Obstacles.clearance = binary, compiled
             wall, cpu, kids, items = min(runs, key=lambda r: r[1] + r[2])
             results[way] = (wall, cpu, kids, items)
             print(f"{way:>7s}: wall {wall:6.1f} s, grader CPU {cpu:5.1f} s, sandbox CPU {kids:5.1f} s")

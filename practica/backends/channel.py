@@ -18,7 +18,7 @@ child on this backend, and the simulator, its clock, collisions and metrics stay
 
 Every answer echoes the id of the request it answers (a fresh random one per request), so frames a
 child queued before it was asked are refused. The child answers in JSON only (never pickle, never
-binary: the grader decodes nothing but plain data, and :func:`decode_msg` with ``strict=True``
+binary: the grader decodes nothing but plain data, and :func:`~practica.backends.wire.decode_msg` with ``strict=True``
 rebuilds only known message types with finite numbers of the right kinds and bounded sizes).
 Time is simulated and every step is driven by the grader, so a run is deterministic.
 
@@ -36,17 +36,13 @@ from typing import Any
 
 from practica.backends.inprocess import InProcessBackend, _Publisher
 from practica.backends.wire import (
-    MAX_FRAME,
     MAX_STEP_ENTRIES,
     MAX_STEP_MSGS,
     OP_DONE,
     OP_STEP,
     ChannelError,
-    decode_msg,
     decode_records,
-    decode_trusted,
     encode_msg,
-    encode_msg_packed,
     recv_frame,
     send_frame,
 )
@@ -224,5 +220,4 @@ class ChannelBackend(InProcessBackend):
         super().shutdown()
 
 
-__all__ = ["MAX_FRAME", "ChannelBackend", "ChannelClosed", "ChannelError", "decode_msg", "decode_trusted", "encode_msg",
-           "encode_msg_packed", "recv_frame", "send_frame"]
+__all__ = ["ChannelBackend", "ChannelClosed"]
