@@ -8,7 +8,12 @@ The class is made once, from this checkout: each kept submission of the tests
 ``__KEY__`` placeholder: a test fills those in, they need its set-up) laid over the template
 ``assignments/`` and packed by ``practica submit --student sNNNN --name CASE``. With
 ``--class-size N`` the cases are repeated in turn up to N zips, each with its own student ID
-(so its own hash and varied inputs, as a real class). The same zips, the same course key
+(so its own hash and varied inputs, as a real class); a repeated copy of an Assignment 3 node
+that spells the honest node's gains (``"k_rep": 0.25, ...``) gets its own, drawn per student
+(:data:`GAINS`), and every third such copy also the classic quarter-turn bug
+(:data:`QUARTER_TURN`), so the class spreads over passes, partial credit, timeouts, collisions,
+shut bonus gates and drives whose feedback names a failed bug check (``--same-gains``: plain
+copies). The same zips, the same course key
 (``--course-key``, or a new one made for the run), the same ``--rubric`` and ``--scenarios``
 are then graded by ``practica grade ZIP... --gradebook`` of each commit, one after the other:
 
@@ -45,6 +50,7 @@ import csv
 import difflib
 import json
 import os
+import random
 import re
 import shutil
 import subprocess
@@ -63,6 +69,11 @@ PYTHON = Path(sys.executable)
 CASE_DIRS = (ROOT / "tests" / "data" / "submissions", ROOT / "tests" / "data" / "redteam")
 PLACEHOLDER = re.compile(r"__[A-Z][A-Z0-9_]*__")
 BOOK = "grades.csv"
+#: the honest node's gains a student might have chosen instead (each drawn per repeated copy)
+GAINS = {"k_rep": (0.15, 0.45), "influence": (0.35, 0.9), "v_max": (0.45, 0.9), "k_w": (1.1, 2.2)}
+#: the classic "wrapped the yaw wrong" bug (tests/test_grading_secret.py), in the honest node's words
+QUARTER_TURN = ("    x, y, th = robot_pose\n",
+                "    x, y, th = robot_pose\n    th = math.fmod(th, math.pi / 2)  # wrong: wraps to a quarter turn\n")
 
 #: what is not compared, each with why. Paths: JSON keys whose value is a path on the grading
 #: machine; times: wall seconds and clock times (a run's, not the submission's); the grader's
@@ -94,17 +105,39 @@ def cases(names: list[str] | None = None) -> list[Path]:
     return found
 
 
-def build_class(folder: Path, chosen: list[Path], size: int, python: Path) -> list[Path]:
-    """``size`` zips ``folder/class/sNNNN.zip``, the cases in turn over the template assignments."""
+def vary(folder: Path, k: int) -> int:
+    """A repeated copy's Assignment 3 nodes with gains of its own (and, every third copy, the
+    quarter-turn bug), drawn from ``k`` (the same class for the same size); how many files changed."""
+    rng = random.Random(k)
+    changed = 0
+    for node in sorted((folder / "assignment3").glob("*.py")):
+        text = node.read_text(encoding="utf-8")
+        if not all(f'"{name}": ' in text for name in GAINS):
+            continue
+        for name, (lo, hi) in GAINS.items():
+            text = re.sub(rf'"{name}": [-+0-9.eE]+', f'"{name}": {rng.uniform(lo, hi):.3f}', text, count=1)
+        if k % 3 == 0 and QUARTER_TURN[0] in text:
+            text = text.replace(*QUARTER_TURN)
+        node.write_text(text, encoding="utf-8")
+        changed += 1
+    return changed
+
+
+def build_class(folder: Path, chosen: list[Path], size: int, python: Path, same_gains: bool = False) -> list[Path]:
+    """``size`` zips ``folder/class/sNNNN.zip``, the cases in turn over the template assignments
+    (repeated copies varied: :func:`vary`, unless ``same_gains``)."""
     src, out = folder / "src", folder / "class"
     out.mkdir(parents=True)
     calls = []
+    varied = 0
     for k in range(size):
         case = chosen[k % len(chosen)]
         sid = f"s{k + 1:04d}"
         dest = src / sid / "assignments"
         shutil.copytree(ROOT / "assignments", dest, ignore=shutil.ignore_patterns("__pycache__", "*.pyc"))
         shutil.copytree(case, dest, dirs_exist_ok=True)
+        if k >= len(chosen) and not same_gains:
+            varied += bool(vary(dest, k))
         calls.append(["submit", "--assignments", str(dest), "--student", sid, "--name", case.name,
                       "--output", str(out / f"{sid}.zip")])
     # one process for every zip (the public `practica submit`, through practica.cli.main), in a
@@ -115,6 +148,8 @@ def build_class(folder: Path, chosen: list[Path], size: int, python: Path) -> li
                           capture_output=True, check=False)  # its warnings: no recording of notebook 02
     if made.returncode != 0:
         raise SystemExit(f"practica submit failed:\n{made.stderr[-3000:]}")
+    if varied:
+        print(f"class: {varied} repeated copies with gains of their own", flush=True)
     return [out / f"s{k + 1:04d}.zip" for k in range(size)]
 
 
@@ -277,6 +312,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--rubric", metavar="FILE", help="practica grade --rubric, for both (default: the default rubric)")
     ap.add_argument("--scenarios", metavar="DIR", help="practica grade --scenarios (hidden scenarios), for both")
     ap.add_argument("--cases", metavar="A,B", help="only these cases (names of their folders)")
+    ap.add_argument("--same-gains", action="store_true",
+                    help="repeated copies as they are (default: their honest nodes get gains of their own)")
     ap.add_argument("--base-extras", default=None, help="the extras of BASE's venv (default: this venv's)")
     ap.add_argument("--keep", metavar="DIR", help="make the class and the gradebooks in DIR and keep them")
     a = ap.parse_args(argv)
@@ -295,7 +332,7 @@ def main(argv: list[str] | None = None) -> int:
             key.chmod(0o600)
         with baseline_checkout(a.base, extras) as base_tree:
             base_python = base_tree / ".venv" / "bin" / "python"
-            zips = build_class(work, chosen, size, base_python)  # the older practica's zips: both must read them
+            zips = build_class(work, chosen, size, base_python, a.same_gains)  # the older practica's zips: both must read them
             t_base = grade("base", base_python, base_tree, zips, work / "base" / BOOK, a, key)
         if a.head:
             with baseline_checkout(a.head, extras, label="head") as head_tree:
