@@ -77,6 +77,44 @@ def test_scenarios_side_by_side_give_the_report_one_at_a_time_gives(tmp_path, mo
     assert len(scenarios) == 3 and all(i.status == "pass" for i in scenarios), [(i.id, i.feedback) for i in scenarios]
 
 
+#: the classic "wrapped the yaw wrong" bug: the projection check (bug 2) fails, and runs go wrong
+QUARTER_TURN = ("    x, y, th = robot_pose\n",
+                "    x, y, th = robot_pose\n    th = math.fmod(th, math.pi / 2)  # wrong: wraps to a quarter turn\n")
+
+
+@pytest.mark.slow
+def test_a_run_in_a_worker_names_the_bug_check_that_failed_before_it(tmp_path, monkeypatch):
+    """The check session (a run that goes wrong names the failed bug check as its cause) reaches
+    the workers: they are forked inside it, once the bug checks ran here, so a scenario run in a
+    worker says what a serial grade says."""
+    rubric = tmp_path / "rubric.yaml"
+    rubric.write_text("assignment3:\n  scenarios:\n    graded: [open_field, pillar_gap]\n    unlisted: skip\n")
+    node = tmp_path / "assignments" / "assignment3" / "potential_fields_nav.py"
+    node.parent.mkdir(parents=True)
+    text = (HONEST / "assignment3" / "potential_fields_nav.py").read_text()
+    assert text.count(QUARTER_TURN[0]) == 1
+    node.write_text(text.replace(*QUARTER_TURN))
+    where = tmp_path / "pids.txt"
+    real = a3grading.run_scenario_remote
+
+    def run_scenario_remote(*a, **kw):
+        with where.open("a") as f:
+            f.write(f"{os.getpid()}\n")
+        return real(*a, **kw)
+
+    monkeypatch.setattr(a3grading, "run_scenario_remote", run_scenario_remote)
+    key = b"a cause found before the run" * 2
+    one = grade(node.parents[1], rubric=rubric, course_key=key, jobs=1)
+    where.unlink()
+    two = grade(node.parents[1], rubric=rubric, course_key=key, jobs=2)
+    assert str(os.getpid()) not in where.read_text().split()  # the scenarios ran in workers
+    assert one.to_json()["items"] == two.to_json()["items"]
+    items = {i.id: i for i in two.items}
+    assert items["a3.check.projection"].status == "fail"
+    gap = items["a3.scenario.pillar_gap"]
+    assert gap.status == "fail" and "bug 2 (projection)" in gap.feedback, gap.feedback
+
+
 @pytest.mark.slow
 def test_bonus_runs_started_while_the_gate_was_open_are_dropped_when_it_closes(tmp_path):
     """A node without repulsion reaches the open field's goal and hits the offset pillar: the bonus
