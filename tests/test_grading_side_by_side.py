@@ -77,6 +77,27 @@ def test_scenarios_side_by_side_give_the_report_one_at_a_time_gives(tmp_path, mo
     assert len(scenarios) == 3 and all(i.status == "pass" for i in scenarios), [(i.id, i.feedback) for i in scenarios]
 
 
+def test_one_at_a_time_the_runs_go_in_a_serial_grades_order(tmp_path):
+    """One job (a batch's worker): the checks, the drives, the steering gate, then the scenarios in
+    the items' order, graded before bonus, as before runs could go side by side (a submission
+    slow on purpose runs out of its wall budget on the same items)."""
+    rubric = tmp_path / "rubric.yaml"
+    rubric.write_text(THREE_SCENARIOS)
+    folder = tmp_path / "assignments"
+    shutil.copytree(HONEST, folder)
+    lines: list[str] = []
+    report = grade(folder, rubric=rubric, course_key=b"in the order of old" * 2, jobs=1, progress=lines.append)
+    a3 = [line.removeprefix("assignment 3: ") for line in lines if line.startswith("assignment 3: ")]
+    checks_run = [x.removeprefix("check ") for x in a3 if x.startswith("check ")]
+    scenarios_run = [x.removeprefix("scenario ") for x in a3 if x.startswith("scenario ")]
+    assert checks_run == [c.key for c in a3grading.CHECKS]  # the drives last among the checks, in order
+    assert a3.index(f"check {a3grading.CHECKS[-1].key}") < min(a3.index(f"scenario {s}") for s in scenarios_run)
+    items = [i.id.removeprefix("a3.scenario.") for i in report.items if i.id.startswith("a3.scenario.")]
+    assert sorted(items) == ["door_centred", "goal_near_wall", "open_field"]
+    # the items' order, the graded ones before the bonus one (the bonus gate reads them), not the longest first
+    assert scenarios_run == [x for x in items if x != "goal_near_wall"] + ["goal_near_wall"]
+
+
 #: the classic "wrapped the yaw wrong" bug: the projection check (bug 2) fails, and runs go wrong
 QUARTER_TURN = ("    x, y, th = robot_pose\n",
                 "    x, y, th = robot_pose\n    th = math.fmod(th, math.pi / 2)  # wrong: wraps to a quarter turn\n")

@@ -171,6 +171,9 @@ class Pool:
         self.module, self.tasks = module, dict(tasks)
         self.started = started or (lambda _k: None)
         self.jobs = default_jobs() if jobs is None else max(1, int(jobs))
+        #: no workers will be forked (one job, or nothing to fork them from): every run goes here,
+        #: in the order submitted, so a caller can submit in a serial grade's order
+        self.serial = self.jobs <= 1 or not can_fork_workers(module)
         self.queue: list[Any] = []
         self.maybe: list[Any] = []  # speculative runs not started yet
         self.speculative: set[str] = set()  # wire keys submitted speculatively, not needed yet

@@ -71,9 +71,11 @@ def grade(ctx: GradeContext) -> list[Item]:
 
     Node runs go side by side where cores are free (:class:`.runs.Pool`): the checks that only
     drive the node (:data:`practica.checks.assignment3.DRIVE_CHECKS`) with the graded scenarios,
-    then the bonus ones. Everything else (the other checks, the gates) runs here first, in the
-    order a serial grade runs it: what the student's code leaves in its sandbox's scratch on the
-    way is met in the same order. The items are the same however many runs go at once."""
+    then the bonus ones, longest first. Everything else (the other checks, the gates) runs here
+    first, in the order a serial grade runs it: what the student's code leaves in its sandbox's
+    scratch on the way is met in the same order. One at a time (one job, a batch's worker), every
+    run goes in a serial grade's order: the checks, the drives, the gate, the scenarios in the
+    items' order. The items are the same however many runs go at once."""
     with check_session():
         specs = [s for s in ctx.items if not isinstance(s.check, ScenarioRef) and callable(s.check)]
         drives = [s.id for s in specs if s.check in a3.DRIVE_CHECKS]
@@ -87,7 +89,10 @@ def grade(ctx: GradeContext) -> list[Item]:
             def take(ids: list[str]) -> None:
                 done.update({k: runs[k].item(v) for k, v in pool.take(ids).items()})
 
-            if all(i.status == "todo" for i in done.values()):  # the drives too decide whether the scenarios run
+            # the drives run next when they decide whether the scenarios run (everything else is
+            # todo), or when the runs go one at a time: a serial grade's order (the wall budget
+            # of a submission slow on purpose runs out on the same items as before)
+            if pool.serial or all(i.status == "todo" for i in done.values()):
                 pool.submit(drives)
                 take(drives)
             skip = all(d in done for d in drives) and all(i.status == "todo" for i in done.values())
@@ -197,9 +202,13 @@ def _grade_scenarios(ctx: GradeContext, skip: bool, pool: Pool, take: Callable[[
     graded = [s.id for s in specs if not s.check.bonus]
     bonus = [s.id for s in specs if s.check.bonus]
     gated = bool(bonus) and bool(graded) and r.get("bonus_requires_graded", True)
-    pool.submit(longest_first(ctx, first + graded))
+
+    def order(ids: list[str]) -> list[str]:  # one at a time: in the items' order, as a serial grade
+        return ids if pool.serial else longest_first(ctx, ids)
+
+    pool.submit(order(first + graded))
     if gated:  # a worker the graded runs leave idle starts the bonus runs, in case the gate lets them through
-        pool.submit(longest_first(ctx, bonus), speculative=True)
+        pool.submit(order(bonus), speculative=True)
         take(graded)
         graded = []
         unsolved = bonus_gate(specs, done)
@@ -212,7 +221,7 @@ def _grade_scenarios(ctx: GradeContext, skip: bool, pool: Pool, take: Callable[[
                                             f"graded scenario first, and yours did not in {unsolved}",
                                             details={"bonus_gate": False})
             bonus = []
-    pool.submit(longest_first(ctx, bonus))
+    pool.submit(order(bonus))
     take(first + graded + bonus)
 
 
