@@ -132,7 +132,13 @@ def test_huge_nan_and_nested_values_earn_nothing():
     with a3_module(node_of("huge_values")) as m:
         for check in (checks.check_beam_angles, checks.check_repulsion, checks.check_attraction,
                       checks.check_saturation):
-            assert_earned_nothing_and_not_blamed_on_the_grader(check(m))
+            r = check(m)
+            assert_earned_nothing_and_not_blamed_on_the_grader(r)
+            # an int beyond a float's range is what the code returned, not something it raised, and
+            # no frame of the grader's own files is named to the student
+            assert ".py:" not in r.message and "raised" not in r.message, r.message
+        r = checks.check_attraction(m)
+    assert "could not be sent back" in r.message and "int too large" in r.message, r.message
 
 
 # --------------------------------------------------------------------------------- the node channel

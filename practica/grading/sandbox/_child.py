@@ -74,19 +74,26 @@ def decode_args(args: list[Any], kwargs: dict[str, Any]) -> tuple[list[Any], dic
 
 # ----------------------------------------------------------------------------------- errors
 def where(exc: BaseException) -> str:
-    """``file.py:LINE in func`` for the innermost frame in the student's files (else the last)."""
+    """``file.py:LINE in func`` for the innermost frame in the student's files, or "" when none is:
+    a frame of practica, the standard library or a package means nothing to the student, and would
+    make the feedback depend on how the grader's own files are laid out."""
     frames = traceback.extract_tb(exc.__traceback__)
     if not frames:
         return ""
     stdlib = os.path.dirname(os.__file__)
     pkg = str(Path(__file__).resolve().parents[2])  # practica/ (this file is practica/grading/sandbox/_child.py)
-    chosen = frames[-1]
     for fr in reversed(frames):
         f = os.path.abspath(fr.filename)
         if not (f.startswith(stdlib) or f.startswith(pkg) or "site-packages" in f or f.startswith("<")):
-            chosen = fr
-            break
-    return f"{Path(chosen.filename).name}:{chosen.lineno} in {chosen.name}"
+            return f"{Path(fr.filename).name}:{fr.lineno} in {fr.name}"
+    return ""
+
+
+def bad_result(exc: BaseException) -> dict[str, Any]:
+    """The error record of a value the student's code returned but the wire cannot carry (an int
+    beyond a float's range, a cycle, an object that is no data): the code's result, not a raise."""
+    return {"type": "BadResult", "kind": "bad-result", "where": "", "not_implemented": None,
+            "message": f"the value could not be sent back: {str(exc)[:300]}"}
 
 
 def describe(exc: BaseException) -> dict[str, Any]:
@@ -140,7 +147,11 @@ class Agent:
     def call(self, func: Any, args: list[Any], kwargs: dict[str, Any]) -> dict[str, Any]:
         args, kwargs = decode_args(args, kwargs)
         value = func(*args, **kwargs)
-        return {"ok": True, "value": encode_value(value)}
+        try:
+            return {"ok": True, "value": encode_value(value)}
+        except (OverflowError, ValueError, TypeError, RecursionError) as exc:
+            # the student's function returned, so its code raised nothing: what it returned is no data
+            return {"ok": False, "error": bad_result(exc)}
 
     # --- the node -----------------------------------------------------------------------------
     def run_node(self, mode: str, node_name: str, kwargs: dict[str, Any], factory: str = "create_controller",
@@ -199,9 +210,7 @@ class Agent:
             try:
                 self.send(reply)
             except (ChannelError, TypeError, ValueError) as exc:
-                self.send({"ok": False, "error": {"type": "BadResult", "kind": "bad-result", "where": "",
-                                                  "message": f"the value could not be sent back: {exc}",
-                                                  "not_implemented": None}})
+                self.send({"ok": False, "error": bad_result(exc)})
 
 
 def state_value(value: Any) -> Any:
