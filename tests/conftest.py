@@ -344,9 +344,15 @@ class MachineryWatch:
 
 _RCLPY_INSTALLED = importlib.util.find_spec("rclpy") is not None
 WATCH = MachineryWatch()
-#: fixture name -> machinery its set-up started (a module fixture running grade() starts a
-#: sandbox once, for every test that uses it)
-_FIXTURE_MACHINERY: dict[str, set[str]] = {}
+#: fixture -> machinery its set-up started (a module fixture running grade() starts a sandbox once,
+#: for every test that uses it). Keyed by the fixture's definition (where it is defined, and its
+#: name), not its name alone: two modules' ``batch`` fixtures are different fixtures, and one that
+#: grades must not mark the other's tests when both run in one process.
+_FIXTURE_MACHINERY: dict[tuple[str, str], set[str]] = {}
+
+
+def _fixture_key(fixturedef) -> tuple[str, str]:
+    return fixturedef.baseid, fixturedef.argname
 
 
 def pytest_configure(config: pytest.Config) -> None:
@@ -402,7 +408,7 @@ def pytest_fixture_setup(fixturedef, request):
     result = yield
     started = WATCH.seen - before
     if started:
-        _FIXTURE_MACHINERY.setdefault(fixturedef.argname, set()).update(started)
+        _FIXTURE_MACHINERY.setdefault(_fixture_key(fixturedef), set()).update(started)
     return result
 
 
@@ -414,8 +420,10 @@ def _watched_phase(item: pytest.Item):
         result = yield
     finally:
         seen = WATCH.stop()
-    for name in getattr(item, "fixturenames", ()):
-        seen |= _FIXTURE_MACHINERY.get(name, set())
+    info = getattr(item, "_fixtureinfo", None)
+    for defs in (info.name2fixturedefs.values() if info is not None else ()):
+        if defs:  # the definition this test uses (the closest one overrides the others)
+            seen |= _FIXTURE_MACHINERY.get(_fixture_key(defs[-1]), set())
     _check(item, seen)
     return result
 

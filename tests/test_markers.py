@@ -123,6 +123,26 @@ def test_a_module_fixture_that_starts_a_sandbox_counts_for_every_test_using_it(t
     assert "test_first starts machinery" in out.stdout and "test_second starts machinery" in out.stdout
 
 
+SAME_NAME_ELSEWHERE = """
+import pytest
+
+@pytest.fixture(scope="module")
+def graded():  # the same name as test_probe.py's fixture, which starts a sandbox: this one does not
+    return 42
+
+def test_uses_its_own_fixture(graded):
+    assert graded == 42
+"""
+
+
+@pytest.mark.sandbox
+def test_a_fixture_of_the_same_name_in_another_module_does_not_inherit_its_sandbox(tmp_path):
+    (tmp_path / "test_zz_same_name.py").write_text(textwrap.dedent(SAME_NAME_ELSEWHERE))
+    out = _run(tmp_path, MODULE_FIXTURE)  # test_probe.py runs first, then test_zz_same_name.py
+    assert "test_uses_its_own_fixture starts machinery" not in out.stdout, out.stdout
+    assert "2 passed, 2 errors" in out.stdout, out.stdout + out.stderr
+
+
 ROS2_CONTEXT = """
 import practica
 import pytest
