@@ -103,6 +103,14 @@ def stop_labs(procs: list) -> None:
         log.close()
 
 
+def shutdown_kernels(api: str, token: str) -> None:
+    """Shut down every kernel of the server (the next test on a shared server starts clean)."""
+    kernels = _get(f"{api}/kernels?token={token}", timeout=5)
+    for k in kernels:
+        req = urllib.request.Request(f"{api}/kernels/{k['id']}?token={token}", method="DELETE")
+        urllib.request.urlopen(req, timeout=10)  # noqa: S310 - loopback only
+
+
 def kernels_idle(api: str, token: str) -> bool:
     """True when a kernel exists and all are idle. A failed request (jupyter_server answers
     500 for a moment while a kernel is being started on a loaded machine) counts as "not yet"."""

@@ -22,12 +22,20 @@ import json
 import re
 import shutil
 import time
-import urllib.request
 from pathlib import Path
 
 import pytest
 
-from ._lab import ARTIFACTS, CHROMIUM, CHROMIUM_ARGS, REPO_ROOT, start_lab, stop_labs, wait_idle
+from ._lab import (
+    ARTIFACTS,
+    CHROMIUM,
+    CHROMIUM_ARGS,
+    REPO_ROOT,
+    shutdown_kernels,
+    start_lab,
+    stop_labs,
+    wait_idle,
+)
 
 NOTEBOOKS = sorted(p.name for p in (REPO_ROOT / "notebooks").glob("*.ipynb"))
 SHOTS = ARTIFACTS / "notebooks"
@@ -54,8 +62,8 @@ KERNEL_ENV = {"PRACTICA_SPEED": "max", "PRACTICA_USE_REFERENCE": "1"}
 
 @pytest.fixture(scope="module")
 def lab(tmp_path_factory):
-    """``(url, token, api, root)``: one JupyterLab serving ``root``, where each test puts its project,
-    and one chromium (``lab.browser``), for the whole module."""
+    """``(url, token, api, root, context)``: one JupyterLab serving ``root``, where each test puts its
+    project, and one chromium browser context, for the whole module."""
     pytest.importorskip("jupyterlab", reason="pip install -e '.[lab]'")
     sync_api = pytest.importorskip("playwright.sync_api", reason="pip install playwright (test extra)")
     run = tmp_path_factory.mktemp("round_trips")
@@ -67,7 +75,10 @@ def lab(tmp_path_factory):
         with sync_api.sync_playwright() as pw:
             browser = pw.chromium.launch(executable_path=str(CHROMIUM), headless=True, args=CHROMIUM_ARGS)
             try:
-                yield url, token, api, root, browser
+                # one browser context: JupyterLab's scripts, fetched and compiled once, come from its
+                # cache on every later page load (a student's browser does the same)
+                context = browser.new_context(viewport={"width": 1400, "height": 2200})
+                yield url, token, api, root, context
             finally:
                 browser.close()
     finally:
@@ -133,22 +144,15 @@ def _save(page, path: Path) -> dict:
         time.sleep(0.25)
 
 
-def _shutdown_kernels(api: str, token: str) -> None:
-    kernels = json.loads(urllib.request.urlopen(f"{api}/kernels?token={token}", timeout=5).read())  # noqa: S310
-    for k in kernels:
-        req = urllib.request.Request(f"{api}/kernels/{k['id']}?token={token}", method="DELETE")
-        urllib.request.urlopen(req, timeout=10)  # noqa: S310 - loopback only
-
-
 @pytest.mark.parametrize("name", NOTEBOOKS)
 def test_notebook_round_trip_keeps_every_picture(name, lab):
-    url, token, api, root, browser = lab
+    url, token, api, root, context = lab
     work = _project(root, name)
     SHOTS.mkdir(parents=True, exist_ok=True)
     prefix = name[:2]
     for old in SHOTS.glob(f"{prefix}_*.png"):
         old.unlink()
-    page = browser.new_page(viewport={"width": 1400, "height": 2200})
+    page = context.new_page()
     try:
         # a workspace of its own: the layout of another test's notebook is not restored here
         notebook_url = f"{url}/lab/workspaces/rt{prefix}/tree/{prefix}/notebooks/{name}?token={token}"
@@ -170,7 +174,7 @@ def test_notebook_round_trip_keeps_every_picture(name, lab):
             out.scroll_into_view_if_needed()
             out.screenshot(path=str(SHOTS / f"{prefix}_live_{k}.png"))
         saved = _save(page, work / "notebooks" / name)
-        _shutdown_kernels(api, token)
+        shutdown_kernels(api, token)
 
         expected = _picture_cells(saved)
         views = [i for i, c in enumerate(saved["cells"]) if c["cell_type"] == "code"
@@ -194,5 +198,5 @@ def test_notebook_round_trip_keeps_every_picture(name, lab):
         assert expected, f"{name}: no pictures saved"
         assert shown == expected, f"{name}: pictures missing after reopen in cells {set(expected) - set(shown)}"
     finally:
-        _shutdown_kernels(api, token)
+        shutdown_kernels(api, token)
         page.close()
