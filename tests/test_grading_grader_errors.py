@@ -2,7 +2,7 @@
 
 1. Hidden scenarios are checked before anything is graded, each world loaded from exactly what
    travels to a worker: a world that includes a file outside its folder (the term's
-   ``../../../../shared/mvsim/definitions/small_robot.vehicle.xml``, which loads on the
+   ``../../../../common/definitions/small_robot.vehicle.xml``, which loads on the
    instructor's machine and nowhere else) is refused, the include named, by a single grade, by a
    batch and by the command line, before a row is written.
 2. A scenario the grader cannot run anyway (here a world with no robot in it: it loads, and the
@@ -31,7 +31,7 @@ from .conftest import HONEST_NODE, PACKAGE_DIR, assignments_copy, gradebook_rows
 
 def _outside(dest: Path) -> Path:
     """A hidden folder whose robot is included by a relative path out of the folder (into this
-    checkout's own definitions: it exists here, as the shared folder did on the instructor's machine)."""
+    checkout's own definitions: it exists here, as a course's common folder does on the instructor's machine)."""
     folder = hidden_scenarios(dest, file="h1.yaml")
     lab = folder / "worlds" / "lab_robot.xml"
     rel = os.path.relpath(PACKAGE_DIR / "worlds" / "mvsim" / "definitions", folder / "worlds")

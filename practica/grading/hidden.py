@@ -2,7 +2,7 @@
 
 Only the folder travels to a grader's worker (packed as zip bytes into every task:
 :mod:`practica.grading.batch.tasks`), so a world that reads a file outside it (an include by
-``../../shared/...``, an absolute path, a map image beside the folder) loads here and fails on
+``../../common/...``, an absolute path, a map image beside the folder) loads here and fails on
 the worker: every student would lose that scenario's points to the grader's own mistake (issue
 #25). So the folder is packed once (:func:`travelling`), unpacked into an empty folder by the one
 extractor, and each scenario's world is loaded *from that copy*, confined to it
