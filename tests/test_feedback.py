@@ -15,9 +15,7 @@ entities (an LMS comment box shows them as they are).
 from __future__ import annotations
 
 import csv
-import io
 import re
-import tokenize
 from pathlib import Path
 
 import pytest
@@ -27,6 +25,7 @@ from practica.grading.batch import grade_batch
 from practica.grading.handback import feedback
 from practica.grading.intake.submission import make_submission
 
+from .class_cases import renamed_copy
 from .conftest import HONEST_NODE as HONEST
 from .conftest import REPO_ROOT as ROOT
 from .conftest import assignments_copy, gradebook_header, gradebook_rows
@@ -35,20 +34,6 @@ DELEGATE = ROOT / "tests" / "data" / "own_work" / "delegate_import" / "assignmen
 #: the conftest's ``hidden`` scenario
 HIDDEN_NAME = "secret_field"
 HIDDEN_GOAL = "[9.0, -2.0]"
-
-
-def renamed_copy(text: str) -> str:
-    """``text`` with local names changed (tokens only) and ``force_to_twist`` moved to the end."""
-    names = {"out": "pts", "cx": "mx", "cy": "my", "groups": "runs", "current": "run", "near": "close",
-             "fx": "sum_x", "fy": "sum_y", "clearance": "margin", "mag": "strength", "ahead": "fwd",
-             "side": "lat", "err": "heading", "Navigator": "PFNode"}
-    toks = [t._replace(string=names.get(t.string, t.string)) if t.type == tokenize.NAME else t
-            for t in tokenize.generate_tokens(io.StringIO(text).readline)]
-    text = tokenize.untokenize(toks)
-    start = text.index("def force_to_twist(")
-    end = text.index("\nclass ", start)
-    moved = text[start:end]
-    return text[:start] + text[end:].replace('\nif __name__ == "__main__":', "\n" + moved + '\nif __name__ == "__main__":')
 
 
 def _student(d: Path, name: str, node_text: str) -> Path:

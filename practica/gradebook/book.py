@@ -173,40 +173,40 @@ def read_gradebook(path: Path) -> list[dict[str, str]]:
 
 
 # --------------------------------------------------------------------------------- beside it
+def _beside(gradebook: str | Path, suffix: str) -> Path:
+    """``FILE<suffix>`` beside ``FILE.csv``: every file of a gradebook is named after it."""
+    book = Path(gradebook)
+    return book.with_name(book.stem + suffix)
+
+
 def reports_dir(gradebook: str | Path) -> Path:
     """``FILE_reports/`` beside ``FILE.csv``: each submission's JSON report."""
-    book = Path(gradebook)
-    return book.with_name(book.stem + "_reports")
+    return _beside(gradebook, "_reports")
 
 
 def feedback_dir(gradebook: str | Path) -> Path:
     """``FILE_feedback/`` beside ``FILE.csv``: what is handed back to each student."""
-    book = Path(gradebook)
-    return book.with_name(book.stem + "_feedback")
+    return _beside(gradebook, "_feedback")
 
 
 def similarity_csv(gradebook: str | Path) -> Path:
     """``FILE.similarity.csv`` beside ``FILE.csv``: every pair the similarity pass scored above its floor."""
-    book = Path(gradebook)
-    return book.with_name(book.stem + ".similarity.csv")
+    return _beside(gradebook, ".similarity.csv")
 
 
 def similarity_html(gradebook: str | Path) -> Path:
     """``FILE.similarity.html`` beside ``FILE.csv``: the groups and pairs, their matched code side by side."""
-    book = Path(gradebook)
-    return book.with_name(book.stem + ".similarity.html")
+    return _beside(gradebook, ".similarity.html")
 
 
 def class_report(gradebook: str | Path) -> Path:
     """``FILE.report.html`` beside ``FILE.csv``: the class report (``practica grades report``)."""
-    book = Path(gradebook)
-    return book.with_name(book.stem + ".report.html")
+    return _beside(gradebook, ".report.html")
 
 
 def meta_path(gradebook: str | Path) -> Path:
     """``FILE.meta.json`` beside ``FILE.csv``."""
-    book = Path(gradebook)
-    return book.with_name(book.stem + ".meta.json")
+    return _beside(gradebook, ".meta.json")
 
 
 def write_meta(gradebook: str | Path, meta: dict[str, Any]) -> Path:
