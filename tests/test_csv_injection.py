@@ -311,3 +311,32 @@ def test_the_points_are_numbers_and_the_rounds_change_no_grade(klass):
         body = cells[2:] if fmt == "canvas" else cells[1:]
         grades = [c for row in body for c in row[len(row) - len(res.columns) - (2 if fmt == "csv" else 0):]]
         assert res.rows == 6 and grades and all(csvsafe.is_number(c) for c in grades), (fmt, grades)
+
+
+# ------------------------------------------------------------------------------- one sheet reader
+def _readers():
+    from practica.gradebook.extensions import ExtensionError, read_extensions
+    from practica.gradebook.manual import ManualError, read_scores
+    from practica.grading.intake.lms_sheet import SheetError, read_sheet
+    return [(lambda p: read_scores(p, {"a3.writeup": 2.0}), ManualError, "{p}: not a readable CSV"),
+            (read_extensions, ExtensionError, "{p}: not a readable CSV"),
+            (lambda p: read_sheet(p, "moodle"), SheetError, "--lms-sheet {p}: not a readable CSV")]
+
+
+@pytest.mark.parametrize("case", range(3), ids=["manual", "extensions", "lms-sheet"])
+def test_every_instructor_sheet_reads_a_spreadsheets_csv_and_refuses_one_that_is_not_text(tmp_path, case):
+    read, error, message = _readers()[case]
+    sheet = tmp_path / "sheet.csv"
+    sheet.write_bytes(b"student_id,item,points\n\xff\xfe s1,a3.writeup,1\n")  # not UTF-8
+    with pytest.raises(error) as err:
+        read(sheet)
+    assert str(err.value).startswith(message.format(p=sheet)), err.value
+    assert "can't decode" in str(err.value)
+
+
+def test_the_sheet_reader_reads_past_a_byte_order_mark_and_gives_each_cell_its_text(tmp_path):
+    sheet = tmp_path / "sheet.csv"
+    sheet.write_bytes("\ufeffstudent_id,name \ns1,'=1+1\n".encode())  # a spreadsheet's save; a neutralised cell
+    header, rows = csvsafe.read_dicts(sheet)
+    assert header == ["student_id", "name"]
+    assert rows == [{"student_id": "s1", "name ": "=1+1"}]

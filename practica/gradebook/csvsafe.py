@@ -32,6 +32,7 @@ from __future__ import annotations
 import csv
 import re
 from collections.abc import Iterable, Iterator
+from pathlib import Path
 from typing import IO, Any
 
 #: a cell beginning with one of these is evaluated by some spreadsheet (OWASP's list, and NUL as
@@ -138,4 +139,24 @@ class DictReader(csv.DictReader):
         self.reader = _Reader(f, dialect, **fmt)  # nothing is read before the first row
 
 
-__all__ = ["DANGEROUS", "MARK", "DictReader", "DictWriter", "is_number", "neutral", "original", "reader", "writer"]
+class UnreadableCSV(ValueError):
+    """A file :func:`read_dicts` could not read as CSV (the message says why, not which option)."""
+
+
+def read_dicts(path: str | Path) -> tuple[list[str], list[dict[str, str]]]:
+    """The header (each name stripped) and the rows of the CSV file ``path`` as a spreadsheet saves
+    it (a byte order mark read past), every cell its text (:class:`DictReader`). One reader for the
+    instructor's sheets (manual scores, extensions, an LMS's grade sheet), so each reads the same
+    encodings and fails the same way: :class:`UnreadableCSV`, which the caller words with its own
+    option and error class."""
+    try:
+        with open(path, newline="", encoding="utf-8-sig") as f:
+            reader = DictReader(f)
+            header = [(h or "").strip() for h in reader.fieldnames or []]
+            rows = list(reader)
+    except (OSError, UnicodeDecodeError, csv.Error) as exc:
+        raise UnreadableCSV(str(exc)) from None
+    return header, rows
+
+
+__all__ = ["DANGEROUS", "MARK", "DictReader", "DictWriter", "is_number", "neutral", "original", "read_dicts", "reader", "UnreadableCSV", "writer"]

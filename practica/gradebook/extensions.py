@@ -17,7 +17,6 @@ student who was given an extension.
 
 from __future__ import annotations
 
-import csv
 import math
 from dataclasses import dataclass
 from pathlib import Path
@@ -49,11 +48,8 @@ def read_extensions(path: str | Path) -> dict[str, Extension]:
     if not path.is_file():
         raise ExtensionError(f"deadline.extensions {path}: no such file (a CSV: {','.join(COLUMNS)})")
     try:
-        with open(path, newline="", encoding="utf-8-sig") as f:
-            reader = csvsafe.DictReader(f)
-            header = [(h or "").strip() for h in reader.fieldnames or []]
-            rows = list(reader)
-    except (OSError, UnicodeDecodeError, csv.Error) as exc:
+        header, rows = csvsafe.read_dicts(path)
+    except csvsafe.UnreadableCSV as exc:
         raise ExtensionError(f"{path}: not a readable CSV ({exc})") from None
     unknown = [h for h in header if h not in COLUMNS]
     if "student_id" not in header or unknown or not {"days", "until"} & set(header):

@@ -24,7 +24,6 @@ Nothing is merged from a file with a mistake in it: an unknown item or student, 
 
 from __future__ import annotations
 
-import csv
 import math
 import re
 from collections.abc import Iterable
@@ -78,11 +77,8 @@ def read_scores(path: str | Path, maxima: dict[str, float]) -> list[Score]:
     if not path.is_file():
         raise ManualError(f"--manual {path}: no such file")
     try:
-        with open(path, newline="", encoding="utf-8-sig") as f:
-            reader = csvsafe.DictReader(f)
-            header = [h.strip() for h in reader.fieldnames or []]
-            rows = list(reader)
-    except (OSError, UnicodeDecodeError, csv.Error) as exc:
+        header, rows = csvsafe.read_dicts(path)
+    except csvsafe.UnreadableCSV as exc:
         raise ManualError(f"{path}: not a readable CSV ({exc})") from None
     missing = [c for c in ("item", "points") if c not in header]
     if missing or not {"student_id", "submission"} & set(header):

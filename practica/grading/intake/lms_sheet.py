@@ -21,7 +21,6 @@ Each row becomes a :class:`SheetRow`: the LMS id, the name, the email, the cours
 
 from __future__ import annotations
 
-import csv
 import re
 from dataclasses import dataclass
 from datetime import timezone, tzinfo
@@ -70,11 +69,8 @@ def read_sheet(path: str | Path, lms: str, tz: tzinfo = timezone.utc, warnings: 
     if not p.is_file():
         raise SheetError(f"--lms-sheet {p}: no such file")
     try:
-        with open(p, newline="", encoding="utf-8-sig") as f:
-            reader = csvsafe.DictReader(f)
-            header = [(h or "").strip() for h in reader.fieldnames or []]
-            rows = list(reader)
-    except (OSError, UnicodeDecodeError, csv.Error) as exc:
+        header, rows = csvsafe.read_dicts(p)
+    except csvsafe.UnreadableCSV as exc:
         raise SheetError(f"--lms-sheet {p}: not a readable CSV ({exc})") from None
     kind = sheet_kind(header)
     if kind != lms:
