@@ -28,6 +28,7 @@ from ._inspect import shot
 from ._lab import (
     CHROMIUM,
     CHROMIUM_ARGS,
+    NEEDS_CHROMIUM,
     kernels_idle,
     shutdown_kernels,
     start_lab,
@@ -39,8 +40,7 @@ pytestmark = [
     pytest.mark.browser,
     pytest.mark.slow,
     pytest.mark.timeout(900),
-    pytest.mark.skipif(not CHROMIUM.exists(), reason="needs Debian's chromium at /usr/bin/chromium "
-                                                     "(run scripts/setup_browser.sh)"),
+    NEEDS_CHROMIUM,
 ]
 
 #: a plain picture output (a live view's image, what the saved notebook keeps)

@@ -30,6 +30,7 @@ from ._lab import (
     ARTIFACTS,
     CHROMIUM,
     CHROMIUM_ARGS,
+    NEEDS_CHROMIUM,
     REPO_ROOT,
     shutdown_kernels,
     start_lab,
@@ -49,8 +50,7 @@ pytestmark = [
     pytest.mark.browser,
     pytest.mark.slow,
     pytest.mark.timeout(1800),
-    pytest.mark.skipif(not CHROMIUM.exists(), reason="needs Debian's chromium at /usr/bin/chromium "
-                                                     "(run scripts/setup_browser.sh)"),
+    NEEDS_CHROMIUM,
 ]
 
 

@@ -15,14 +15,13 @@ import time
 
 import pytest
 
-from ._lab import ARTIFACTS, CHROMIUM, CHROMIUM_ARGS, REPO_ROOT, kernels_idle
+from ._lab import ARTIFACTS, CHROMIUM, CHROMIUM_ARGS, NEEDS_CHROMIUM, REPO_ROOT, kernels_idle
 
 NOTEBOOK = REPO_ROOT / "notebooks" / "02_manual_control.ipynb"
 
 pytestmark = [
     pytest.mark.browser,
-    pytest.mark.skipif(not CHROMIUM.exists(), reason="needs Debian's chromium at /usr/bin/chromium "
-                                                     "(run scripts/setup_browser.sh)"),
+    NEEDS_CHROMIUM,
 ]
 
 

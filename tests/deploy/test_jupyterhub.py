@@ -40,7 +40,7 @@ from pathlib import Path
 
 import pytest
 
-from ..browser._lab import ARTIFACTS, CHROMIUM, CHROMIUM_ARGS, REPO_ROOT, _free_port
+from ..browser._lab import ARTIFACTS, CHROMIUM, CHROMIUM_ARGS, NEEDS_CHROMIUM, REPO_ROOT, _free_port
 from ..conftest import _children
 
 SETUP_HUB = REPO_ROOT / "deploy" / "jupyterhub" / "setup_hub.py"
@@ -59,8 +59,7 @@ pytestmark = [
     pytest.mark.browser,
     pytest.mark.slow,
     pytest.mark.timeout(1800),
-    pytest.mark.skipif(not CHROMIUM.exists(), reason="needs Debian's chromium at /usr/bin/chromium "
-                                                     "(run scripts/setup_browser.sh)"),
+    NEEDS_CHROMIUM,
     pytest.mark.skipif(not SETUP_HUB.exists(), reason="no deploy/jupyterhub/ here"),
     pytest.mark.skipif(os.geteuid() != 0, reason="creates system users: run as root"),
     pytest.mark.skipif(not (shutil.which("npm") and shutil.which("useradd") and shutil.which("chpasswd")),
