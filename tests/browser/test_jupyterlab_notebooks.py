@@ -2,7 +2,8 @@
 save, shut the kernel down, reopen it, and find every picture still there.
 
 Each notebook runs in a scratch copy of the project of its own (the notebook copied; assignments,
-instructor, pyproject.toml and tests/data linked), all served by one JupyterLab for the module, each
+instructor, pyproject.toml and tests/data linked), all served by one JupyterLab for the module
+(``shared_lab`` in tests/browser/conftest.py), each
 opened in a workspace of its own so no tab of another test comes back. The kernel is started by
 JupyterLab without pytest's environment, so it is a *watched* kernel: live views animate, widgets
 are shown; runs are unpaced (``PRACTICA_SPEED=max``): what this test proves is that every picture
@@ -28,13 +29,9 @@ import pytest
 
 from ._lab import (
     ARTIFACTS,
-    CHROMIUM,
-    CHROMIUM_ARGS,
     NEEDS_CHROMIUM,
     REPO_ROOT,
     shutdown_kernels,
-    start_lab,
-    stop_labs,
     wait_idle,
 )
 
@@ -60,34 +57,8 @@ SETTINGS = {"@jupyterlab/notebook-extension/tracker": {"windowingMode": "none"}}
 KERNEL_ENV = {"PRACTICA_SPEED": "max", "PRACTICA_USE_REFERENCE": "1"}
 
 
-@pytest.fixture(scope="module")
-def lab(tmp_path_factory):
-    """``(url, token, api, root, context)``: one JupyterLab serving ``root``, where each test puts its
-    project, and one chromium browser context, for the whole module."""
-    pytest.importorskip("jupyterlab", reason="pip install -e '.[lab]'")
-    sync_api = pytest.importorskip("playwright.sync_api", reason="pip install playwright (test extra)")
-    run = tmp_path_factory.mktemp("round_trips")
-    root = run / "serve"
-    root.mkdir()
-    procs: list = []
-    try:
-        url, token, api = start_lab(run, root, SETTINGS, KERNEL_ENV, procs)
-        with sync_api.sync_playwright() as pw:
-            browser = pw.chromium.launch(executable_path=str(CHROMIUM), headless=True, args=CHROMIUM_ARGS)
-            try:
-                # one browser context: JupyterLab's scripts, fetched and compiled once, come from its
-                # cache on every later page load (a student's browser does the same)
-                context = browser.new_context(viewport={"width": 1400, "height": 2200})
-                yield url, token, api, root, context
-            finally:
-                browser.close()
-    finally:
-        stop_labs(procs)
-
-
-def _project(root: Path, name: str) -> Path:
-    work = root / name[:2]
-    shutil.rmtree(work, ignore_errors=True)  # a rerun's
+def _project(tmp_path: Path, name: str) -> Path:
+    work = tmp_path / "project"
     (work / "notebooks").mkdir(parents=True)
     shutil.copy(REPO_ROOT / "notebooks" / name, work / "notebooks" / name)
     for linked in ("assignments", "instructor", "practica_instructor", "pyproject.toml"):  # how notebooks find the root (and the reference)
@@ -145,58 +116,56 @@ def _save(page, path: Path) -> dict:
 
 
 @pytest.mark.parametrize("name", NOTEBOOKS)
-def test_notebook_round_trip_keeps_every_picture(name, lab):
-    url, token, api, root, context = lab
-    work = _project(root, name)
+def test_notebook_round_trip_keeps_every_picture(name, tmp_path, shared_lab):
+    lab = shared_lab(SETTINGS, KERNEL_ENV)
+    url, token, api = lab.url, lab.token, lab.api
+    work = _project(tmp_path, name)
     SHOTS.mkdir(parents=True, exist_ok=True)
     prefix = name[:2]
     for old in SHOTS.glob(f"{prefix}_*.png"):
         old.unlink()
-    page = context.new_page()
-    try:
-        # a workspace of its own: the layout of another test's notebook is not restored here
-        notebook_url = f"{url}/lab/workspaces/rt{prefix}/tree/{prefix}/notebooks/{name}?token={token}"
+    page = lab.context.new_page()
+    page.set_viewport_size({"width": 1400, "height": 2200})
+    path, workspace = lab.path_of(work, name)
+    notebook_url = f"{url}/lab/workspaces/{workspace}/tree/{path}?token={token}"
 
-        def open_notebook() -> None:
-            page.goto(notebook_url, timeout=90_000)
-            page.wait_for_selector(".jp-Notebook .jp-Cell", timeout=90_000)
-            page.wait_for_function("window.jupyterapp && window.jupyterapp.commands", timeout=60_000)
-            wait_idle(api, token, 120)
+    def open_notebook() -> None:
+        page.goto(notebook_url, timeout=90_000)
+        page.wait_for_selector(".jp-Notebook .jp-Cell", timeout=90_000)
+        page.wait_for_function("window.jupyterapp && window.jupyterapp.commands", timeout=60_000)
+        wait_idle(api, token, 120)
 
-        open_notebook()
-        page.evaluate("window.jupyterapp.commands.execute('notebook:run-all-cells')")
-        _wait_ran_all(page, api, token)
-        page.wait_for_timeout(1000)  # the live views' last frames reach the page
-        body = page.locator(".jp-Notebook").inner_text()
-        at = body.find("Traceback")
-        assert at < 0, body[max(0, at - 1500): at + 2500]
-        for k, out in enumerate(page.locator(".jp-Cell-outputWrapper:has(.jupyter-widgets)").all()):
+    open_notebook()
+    page.evaluate("window.jupyterapp.commands.execute('notebook:run-all-cells')")
+    _wait_ran_all(page, api, token)
+    page.wait_for_timeout(1000)  # the live views' last frames reach the page
+    body = page.locator(".jp-Notebook").inner_text()
+    at = body.find("Traceback")
+    assert at < 0, body[max(0, at - 1500): at + 2500]
+    for k, out in enumerate(page.locator(".jp-Cell-outputWrapper:has(.jupyter-widgets)").all()):
+        out.scroll_into_view_if_needed()
+        out.screenshot(path=str(SHOTS / f"{prefix}_live_{k}.png"))
+    saved = _save(page, work / "notebooks" / name)
+    shutdown_kernels(api, token)
+
+    expected = _picture_cells(saved)
+    views = [i for i, c in enumerate(saved["cells"]) if c["cell_type"] == "code"
+             and VIEW_CELL.search("".join(c["source"]))]
+    assert set(views) <= set(expected), f"{name}: view cells {views} saved without a picture"
+    open_notebook()  # a fresh page load and a new kernel: no widget model survives
+    cells = page.locator(".jp-Notebook .jp-Cell")
+    shown = []
+    for i in expected:
+        cell = cells.nth(i)
+        cell.scroll_into_view_if_needed()
+        imgs = cell.locator(".jp-OutputArea-output img")
+        if imgs.count():
+            shown.append(i)
+            out = cell.locator(".jp-Cell-outputWrapper")
             out.scroll_into_view_if_needed()
-            out.screenshot(path=str(SHOTS / f"{prefix}_live_{k}.png"))
-        saved = _save(page, work / "notebooks" / name)
-        shutdown_kernels(api, token)
-
-        expected = _picture_cells(saved)
-        views = [i for i, c in enumerate(saved["cells"]) if c["cell_type"] == "code"
-                 and VIEW_CELL.search("".join(c["source"]))]
-        assert set(views) <= set(expected), f"{name}: view cells {views} saved without a picture"
-        open_notebook()  # a fresh page load and a new kernel: no widget model survives
-        cells = page.locator(".jp-Notebook .jp-Cell")
-        shown = []
-        for i in expected:
-            cell = cells.nth(i)
-            cell.scroll_into_view_if_needed()
-            imgs = cell.locator(".jp-OutputArea-output img")
-            if imgs.count():
-                shown.append(i)
-                out = cell.locator(".jp-Cell-outputWrapper")
-                out.scroll_into_view_if_needed()
-                out.screenshot(path=str(SHOTS / f"{prefix}_reopened_c{i:02d}.png"))
-        page.wait_for_timeout(1000)  # a widget that cannot render says so asynchronously
-        body = page.locator(".jp-Notebook").inner_text()
-        assert "Error displaying widget" not in body, "a widget left an error after reopening"
-        assert expected, f"{name}: no pictures saved"
-        assert shown == expected, f"{name}: pictures missing after reopen in cells {set(expected) - set(shown)}"
-    finally:
-        shutdown_kernels(api, token)
-        page.close()
+            out.screenshot(path=str(SHOTS / f"{prefix}_reopened_c{i:02d}.png"))
+    page.wait_for_timeout(1000)  # a widget that cannot render says so asynchronously
+    body = page.locator(".jp-Notebook").inner_text()
+    assert "Error displaying widget" not in body, "a widget left an error after reopening"
+    assert expected, f"{name}: no pictures saved"
+    assert shown == expected, f"{name}: pictures missing after reopen in cells {set(expected) - set(shown)}"
