@@ -11,6 +11,7 @@ import socket
 import subprocess
 import sys
 import time
+import urllib.error
 import urllib.request
 from pathlib import Path
 
@@ -106,12 +107,28 @@ def stop_labs(procs: list) -> None:
         log.close()
 
 
-def shutdown_kernels(api: str, token: str) -> None:
-    """Shut down every kernel of the server (the next test on a shared server starts clean)."""
-    kernels = _get(f"{api}/kernels?token={token}", timeout=5)
-    for k in kernels:
-        req = urllib.request.Request(f"{api}/kernels/{k['id']}?token={token}", method="DELETE")
-        urllib.request.urlopen(req, timeout=10)  # noqa: S310 - loopback only
+def shutdown_kernels(api: str, token: str, timeout: float = 60.0) -> None:
+    """Shut down every kernel of the server, until it lists none (the next test on a shared server
+    starts clean). jupyter_server answers 500 to a shutdown while a kernel is still restarting (a
+    test that restarts one mid-run ends that way) and 404 for one already gone: the first is asked
+    again, the second is done; a kernel still listed after ``timeout`` s fails."""
+    deadline = time.monotonic() + timeout
+    while True:
+        try:
+            kernels = _get(f"{api}/kernels?token={token}", timeout=5)
+        except OSError:  # a moment's 500 while kernels change
+            kernels = None
+        if kernels == []:
+            return
+        assert time.monotonic() < deadline, f"the server still lists kernels after {timeout:.0f} s: {kernels}"
+        for k in kernels or []:
+            req = urllib.request.Request(f"{api}/kernels/{k['id']}?token={token}", method="DELETE")
+            try:
+                urllib.request.urlopen(req, timeout=10)  # noqa: S310 - loopback only
+            except urllib.error.HTTPError as exc:
+                if exc.code not in (404, 500):
+                    raise
+        time.sleep(0.5)
 
 
 def kernels_idle(api: str, token: str) -> bool:
