@@ -25,11 +25,7 @@ import pytest
 from ..conftest import REFERENCE_SOURCE
 from ..conftest import REPO_ROOT as ROOT
 from ._inspect import shot
-from ._lab import (
-    NEEDS_CHROMIUM,
-    kernels_idle,
-    wait_idle,
-)
+from ._lab import CHROMIUM, CHROMIUM_ARGS, NEEDS_CHROMIUM, kernels_idle, wait_idle
 
 pytestmark = [
     pytest.mark.browser,
@@ -67,9 +63,9 @@ def _project(tmp_path: Path, name: str, *, broken_student_file: str | None = Non
 class Lab:
     """One notebook open in JupyterLab."""
 
-    def __init__(self, page, url: str, token: str, api: str, path: str, workspace: str):
+    def __init__(self, page, url: str, token: str, api: str, name: str):
         self.page, self.api, self.token = page, api, token
-        page.goto(f"{url}/lab/workspaces/{workspace}/tree/{path}?token={token}", timeout=90_000)
+        page.goto(f"{url}/lab/tree/notebooks/{name}?token={token}", timeout=90_000)
         page.wait_for_selector(".jp-Notebook .jp-Cell", timeout=90_000)
         page.wait_for_function("window.jupyterapp && window.jupyterapp.commands", timeout=60_000)
         wait_idle(api, token, 120)
@@ -136,15 +132,23 @@ class Lab:
         return self.cell(text).locator(".jp-Cell-outputWrapper").inner_text()
 
 
-def open_lab(shared_lab, project: Path, name: str, *, height: int = 900,
+def open_lab(lab_server, browser, project: Path, name: str, *, height: int = 900,
              env_extra: dict[str, str] | None = None) -> tuple[Any, Lab]:
-    """Open ``project``'s notebook ``name`` on a 1366 x ``height`` page, served by the module's
-    JupyterLab for the kernel environment ``env_extra``."""
-    lab = shared_lab(SETTINGS, env_extra or {})
-    page = lab.context.new_page()
-    page.set_viewport_size({"width": 1366, "height": height})
-    path, workspace = lab.path_of(project, name)
-    return page, Lab(page, lab.url, lab.token, lab.api, path, workspace=workspace)
+    """Serve ``project`` with JupyterLab and open its notebook ``name`` on a 1366 x ``height`` page."""
+    url, token, api = lab_server(project, settings=SETTINGS, **({"env_extra": env_extra} if env_extra else {}))
+    page = browser.new_page(viewport={"width": 1366, "height": height})
+    return page, Lab(page, url, token, api, name)
+
+
+@pytest.fixture()
+def browser():
+    sync_api = pytest.importorskip("playwright.sync_api", reason="pip install playwright (test extra)")
+    with sync_api.sync_playwright() as pw:
+        b = pw.chromium.launch(executable_path=str(CHROMIUM), headless=True, args=CHROMIUM_ARGS)
+        try:
+            yield b
+        finally:
+            b.close()
 
 
 SETTINGS: dict = {}
@@ -161,8 +165,8 @@ def _wait_text(locator, pattern: str, timeout_s: float = 120.0) -> str:
     raise AssertionError(f"{pattern!r} did not appear: {text[-600:]!r}")
 
 
-def test_02_speed_and_stop_clicked_during_the_drive_act_at_once(tmp_path, shared_lab):
-    page, lab = open_lab(shared_lab, _project(tmp_path, "02_manual_control.ipynb"), "02_manual_control.ipynb")
+def test_02_speed_and_stop_clicked_during_the_drive_act_at_once(tmp_path, lab_server, browser):
+    page, lab = open_lab(lab_server, browser, _project(tmp_path, "02_manual_control.ipynb"), "02_manual_control.ipynb")
     lab.run_up_to(LAB_DRIVE)
     drive = lab.cell(LAB_DRIVE)
 
@@ -241,21 +245,21 @@ def _restart_mid_run_and_see_the_mark(page, lab: Lab, run_cell: str, shot_name: 
         f"the mark should sit on the last frame: {m} {f}"
 
 
-def test_02_restart_mid_drive_marks_the_last_frame(tmp_path, shared_lab):
-    page, lab = open_lab(shared_lab, _project(tmp_path, "02_manual_control.ipynb"), "02_manual_control.ipynb")
+def test_02_restart_mid_drive_marks_the_last_frame(tmp_path, lab_server, browser):
+    page, lab = open_lab(lab_server, browser, _project(tmp_path, "02_manual_control.ipynb"), "02_manual_control.ipynb")
     lab.run_up_to(LAB_DRIVE)
     _restart_mid_run_and_see_the_mark(page, lab, LAB_DRIVE, "02_restarted_mid_drive", 23.0)
 
 
-def test_03_restart_mid_drive_marks_the_last_frame(tmp_path, shared_lab):
-    page, lab = open_lab(shared_lab, _project(tmp_path, "03_potential_fields.ipynb"), "03_potential_fields.ipynb", env_extra={"PRACTICA_USE_REFERENCE": "1"})
+def test_03_restart_mid_drive_marks_the_last_frame(tmp_path, lab_server, browser):
+    page, lab = open_lab(lab_server, browser, _project(tmp_path, "03_potential_fields.ipynb"), "03_potential_fields.ipynb", env_extra={"PRACTICA_USE_REFERENCE": "1"})
     lab.run(SETUP_03)
     lab.run(PICKER)
     _restart_mid_run_and_see_the_mark(page, lab, RUN_03, "03_restarted_mid_drive", 40.0)
 
 
-def test_02_teleop_beside_its_view_fits_1366x768_and_keys_do_not_scroll(tmp_path, shared_lab):
-    page, lab = open_lab(shared_lab, _project(tmp_path, "02_manual_control.ipynb"), "02_manual_control.ipynb", height=768)
+def test_02_teleop_beside_its_view_fits_1366x768_and_keys_do_not_scroll(tmp_path, lab_server, browser):
+    page, lab = open_lab(lab_server, browser, _project(tmp_path, "02_manual_control.ipynb"), "02_manual_control.ipynb", height=768)
     lab.run_up_to(LAB_DRIVE)
     lab.run(TELEOP)
     cell = lab.cell(TELEOP)
@@ -295,7 +299,7 @@ SETUP_03 = 'CODE_FILE = CODE_DIR / "potential_fields_nav.py"'   # 03's setup cel
 PIECE_CHECK = 'checks.run_piece(CODE_FILE, "laser_to_world_points")'
 
 
-def test_03_syntax_error_is_one_short_block_and_the_fixed_file_is_read(tmp_path, shared_lab):
+def test_03_syntax_error_is_one_short_block_and_the_fixed_file_is_read(tmp_path, lab_server, browser):
     good = REFERENCE_SOURCE
     if not good.exists():
         pytest.skip("needs the instructor's reference controller")
@@ -304,7 +308,7 @@ def test_03_syntax_error_is_one_short_block_and_the_fixed_file_is_read(tmp_path,
     assert header_end in source, "the reference's laser_to_world_points header changed"
     broken = source.replace(header_end, header_end.replace(":\n", "\n", 1), 1)  # the ':' forgotten
     work = _project(tmp_path, "03_potential_fields.ipynb", broken_student_file=broken)
-    page, lab = open_lab(shared_lab, work, "03_potential_fields.ipynb")
+    page, lab = open_lab(lab_server, browser, work, "03_potential_fields.ipynb")
     lab.run(SETUP_03)
     lab.run(PIECE_CHECK)
     check = lab.cell(PIECE_CHECK)
@@ -328,8 +332,8 @@ RUN_03 = "view = ForceView(run_world"
 CLICK_WHILE = "live_view.show(beside=picker)"
 
 
-def test_03_speed_during_the_drive_and_goals_while_a_later_cell_blocks(tmp_path, shared_lab):
-    page, lab = open_lab(shared_lab, _project(tmp_path, "03_potential_fields.ipynb"), "03_potential_fields.ipynb", env_extra={"PRACTICA_USE_REFERENCE": "1"})
+def test_03_speed_during_the_drive_and_goals_while_a_later_cell_blocks(tmp_path, lab_server, browser):
+    page, lab = open_lab(lab_server, browser, _project(tmp_path, "03_potential_fields.ipynb"), "03_potential_fields.ipynb", env_extra={"PRACTICA_USE_REFERENCE": "1"})
     lab.run(SETUP_03)
     lab.run(PICKER)
     picker = lab.cell(PICKER)
@@ -417,7 +421,7 @@ print("view's goal", tuple(round(float(v), 3) for v in live_view.tracker.state()
 CHECK_01 = 'HELPERS = sorted({listed("/my_listener")'
 
 
-def test_01_check_runs_again_after_run_all_and_the_repository_stays_clean(tmp_path, shared_lab):
+def test_01_check_runs_again_after_run_all_and_the_repository_stays_clean(tmp_path, lab_server, browser):
     """01 in a copy of the instructor's repository (the notebook's source beside it, committed):
     Run All (it ends with ctx.shutdown()), then the student fixes the answers file and runs only
     the check cell again. It reads the file as it is now, needs no running simulator, and refuses
@@ -437,7 +441,7 @@ def test_01_check_runs_again_after_run_all_and_the_repository_stays_clean(tmp_pa
     subprocess.run([*git, "commit", "-qm", "generated"], check=True)
     hook = Path(sys.prefix) / "etc" / "jupyter" / "jupyter_server_config.py"
     assert hook.is_file(), f"{hook} is missing: `make setup-test` installs it (scripts/notebook_clean.py --install)"
-    page, lab = open_lab(shared_lab, work, "01_topics.ipynb")
+    page, lab = open_lab(lab_server, browser, work, "01_topics.ipynb")
     page.evaluate("window.jupyterapp.commands.execute('notebook:run-all-cells')")
     page.wait_for_timeout(3000)
     wait_idle(lab.api, lab.token, 600)
@@ -478,7 +482,7 @@ w, h = view.fig.canvas.get_width_height()
 print("ROBOT_PX", json.dumps([float(x), float(h - y), w, h]))"""
 
 
-def test_03_force_arrows_are_each_at_least_20_px_at_1366x768(tmp_path, shared_lab):
+def test_03_force_arrows_are_each_at_least_20_px_at_1366x768(tmp_path, lab_server, browser):
     """The three arrows of 03's force view, measured on a screenshot of JupyterLab at 1366 x 768:
     from the robot to the farthest pixel of each arrow's colour (green attraction, red repulsion,
     the blue total drawn wide under them), each at least 20 px."""
@@ -494,7 +498,7 @@ def test_03_force_arrows_are_each_at_least_20_px_at_1366x768(tmp_path, shared_la
         "display_name": "Python 3 (ipykernel)", "language": "python", "name": "python3"}})
     nbformat.write(nb, work / "notebooks" / "forces.ipynb")
     (work / "pyproject.toml").symlink_to(ROOT / "pyproject.toml")
-    page, lab = open_lab(shared_lab, work, "forces.ipynb", height=768)
+    page, lab = open_lab(lab_server, browser, work, "forces.ipynb", height=768)
     lab.run("view = ForceView(")
     cell = lab.cell("view = ForceView(")
     img = cell.locator(PICTURE).first
